@@ -1,0 +1,38 @@
+// Pinhole camera with OpenCV "plumb_bob" distortion [k1, k2, p1, p2, k3] (DESIGN.md):
+// camera frame x right, y down, z forward; pixel centres at integer coordinates.
+#pragma once
+
+#include <array>
+
+#include <Eigen/Core>
+
+namespace teleaid {
+
+struct CameraModel {
+    int width = 640;
+    int height = 480;
+    double fx = 580.0;
+    double fy = 580.0;
+    double cx = 319.5;
+    double cy = 239.5;
+    std::array<double, 5> distortion{};  // k1, k2, p1, p2, k3
+
+    // Normalized undistorted (x = X/Z, y = Y/Z) → normalized distorted.
+    Eigen::Vector2d distort_normalized(const Eigen::Vector2d& xy) const;
+    // Same, with the 2×2 Jacobian d(distorted)/d(undistorted).
+    Eigen::Vector2d distort_normalized(const Eigen::Vector2d& xy, Eigen::Matrix2d& jacobian) const;
+    // Normalized distorted → normalized undistorted, by Newton iteration on the forward model
+    // (converges to < 1e-12 normalized units, i.e. far below 0.001 px, inside the lens's
+    // monotonic region). Returns false if it did not converge (a point beyond the lens's fold).
+    bool undistort_normalized(const Eigen::Vector2d& xy_distorted, Eigen::Vector2d& xy) const;
+
+    // Pixel (distorted image) ↔ normalized undistorted.
+    Eigen::Vector2d pixel_from_normalized(const Eigen::Vector2d& xy) const;
+    bool normalized_from_pixel(const Eigen::Vector2d& uv, Eigen::Vector2d& xy) const;
+
+    // A camera-frame point (mm, z > 0) → pixel in the distorted image.
+    Eigen::Vector2d project(const Eigen::Vector3d& p_camera) const;
+    bool has_distortion() const;
+};
+
+}  // namespace teleaid

@@ -1,0 +1,76 @@
+// YUV4MPEG2 sequences (what ffmpeg and mpv read and write). Colour spaces `mono`, 420 (all
+// 4:2:0 variants: 420jpeg, 420paldv, 420mpeg2, 420), 422 and 444 are accepted; only the luma
+// plane is used. Only 8-bit formats are accepted.
+#pragma once
+
+#include <cstdint>
+#include <cstdio>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "teleaid/image/image.hpp"
+#include "teleaid/result.hpp"
+
+namespace teleaid {
+
+struct Y4mHeader {
+    int width = 0;
+    int height = 0;
+    int fps_num = 0;  // 0 when the file does not say
+    int fps_den = 1;
+    std::string colorspace = "420jpeg";
+    // Bytes of chroma that follow the luma plane in each frame.
+    std::size_t chroma_bytes = 0;
+};
+
+// Parses the stream header line (without its trailing newline). `name` is used in errors.
+Result<Y4mHeader> parse_y4m_header(const std::string& line, const std::string& name);
+
+// Reads frames one at a time; owns its FILE. Not thread-safe; one reader per thread.
+class Y4mReader {
+public:
+    static Result<std::unique_ptr<Y4mReader>> open(const std::string& path);
+    ~Y4mReader();
+    Y4mReader(const Y4mReader&) = delete;
+    Y4mReader& operator=(const Y4mReader&) = delete;
+
+    const Y4mHeader& header() const { return header_; }
+    // Reads the next frame's luma into `luma` (must be width × height, tightly packed).
+    // Returns true on a frame, false at a clean end of file, or an error for a truncated or
+    // malformed frame (naming the file and frame index).
+    Result<bool> read_frame(MutableImageView luma);
+    int frames_read() const { return frames_read_; }
+    // Seeks back to the first frame.
+    Result<void> rewind();
+
+private:
+    Y4mReader(std::FILE* f, std::string path, Y4mHeader header, long data_start);
+    std::FILE* file_;
+    std::string path_;
+    Y4mHeader header_;
+    long data_start_;
+    int frames_read_ = 0;
+    std::vector<std::uint8_t> chroma_scratch_;
+};
+
+// Writes a mono (`C mono`) Y4M sequence. Not atomic (sequences are long); flushed on close.
+class Y4mWriter {
+public:
+    static Result<std::unique_ptr<Y4mWriter>> create(const std::string& path, int width, int height,
+                                                     int fps_num, int fps_den);
+    ~Y4mWriter();
+    Y4mWriter(const Y4mWriter&) = delete;
+    Y4mWriter& operator=(const Y4mWriter&) = delete;
+    Result<void> write_frame(ImageView luma);
+    Result<void> close();
+
+private:
+    Y4mWriter(std::FILE* f, std::string path, int width, int height);
+    std::FILE* file_;
+    std::string path_;
+    int width_;
+    int height_;
+};
+
+}  // namespace teleaid

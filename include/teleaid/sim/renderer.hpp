@@ -1,0 +1,85 @@
+// The synthetic camera: renders the five-CCC target physically — supersampled pixel area,
+// perspective, plumb_bob distortion, defocus blur, gain/offset, shading, sensor noise, clutter
+// and decoy rings — and returns the exact ground truth. A test instrument and the demo source.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <vector>
+
+#include "teleaid/geometry/camera_model.hpp"
+#include "teleaid/geometry/target_model.hpp"
+#include "teleaid/geometry/transform.hpp"
+#include "teleaid/image/image.hpp"
+
+namespace teleaid {
+
+struct SceneParams {
+    Transform T_camera_target = Transform::Identity();
+    // Grey level of the white card under full light, and the black level the sensor adds.
+    double white_level = 210.0;
+    double black_level = 12.0;
+    // Ring darkness: ring reflectance = 1 − contrast (1 = black ink, 0.4 = faint grey).
+    double contrast = 0.92;
+    // Uneven light: reflectance is multiplied by 1 + shading · (a linear ramp from −1 to 1 across
+    // the image along shading_dir (radians)).
+    double shading = 0.0;
+    double shading_dir = 0.0;
+    double noise_sigma = 0.0;     // grey levels, Gaussian, added after blur
+    double blur_sigma_px = 0.0;   // defocus, Gaussian σ in pixels
+    double motion_blur_px[2] = {0.0, 0.0};  // linear motion blur over the exposure (du, dv px)
+    int clutter = 0;  // random shapes (rectangles, dots, bars) on the panel around the card
+    int decoys = 0;   // non-concentric rings and rings of the wrong ratio on the panel
+    int extra_cccs = 0;  // genuine CCCs of the model's size on the panel, off the target's pattern
+    std::array<bool, kTargetPoints> ring_present{true, true, true, true, true};  // false: covered
+    double card_margin_mm = 18.0;  // white card beyond the CCC centres' rectangle
+    double panel_level = 0.55;     // panel reflectance around the card
+    std::uint64_t seed = 1;
+    int supersample = 8;  // N×N samples per pixel near edges
+};
+
+struct RenderTruth {
+    Transform T_camera_target = Transform::Identity();
+    std::array<Eigen::Vector2d, kTargetPoints> points_px{};  // distort(project(P_i))
+    // Ring fully inside the image and in front of the camera (and present).
+    std::array<bool, kTargetPoints> visible{};
+    std::array<double, kTargetPoints> ring_minor_px{};  // apparent minor axis of the outer edge
+    bool target_present = true;  // all five rings present and visible
+};
+
+// Owns the lookup tables (per-pixel rays) and scratch buffers for one camera; configure once,
+// render many frames without allocating. Not thread-safe: one renderer per thread.
+class SyntheticRenderer {
+public:
+    SyntheticRenderer(const CameraModel& camera, const TargetModel& target);
+    // Renders into `out` (camera.width × camera.height).
+    RenderTruth render(const SceneParams& scene, MutableImageView out);
+    // Truth only (no pixels).
+    RenderTruth truth(const SceneParams& scene) const;
+    const CameraModel& camera() const { return camera_; }
+
+private:
+    CameraModel camera_;
+    TargetModel target_;
+    std::vector<float> rays_;     // per pixel: undistorted normalized (x, y) of the pixel centre
+    std::vector<float> radiance_;  // scratch, width × height
+    std::vector<float> scratch_;
+};
+
+// Random scenes across an envelope, for accuracy evaluation and tests.
+struct SceneEnvelope {
+    double depth_min_mm = 150.0, depth_max_mm = 1500.0;
+    double tilt_max_deg = 70.0;   // pitch and yaw each within ±tilt_max
+    double noise_max = 4.0;
+    double blur_max_px = 1.2;
+    double contrast_min = 0.4;
+    double min_ring_minor_px = 6.0;
+    int clutter_max = 12;
+    int decoys_max = 4;
+};
+
+// Draws a scene in which all five rings are fully visible with minor axis ≥ min_ring_minor_px
+// (retrying internally), deterministic for a given seed.
+SceneParams sample_scene(const SyntheticRenderer& renderer, const SceneEnvelope& envelope, std::uint64_t seed);
+
+}  // namespace teleaid

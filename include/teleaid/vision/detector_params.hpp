@@ -1,0 +1,72 @@
+// Every tunable of the detector, one struct per stage; units in names where not mm/radians.
+// Plain data so that the config layer can fill it without depending on the vision code.
+#pragma once
+
+namespace teleaid {
+
+struct ThresholdParams {
+    // Edge of a threshold tile (px). The local window is 3×3 tiles; where it lacks contrast the
+    // threshold comes from coarser tiles (2×, 4×, … the size), so large uniform areas (the
+    // inside of a near ring) still get a threshold from their surroundings.
+    int tile_px = 8;
+    // Operator contrast control 1 (paper §4.6): minimum local contrast (max − min, grey levels)
+    // for a window to set a threshold. Lower finds fainter targets, higher ignores texture.
+    int min_contrast = 24;
+    // The minimum contrast is also at least this many times the image's noise σ (estimated
+    // per frame), so sensor noise on flat areas never becomes components.
+    double noise_factor = 7.0;
+    // Operator contrast control 2 (paper §4.6): shifts the threshold from the middle of the
+    // local range, in grey levels; positive makes more pixels dark (thicker rings).
+    int threshold_offset = 0;
+};
+
+struct ComponentParams {
+    // Dark components smaller than this (px) are not considered as rings.
+    int min_ring_area_px = 14;
+};
+
+struct CccParams {
+    int min_hole_area_px = 3;
+    // The paper's rule: ring and hole centroids coincide, within
+    // centroid_tolerance_px + centroid_tolerance_rel × sqrt(ring area).
+    double centroid_tolerance_px = 1.0;
+    double centroid_tolerance_rel = 0.08;
+    // Accepted ring-area / hole-area (the model's (D² − d²) / d² = 3 for 20/10 mm), wide for
+    // blur and threshold shifts.
+    double min_area_ratio = 1.0;
+    double max_area_ratio = 9.0;
+    // A filled ellipse has area 4π·sqrt(det Σ); allowed relative deviation (shape check).
+    double ellipse_fill_tolerance = 0.2;
+    // Rays cast for the sub-pixel boundaries of each CCC.
+    int rays = 64;
+    // Generalised eigenvalue check that the two fitted conics are images of concentric circles
+    // with the model's diameter ratio: allowed relative deviation of the measured ratio².
+    double max_ratio_deviation = 0.45;
+    double max_degeneracy = 0.25;
+    // CCCs considered per frame at most (the rest are dropped, largest first kept).
+    int max_candidates = 48;
+};
+
+struct TargetParams {
+    // The fifth point predicted by the corners' homography must lie within this fraction of
+    // the ring's apparent outer radius.
+    double p5_tolerance_rel = 0.35;
+    // Accepted reprojection RMS after the pose fit (px), plus a part of the ring radius.
+    double max_reprojection_rms_px = 0.8;
+    // The ring sizes measured and predicted from the pose must agree to this fraction.
+    double max_size_mismatch = 0.25;
+};
+
+struct PoseParams {
+    int max_iterations = 30;
+};
+
+struct DetectorParams {
+    ThresholdParams threshold;
+    ComponentParams components;
+    CccParams ccc;
+    TargetParams target;
+    PoseParams pose;
+};
+
+}  // namespace teleaid

@@ -1,0 +1,46 @@
+// teleaid: the command line. The only place that picks concrete sources and outputs.
+#include <cstdio>
+#include <cstring>
+#include <exception>
+#include <string>
+
+#include "commands.hpp"
+
+namespace {
+
+void usage(std::FILE* out) {
+    std::fputs(
+        "usage: teleaid COMMAND [options]\n"
+        "\n"
+        "commands:\n"
+        "  detect    --config FILE [--repeat N] IMAGE.pgm...   detect the target, one JSON line per image\n"
+        "  render    --config FILE --pose x,y,z,pitch,yaw,roll --out F.pgm [scene options]\n"
+        "                                                       render a synthetic frame and its truth\n"
+        "  evaluate  --config FILE [--count N] [--seed S]     accuracy on random synthetic scenes\n"
+        "  demo      [--config FILE] [--out DIR]              render, detect and draw a few frames (PNG)\n"
+        "\n"
+        "`teleaid COMMAND --help` describes each command's options.\n",
+        out);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+    if (argc < 2 || !std::strcmp(argv[1], "--help") || !std::strcmp(argv[1], "-h")) {
+        usage(argc < 2 ? stderr : stdout);
+        return argc < 2 ? 2 : 0;
+    }
+    const std::string command = argv[1];
+    try {
+        if (command == "detect") return teleaid::app::cmd_detect(argc - 2, argv + 2);
+        if (command == "render") return teleaid::app::cmd_render(argc - 2, argv + 2);
+        if (command == "evaluate") return teleaid::app::cmd_evaluate(argc - 2, argv + 2);
+        if (command == "demo") return teleaid::app::cmd_demo(argc - 2, argv + 2);
+    } catch (const std::exception& e) {
+        std::fprintf(stderr, "teleaid %s: %s\n", command.c_str(), e.what());
+        return 1;
+    }
+    std::fprintf(stderr, "teleaid: unknown command '%s'\n\n", command.c_str());
+    usage(stderr);
+    return 2;
+}
