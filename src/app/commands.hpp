@@ -2,7 +2,16 @@
 // each catches its own errors and reports them on stderr (main is the last resort).
 #pragma once
 
+#include <string>
+
+namespace teleaid {
+struct Detection;
+}
+
 namespace teleaid::app {
+
+// The JSON object `teleaid detect` prints for one image (DESIGN.md), without a newline.
+std::string detection_json(const std::string& image, const Detection& detection);
 
 int cmd_detect(int argc, char** argv);
 int cmd_render(int argc, char** argv);

@@ -1,1 +1,530 @@
-// placeholder: being written
+#include "teleaid/config/config.hpp"
+
+#include <cassert>
+#include <cerrno>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <fstream>
+#include <initializer_list>
+#include <limits>
+#include <optional>
+#include <sstream>
+#include <string_view>
+
+#include <toml++/toml.h>
+
+#include "teleaid/geometry/transform.hpp"
+
+namespace teleaid {
+namespace {
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+constexpr double kPi = 3.14159265358979323846;
+
+std::string format_number(double v) {
+    char buf[32];
+    std::snprintf(buf, sizeof buf, "%g", v);
+    return buf;
+}
+
+std::string_view type_name(toml::node_type t) {
+    switch (t) {
+        case toml::node_type::table: return "table";
+        case toml::node_type::array: return "array";
+        case toml::node_type::string: return "string";
+        case toml::node_type::integer: return "integer";
+        case toml::node_type::floating_point: return "floating-point number";
+        case toml::node_type::boolean: return "boolean";
+        case toml::node_type::date: return "date";
+        case toml::node_type::time: return "time";
+        case toml::node_type::date_time: return "date-time";
+        case toml::node_type::none: break;
+    }
+    return "nothing";
+}
+
+// A closed or half-open interval a value must lie in, with its own wording for messages.
+struct Range {
+    double lo = -kInf;
+    double hi = kInf;
+    bool lo_open = false;  // lo itself excluded
+
+    bool contains(double v) const { return (lo_open ? v > lo : v >= lo) && v <= hi; }
+    std::string describe() const {
+        if (hi == kInf) return std::string(lo_open ? "> " : ">= ") + format_number(lo);
+        return std::string(lo_open ? "in (" : "in [") + format_number(lo) + ", " + format_number(hi) + "]";
+    }
+};
+constexpr Range kPositive{0.0, kInf, true};
+constexpr Range kNonNegative{0.0, kInf, false};
+constexpr Range kAny{};
+
+// One [section] of the file; `table` is null when the section is absent, and then every
+// getter leaves its default alone.
+struct Section {
+    std::string name;
+    const toml::table* table = nullptr;
+    int line = 0;
+
+    const toml::node* get(std::string_view key) const { return table ? table->get(key) : nullptr; }
+};
+
+// Reads values into a Config, keeping the first error: after one, every call is a no-op, so
+// the reading code stays a straight list of keys.
+class Reader {
+public:
+    explicit Reader(std::string file) : file_(std::move(file)) {}
+
+    bool failed() const { return error_.has_value(); }
+    const Error& error() const { return *error_; }
+
+    void fail(int line, std::string what) {
+        if (error_) return;
+        error_ = make_error(file_ + ":" + std::to_string(line) + ": " + std::move(what));
+    }
+    void fail_key(int line, const Section& s, std::string_view key, std::string what) {
+        fail(line, "key '" + s.name + "." + std::string(key) + "': " + std::move(what));
+    }
+
+    static int line_of(const toml::node& n) { return static_cast<int>(n.source().begin.line); }
+    int line_of(const Section& s, std::string_view key) const {
+        const toml::node* n = s.get(key);
+        return n ? line_of(*n) : s.line;
+    }
+
+    // Unknown keys are refused: a misspelt key must not silently keep its default.
+    void only_keys(const Section& s, std::initializer_list<std::string_view> known) {
+        if (!s.table) return;
+        for (auto&& [key, node] : *s.table) {
+            bool ok = false;
+            for (const auto k : known) ok = ok || key.str() == k;
+            if (!ok) {
+                const int line = key.source().begin.line ? static_cast<int>(key.source().begin.line) : line_of(node);
+                fail(line, "unknown key '" + s.name + "." + std::string(key.str()) + "'");
+            }
+        }
+    }
+
+    // A number (integer or float) from a node; false (and an error) otherwise.
+    bool to_number(const toml::node& n, const Section& s, std::string_view key, double& out) {
+        if (const auto* i = n.as_integer()) {
+            out = static_cast<double>(i->get());
+        } else if (const auto* f = n.as_floating_point()) {
+            out = f->get();
+        } else {
+            fail_key(line_of(n), s, key, "expected a number, got " + std::string(type_name(n.type())));
+            return false;
+        }
+        if (!std::isfinite(out)) {
+            fail_key(line_of(n), s, key, "must be a finite number");
+            return false;
+        }
+        return true;
+    }
+
+    void number(const Section& s, std::string_view key, double& out, Range range) {
+        const toml::node* n = s.get(key);
+        if (failed() || !n) return;
+        double v = 0.0;
+        if (!to_number(*n, s, key, v)) return;
+        if (!range.contains(v)) {
+            fail_key(line_of(*n), s, key, "must be " + range.describe() + ", got " + format_number(v));
+            return;
+        }
+        out = v;
+    }
+
+    void integer(const Section& s, std::string_view key, int& out, long long lo, long long hi) {
+        const toml::node* n = s.get(key);
+        if (failed() || !n) return;
+        const auto* i = n->as_integer();
+        if (!i) {
+            fail_key(line_of(*n), s, key, "expected an integer, got " + std::string(type_name(n->type())));
+            return;
+        }
+        const long long v = i->get();
+        if (v < lo || v > hi) {
+            fail_key(line_of(*n), s, key,
+                     "must be in " + std::to_string(lo) + ".." + std::to_string(hi) + ", got " + std::to_string(v));
+            return;
+        }
+        out = static_cast<int>(v);
+    }
+
+    // An array of exactly `count` numbers, each in `range`.
+    void numbers(const Section& s, std::string_view key, double* out, std::size_t count, Range range) {
+        const toml::node* n = s.get(key);
+        if (failed() || !n) return;
+        read_numbers(*n, s, key, out, count, range, "");
+    }
+
+    void string(const Section& s, std::string_view key, std::string& out) {
+        const toml::node* n = s.get(key);
+        if (failed() || !n) return;
+        const auto* str = n->as_string();
+        if (!str) {
+            fail_key(line_of(*n), s, key, "expected a string, got " + std::string(type_name(n->type())));
+            return;
+        }
+        out = str->get();
+    }
+
+    bool read_numbers(const toml::node& n, const Section& s, std::string_view key, double* out, std::size_t count,
+                      Range range, const std::string& context) {
+        const auto* arr = n.as_array();
+        if (!arr) {
+            fail_key(line_of(n), s, key,
+                     context + "expected an array of " + std::to_string(count) + " numbers, got " +
+                         std::string(type_name(n.type())));
+            return false;
+        }
+        if (arr->size() != count) {
+            fail_key(line_of(n), s, key,
+                     context + "expected exactly " + std::to_string(count) + " numbers, got " +
+                         std::to_string(arr->size()));
+            return false;
+        }
+        double tmp[8] = {};
+        assert(count <= 8);
+        for (std::size_t i = 0; i < count; ++i) {
+            const std::string elem = context + "element " + std::to_string(i + 1) + ": ";
+            const toml::node& e = (*arr)[i];
+            if (!e.is_number()) {
+                fail_key(line_of(e), s, key, elem + "expected a number, got " + std::string(type_name(e.type())));
+                return false;
+            }
+            double v = 0.0;
+            if (!to_number(e, s, key, v)) return false;
+            if (!range.contains(v)) {
+                fail_key(line_of(e), s, key, elem + "must be " + range.describe() + ", got " + format_number(v));
+                return false;
+            }
+            tmp[i] = v;
+        }
+        for (std::size_t i = 0; i < count; ++i) out[i] = tmp[i];
+        return true;
+    }
+
+private:
+    std::string file_;
+    std::optional<Error> error_;
+};
+
+void read_camera(Reader& r, const Section& s, CameraModel& cam) {
+    r.only_keys(s, {"width", "height", "fx", "fy", "cx", "cy", "distortion"});
+    r.integer(s, "width", cam.width, 16, 8192);
+    r.integer(s, "height", cam.height, 16, 8192);
+    r.number(s, "fx", cam.fx, kPositive);
+    r.number(s, "fy", cam.fy, kPositive);
+    r.number(s, "cx", cam.cx, kAny);
+    r.number(s, "cy", cam.cy, kAny);
+    r.numbers(s, "distortion", cam.distortion.data(), cam.distortion.size(), kAny);
+    if (r.failed()) return;
+    // The principal point must lie on the sensor (pixel centres run 0..width-1).
+    const Range cx_range{-0.5, cam.width - 0.5};
+    const Range cy_range{-0.5, cam.height - 0.5};
+    if (!cx_range.contains(cam.cx))
+        r.fail_key(r.line_of(s, s.get("cx") ? "cx" : "width"), s, "cx",
+                   "must be " + cx_range.describe() + " for width " + std::to_string(cam.width) + ", got " +
+                       format_number(cam.cx));
+    if (!cy_range.contains(cam.cy))
+        r.fail_key(r.line_of(s, s.get("cy") ? "cy" : "height"), s, "cy",
+                   "must be " + cy_range.describe() + " for height " + std::to_string(cam.height) + ", got " +
+                       format_number(cam.cy));
+}
+
+void read_target(Reader& r, const Section& s, TargetModel& target) {
+    r.only_keys(s, {"ring_outer_diameter_mm", "ring_inner_diameter_mm", "points_mm"});
+    r.number(s, "ring_outer_diameter_mm", target.ring_outer_diameter_mm, kPositive);
+    r.number(s, "ring_inner_diameter_mm", target.ring_inner_diameter_mm, kPositive);
+    if (const toml::node* n = s.get("points_mm"); n && !r.failed()) {
+        const auto* arr = n->as_array();
+        if (!arr) {
+            r.fail_key(Reader::line_of(*n), s, "points_mm",
+                       "expected an array of 5 [x, y, z] arrays, got " + std::string(type_name(n->type())));
+        } else if (arr->size() != static_cast<std::size_t>(kTargetPoints)) {
+            r.fail_key(Reader::line_of(*n), s, "points_mm",
+                       "expected exactly 5 points [x, y, z], got " + std::to_string(arr->size()));
+        } else {
+            std::array<Eigen::Vector3d, kTargetPoints> points;
+            for (int i = 0; i < kTargetPoints && !r.failed(); ++i) {
+                double xyz[3] = {};
+                if (r.read_numbers((*arr)[static_cast<std::size_t>(i)], s, "points_mm", xyz, 3, kAny,
+                                   "point " + std::to_string(i + 1) + ": "))
+                    points[static_cast<std::size_t>(i)] = Eigen::Vector3d(xyz[0], xyz[1], xyz[2]);
+            }
+            if (!r.failed()) target.points_mm = points;
+        }
+    }
+    if (r.failed()) return;
+    if (target.ring_inner_diameter_mm >= target.ring_outer_diameter_mm)
+        r.fail_key(r.line_of(s, s.get("ring_inner_diameter_mm") ? "ring_inner_diameter_mm" : "ring_outer_diameter_mm"),
+                   s, "ring_inner_diameter_mm",
+                   "must be smaller than ring_outer_diameter_mm (" + format_number(target.ring_outer_diameter_mm) +
+                       "), got " + format_number(target.ring_inner_diameter_mm));
+}
+
+void read_threshold(Reader& r, const Section& s, ThresholdParams& p) {
+    r.only_keys(s, {"tile_px", "min_contrast", "noise_factor", "threshold_offset"});
+    r.integer(s, "tile_px", p.tile_px, 4, 64);
+    r.integer(s, "min_contrast", p.min_contrast, 1, 255);
+    r.number(s, "noise_factor", p.noise_factor, Range{0.0, 100.0});
+    r.integer(s, "threshold_offset", p.threshold_offset, -128, 127);
+}
+
+void read_components(Reader& r, const Section& s, ComponentParams& p) {
+    r.only_keys(s, {"min_ring_area_px"});
+    r.integer(s, "min_ring_area_px", p.min_ring_area_px, 1, 1 << 26);
+}
+
+void read_ccc(Reader& r, const Section& s, CccParams& p) {
+    r.only_keys(s, {"min_hole_area_px", "centroid_tolerance_px", "centroid_tolerance_rel", "min_area_ratio",
+                    "max_area_ratio", "ellipse_fill_tolerance", "rays", "max_ratio_deviation", "max_degeneracy",
+                    "max_candidates"});
+    r.integer(s, "min_hole_area_px", p.min_hole_area_px, 1, 1 << 26);
+    r.number(s, "centroid_tolerance_px", p.centroid_tolerance_px, kNonNegative);
+    r.number(s, "centroid_tolerance_rel", p.centroid_tolerance_rel, kNonNegative);
+    r.number(s, "min_area_ratio", p.min_area_ratio, kPositive);
+    r.number(s, "max_area_ratio", p.max_area_ratio, kPositive);
+    r.number(s, "ellipse_fill_tolerance", p.ellipse_fill_tolerance, Range{0.0, 1.0, true});
+    r.integer(s, "rays", p.rays, 16, 256);
+    r.number(s, "max_ratio_deviation", p.max_ratio_deviation, kPositive);
+    r.number(s, "max_degeneracy", p.max_degeneracy, kPositive);
+    r.integer(s, "max_candidates", p.max_candidates, 1, 1024);
+    if (!r.failed() && p.min_area_ratio >= p.max_area_ratio)
+        r.fail_key(r.line_of(s, s.get("max_area_ratio") ? "max_area_ratio" : "min_area_ratio"), s, "max_area_ratio",
+                   "must be greater than min_area_ratio (" + format_number(p.min_area_ratio) + "), got " +
+                       format_number(p.max_area_ratio));
+}
+
+void read_target_match(Reader& r, const Section& s, TargetParams& p) {
+    r.only_keys(s, {"p5_tolerance_rel", "max_reprojection_rms_px", "max_size_mismatch"});
+    r.number(s, "p5_tolerance_rel", p.p5_tolerance_rel, kPositive);
+    r.number(s, "max_reprojection_rms_px", p.max_reprojection_rms_px, kPositive);
+    r.number(s, "max_size_mismatch", p.max_size_mismatch, kPositive);
+}
+
+void read_pose(Reader& r, const Section& s, PoseParams& p) {
+    r.only_keys(s, {"max_iterations"});
+    r.integer(s, "max_iterations", p.max_iterations, 1, 1000);
+}
+
+void read_pose_error(Reader& r, const Section& s, Config& cfg) {
+    r.only_keys(s, {"mode", "tool_camera_translation_mm", "tool_camera_rotation_deg"});
+    std::string mode;
+    r.string(s, "mode", mode);
+    if (!mode.empty() || s.get("mode")) {
+        if (mode == "exact") {
+            cfg.pose_error_mode = PoseErrorMode::exact;
+        } else if (mode == "paper") {
+            cfg.pose_error_mode = PoseErrorMode::paper;
+        } else {
+            r.fail_key(r.line_of(s, "mode"), s, "mode", "must be \"exact\" or \"paper\", got \"" + mode + "\"");
+        }
+    }
+    double t[3] = {0.0, 0.0, 0.0};
+    double deg[3] = {0.0, 0.0, 0.0};
+    r.numbers(s, "tool_camera_translation_mm", t, 3, kAny);
+    r.numbers(s, "tool_camera_rotation_deg", deg, 3, Range{-360.0, 360.0});
+    if (r.failed()) return;
+    const PitchYawRoll pyr{deg[0] * kPi / 180.0, deg[1] * kPi / 180.0, deg[2] * kPi / 180.0};
+    cfg.T_tool_camera = make_transform(rotation_from_pitch_yaw_roll(pyr), Eigen::Vector3d(t[0], t[1], t[2]));
+}
+
+}  // namespace
+
+Result<Config> parse_config(const std::string& toml_text, const std::string& name) {
+    toml::table root;
+    try {
+        root = toml::parse(toml_text, name);
+    } catch (const toml::parse_error& e) {
+        return make_error(name + ":" + std::to_string(e.source().begin.line) + ":" +
+                          std::to_string(e.source().begin.column) + ": " + std::string(e.description()));
+    }
+
+    Reader r(name);
+    static constexpr std::string_view kSections[] = {"camera", "threshold", "components", "ccc",
+                                                      "target", "target_match", "pose", "pose_error"};
+    std::array<Section, std::size(kSections)> sections;
+    for (std::size_t i = 0; i < sections.size(); ++i) sections[i].name = std::string(kSections[i]);
+
+    for (auto&& [key, node] : root) {
+        const int line = key.source().begin.line ? static_cast<int>(key.source().begin.line) : Reader::line_of(node);
+        Section* found = nullptr;
+        for (auto& s : sections)
+            if (key.str() == s.name) found = &s;
+        if (!found) {
+            r.fail(line, node.is_table() ? "unknown section '[" + std::string(key.str()) + "]'"
+                                         : "unknown key '" + std::string(key.str()) + "'");
+            break;
+        }
+        if (!node.is_table()) {
+            r.fail(line, "key '" + found->name + "': expected a table [" + found->name + "], got " +
+                             std::string(type_name(node.type())));
+            break;
+        }
+        found->table = node.as_table();
+        found->line = line;
+    }
+
+    Config cfg;
+    cfg.source_path = name;
+    const auto section = [&](std::string_view n) -> const Section& {
+        for (const auto& s : sections)
+            if (s.name == n) return s;
+        assert(false && "section list and readers disagree");
+        return sections[0];
+    };
+    read_camera(r, section("camera"), cfg.camera);
+    read_target(r, section("target"), cfg.target);
+    read_threshold(r, section("threshold"), cfg.detector.threshold);
+    read_components(r, section("components"), cfg.detector.components);
+    read_ccc(r, section("ccc"), cfg.detector.ccc);
+    read_target_match(r, section("target_match"), cfg.detector.target);
+    read_pose(r, section("pose"), cfg.detector.pose);
+    read_pose_error(r, section("pose_error"), cfg);
+    if (r.failed()) return r.error();
+    return cfg;
+}
+
+Result<Config> load_config(const std::string& path) {
+    std::ifstream in(path, std::ios::binary);
+    if (!in) return make_error(path + ": cannot open: " + std::strerror(errno));
+    std::ostringstream text;
+    text << in.rdbuf();
+    if (in.bad()) return make_error(path + ": read error");
+    return parse_config(text.str(), path);
+}
+
+Config default_config() {
+    // Parsed once; the text is compiled in and tested, so failure is a build bug.
+    static const Config parsed = [] {
+        auto c = parse_config(default_config_text(), "<embedded>");
+        assert(c.ok() && "embedded default config does not parse");
+        return c.ok() ? std::move(c).value() : Config{};
+    }();
+    return parsed;
+}
+
+const char* default_config_text() {
+    // Byte for byte firmware-config/teleaid.toml (a test compares them).
+    return R"toml(# teleaid configuration: the camera, the target, and every tunable of the detector.
+#
+# Every key is optional: a missing key keeps the built-in default shown here. Unknown
+# sections or keys, wrong types and out-of-range values are refused with the file, line and
+# key, so a typo never silently falls back to a default. Units are in the key names where
+# they are not millimetres; angles in this file are degrees.
+#
+# This file is also compiled into the program (`default_config_text()`); keep the two equal.
+
+[camera]
+# Image size in pixels, as the camera delivers it (16..8192).
+width = 640
+height = 480
+# Focal lengths in pixels (> 0). For a pinhole, fx = focal length / pixel pitch.
+fx = 580.0
+fy = 580.0
+# Principal point in pixels; the centre of the top-left pixel is (0, 0), so an ideal lens
+# centred on the sensor has cx = (width - 1) / 2, cy = (height - 1) / 2.
+# Range: cx in [-0.5, width - 0.5], cy in [-0.5, height - 0.5].
+cx = 319.5
+cy = 239.5
+# OpenCV "plumb_bob" lens distortion [k1, k2, p1, p2, k3] on normalized coordinates
+# (exactly five numbers; all zero for an ideal pinhole). Take it from a calibration.
+distortion = [-0.25, 0.08, 0.0, 0.0, 0.0]
+
+[target]
+# The paper's truss-connector target: five concentric contrasting circles (CCCs), each a
+# black ring on a white card with a white disk inside. Diameters in mm (> 0, inner < outer).
+ring_outer_diameter_mm = 20.0
+ring_inner_diameter_mm = 10.0
+# CCC centres in the target frame {S}, mm, in model order P1..P5 (exactly five [x, y, z]):
+# P1..P4 the corners of the rectangle, P5 on the P1-P2 side (top of the image when upright;
+# it tells the roll apart). {S}: x along the long side, y along the short side, z away from
+# the camera.
+points_mm = [
+    [-82.5, -31.5, 0.0],
+    [82.5, -31.5, 0.0],
+    [82.5, 31.5, 0.0],
+    [-82.5, 31.5, 0.0],
+    [0.0, -31.5, 0.0],
+]
+
+[threshold]
+# Edge of a threshold tile in pixels (4..64). The local window is 3x3 tiles; smaller follows
+# uneven lighting more closely, larger is cheaper and steadier on large flat areas.
+tile_px = 8
+# Operator contrast control 1: minimum local contrast (max - min, grey levels, 1..255) for a
+# window to set a threshold. Lower finds fainter targets; higher ignores more texture.
+min_contrast = 24
+# The minimum contrast is also at least this many times the image's noise sigma (0..100), so
+# sensor noise on flat areas never becomes components. Lower helps in very clean images.
+noise_factor = 7.0
+# Operator contrast control 2: shift of the threshold from the middle of the local range,
+# grey levels (-128..127). Positive makes more pixels dark (thicker rings, smaller holes).
+threshold_offset = 0
+
+[components]
+# Dark components smaller than this many pixels are not considered as rings (>= 1). Lower
+# sees the target from farther away, at the cost of more small candidates to check.
+min_ring_area_px = 14
+
+[ccc]
+# Smallest hole (the white disk inside a ring) in pixels (>= 1).
+min_hole_area_px = 3
+# The paper's rule: ring and hole centroids coincide within
+# centroid_tolerance_px + centroid_tolerance_rel * sqrt(ring area), in pixels (both >= 0).
+# Larger accepts stronger perspective and blur, and more look-alikes.
+centroid_tolerance_px = 1.0
+centroid_tolerance_rel = 0.08
+# Accepted ring area / hole area (the model's 20/10 mm ring gives 3), wide for blur and
+# threshold shifts (> 0, min < max).
+min_area_ratio = 1.0
+max_area_ratio = 9.0
+# Shape check: a filled ellipse has area 4*pi*sqrt(det of its second moments); allowed
+# relative deviation (0..1). Larger accepts ragged, blurred or partly hidden rings.
+ellipse_fill_tolerance = 0.2
+# Rays cast to find the sub-pixel boundaries of each CCC (16..256). More is more precise and
+# slower.
+rays = 64
+# Check that the two fitted ellipses are images of concentric circles with the model's
+# diameter ratio: allowed relative deviation of the measured ratio squared (> 0), and of the
+# conic pencil's degeneracy (> 0). Larger accepts more blur and more look-alikes.
+max_ratio_deviation = 0.45
+max_degeneracy = 0.25
+# CCCs considered per frame at most (1..1024); the largest are kept. Bounds the time spent
+# on cluttered scenes.
+max_candidates = 48
+
+[target_match]
+# The fifth point predicted by the corners' homography must lie within this fraction of the
+# ring's apparent outer radius (> 0).
+p5_tolerance_rel = 0.35
+# Accepted reprojection RMS after the pose fit, in pixels (> 0; a part of the ring radius is
+# added). Lower refuses more wrong matches and more genuinely blurred targets.
+max_reprojection_rms_px = 0.8
+# Measured ring sizes and those predicted from the pose must agree to this fraction (> 0).
+max_size_mismatch = 0.25
+
+[pose]
+# Iterations of the pose refinement at most (1..1000); it usually converges in a few.
+max_iterations = 30
+
+[pose_error]
+# "exact": the motion to make in the tool frame,
+#   T_tool_camera * T_camera_target(now) * T_camera_target(goal)^-1 * T_tool_camera^-1;
+# "paper": the 1990 paper's display (Appendix 1), whose translation carries an extra
+# rotation term when the orientation is off. Kept to compare the two.
+mode = "exact"
+# Where the camera sits on the tool: T_tool_camera maps camera coordinates into the tool
+# frame. Translation of the camera's optical centre in the tool frame, mm.
+tool_camera_translation_mm = [0.0, 0.0, 0.0]
+# Its rotation in degrees [pitch, yaw, roll] about the tool's x, y, z axes, with
+# R = Rz(roll) * Ry(yaw) * Rx(pitch), each in -360..360. All zero: camera axes are the
+# tool's axes.
+tool_camera_rotation_deg = [0.0, 0.0, 0.0]
+)toml";
+}
+
+}  // namespace teleaid

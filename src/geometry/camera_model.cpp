@@ -2,6 +2,8 @@
 
 #include <cmath>
 
+#include <Eigen/LU>
+
 namespace teleaid {
 
 Eigen::Vector2d CameraModel::distort_normalized(const Eigen::Vector2d& xy) const {

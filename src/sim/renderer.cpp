@@ -1,1 +1,790 @@
-// placeholder: being written
+// The synthetic camera (renderer.hpp).
+//
+// Radiance model. Every image sample position (u, v) of the distorted image is mapped to its
+// undistorted normalized ray (x, y, 1); the ray meets the target plane z = 0 of {S} where
+// X·r1 + Y·r2 + t = s·(x, y, 1) (R = [r1 r2 r3], t from T_camera_target), i.e. through the
+// homography H = [r1 r2 t]: (X, Y, 1) ∝ H⁻¹ (x, y, 1), in front of the camera iff the third
+// component is positive. The reflectance of the plane point comes from a painter's list of shapes
+// drawn on the panel (clutter, decoys, extra CCCs), then the white card, then the five rings.
+//
+// Pixel area. A pixel is the mean of N×N samples on a regular grid in its square
+// [u−½, u+½]×[v−½, v+½]. Only pixels whose footprint on the plane can touch a shape boundary are
+// supersampled: the footprint is bounded by a disk around the centre's plane point, of radius
+// from the pixel corners' plane points with a margin for the map's curvature; where no boundary
+// passes within that disk every sample has the centre's value, exactly. The per-pixel work runs
+// in 16×16 tiles, each with the short list of shapes whose bounding circle meets the tile.
+//
+// Sub-sample rays: from the pixel centre's undistorted ray, a linear step with the inverse
+// distortion Jacobian and two chord-Newton corrections against the exact forward model (error far
+// below 1e-6 px).
+#include "teleaid/sim/renderer.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+
+namespace teleaid {
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+constexpr int kTile = 16;
+constexpr int kMaxShapes = 256;
+constexpr int kMaxSupersample = 32;
+constexpr int kMaxBlurRadius = 64;
+constexpr int kMaxMotionSamples = 4096;
+constexpr int kCirclePoints = 64;
+constexpr float kInf = std::numeric_limits<float>::infinity();
+
+// splitmix64-seeded xoshiro256**: fast, portable, deterministic.
+class Rng {
+public:
+    explicit Rng(std::uint64_t seed) {
+        std::uint64_t z = seed;
+        for (auto& v : s_) v = splitmix64(z);
+    }
+    static std::uint64_t splitmix64(std::uint64_t& x) {
+        x += 0x9E3779B97F4A7C15ull;
+        std::uint64_t z = x;
+        z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+        z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+        return z ^ (z >> 31);
+    }
+    std::uint64_t next() {
+        const std::uint64_t result = rotl(s_[1] * 5, 7) * 9;
+        const std::uint64_t t = s_[1] << 17;
+        s_[2] ^= s_[0];
+        s_[3] ^= s_[1];
+        s_[1] ^= s_[2];
+        s_[0] ^= s_[3];
+        s_[2] ^= t;
+        s_[3] = rotl(s_[3], 45);
+        return result;
+    }
+    double uniform() { return static_cast<double>(next() >> 11) * 0x1.0p-53; }  // [0, 1)
+    double uniform(double a, double b) { return a + (b - a) * uniform(); }
+    int below(int n) { return static_cast<int>(uniform() * n); }
+    // Standard normal, Marsaglia's polar method (pairs).
+    double gaussian() {
+        if (has_spare_) {
+            has_spare_ = false;
+            return spare_;
+        }
+        double a, b, q;
+        do {
+            a = 2.0 * uniform() - 1.0;
+            b = 2.0 * uniform() - 1.0;
+            q = a * a + b * b;
+        } while (q >= 1.0 || q == 0.0);
+        const double f = std::sqrt(-2.0 * std::log(q) / q);
+        spare_ = b * f;
+        has_spare_ = true;
+        return a * f;
+    }
+
+private:
+    static std::uint64_t rotl(std::uint64_t x, int k) { return (x << k) | (x >> (64 - k)); }
+    std::uint64_t s_[4];
+    double spare_ = 0.0;
+    bool has_spare_ = false;
+};
+
+std::uint64_t derive_seed(std::uint64_t seed, std::uint64_t stream) {
+    std::uint64_t z = seed ^ (0xD1B54A32D192ED03ull * (stream + 1));
+    return Rng::splitmix64(z);
+}
+
+enum class Kind : std::uint8_t { kBox, kDisk, kRing };
+
+// A shape on the target plane (mm). Box: centre (x, y), rotation (cs, sn), half extents (a, b).
+// Disk: centre, radius a. Ring: outer disk centre (x, y) radius a with a hole of radius hr centred
+// at (hx, hy) (concentric for a CCC); hole_refl is the hole's reflectance.
+struct Shape {
+    Kind kind = Kind::kDisk;
+    double x = 0.0, y = 0.0;
+    double cs = 1.0, sn = 0.0;
+    double a = 0.0, b = 0.0;
+    double hx = 0.0, hy = 0.0, hr = 0.0;
+    double refl = 0.0, hole_refl = 1.0;
+    double bound = 0.0;  // bounding radius about (x, y)
+};
+
+inline bool shade(const Shape& s, double px, double py, double& refl) {
+    const double dx = px - s.x, dy = py - s.y;
+    switch (s.kind) {
+        case Kind::kBox: {
+            const double lx = s.cs * dx + s.sn * dy, ly = -s.sn * dx + s.cs * dy;
+            if (std::abs(lx) <= s.a && std::abs(ly) <= s.b) {
+                refl = s.refl;
+                return true;
+            }
+            return false;
+        }
+        case Kind::kDisk:
+            if (dx * dx + dy * dy <= s.a * s.a) {
+                refl = s.refl;
+                return true;
+            }
+            return false;
+        case Kind::kRing:
+            if (dx * dx + dy * dy <= s.a * s.a) {
+                const double ex = px - s.hx, ey = py - s.hy;
+                refl = (ex * ex + ey * ey < s.hr * s.hr) ? s.hole_refl : s.refl;
+                return true;
+            }
+            return false;
+    }
+    return false;
+}
+
+// Distance from (px, py) to the nearest boundary of the shape (hidden ones included).
+inline double boundary_distance(const Shape& s, double px, double py) {
+    const double dx = px - s.x, dy = py - s.y;
+    switch (s.kind) {
+        case Kind::kBox: {
+            const double lx = s.cs * dx + s.sn * dy, ly = -s.sn * dx + s.cs * dy;
+            const double qx = std::abs(lx) - s.a, qy = std::abs(ly) - s.b;
+            if (qx > 0.0 || qy > 0.0) {
+                const double ox = std::max(qx, 0.0), oy = std::max(qy, 0.0);
+                return std::sqrt(ox * ox + oy * oy);
+            }
+            return -std::max(qx, qy);
+        }
+        case Kind::kDisk: return std::abs(std::sqrt(dx * dx + dy * dy) - s.a);
+        case Kind::kRing: {
+            const double ex = px - s.hx, ey = py - s.hy;
+            return std::min(std::abs(std::sqrt(dx * dx + dy * dy) - s.a),
+                            std::abs(std::sqrt(ex * ex + ey * ey) - s.hr));
+        }
+    }
+    return 0.0;
+}
+
+struct ShapeList {
+    std::array<Shape, kMaxShapes> items;
+    int n = 0;
+    bool push(const Shape& s) {
+        if (n >= kMaxShapes) return false;
+        items[static_cast<std::size_t>(n++)] = s;
+        return true;
+    }
+};
+
+// Normalized undistorted ray (x, y, 1) → target-plane point.
+struct PlaneMap {
+    double h[9] = {};
+    bool ok = false;
+    explicit PlaneMap(const Transform& T) {
+        const Eigen::Matrix3d R = T.linear();
+        const Eigen::Vector3d t = T.translation();
+        // det [r1 r2 t] = t · (r1 × r2) = t · r3: zero when the plane passes through the camera.
+        if (!(std::abs(R.col(2).dot(t)) > 1e-9) || !R.allFinite() || !t.allFinite()) return;
+        Eigen::Matrix3d H;
+        H.col(0) = R.col(0);
+        H.col(1) = R.col(1);
+        H.col(2) = t;
+        const Eigen::Matrix3d Hi = H.inverse();
+        for (int r = 0; r < 3; ++r)
+            for (int c = 0; c < 3; ++c) h[3 * r + c] = Hi(r, c);
+        ok = Hi.allFinite();
+    }
+    bool map(double x, double y, double& X, double& Y) const {
+        const double c = h[6] * x + h[7] * y + h[8];
+        if (!ok || !(c > 0.0)) return false;  // parallel or behind the camera
+        const double ic = 1.0 / c;
+        X = (h[0] * x + h[1] * y + h[2]) * ic;
+        Y = (h[3] * x + h[4] * y + h[5]) * ic;
+        return std::isfinite(X) && std::isfinite(Y);
+    }
+};
+
+struct Lens {
+    double k1, k2, p1, p2, k3;
+    explicit Lens(const CameraModel& c)
+        : k1(c.distortion[0]), k2(c.distortion[1]), p1(c.distortion[2]), p2(c.distortion[3]),
+          k3(c.distortion[4]) {}
+    void distort(double x, double y, double& xd, double& yd) const {
+        const double r2 = x * x + y * y;
+        const double radial = 1.0 + r2 * (k1 + r2 * (k2 + r2 * k3));
+        xd = x * radial + 2.0 * p1 * x * y + p2 * (r2 + 2.0 * x * x);
+        yd = y * radial + p1 * (r2 + 2.0 * y * y) + 2.0 * p2 * x * y;
+    }
+};
+
+struct CardRect {
+    double x0, x1, y0, y1;
+    // Distance from a point to the card (0 inside).
+    double distance(double x, double y) const {
+        const double dx = std::max({x0 - x, 0.0, x - x1});
+        const double dy = std::max({y0 - y, 0.0, y - y1});
+        return std::sqrt(dx * dx + dy * dy);
+    }
+};
+
+CardRect card_rect(const TargetModel& target, double margin) {
+    CardRect c{std::numeric_limits<double>::infinity(), -std::numeric_limits<double>::infinity(),
+               std::numeric_limits<double>::infinity(), -std::numeric_limits<double>::infinity()};
+    for (const auto& p : target.points_mm) {
+        c.x0 = std::min(c.x0, p.x());
+        c.x1 = std::max(c.x1, p.x());
+        c.y0 = std::min(c.y0, p.y());
+        c.y1 = std::max(c.y1, p.y());
+    }
+    c.x0 -= margin;
+    c.x1 += margin;
+    c.y0 -= margin;
+    c.y1 += margin;
+    return c;
+}
+
+Shape make_box(double x, double y, double angle, double a, double b, double refl) {
+    Shape s;
+    s.kind = Kind::kBox;
+    s.x = x;
+    s.y = y;
+    s.cs = std::cos(angle);
+    s.sn = std::sin(angle);
+    s.a = a;
+    s.b = b;
+    s.refl = refl;
+    s.bound = std::sqrt(a * a + b * b);
+    return s;
+}
+
+Shape make_disk(double x, double y, double r, double refl) {
+    Shape s;
+    s.kind = Kind::kDisk;
+    s.x = x;
+    s.y = y;
+    s.a = r;
+    s.refl = refl;
+    s.bound = r;
+    return s;
+}
+
+Shape make_ring(double x, double y, double ro, double hx, double hy, double hr, double refl, double hole_refl) {
+    Shape s;
+    s.kind = Kind::kRing;
+    s.x = x;
+    s.y = y;
+    s.a = ro;
+    s.hx = hx;
+    s.hy = hy;
+    s.hr = hr;
+    s.refl = refl;
+    s.hole_refl = hole_refl;
+    s.bound = ro;
+    return s;
+}
+
+// The panel's shapes (clutter below, then decoys and extra CCCs), placed at the plane points of
+// random pixels so that they land in view, never overlapping the card.
+void build_panel_shapes(const SceneParams& scene, const CameraModel& cam, const TargetModel& target,
+                        const std::vector<float>& rays, const PlaneMap& pm, const CardRect& card,
+                        ShapeList& list) {
+    Rng rng(derive_seed(scene.seed, 1));
+    const int W = cam.width, H = cam.height;
+    constexpr double kGap = 2.0;  // mm between panel shapes and the card
+    const double ro_model = 0.5 * target.ring_outer_diameter_mm;
+    const double ri_model = 0.5 * target.ring_inner_diameter_mm;
+    const double ink = std::clamp(1.0 - scene.contrast, 0.0, 1.0);
+
+    auto plane_point = [&](double& X, double& Y) {
+        for (int tries = 0; tries < 16; ++tries) {
+            const int i = rng.below(W), j = rng.below(H);
+            const std::size_t k = 2 * (static_cast<std::size_t>(j) * W + i);
+            if (std::isnan(rays[k])) continue;
+            if (pm.map(rays[k], rays[k + 1], X, Y)) return true;
+        }
+        return false;
+    };
+
+    // Clutter: rectangles, bars and dots of random reflectance.
+    for (int n = 0; n < std::max(0, scene.clutter); ++n) {
+        const int type = rng.below(3);
+        const double angle = rng.uniform(0.0, kPi);
+        const double refl = rng.uniform(0.03, 1.0);
+        Shape s;
+        if (type == 0) s = make_box(0, 0, angle, rng.uniform(4.0, 35.0), rng.uniform(4.0, 35.0), refl);
+        else if (type == 1) s = make_box(0, 0, angle, rng.uniform(20.0, 100.0), rng.uniform(0.6, 2.5), refl);
+        else s = make_disk(0, 0, rng.uniform(1.5, 12.0), refl);
+        for (int tries = 0; tries < 40; ++tries) {
+            double X, Y;
+            if (!plane_point(X, Y)) break;
+            if (card.distance(X, Y) <= s.bound + kGap) continue;
+            s.x = X;
+            s.y = Y;
+            list.push(s);
+            break;
+        }
+    }
+
+    // Decoys and extra CCCs: each a group (optional white backing square, then the ring/dot),
+    // kept apart from the card and from each other.
+    std::array<double, 3 * 64> groups{};  // x, y, radius
+    int ngroups = 0;
+    const int ndecoys = std::clamp(scene.decoys, 0, 48);
+    const int nextra = std::clamp(scene.extra_cccs, 0, 64 - ndecoys);
+    for (int n = 0; n < ndecoys + nextra; ++n) {
+        const bool genuine = n >= ndecoys;
+        const int type = genuine ? -1 : rng.below(3);
+        double ro = ro_model, hr = ri_model, off = 0.0;
+        if (type == 0) {  // hole off-centre by 15–40 % of the outer radius
+            ro = ro_model * rng.uniform(0.8, 1.3);
+            hr = ro * rng.uniform(0.35, 0.55);
+            off = ro * rng.uniform(0.15, 0.40);
+        } else if (type == 1) {  // concentric, wrong diameter ratio
+            ro = ro_model * rng.uniform(0.8, 1.3);
+            const double model_ratio = ri_model / ro_model;
+            double ratio = rng.uniform(0.15, 0.85);
+            while (std::abs(ratio - model_ratio) < 0.15) ratio = rng.uniform(0.15, 0.85);
+            hr = ro * ratio;
+        } else if (type == 2) {  // filled dot
+            ro = ro_model * rng.uniform(0.6, 1.3);
+            hr = 0.0;
+        }
+        const double off_dir = rng.uniform(0.0, 2.0 * kPi);
+        const bool backing = genuine || rng.uniform() < 0.75;
+        const double half = ro * rng.uniform(1.3, 1.8);
+        const double back_angle = rng.uniform(0.0, kPi);
+        const double back_refl = genuine ? 1.0 : rng.uniform(0.85, 1.0);
+        const double bound = backing ? half * std::sqrt(2.0) : ro;
+        for (int tries = 0; tries < 40; ++tries) {
+            double X, Y;
+            if (!plane_point(X, Y)) break;
+            if (card.distance(X, Y) <= bound + kGap) continue;
+            bool clear = true;
+            for (int g = 0; g < ngroups && clear; ++g) {
+                const double gx = groups[3 * g], gy = groups[3 * g + 1], gr = groups[3 * g + 2];
+                clear = std::hypot(X - gx, Y - gy) > bound + gr + kGap;
+            }
+            if (!clear) continue;
+            if (list.n + 2 > kMaxShapes) break;
+            if (backing) list.push(make_box(X, Y, back_angle, half, half, back_refl));
+            const double hx = X + off * std::cos(off_dir), hy = Y + off * std::sin(off_dir);
+            if (hr > 0.0) list.push(make_ring(X, Y, ro, hx, hy, hr, ink, genuine ? 1.0 : back_refl));
+            else list.push(make_disk(X, Y, ro, ink));
+            groups[static_cast<std::size_t>(3 * ngroups)] = X;
+            groups[static_cast<std::size_t>(3 * ngroups + 1)] = Y;
+            groups[static_cast<std::size_t>(3 * ngroups + 2)] = bound;
+            ++ngroups;
+            break;
+        }
+    }
+}
+
+inline double eval_radiance(const ShapeList& shapes, const std::uint16_t* rel, int nrel, double X, double Y,
+                            double panel) {
+    double refl;
+    for (int k = nrel - 1; k >= 0; --k)
+        if (shade(shapes.items[rel[k]], X, Y, refl)) return refl;
+    return panel;
+}
+
+}  // namespace
+
+SyntheticRenderer::SyntheticRenderer(const CameraModel& camera, const TargetModel& target)
+    : camera_(camera), target_(target) {
+    const int W = camera_.width, H = camera_.height;
+    if (W <= 0 || H <= 0) throw std::invalid_argument("SyntheticRenderer: empty camera");
+    const float nan = std::numeric_limits<float>::quiet_NaN();
+    rays_.assign(2 * static_cast<std::size_t>(W) * H, nan);
+    corner_rays_.assign(2 * static_cast<std::size_t>(W + 1) * (H + 1), nan);
+    Eigen::Vector2d xy;
+    for (int j = 0; j < H; ++j)
+        for (int i = 0; i < W; ++i)
+            if (camera_.normalized_from_pixel(Eigen::Vector2d(i, j), xy) && xy.allFinite()) {
+                const std::size_t k = 2 * (static_cast<std::size_t>(j) * W + i);
+                rays_[k] = static_cast<float>(xy.x());
+                rays_[k + 1] = static_cast<float>(xy.y());
+            }
+    for (int j = 0; j <= H; ++j)
+        for (int i = 0; i <= W; ++i)
+            if (camera_.normalized_from_pixel(Eigen::Vector2d(i - 0.5, j - 0.5), xy) && xy.allFinite()) {
+                const std::size_t k = 2 * (static_cast<std::size_t>(j) * (W + 1) + i);
+                corner_rays_[k] = static_cast<float>(xy.x());
+                corner_rays_[k + 1] = static_cast<float>(xy.y());
+            }
+    radiance_.assign(static_cast<std::size_t>(W) * H, 0.0f);
+    const std::size_t band = 2 * static_cast<std::size_t>(W + 1) * (kTile + 1) + 3 * static_cast<std::size_t>(W) * kTile;
+    const std::size_t line = static_cast<std::size_t>(std::max(W, H)) + 2 * kMaxBlurRadius + 2;
+    scratch_.assign(std::max(band, static_cast<std::size_t>(W) * H) + line, 0.0f);
+}
+
+RenderTruth SyntheticRenderer::truth(const SceneParams& scene) const {
+    RenderTruth out;
+    out.T_camera_target = scene.T_camera_target;
+    const int W = camera_.width, H = camera_.height;
+    const double ro = 0.5 * target_.ring_outer_diameter_mm;
+    const bool distorted = camera_.has_distortion();
+    // Second moments of a regular 64-gon inscribed in an ellipse are (2 + cos(2π/64))/3 of the
+    // ellipse's (exactly under affine maps): correct for it.
+    const double polygon_factor = std::sqrt((2.0 + std::cos(2.0 * kPi / kCirclePoints)) / 3.0);
+    out.target_present = true;
+    for (int i = 0; i < kTargetPoints; ++i) {
+        const Eigen::Vector3d& P = target_.points_mm[static_cast<std::size_t>(i)];
+        const Eigen::Vector3d Pc = scene.T_camera_target * P;
+        const auto ui = static_cast<std::size_t>(i);
+        out.points_px[ui] = Pc.z() > 0.0 ? camera_.project(Pc)
+                                         : Eigen::Vector2d(std::numeric_limits<double>::quiet_NaN(),
+                                                           std::numeric_limits<double>::quiet_NaN());
+        bool visible = scene.ring_present[ui] && Pc.z() > 0.0;
+        bool all_front = Pc.z() > 0.0;
+        std::array<Eigen::Vector2d, kCirclePoints> poly;
+        for (int k = 0; k < kCirclePoints; ++k) {
+            const double a = 2.0 * kPi * k / kCirclePoints;
+            const Eigen::Vector3d Q = scene.T_camera_target * (P + Eigen::Vector3d(ro * std::cos(a), ro * std::sin(a), 0.0));
+            if (!(Q.z() > 0.0)) {
+                visible = false;
+                all_front = false;
+                break;
+            }
+            const Eigen::Vector2d xn(Q.x() / Q.z(), Q.y() / Q.z());
+            const Eigen::Vector2d uv = camera_.pixel_from_normalized(xn);
+            poly[static_cast<std::size_t>(k)] = uv;
+            if (!(uv.x() >= 1.0 && uv.x() <= W - 2.0 && uv.y() >= 1.0 && uv.y() <= H - 2.0)) visible = false;
+            if (visible && distorted) {
+                // Beyond the lens's fold a point can project back into the image: reject it.
+                Eigen::Vector2d back;
+                if (!camera_.normalized_from_pixel(uv, back) || (back - xn).norm() > 1e-7) visible = false;
+            }
+        }
+        out.visible[ui] = visible;
+        out.target_present = out.target_present && visible;
+        double minor = 0.0;
+        if (all_front) {
+            // Area moments of the projected polygon (coordinates relative to its first vertex).
+            const Eigen::Vector2d o = poly[0];
+            double A = 0, Sx = 0, Sy = 0, Sxx = 0, Syy = 0, Sxy = 0;
+            for (int k = 0; k < kCirclePoints; ++k) {
+                const Eigen::Vector2d p = poly[static_cast<std::size_t>(k)] - o;
+                const Eigen::Vector2d q = poly[static_cast<std::size_t>((k + 1) % kCirclePoints)] - o;
+                const double cr = p.x() * q.y() - q.x() * p.y();
+                A += cr;
+                Sx += (p.x() + q.x()) * cr;
+                Sy += (p.y() + q.y()) * cr;
+                Sxx += (p.x() * p.x() + p.x() * q.x() + q.x() * q.x()) * cr;
+                Syy += (p.y() * p.y() + p.y() * q.y() + q.y() * q.y()) * cr;
+                Sxy += (p.x() * q.y() + 2.0 * p.x() * p.y() + 2.0 * q.x() * q.y() + q.x() * p.y()) * cr;
+            }
+            A *= 0.5;
+            if (std::abs(A) > 1e-12) {
+                const double mx = Sx / (6.0 * A), my = Sy / (6.0 * A);
+                const double cxx = Sxx / (12.0 * A) - mx * mx;
+                const double cyy = Syy / (12.0 * A) - my * my;
+                const double cxy = Sxy / (24.0 * A) - mx * my;
+                const double tr = 0.5 * (cxx + cyy);
+                const double disc = std::sqrt(std::max(0.0, 0.25 * (cxx - cyy) * (cxx - cyy) + cxy * cxy));
+                const double lmin = std::max(0.0, tr - disc);
+                minor = 4.0 * std::sqrt(lmin) / polygon_factor;
+            }
+        }
+        out.ring_minor_px[ui] = minor;
+    }
+    return out;
+}
+
+RenderTruth SyntheticRenderer::render(const SceneParams& scene, MutableImageView out) {
+    const int W = camera_.width, H = camera_.height;
+    if (out.data == nullptr || out.width != W || out.height != H || out.stride < W)
+        throw std::invalid_argument("SyntheticRenderer::render: output must be camera.width x camera.height");
+    RenderTruth result = truth(scene);
+
+    const PlaneMap pm(scene.T_camera_target);
+    const CardRect card = card_rect(target_, scene.card_margin_mm);
+    const double panel = scene.panel_level;
+    const bool distorted = camera_.has_distortion();
+    const Lens lens(camera_);
+
+    // The painter's list: panel shapes, the card, the rings.
+    ShapeList shapes;
+    build_panel_shapes(scene, camera_, target_, rays_, pm, card, shapes);
+    shapes.push(make_box(0.5 * (card.x0 + card.x1), 0.5 * (card.y0 + card.y1), 0.0, 0.5 * (card.x1 - card.x0),
+                         0.5 * (card.y1 - card.y0), 1.0));
+    {
+        const double ro = 0.5 * target_.ring_outer_diameter_mm, ri = 0.5 * target_.ring_inner_diameter_mm;
+        const double ink = std::clamp(1.0 - scene.contrast, 0.0, 1.0);
+        for (int i = 0; i < kTargetPoints; ++i) {
+            if (!scene.ring_present[static_cast<std::size_t>(i)]) continue;
+            const Eigen::Vector3d& P = target_.points_mm[static_cast<std::size_t>(i)];
+            shapes.push(make_ring(P.x(), P.y(), ro, P.x(), P.y(), ri, ink, 1.0));
+        }
+    }
+
+    const int S = std::clamp(scene.supersample, 1, kMaxSupersample);
+    std::array<double, kMaxSupersample> offs{};
+    for (int k = 0; k < S; ++k) offs[static_cast<std::size_t>(k)] = (k + 0.5) / S - 0.5;
+    const double inv_samples = 1.0 / (S * S);
+
+    // Shading ramp −1..1 across the image along shading_dir.
+    const double sc = std::cos(scene.shading_dir), ss = std::sin(scene.shading_dir);
+    const double hw = 0.5 * (W - 1), hh = 0.5 * (H - 1);
+    const double smax = std::abs(sc) * hw + std::abs(ss) * hh;
+    const double ramp_scale = smax > 0.0 ? scene.shading / smax : 0.0;
+    const double gain = scene.white_level - scene.black_level;
+
+    float* corner_pts = scratch_.data();  // (kTile + 1) rows × (W + 1) × (X, Y)
+    float* centre_pts = corner_pts + 2 * static_cast<std::size_t>(W + 1) * (kTile + 1);  // kTile × W × (X, Y, ρ)
+    const float nanf = std::numeric_limits<float>::quiet_NaN();
+
+    std::array<std::uint16_t, kMaxShapes> rel{};
+    for (int j0 = 0; j0 < H; j0 += kTile) {
+        const int rows = std::min(kTile, H - j0);
+        // Plane points of the band's pixel corners.
+        for (int r = 0; r <= rows; ++r) {
+            const float* ray = &corner_rays_[2 * static_cast<std::size_t>(j0 + r) * (W + 1)];
+            float* dst = corner_pts + 2 * static_cast<std::size_t>(r) * (W + 1);
+            for (int i = 0; i <= W; ++i) {
+                double X, Y;
+                if (!std::isnan(ray[2 * i]) && pm.map(ray[2 * i], ray[2 * i + 1], X, Y)) {
+                    dst[2 * i] = static_cast<float>(X);
+                    dst[2 * i + 1] = static_cast<float>(Y);
+                } else {
+                    dst[2 * i] = nanf;
+                    dst[2 * i + 1] = nanf;
+                }
+            }
+        }
+        // Pixel centres and footprint radii ρ (∞: the pixel needs the careful path).
+        for (int r = 0; r < rows; ++r) {
+            const float* ray = &rays_[2 * static_cast<std::size_t>(j0 + r) * W];
+            const float* c0 = corner_pts + 2 * static_cast<std::size_t>(r) * (W + 1);
+            const float* c1 = c0 + 2 * (W + 1);
+            float* dst = centre_pts + 3 * static_cast<std::size_t>(r) * W;
+            for (int i = 0; i < W; ++i) {
+                double X, Y;
+                float rho = kInf;
+                if (!std::isnan(ray[2 * i]) && pm.map(ray[2 * i], ray[2 * i + 1], X, Y)) {
+                    const double p00x = c0[2 * i], p00y = c0[2 * i + 1], p10x = c0[2 * i + 2], p10y = c0[2 * i + 3];
+                    const double p01x = c1[2 * i], p01y = c1[2 * i + 1], p11x = c1[2 * i + 2], p11y = c1[2 * i + 3];
+                    if (!std::isnan(p00x) && !std::isnan(p10x) && !std::isnan(p01x) && !std::isnan(p11x)) {
+                        const double d2 = std::max(std::max((p00x - X) * (p00x - X) + (p00y - Y) * (p00y - Y),
+                                                            (p10x - X) * (p10x - X) + (p10y - Y) * (p10y - Y)),
+                                                   std::max((p01x - X) * (p01x - X) + (p01y - Y) * (p01y - Y),
+                                                            (p11x - X) * (p11x - X) + (p11y - Y) * (p11y - Y)));
+                        // Curvature of the map over the pixel: the edge vectors' change and the
+                        // centre's offset from the corners' mean (all zero for an affine map).
+                        const double nl = std::hypot((p10x - p00x) - (p11x - p01x), (p10y - p00y) - (p11y - p01y)) +
+                                          std::hypot((p01x - p00x) - (p11x - p10x), (p01y - p00y) - (p11y - p10y)) +
+                                          4.0 * std::hypot(0.25 * (p00x + p10x + p01x + p11x) - X,
+                                                           0.25 * (p00y + p10y + p01y + p11y) - Y);
+                        const double md = std::sqrt(d2);
+                        rho = static_cast<float>(1.25 * md + 2.0 * nl + 1e-6 * (1.0 + std::abs(X) + std::abs(Y)));
+                    }
+                } else {
+                    X = Y = 0.0;
+                }
+                dst[3 * i] = static_cast<float>(X);
+                dst[3 * i + 1] = static_cast<float>(Y);
+                dst[3 * i + 2] = rho;
+            }
+        }
+        // Tiles.
+        for (int i0 = 0; i0 < W; i0 += kTile) {
+            const int cols = std::min(kTile, W - i0);
+            // The tile's plane disk: around a valid centre, covering every pixel's footprint disk.
+            double ax = 0.0, ay = 0.0;
+            bool have_anchor = false, all_valid = true;
+            {
+                const int rm = rows / 2, cm = cols / 2;
+                const float* p = centre_pts + 3 * (static_cast<std::size_t>(rm) * W + i0 + cm);
+                if (p[2] < kInf) {
+                    ax = p[0];
+                    ay = p[1];
+                    have_anchor = true;
+                }
+            }
+            double R = 0.0;
+            for (int r = 0; r < rows && all_valid; ++r)
+                for (int c = 0; c < cols; ++c) {
+                    const float* p = centre_pts + 3 * (static_cast<std::size_t>(r) * W + i0 + c);
+                    if (!(p[2] < kInf)) {
+                        all_valid = false;
+                        break;
+                    }
+                    if (!have_anchor) {
+                        ax = p[0];
+                        ay = p[1];
+                        have_anchor = true;
+                    }
+                    R = std::max(R, std::hypot(p[0] - ax, p[1] - ay) + p[2]);
+                }
+            int nrel = 0;
+            for (int k = 0; k < shapes.n; ++k) {
+                const Shape& s = shapes.items[static_cast<std::size_t>(k)];
+                if (!all_valid || std::hypot(s.x - ax, s.y - ay) <= s.bound + R)
+                    rel[static_cast<std::size_t>(nrel++)] = static_cast<std::uint16_t>(k);
+            }
+
+            for (int r = 0; r < rows; ++r) {
+                const int j = j0 + r;
+                float* rad_row = radiance_.data() + static_cast<std::size_t>(j) * W;
+                for (int c = 0; c < cols; ++c) {
+                    const int i = i0 + c;
+                    const float* p = centre_pts + 3 * (static_cast<std::size_t>(r) * W + i);
+                    const double X = p[0], Y = p[1], rho = p[2];
+                    const bool valid = rho < kInf;
+                    bool need = scene.supersample_all || !valid;
+                    if (!need) {
+                        for (int k = 0; k < nrel; ++k) {
+                            const Shape& s = shapes.items[rel[static_cast<std::size_t>(k)]];
+                            const double dx = X - s.x, dy = Y - s.y, lim = s.bound + rho;
+                            if (dx * dx + dy * dy > lim * lim) continue;
+                            if (boundary_distance(s, X, Y) <= rho) {
+                                need = true;
+                                break;
+                            }
+                        }
+                    }
+                    double refl;
+                    if (!need) {
+                        refl = eval_radiance(shapes, rel.data(), nrel, X, Y, panel);
+                    } else if (valid) {
+                        const std::size_t idx = 2 * (static_cast<std::size_t>(j) * W + i);
+                        const double xc = rays_[idx], yc = rays_[idx + 1];
+                        double xdc = xc, ydc = yc, j00 = 1, j01 = 0, j10 = 0, j11 = 1;
+                        if (distorted) {
+                            Eigen::Matrix2d J;
+                            const Eigen::Vector2d d = camera_.distort_normalized(Eigen::Vector2d(xc, yc), J);
+                            xdc = d.x();
+                            ydc = d.y();
+                            const Eigen::Matrix2d Ji = J.inverse();
+                            j00 = Ji(0, 0);
+                            j01 = Ji(0, 1);
+                            j10 = Ji(1, 0);
+                            j11 = Ji(1, 1);
+                        }
+                        double sum = 0.0;
+                        for (int sy = 0; sy < S; ++sy) {
+                            const double vd = (j + offs[static_cast<std::size_t>(sy)] - camera_.cy) / camera_.fy;
+                            for (int sx = 0; sx < S; ++sx) {
+                                const double ud = (i + offs[static_cast<std::size_t>(sx)] - camera_.cx) / camera_.fx;
+                                double x = ud, y = vd;
+                                if (distorted) {
+                                    const double ex = ud - xdc, ey = vd - ydc;
+                                    x = xc + j00 * ex + j01 * ey;
+                                    y = yc + j10 * ex + j11 * ey;
+                                    for (int it = 0; it < 2; ++it) {
+                                        double fxd, fyd;
+                                        lens.distort(x, y, fxd, fyd);
+                                        const double rx = fxd - ud, ry = fyd - vd;
+                                        x -= j00 * rx + j01 * ry;
+                                        y -= j10 * rx + j11 * ry;
+                                    }
+                                }
+                                double PX, PY;
+                                sum += pm.map(x, y, PX, PY) ? eval_radiance(shapes, rel.data(), nrel, PX, PY, panel)
+                                                            : panel;
+                            }
+                        }
+                        refl = sum * inv_samples;
+                    } else {
+                        // The careful path: full Newton per sample (pixels at the lens's fold or
+                        // touching the plane's horizon).
+                        double sum = 0.0;
+                        Eigen::Vector2d xy;
+                        for (int sy = 0; sy < S; ++sy)
+                            for (int sx = 0; sx < S; ++sx) {
+                                const Eigen::Vector2d uv(i + offs[static_cast<std::size_t>(sx)],
+                                                         j + offs[static_cast<std::size_t>(sy)]);
+                                double PX, PY;
+                                const bool hit = camera_.normalized_from_pixel(uv, xy) && xy.allFinite() &&
+                                                 pm.map(xy.x(), xy.y(), PX, PY);
+                                sum += hit ? eval_radiance(shapes, rel.data(), nrel, PX, PY, panel) : panel;
+                            }
+                        refl = sum * inv_samples;
+                    }
+                    const double shade_factor = 1.0 + ramp_scale * ((i - hw) * sc + (j - hh) * ss);
+                    rad_row[i] = static_cast<float>(scene.black_level + gain * refl * shade_factor);
+                }
+            }
+        }
+    }
+
+    float* img = radiance_.data();
+    float* tmp = scratch_.data();
+    const std::size_t npix = static_cast<std::size_t>(W) * H;
+    float* line = scratch_.data() + std::max(npix, 2 * static_cast<std::size_t>(W + 1) * (kTile + 1) +
+                                                       3 * static_cast<std::size_t>(W) * kTile);
+
+    // Defocus: separable Gaussian, border clamp.
+    const double sigma = std::min(scene.blur_sigma_px, kMaxBlurRadius / 3.0);
+    if (sigma >= 0.05) {
+        const int rad = std::min(kMaxBlurRadius, static_cast<int>(std::ceil(3.0 * sigma)));
+        std::array<float, 2 * kMaxBlurRadius + 1> w{};
+        double wsum = 0.0;
+        for (int k = -rad; k <= rad; ++k) wsum += std::exp(-0.5 * k * k / (sigma * sigma));
+        for (int k = -rad; k <= rad; ++k)
+            w[static_cast<std::size_t>(k + rad)] = static_cast<float>(std::exp(-0.5 * k * k / (sigma * sigma)) / wsum);
+        // Horizontal: img → tmp, through a clamped, padded line.
+        for (int j = 0; j < H; ++j) {
+            const float* src = img + static_cast<std::size_t>(j) * W;
+            for (int k = 0; k < rad; ++k) line[k] = src[0];
+            std::copy(src, src + W, line + rad);
+            for (int k = 0; k < rad; ++k) line[rad + W + k] = src[W - 1];
+            float* dst = tmp + static_cast<std::size_t>(j) * W;
+            for (int i = 0; i < W; ++i) {
+                float acc = 0.0f;
+                for (int k = 0; k <= 2 * rad; ++k) acc += w[static_cast<std::size_t>(k)] * line[i + k];
+                dst[i] = acc;
+            }
+        }
+        // Vertical: tmp → img.
+        for (int j = 0; j < H; ++j) {
+            float* dst = img + static_cast<std::size_t>(j) * W;
+            std::fill(dst, dst + W, 0.0f);
+            for (int k = -rad; k <= rad; ++k) {
+                const int jj = std::clamp(j + k, 0, H - 1);
+                const float* src = tmp + static_cast<std::size_t>(jj) * W;
+                const float wk = w[static_cast<std::size_t>(k + rad)];
+                for (int i = 0; i < W; ++i) dst[i] += wk * src[i];
+            }
+        }
+    }
+
+    // Motion blur: the mean of the image shifted along the segment −m/2 … +m/2 (samples ≤ ¼ px
+    // apart, bilinear, border clamp).
+    const double mu = scene.motion_blur_px[0], mv = scene.motion_blur_px[1];
+    const double mlen = std::hypot(mu, mv);
+    if (std::isfinite(mlen) && mlen > 1e-6) {
+        const int n = std::clamp(static_cast<int>(std::ceil(mlen / 0.25)) + 1, 2, kMaxMotionSamples);
+        std::fill(tmp, tmp + npix, 0.0f);
+        const float wk = 1.0f / static_cast<float>(n);
+        for (int k = 0; k < n; ++k) {
+            const double t = static_cast<double>(k) / (n - 1) - 0.5;
+            const double sx = t * mu, sy = t * mv;
+            const double fx0 = std::floor(sx), fy0 = std::floor(sy);
+            const int ix = static_cast<int>(fx0), iy = static_cast<int>(fy0);
+            const float ax = static_cast<float>(sx - fx0), ay = static_cast<float>(sy - fy0);
+            const float w00 = wk * (1 - ax) * (1 - ay), w10 = wk * ax * (1 - ay);
+            const float w01 = wk * (1 - ax) * ay, w11 = wk * ax * ay;
+            for (int j = 0; j < H; ++j) {
+                const float* r0 = img + static_cast<std::size_t>(std::clamp(j + iy, 0, H - 1)) * W;
+                const float* r1 = img + static_cast<std::size_t>(std::clamp(j + iy + 1, 0, H - 1)) * W;
+                float* dst = tmp + static_cast<std::size_t>(j) * W;
+                for (int i = 0; i < W; ++i) {
+                    const int x0 = std::clamp(i + ix, 0, W - 1), x1 = std::clamp(i + ix + 1, 0, W - 1);
+                    dst[i] += w00 * r0[x0] + w10 * r0[x1] + w01 * r1[x0] + w11 * r1[x1];
+                }
+            }
+        }
+        std::swap(img, tmp);
+    }
+
+    // Sensor noise, rounding, clamping.
+    const bool noisy = scene.noise_sigma > 0.0;
+    Rng noise(derive_seed(scene.seed, 2));
+    for (int j = 0; j < H; ++j) {
+        const float* src = img + static_cast<std::size_t>(j) * W;
+        std::uint8_t* dst = out.row(j);
+        for (int i = 0; i < W; ++i) {
+            double v = src[i];
+            if (noisy) v += scene.noise_sigma * noise.gaussian();
+            v = std::isnan(v) ? 0.0 : std::floor(v + 0.5);
+            dst[i] = static_cast<std::uint8_t>(std::clamp(v, 0.0, 255.0));
+        }
+    }
+    return result;
+}
+
+}  // namespace teleaid

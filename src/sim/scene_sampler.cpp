@@ -1,1 +1,143 @@
-// placeholder: being written
+// Random scenes across an envelope (renderer.hpp): a pose with all five rings fully in view and
+// large enough, and random appearance. Deterministic per seed.
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+
+#include "teleaid/sim/renderer.hpp"
+
+namespace teleaid {
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+
+// splitmix64-seeded xoshiro256** (the same generator as the renderer's).
+class Rng {
+public:
+    explicit Rng(std::uint64_t seed) {
+        std::uint64_t z = seed;
+        for (auto& v : s_) v = splitmix64(z);
+    }
+    static std::uint64_t splitmix64(std::uint64_t& x) {
+        x += 0x9E3779B97F4A7C15ull;
+        std::uint64_t z = x;
+        z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+        z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+        return z ^ (z >> 31);
+    }
+    std::uint64_t next() {
+        const std::uint64_t result = rotl(s_[1] * 5, 7) * 9;
+        const std::uint64_t t = s_[1] << 17;
+        s_[2] ^= s_[0];
+        s_[3] ^= s_[1];
+        s_[1] ^= s_[2];
+        s_[0] ^= s_[3];
+        s_[2] ^= t;
+        s_[3] = rotl(s_[3], 45);
+        return result;
+    }
+    double uniform() { return static_cast<double>(next() >> 11) * 0x1.0p-53; }
+    double uniform(double a, double b) { return a + (b - a) * uniform(); }
+    int integer(int lo, int hi) {  // inclusive
+        return lo + static_cast<int>(uniform() * (hi - lo + 1));
+    }
+
+private:
+    static std::uint64_t rotl(std::uint64_t x, int k) { return (x << k) | (x >> (64 - k)); }
+    std::uint64_t s_[4];
+};
+
+bool acceptable(const RenderTruth& t, double min_minor) {
+    if (!t.target_present) return false;
+    for (double m : t.ring_minor_px)
+        if (!(m >= min_minor)) return false;
+    return true;
+}
+
+// Pixel offsets of the rings' outer edges relative to the target centre's projection, for the
+// target at depth `depth` on the optical axis (pinhole, an estimate used to place the centre).
+void extent_estimate(const CameraModel& cam, const TargetModel& target, const Eigen::Matrix3d& R, double depth,
+                     double& left, double& right, double& top, double& bottom, bool& ok) {
+    const double ro = 0.5 * target.ring_outer_diameter_mm;
+    left = top = 0.0;
+    right = bottom = 0.0;
+    ok = true;
+    const Eigen::Vector3d t(0.0, 0.0, depth);
+    for (const auto& P : target.points_mm)
+        for (int k = 0; k < 16; ++k) {
+            const double a = 2.0 * kPi * k / 16.0;
+            const Eigen::Vector3d Q = R * (P + Eigen::Vector3d(ro * std::cos(a), ro * std::sin(a), 0.0)) + t;
+            if (!(Q.z() > 1e-6)) {
+                ok = false;
+                return;
+            }
+            const double du = cam.fx * Q.x() / Q.z(), dv = cam.fy * Q.y() / Q.z();
+            left = std::min(left, du);
+            right = std::max(right, du);
+            top = std::min(top, dv);
+            bottom = std::max(bottom, dv);
+        }
+}
+
+}  // namespace
+
+SceneParams sample_scene(const SyntheticRenderer& renderer, const SceneEnvelope& envelope, std::uint64_t seed) {
+    std::uint64_t z = seed ^ 0x7E1EA1D5CE9E5EEDull;
+    Rng rng(Rng::splitmix64(z));
+    const CameraModel& cam = renderer.camera();
+    const TargetModel& target = renderer.target();
+
+    SceneParams scene;
+    // Appearance first, so that it does not depend on how many poses were tried.
+    scene.noise_sigma = rng.uniform(0.0, std::max(0.0, envelope.noise_max));
+    scene.blur_sigma_px = rng.uniform(0.0, std::max(0.0, envelope.blur_max_px));
+    scene.contrast = rng.uniform(std::clamp(envelope.contrast_min, 0.0, 1.0), 1.0);
+    scene.white_level = rng.uniform(120.0, 240.0);
+    scene.black_level = rng.uniform(0.0, 30.0);
+    scene.shading = rng.uniform(0.0, 0.3);
+    scene.shading_dir = rng.uniform(-kPi, kPi);
+    scene.panel_level = rng.uniform(0.3, 0.75);
+    scene.clutter = rng.integer(0, std::max(0, envelope.clutter_max));
+    scene.decoys = rng.integer(0, std::max(0, envelope.decoys_max));
+    scene.seed = rng.next();
+
+    const double dmin = std::max(1.0, std::min(envelope.depth_min_mm, envelope.depth_max_mm));
+    const double dmax = std::max(dmin, std::max(envelope.depth_min_mm, envelope.depth_max_mm));
+    const double tilt = std::abs(envelope.tilt_max_deg) * kPi / 180.0;
+    const double margin = 2.0;
+
+    for (int attempt = 0; attempt < 2000; ++attempt) {
+        // Depth log-uniform: as many near scenes (large, strongly perspective) as far ones.
+        const double depth = dmin * std::exp(rng.uniform() * std::log(dmax / dmin));
+        PitchYawRoll pyr;
+        pyr.pitch = rng.uniform(-tilt, tilt);
+        pyr.yaw = rng.uniform(-tilt, tilt);
+        pyr.roll = rng.uniform(-kPi, kPi);
+        const Eigen::Matrix3d R = rotation_from_pitch_yaw_roll(pyr);
+        double left, right, top, bottom;
+        bool ok;
+        extent_estimate(cam, target, R, depth, left, right, top, bottom, ok);
+        if (!ok) continue;
+        const double u_lo = margin - left, u_hi = cam.width - 1 - margin - right;
+        const double v_lo = margin - top, v_hi = cam.height - 1 - margin - bottom;
+        if (u_lo > u_hi || v_lo > v_hi) continue;
+        const Eigen::Vector2d uv(rng.uniform(u_lo, u_hi), rng.uniform(v_lo, v_hi));
+        Eigen::Vector2d xy;
+        if (!cam.normalized_from_pixel(uv, xy)) continue;
+        scene.T_camera_target = make_transform(R, depth * Eigen::Vector3d(xy.x(), xy.y(), 1.0));
+        if (acceptable(renderer.truth(scene), envelope.min_ring_minor_px)) return scene;
+    }
+
+    // Give up on the envelope: head-on and centred, shrinking the depth from the far end until
+    // the rings are large enough and the target still fits.
+    Eigen::Vector2d xy(0.0, 0.0);
+    cam.normalized_from_pixel(Eigen::Vector2d(0.5 * (cam.width - 1), 0.5 * (cam.height - 1)), xy);
+    for (double depth = dmax; depth >= 0.1 * dmin; depth *= 0.97) {
+        scene.T_camera_target = make_transform(Eigen::Matrix3d::Identity(), depth * Eigen::Vector3d(xy.x(), xy.y(), 1.0));
+        if (acceptable(renderer.truth(scene), envelope.min_ring_minor_px)) return scene;
+    }
+    scene.T_camera_target = make_transform(Eigen::Matrix3d::Identity(), dmin * Eigen::Vector3d(xy.x(), xy.y(), 1.0));
+    return scene;
+}
+
+}  // namespace teleaid

@@ -1,1 +1,324 @@
-// placeholder: being written
+#include "teleaid/vision/ccc.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include <Eigen/LU>
+
+namespace teleaid {
+
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+constexpr double kStepPx = 0.25;     // profile sampling step along a ray
+constexpr int kMaxWindowSamples = 32;  // per boundary window
+
+// Distance along `d` from `c0` to the ellipse {p : (p − m)ᵀ Q (p − m) = 1}; < 0 if none.
+double ray_to_ellipse(const Eigen::Vector2d& c0, const Eigen::Vector2d& d, const Eigen::Vector2d& m,
+                      const Eigen::Matrix2d& Q) {
+    const Eigen::Vector2d o = c0 - m;
+    const double a = d.dot(Q * d), b = d.dot(Q * o), c = o.dot(Q * o) - 1.0;
+    const double disc = b * b - a * c;
+    if (a <= 0.0 || disc < 0.0) return -1.0;
+    return (-b + std::sqrt(disc)) / a;
+}
+
+// Q of the boundary ellipse of a filled region with pixel covariance Σ: a uniform ellipse with
+// semi-axes a, b has Σ = diag(a², b²) / 4. The 1/12 is the variance of a pixel's own extent.
+Eigen::Matrix2d boundary_form(Eigen::Matrix2d cov) {
+    cov.diagonal().array() += 1.0 / 12.0;
+    return (4.0 * cov).inverse();
+}
+
+double ellipse_area_from_cov(const Component& c) {
+    const double det = c.covariance().determinant();
+    return det > 0.0 ? 4.0 * kPi * std::sqrt(det) : 0.0;
+}
+
+bool ideal_from_pixel(const CameraModel& camera, const Eigen::Vector2d& uv, Eigen::Vector2d& ideal) {
+    Eigen::Vector2d xy;
+    if (!camera.normalized_from_pixel(uv, xy)) return false;
+    ideal = Eigen::Vector2d(camera.fx * xy.x() + camera.cx, camera.fy * xy.y() + camera.cy);
+    return true;
+}
+
+Eigen::Vector2d pixel_from_ideal(const CameraModel& camera, const Eigen::Vector2d& ideal) {
+    return camera.pixel_from_normalized(
+        Eigen::Vector2d((ideal.x() - camera.cx) / camera.fx, (ideal.y() - camera.cy) / camera.fy));
+}
+
+// Median of a small scratch array (reorders it).
+float median_of(float* v, int n) {
+    if (n <= 0) return 0.0f;
+    std::nth_element(v, v + n / 2, v + n);
+    return v[n / 2];
+}
+
+// Fits an ellipse to points (ideal px), dropping outliers once.
+bool robust_fit(const std::vector<Eigen::Vector2d>& pts, int n, const Eigen::Vector2d& origin, double scale,
+                Conic& conic, float* scratch) {
+    EllipseFitter fitter(origin, scale);
+    for (int i = 0; i < n; ++i) fitter.add(pts[i]);
+    if (!fitter.fit(conic)) return false;
+    for (int i = 0; i < n; ++i) scratch[i] = static_cast<float>(std::abs(conic_distance(conic, fitter.to_local(pts[i]))) * scale);
+    float* tmp = scratch + n;
+    std::copy(scratch, scratch + n, tmp);
+    const double med = median_of(tmp, n);
+    const double limit = std::max(0.35, 4.0 * 1.4826 * med);
+    EllipseFitter refit(origin, scale);
+    for (int i = 0; i < n; ++i)
+        if (scratch[i] <= limit) refit.add(pts[i]);
+    if (refit.count() == n) return true;
+    if (refit.count() < std::max(8, n / 2)) return false;
+    return refit.fit(conic);
+}
+
+// Converts a local-coordinates conic of `fitter`-style (origin, scale) to ellipse parameters in
+// ideal pixels.
+bool ellipse_in_pixels(const Conic& local, const Eigen::Vector2d& origin, double scale, EllipseParams& out) {
+    if (!ellipse_params(local, out)) return false;
+    out.centre = out.centre * scale + origin;
+    out.semi_major *= scale;
+    out.semi_minor *= scale;
+    return true;
+}
+
+}  // namespace
+
+float sample_bilinear(ImageView image, double u, double v) {
+    u = std::clamp(u, 0.0, double(image.width - 1));
+    v = std::clamp(v, 0.0, double(image.height - 1));
+    const int x0 = static_cast<int>(u), y0 = static_cast<int>(v);
+    const int x1 = std::min(x0 + 1, image.width - 1), y1 = std::min(y0 + 1, image.height - 1);
+    const float fx = static_cast<float>(u - x0), fy = static_cast<float>(v - y0);
+    const std::uint8_t* r0 = image.row(y0);
+    const std::uint8_t* r1 = image.row(y1);
+    const float top = r0[x0] + fx * (r0[x1] - r0[x0]);
+    const float bottom = r1[x0] + fx * (r1[x1] - r1[x0]);
+    return top + fy * (bottom - top);
+}
+
+void CccExtractor::configure(const CccParams& params, int max_candidates_hint) {
+    params_ = params;
+    const std::size_t cap = static_cast<std::size_t>(std::max(params.max_candidates, max_candidates_hint));
+    cccs_.reserve(cap);
+    candidates_.reserve(4096);
+    const std::size_t rays = static_cast<std::size_t>(std::max(params.rays, 16));
+    inner_points_.resize(rays);
+    outer_points_.resize(rays);
+    profile_.resize(rays * (2 * kMaxWindowSamples + 8) + 4 * rays);
+}
+
+std::span<const Ccc> CccExtractor::extract(ImageView image, const ConnectedComponents& cc, Eigen::Vector2i origin,
+                                           const CameraModel& camera, const TargetModel& target,
+                                           const ComponentParams& cparams) {
+    stats_ = Stats{};
+    cccs_.clear();
+    candidates_.clear();
+    if (inner_points_.size() < static_cast<std::size_t>(params_.rays)) configure(params_);
+    const auto comps = cc.components();
+    for (std::uint32_t i = 0; i < comps.size(); ++i) {
+        const Component& ring = comps[i];
+        if (!ring.dark || ring.area < cparams.min_ring_area_px) continue;
+        if (ring.touches_border(cc.width(), cc.height())) continue;
+        if (ring.x_max - ring.x_min < 3 || ring.y_max - ring.y_min < 3) continue;
+        ++stats_.rings_considered;
+        const Eigen::Vector2d c = ring.centroid();
+        const int px = static_cast<int>(std::lround(c.x())), py = static_cast<int>(std::lround(c.y()));
+        // The hole: the bright component under the ring's centroid (or next to it, for tiny holes).
+        std::uint32_t hole_index = UINT32_MAX;
+        for (int k = 0; k < 9 && hole_index == UINT32_MAX; ++k) {
+            const int x = px + (k % 3 == 1 ? -1 : k % 3 == 2 ? 1 : 0), y = py + (k / 3 == 1 ? -1 : k / 3 == 2 ? 1 : 0);
+            if (x <= ring.x_min || x >= ring.x_max || y <= ring.y_min || y >= ring.y_max) continue;
+            const std::uint32_t h = cc.component_at(x, y);
+            if (!comps[h].dark) hole_index = h;
+        }
+        if (hole_index == UINT32_MAX) continue;
+        const Component& hole = comps[hole_index];
+        if (hole.area < params_.min_hole_area_px) continue;
+        if (hole.x_min <= ring.x_min || hole.x_max >= ring.x_max || hole.y_min <= ring.y_min || hole.y_max >= ring.y_max)
+            continue;
+        // The paper's rule: the centroids coincide.
+        const double tol = params_.centroid_tolerance_px + params_.centroid_tolerance_rel * std::sqrt(double(ring.area));
+        if ((hole.centroid() - c).norm() > tol) continue;
+        const double ratio = double(ring.area) / double(hole.area);
+        if (ratio < params_.min_area_ratio || ratio > params_.max_area_ratio) continue;
+        // Shape: the filled ring is an ellipse.
+        const Component filled = merge_moments(ring, hole);
+        const double fill = double(filled.area) / std::max(1.0, ellipse_area_from_cov(filled));
+        if (std::abs(fill - 1.0) > params_.ellipse_fill_tolerance) continue;
+        if (hole.area >= 20) {
+            const double hole_fill = double(hole.area) / std::max(1.0, ellipse_area_from_cov(hole));
+            if (std::abs(hole_fill - 1.0) > 1.5 * params_.ellipse_fill_tolerance) continue;
+        }
+        candidates_.emplace_back(i, hole_index);
+    }
+    stats_.paper_rule_candidates = static_cast<int>(candidates_.size());
+    std::sort(candidates_.begin(), candidates_.end(),
+              [&](const auto& a, const auto& b) { return comps[a.first].area > comps[b.first].area; });
+    const std::size_t limit = std::min(candidates_.size(), static_cast<std::size_t>(params_.max_candidates));
+    for (std::size_t k = 0; k < limit; ++k) {
+        Component ring = comps[candidates_[k].first], hole = comps[candidates_[k].second];
+        // Move the moments into full-image coordinates.
+        const std::int64_t ox = origin.x(), oy = origin.y();
+        for (Component* c : {&ring, &hole}) {
+            c->sxx += 2 * ox * c->sx + ox * ox * c->area;
+            c->syy += 2 * oy * c->sy + oy * oy * c->area;
+            c->sxy += ox * c->sy + oy * c->sx + ox * oy * c->area;
+            c->sx += ox * c->area;
+            c->sy += oy * c->area;
+            c->x_min += origin.x();
+            c->x_max += origin.x();
+            c->y_min += origin.y();
+            c->y_max += origin.y();
+        }
+        Ccc ccc;
+        ccc.ring_component = candidates_[k].first;
+        ccc.hole_component = candidates_[k].second;
+        if (refine(image, ring, hole, camera, target, ccc)) {
+            cccs_.push_back(ccc);
+            ++stats_.refined;
+        }
+    }
+    return {cccs_.data(), cccs_.size()};
+}
+
+bool CccExtractor::refine(ImageView image, const Component& ring, const Component& hole, const CameraModel& camera,
+                          const TargetModel& target, Ccc& out) {
+    const Component filled = merge_moments(ring, hole);
+    const Eigen::Vector2d m_o = filled.centroid(), m_i = hole.centroid();
+    const Eigen::Matrix2d Q_o = boundary_form(filled.covariance()), Q_i = boundary_form(hole.covariance());
+    const Eigen::Vector2d c0 = m_i;
+    out.centroid_px = m_o;
+    const int rays = std::clamp(params_.rays, 16, 256);
+
+    // Pass 1: sample both boundary windows of every ray.
+    struct RayWindows {
+        double r_in0, r_out0, r_in_pred, r_out_pred;
+        int n_in, n_out;
+        bool ok;
+    };
+    RayWindows win[256];
+    float* prof = profile_.data();
+    float* dark_v = prof + rays * 2 * kMaxWindowSamples;
+    float* bin_v = dark_v + rays;
+    float* bout_v = bin_v + rays;
+    int level_count = 0;
+    for (int k = 0; k < rays; ++k) {
+        const double th = 2.0 * kPi * k / rays;
+        const Eigen::Vector2d d(std::cos(th), std::sin(th));
+        RayWindows& w = win[k];
+        w.ok = false;
+        const double ri = ray_to_ellipse(c0, d, m_i, Q_i), ro = ray_to_ellipse(c0, d, m_o, Q_o);
+        if (ri <= 0.0 || ro <= ri + 0.5) continue;
+        const double band = ro - ri;
+        const double half_in = std::clamp(0.45 * band, 1.0, 3.5), half_out = std::clamp(0.45 * band, 1.0, 3.5);
+        w.r_in_pred = ri;
+        w.r_out_pred = ro;
+        w.r_in0 = std::max(0.0, ri - half_in);
+        w.r_out0 = ro - half_out;
+        w.n_in = std::min(kMaxWindowSamples, static_cast<int>((ri + half_in - w.r_in0) / kStepPx) + 1);
+        w.n_out = std::min(kMaxWindowSamples, static_cast<int>(2.0 * half_out / kStepPx) + 1);
+        float* s_in = prof + k * 2 * kMaxWindowSamples;
+        float* s_out = s_in + kMaxWindowSamples;
+        float lo = 255.0f, hi_in = 0.0f, hi_out = 0.0f;
+        for (int j = 0; j < w.n_in; ++j) {
+            const double r = w.r_in0 + j * kStepPx;
+            s_in[j] = sample_bilinear(image, c0.x() + r * d.x(), c0.y() + r * d.y());
+            lo = std::min(lo, s_in[j]);
+            hi_in = std::max(hi_in, s_in[j]);
+        }
+        for (int j = 0; j < w.n_out; ++j) {
+            const double r = w.r_out0 + j * kStepPx;
+            s_out[j] = sample_bilinear(image, c0.x() + r * d.x(), c0.y() + r * d.y());
+            lo = std::min(lo, s_out[j]);
+            hi_out = std::max(hi_out, s_out[j]);
+        }
+        const double mid = 0.5 * (ri + ro);
+        lo = std::min(lo, sample_bilinear(image, c0.x() + mid * d.x(), c0.y() + mid * d.y()));
+        dark_v[level_count] = lo;
+        bin_v[level_count] = hi_in;
+        bout_v[level_count] = hi_out;
+        ++level_count;
+        w.ok = true;
+    }
+    if (level_count < rays / 2) return false;
+    const float dark = median_of(dark_v, level_count);
+    const float bright_in = median_of(bin_v, level_count);
+    const float bright_out = median_of(bout_v, level_count);
+    if (bright_out - dark < 4.0f || bright_in - dark < 2.0f) return false;
+    out.dark_level = dark;
+    out.bright_level = bright_out;
+    const float level_in = 0.5f * (dark + bright_in), level_out = 0.5f * (dark + bright_out);
+
+    // Pass 2: the level crossing nearest the predicted boundary, per window.
+    int n_in = 0, n_out = 0;
+    double sum_r_out = 0.0, sum_r_in = 0.0;
+    for (int k = 0; k < rays; ++k) {
+        const RayWindows& w = win[k];
+        if (!w.ok) continue;
+        const double th = 2.0 * kPi * k / rays;
+        const Eigen::Vector2d d(std::cos(th), std::sin(th));
+        const float* s_in = prof + k * 2 * kMaxWindowSamples;
+        const float* s_out = s_in + kMaxWindowSamples;
+        double best_in = -1.0, best_out = -1.0;
+        for (int j = 0; j + 1 < w.n_in; ++j) {
+            if (s_in[j] >= level_in && s_in[j + 1] < level_in) {
+                const double r = w.r_in0 + kStepPx * (j + (s_in[j] - level_in) / (s_in[j] - s_in[j + 1]));
+                if (best_in < 0.0 || std::abs(r - w.r_in_pred) < std::abs(best_in - w.r_in_pred)) best_in = r;
+            }
+        }
+        for (int j = 0; j + 1 < w.n_out; ++j) {
+            if (s_out[j] < level_out && s_out[j + 1] >= level_out) {
+                const double r = w.r_out0 + kStepPx * (j + (level_out - s_out[j]) / (s_out[j + 1] - s_out[j]));
+                if (best_out < 0.0 || std::abs(r - w.r_out_pred) < std::abs(best_out - w.r_out_pred)) best_out = r;
+            }
+        }
+        Eigen::Vector2d ideal;
+        if (best_in > 0.0 && ideal_from_pixel(camera, c0 + best_in * d, ideal)) {
+            inner_points_[n_in++] = ideal;
+            sum_r_in += best_in;
+        }
+        if (best_out > 0.0 && ideal_from_pixel(camera, c0 + best_out * d, ideal)) {
+            outer_points_[n_out++] = ideal;
+            sum_r_out += best_out;
+        }
+    }
+    if (n_out < std::max(8, rays / 2)) return false;
+    Eigen::Vector2d origin;
+    if (!ideal_from_pixel(camera, c0, origin)) return false;
+    const double scale = std::max(1.0, sum_r_out / n_out);
+    float* scratch = prof;  // profiles are no longer needed
+    Conic outer_conic, inner_conic;
+    if (!robust_fit(outer_points_, n_out, origin, scale, outer_conic, scratch)) return false;
+    if (!ellipse_in_pixels(outer_conic, origin, scale, out.outer)) return false;
+
+    const double model_ratio_sq = std::pow(target.ring_outer_diameter_mm / target.ring_inner_diameter_mm, 2.0);
+    const double mean_r_in = n_in ? sum_r_in / n_in : 0.0;
+    out.concentric = false;
+    if (n_in >= std::max(8, rays / 2) && mean_r_in >= 1.6 &&
+        robust_fit(inner_points_, n_in, origin, scale, inner_conic, scratch) &&
+        ellipse_in_pixels(inner_conic, origin, scale, out.inner)) {
+        ConcentricCentre cc;
+        if (concentric_centre(inner_conic, outer_conic, cc)) {
+            out.ratio_sq = cc.ratio_sq;
+            if (std::abs(cc.ratio_sq / model_ratio_sq - 1.0) > params_.max_ratio_deviation ||
+                cc.degeneracy > params_.max_degeneracy)
+                return false;  // not the image of two concentric circles of the model's ratio
+            const Eigen::Vector2d centre = cc.centre * scale + origin;
+            // The conic centre must lie inside the inner boundary (guards a degenerate solve).
+            if ((centre - out.inner.centre).norm() > 0.5 * out.inner.semi_minor + 0.5) return false;
+            out.centre_ideal_px = centre;
+            out.concentric = true;
+        }
+    }
+    if (!out.concentric) {
+        // Too small a hole to fit: the outer ellipse's centre, checked against the hole.
+        if ((out.outer.centre - origin).norm() > 0.35 * out.outer.semi_minor + 0.75) return false;
+        out.centre_ideal_px = out.outer.centre;
+    }
+    out.centre_px = pixel_from_ideal(camera, out.centre_ideal_px);
+    return std::isfinite(out.centre_px.x()) && std::isfinite(out.centre_px.y());
+}
+
+}  // namespace teleaid

@@ -1,1 +1,217 @@
-// placeholder: being written
+#include "teleaid/vision/connected_components.hpp"
+
+#include <algorithm>
+#include <cassert>
+
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
+
+namespace teleaid {
+
+Eigen::Matrix2d Component::covariance() const {
+    const double n = double(area);
+    const double mx = double(sx) / n, my = double(sy) / n;
+    Eigen::Matrix2d c;
+    c(0, 0) = double(sxx) / n - mx * mx;
+    c(0, 1) = c(1, 0) = double(sxy) / n - mx * my;
+    c(1, 1) = double(syy) / n - my * my;
+    return c;
+}
+
+Component merge_moments(const Component& a, const Component& b) {
+    Component m = a;
+    m.area += b.area;
+    m.sx += b.sx;
+    m.sy += b.sy;
+    m.sxx += b.sxx;
+    m.sxy += b.sxy;
+    m.syy += b.syy;
+    m.x_min = std::min(a.x_min, b.x_min);
+    m.y_min = std::min(a.y_min, b.y_min);
+    m.x_max = std::max(a.x_max, b.x_max);
+    m.y_max = std::max(a.y_max, b.y_max);
+    return m;
+}
+
+void ConnectedComponents::configure(int max_width, int max_height) {
+    const std::size_t max_runs = static_cast<std::size_t>(max_width) * static_cast<std::size_t>(max_height);
+    runs_.resize(max_runs);
+    uf_.resize(max_runs);
+    root_component_.resize(max_runs);
+    components_.resize(max_runs);
+    row_start_.resize(static_cast<std::size_t>(max_height) + 1);
+}
+
+std::uint32_t ConnectedComponents::find(std::uint32_t i) {
+    while (uf_[i].parent != i) {
+        uf_[i].parent = uf_[uf_[i].parent].parent;  // path halving
+        i = uf_[i].parent;
+    }
+    return i;
+}
+
+void ConnectedComponents::unite(std::uint32_t a, std::uint32_t b) {
+    a = find(a);
+    b = find(b);
+    if (a == b) return;
+    if (uf_[a].size < uf_[b].size) std::swap(a, b);
+    uf_[b].parent = a;
+    uf_[a].size += uf_[b].size;
+}
+
+std::size_t runs_of_row_scalar(const std::uint8_t* row, int width, int y, const TileThresholds& thresholds,
+                               int tile_row, Run* out) {
+    std::size_t n = 0;
+    int start = 0;
+    auto is_dark = [&](int x) { return row[x] < thresholds.at(x / thresholds.tile_px, tile_row); };
+    bool dark = is_dark(0);
+    for (int x = 1; x < width; ++x) {
+        const bool d = is_dark(x);
+        if (d != dark) {
+            out[n++] = Run{std::uint16_t(start), std::uint16_t(x), std::uint16_t(y), std::uint8_t(dark), 0};
+            start = x;
+            dark = d;
+        }
+    }
+    out[n++] = Run{std::uint16_t(start), std::uint16_t(width), std::uint16_t(y), std::uint8_t(dark), 0};
+    return n;
+}
+
+std::size_t runs_of_row(const std::uint8_t* row, int width, int y, const TileThresholds& thresholds, int tile_row,
+                        Run* out) {
+#if defined(__SSE2__)
+    // Dark bits 64 pixels at a time, then the transitions (bit changes) with count-trailing-zeros.
+    // Thresholds are expanded per pixel on the fly from the tile row.
+    alignas(16) std::uint8_t thr[64];
+    std::size_t n = 0;
+    int start = 0;
+    bool dark = row[0] < thresholds.at(0, tile_row);
+    const __m128i bias = _mm_set1_epi8(static_cast<char>(0x80));
+    for (int base = 0; base < width; base += 64) {
+        const int count = std::min(64, width - base);
+        std::uint64_t bits = 0;
+        if (count == 64 && thresholds.tile_px >= 1) {
+            int x = base;
+            for (int i = 0; i < 64;) {
+                const int tx = x / thresholds.tile_px;
+                const int end = std::min(64, i + ((tx + 1) * thresholds.tile_px - x));
+                std::fill(thr + i, thr + end, thresholds.at(std::min(tx, thresholds.tiles_x - 1), tile_row));
+                x += end - i;
+                i = end;
+            }
+            for (int k = 0; k < 4; ++k) {
+                const __m128i p = _mm_loadu_si128(reinterpret_cast<const __m128i*>(row + base + 16 * k));
+                const __m128i t = _mm_load_si128(reinterpret_cast<const __m128i*>(thr + 16 * k));
+                // Unsigned p < t via the signed compare of both shifted by 0x80.
+                const __m128i lt = _mm_cmplt_epi8(_mm_xor_si128(p, bias), _mm_xor_si128(t, bias));
+                bits |= static_cast<std::uint64_t>(static_cast<std::uint16_t>(_mm_movemask_epi8(lt))) << (16 * k);
+            }
+        } else {
+            for (int i = 0; i < count; ++i) {
+                const int x = base + i;
+                if (row[x] < thresholds.at(x / thresholds.tile_px, tile_row)) bits |= std::uint64_t(1) << i;
+            }
+        }
+        // Bit i of `change` is set where pixel base+i differs from the pixel before it.
+        const std::uint64_t prev = (bits << 1) | (dark ? 1u : 0u);
+        std::uint64_t change = bits ^ prev;
+        if (count < 64) change &= (std::uint64_t(1) << count) - 1;
+        while (change) {
+            const int i = __builtin_ctzll(change);
+            change &= change - 1;
+            const int x = base + i;  // > 0: pixel 0 is never a change
+            out[n++] = Run{std::uint16_t(start), std::uint16_t(x), std::uint16_t(y), std::uint8_t(dark), 0};
+            start = x;
+            dark = !dark;
+        }
+    }
+    out[n++] = Run{std::uint16_t(start), std::uint16_t(width), std::uint16_t(y), std::uint8_t(dark), 0};
+    return n;
+#else
+    return runs_of_row_scalar(row, width, y, thresholds, tile_row, out);
+#endif
+}
+
+void ConnectedComponents::label(ImageView image, const TileThresholds& thresholds) {
+    const std::size_t needed = static_cast<std::size_t>(image.width) * static_cast<std::size_t>(image.height);
+    if (needed > runs_.size() || row_start_.size() < static_cast<std::size_t>(image.height) + 1)
+        configure(image.width, image.height);
+    width_ = image.width;
+    height_ = image.height;
+
+    // 1. Runs, row by row, each joined to the touching runs of the row above.
+    std::size_t n = 0;
+    for (int y = 0; y < image.height; ++y) {
+        row_start_[y] = static_cast<std::uint32_t>(n);
+        const int tile_row = std::min(y / thresholds.tile_px, thresholds.tiles_y - 1);
+        const std::size_t count = runs_of_row(image.row(y), image.width, y, thresholds, tile_row, runs_.data() + n);
+        for (std::size_t i = n; i < n + count; ++i) {
+            uf_[i] = UnionFindNode{static_cast<std::uint32_t>(i), 1};
+            root_component_[i] = UINT32_MAX;
+        }
+        if (y > 0) {
+            std::size_t p = row_start_[y - 1];
+            const std::size_t p_end = n;
+            for (std::size_t c = n; c < n + count; ++c) {
+                const Run& cr = runs_[c];
+                // Skip runs above that end before this one could touch it even diagonally.
+                while (p < p_end && runs_[p].x1 < cr.x0) ++p;
+                for (std::size_t q = p; q < p_end && runs_[q].x0 <= cr.x1; ++q) {
+                    const Run& pr = runs_[q];
+                    if (pr.dark != cr.dark) continue;
+                    // 8-connected dark runs touch diagonally; 4-connected bright ones must overlap.
+                    const bool touch = cr.dark ? true : (pr.x0 < cr.x1 && cr.x0 < pr.x1);
+                    if (touch) unite(static_cast<std::uint32_t>(q), static_cast<std::uint32_t>(c));
+                }
+            }
+        }
+        n += count;
+    }
+    row_start_[image.height] = static_cast<std::uint32_t>(n);
+    run_count_ = n;
+
+    // 2. One component per root, with its moments accumulated run by run.
+    std::size_t m = 0;
+    for (std::size_t i = 0; i < n; ++i) {
+        const std::uint32_t root = find(static_cast<std::uint32_t>(i));
+        Run& r = runs_[i];
+        std::uint32_t ci = root_component_[root];
+        if (ci == UINT32_MAX) {
+            ci = static_cast<std::uint32_t>(m++);
+            root_component_[root] = ci;
+            Component& c = components_[ci];
+            c = Component{};
+            c.dark = r.dark != 0;
+            c.x_min = r.x0;
+            c.x_max = r.x1 - 1;
+            c.y_min = c.y_max = r.y;
+        }
+        r.component = ci;
+        Component& c = components_[ci];
+        const std::int64_t x0 = r.x0, len = r.x1 - r.x0, y = r.y;
+        const std::int64_t sum_x = (len * (2 * x0 + len - 1)) / 2;
+        const std::int64_t last = r.x1 - 1, first = x0 - 1;
+        const std::int64_t sum_xx = (last * (last + 1) * (2 * last + 1) - first * (first + 1) * (2 * first + 1)) / 6;
+        c.area += len;
+        c.sx += sum_x;
+        c.sy += len * y;
+        c.sxx += sum_xx;
+        c.sxy += sum_x * y;
+        c.syy += len * y * y;
+        c.x_min = std::min<int>(c.x_min, r.x0);
+        c.x_max = std::max<int>(c.x_max, r.x1 - 1);
+        c.y_max = std::max<int>(c.y_max, r.y);
+    }
+    component_count_ = m;
+}
+
+std::uint32_t ConnectedComponents::component_at(int x, int y) const {
+    assert(y >= 0 && y < height_ && x >= 0 && x < width_);
+    const Run* first = runs_.data() + row_start_[y];
+    const Run* last = runs_.data() + row_start_[y + 1];
+    const Run* it = std::upper_bound(first, last, x, [](int v, const Run& r) { return v < r.x0; });
+    return (it - 1)->component;
+}
+
+}  // namespace teleaid

@@ -1,1 +1,189 @@
-// placeholder: being written
+#include "teleaid/vision/threshold.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+namespace teleaid {
+
+void compute_histogram(ImageView image, Histogram& out) {
+    out.bins.fill(0);
+    for (int y = 0; y < image.height; ++y) {
+        const std::uint8_t* row = image.row(y);
+        for (int x = 0; x < image.width; ++x) ++out.bins[row[x]];
+    }
+    out.total = static_cast<std::uint32_t>(image.width) * static_cast<std::uint32_t>(image.height);
+}
+
+int otsu_threshold(const Histogram& h) {
+    if (h.total == 0) return 0;
+    double sum_all = 0.0;
+    for (int i = 0; i < 256; ++i) sum_all += static_cast<double>(i) * h.bins[i];
+    double w0 = 0.0, sum0 = 0.0, best = -1.0;
+    int best_t = 0;
+    // Threshold t: dark = values < t.
+    for (int t = 1; t < 256; ++t) {
+        w0 += h.bins[t - 1];
+        sum0 += static_cast<double>(t - 1) * h.bins[t - 1];
+        const double w1 = h.total - w0;
+        if (w0 == 0.0 || w1 == 0.0) continue;
+        const double m0 = sum0 / w0, m1 = (sum_all - sum0) / w1;
+        const double between = w0 * w1 * (m0 - m1) * (m0 - m1);
+        if (between > best) {
+            best = between;
+            best_t = t;
+        }
+    }
+    // Centre the cut inside a gap of empty bins so a clean two-level image splits midway.
+    int hi = best_t;
+    while (hi < 255 && h.bins[hi] == 0) ++hi;
+    return (best_t + hi + 1) / 2;
+}
+
+double estimate_noise_sigma(ImageView image) {
+    std::array<std::uint32_t, 512> hist{};
+    std::uint32_t n = 0;
+    for (int y = 1; y < image.height - 1; y += 4) {
+        const std::uint8_t* r = image.row(y);
+        for (int x = 1; x + 1 < image.width; x += 2) {
+            const int d = std::abs(int(r[x - 1]) - 2 * int(r[x]) + int(r[x + 1]));
+            ++hist[std::min(d, 511)];
+            ++n;
+        }
+    }
+    if (n == 0) return 0.0;
+    // Median by walking the histogram, with linear interpolation inside the median bin:
+    // quantisation makes the raw median jump in whole grey levels.
+    const double half = 0.5 * n;
+    double acc = 0.0;
+    for (int d = 0; d < 512; ++d) {
+        if (acc + hist[d] >= half) {
+            const double frac = hist[d] ? (half - acc) / hist[d] : 0.0;
+            const double median = d == 0 ? frac * 0.5 : d - 0.5 + frac;
+            // For Gaussian noise a − 2b + c has σ·√6, and median|N(0, s)| = 0.6745 s.
+            return median / (0.6745 * std::sqrt(6.0));
+        }
+        acc += hist[d];
+    }
+    return 0.0;
+}
+
+void AdaptiveThreshold::configure(int max_width, int max_height, const ThresholdParams& params) {
+    params_ = params;
+    const int t = std::max(1, params.tile_px);
+    max_tiles_x_ = (max_width + t - 1) / t;
+    max_tiles_y_ = (max_height + t - 1) / t;
+    for (int l = 0; l < kLevels; ++l) {
+        const int tx = (max_tiles_x_ + (1 << l) - 1) >> l, ty = (max_tiles_y_ + (1 << l) - 1) >> l;
+        min_[l].assign(static_cast<std::size_t>(tx) * ty, 0);
+        max_[l].assign(static_cast<std::size_t>(tx) * ty, 0);
+        level_thr_[l].assign(static_cast<std::size_t>(tx) * ty, 0);
+    }
+    dmin_.assign(static_cast<std::size_t>(max_tiles_x_) * max_tiles_y_, 0);
+    dmax_.assign(dmin_.size(), 0);
+    thresholds_.assign(dmin_.size(), 0);
+    row_min_.assign(static_cast<std::size_t>(max_width), 0);
+    row_max_.assign(static_cast<std::size_t>(max_width), 0);
+}
+
+namespace {
+
+// 3×3 dilation of min and max over a tiles grid, then the per-tile threshold or 0.
+void threshold_level(const std::uint8_t* mn, const std::uint8_t* mx, int tx, int ty, int min_contrast,
+                     int offset, std::uint8_t* dmin, std::uint8_t* dmax, std::uint8_t* thr) {
+    for (int y = 0; y < ty; ++y) {
+        for (int x = 0; x < tx; ++x) {
+            int lo = 255, hi = 0;
+            for (int dy = -1; dy <= 1; ++dy) {
+                const int yy = y + dy;
+                if (yy < 0 || yy >= ty) continue;
+                for (int dx = -1; dx <= 1; ++dx) {
+                    const int xx = x + dx;
+                    if (xx < 0 || xx >= tx) continue;
+                    lo = std::min<int>(lo, mn[yy * tx + xx]);
+                    hi = std::max<int>(hi, mx[yy * tx + xx]);
+                }
+            }
+            dmin[y * tx + x] = static_cast<std::uint8_t>(lo);
+            dmax[y * tx + x] = static_cast<std::uint8_t>(hi);
+            thr[y * tx + x] =
+                hi - lo >= min_contrast ? static_cast<std::uint8_t>(std::clamp((lo + hi + 1) / 2 + offset, 1, 255)) : 0;
+        }
+    }
+}
+
+}  // namespace
+
+TileThresholds AdaptiveThreshold::compute(ImageView image) {
+    const int t = std::max(1, params_.tile_px);
+    const int tx = (image.width + t - 1) / t, ty = (image.height + t - 1) / t;
+    if (tx > max_tiles_x_ || ty > max_tiles_y_) configure(image.width, image.height, params_);
+
+    noise_sigma_ = estimate_noise_sigma(image);
+    effective_min_contrast_ = std::max(params_.min_contrast,
+                                       static_cast<int>(std::lround(params_.noise_factor * noise_sigma_)));
+
+    // Level 0 extrema: column-wise min/max over a band of t rows (vectorises), then per tile.
+    for (int by = 0; by < ty; ++by) {
+        const int y0 = by * t, y1 = std::min(image.height, y0 + t);
+        std::uint8_t* rmin = row_min_.data();
+        std::uint8_t* rmax = row_max_.data();
+        std::copy_n(image.row(y0), image.width, rmin);
+        std::copy_n(image.row(y0), image.width, rmax);
+        for (int y = y0 + 1; y < y1; ++y) {
+            const std::uint8_t* r = image.row(y);
+            for (int x = 0; x < image.width; ++x) {
+                rmin[x] = std::min(rmin[x], r[x]);
+                rmax[x] = std::max(rmax[x], r[x]);
+            }
+        }
+        for (int bx = 0; bx < tx; ++bx) {
+            const int x0 = bx * t, x1 = std::min(image.width, x0 + t);
+            std::uint8_t lo = 255, hi = 0;
+            for (int x = x0; x < x1; ++x) {
+                lo = std::min(lo, rmin[x]);
+                hi = std::max(hi, rmax[x]);
+            }
+            min_[0][by * tx + bx] = lo;
+            max_[0][by * tx + bx] = hi;
+        }
+    }
+    // Coarser levels from the finer ones.
+    int ltx[kLevels], lty[kLevels];
+    ltx[0] = tx;
+    lty[0] = ty;
+    for (int l = 1; l < kLevels; ++l) {
+        ltx[l] = (ltx[l - 1] + 1) / 2;
+        lty[l] = (lty[l - 1] + 1) / 2;
+        for (int y = 0; y < lty[l]; ++y) {
+            for (int x = 0; x < ltx[l]; ++x) {
+                std::uint8_t lo = 255, hi = 0;
+                for (int dy = 0; dy < 2; ++dy) {
+                    const int yy = 2 * y + dy;
+                    if (yy >= lty[l - 1]) continue;
+                    for (int dx = 0; dx < 2; ++dx) {
+                        const int xx = 2 * x + dx;
+                        if (xx >= ltx[l - 1]) continue;
+                        lo = std::min(lo, min_[l - 1][yy * ltx[l - 1] + xx]);
+                        hi = std::max(hi, max_[l - 1][yy * ltx[l - 1] + xx]);
+                    }
+                }
+                min_[l][y * ltx[l] + x] = lo;
+                max_[l][y * ltx[l] + x] = hi;
+            }
+        }
+    }
+    for (int l = 0; l < kLevels; ++l)
+        threshold_level(min_[l].data(), max_[l].data(), ltx[l], lty[l], effective_min_contrast_,
+                        params_.threshold_offset, dmin_.data(), dmax_.data(), level_thr_[l].data());
+    // Each fine tile takes the finest level with contrast.
+    for (int y = 0; y < ty; ++y) {
+        for (int x = 0; x < tx; ++x) {
+            std::uint8_t v = 0;
+            for (int l = 0; l < kLevels && v == 0; ++l) v = level_thr_[l][(y >> l) * ltx[l] + (x >> l)];
+            thresholds_[y * tx + x] = v;
+        }
+    }
+    return TileThresholds{t, tx, ty, thresholds_.data()};
+}
+
+}  // namespace teleaid

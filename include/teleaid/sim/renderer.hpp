@@ -36,6 +36,7 @@ struct SceneParams {
     double panel_level = 0.55;     // panel reflectance around the card
     std::uint64_t seed = 1;
     int supersample = 8;  // N×N samples per pixel near edges
+    bool supersample_all = false;  // testing: supersample every pixel, not only those near edges
 };
 
 struct RenderTruth {
@@ -57,11 +58,13 @@ public:
     // Truth only (no pixels).
     RenderTruth truth(const SceneParams& scene) const;
     const CameraModel& camera() const { return camera_; }
+    const TargetModel& target() const { return target_; }
 
 private:
     CameraModel camera_;
     TargetModel target_;
     std::vector<float> rays_;     // per pixel: undistorted normalized (x, y) of the pixel centre
+    std::vector<float> corner_rays_;  // (width+1) × (height+1): the same at the pixel corners
     std::vector<float> radiance_;  // scratch, width × height
     std::vector<float> scratch_;
 };

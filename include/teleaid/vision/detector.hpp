@@ -1,0 +1,72 @@
+// The whole detection, top to bottom (paper §4): threshold → connected components → CCCs →
+// five-point target → planar pose. One object per vision thread; everything is allocated at
+// construction, detect() allocates nothing. Per-stage timings are recorded on every call.
+#pragma once
+
+#include <array>
+#include <span>
+
+#include "teleaid/geometry/camera_model.hpp"
+#include "teleaid/geometry/target_model.hpp"
+#include "teleaid/geometry/transform.hpp"
+#include "teleaid/image/image.hpp"
+#include "teleaid/vision/ccc.hpp"
+#include "teleaid/vision/connected_components.hpp"
+#include "teleaid/vision/detector_params.hpp"
+#include "teleaid/vision/planar_pose.hpp"
+#include "teleaid/vision/target.hpp"
+#include "teleaid/vision/threshold.hpp"
+
+namespace teleaid {
+
+struct StageTimes {
+    double threshold_us = 0.0;
+    double components_us = 0.0;
+    double ccc_us = 0.0;
+    double target_us = 0.0;
+    double pose_us = 0.0;
+    double total_us = 0.0;
+};
+
+struct Detection {
+    bool found = false;
+    const char* reason = "";  // why not found (a static string), empty when found
+    std::array<Eigen::Vector2d, kTargetPoints> points_px{};  // model order, distorted image
+    std::array<Ccc, kTargetPoints> cccs{};                   // the five CCCs, model order
+    PlanarPose pose;                                         // T_camera_target and its quality
+    int ccc_count = 0;                                       // CCCs seen in the whole image
+    StageTimes times;
+};
+
+class Detector {
+public:
+    Detector(const CameraModel& camera, const TargetModel& target, const DetectorParams& params);
+
+    // Full-image search (the ACQUIRE state). The image must have the camera's size. The result
+    // is owned by the detector and valid until the next call.
+    const Detection& detect(ImageView image);
+
+    // Operator contrast controls and other live changes.
+    void set_threshold_params(const ThresholdParams& p) { threshold_.set_params(p); params_.threshold = p; }
+    const DetectorParams& params() const { return params_; }
+    const CameraModel& camera() const { return camera_; }
+    const TargetModel& target() const { return target_; }
+    // The CCCs of the last detect(), for debugging and drawing.
+    std::span<const Ccc> last_cccs() const { return last_cccs_; }
+
+    // Matches CCCs to the model and estimates the pose; shared with the tracker's windowed search.
+    bool solve(std::span<const Ccc> cccs, Detection& out);
+
+private:
+    CameraModel camera_;
+    TargetModel target_;
+    DetectorParams params_;
+    AdaptiveThreshold threshold_;
+    ConnectedComponents components_;
+    CccExtractor cccs_;
+    std::span<const Ccc> last_cccs_;
+    std::array<TargetMatch, 8> matches_{};
+    Detection result_;
+};
+
+}  // namespace teleaid
