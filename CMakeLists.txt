@@ -17,6 +17,10 @@ set(TELEAID_SHARED_DIR "${CMAKE_CURRENT_SOURCE_DIR}/../shared" CACHE PATH
     "The shared/ folder beside the checkout (eval-sample/ for the cross-check test)")
 
 add_compile_options(-Wall -Wextra -Wpedantic)
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
+  # GCC 12 false positives inside libstdc++'s std::string/vector at -O3 (GCC PR 105329, 105651).
+  add_compile_options(-Wno-restrict -Wno-stringop-overread)
+endif()
 if(TELEAID_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)
@@ -31,8 +35,13 @@ find_package(tomlplusplus REQUIRED)
 find_package(PNG REQUIRED)
 find_package(Threads REQUIRED)
 
+# firmware-config/teleaid.toml is compiled in as the embedded default.
+file(READ "${CMAKE_CURRENT_SOURCE_DIR}/firmware-config/teleaid.toml" TELEAID_DEFAULT_CONFIG_TEXT)
+configure_file(src/config/default_config_text.cpp.in "${CMAKE_CURRENT_BINARY_DIR}/generated/default_config_text.cpp" @ONLY)
+
 # The vision core and everything under the device layer: pure code, no device headers.
 add_library(teleaid_core STATIC
+  "${CMAKE_CURRENT_BINARY_DIR}/generated/default_config_text.cpp"
   src/image/pgm.cpp
   src/image/y4m.cpp
   src/image/png_writer.cpp
@@ -73,7 +82,7 @@ if(TELEAID_BUILD_TESTS)
   find_package(GTest REQUIRED)
   file(GLOB TELEAID_TEST_SOURCES CONFIGURE_DEPENDS tests/test_*.cpp)
   add_executable(teleaid_tests ${TELEAID_TEST_SOURCES})
-  target_link_libraries(teleaid_tests PRIVATE teleaid_core GTest::gtest GTest::gtest_main)
+  target_link_libraries(teleaid_tests PRIVATE teleaid_core PNG::PNG GTest::gtest GTest::gtest_main)
   target_compile_definitions(teleaid_tests PRIVATE
     TELEAID_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}"
     TELEAID_SHARED_DIR="${TELEAID_SHARED_DIR}"

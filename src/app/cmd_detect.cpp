@@ -105,7 +105,14 @@ int cmd_detect(int argc, char** argv) {
             }
             std::nth_element(times.begin(), times.begin() + times.size() / 2, times.end());
             line.pop_back();
-            line += ", \"time_us\": " + json::number(times[times.size() / 2], 6) + "}";
+            line += ", \"time_us\": " + json::number(times[times.size() / 2], 6);
+            json::Object st;  // the last run's stages, for a first look at where time goes
+            st.add("threshold", json::number(d->times.threshold_us, 4))
+                .add("components", json::number(d->times.components_us, 4))
+                .add("ccc", json::number(d->times.ccc_us, 4))
+                .add("target", json::number(d->times.target_us, 4))
+                .add("pose", json::number(d->times.pose_us, 4));
+            line += ", \"stage_us\": " + st.str() + "}";
         }
         std::printf("%s\n", line.c_str());
         std::fflush(stdout);

@@ -266,11 +266,14 @@ void read_target(Reader& r, const Section& s, TargetModel& target) {
 }
 
 void read_threshold(Reader& r, const Section& s, ThresholdParams& p) {
-    r.only_keys(s, {"tile_px", "min_contrast", "noise_factor", "threshold_offset"});
+    r.only_keys(s, {"tile_px", "min_contrast", "noise_factor", "threshold_offset", "hysteresis_sigmas",
+                    "hysteresis_max_fraction"});
     r.integer(s, "tile_px", p.tile_px, 4, 64);
     r.integer(s, "min_contrast", p.min_contrast, 1, 255);
     r.number(s, "noise_factor", p.noise_factor, Range{0.0, 100.0});
     r.integer(s, "threshold_offset", p.threshold_offset, -128, 127);
+    r.number(s, "hysteresis_sigmas", p.hysteresis_sigmas, Range{0.0, 20.0});
+    r.number(s, "hysteresis_max_fraction", p.hysteresis_max_fraction, Range{0.0, 0.5});
 }
 
 void read_components(Reader& r, const Section& s, ComponentParams& p) {
@@ -407,124 +410,6 @@ Config default_config() {
     return parsed;
 }
 
-const char* default_config_text() {
-    // Byte for byte firmware-config/teleaid.toml (a test compares them).
-    return R"toml(# teleaid configuration: the camera, the target, and every tunable of the detector.
-#
-# Every key is optional: a missing key keeps the built-in default shown here. Unknown
-# sections or keys, wrong types and out-of-range values are refused with the file, line and
-# key, so a typo never silently falls back to a default. Units are in the key names where
-# they are not millimetres; angles in this file are degrees.
-#
-# This file is also compiled into the program (`default_config_text()`); keep the two equal.
 
-[camera]
-# Image size in pixels, as the camera delivers it (16..8192).
-width = 640
-height = 480
-# Focal lengths in pixels (> 0). For a pinhole, fx = focal length / pixel pitch.
-fx = 580.0
-fy = 580.0
-# Principal point in pixels; the centre of the top-left pixel is (0, 0), so an ideal lens
-# centred on the sensor has cx = (width - 1) / 2, cy = (height - 1) / 2.
-# Range: cx in [-0.5, width - 0.5], cy in [-0.5, height - 0.5].
-cx = 319.5
-cy = 239.5
-# OpenCV "plumb_bob" lens distortion [k1, k2, p1, p2, k3] on normalized coordinates
-# (exactly five numbers; all zero for an ideal pinhole). Take it from a calibration.
-distortion = [-0.25, 0.08, 0.0, 0.0, 0.0]
-
-[target]
-# The paper's truss-connector target: five concentric contrasting circles (CCCs), each a
-# black ring on a white card with a white disk inside. Diameters in mm (> 0, inner < outer).
-ring_outer_diameter_mm = 20.0
-ring_inner_diameter_mm = 10.0
-# CCC centres in the target frame {S}, mm, in model order P1..P5 (exactly five [x, y, z]):
-# P1..P4 the corners of the rectangle, P5 on the P1-P2 side (top of the image when upright;
-# it tells the roll apart). {S}: x along the long side, y along the short side, z away from
-# the camera.
-points_mm = [
-    [-82.5, -31.5, 0.0],
-    [82.5, -31.5, 0.0],
-    [82.5, 31.5, 0.0],
-    [-82.5, 31.5, 0.0],
-    [0.0, -31.5, 0.0],
-]
-
-[threshold]
-# Edge of a threshold tile in pixels (4..64). The local window is 3x3 tiles; smaller follows
-# uneven lighting more closely, larger is cheaper and steadier on large flat areas.
-tile_px = 8
-# Operator contrast control 1: minimum local contrast (max - min, grey levels, 1..255) for a
-# window to set a threshold. Lower finds fainter targets; higher ignores more texture.
-min_contrast = 24
-# The minimum contrast is also at least this many times the image's noise sigma (0..100), so
-# sensor noise on flat areas never becomes components. Lower helps in very clean images.
-noise_factor = 7.0
-# Operator contrast control 2: shift of the threshold from the middle of the local range,
-# grey levels (-128..127). Positive makes more pixels dark (thicker rings, smaller holes).
-threshold_offset = 0
-
-[components]
-# Dark components smaller than this many pixels are not considered as rings (>= 1). Lower
-# sees the target from farther away, at the cost of more small candidates to check.
-min_ring_area_px = 14
-
-[ccc]
-# Smallest hole (the white disk inside a ring) in pixels (>= 1).
-min_hole_area_px = 3
-# The paper's rule: ring and hole centroids coincide within
-# centroid_tolerance_px + centroid_tolerance_rel * sqrt(ring area), in pixels (both >= 0).
-# Larger accepts stronger perspective and blur, and more look-alikes.
-centroid_tolerance_px = 1.0
-centroid_tolerance_rel = 0.08
-# Accepted ring area / hole area (the model's 20/10 mm ring gives 3), wide for blur and
-# threshold shifts (> 0, min < max).
-min_area_ratio = 1.0
-max_area_ratio = 9.0
-# Shape check: a filled ellipse has area 4*pi*sqrt(det of its second moments); allowed
-# relative deviation (0..1). Larger accepts ragged, blurred or partly hidden rings.
-ellipse_fill_tolerance = 0.2
-# Rays cast to find the sub-pixel boundaries of each CCC (16..256). More is more precise and
-# slower.
-rays = 64
-# Check that the two fitted ellipses are images of concentric circles with the model's
-# diameter ratio: allowed relative deviation of the measured ratio squared (> 0), and of the
-# conic pencil's degeneracy (> 0). Larger accepts more blur and more look-alikes.
-max_ratio_deviation = 0.45
-max_degeneracy = 0.25
-# CCCs considered per frame at most (1..1024); the largest are kept. Bounds the time spent
-# on cluttered scenes.
-max_candidates = 48
-
-[target_match]
-# The fifth point predicted by the corners' homography must lie within this fraction of the
-# ring's apparent outer radius (> 0).
-p5_tolerance_rel = 0.35
-# Accepted reprojection RMS after the pose fit, in pixels (> 0; a part of the ring radius is
-# added). Lower refuses more wrong matches and more genuinely blurred targets.
-max_reprojection_rms_px = 0.8
-# Measured ring sizes and those predicted from the pose must agree to this fraction (> 0).
-max_size_mismatch = 0.25
-
-[pose]
-# Iterations of the pose refinement at most (1..1000); it usually converges in a few.
-max_iterations = 30
-
-[pose_error]
-# "exact": the motion to make in the tool frame,
-#   T_tool_camera * T_camera_target(now) * T_camera_target(goal)^-1 * T_tool_camera^-1;
-# "paper": the 1990 paper's display (Appendix 1), whose translation carries an extra
-# rotation term when the orientation is off. Kept to compare the two.
-mode = "exact"
-# Where the camera sits on the tool: T_tool_camera maps camera coordinates into the tool
-# frame. Translation of the camera's optical centre in the tool frame, mm.
-tool_camera_translation_mm = [0.0, 0.0, 0.0]
-# Its rotation in degrees [pitch, yaw, roll] about the tool's x, y, z axes, with
-# R = Rz(roll) * Ry(yaw) * Rx(pitch), each in -360..360. All zero: camera axes are the
-# tool's axes.
-tool_camera_rotation_deg = [0.0, 0.0, 0.0]
-)toml";
-}
 
 }  // namespace teleaid

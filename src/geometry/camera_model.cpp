@@ -31,10 +31,18 @@ Eigen::Vector2d CameraModel::distort_normalized(const Eigen::Vector2d& xy, Eigen
 }
 
 bool CameraModel::undistort_normalized(const Eigen::Vector2d& xy_distorted, Eigen::Vector2d& xy) const {
-    xy = xy_distorted;
-    if (!has_distortion()) return true;
-    // Newton on f(xy) = distort(xy) - target. Start from the distorted point: for the radial
-    // lenses teleaid meets this is within the basin of the root.
+    return undistort_normalized_from(xy_distorted, xy_distorted, xy);
+}
+
+bool CameraModel::undistort_normalized_from(const Eigen::Vector2d& xy_distorted, const Eigen::Vector2d& guess,
+                                            Eigen::Vector2d& xy) const {
+    if (!has_distortion()) {
+        xy = xy_distorted;
+        return true;
+    }
+    xy = guess;
+    // Newton on f(xy) = distort(xy) - target. Started from the distorted point, for the radial
+    // lenses teleaid meets, it is within the basin of the root.
     for (int iter = 0; iter < 30; ++iter) {
         Eigen::Matrix2d J;
         const Eigen::Vector2d residual = distort_normalized(xy, J) - xy_distorted;

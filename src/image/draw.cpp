@@ -158,8 +158,8 @@ void put_pixel(RgbImage& image, int x, int y, Rgb colour) {
 }
 
 void draw_line(RgbImage& image, double x0, double y0, double x1, double y1, Rgb colour, int thickness) {
-    if (image.empty() || !std::isfinite(x0) || !std::isfinite(y0) || !std::isfinite(x1) || !std::isfinite(y1))
-        return;
+    // Endpoints so far apart that their difference overflows (beyond ~1e308) are not drawn.
+    if (image.empty() || !std::isfinite(x1 - x0) || !std::isfinite(y1 - y0)) return;
     thickness = std::clamp(thickness, 1, std::max(image.width, image.height));
     // The pen reaches (thickness - 1) / 2 px left/up and thickness / 2 px right/down of the
     // line; clipping to the image grown by that margin keeps every visible pixel and bounds

@@ -15,8 +15,8 @@
 // in 16×16 tiles, each with the short list of shapes whose bounding circle meets the tile.
 //
 // Sub-sample rays: from the pixel centre's undistorted ray, a linear step with the inverse
-// distortion Jacobian and two chord-Newton corrections against the exact forward model (error far
-// below 1e-6 px).
+// distortion Jacobian and one chord-Newton correction against the exact forward model (error
+// below 4e-6 px even for k1 = −0.4 in the image corners).
 #include "teleaid/sim/renderer.hpp"
 
 #include <algorithm>
@@ -93,6 +93,8 @@ std::uint64_t derive_seed(std::uint64_t seed, std::uint64_t stream) {
     std::uint64_t z = seed ^ (0xD1B54A32D192ED03ull * (stream + 1));
     return Rng::splitmix64(z);
 }
+
+inline double norm2d(double x, double y) { return std::sqrt(x * x + y * y); }
 
 enum class Kind : std::uint8_t { kBox, kDisk, kRing };
 
@@ -356,7 +358,7 @@ void build_panel_shapes(const SceneParams& scene, const CameraModel& cam, const 
             bool clear = true;
             for (int g = 0; g < ngroups && clear; ++g) {
                 const double gx = groups[3 * g], gy = groups[3 * g + 1], gr = groups[3 * g + 2];
-                clear = std::hypot(X - gx, Y - gy) > bound + gr + kGap;
+                clear = norm2d(X - gx, Y - gy) > bound + gr + kGap;
             }
             if (!clear) continue;
             if (list.n + 2 > kMaxShapes) break;
@@ -381,6 +383,11 @@ inline double eval_radiance(const ShapeList& shapes, const std::uint16_t* rel, i
     return panel;
 }
 
+#ifdef TELEAID_RENDER_STATS
+}  // namespace
+long g_fast = 0, g_slow = 0;
+namespace {
+#endif
 }  // namespace
 
 SyntheticRenderer::SyntheticRenderer(const CameraModel& camera, const TargetModel& target)
@@ -540,8 +547,9 @@ RenderTruth SyntheticRenderer::render(const SceneParams& scene, MutableImageView
                     dst[2 * i] = static_cast<float>(X);
                     dst[2 * i + 1] = static_cast<float>(Y);
                 } else {
+                    // (NaN, +∞): the ray misses the plane; (NaN, NaN): no ray (beyond the fold).
                     dst[2 * i] = nanf;
-                    dst[2 * i + 1] = nanf;
+                    dst[2 * i + 1] = std::isnan(ray[2 * i]) ? nanf : kInf;
                 }
             }
         }
@@ -564,15 +572,20 @@ RenderTruth SyntheticRenderer::render(const SceneParams& scene, MutableImageView
                                                             (p11x - X) * (p11x - X) + (p11y - Y) * (p11y - Y)));
                         // Curvature of the map over the pixel: the edge vectors' change and the
                         // centre's offset from the corners' mean (all zero for an affine map).
-                        const double nl = std::hypot((p10x - p00x) - (p11x - p01x), (p10y - p00y) - (p11y - p01y)) +
-                                          std::hypot((p01x - p00x) - (p11x - p10x), (p01y - p00y) - (p11y - p10y)) +
-                                          4.0 * std::hypot(0.25 * (p00x + p10x + p01x + p11x) - X,
+                        const double nl = norm2d((p10x - p00x) - (p11x - p01x), (p10y - p00y) - (p11y - p01y)) +
+                                          norm2d((p01x - p00x) - (p11x - p10x), (p01y - p00y) - (p11y - p10y)) +
+                                          4.0 * norm2d(0.25 * (p00x + p10x + p01x + p11x) - X,
                                                            0.25 * (p00y + p10y + p01y + p11y) - Y);
                         const double md = std::sqrt(d2);
                         rho = static_cast<float>(1.25 * md + 2.0 * nl + 1e-6 * (1.0 + std::abs(X) + std::abs(Y)));
                     }
                 } else {
                     X = Y = 0.0;
+                    // Centre and corners all miss the plane: the pixel lies beyond the plane's
+                    // horizon (a straight line of the undistorted image), all panel level.
+                    if (!std::isnan(ray[2 * i]) && c0[2 * i + 1] == kInf && c0[2 * i + 3] == kInf &&
+                        c1[2 * i + 1] == kInf && c1[2 * i + 3] == kInf)
+                        rho = -1.0f;
                 }
                 dst[3 * i] = static_cast<float>(X);
                 dst[3 * i + 1] = static_cast<float>(Y);
@@ -588,7 +601,7 @@ RenderTruth SyntheticRenderer::render(const SceneParams& scene, MutableImageView
             {
                 const int rm = rows / 2, cm = cols / 2;
                 const float* p = centre_pts + 3 * (static_cast<std::size_t>(rm) * W + i0 + cm);
-                if (p[2] < kInf) {
+                if (p[2] >= 0.0f && p[2] < kInf) {
                     ax = p[0];
                     ay = p[1];
                     have_anchor = true;
@@ -598,7 +611,8 @@ RenderTruth SyntheticRenderer::render(const SceneParams& scene, MutableImageView
             for (int r = 0; r < rows && all_valid; ++r)
                 for (int c = 0; c < cols; ++c) {
                     const float* p = centre_pts + 3 * (static_cast<std::size_t>(r) * W + i0 + c);
-                    if (!(p[2] < kInf)) {
+                    if (p[2] < 0.0f && !scene.supersample_all) continue;  // beyond the horizon
+                    if (!(p[2] >= 0.0f && p[2] < kInf)) {
                         all_valid = false;
                         break;
                     }
@@ -607,12 +621,12 @@ RenderTruth SyntheticRenderer::render(const SceneParams& scene, MutableImageView
                         ay = p[1];
                         have_anchor = true;
                     }
-                    R = std::max(R, std::hypot(p[0] - ax, p[1] - ay) + p[2]);
+                    R = std::max(R, norm2d(p[0] - ax, p[1] - ay) + p[2]);
                 }
             int nrel = 0;
             for (int k = 0; k < shapes.n; ++k) {
                 const Shape& s = shapes.items[static_cast<std::size_t>(k)];
-                if (!all_valid || std::hypot(s.x - ax, s.y - ay) <= s.bound + R)
+                if (!all_valid || norm2d(s.x - ax, s.y - ay) <= s.bound + R)
                     rel[static_cast<std::size_t>(nrel++)] = static_cast<std::uint16_t>(k);
             }
 
@@ -623,7 +637,8 @@ RenderTruth SyntheticRenderer::render(const SceneParams& scene, MutableImageView
                     const int i = i0 + c;
                     const float* p = centre_pts + 3 * (static_cast<std::size_t>(r) * W + i);
                     const double X = p[0], Y = p[1], rho = p[2];
-                    const bool valid = rho < kInf;
+                    const bool sky = rho < 0.0;
+                    const bool valid = rho >= 0.0 && rho < kInf;
                     bool need = scene.supersample_all || !valid;
                     if (!need) {
                         for (int k = 0; k < nrel; ++k) {
@@ -637,7 +652,9 @@ RenderTruth SyntheticRenderer::render(const SceneParams& scene, MutableImageView
                         }
                     }
                     double refl;
-                    if (!need) {
+                    if (sky && !scene.supersample_all) {
+                        refl = panel;
+                    } else if (!need) {
                         refl = eval_radiance(shapes, rel.data(), nrel, X, Y, panel);
                     } else if (valid) {
                         const std::size_t idx = 2 * (static_cast<std::size_t>(j) * W + i);
@@ -664,13 +681,13 @@ RenderTruth SyntheticRenderer::render(const SceneParams& scene, MutableImageView
                                     const double ex = ud - xdc, ey = vd - ydc;
                                     x = xc + j00 * ex + j01 * ey;
                                     y = yc + j10 * ex + j11 * ey;
-                                    for (int it = 0; it < 2; ++it) {
-                                        double fxd, fyd;
-                                        lens.distort(x, y, fxd, fyd);
-                                        const double rx = fxd - ud, ry = fyd - vd;
-                                        x -= j00 * rx + j01 * ry;
-                                        y -= j10 * rx + j11 * ry;
-                                    }
+                                    // One chord-Newton correction: < 4e-6 px even at strong
+                                    // distortion (k1 = −0.4) in the image corners.
+                                    double fxd, fyd;
+                                    lens.distort(x, y, fxd, fyd);
+                                    const double rx = fxd - ud, ry = fyd - vd;
+                                    x -= j00 * rx + j01 * ry;
+                                    y -= j10 * rx + j11 * ry;
                                 }
                                 double PX, PY;
                                 sum += pm.map(x, y, PX, PY) ? eval_radiance(shapes, rel.data(), nrel, PX, PY, panel)
@@ -678,7 +695,13 @@ RenderTruth SyntheticRenderer::render(const SceneParams& scene, MutableImageView
                             }
                         }
                         refl = sum * inv_samples;
+#ifdef TELEAID_RENDER_STATS
+                        ++g_fast;
+#endif
                     } else {
+#ifdef TELEAID_RENDER_STATS
+                        ++g_slow;
+#endif
                         // The careful path: full Newton per sample (pixels at the lens's fold or
                         // touching the plane's horizon).
                         double sum = 0.0;
@@ -745,7 +768,7 @@ RenderTruth SyntheticRenderer::render(const SceneParams& scene, MutableImageView
     // Motion blur: the mean of the image shifted along the segment −m/2 … +m/2 (samples ≤ ¼ px
     // apart, bilinear, border clamp).
     const double mu = scene.motion_blur_px[0], mv = scene.motion_blur_px[1];
-    const double mlen = std::hypot(mu, mv);
+    const double mlen = norm2d(mu, mv);
     if (std::isfinite(mlen) && mlen > 1e-6) {
         const int n = std::clamp(static_cast<int>(std::ceil(mlen / 0.25)) + 1, 2, kMaxMotionSamples);
         std::fill(tmp, tmp + npix, 0.0f);

@@ -42,6 +42,33 @@ bool ideal_from_pixel(const CameraModel& camera, const Eigen::Vector2d& uv, Eige
     return true;
 }
 
+// Undistorts many pixels near one point: Newton starts from the point's solution moved by the
+// lens's local inverse Jacobian, so it needs a step or two.
+class LocalUndistorter {
+public:
+    LocalUndistorter(const CameraModel& camera, const Eigen::Vector2d& near_px) : camera_(camera) {
+        d0_ = Eigen::Vector2d((near_px.x() - camera.cx) / camera.fx, (near_px.y() - camera.cy) / camera.fy);
+        ok_ = camera.undistort_normalized(d0_, xy0_);
+        Eigen::Matrix2d J;
+        camera.distort_normalized(xy0_, J);
+        Jinv_ = J.inverse();
+    }
+    bool ok() const { return ok_; }
+    bool ideal(const Eigen::Vector2d& uv, Eigen::Vector2d& out) const {
+        const Eigen::Vector2d d((uv.x() - camera_.cx) / camera_.fx, (uv.y() - camera_.cy) / camera_.fy);
+        Eigen::Vector2d xy;
+        if (!camera_.undistort_normalized_from(d, xy0_ + Jinv_ * (d - d0_), xy)) return false;
+        out = Eigen::Vector2d(camera_.fx * xy.x() + camera_.cx, camera_.fy * xy.y() + camera_.cy);
+        return true;
+    }
+
+private:
+    const CameraModel& camera_;
+    Eigen::Vector2d d0_, xy0_;
+    Eigen::Matrix2d Jinv_;
+    bool ok_ = false;
+};
+
 Eigen::Vector2d pixel_from_ideal(const CameraModel& camera, const Eigen::Vector2d& ideal) {
     return camera.pixel_from_normalized(
         Eigen::Vector2d((ideal.x() - camera.cx) / camera.fx, (ideal.y() - camera.cy) / camera.fy));
@@ -107,6 +134,9 @@ void CccExtractor::configure(const CccParams& params, int max_candidates_hint) {
     inner_points_.resize(rays);
     outer_points_.resize(rays);
     profile_.resize(rays * (2 * kMaxWindowSamples + 8) + 4 * rays);
+    const int n = std::clamp(params.rays, 16, 256);
+    directions_.resize(static_cast<std::size_t>(n));
+    for (int k = 0; k < n; ++k) directions_[k] = Eigen::Vector2d(std::cos(2.0 * kPi * k / n), std::sin(2.0 * kPi * k / n));
 }
 
 std::span<const Ccc> CccExtractor::extract(ImageView image, const ConnectedComponents& cc, Eigen::Vector2i origin,
@@ -115,7 +145,7 @@ std::span<const Ccc> CccExtractor::extract(ImageView image, const ConnectedCompo
     stats_ = Stats{};
     cccs_.clear();
     candidates_.clear();
-    if (inner_points_.size() < static_cast<std::size_t>(params_.rays)) configure(params_);
+    if (directions_.size() != static_cast<std::size_t>(std::clamp(params_.rays, 16, 256))) configure(params_);
     const auto comps = cc.components();
     for (std::uint32_t i = 0; i < comps.size(); ++i) {
         const Component& ring = comps[i];
@@ -200,19 +230,19 @@ bool CccExtractor::refine(ImageView image, const Component& ring, const Componen
     };
     RayWindows win[256];
     float* prof = profile_.data();
+    const Eigen::Vector2d* dirs = directions_.data();
     float* dark_v = prof + rays * 2 * kMaxWindowSamples;
     float* bin_v = dark_v + rays;
     float* bout_v = bin_v + rays;
     int level_count = 0;
     for (int k = 0; k < rays; ++k) {
-        const double th = 2.0 * kPi * k / rays;
-        const Eigen::Vector2d d(std::cos(th), std::sin(th));
+        const Eigen::Vector2d& d = dirs[k];
         RayWindows& w = win[k];
         w.ok = false;
         const double ri = ray_to_ellipse(c0, d, m_i, Q_i), ro = ray_to_ellipse(c0, d, m_o, Q_o);
         if (ri <= 0.0 || ro <= ri + 0.5) continue;
         const double band = ro - ri;
-        const double half_in = std::clamp(0.45 * band, 1.0, 3.5), half_out = std::clamp(0.45 * band, 1.0, 3.5);
+        const double half_in = std::clamp(0.35 * band, 1.0, 2.75), half_out = half_in;
         w.r_in_pred = ri;
         w.r_out_pred = ro;
         w.r_in0 = std::max(0.0, ri - half_in);
@@ -252,13 +282,14 @@ bool CccExtractor::refine(ImageView image, const Component& ring, const Componen
     const float level_in = 0.5f * (dark + bright_in), level_out = 0.5f * (dark + bright_out);
 
     // Pass 2: the level crossing nearest the predicted boundary, per window.
+    const LocalUndistorter undistort(camera, c0);
+    if (!undistort.ok()) return false;
     int n_in = 0, n_out = 0;
     double sum_r_out = 0.0, sum_r_in = 0.0;
     for (int k = 0; k < rays; ++k) {
         const RayWindows& w = win[k];
         if (!w.ok) continue;
-        const double th = 2.0 * kPi * k / rays;
-        const Eigen::Vector2d d(std::cos(th), std::sin(th));
+        const Eigen::Vector2d& d = dirs[k];
         const float* s_in = prof + k * 2 * kMaxWindowSamples;
         const float* s_out = s_in + kMaxWindowSamples;
         double best_in = -1.0, best_out = -1.0;
@@ -275,18 +306,18 @@ bool CccExtractor::refine(ImageView image, const Component& ring, const Componen
             }
         }
         Eigen::Vector2d ideal;
-        if (best_in > 0.0 && ideal_from_pixel(camera, c0 + best_in * d, ideal)) {
+        if (best_in > 0.0 && undistort.ideal(c0 + best_in * d, ideal)) {
             inner_points_[n_in++] = ideal;
             sum_r_in += best_in;
         }
-        if (best_out > 0.0 && ideal_from_pixel(camera, c0 + best_out * d, ideal)) {
+        if (best_out > 0.0 && undistort.ideal(c0 + best_out * d, ideal)) {
             outer_points_[n_out++] = ideal;
             sum_r_out += best_out;
         }
     }
     if (n_out < std::max(8, rays / 2)) return false;
     Eigen::Vector2d origin;
-    if (!ideal_from_pixel(camera, c0, origin)) return false;
+    if (!undistort.ideal(c0, origin)) return false;
     const double scale = std::max(1.0, sum_r_out / n_out);
     float* scratch = prof;  // profiles are no longer needed
     Conic outer_conic, inner_conic;

@@ -41,6 +41,8 @@ void ConnectedComponents::configure(int max_width, int max_height) {
     root_component_.resize(max_runs);
     components_.resize(max_runs);
     row_start_.resize(static_cast<std::size_t>(max_height) + 1);
+    low_row_.resize(static_cast<std::size_t>(max_width));
+    high_row_.resize(static_cast<std::size_t>(max_width));
 }
 
 std::uint32_t ConnectedComponents::find(std::uint32_t i) {
@@ -60,67 +62,23 @@ void ConnectedComponents::unite(std::uint32_t a, std::uint32_t b) {
     uf_[a].size += uf_[b].size;
 }
 
-std::size_t runs_of_row_scalar(const std::uint8_t* row, int width, int y, const TileThresholds& thresholds,
-                               int tile_row, Run* out) {
-    std::size_t n = 0;
-    int start = 0;
-    auto is_dark = [&](int x) { return row[x] < thresholds.at(x / thresholds.tile_px, tile_row); };
-    bool dark = is_dark(0);
-    for (int x = 1; x < width; ++x) {
-        const bool d = is_dark(x);
-        if (d != dark) {
-            out[n++] = Run{std::uint16_t(start), std::uint16_t(x), std::uint16_t(y), std::uint8_t(dark), 0};
-            start = x;
-            dark = d;
-        }
-    }
-    out[n++] = Run{std::uint16_t(start), std::uint16_t(width), std::uint16_t(y), std::uint8_t(dark), 0};
-    return n;
+namespace {
+
+// The state a row starts in: by the middle of its first tile's band.
+bool starts_dark(const std::uint8_t* row, const std::uint8_t* lo, const std::uint8_t* hi) {
+    return row[0] < (int(lo[0]) + int(hi[0]) + 1) / 2;
 }
 
-std::size_t runs_of_row(const std::uint8_t* row, int width, int y, const TileThresholds& thresholds, int tile_row,
-                        Run* out) {
-#if defined(__SSE2__)
-    // Dark bits 64 pixels at a time, then the transitions (bit changes) with count-trailing-zeros.
-    // Thresholds are expanded per pixel on the fly from the tile row.
-    alignas(16) std::uint8_t thr[64];
+}  // namespace
+
+std::size_t runs_of_row_scalar(const std::uint8_t* row, const std::uint8_t* lo, const std::uint8_t* hi, int width,
+                               int y, Run* out) {
     std::size_t n = 0;
     int start = 0;
-    bool dark = row[0] < thresholds.at(0, tile_row);
-    const __m128i bias = _mm_set1_epi8(static_cast<char>(0x80));
-    for (int base = 0; base < width; base += 64) {
-        const int count = std::min(64, width - base);
-        std::uint64_t bits = 0;
-        if (count == 64 && thresholds.tile_px >= 1) {
-            int x = base;
-            for (int i = 0; i < 64;) {
-                const int tx = x / thresholds.tile_px;
-                const int end = std::min(64, i + ((tx + 1) * thresholds.tile_px - x));
-                std::fill(thr + i, thr + end, thresholds.at(std::min(tx, thresholds.tiles_x - 1), tile_row));
-                x += end - i;
-                i = end;
-            }
-            for (int k = 0; k < 4; ++k) {
-                const __m128i p = _mm_loadu_si128(reinterpret_cast<const __m128i*>(row + base + 16 * k));
-                const __m128i t = _mm_load_si128(reinterpret_cast<const __m128i*>(thr + 16 * k));
-                // Unsigned p < t via the signed compare of both shifted by 0x80.
-                const __m128i lt = _mm_cmplt_epi8(_mm_xor_si128(p, bias), _mm_xor_si128(t, bias));
-                bits |= static_cast<std::uint64_t>(static_cast<std::uint16_t>(_mm_movemask_epi8(lt))) << (16 * k);
-            }
-        } else {
-            for (int i = 0; i < count; ++i) {
-                const int x = base + i;
-                if (row[x] < thresholds.at(x / thresholds.tile_px, tile_row)) bits |= std::uint64_t(1) << i;
-            }
-        }
-        // Bit i of `change` is set where pixel base+i differs from the pixel before it.
-        const std::uint64_t prev = (bits << 1) | (dark ? 1u : 0u);
-        std::uint64_t change = bits ^ prev;
-        if (count < 64) change &= (std::uint64_t(1) << count) - 1;
-        while (change) {
-            const int i = __builtin_ctzll(change);
-            change &= change - 1;
-            const int x = base + i;  // > 0: pixel 0 is never a change
+    bool dark = starts_dark(row, lo, hi);
+    for (int x = 1; x < width; ++x) {
+        const bool flip = dark ? row[x] >= hi[x] : row[x] < lo[x];
+        if (flip) {
             out[n++] = Run{std::uint16_t(start), std::uint16_t(x), std::uint16_t(y), std::uint8_t(dark), 0};
             start = x;
             dark = !dark;
@@ -128,24 +86,87 @@ std::size_t runs_of_row(const std::uint8_t* row, int width, int y, const TileThr
     }
     out[n++] = Run{std::uint16_t(start), std::uint16_t(width), std::uint16_t(y), std::uint8_t(dark), 0};
     return n;
+}
+
+std::size_t runs_of_row(const std::uint8_t* row, const std::uint8_t* lo, const std::uint8_t* hi, int width, int y,
+                        Run* out) {
+#if defined(__SSE2__)
+    // Two bit masks 64 pixels at a time — "below the dark threshold" and "at or above the bright
+    // one" — then the Schmitt trigger walks them with count-trailing-zeros: a bright run ends at
+    // the next dark bit, a dark run at the next bright bit.
+    std::size_t n = 0;
+    int start = 0;
+    bool dark = starts_dark(row, lo, hi);
+    const __m128i bias = _mm_set1_epi8(static_cast<char>(0x80));
+    for (int base = 0; base < width; base += 64) {
+        const int count = std::min(64, width - base);
+        std::uint64_t dark_bits = 0, bright_bits = 0;
+        if (count == 64) {
+            for (int k = 0; k < 4; ++k) {
+                const int o = base + 16 * k;
+                // Unsigned compares via signed ones on values shifted by 0x80.
+                const __m128i p = _mm_xor_si128(_mm_loadu_si128(reinterpret_cast<const __m128i*>(row + o)), bias);
+                const __m128i l = _mm_xor_si128(_mm_loadu_si128(reinterpret_cast<const __m128i*>(lo + o)), bias);
+                const __m128i h = _mm_xor_si128(_mm_loadu_si128(reinterpret_cast<const __m128i*>(hi + o)), bias);
+                const int below = _mm_movemask_epi8(_mm_cmplt_epi8(p, l));
+                const int not_above = _mm_movemask_epi8(_mm_cmplt_epi8(p, h));
+                dark_bits |= std::uint64_t(static_cast<std::uint16_t>(below)) << (16 * k);
+                bright_bits |= std::uint64_t(static_cast<std::uint16_t>(~not_above)) << (16 * k);
+            }
+        } else {
+            for (int i = 0; i < count; ++i) {
+                const int x = base + i;
+                if (row[x] < lo[x]) dark_bits |= std::uint64_t(1) << i;
+                if (row[x] >= hi[x]) bright_bits |= std::uint64_t(1) << i;
+            }
+        }
+        if (base == 0) {  // pixel 0 only sets the starting state
+            dark_bits &= ~std::uint64_t(1);
+            bright_bits &= ~std::uint64_t(1);
+        }
+        int pos = 0;
+        while (pos < count) {
+            const std::uint64_t m = (dark ? bright_bits : dark_bits) & (~std::uint64_t(0) << pos);
+            if (!m) break;
+            const int i = __builtin_ctzll(m);
+            const int x = base + i;
+            out[n++] = Run{std::uint16_t(start), std::uint16_t(x), std::uint16_t(y), std::uint8_t(dark), 0};
+            start = x;
+            dark = !dark;
+            pos = i + 1;
+        }
+    }
+    out[n++] = Run{std::uint16_t(start), std::uint16_t(width), std::uint16_t(y), std::uint8_t(dark), 0};
+    return n;
 #else
-    return runs_of_row_scalar(row, width, y, thresholds, tile_row, out);
+    return runs_of_row_scalar(row, lo, hi, width, y, out);
 #endif
 }
 
 void ConnectedComponents::label(ImageView image, const TileThresholds& thresholds) {
     const std::size_t needed = static_cast<std::size_t>(image.width) * static_cast<std::size_t>(image.height);
-    if (needed > runs_.size() || row_start_.size() < static_cast<std::size_t>(image.height) + 1)
+    if (needed > runs_.size() || row_start_.size() < static_cast<std::size_t>(image.height) + 1 ||
+        low_row_.size() < static_cast<std::size_t>(image.width))
         configure(image.width, image.height);
     width_ = image.width;
     height_ = image.height;
 
     // 1. Runs, row by row, each joined to the touching runs of the row above.
     std::size_t n = 0;
+    int expanded_tile_row = -1;
     for (int y = 0; y < image.height; ++y) {
         row_start_[y] = static_cast<std::uint32_t>(n);
         const int tile_row = std::min(y / thresholds.tile_px, thresholds.tiles_y - 1);
-        const std::size_t count = runs_of_row(image.row(y), image.width, y, thresholds, tile_row, runs_.data() + n);
+        if (tile_row != expanded_tile_row) {  // per-pixel thresholds, once per band of tile rows
+            for (int x = 0, tx = 0; x < image.width; x += thresholds.tile_px, ++tx) {
+                const int end = std::min(image.width, x + thresholds.tile_px);
+                std::fill(low_row_.begin() + x, low_row_.begin() + end, thresholds.low(tx, tile_row));
+                std::fill(high_row_.begin() + x, high_row_.begin() + end, thresholds.high(tx, tile_row));
+            }
+            expanded_tile_row = tile_row;
+        }
+        const std::size_t count =
+            runs_of_row(image.row(y), low_row_.data(), high_row_.data(), image.width, y, runs_.data() + n);
         for (std::size_t i = n; i < n + count; ++i) {
             uf_[i] = UnionFindNode{static_cast<std::uint32_t>(i), 1};
             root_component_[i] = UINT32_MAX;

@@ -42,7 +42,7 @@ int otsu_threshold(const Histogram& h) {
 double estimate_noise_sigma(ImageView image) {
     std::array<std::uint32_t, 512> hist{};
     std::uint32_t n = 0;
-    for (int y = 1; y < image.height - 1; y += 4) {
+    for (int y = 1; y < image.height - 1; y += 8) {
         const std::uint8_t* r = image.row(y);
         for (int x = 1; x + 1 < image.width; x += 2) {
             const int d = std::abs(int(r[x - 1]) - 2 * int(r[x]) + int(r[x + 1]));
@@ -76,37 +76,39 @@ void AdaptiveThreshold::configure(int max_width, int max_height, const Threshold
         const int tx = (max_tiles_x_ + (1 << l) - 1) >> l, ty = (max_tiles_y_ + (1 << l) - 1) >> l;
         min_[l].assign(static_cast<std::size_t>(tx) * ty, 0);
         max_[l].assign(static_cast<std::size_t>(tx) * ty, 0);
-        level_thr_[l].assign(static_cast<std::size_t>(tx) * ty, 0);
+        level_mid_[l].assign(static_cast<std::size_t>(tx) * ty, 0);
+        level_range_[l].assign(static_cast<std::size_t>(tx) * ty, 0);
     }
     dmin_.assign(static_cast<std::size_t>(max_tiles_x_) * max_tiles_y_, 0);
     dmax_.assign(dmin_.size(), 0);
-    thresholds_.assign(dmin_.size(), 0);
+    low_.assign(dmin_.size(), 0);
+    high_.assign(dmin_.size(), 0);
     row_min_.assign(static_cast<std::size_t>(max_width), 0);
     row_max_.assign(static_cast<std::size_t>(max_width), 0);
 }
 
 namespace {
 
-// 3×3 dilation of min and max over a tiles grid, then the per-tile threshold or 0.
+// 3×3 dilation of min and max over a tiles grid (separable: rows, then columns), then the
+// per-tile middle (0: no contrast) and range.
 void threshold_level(const std::uint8_t* mn, const std::uint8_t* mx, int tx, int ty, int min_contrast,
-                     int offset, std::uint8_t* dmin, std::uint8_t* dmax, std::uint8_t* thr) {
+                     std::uint8_t* hmin, std::uint8_t* hmax, std::uint8_t* mid, std::uint8_t* range) {
     for (int y = 0; y < ty; ++y) {
+        const std::uint8_t* a = mn + y * tx;
+        const std::uint8_t* b = mx + y * tx;
         for (int x = 0; x < tx; ++x) {
-            int lo = 255, hi = 0;
-            for (int dy = -1; dy <= 1; ++dy) {
-                const int yy = y + dy;
-                if (yy < 0 || yy >= ty) continue;
-                for (int dx = -1; dx <= 1; ++dx) {
-                    const int xx = x + dx;
-                    if (xx < 0 || xx >= tx) continue;
-                    lo = std::min<int>(lo, mn[yy * tx + xx]);
-                    hi = std::max<int>(hi, mx[yy * tx + xx]);
-                }
-            }
-            dmin[y * tx + x] = static_cast<std::uint8_t>(lo);
-            dmax[y * tx + x] = static_cast<std::uint8_t>(hi);
-            thr[y * tx + x] =
-                hi - lo >= min_contrast ? static_cast<std::uint8_t>(std::clamp((lo + hi + 1) / 2 + offset, 1, 255)) : 0;
+            const int l = std::max(0, x - 1), r = std::min(tx - 1, x + 1);
+            hmin[y * tx + x] = std::min({a[l], a[x], a[r]});
+            hmax[y * tx + x] = std::max({b[l], b[x], b[r]});
+        }
+    }
+    for (int y = 0; y < ty; ++y) {
+        const int u = std::max(0, y - 1) * tx, d = std::min(ty - 1, y + 1) * tx, c = y * tx;
+        for (int x = 0; x < tx; ++x) {
+            const int lo = std::min({hmin[u + x], hmin[c + x], hmin[d + x]});
+            const int hi = std::max({hmax[u + x], hmax[c + x], hmax[d + x]});
+            mid[c + x] = hi - lo >= min_contrast ? static_cast<std::uint8_t>(std::max(1, (lo + hi + 1) / 2)) : 0;
+            range[c + x] = static_cast<std::uint8_t>(hi - lo);
         }
     }
 }
@@ -173,17 +175,30 @@ TileThresholds AdaptiveThreshold::compute(ImageView image) {
         }
     }
     for (int l = 0; l < kLevels; ++l)
-        threshold_level(min_[l].data(), max_[l].data(), ltx[l], lty[l], effective_min_contrast_,
-                        params_.threshold_offset, dmin_.data(), dmax_.data(), level_thr_[l].data());
-    // Each fine tile takes the finest level with contrast.
+        threshold_level(min_[l].data(), max_[l].data(), ltx[l], lty[l], effective_min_contrast_, dmin_.data(),
+                        dmax_.data(), level_mid_[l].data(), level_range_[l].data());
+    // Each fine tile takes the finest level with contrast, and its hysteresis band.
+    const int noise_delta = static_cast<int>(std::lround(params_.hysteresis_sigmas * noise_sigma_));
+    const int fraction_q8 = static_cast<int>(std::lround(256.0 * params_.hysteresis_max_fraction));
     for (int y = 0; y < ty; ++y) {
         for (int x = 0; x < tx; ++x) {
-            std::uint8_t v = 0;
-            for (int l = 0; l < kLevels && v == 0; ++l) v = level_thr_[l][(y >> l) * ltx[l] + (x >> l)];
-            thresholds_[y * tx + x] = v;
+            int mid = 0, range = 0;
+            for (int l = 0; l < kLevels && mid == 0; ++l) {
+                const int i = (y >> l) * ltx[l] + (x >> l);
+                mid = level_mid_[l][i];
+                range = level_range_[l][i];
+            }
+            if (mid == 0) {
+                low_[y * tx + x] = high_[y * tx + x] = 0;
+                continue;
+            }
+            const int delta = std::min(noise_delta, (range * fraction_q8 + 128) >> 8);
+            const int m = mid + params_.threshold_offset;
+            low_[y * tx + x] = static_cast<std::uint8_t>(std::clamp(m - delta, 1, 255));
+            high_[y * tx + x] = static_cast<std::uint8_t>(std::clamp(m + delta, 1, 255));
         }
     }
-    return TileThresholds{t, tx, ty, thresholds_.data()};
+    return TileThresholds{t, tx, ty, low_.data(), high_.data()};
 }
 
 }  // namespace teleaid

@@ -25,6 +25,10 @@ struct CameraModel {
     // (converges to < 1e-12 normalized units, i.e. far below 0.001 px, inside the lens's
     // monotonic region). Returns false if it did not converge (a point beyond the lens's fold).
     bool undistort_normalized(const Eigen::Vector2d& xy_distorted, Eigen::Vector2d& xy) const;
+    // Same, starting Newton from `guess` (a nearby point's solution): one or two steps instead of
+    // five when many points of one small region are undistorted.
+    bool undistort_normalized_from(const Eigen::Vector2d& xy_distorted, const Eigen::Vector2d& guess,
+                                   Eigen::Vector2d& xy) const;
 
     // Pixel (distorted image) ↔ normalized undistorted.
     Eigen::Vector2d pixel_from_normalized(const Eigen::Vector2d& xy) const;

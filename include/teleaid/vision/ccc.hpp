@@ -66,6 +66,7 @@ private:
     std::vector<std::pair<std::uint32_t, std::uint32_t>> candidates_;
     std::vector<Eigen::Vector2d> inner_points_, outer_points_;
     std::vector<float> profile_;
+    std::vector<Eigen::Vector2d> directions_;  // unit ray directions
     Stats stats_;
 };
 

@@ -69,17 +69,19 @@ private:
     std::vector<UnionFindNode> uf_;
     std::vector<std::uint32_t> row_start_;  // height + 1 entries into runs_
     std::vector<std::uint32_t> root_component_;
+    std::vector<std::uint8_t> low_row_, high_row_;  // the thresholds expanded per pixel
     std::vector<Component> components_;
     std::size_t run_count_ = 0;
     std::size_t component_count_ = 0;
     int width_ = 0, height_ = 0;
 };
 
-// Writes the runs of one row (a pixel is dark where row[x] < its tile's threshold) and returns
-// how many. Exposed for tests: the SIMD and scalar paths must agree.
-std::size_t runs_of_row(const std::uint8_t* row, int width, int y, const TileThresholds& thresholds,
-                        int tile_row, Run* out);
-std::size_t runs_of_row_scalar(const std::uint8_t* row, int width, int y, const TileThresholds& thresholds,
-                               int tile_row, Run* out);
+// Writes the runs of one row and returns how many: scanning right, a bright run turns dark at
+// the first pixel < lo[x] and a dark one bright at the first pixel ≥ hi[x] (per-pixel
+// thresholds). Exposed for tests: the SIMD and scalar paths must agree.
+std::size_t runs_of_row(const std::uint8_t* row, const std::uint8_t* lo, const std::uint8_t* hi, int width, int y,
+                        Run* out);
+std::size_t runs_of_row_scalar(const std::uint8_t* row, const std::uint8_t* lo, const std::uint8_t* hi, int width,
+                               int y, Run* out);
 
 }  // namespace teleaid

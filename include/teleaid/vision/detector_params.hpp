@@ -18,6 +18,12 @@ struct ThresholdParams {
     // Operator contrast control 2 (paper §4.6): shifts the threshold from the middle of the
     // local range, in grey levels; positive makes more pixels dark (thicker rings).
     int threshold_offset = 0;
+    // Hysteresis along each row (a Schmitt trigger): a run switches to dark only below the
+    // threshold minus δ and back to bright only above it plus δ, δ = min(hysteresis_sigmas × noise
+    // σ, hysteresis_max_fraction × local contrast). Noise on flat areas near the threshold then
+    // cannot chop rows into thousands of runs.
+    double hysteresis_sigmas = 3.0;
+    double hysteresis_max_fraction = 0.2;
 };
 
 struct ComponentParams {

@@ -26,25 +26,29 @@ void compute_histogram(ImageView image, Histogram& out);
 // Otsu's threshold: pixels < value are dark. 0 when the histogram has a single level.
 int otsu_threshold(const Histogram& histogram);
 
-// Sensor noise σ (grey levels) from the median absolute second difference along every 4th row.
-// Structure (edges) pulls the median very little; the cost is one pass over a quarter of rows.
+// Sensor noise σ (grey levels) from the median absolute second difference along every 8th row.
+// Structure (edges) pulls the median very little; the cost is a pass over an eighth of the rows.
 double estimate_noise_sigma(ImageView image);
 
-// Per-tile thresholds: pixel (x, y) is dark iff value < at(x / tile_px, y / tile_px).
-// A value of 0 marks a tile with no contrast at any scale (all of it is bright).
+// Per-tile thresholds with hysteresis. Scanning a row, a bright run turns dark at the first
+// pixel < dark_below of its tile, and a dark run turns bright at the first pixel ≥ bright_from.
+// Both 0 mark a tile with no contrast at any scale (all of it is bright).
 struct TileThresholds {
     int tile_px = 0;
     int tiles_x = 0;
     int tiles_y = 0;
-    const std::uint8_t* values = nullptr;  // tiles_x × tiles_y, row-major; owned elsewhere
+    const std::uint8_t* dark_below = nullptr;   // tiles_x × tiles_y, row-major; owned elsewhere
+    const std::uint8_t* bright_from = nullptr;  // ≥ dark_below
 
-    std::uint8_t at(int tx, int ty) const { return values[ty * tiles_x + tx]; }
+    std::uint8_t low(int tx, int ty) const { return dark_below[ty * tiles_x + tx]; }
+    std::uint8_t high(int tx, int ty) const { return bright_from[ty * tiles_x + tx]; }
 };
 
 // A single threshold for a whole region (a tracking window's own Otsu threshold).
 struct UniformThreshold {
-    std::uint8_t value = 0;
-    TileThresholds tiles() const { return TileThresholds{1 << 20, 1, 1, &value}; }
+    std::uint8_t low = 0;
+    std::uint8_t high = 0;
+    TileThresholds tiles() const { return TileThresholds{1 << 20, 1, 1, &low, &high}; }
 };
 
 // Owns the tile pyramids; configure once for the largest image, then compute per frame with no
@@ -69,8 +73,9 @@ private:
     int max_tiles_x_ = 0, max_tiles_y_ = 0;
     std::array<std::vector<std::uint8_t>, kLevels> min_, max_;  // per level, raw tile extrema
     std::vector<std::uint8_t> dmin_, dmax_;                    // 3×3-dilated, one level
-    std::array<std::vector<std::uint8_t>, kLevels> level_thr_;  // per level: 0 = no contrast
-    std::vector<std::uint8_t> thresholds_;
+    std::array<std::vector<std::uint8_t>, kLevels> level_mid_;    // per level: 0 = no contrast
+    std::array<std::vector<std::uint8_t>, kLevels> level_range_;  // dilated max − min
+    std::vector<std::uint8_t> low_, high_;
     std::vector<std::uint8_t> row_min_, row_max_;
     int effective_min_contrast_ = 0;
     double noise_sigma_ = 0.0;
