@@ -475,11 +475,10 @@ std::vector<bool> json_bools(const std::string& line, const std::string& key, in
     return out;
 }
 
-TEST(SyntheticRenderer, TruthAgreesWithEvalSample) {
+// The [camera] table of the eval sample's config.toml (flat keys only).
+bool load_eval_camera(CameraModel& cam) {
     std::ifstream cfg(shared_dir() + "/eval-sample/config.toml");
-    std::ifstream truth(shared_dir() + "/eval-sample/truth.jsonl");
-    if (!cfg || !truth) GTEST_SKIP() << "no eval-sample beside the checkout";
-    CameraModel cam;
+    if (!cfg) return false;
     std::string line;
     bool in_camera = false;
     while (std::getline(cfg, line)) {
@@ -507,6 +506,32 @@ TEST(SyntheticRenderer, TruthAgreesWithEvalSample) {
             cam.cy = std::stod(val);
         }
     }
+    return true;
+}
+
+Transform transform_from_row_major(const std::vector<double>& T) {
+    Transform out = Transform::Identity();
+    Eigen::Matrix4d M;
+    for (int k = 0; k < 16; ++k) M(k / 4, k % 4) = T[static_cast<std::size_t>(k)];
+    out.matrix() = M;
+    return out;
+}
+
+bool read_pgm(const std::string& path, Image& im) {
+    std::ifstream f(path, std::ios::binary);
+    std::string magic;
+    int w = 0, h = 0, maxv = 0;
+    if (!(f >> magic >> w >> h >> maxv) || magic != "P5" || maxv != 255) return false;
+    f.get();
+    im = Image(w, h);
+    return static_cast<bool>(f.read(reinterpret_cast<char*>(im.data()), static_cast<std::streamsize>(w) * h));
+}
+
+TEST(SyntheticRenderer, TruthAgreesWithEvalSample) {
+    CameraModel cam;
+    std::ifstream truth(shared_dir() + "/eval-sample/truth.jsonl");
+    if (!truth || !load_eval_camera(cam)) GTEST_SKIP() << "no eval-sample beside the checkout";
+    std::string line;
     SyntheticRenderer r(cam, TargetModel{});
     int frames = 0;
     while (std::getline(truth, line)) {
@@ -518,9 +543,7 @@ TEST(SyntheticRenderer, TruthAgreesWithEvalSample) {
         ASSERT_EQ(T.size(), 16u);
         ASSERT_EQ(pts.size(), 10u);
         SceneParams s;
-        Eigen::Matrix4d M;
-        for (int k = 0; k < 16; ++k) M(k / 4, k % 4) = T[static_cast<std::size_t>(k)];
-        s.T_camera_target.matrix() = M;
+        s.T_camera_target = transform_from_row_major(T);
         const RenderTruth t = r.truth(s);
         for (int i = 0; i < kTargetPoints; ++i) {
             if (vis.size() == 5 && !vis[static_cast<std::size_t>(i)]) continue;
@@ -540,6 +563,76 @@ TEST(SyntheticRenderer, TruthAgreesWithEvalSample) {
         ++frames;
     }
     EXPECT_GT(frames, 0);
+}
+
+// The independent renderer's frames and ours, at the same poses, put the rings in the same
+// place: the darkness centroid of each ring (perspective-biased, the same bias in both) agrees.
+// A half-pixel shift, a swapped axis or a mirrored target would show up at once.
+TEST(SyntheticRenderer, RingsLandWhereTheEvalSampleHasThem) {
+    CameraModel cam;
+    std::ifstream truth(shared_dir() + "/eval-sample/truth.jsonl");
+    if (!truth || !load_eval_camera(cam)) GTEST_SKIP() << "no eval-sample beside the checkout";
+    const TargetModel tm;
+    SyntheticRenderer r(cam, tm);
+    Image ours(cam.width, cam.height), theirs;
+    std::vector<double> diffs;
+    std::string line;
+    while (std::getline(truth, line)) {
+        if (line.find('{') == std::string::npos) continue;
+        const std::size_t q = line.find("\"image\"");
+        ASSERT_NE(q, std::string::npos);
+        const std::size_t a = line.find('"', line.find(':', q) + 1), b = line.find('"', a + 1);
+        ASSERT_TRUE(read_pgm(shared_dir() + "/eval-sample/" + line.substr(a + 1, b - a - 1), theirs));
+        ASSERT_EQ(theirs.width(), cam.width);
+        SceneParams s;
+        s.T_camera_target = transform_from_row_major(json_numbers(line, "T_camera_target", 16));
+        s.noise_sigma = 0.0;
+        s.clutter = s.decoys = 0;
+        const std::vector<double> c = json_numbers(line, "contrast", 1), bl = json_numbers(line, "blur_sigma", 1);
+        if (c.size() == 1) s.contrast = c[0];
+        if (bl.size() == 1) s.blur_sigma_px = bl[0];
+        const RenderTruth t = r.render(s, ours.mutable_view());
+        const Eigen::Matrix3d R = s.T_camera_target.linear();
+        const Eigen::Vector3d tr = s.T_camera_target.translation();
+        for (int i = 0; i < kTargetPoints; ++i) {
+            const Eigen::Vector2d pc = t.points_px[static_cast<std::size_t>(i)];
+            const Eigen::Vector2d P = tm.points_mm[static_cast<std::size_t>(i)].head<2>();
+            // Pixels whose centre sees the card within 15 mm of the ring's centre.
+            std::vector<std::pair<int, int>> mask;
+            const int u0 = static_cast<int>(pc.x()), v0 = static_cast<int>(pc.y());
+            for (int v = std::max(0, v0 - 45); v <= std::min(cam.height - 1, v0 + 45); ++v)
+                for (int u = std::max(0, u0 - 45); u <= std::min(cam.width - 1, u0 + 45); ++u) {
+                    Eigen::Vector2d xy;
+                    if (!cam.normalized_from_pixel(Eigen::Vector2d(u, v), xy)) continue;
+                    const Eigen::Vector3d d(xy.x(), xy.y(), 1.0);
+                    const Eigen::Vector3d X = R.transpose() * (R.col(2).dot(tr) / R.col(2).dot(d) * d - tr);
+                    if ((X.head<2>() - P).norm() < 15.0) mask.emplace_back(u, v);
+                }
+            ASSERT_GT(mask.size(), 50u);
+            std::array<Eigen::Vector2d, 2> cent;
+            for (int k = 0; k < 2; ++k) {
+                const Image& im = k == 0 ? ours : theirs;
+                std::vector<double> vals;
+                for (const auto& [u, v] : mask) vals.push_back(im.at(u, v));
+                std::nth_element(vals.begin(), vals.begin() + static_cast<std::ptrdiff_t>(vals.size() * 3 / 4), vals.end());
+                const double white = vals[vals.size() * 3 / 4];
+                double sw = 0, su = 0, sv = 0;
+                for (const auto& [u, v] : mask) {
+                    const double w = std::max(0.0, white - im.at(u, v));
+                    sw += w;
+                    su += w * u;
+                    sv += w * v;
+                }
+                cent[static_cast<std::size_t>(k)] = Eigen::Vector2d(su / sw, sv / sw);
+            }
+            diffs.push_back((cent[0] - cent[1]).norm());
+        }
+    }
+    ASSERT_GE(diffs.size(), 5u);
+    std::sort(diffs.begin(), diffs.end());
+    // Their frames carry noise, shading, vignetting and clutter; measured: median 0.022 px.
+    EXPECT_LT(diffs[diffs.size() / 2], 0.06);
+    EXPECT_LT(diffs[diffs.size() * 9 / 10], 0.3);
 }
 
 }  // namespace

@@ -732,35 +732,40 @@ RenderTruth SyntheticRenderer::render(const SceneParams& scene, MutableImageView
 
     // Defocus: separable Gaussian, border clamp.
     const double sigma = std::min(scene.blur_sigma_px, kMaxBlurRadius / 3.0);
+    int rad = 0;
     if (sigma >= 0.05) {
-        const int rad = std::min(kMaxBlurRadius, static_cast<int>(std::ceil(3.0 * sigma)));
+        rad = std::min(kMaxBlurRadius, static_cast<int>(std::ceil(3.0 * sigma)));
+        // Drop taps below 1e-9 (σ ≈ 0.1 gives e^−50 at k = 1: denormal floats, and slow).
+        while (rad > 0 && std::exp(-0.5 * rad * rad / (sigma * sigma)) < 1e-9) --rad;
         std::array<float, 2 * kMaxBlurRadius + 1> w{};
         double wsum = 0.0;
         for (int k = -rad; k <= rad; ++k) wsum += std::exp(-0.5 * k * k / (sigma * sigma));
         for (int k = -rad; k <= rad; ++k)
             w[static_cast<std::size_t>(k + rad)] = static_cast<float>(std::exp(-0.5 * k * k / (sigma * sigma)) / wsum);
-        // Horizontal: img → tmp, through a clamped, padded line.
-        for (int j = 0; j < H; ++j) {
-            const float* src = img + static_cast<std::size_t>(j) * W;
-            for (int k = 0; k < rad; ++k) line[k] = src[0];
-            std::copy(src, src + W, line + rad);
-            for (int k = 0; k < rad; ++k) line[rad + W + k] = src[W - 1];
-            float* dst = tmp + static_cast<std::size_t>(j) * W;
-            for (int i = 0; i < W; ++i) {
-                float acc = 0.0f;
-                for (int k = 0; k <= 2 * rad; ++k) acc += w[static_cast<std::size_t>(k)] * line[i + k];
-                dst[i] = acc;
+        if (rad > 0) {
+            // Horizontal: img → tmp, through a clamped, padded line.
+            for (int j = 0; j < H; ++j) {
+                const float* src = img + static_cast<std::size_t>(j) * W;
+                for (int k = 0; k < rad; ++k) line[k] = src[0];
+                std::copy(src, src + W, line + rad);
+                for (int k = 0; k < rad; ++k) line[rad + W + k] = src[W - 1];
+                float* dst = tmp + static_cast<std::size_t>(j) * W;
+                for (int i = 0; i < W; ++i) {
+                    float acc = 0.0f;
+                    for (int k = 0; k <= 2 * rad; ++k) acc += w[static_cast<std::size_t>(k)] * line[i + k];
+                    dst[i] = acc;
+                }
             }
-        }
-        // Vertical: tmp → img.
-        for (int j = 0; j < H; ++j) {
-            float* dst = img + static_cast<std::size_t>(j) * W;
-            std::fill(dst, dst + W, 0.0f);
-            for (int k = -rad; k <= rad; ++k) {
-                const int jj = std::clamp(j + k, 0, H - 1);
-                const float* src = tmp + static_cast<std::size_t>(jj) * W;
-                const float wk = w[static_cast<std::size_t>(k + rad)];
-                for (int i = 0; i < W; ++i) dst[i] += wk * src[i];
+            // Vertical: tmp → img.
+            for (int j = 0; j < H; ++j) {
+                float* dst = img + static_cast<std::size_t>(j) * W;
+                std::fill(dst, dst + W, 0.0f);
+                for (int k = -rad; k <= rad; ++k) {
+                    const int jj = std::clamp(j + k, 0, H - 1);
+                    const float* src = tmp + static_cast<std::size_t>(jj) * W;
+                    const float wk = w[static_cast<std::size_t>(k + rad)];
+                    for (int i = 0; i < W; ++i) dst[i] += wk * src[i];
+                }
             }
         }
     }

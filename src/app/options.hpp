@@ -1,0 +1,76 @@
+// Tiny command-line option reading shared by the subcommands: "--name value" pairs and flags.
+#pragma once
+
+#include <cstdlib>
+#include <string>
+#include <vector>
+
+#include "teleaid/result.hpp"
+
+namespace teleaid::app {
+
+class Options {
+public:
+    Options(int argc, char** argv) {
+        for (int i = 0; i < argc; ++i) args_.emplace_back(argv[i]);
+    }
+    bool flag(const std::string& name) {
+        for (std::size_t i = 0; i < args_.size(); ++i)
+            if (args_[i] == name) {
+                used_.push_back(i);
+                return true;
+            }
+        return false;
+    }
+    // The value after `name`, or `fallback` when absent.
+    std::string value(const std::string& name, const std::string& fallback = "") {
+        for (std::size_t i = 0; i + 1 < args_.size(); ++i)
+            if (args_[i] == name) {
+                used_.push_back(i);
+                used_.push_back(i + 1);
+                return args_[i + 1];
+            }
+        return fallback;
+    }
+    Result<double> number(const std::string& name, double fallback) {
+        const std::string v = value(name);
+        if (v.empty()) return fallback;
+        char* end = nullptr;
+        const double x = std::strtod(v.c_str(), &end);
+        if (end == v.c_str() || *end != '\0') return make_error(name + ": not a number: '" + v + "'");
+        return x;
+    }
+    // Comma-separated numbers.
+    Result<std::vector<double>> numbers(const std::string& name) {
+        std::vector<double> out;
+        const std::string v = value(name);
+        std::size_t pos = 0;
+        while (pos < v.size()) {
+            const std::size_t comma = v.find(',', pos);
+            const std::string part = v.substr(pos, comma == std::string::npos ? std::string::npos : comma - pos);
+            char* end = nullptr;
+            const double x = std::strtod(part.c_str(), &end);
+            if (part.empty() || *end != '\0') return make_error(name + ": not a list of numbers: '" + v + "'");
+            out.push_back(x);
+            if (comma == std::string::npos) break;
+            pos = comma + 1;
+        }
+        return out;
+    }
+    // Arguments not consumed by flag()/value(): positional ones, or unknown options.
+    std::vector<std::string> rest() const {
+        std::vector<std::string> out;
+        for (std::size_t i = 0; i < args_.size(); ++i) {
+            bool used = false;
+            for (std::size_t u : used_) used = used || u == i;
+            if (!used) out.push_back(args_[i]);
+        }
+        return out;
+    }
+
+private:
+    std::vector<std::string> args_;
+    std::vector<std::size_t> used_;
+};
+
+}  // namespace teleaid::app
