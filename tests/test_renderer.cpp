@@ -411,8 +411,10 @@ TEST(SceneSampler, AlwaysFullyVisibleAndDeterministic) {
         EXPECT_GE(z, env.depth_min_mm - 1e-9);
         EXPECT_LE(z, env.depth_max_mm + 1e-9);
         const PitchYawRoll pyr = pitch_yaw_roll_from_rotation(s.T_camera_target.linear());
-        EXPECT_LE(std::abs(pyr.pitch), env.tilt_max_deg * kPiT / 180.0 + 1e-9);
-        EXPECT_LE(std::abs(pyr.yaw), env.tilt_max_deg * kPiT / 180.0 + 1e-9);
+        EXPECT_GE(pyr.pitch, env.pitch_min_deg * kPiT / 180.0 - 1e-9);
+        EXPECT_LE(pyr.pitch, env.pitch_max_deg * kPiT / 180.0 + 1e-9);
+        EXPECT_GE(pyr.yaw, env.yaw_min_deg * kPiT / 180.0 - 1e-9);
+        EXPECT_LE(pyr.yaw, env.yaw_max_deg * kPiT / 180.0 + 1e-9);
         EXPECT_LE(s.noise_sigma, env.noise_max);
         EXPECT_LE(s.blur_sigma_px, env.blur_max_px);
         EXPECT_GE(s.contrast, env.contrast_min);
@@ -431,6 +433,32 @@ TEST(SceneSampler, AlwaysFullyVisibleAndDeterministic) {
     EXPECT_GT(zmax, 700.0);
     EXPECT_GT(tilt_max, 40.0 * kPiT / 180.0);
     EXPECT_FALSE(sample_scene(r, env, 1).T_camera_target.isApprox(sample_scene(r, env, 2).T_camera_target));
+}
+
+TEST(SceneSampler, HonoursAnAsymmetricEnvelope) {
+    const CameraModel cam = lens_camera();
+    SyntheticRenderer r(cam, TargetModel{});
+    SceneEnvelope env;
+    env.depth_min_mm = 180.0;
+    env.depth_max_mm = 720.0;
+    env.pitch_min_deg = 10.0;
+    env.pitch_max_deg = 60.0;
+    env.yaw_min_deg = -40.0;
+    env.yaw_max_deg = -5.0;
+    env.min_ring_minor_px = 8.0;
+    for (std::uint64_t seed = 0; seed < 30; ++seed) {
+        const SceneParams s = sample_scene(r, env, seed);
+        const RenderTruth t = r.truth(s);
+        ASSERT_TRUE(t.target_present) << "seed " << seed;
+        for (double m : t.ring_minor_px) EXPECT_GE(m, 8.0);
+        const PitchYawRoll pyr = pitch_yaw_roll_from_rotation(s.T_camera_target.linear());
+        EXPECT_GE(pyr.pitch, 10.0 * kPiT / 180.0 - 1e-9) << "seed " << seed;
+        EXPECT_LE(pyr.pitch, 60.0 * kPiT / 180.0 + 1e-9) << "seed " << seed;
+        EXPECT_GE(pyr.yaw, -40.0 * kPiT / 180.0 - 1e-9) << "seed " << seed;
+        EXPECT_LE(pyr.yaw, -5.0 * kPiT / 180.0 + 1e-9) << "seed " << seed;
+        EXPECT_GE(s.T_camera_target.translation().z(), 180.0 - 1e-9);
+        EXPECT_LE(s.T_camera_target.translation().z(), 720.0 + 1e-9);
+    }
 }
 
 // ---- Cross-check against the independent renderer's sample (../shared/eval-sample) ----

@@ -282,10 +282,12 @@ void read_components(Reader& r, const Section& s, ComponentParams& p) {
 }
 
 void read_ccc(Reader& r, const Section& s, CccParams& p) {
-    r.only_keys(s, {"min_hole_area_px", "centroid_tolerance_px", "centroid_tolerance_rel", "min_area_ratio",
-                    "max_area_ratio", "ellipse_fill_tolerance", "rays", "max_ratio_deviation", "max_degeneracy",
+    r.only_keys(s, {"min_hole_area_px", "max_blob_area_px", "min_blob_bump", "centroid_tolerance_px", "centroid_tolerance_rel", "min_area_ratio",
+                    "max_area_ratio", "ellipse_fill_tolerance", "rays", "max_ratio_deviation", "max_degeneracy", "min_inner_fit_px",
                     "max_candidates"});
     r.integer(s, "min_hole_area_px", p.min_hole_area_px, 1, 1 << 26);
+    r.integer(s, "max_blob_area_px", p.max_blob_area_px, 0, 1 << 26);
+    r.number(s, "min_blob_bump", p.min_blob_bump, Range{0.0, 1.0, true});
     r.number(s, "centroid_tolerance_px", p.centroid_tolerance_px, kNonNegative);
     r.number(s, "centroid_tolerance_rel", p.centroid_tolerance_rel, kNonNegative);
     r.number(s, "min_area_ratio", p.min_area_ratio, kPositive);
@@ -294,6 +296,7 @@ void read_ccc(Reader& r, const Section& s, CccParams& p) {
     r.integer(s, "rays", p.rays, 16, 256);
     r.number(s, "max_ratio_deviation", p.max_ratio_deviation, kPositive);
     r.number(s, "max_degeneracy", p.max_degeneracy, kPositive);
+    r.number(s, "min_inner_fit_px", p.min_inner_fit_px, kNonNegative);
     r.integer(s, "max_candidates", p.max_candidates, 1, 1024);
     if (!r.failed() && p.min_area_ratio >= p.max_area_ratio)
         r.fail_key(r.line_of(s, s.get("max_area_ratio") ? "max_area_ratio" : "min_area_ratio"), s, "max_area_ratio",

@@ -383,11 +383,6 @@ inline double eval_radiance(const ShapeList& shapes, const std::uint16_t* rel, i
     return panel;
 }
 
-#ifdef TELEAID_RENDER_STATS
-}  // namespace
-long g_fast = 0, g_slow = 0;
-namespace {
-#endif
 }  // namespace
 
 SyntheticRenderer::SyntheticRenderer(const CameraModel& camera, const TargetModel& target)
@@ -695,13 +690,8 @@ RenderTruth SyntheticRenderer::render(const SceneParams& scene, MutableImageView
                             }
                         }
                         refl = sum * inv_samples;
-#ifdef TELEAID_RENDER_STATS
-                        ++g_fast;
-#endif
                     } else {
-#ifdef TELEAID_RENDER_STATS
-                        ++g_slow;
-#endif
+
                         // The careful path: full Newton per sample (pixels at the lens's fold or
                         // touching the plane's horizon).
                         double sum = 0.0;

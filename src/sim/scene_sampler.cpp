@@ -103,15 +103,15 @@ SceneParams sample_scene(const SyntheticRenderer& renderer, const SceneEnvelope&
 
     const double dmin = std::max(1.0, std::min(envelope.depth_min_mm, envelope.depth_max_mm));
     const double dmax = std::max(dmin, std::max(envelope.depth_min_mm, envelope.depth_max_mm));
-    const double tilt = std::abs(envelope.tilt_max_deg) * kPi / 180.0;
+    constexpr double kDeg = kPi / 180.0;
     const double margin = 2.0;
 
     for (int attempt = 0; attempt < 2000; ++attempt) {
         // Depth log-uniform: as many near scenes (large, strongly perspective) as far ones.
         const double depth = dmin * std::exp(rng.uniform() * std::log(dmax / dmin));
         PitchYawRoll pyr;
-        pyr.pitch = rng.uniform(-tilt, tilt);
-        pyr.yaw = rng.uniform(-tilt, tilt);
+        pyr.pitch = rng.uniform(envelope.pitch_min_deg, envelope.pitch_max_deg) * kDeg;
+        pyr.yaw = rng.uniform(envelope.yaw_min_deg, envelope.yaw_max_deg) * kDeg;
         pyr.roll = rng.uniform(-kPi, kPi);
         const Eigen::Matrix3d R = rotation_from_pitch_yaw_roll(pyr);
         double left, right, top, bottom;
@@ -128,15 +128,21 @@ SceneParams sample_scene(const SyntheticRenderer& renderer, const SceneEnvelope&
         if (acceptable(renderer.truth(scene), envelope.min_ring_minor_px)) return scene;
     }
 
-    // Give up on the envelope: head-on and centred, shrinking the depth from the far end until
-    // the rings are large enough and the target still fits.
+    // Give up on the envelope: as near head-on as the envelope allows, centred, shrinking the
+    // depth from the far end until the rings are large enough and the target still fits.
+    PitchYawRoll flat;
+    flat.pitch = std::clamp(0.0, std::min(envelope.pitch_min_deg, envelope.pitch_max_deg),
+                            std::max(envelope.pitch_min_deg, envelope.pitch_max_deg)) * kDeg;
+    flat.yaw = std::clamp(0.0, std::min(envelope.yaw_min_deg, envelope.yaw_max_deg),
+                          std::max(envelope.yaw_min_deg, envelope.yaw_max_deg)) * kDeg;
+    const Eigen::Matrix3d R_flat = rotation_from_pitch_yaw_roll(flat);
     Eigen::Vector2d xy(0.0, 0.0);
     cam.normalized_from_pixel(Eigen::Vector2d(0.5 * (cam.width - 1), 0.5 * (cam.height - 1)), xy);
     for (double depth = dmax; depth >= 0.1 * dmin; depth *= 0.97) {
-        scene.T_camera_target = make_transform(Eigen::Matrix3d::Identity(), depth * Eigen::Vector3d(xy.x(), xy.y(), 1.0));
+        scene.T_camera_target = make_transform(R_flat, depth * Eigen::Vector3d(xy.x(), xy.y(), 1.0));
         if (acceptable(renderer.truth(scene), envelope.min_ring_minor_px)) return scene;
     }
-    scene.T_camera_target = make_transform(Eigen::Matrix3d::Identity(), dmin * Eigen::Vector3d(xy.x(), xy.y(), 1.0));
+    scene.T_camera_target = make_transform(R_flat, dmin * Eigen::Vector3d(xy.x(), xy.y(), 1.0));
     return scene;
 }
 

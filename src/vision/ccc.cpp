@@ -163,23 +163,40 @@ std::span<const Ccc> CccExtractor::extract(ImageView image, const ConnectedCompo
             const std::uint32_t h = cc.component_at(x, y);
             if (!comps[h].dark) hole_index = h;
         }
-        if (hole_index == UINT32_MAX) continue;
+        if (hole_index == UINT32_MAX || comps[hole_index].area < params_.min_hole_area_px) {
+            // No hole in the binary image: a small ring whose hole blur has filled. Keep it if it
+            // is an ellipse; refine() then demands a bright bump at its centre.
+            if (ring.area > params_.max_blob_area_px) continue;
+            const double fill = double(ring.area) / std::max(1.0, ellipse_area_from_cov(ring));
+            if (std::abs(fill - 1.0) > params_.ellipse_fill_tolerance) continue;
+            candidates_.emplace_back(i, UINT32_MAX);
+            continue;
+        }
         const Component& hole = comps[hole_index];
-        if (hole.area < params_.min_hole_area_px) continue;
         if (hole.x_min <= ring.x_min || hole.x_max >= ring.x_max || hole.y_min <= ring.y_min || hole.y_max >= ring.y_max)
             continue;
         // The paper's rule: the centroids coincide.
         const double tol = params_.centroid_tolerance_px + params_.centroid_tolerance_rel * std::sqrt(double(ring.area));
-        if ((hole.centroid() - c).norm() > tol) continue;
+        if ((hole.centroid() - c).norm() > tol) {
+            ++stats_.rejected_centroid;
+            continue;
+        }
         const double ratio = double(ring.area) / double(hole.area);
-        if (ratio < params_.min_area_ratio || ratio > params_.max_area_ratio) continue;
+        if (ratio < params_.min_area_ratio || ratio > params_.max_area_ratio) {
+            ++stats_.rejected_area_ratio;
+            continue;
+        }
         // Shape: the filled ring is an ellipse.
         const Component filled = merge_moments(ring, hole);
         const double fill = double(filled.area) / std::max(1.0, ellipse_area_from_cov(filled));
-        if (std::abs(fill - 1.0) > params_.ellipse_fill_tolerance) continue;
-        if (hole.area >= 20) {
+        bool shape_ok = std::abs(fill - 1.0) <= params_.ellipse_fill_tolerance;
+        if (shape_ok && hole.area >= 20) {
             const double hole_fill = double(hole.area) / std::max(1.0, ellipse_area_from_cov(hole));
-            if (std::abs(hole_fill - 1.0) > 1.5 * params_.ellipse_fill_tolerance) continue;
+            shape_ok = std::abs(hole_fill - 1.0) <= 1.5 * params_.ellipse_fill_tolerance;
+        }
+        if (!shape_ok) {
+            ++stats_.rejected_shape;
+            continue;
         }
         candidates_.emplace_back(i, hole_index);
     }
@@ -188,7 +205,8 @@ std::span<const Ccc> CccExtractor::extract(ImageView image, const ConnectedCompo
               [&](const auto& a, const auto& b) { return comps[a.first].area > comps[b.first].area; });
     const std::size_t limit = std::min(candidates_.size(), static_cast<std::size_t>(params_.max_candidates));
     for (std::size_t k = 0; k < limit; ++k) {
-        Component ring = comps[candidates_[k].first], hole = comps[candidates_[k].second];
+        const bool has_hole = candidates_[k].second != UINT32_MAX;
+        Component ring = comps[candidates_[k].first], hole = has_hole ? comps[candidates_[k].second] : Component{};
         // Move the moments into full-image coordinates.
         const std::int64_t ox = origin.x(), oy = origin.y();
         for (Component* c : {&ring, &hole}) {
@@ -215,9 +233,22 @@ std::span<const Ccc> CccExtractor::extract(ImageView image, const ConnectedCompo
 
 bool CccExtractor::refine(ImageView image, const Component& ring, const Component& hole, const CameraModel& camera,
                           const TargetModel& target, Ccc& out) {
-    const Component filled = merge_moments(ring, hole);
-    const Eigen::Vector2d m_o = filled.centroid(), m_i = hole.centroid();
-    const Eigen::Matrix2d Q_o = boundary_form(filled.covariance()), Q_i = boundary_form(hole.covariance());
+    int* reject = nullptr;
+    if (refine_impl(image, ring, hole, camera, target, out, reject)) return true;
+    if (reject) ++*reject;
+    return false;
+}
+
+bool CccExtractor::refine_impl(ImageView image, const Component& ring, const Component& hole,
+                               const CameraModel& camera, const TargetModel& target, Ccc& out, int*& reject) {
+    const bool has_hole = hole.area > 0;
+    const Component filled = has_hole ? merge_moments(ring, hole) : ring;
+    const Eigen::Vector2d m_o = filled.centroid();
+    const Eigen::Matrix2d Q_o = boundary_form(filled.covariance());
+    // Without a hole, expect the inner boundary at the model's diameter ratio.
+    const double k_sq = std::pow(target.ring_outer_diameter_mm / target.ring_inner_diameter_mm, 2.0);
+    const Eigen::Vector2d m_i = has_hole ? hole.centroid() : m_o;
+    const Eigen::Matrix2d Q_i = has_hole ? boundary_form(hole.covariance()) : Eigen::Matrix2d(Q_o * k_sq);
     const Eigen::Vector2d c0 = m_i;
     out.centroid_px = m_o;
     const int rays = std::clamp(params_.rays, 16, 256);
@@ -272,18 +303,21 @@ bool CccExtractor::refine(ImageView image, const Component& ring, const Componen
         ++level_count;
         w.ok = true;
     }
-    if (level_count < rays / 2) return false;
+    if (level_count < rays / 2) return reject = &stats_.rejected_levels, false;
     const float dark = median_of(dark_v, level_count);
     const float bright_in = median_of(bin_v, level_count);
     const float bright_out = median_of(bout_v, level_count);
-    if (bright_out - dark < 4.0f || bright_in - dark < 2.0f) return false;
+    if (bright_out - dark < 4.0f || bright_in - dark < 2.0f) return reject = &stats_.rejected_levels, false;
+    // A ring without a binary hole must still show its hole as a bright bump (a filled dot
+    // does not).
+    if (!has_hole && bright_in - dark < params_.min_blob_bump * (bright_out - dark)) return reject = &stats_.rejected_levels, false;
     out.dark_level = dark;
     out.bright_level = bright_out;
     const float level_in = 0.5f * (dark + bright_in), level_out = 0.5f * (dark + bright_out);
 
     // Pass 2: the level crossing nearest the predicted boundary, per window.
     const LocalUndistorter undistort(camera, c0);
-    if (!undistort.ok()) return false;
+    if (!undistort.ok()) return reject = &stats_.rejected_edges, false;
     int n_in = 0, n_out = 0;
     double sum_r_out = 0.0, sum_r_in = 0.0;
     for (int k = 0; k < rays; ++k) {
@@ -315,14 +349,14 @@ bool CccExtractor::refine(ImageView image, const Component& ring, const Componen
             sum_r_out += best_out;
         }
     }
-    if (n_out < std::max(8, rays / 2)) return false;
+    if (n_out < std::max(8, rays / 2)) return reject = &stats_.rejected_edges, false;
     Eigen::Vector2d origin;
-    if (!undistort.ideal(c0, origin)) return false;
+    if (!undistort.ideal(c0, origin)) return reject = &stats_.rejected_edges, false;
     const double scale = std::max(1.0, sum_r_out / n_out);
     float* scratch = prof;  // profiles are no longer needed
     Conic outer_conic, inner_conic;
-    if (!robust_fit(outer_points_, n_out, origin, scale, outer_conic, scratch)) return false;
-    if (!ellipse_in_pixels(outer_conic, origin, scale, out.outer)) return false;
+    if (!robust_fit(outer_points_, n_out, origin, scale, outer_conic, scratch)) return reject = &stats_.rejected_fit, false;
+    if (!ellipse_in_pixels(outer_conic, origin, scale, out.outer)) return reject = &stats_.rejected_fit, false;
 
     const double model_ratio_sq = std::pow(target.ring_outer_diameter_mm / target.ring_inner_diameter_mm, 2.0);
     const double mean_r_in = n_in ? sum_r_in / n_in : 0.0;
@@ -333,19 +367,25 @@ bool CccExtractor::refine(ImageView image, const Component& ring, const Componen
         ConcentricCentre cc;
         if (concentric_centre(inner_conic, outer_conic, cc)) {
             out.ratio_sq = cc.ratio_sq;
-            if (std::abs(cc.ratio_sq / model_ratio_sq - 1.0) > params_.max_ratio_deviation ||
-                cc.degeneracy > params_.max_degeneracy)
-                return false;  // not the image of two concentric circles of the model's ratio
-            const Eigen::Vector2d centre = cc.centre * scale + origin;
-            // The conic centre must lie inside the inner boundary (guards a degenerate solve).
-            if ((centre - out.inner.centre).norm() > 0.5 * out.inner.semi_minor + 0.5) return false;
-            out.centre_ideal_px = centre;
-            out.concentric = true;
+            const bool concentric_pair = std::abs(cc.ratio_sq / model_ratio_sq - 1.0) <= params_.max_ratio_deviation &&
+                                         cc.degeneracy <= params_.max_degeneracy;
+            if (concentric_pair) {
+                const Eigen::Vector2d centre = cc.centre * scale + origin;
+                // The conic centre must lie inside the inner boundary (guards a degenerate solve).
+                if ((centre - out.inner.centre).norm() > 0.5 * out.inner.semi_minor + 0.5)
+                    return reject = &stats_.rejected_centre, false;
+                out.centre_ideal_px = centre;
+                out.concentric = true;
+            } else if (out.inner.semi_minor >= params_.min_inner_fit_px) {
+                // A hole large enough to measure that is not concentric with the model's ratio.
+                return reject = &stats_.rejected_concentric, false;
+            }
+            // Else a hole too small and blurred for its boundary to be trusted: outer centre below.
         }
     }
     if (!out.concentric) {
         // Too small a hole to fit: the outer ellipse's centre, checked against the hole.
-        if ((out.outer.centre - origin).norm() > 0.35 * out.outer.semi_minor + 0.75) return false;
+        if ((out.outer.centre - origin).norm() > 0.35 * out.outer.semi_minor + 0.75) return reject = &stats_.rejected_centre, false;
         out.centre_ideal_px = out.outer.centre;
     }
     out.centre_px = pixel_from_ideal(camera, out.centre_ideal_px);

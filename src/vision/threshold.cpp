@@ -90,8 +90,11 @@ void AdaptiveThreshold::configure(int max_width, int max_height, const Threshold
 namespace {
 
 // 3×3 dilation of min and max over a tiles grid (separable: rows, then columns), then the
-// per-tile middle (0: no contrast) and range.
-void threshold_level(const std::uint8_t* mn, const std::uint8_t* mx, int tx, int ty, int min_contrast,
+// per-tile middle (0: no contrast) and range. With `own_min`, a tile whose own range holds at
+// least half of its neighbourhood's takes its own minimum as the dark reference: a faint ring
+// next to a darker panel then gets a threshold between ring and card, not between panel and
+// card (which would cut the ring into pieces).
+void threshold_level(const std::uint8_t* mn, const std::uint8_t* mx, int tx, int ty, int min_contrast, bool own_min,
                      std::uint8_t* hmin, std::uint8_t* hmax, std::uint8_t* mid, std::uint8_t* range) {
     for (int y = 0; y < ty; ++y) {
         const std::uint8_t* a = mn + y * tx;
@@ -105,8 +108,12 @@ void threshold_level(const std::uint8_t* mn, const std::uint8_t* mx, int tx, int
     for (int y = 0; y < ty; ++y) {
         const int u = std::max(0, y - 1) * tx, d = std::min(ty - 1, y + 1) * tx, c = y * tx;
         for (int x = 0; x < tx; ++x) {
-            const int lo = std::min({hmin[u + x], hmin[c + x], hmin[d + x]});
+            int lo = std::min({hmin[u + x], hmin[c + x], hmin[d + x]});
             const int hi = std::max({hmax[u + x], hmax[c + x], hmax[d + x]});
+            if (own_min) {
+                const int own = mx[c + x] - mn[c + x];
+                if (own >= min_contrast && 2 * own >= hi - lo) lo = mn[c + x];
+            }
             mid[c + x] = hi - lo >= min_contrast ? static_cast<std::uint8_t>(std::max(1, (lo + hi + 1) / 2)) : 0;
             range[c + x] = static_cast<std::uint8_t>(hi - lo);
         }
@@ -175,7 +182,7 @@ TileThresholds AdaptiveThreshold::compute(ImageView image) {
         }
     }
     for (int l = 0; l < kLevels; ++l)
-        threshold_level(min_[l].data(), max_[l].data(), ltx[l], lty[l], effective_min_contrast_, dmin_.data(),
+        threshold_level(min_[l].data(), max_[l].data(), ltx[l], lty[l], effective_min_contrast_, l == 0, dmin_.data(),
                         dmax_.data(), level_mid_[l].data(), level_range_[l].data());
     // Each fine tile takes the finest level with contrast, and its hysteresis band.
     const int noise_delta = static_cast<int>(std::lround(params_.hysteresis_sigmas * noise_sigma_));

@@ -72,7 +72,9 @@ private:
 // Random scenes across an envelope, for accuracy evaluation and tests.
 struct SceneEnvelope {
     double depth_min_mm = 150.0, depth_max_mm = 1500.0;
-    double tilt_max_deg = 70.0;   // pitch and yaw each within ±tilt_max
+    // Pitch and yaw ranges (degrees, R = Rz(roll) Ry(yaw) Rx(pitch)); roll is any.
+    double pitch_min_deg = -70.0, pitch_max_deg = 70.0;
+    double yaw_min_deg = -70.0, yaw_max_deg = 70.0;
     double noise_max = 4.0;
     double blur_max_px = 1.2;
     double contrast_min = 0.4;

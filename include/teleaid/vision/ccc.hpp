@@ -54,12 +54,17 @@ public:
         int rings_considered = 0;
         int paper_rule_candidates = 0;
         int refined = 0;
+        // Why candidates were refused: the paper's rule and shape checks, then refinement.
+        int rejected_centroid = 0, rejected_area_ratio = 0, rejected_shape = 0;
+        int rejected_levels = 0, rejected_edges = 0, rejected_fit = 0, rejected_concentric = 0, rejected_centre = 0;
     };
     const Stats& stats() const { return stats_; }
 
 private:
     bool refine(ImageView image, const Component& ring, const Component& hole, const CameraModel& camera,
                 const TargetModel& target, Ccc& out);
+    bool refine_impl(ImageView image, const Component& ring, const Component& hole, const CameraModel& camera,
+                     const TargetModel& target, Ccc& out, int*& reject_counter);
 
     CccParams params_;
     std::vector<Ccc> cccs_;

@@ -33,6 +33,11 @@ struct ComponentParams {
 
 struct CccParams {
     int min_hole_area_px = 3;
+    // Small rings whose hole blur has closed in the binary image (no hole component) are still
+    // candidates up to this ring area (px), if the grey level at their centre rises by at least
+    // min_blob_bump of the ring's contrast.
+    int max_blob_area_px = 400;
+    double min_blob_bump = 0.25;
     // The paper's rule: ring and hole centroids coincide, within
     // centroid_tolerance_px + centroid_tolerance_rel × sqrt(ring area).
     double centroid_tolerance_px = 1.0;
@@ -49,6 +54,9 @@ struct CccParams {
     // with the model's diameter ratio: allowed relative deviation of the measured ratio².
     double max_ratio_deviation = 0.45;
     double max_degeneracy = 0.25;
+    // Holes narrower than this (semi-minor axis, px) are too blurred for that check to mean
+    // anything: they fail it softly and the centre comes from the outer boundary alone.
+    double min_inner_fit_px = 3.0;
     // CCCs considered per frame at most (the rest are dropped, largest first kept).
     int max_candidates = 48;
 };
