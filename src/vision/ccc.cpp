@@ -30,6 +30,8 @@ Eigen::Matrix2d boundary_form(Eigen::Matrix2d cov) {
     return (4.0 * cov).inverse();
 }
 
+std::int64_t filled_area_of(const Component& ring, const Component& hole) { return ring.area + hole.area; }
+
 double ellipse_area_from_cov(const Component& c) {
     const double det = c.covariance().determinant();
     return det > 0.0 ? 4.0 * kPi * std::sqrt(det) : 0.0;
@@ -183,6 +185,15 @@ std::span<const Ccc> CccExtractor::extract(ImageView image, const ConnectedCompo
         }
         const double ratio = double(ring.area) / double(hole.area);
         if (ratio < params_.min_area_ratio || ratio > params_.max_area_ratio) {
+            // Too small a hole for a ring this size: blur closing it, or not a CCC at all. Small
+            // ones go the blob way (they must show a bright bump at the centre).
+            if (ratio > params_.max_area_ratio && ring.area <= params_.max_blob_area_px) {
+                const double fill = double(filled_area_of(ring, hole)) / std::max(1.0, ellipse_area_from_cov(merge_moments(ring, hole)));
+                if (std::abs(fill - 1.0) <= params_.ellipse_fill_tolerance) {
+                    candidates_.emplace_back(i, UINT32_MAX);
+                    continue;
+                }
+            }
             ++stats_.rejected_area_ratio;
             continue;
         }
@@ -305,7 +316,9 @@ bool CccExtractor::refine_impl(ImageView image, const Component& ring, const Com
     }
     if (level_count < rays / 2) return reject = &stats_.rejected_levels, false;
     const float dark = median_of(dark_v, level_count);
-    const float bright_in = median_of(bin_v, level_count);
+    float bright_in = median_of(bin_v, level_count);
+    // A blurred small hole peaks at its centre, which the inner windows may not reach.
+    if (!has_hole) bright_in = std::max(bright_in, sample_bilinear(image, c0.x(), c0.y()));
     const float bright_out = median_of(bout_v, level_count);
     if (bright_out - dark < 4.0f || bright_in - dark < 2.0f) return reject = &stats_.rejected_levels, false;
     // A ring without a binary hole must still show its hole as a bright bump (a filled dot
@@ -376,7 +389,8 @@ bool CccExtractor::refine_impl(ImageView image, const Component& ring, const Com
                     return reject = &stats_.rejected_centre, false;
                 out.centre_ideal_px = centre;
                 out.concentric = true;
-            } else if (out.inner.semi_minor >= params_.min_inner_fit_px) {
+            } else if (out.inner.semi_minor >= params_.min_inner_fit_px && out.inner.semi_major < out.outer.semi_major &&
+                       out.inner.semi_minor < out.outer.semi_minor) {
                 // A hole large enough to measure that is not concentric with the model's ratio.
                 return reject = &stats_.rejected_concentric, false;
             }
