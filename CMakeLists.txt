@@ -55,6 +55,7 @@ add_library(teleaid_core STATIC
   src/vision/ccc.cpp
   src/vision/target.cpp
   src/vision/planar_pose.cpp
+  src/vision/windowed_search.cpp
   src/vision/detector.cpp
   src/sim/renderer.cpp
   src/sim/scene_sampler.cpp

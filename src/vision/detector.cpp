@@ -1,6 +1,10 @@
 #include "teleaid/vision/detector.hpp"
 
+#include <algorithm>
 #include <chrono>
+#include <cmath>
+
+#include <Eigen/LU>
 
 namespace teleaid {
 
@@ -12,6 +16,40 @@ double us_since(Clock::time_point t0, Clock::time_point t1) {
     return std::chrono::duration<double, std::micro>(t1 - t0).count();
 }
 
+double cross2(const Eigen::Vector2d& a, const Eigen::Vector2d& b) { return a.x() * b.y() - a.y() * b.x(); }
+
+constexpr double kPi = 3.14159265358979323846;
+
+// |det| of the homography's Jacobian at p: the local area magnification.
+double homography_area_scale(const Eigen::Matrix3d& H, const Eigen::Vector2d& p) {
+    const Eigen::Vector3d q = H * Eigen::Vector3d(p.x(), p.y(), 1.0);
+    const double w = q.z();
+    Eigen::Matrix2d J;
+    J << (H(0, 0) * w - q.x() * H(2, 0)) / (w * w), (H(0, 1) * w - q.x() * H(2, 1)) / (w * w),
+        (H(1, 0) * w - q.y() * H(2, 0)) / (w * w), (H(1, 1) * w - q.y() * H(2, 1)) / (w * w);
+    return std::abs(J.determinant());
+}
+
+double ring_radius(const Ccc& c) { return std::sqrt(c.outer.semi_major * c.outer.semi_minor); }
+
+bool homography_4pt(const std::array<Eigen::Vector2d, 4>& src, const std::array<Eigen::Vector2d, 4>& dst,
+                    Eigen::Matrix3d& H) {
+    Eigen::Matrix<double, 8, 8> A;
+    Eigen::Matrix<double, 8, 1> b;
+    for (int i = 0; i < 4; ++i) {
+        const double X = src[i].x(), Y = src[i].y(), u = dst[i].x(), v = dst[i].y();
+        A.row(2 * i) << X, Y, 1, 0, 0, 0, -u * X, -u * Y;
+        A.row(2 * i + 1) << 0, 0, 0, X, Y, 1, -v * X, -v * Y;
+        b(2 * i) = u;
+        b(2 * i + 1) = v;
+    }
+    Eigen::FullPivLU<Eigen::Matrix<double, 8, 8>> lu(A);
+    if (!lu.isInvertible()) return false;
+    const Eigen::Matrix<double, 8, 1> h = lu.solve(b);
+    H << h(0), h(1), h(2), h(3), h(4), h(5), h(6), h(7), 1.0;
+    return std::isfinite(H.sum());
+}
+
 }  // namespace
 
 Detector::Detector(const CameraModel& camera, const TargetModel& target, const DetectorParams& params)
@@ -19,6 +57,7 @@ Detector::Detector(const CameraModel& camera, const TargetModel& target, const D
     threshold_.configure(camera.width, camera.height, params.threshold);
     components_.configure(camera.width, camera.height);
     cccs_.configure(params.ccc);
+    window_.configure(kMaxWindowPx, params);
 }
 
 const Detection& Detector::detect(ImageView image) {
@@ -43,9 +82,136 @@ const Detection& Detector::detect(ImageView image) {
     out.times.threshold_us = us_since(t0, t1);
     out.times.components_us = us_since(t1, t2);
     out.times.ccc_us = us_since(t2, t3);
-    solve(last_cccs_, out);
+    out.completed = false;
+    if (!solve(last_cccs_, out) && last_cccs_.size() >= 4 && last_cccs_.size() <= kMaxCompletionCccs)
+        complete_from_four(image, last_cccs_, out);
     out.times.total_us = us_since(t0, Clock::now());
     return out;
+}
+
+bool Detector::complete_from_four(ImageView image, std::span<const Ccc> cccs, Detection& out) {
+    const auto& P = target_.points_mm;
+    // The model's boundary, clockwise in the image (y down): P1, P5, P2, P3, P4.
+    constexpr std::array<int, 5> kBoundary{0, 4, 1, 2, 3};
+    const Eigen::Vector2d p12 = (P[1] - P[0]).head<2>();
+    const double t5 = (P[4] - P[0]).head<2>().dot(p12) / p12.squaredNorm();
+    const int n = static_cast<int>(cccs.size());
+    const double ring_area_mm2 = kPi * std::pow(0.5 * target_.ring_outer_diameter_mm, 2.0);
+    int searches = 0;
+    const char* reason = out.reason;
+    for (int a = 0; a < n; ++a)
+        for (int b = a + 1; b < n; ++b)
+            for (int c = b + 1; c < n; ++c)
+                for (int d = c + 1; d < n; ++d) {
+                    std::array<int, 4> sub{a, b, c, d};
+                    // Similar sizes only (perspective changes them by a few times at most).
+                    double rmin = INFINITY, rmax = 0.0;
+                    Eigen::Vector2d centroid = Eigen::Vector2d::Zero();
+                    for (int i : sub) {
+                        rmin = std::min(rmin, ring_radius(cccs[i]));
+                        rmax = std::max(rmax, ring_radius(cccs[i]));
+                        centroid += cccs[i].centre_ideal_px / 4.0;
+                    }
+                    if (rmax > 4.0 * rmin) continue;
+                    // Clockwise around their centroid.
+                    std::sort(sub.begin(), sub.end(), [&](int i, int j) {
+                        const Eigen::Vector2d u = cccs[i].centre_ideal_px - centroid, v = cccs[j].centre_ideal_px - centroid;
+                        return std::atan2(u.y(), u.x()) < std::atan2(v.y(), v.x());
+                    });
+                    for (int missing = 0; missing < kTargetPoints; ++missing) {
+                        std::array<int, 4> model_of{};  // model index for each of the four, boundary order
+                        for (int k = 0, j = 0; k < 5; ++k)
+                            if (kBoundary[k] != missing) model_of[j++] = kBoundary[k];
+                        for (int rot = 0; rot < 4; ++rot) {
+                            std::array<int, kTargetPoints> ccc_of{-1, -1, -1, -1, -1};
+                            for (int k = 0; k < 4; ++k) ccc_of[model_of[k]] = sub[(k + rot) % 4];
+                            auto at = [&](int m) -> const Eigen::Vector2d& { return cccs[ccc_of[m]].centre_ideal_px; };
+                            Eigen::Vector2d predicted;
+                            double radius = 3.0 * rmax;
+                            if (missing == 2 || missing == 3) {
+                                // P1, P5, P2 remain: collinear, P5 between.
+                                const Eigen::Vector2d dir = at(1) - at(0);
+                                const double len = dir.norm();
+                                if (len < 4.0 * rmax) continue;
+                                const Eigen::Vector2d u = dir / len;
+                                const double s5 = (at(4) - at(0)).dot(u);
+                                if (std::abs(cross2(u, at(4) - at(0))) > params_.target.p5_tolerance_rel * rmax + 1.0) continue;
+                                if (std::abs(s5 / len - t5) > 0.35) continue;
+                                const double r0 = ring_radius(cccs[ccc_of[0]]), r1 = ring_radius(cccs[ccc_of[1]]),
+                                             r4 = ring_radius(cccs[ccc_of[4]]);
+                                // Along the line the size changes monotonically: P5's between its ends'.
+                                if (r4 < 0.75 * std::min(r0, r1) || r4 > 1.33 * std::max(r0, r1)) continue;
+                                const int corner = missing == 2 ? 3 : 2;  // the remaining lower corner
+                                if (cross2(dir, at(corner) - at(0)) <= 0.0) continue;
+                                // Vanishing point of the P1–P2 direction from the three collinear points
+                                // (1-D homography); the missing corner lies on the line from the other
+                                // lower corner towards it, near the parallelogram's fourth corner.
+                                const double cc = (s5 - len * t5) / (t5 * (len - s5));
+                                const Eigen::Vector2d guess =
+                                    missing == 2 ? Eigen::Vector2d(at(1) + at(3) - at(0)) : Eigen::Vector2d(at(0) + at(2) - at(1));
+                                Eigen::Vector2d line_dir = u;
+                                if (std::abs(cc) > 1e-9) {
+                                    const Eigen::Vector2d vp = at(0) + (len * (cc + 1.0) / cc) * u;
+                                    if ((vp - at(corner)).norm() > 1e-6) line_dir = (vp - at(corner)).normalized();
+                                }
+                                predicted = at(corner) + (guess - at(corner)).dot(line_dir) * line_dir;
+                                radius += 0.12 * len;
+                            } else {
+                                std::array<Eigen::Vector2d, 4> src, dst;
+                                for (int k = 0; k < 4; ++k) {
+                                    src[k] = P[model_of[k]].head<2>();
+                                    dst[k] = at(model_of[k]);
+                                }
+                                // Convex and clockwise in boundary order.
+                                bool convex = true;
+                                for (int k = 0; k < 4 && convex; ++k)
+                                    convex = cross2(dst[(k + 1) % 4] - dst[k], dst[(k + 2) % 4] - dst[(k + 1) % 4]) > 0.0;
+                                if (!convex) continue;
+                                Eigen::Matrix3d H;
+                                if (!homography_4pt(src, dst, H)) continue;
+                                const Eigen::Vector3d q = H * Eigen::Vector3d(P[missing].x(), P[missing].y(), 1.0);
+                                if (!(q.z() > 0.0)) continue;
+                                predicted = q.head<2>() / q.z();
+                                // Each of the four rings as large as the homography makes it there.
+                                bool sizes_ok = true;
+                                for (int k = 0; k < 4 && sizes_ok; ++k) {
+                                    const Ccc& r = cccs[ccc_of[model_of[k]]];
+                                    const double predicted_area = ring_area_mm2 * homography_area_scale(H, src[k]);
+                                    const double measured = kPi * r.outer.semi_major * r.outer.semi_minor;
+                                    sizes_ok = std::abs(std::sqrt(measured / predicted_area) - 1.0) <= params_.target.max_size_mismatch;
+                                }
+                                if (!sizes_ok) continue;
+                            }
+                            // Back to the distorted image, where the window is searched.
+                            const Eigen::Vector2d pixel = camera_.pixel_from_normalized(Eigen::Vector2d(
+                                (predicted.x() - camera_.cx) / camera_.fx, (predicted.y() - camera_.cy) / camera_.fy));
+                            if (!(pixel.x() >= 0 && pixel.y() >= 0 && pixel.x() < image.width && pixel.y() < image.height)) continue;
+                            WindowLevels levels;
+                            for (int i : sub) {
+                                levels.dark_level += cccs[i].dark_level / 4.0;
+                                levels.bright_level += cccs[i].bright_level / 4.0;
+                            }
+                            if (++searches > kMaxCompletionSearches) {
+                                out.reason = reason;
+                                return false;
+                            }
+                            // The four's grey levels first; where light varies across the card, the
+                            // window's own Otsu threshold.
+                            Ccc found;
+                            if (!window_.search(image, pixel, radius, levels, camera_, target_, found) &&
+                                !window_.search(image, pixel, radius, WindowLevels{}, camera_, target_, found))
+                                continue;
+                            std::array<Ccc, kTargetPoints> five;
+                            for (int m = 0; m < kTargetPoints; ++m) five[m] = m == missing ? found : cccs[ccc_of[m]];
+                            if (solve(five, out)) {
+                                out.completed = true;
+                                return true;
+                            }
+                        }
+                    }
+                }
+    out.reason = reason;
+    return false;
 }
 
 bool Detector::solve(std::span<const Ccc> cccs, Detection& out) {

@@ -16,6 +16,7 @@
 #include "teleaid/vision/planar_pose.hpp"
 #include "teleaid/vision/target.hpp"
 #include "teleaid/vision/threshold.hpp"
+#include "teleaid/vision/windowed_search.hpp"
 
 namespace teleaid {
 
@@ -35,11 +36,16 @@ struct Detection {
     std::array<Ccc, kTargetPoints> cccs{};                   // the five CCCs, model order
     PlanarPose pose;                                         // T_camera_target and its quality
     int ccc_count = 0;                                       // CCCs seen in the whole image
+    bool completed = false;  // the fifth CCC was found by a window search from the other four
     StageTimes times;
 };
 
 class Detector {
 public:
+    static constexpr int kMaxWindowPx = 320;            // largest window searched for one CCC
+    static constexpr std::size_t kMaxCompletionCccs = 12;  // above this, no four-point completion
+    static constexpr int kMaxCompletionSearches = 16;   // window searches per frame at most
+
     Detector(const CameraModel& camera, const TargetModel& target, const DetectorParams& params);
 
     // Full-image search (the ACQUIRE state). The image must have the camera's size. The result
@@ -58,6 +64,10 @@ public:
     bool solve(std::span<const Ccc> cccs, Detection& out);
 
 private:
+    // Four CCCs that fit the model with one missing predict where the fifth is; a window
+    // search there, thresholded at the four's own grey levels, often finds it.
+    bool complete_from_four(ImageView image, std::span<const Ccc> cccs, Detection& out);
+
     CameraModel camera_;
     TargetModel target_;
     DetectorParams params_;
@@ -66,6 +76,7 @@ private:
     CccExtractor cccs_;
     std::span<const Ccc> last_cccs_;
     std::array<TargetMatch, 8> matches_{};
+    WindowedSearch window_;
     Detection result_;
 };
 
