@@ -951,7 +951,9 @@ TEST(ConcentricCentre, NonConcentricPairMatchesAnalyticInvariants) {
         const Conic inner = image_conic(H, circle_conic(6.0, 0.0, r1));
         const Conic outer = image_conic(H, circle_conic(0.0, 0.0, r2));
         ConcentricCentre cc;
-        if (concentric_centre(inner, outer, cc)) EXPECT_GT(std::abs(cc.ratio_sq - 4.0), 2.0) << cc.ratio_sq;
+        if (concentric_centre(inner, outer, cc)) {
+            EXPECT_GT(std::abs(cc.ratio_sq - 4.0), 2.0) << cc.ratio_sq;
+        }
     }
     // Concentric but with the wrong radius ratio (10 / 8): ratio² = 1.5625, far from 4.
     const Conic inner = image_conic(H, circle_conic(0.0, 0.0, 8.0));

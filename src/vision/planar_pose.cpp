@@ -73,6 +73,8 @@ bool homography_dlt(std::span<const Eigen::Vector2d> model, std::span<const Eige
     }
     Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 9, 9>> es(AtA);
     if (es.info() != Eigen::Success) return false;
+    // A unique homography leaves a one-dimensional null space; collinear points leave more.
+    if (!(es.eigenvalues()(1) > 1e-10 * es.eigenvalues()(8))) return false;
     const Eigen::Matrix<double, 9, 1> h = es.eigenvectors().col(0);
     Eigen::Matrix3d Hn;
     Hn << h(0), h(1), h(2), h(3), h(4), h(5), h(6), h(7), h(8);
@@ -220,6 +222,13 @@ bool estimate_planar_pose(const CameraModel& camera, std::span<const Eigen::Vect
     Eigen::Vector2d xy[kMaxPosePoints];
     for (std::size_t i = 0; i < n; ++i)
         if (!camera.normalized_from_pixel(points_px[i], xy[i])) return false;
+    // The points must span an area, not a line (a target seen edge-on has no pose).
+    Eigen::Vector2d mean = Eigen::Vector2d::Zero();
+    for (std::size_t i = 0; i < n; ++i) mean += xy[i] / double(n);
+    Eigen::Matrix2d cov = Eigen::Matrix2d::Zero();
+    for (std::size_t i = 0; i < n; ++i) cov += (xy[i] - mean) * (xy[i] - mean).transpose();
+    const Eigen::Vector2d spread = Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d>(cov).eigenvalues();
+    if (!(spread(0) > 1e-6 * spread(1))) return false;
     Transform a, b;
     if (!ippe_solutions(model, {xy, n}, a, b)) return false;
     const double seed_rms_a = reprojection_rms(camera, model, points_px, a);

@@ -33,6 +33,7 @@ int otsu_threshold(const Histogram& h) {
             best_t = t;
         }
     }
+    if (best < 0.0) return 0;  // a single grey level: nothing to split
     // Centre the cut inside a gap of empty bins so a clean two-level image splits midway.
     int hi = best_t;
     while (hi < 255 && h.bins[hi] == 0) ++hi;
