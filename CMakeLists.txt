@@ -37,6 +37,7 @@ find_package(Threads REQUIRED)
 
 # firmware-config/teleaid.toml is compiled in as the embedded default.
 file(READ "${CMAKE_CURRENT_SOURCE_DIR}/firmware-config/teleaid.toml" TELEAID_DEFAULT_CONFIG_TEXT)
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS firmware-config/teleaid.toml)
 configure_file(src/config/default_config_text.cpp.in "${CMAKE_CURRENT_BINARY_DIR}/generated/default_config_text.cpp" @ONLY)
 
 # The vision core and everything under the device layer: pure code, no device headers.

@@ -94,14 +94,14 @@ TEST(Otsu, EmptyHistogramIsZero) {
 }
 
 TEST(Otsu, SingleLevelHistogramIsZero) {
-    // BUG: threshold.hpp documents "0 when the histogram has a single level", but
-    // otsu_threshold (src/vision/threshold.cpp:35-38) never updates best_t for a single level and
-    // then "centres the cut" in the empty bins below the level: for a histogram with only bin 100
-    // it returns (0 + 100 + 1) / 2 = 50. Fix: `if (best < 0.0) return 0;` before the gap centring.
-    Histogram h;
-    h.bins[100] = 5000;
-    h.total = 5000;
-    EXPECT_EQ(otsu_threshold(h), 0);
+    // Regression (was a bug, fixed in d6160d5): the cut used to be "centred" in the empty bins
+    // below the only level, returning (0 + 100 + 1) / 2 = 50 instead of the documented 0.
+    for (int level : {0, 1, 100, 255}) {
+        Histogram h;
+        h.bins[level] = 5000;
+        h.total = 5000;
+        EXPECT_EQ(otsu_threshold(h), 0) << "level " << level;
+    }
 }
 
 TEST(Histogram, HonoursStride) {
@@ -226,6 +226,50 @@ TEST(AdaptiveThreshold, DarkDisksUnderStrongIlluminationGradient) {
     EXPECT_GT(checked_out, 50000);
     EXPECT_EQ(wrong_in, 0);
     EXPECT_EQ(wrong_out, 0);
+}
+
+TEST(AdaptiveThreshold, SmoothGradientAloneIsNotStructure) {
+    // BUG: one dark disk in the middle of a white card lit 0.6 → 1.0 from left to right (a 40 %
+    // falloff, ordinary vignetting). Far from the disk the card is smooth: no 3×3-tile window at
+    // level 0 has contrast, so AdaptiveThreshold::compute (src/vision/threshold.cpp, the level
+    // fallback loop "Each fine tile takes the finest level with contrast") takes the mid-range of a
+    // coarse level (8× tiles, a 192 px window) whose max − min is only the gradient (+ noise)
+    // yet exceeds min_contrast 24. That mid cuts through the smooth card: ~16 % of it ends below
+    // `low` (certainly dark) and, through the row hysteresis, ~half the image is labelled as false
+    // dark components (measured 47 434 px and 155 992 px), which can also swallow rings next to them. Proposed fix: accept a coarser level's threshold for a tile
+    // only where its window also contains a real edge, i.e. some level-0 tile inside it has
+    // contrast ≥ min_contrast (propagate a "has fine contrast" flag up the pyramid alongside
+    // min/max and dilate it with them); a smooth gradient then stays "no contrast" (bright).
+    const int W = 640, H = 480;
+    const Disk disk{320.4, 240.3, 22.0};
+    Image img(W, H);
+    std::mt19937 rng(36);
+    std::normal_distribution<double> noise(0.0, 1.0);
+    for (int y = 0; y < H; ++y)
+        for (int x = 0; x < W; ++x) {
+            const double refl = std::hypot(x - disk.cx, y - disk.cy) < disk.r ? 0.25 : 0.9;
+            img.at(x, y) = clamp_u8(255.0 * refl * (0.6 + 0.4 * x / (W - 1)) + noise(rng));
+        }
+    AdaptiveThreshold at;
+    at.configure(W, H, ThresholdParams{});
+    const TileThresholds th = at.compute(img.view());
+    int far = 0, far_dark = 0;
+    for (int y = 0; y < H; ++y)
+        for (int x = 0; x < W; ++x) {
+            if (std::hypot(x - disk.cx, y - disk.cy) - disk.r < 30.0) continue;
+            ++far;
+            far_dark += img.at(x, y) < th.low(x / th.tile_px, y / th.tile_px);
+        }
+    ASSERT_GT(far, 250000);
+    EXPECT_EQ(far_dark, 0) << "of " << far << " card pixels far from the disk";
+    // Consequence downstream: the only dark component should be the disk.
+    ConnectedComponents cc;
+    cc.configure(W, H);
+    cc.label(img.view(), th);
+    std::int64_t dark_area = 0;
+    for (const Component& c : cc.components())
+        if (c.dark) dark_area += c.area;
+    EXPECT_NEAR(double(dark_area), kPi * disk.r * disk.r, 2.0 * kPi * disk.r);
 }
 
 TEST(AdaptiveThreshold, LargeUniformDarkSquareUsesCoarserLevel) {
@@ -1119,23 +1163,39 @@ TEST(PlanarPose, NoisyPointsAt500mm) {
 }
 
 TEST(PlanarPose, DegenerateInputFails) {
+    // Regression (returned true with a 31 px RMS pose before d6160d5).
     const CameraModel cam = pose_camera();
     const auto model = target_points();
     PoseParams params;
     PlanarPose pose;
-    // Image points on one line (the target seen edge-on).
-    std::vector<Eigen::Vector2d> line = {{100, 240}, {500, 240}, {400, 240}, {200, 240}, {300, 240}};
+    // Image points on a line through the principal point (straight also after undistortion).
+    const std::vector<Eigen::Vector2d> line = {{100, 239.5}, {500, 239.5}, {400, 239.5}, {200, 239.5}, {300, 239.5}};
     EXPECT_FALSE(estimate_planar_pose(cam, model, line, params, pose));
+    const std::vector<Eigen::Vector2d> diagonal = {{159.5, 119.5}, {479.5, 359.5}, {439.5, 329.5}, {199.5, 149.5}, {319.5, 239.5}};
+    EXPECT_FALSE(estimate_planar_pose(cam, model, diagonal, params, pose));
+    // The target seen exactly edge-on: the plane contains the camera centre, the image is a line.
+    const Transform edge_on = make_transform(Eigen::AngleAxisd(kPi / 2, Eigen::Vector3d::UnitX()).toRotationMatrix(),
+                                             Eigen::Vector3d(0.0, 0.0, 500.0));
+    const auto edge_px = project_all(cam, edge_on, model);
+    for (const auto& p : edge_px) ASSERT_NEAR(p.y(), cam.cy, 1e-9);
+    EXPECT_FALSE(estimate_planar_pose(cam, model, edge_px, params, pose));
     // All image points the same.
-    std::vector<Eigen::Vector2d> same(5, Eigen::Vector2d(320, 240));
+    const std::vector<Eigen::Vector2d> same(5, Eigen::Vector2d(320, 240));
     EXPECT_FALSE(estimate_planar_pose(cam, model, same, params, pose));
     // A collinear model.
-    std::vector<Eigen::Vector3d> model_line = {{-80, 0, 0}, {-40, 0, 0}, {0, 0, 0}, {40, 0, 0}, {80, 0, 0}};
-    std::vector<Eigen::Vector2d> pts = {{100, 200}, {200, 230}, {300, 240}, {400, 260}, {500, 300}};
+    const std::vector<Eigen::Vector3d> model_line = {{-80, 0, 0}, {-40, 0, 0}, {0, 0, 0}, {40, 0, 0}, {80, 0, 0}};
+    const std::vector<Eigen::Vector2d> pts = {{100, 200}, {200, 230}, {300, 240}, {400, 260}, {500, 300}};
     EXPECT_FALSE(estimate_planar_pose(cam, model_line, pts, params, pose));
     // Too few points and mismatched counts.
     EXPECT_FALSE(estimate_planar_pose(cam, std::span(model).first(3), std::span(pts).first(3), params, pose));
     EXPECT_FALSE(estimate_planar_pose(cam, model, std::span(pts).first(4), params, pose));
+    // Points on a line of the distorted image away from the centre are not collinear once
+    // undistorted, so a pose may exist; if one is returned its RMS must say how bad it is.
+    const std::vector<Eigen::Vector2d> slanted = {{150, 100}, {450, 300}, {480, 320}, {120, 80}, {300, 200}};
+    if (estimate_planar_pose(cam, model, slanted, params, pose)) {
+        EXPECT_GT(pose.rms_px, 1.0);
+        EXPECT_NEAR(reprojection_rms(cam, model, slanted, pose.T_camera_target), pose.rms_px, 1e-9);
+    }
 }
 
 // ---------------------------------------------------------------------------------------------

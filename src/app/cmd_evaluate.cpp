@@ -23,6 +23,8 @@ namespace {
 const char* kEvaluateHelp =
     "usage: teleaid evaluate [--config FILE] [--count N] [--negatives N] [--seed S]\n"
     "                        [--envelope full|paper] [--log OUT.jsonl] [--save-failures DIR]\n"
+    "                        [--noise-max S] [--blur-max PX] [--contrast-min C] [--clutter-max N]\n"
+    "                        [--decoys-max N]\n"
     "Renders N random scenes with all five rings fully visible (minor axis >= 6 px) across the\n"
     "envelope — full: depth 150-1500 mm, pitch and yaw +-70 deg, any roll, noise sigma <= 4,\n"
     "defocus <= 1.2 px, contrast >= 40%, clutter and decoys; paper: the paper's 180-720 mm,\n"
@@ -59,7 +61,11 @@ int cmd_evaluate(int argc, char** argv) {
     const std::string config_path = opt.value("--config"), envelope_name = opt.value("--envelope", "full");
     const std::string log_path = opt.value("--log"), failures_dir = opt.value("--save-failures");
     auto count = opt.number("--count", 200), negatives = opt.number("--negatives", 50), seed = opt.number("--seed", 1);
-    for (const auto* r : {&count, &negatives, &seed})
+    SceneEnvelope defaults;
+    auto noise_max = opt.number("--noise-max", defaults.noise_max), blur_max = opt.number("--blur-max", defaults.blur_max_px);
+    auto contrast_min = opt.number("--contrast-min", defaults.contrast_min);
+    auto clutter_max = opt.number("--clutter-max", defaults.clutter_max), decoys_max = opt.number("--decoys-max", defaults.decoys_max);
+    for (const auto* r : {&count, &negatives, &seed, &noise_max, &blur_max, &contrast_min, &clutter_max, &decoys_max})
         if (!*r) {
             std::fprintf(stderr, "teleaid evaluate: %s\n", r->message().c_str());
             return 2;
@@ -78,6 +84,11 @@ int cmd_evaluate(int argc, char** argv) {
         config = *c;
     }
     SceneEnvelope envelope;
+    envelope.noise_max = *noise_max;
+    envelope.blur_max_px = *blur_max;
+    envelope.contrast_min = *contrast_min;
+    envelope.clutter_max = static_cast<int>(*clutter_max);
+    envelope.decoys_max = static_cast<int>(*decoys_max);
     if (envelope_name == "paper") {
         envelope.depth_min_mm = 180.0;
         envelope.depth_max_mm = 720.0;

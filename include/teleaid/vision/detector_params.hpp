@@ -48,8 +48,10 @@ struct CccParams {
     double max_area_ratio = 9.0;
     // A filled ellipse has area 4π·sqrt(det Σ); allowed relative deviation (shape check).
     double ellipse_fill_tolerance = 0.2;
-    // Rays cast for the sub-pixel boundaries of each CCC.
-    int rays = 64;
+    // Rays cast for the sub-pixel boundaries of each CCC, at most: a ring gets about one per
+    // pixel of its outer perimeter (a power of two, 16..256). More find centres with less noise
+    // on large rings, at some cost per ring.
+    int rays = 256;
     // Generalised eigenvalue check that the two fitted conics are images of concentric circles
     // with the model's diameter ratio: allowed relative deviation of the measured ratio².
     double max_ratio_deviation = 0.45;
