@@ -358,11 +358,11 @@ TEST(Transform, RotationAngleBetween) {
 }
 
 TEST(Transform, RotationAngleBetweenSmallAngles) {
-    // BUG: rotation_angle_between (src/geometry/transform.cpp:42-45) takes acos((tr(AᵀB) − 1) / 2),
+    // rotation_angle_between once took acos((tr(AᵀB) − 1) / 2),
     // which cannot resolve angles below ~1.5e-8 rad: cos θ = 1 − θ²/2 rounds to 1 (→ 0) or to the
     // next double below 1 (→ 1.49e-8, 2.1e-8, 2.98e-8, ...). Sub-1e-7 rad pose differences are
-    // therefore misreported (e.g. a 1e-9 rad difference reads 0; 1e-8 reads 0 or 1.5e-8).
-    // Fix: θ = atan2(‖vee(M − Mᵀ)‖ / 2, (tr M − 1) / 2) with M = AᵀB, accurate at every angle.
+    // misreported (e.g. a 1e-9 rad difference read 0; 1e-8 read 0 or 1.5e-8).
+    // θ = atan2(‖vee(M − Mᵀ)‖ / 2, (tr M − 1) / 2) with M = AᵀB is accurate at every angle.
     std::mt19937 rng(15);
     for (double th : {3e-7, 1e-8, 3e-9, 1e-10}) {
         const Eigen::Matrix3d A = random_rotation(rng);

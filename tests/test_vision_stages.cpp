@@ -229,17 +229,14 @@ TEST(AdaptiveThreshold, DarkDisksUnderStrongIlluminationGradient) {
 }
 
 TEST(AdaptiveThreshold, SmoothGradientAloneIsNotStructure) {
-    // BUG: one dark disk in the middle of a white card lit 0.6 → 1.0 from left to right (a 40 %
-    // falloff, ordinary vignetting). Far from the disk the card is smooth: no 3×3-tile window at
-    // level 0 has contrast, so AdaptiveThreshold::compute (src/vision/threshold.cpp, the level
-    // fallback loop "Each fine tile takes the finest level with contrast") takes the mid-range of a
-    // coarse level (8× tiles, a 192 px window) whose max − min is only the gradient (+ noise)
-    // yet exceeds min_contrast 24. That mid cuts through the smooth card: ~16 % of it ends below
-    // `low` (certainly dark) and, through the row hysteresis, ~half the image is labelled as false
-    // dark components (measured 47 434 px and 155 992 px), which can also swallow rings next to them. Proposed fix: accept a coarser level's threshold for a tile
-    // only where its window also contains a real edge, i.e. some level-0 tile inside it has
-    // contrast ≥ min_contrast (propagate a "has fine contrast" flag up the pyramid alongside
-    // min/max and dilate it with them); a smooth gradient then stays "no contrast" (bright).
+    // Regression for a bug this test found (fixed in the working tree by the fine-edge check of
+    // threshold_level): one dark disk in the middle of a white card lit 0.6 → 1.0 from left to
+    // right (a 40 % falloff, ordinary vignetting). Far from the disk no 3×3-tile window at level 0
+    // has contrast, and the level fallback took the mid-range of a coarse level (8× tiles, a 192 px
+    // window) whose max − min was only the gradient (+ noise) yet exceeded min_contrast 24. That mid
+    // cut through the smooth card: 47 434 card pixels ended below `low` and, through the row
+    // hysteresis, 155 992 px (half the image) were labelled as false dark components. A coarse
+    // level may only lend its threshold where its window also holds a fine-level edge.
     const int W = 640, H = 480;
     const Disk disk{320.4, 240.3, 22.0};
     Image img(W, H);

@@ -40,8 +40,10 @@ Eigen::Vector3d vector_from_rotation(const Eigen::Matrix3d& R) {
 }
 
 double rotation_angle_between(const Eigen::Matrix3d& a, const Eigen::Matrix3d& b) {
-    const double c = std::clamp(((a.transpose() * b).trace() - 1.0) / 2.0, -1.0, 1.0);
-    return std::acos(c);
+    // atan2 of sine and cosine: acos of the trace alone cannot resolve angles below ~1e-8 rad.
+    const Eigen::Matrix3d M = a.transpose() * b;
+    const Eigen::Vector3d vee(M(2, 1) - M(1, 2), M(0, 2) - M(2, 0), M(1, 0) - M(0, 1));
+    return std::atan2(0.5 * vee.norm(), 0.5 * (M.trace() - 1.0));
 }
 
 Transform make_transform(const Eigen::Matrix3d& R, const Eigen::Vector3d& t) {

@@ -79,6 +79,7 @@ void AdaptiveThreshold::configure(int max_width, int max_height, const Threshold
         max_[l].assign(static_cast<std::size_t>(tx) * ty, 0);
         level_mid_[l].assign(static_cast<std::size_t>(tx) * ty, 0);
         level_range_[l].assign(static_cast<std::size_t>(tx) * ty, 0);
+        edge_[l].assign(static_cast<std::size_t>(tx) * ty, 0);
     }
     dmin_.assign(static_cast<std::size_t>(max_tiles_x_) * max_tiles_y_, 0);
     dmax_.assign(dmin_.size(), 0);
@@ -94,9 +95,12 @@ namespace {
 // per-tile middle (0: no contrast) and range. With `own_min`, a tile whose own range holds at
 // least half of its neighbourhood's takes its own minimum as the dark reference: a faint ring
 // next to a darker panel then gets a threshold between ring and card, not between panel and
-// card (which would cut the ring into pieces).
-void threshold_level(const std::uint8_t* mn, const std::uint8_t* mx, int tx, int ty, int min_contrast, bool own_min,
-                     std::uint8_t* hmin, std::uint8_t* hmax, std::uint8_t* mid, std::uint8_t* range) {
+// card (which would cut the ring into pieces). With `edge` (coarse levels), a tile's window
+// counts only if it holds a fine-level edge: a smooth light gradient across a coarse window is
+// contrast, but not structure, and must not be sliced into false dark regions.
+void threshold_level(const std::uint8_t* mn, const std::uint8_t* mx, const std::uint8_t* edge, int tx, int ty,
+                     int min_contrast, bool own_min, std::uint8_t* hmin, std::uint8_t* hmax, std::uint8_t* mid,
+                     std::uint8_t* range) {
     for (int y = 0; y < ty; ++y) {
         const std::uint8_t* a = mn + y * tx;
         const std::uint8_t* b = mx + y * tx;
@@ -115,7 +119,14 @@ void threshold_level(const std::uint8_t* mn, const std::uint8_t* mx, int tx, int
                 const int own = mx[c + x] - mn[c + x];
                 if (own >= min_contrast && 2 * own >= hi - lo) lo = mn[c + x];
             }
-            mid[c + x] = hi - lo >= min_contrast ? static_cast<std::uint8_t>(std::max(1, (lo + hi + 1) / 2)) : 0;
+            bool structure = hi - lo >= min_contrast;
+            if (structure && edge) {
+                structure = false;
+                for (int yy = std::max(0, y - 1); yy <= std::min(ty - 1, y + 1) && !structure; ++yy)
+                    for (int xx = std::max(0, x - 1); xx <= std::min(tx - 1, x + 1) && !structure; ++xx)
+                        structure = edge[yy * tx + xx] != 0;
+            }
+            mid[c + x] = structure ? static_cast<std::uint8_t>(std::max(1, (lo + hi + 1) / 2)) : 0;
             range[c + x] = static_cast<std::uint8_t>(hi - lo);
         }
     }
@@ -182,9 +193,24 @@ TileThresholds AdaptiveThreshold::compute(ImageView image) {
             }
         }
     }
-    for (int l = 0; l < kLevels; ++l)
-        threshold_level(min_[l].data(), max_[l].data(), ltx[l], lty[l], effective_min_contrast_, l == 0, dmin_.data(),
-                        dmax_.data(), level_mid_[l].data(), level_range_[l].data());
+    // Level 0 decides where the fine edges are; each coarser level knows which of its tiles hold one.
+    threshold_level(min_[0].data(), max_[0].data(), nullptr, ltx[0], lty[0], effective_min_contrast_, true,
+                    dmin_.data(), dmax_.data(), level_mid_[0].data(), level_range_[0].data());
+    for (int i = 0; i < ltx[0] * lty[0]; ++i) edge_[0][i] = level_mid_[0][i] != 0;
+    for (int l = 1; l < kLevels; ++l) {
+        for (int y = 0; y < lty[l]; ++y)
+            for (int x = 0; x < ltx[l]; ++x) {
+                std::uint8_t e = 0;
+                for (int dy = 0; dy < 2; ++dy)
+                    for (int dx = 0; dx < 2; ++dx) {
+                        const int yy = 2 * y + dy, xx = 2 * x + dx;
+                        if (yy < lty[l - 1] && xx < ltx[l - 1]) e |= edge_[l - 1][yy * ltx[l - 1] + xx];
+                    }
+                edge_[l][y * ltx[l] + x] = e;
+            }
+        threshold_level(min_[l].data(), max_[l].data(), edge_[l].data(), ltx[l], lty[l], effective_min_contrast_, false,
+                        dmin_.data(), dmax_.data(), level_mid_[l].data(), level_range_[l].data());
+    }
     // Each fine tile takes the finest level with contrast, and its hysteresis band.
     const int noise_delta = static_cast<int>(std::lround(params_.hysteresis_sigmas * noise_sigma_));
     const int fraction_q8 = static_cast<int>(std::lround(256.0 * params_.hysteresis_max_fraction));

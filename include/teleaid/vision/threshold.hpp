@@ -75,6 +75,7 @@ private:
     std::vector<std::uint8_t> dmin_, dmax_;                    // 3×3-dilated, one level
     std::array<std::vector<std::uint8_t>, kLevels> level_mid_;    // per level: 0 = no contrast
     std::array<std::vector<std::uint8_t>, kLevels> level_range_;  // dilated max − min
+    std::array<std::vector<std::uint8_t>, kLevels> edge_;         // 1: a level-0 edge lies inside
     std::vector<std::uint8_t> low_, high_;
     std::vector<std::uint8_t> row_min_, row_max_;
     int effective_min_contrast_ = 0;
