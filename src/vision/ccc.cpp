@@ -37,13 +37,6 @@ double ellipse_area_from_cov(const Component& c) {
     return det > 0.0 ? 4.0 * kPi * std::sqrt(det) : 0.0;
 }
 
-bool ideal_from_pixel(const CameraModel& camera, const Eigen::Vector2d& uv, Eigen::Vector2d& ideal) {
-    Eigen::Vector2d xy;
-    if (!camera.normalized_from_pixel(uv, xy)) return false;
-    ideal = Eigen::Vector2d(camera.fx * xy.x() + camera.cx, camera.fy * xy.y() + camera.cy);
-    return true;
-}
-
 // Undistorts many pixels near one point: Newton starts from the point's solution moved by the
 // lens's local inverse Jacobian, so it needs a step or two.
 class LocalUndistorter {

@@ -3,6 +3,10 @@
 #include <algorithm>
 #include <cmath>
 
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
+
 namespace teleaid {
 
 void compute_histogram(ImageView image, Histogram& out) {
@@ -43,9 +47,10 @@ int otsu_threshold(const Histogram& h) {
 double estimate_noise_sigma(ImageView image) {
     std::array<std::uint32_t, 512> hist{};
     std::uint32_t n = 0;
+    // Every 8th row and every 3rd pixel: ~13k samples at 640×480, plenty for a median.
     for (int y = 1; y < image.height - 1; y += 8) {
         const std::uint8_t* r = image.row(y);
-        for (int x = 1; x + 1 < image.width; x += 2) {
+        for (int x = 1; x + 1 < image.width; x += 3) {
             const int d = std::abs(int(r[x - 1]) - 2 * int(r[x]) + int(r[x + 1]));
             ++hist[std::min(d, 511)];
             ++n;
@@ -134,6 +139,59 @@ void threshold_level(const std::uint8_t* mn, const std::uint8_t* mx, const std::
 
 }  // namespace
 
+// Min and max of each tile in one band of rows. With SSE2 and 8-pixel tiles (the default), 16
+// columns at a time stay in registers down the band, and each 8-byte half is then reduced by
+// shifts; otherwise column extrema go through the row buffers first.
+void AdaptiveThreshold::tile_extrema(ImageView image, int y0, int rows, int t, int tx, std::uint8_t* out_min,
+                                     std::uint8_t* out_max) {
+    int bx = 0;
+#if defined(__SSE2__)
+    if (t == 8) {
+        for (; 8 * bx + 16 <= image.width; bx += 2) {
+            const int x = 8 * bx;
+            __m128i lo = _mm_loadu_si128(reinterpret_cast<const __m128i*>(image.row(y0) + x)), hi = lo;
+            for (int r = 1; r < rows; ++r) {
+                const __m128i p = _mm_loadu_si128(reinterpret_cast<const __m128i*>(image.row(y0 + r) + x));
+                lo = _mm_min_epu8(lo, p);
+                hi = _mm_max_epu8(hi, p);
+            }
+            for (int shift : {32, 16, 8}) {
+                lo = _mm_min_epu8(lo, _mm_srli_epi64(lo, shift));
+                hi = _mm_max_epu8(hi, _mm_srli_epi64(hi, shift));
+            }
+            out_min[bx] = static_cast<std::uint8_t>(_mm_cvtsi128_si32(lo) & 0xff);
+            out_max[bx] = static_cast<std::uint8_t>(_mm_cvtsi128_si32(hi) & 0xff);
+            out_min[bx + 1] = static_cast<std::uint8_t>(_mm_extract_epi16(lo, 4) & 0xff);
+            out_max[bx + 1] = static_cast<std::uint8_t>(_mm_extract_epi16(hi, 4) & 0xff);
+        }
+    }
+#endif
+    if (bx >= tx) return;
+    // The rest (or everything, without SSE2 or with other tile sizes).
+    const int x_start = bx * t;
+    std::uint8_t* rmin = row_min_.data();
+    std::uint8_t* rmax = row_max_.data();
+    std::copy(image.row(y0) + x_start, image.row(y0) + image.width, rmin + x_start);
+    std::copy(image.row(y0) + x_start, image.row(y0) + image.width, rmax + x_start);
+    for (int r = 1; r < rows; ++r) {
+        const std::uint8_t* p = image.row(y0 + r);
+        for (int x = x_start; x < image.width; ++x) {
+            rmin[x] = std::min(rmin[x], p[x]);
+            rmax[x] = std::max(rmax[x], p[x]);
+        }
+    }
+    for (; bx < tx; ++bx) {
+        const int x0 = bx * t, x1 = std::min(image.width, x0 + t);
+        std::uint8_t lo = 255, hi = 0;
+        for (int x = x0; x < x1; ++x) {
+            lo = std::min(lo, rmin[x]);
+            hi = std::max(hi, rmax[x]);
+        }
+        out_min[bx] = lo;
+        out_max[bx] = hi;
+    }
+}
+
 TileThresholds AdaptiveThreshold::compute(ImageView image) {
     const int t = std::max(1, params_.tile_px);
     const int tx = (image.width + t - 1) / t, ty = (image.height + t - 1) / t;
@@ -143,30 +201,10 @@ TileThresholds AdaptiveThreshold::compute(ImageView image) {
     effective_min_contrast_ = std::max(params_.min_contrast,
                                        static_cast<int>(std::lround(params_.noise_factor * noise_sigma_)));
 
-    // Level 0 extrema: column-wise min/max over a band of t rows (vectorises), then per tile.
+    // Level 0 extrema.
     for (int by = 0; by < ty; ++by) {
-        const int y0 = by * t, y1 = std::min(image.height, y0 + t);
-        std::uint8_t* rmin = row_min_.data();
-        std::uint8_t* rmax = row_max_.data();
-        std::copy_n(image.row(y0), image.width, rmin);
-        std::copy_n(image.row(y0), image.width, rmax);
-        for (int y = y0 + 1; y < y1; ++y) {
-            const std::uint8_t* r = image.row(y);
-            for (int x = 0; x < image.width; ++x) {
-                rmin[x] = std::min(rmin[x], r[x]);
-                rmax[x] = std::max(rmax[x], r[x]);
-            }
-        }
-        for (int bx = 0; bx < tx; ++bx) {
-            const int x0 = bx * t, x1 = std::min(image.width, x0 + t);
-            std::uint8_t lo = 255, hi = 0;
-            for (int x = x0; x < x1; ++x) {
-                lo = std::min(lo, rmin[x]);
-                hi = std::max(hi, rmax[x]);
-            }
-            min_[0][by * tx + bx] = lo;
-            max_[0][by * tx + bx] = hi;
-        }
+        const int y0 = by * t, rows = std::min(image.height, y0 + t) - y0;
+        tile_extrema(image, y0, rows, t, tx, min_[0].data() + by * tx, max_[0].data() + by * tx);
     }
     // Coarser levels from the finer ones.
     int ltx[kLevels], lty[kLevels];

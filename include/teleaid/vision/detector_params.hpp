@@ -51,7 +51,7 @@ struct CccParams {
     // Rays cast for the sub-pixel boundaries of each CCC, at most: a ring gets about one per
     // pixel of its outer perimeter (a power of two, 16..256). More find centres with less noise
     // on large rings, at some cost per ring.
-    int rays = 256;
+    int rays = 64;
     // Generalised eigenvalue check that the two fitted conics are images of concentric circles
     // with the model's diameter ratio: allowed relative deviation of the measured ratio².
     double max_ratio_deviation = 0.45;

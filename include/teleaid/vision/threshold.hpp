@@ -68,6 +68,7 @@ public:
     double last_noise_sigma() const { return noise_sigma_; }
 
 private:
+    void tile_extrema(ImageView image, int y0, int rows, int t, int tx, std::uint8_t* out_min, std::uint8_t* out_max);
     static constexpr int kLevels = 4;
     ThresholdParams params_;
     int max_tiles_x_ = 0, max_tiles_y_ = 0;

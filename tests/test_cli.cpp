@@ -1,0 +1,656 @@
+// The teleaid command line, end to end: runs the real executable (TELEAID_BINARY) with its
+// stdout and stderr captured, on files written under a fresh mkdtemp directory.
+#include <cerrno>
+#include <chrono>
+#include <cmath>
+#include <cstdlib>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include <gtest/gtest.h>
+#include <fcntl.h>
+#include <poll.h>
+#include <signal.h>
+#include <sys/types.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#ifndef TELEAID_BINARY
+#error "TELEAID_BINARY must be defined to the path of the teleaid executable"
+#endif
+#ifndef TELEAID_SOURCE_DIR
+#error "TELEAID_SOURCE_DIR must be defined"
+#endif
+
+namespace {
+
+// ---------------------------------------------------------------- running the program
+
+struct ProcResult {
+    int status = -1;  // exit status; 128 + signal if killed; -1 if it could not run or timed out
+    bool timed_out = false;
+    std::string out, err;
+};
+
+std::ostream& operator<<(std::ostream& os, const ProcResult& r) {
+    return os << "exit " << r.status << (r.timed_out ? " (timed out)" : "") << "\n--- stdout:\n"
+              << r.out << "\n--- stderr:\n"
+              << r.err;
+}
+
+// Runs TELEAID_BINARY with `args`, capturing both streams (read concurrently, so a chatty
+// child cannot dead-lock on a full pipe). A child still running after `timeout` is killed.
+ProcResult run_teleaid(const std::vector<std::string>& args, std::chrono::seconds timeout = std::chrono::seconds(120)) {
+    ProcResult r;
+    int out_pipe[2], err_pipe[2];
+    if (::pipe2(out_pipe, O_CLOEXEC) != 0) return r;
+    if (::pipe2(err_pipe, O_CLOEXEC) != 0) {
+        ::close(out_pipe[0]);
+        ::close(out_pipe[1]);
+        return r;
+    }
+    std::vector<std::string> storage;
+    storage.emplace_back(TELEAID_BINARY);
+    storage.insert(storage.end(), args.begin(), args.end());
+    std::vector<char*> argv;
+    for (auto& s : storage) argv.push_back(s.data());
+    argv.push_back(nullptr);
+
+    const pid_t pid = ::fork();
+    if (pid < 0) {
+        for (int fd : {out_pipe[0], out_pipe[1], err_pipe[0], err_pipe[1]}) ::close(fd);
+        return r;
+    }
+    if (pid == 0) {
+        ::dup2(out_pipe[1], STDOUT_FILENO);
+        ::dup2(err_pipe[1], STDERR_FILENO);
+        const int devnull = ::open("/dev/null", O_RDONLY);
+        if (devnull >= 0) ::dup2(devnull, STDIN_FILENO);
+        ::execv(argv[0], argv.data());
+        const char msg[] = "exec failed\n";
+        (void)!::write(STDERR_FILENO, msg, sizeof msg - 1);
+        ::_exit(127);
+    }
+    ::close(out_pipe[1]);
+    ::close(err_pipe[1]);
+    pollfd fds[2] = {{out_pipe[0], POLLIN, 0}, {err_pipe[0], POLLIN, 0}};
+    std::string* sinks[2] = {&r.out, &r.err};
+    int open_fds = 2;
+    const auto deadline = std::chrono::steady_clock::now() + timeout;
+    while (open_fds > 0) {
+        if (std::chrono::steady_clock::now() > deadline) {
+            ::kill(pid, SIGKILL);
+            r.timed_out = true;
+            break;
+        }
+        const int n = ::poll(fds, 2, 500);
+        if (n < 0 && errno != EINTR) break;
+        for (int i = 0; i < 2; ++i) {
+            if (fds[i].fd < 0 || !(fds[i].revents & (POLLIN | POLLHUP | POLLERR))) continue;
+            char buf[4096];
+            const ssize_t got = ::read(fds[i].fd, buf, sizeof buf);
+            if (got > 0) {
+                sinks[i]->append(buf, static_cast<std::size_t>(got));
+            } else if (got == 0 || errno != EINTR) {
+                ::close(fds[i].fd);
+                fds[i].fd = -1;
+                --open_fds;
+            }
+        }
+    }
+    for (auto& f : fds)
+        if (f.fd >= 0) ::close(f.fd);
+    int wstatus = 0;
+    while (::waitpid(pid, &wstatus, 0) < 0 && errno == EINTR) {
+    }
+    if (r.timed_out) {
+        r.status = -1;
+    } else if (WIFEXITED(wstatus)) {
+        r.status = WEXITSTATUS(wstatus);
+    } else if (WIFSIGNALED(wstatus)) {
+        r.status = 128 + WTERMSIG(wstatus);
+    }
+    return r;
+}
+
+// ---------------------------------------------------------------- files
+
+std::string config_path() { return std::string(TELEAID_SOURCE_DIR) + "/firmware-config/teleaid.toml"; }
+
+void write_file(const std::string& path, const std::string& bytes) {
+    std::ofstream f(path, std::ios::binary);
+    f.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+    ASSERT_TRUE(f.good()) << "cannot write " << path;
+}
+
+std::string read_file(const std::string& path) {
+    std::ifstream in(path, std::ios::binary);
+    return std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+}
+
+bool contains(const std::string& haystack, const std::string& needle) {
+    return haystack.find(needle) != std::string::npos;
+}
+
+std::vector<std::string> lines_of(const std::string& text) {
+    std::vector<std::string> out;
+    std::istringstream in(text);
+    for (std::string line; std::getline(in, line);) out.push_back(line);
+    return out;
+}
+
+// ---------------------------------------------------------------- a tiny JSON reader
+
+// Skips a JSON value starting at `i` (string, array, object or scalar); returns the index
+// just past it, or npos if the string or bracket is never closed.
+std::size_t skip_value(const std::string& s, std::size_t i) {
+    if (i >= s.size()) return i;
+    if (s[i] == '"') {
+        for (++i; i < s.size(); ++i) {
+            if (s[i] == '\\') {
+                ++i;
+            } else if (s[i] == '"') {
+                return i + 1;
+            }
+        }
+        return std::string::npos;
+    }
+    if (s[i] == '[' || s[i] == '{') {
+        int depth = 0;
+        for (; i < s.size(); ++i) {
+            const char c = s[i];
+            if (c == '"') {
+                const std::size_t end = skip_value(s, i);
+                if (end == std::string::npos) return end;
+                i = end - 1;
+            } else if (c == '[' || c == '{') {
+                ++depth;
+            } else if (c == ']' || c == '}') {
+                if (--depth == 0) return i + 1;
+            }
+        }
+        return std::string::npos;
+    }
+    while (i < s.size() && s[i] != ',' && s[i] != '}' && s[i] != ']') ++i;
+    return i;
+}
+
+// The raw text of the value of top-level member `key` of the object `obj`, or "" if absent.
+// Only top-level members count (nested objects are skipped as values).
+std::string raw_member(const std::string& obj, const std::string& key) {
+    std::size_t i = obj.find('{');
+    if (i == std::string::npos) return "";
+    ++i;
+    while (i < obj.size()) {
+        while (i < obj.size() && (obj[i] == ' ' || obj[i] == ',' || obj[i] == '\n' || obj[i] == '\t')) ++i;
+        if (i >= obj.size() || obj[i] != '"') return "";
+        const std::size_t kend = skip_value(obj, i);
+        if (kend == std::string::npos) return "";
+        const std::string k = obj.substr(i + 1, kend - i - 2);
+        i = kend;
+        while (i < obj.size() && (obj[i] == ' ' || obj[i] == ':')) ++i;
+        const std::size_t vend = skip_value(obj, i);
+        if (vend == std::string::npos) return "";
+        if (k == key) {
+            std::string v = obj.substr(i, vend - i);
+            while (!v.empty() && v.back() == ' ') v.pop_back();
+            return v;
+        }
+        i = vend;
+    }
+    return "";
+}
+
+bool has_member(const std::string& obj, const std::string& key) { return !raw_member(obj, key).empty(); }
+
+// A JSON string value, unescaped (the escapes teleaid writes).
+std::string string_member(const std::string& obj, const std::string& key) {
+    const std::string raw = raw_member(obj, key);
+    if (raw.size() < 2 || raw.front() != '"' || raw.back() != '"') return "<not a string: " + raw + ">";
+    std::string out;
+    for (std::size_t i = 1; i + 1 < raw.size(); ++i) {
+        if (raw[i] == '\\' && i + 2 < raw.size()) {
+            const char e = raw[++i];
+            out += e == 'n' ? '\n' : e == 't' ? '\t' : e == 'r' ? '\r' : e;
+        } else {
+            out += raw[i];
+        }
+    }
+    return out;
+}
+
+// Every number in `raw`, in order (nesting ignored).
+std::vector<double> numbers_in(const std::string& raw) {
+    std::vector<double> out;
+    const char* p = raw.c_str();
+    while (*p) {
+        if ((*p >= '0' && *p <= '9') || (*p == '-' && p[1] >= '0' && p[1] <= '9')) {
+            char* end = nullptr;
+            out.push_back(std::strtod(p, &end));
+            p = end;
+        } else {
+            ++p;
+        }
+    }
+    return out;
+}
+
+double number_member(const std::string& obj, const std::string& key) {
+    const std::vector<double> v = numbers_in(raw_member(obj, key));
+    return v.size() == 1 ? v[0] : NAN;
+}
+
+// A JSON array of arrays of numbers, e.g. [[1, 2], [3, 4]]; empty if it is not one.
+std::vector<std::vector<double>> matrix_member(const std::string& obj, const std::string& key) {
+    const std::string raw = raw_member(obj, key);
+    std::vector<std::vector<double>> rows;
+    if (raw.empty() || raw.front() != '[') return rows;
+    int depth = 0;
+    std::string row;
+    for (char c : raw) {
+        if (c == '[') {
+            if (++depth == 2) row.clear();
+        } else if (c == ']') {
+            if (depth-- == 2) rows.push_back(numbers_in(row));
+        } else if (depth == 2) {
+            row += c;
+        } else if (depth == 1 && c != ',' && c != ' ') {
+            return {};  // a scalar at the outer level: not an array of arrays
+        }
+    }
+    return rows;
+}
+
+// One complete JSON object on the line: braces balanced, nothing after the closing brace.
+bool is_json_object(const std::string& line) {
+    if (line.empty() || line.front() != '{') return false;
+    return skip_value(line, 0) == line.size();
+}
+
+// ---------------------------------------------------------------- fixture
+
+class Cli : public ::testing::Test {
+protected:
+    void SetUp() override {
+        char templ[] = "/tmp/teleaid_cli_XXXXXX";
+        ASSERT_NE(::mkdtemp(templ), nullptr) << std::strerror(errno);
+        dir_ = templ;
+    }
+    void TearDown() override {
+        if (!dir_.empty()) {
+            std::error_code ec;
+            std::filesystem::remove_all(dir_, ec);
+        }
+    }
+    std::string path(const std::string& name) const { return dir_ + "/" + name; }
+
+    // Renders the target at `pose` into DIR/name (and its truth DIR/name-without-.pgm.json).
+    void render(const std::string& name, const std::string& pose, std::vector<std::string> extra = {}) {
+        std::vector<std::string> args = {"render", "--config", config_path(), "--pose", pose, "--noise", "1",
+                                         "--out", path(name)};
+        args.insert(args.end(), extra.begin(), extra.end());
+        const ProcResult r = run_teleaid(args);
+        ASSERT_EQ(r.status, 0) << r;
+    }
+    std::string truth_of(const std::string& name) const {
+        std::string base = name.substr(0, name.size() - 4);
+        return lines_of(read_file(path(base + ".json"))).at(0);
+    }
+
+    // Checks a detection line against its render truth: points within 0.2 px, translation
+    // within 2 mm.
+    static void expect_matches_truth(const std::string& det, const std::string& truth) {
+        const auto pts = matrix_member(det, "points_px"), truth_pts = matrix_member(truth, "points_px");
+        ASSERT_EQ(pts.size(), 5u) << det;
+        ASSERT_EQ(truth_pts.size(), 5u) << truth;
+        for (int k = 0; k < 5; ++k) {
+            ASSERT_EQ(pts[k].size(), 2u) << det;
+            ASSERT_EQ(truth_pts[k].size(), 2u) << truth;
+            const double e = std::hypot(pts[k][0] - truth_pts[k][0], pts[k][1] - truth_pts[k][1]);
+            EXPECT_LT(e, 0.2) << "point P" << k + 1 << ": (" << pts[k][0] << ", " << pts[k][1] << ") vs truth ("
+                              << truth_pts[k][0] << ", " << truth_pts[k][1] << ")";
+        }
+        const auto T = matrix_member(det, "T_camera_target"), Tt = matrix_member(truth, "T_camera_target");
+        ASSERT_EQ(T.size(), 4u) << det;
+        ASSERT_EQ(Tt.size(), 4u) << truth;
+        for (int r = 0; r < 4; ++r) {
+            ASSERT_EQ(T[r].size(), 4u) << det;
+            ASSERT_EQ(Tt[r].size(), 4u) << truth;
+        }
+        const double dt = std::sqrt(std::pow(T[0][3] - Tt[0][3], 2) + std::pow(T[1][3] - Tt[1][3], 2) +
+                                    std::pow(T[2][3] - Tt[2][3], 2));
+        EXPECT_LT(dt, 2.0) << "translation (" << T[0][3] << ", " << T[1][3] << ", " << T[2][3] << ") vs truth ("
+                           << Tt[0][3] << ", " << Tt[1][3] << ", " << Tt[2][3] << ")";
+        for (int r = 0; r < 3; ++r)
+            for (int c = 0; c < 3; ++c) EXPECT_NEAR(T[r][c], Tt[r][c], 0.01) << "R(" << r << "," << c << ")";
+        EXPECT_EQ(T[3], (std::vector<double>{0, 0, 0, 1}));
+    }
+
+    std::string dir_;
+};
+
+// ---------------------------------------------------------------- the JSON reader itself
+
+TEST(CliJsonReader, ReadsMembersOfTeleaidShapedLines) {
+    const std::string line =
+        R"({"image": "a \"b\".pgm", "found": true, "points_px": [[1.5, -2], [3e2, 4]], "n": {"found": false}, "x": -0.25})";
+    EXPECT_TRUE(is_json_object(line));
+    EXPECT_FALSE(is_json_object(line.substr(0, line.size() - 1)));
+    EXPECT_EQ(string_member(line, "image"), "a \"b\".pgm");
+    EXPECT_EQ(raw_member(line, "found"), "true");
+    EXPECT_EQ(matrix_member(line, "points_px"), (std::vector<std::vector<double>>{{1.5, -2}, {300, 4}}));
+    EXPECT_DOUBLE_EQ(number_member(line, "x"), -0.25);
+    EXPECT_FALSE(has_member(line, "missing"));
+}
+
+// ---------------------------------------------------------------- usage
+
+TEST_F(Cli, NoArgumentsExits2WithUsageOnStderr) {
+    const ProcResult r = run_teleaid({});
+    EXPECT_EQ(r.status, 2) << r;
+    EXPECT_TRUE(contains(r.err, "usage: teleaid")) << r;
+    EXPECT_TRUE(r.out.empty()) << r;
+}
+
+TEST_F(Cli, TopLevelHelpExits0WithUsageOnStdout) {
+    const ProcResult r = run_teleaid({"--help"});
+    EXPECT_EQ(r.status, 0) << r;
+    EXPECT_TRUE(contains(r.out, "usage: teleaid")) << r;
+    for (const char* cmd : {"detect", "render", "evaluate", "demo"}) EXPECT_TRUE(contains(r.out, cmd)) << cmd;
+}
+
+TEST_F(Cli, UnknownCommandExits2NamingIt) {
+    const ProcResult r = run_teleaid({"bogus"});
+    EXPECT_EQ(r.status, 2) << r;
+    EXPECT_TRUE(contains(r.err, "bogus")) << r;
+    EXPECT_TRUE(contains(r.err, "usage: teleaid")) << r;
+    EXPECT_TRUE(r.out.empty()) << r;
+}
+
+TEST_F(Cli, SubcommandHelpExits0) {
+    for (const char* cmd : {"detect", "render", "evaluate"}) {
+        SCOPED_TRACE(cmd);
+        const ProcResult r = run_teleaid({cmd, "--help"});
+        EXPECT_EQ(r.status, 0) << r;
+        EXPECT_TRUE(contains(r.out, std::string("usage: teleaid ") + cmd)) << r;
+    }
+}
+
+TEST_F(Cli, DetectBadUsageExits2) {
+    {
+        const ProcResult r = run_teleaid({"detect", "--config", config_path()});  // no image
+        EXPECT_EQ(r.status, 2) << r;
+        EXPECT_TRUE(r.out.empty()) << r;
+    }
+    {
+        const ProcResult r = run_teleaid({"detect", path("a.pgm")});  // no config
+        EXPECT_EQ(r.status, 2) << r;
+    }
+    {
+        const ProcResult r = run_teleaid({"detect", "--config", config_path(), "--frobnicate", path("a.pgm")});
+        EXPECT_EQ(r.status, 2) << r;
+        EXPECT_TRUE(contains(r.err, "--frobnicate")) << r;
+    }
+    {
+        const ProcResult r = run_teleaid({"detect", "--config", config_path(), "--repeat", "0", path("a.pgm")});
+        EXPECT_EQ(r.status, 2) << r;
+        EXPECT_TRUE(contains(r.err, "--repeat")) << r;
+    }
+}
+
+TEST_F(Cli, RenderBadUsageExits2) {
+    {
+        const ProcResult r = run_teleaid({"render", "--config", config_path(), "--pose", "0,0,450", "--out", path("a.pgm")});
+        EXPECT_EQ(r.status, 2) << r;  // five numbers short of a pose
+    }
+    {
+        const ProcResult r = run_teleaid({"render", "--config", config_path(), "--pose", "0,0,450,0,0,0", "--noise", "lots",
+                                   "--out", path("a.pgm")});
+        EXPECT_EQ(r.status, 2) << r;
+        EXPECT_TRUE(contains(r.err, "--noise")) << r;
+    }
+    {
+        const ProcResult r = run_teleaid({"render", "--config", config_path(), "--pose", "0,0,450,0,0,0", "--hide", "6",
+                                   "--out", path("a.pgm")});
+        EXPECT_EQ(r.status, 2) << r;
+        EXPECT_TRUE(contains(r.err, "--hide")) << r;
+    }
+    EXPECT_FALSE(std::filesystem::exists(path("a.pgm")));
+}
+
+// ---------------------------------------------------------------- render and detect
+
+TEST_F(Cli, RenderWritesPgmAndTruth) {
+    const ProcResult r = run_teleaid({"render", "--config", config_path(), "--pose", "0,0,450,10,-15,20", "--noise", "1",
+                               "--out", path("a.pgm")});
+    ASSERT_EQ(r.status, 0) << r;
+    const std::string pgm = read_file(path("a.pgm"));
+    ASSERT_GE(pgm.size(), 2u);
+    EXPECT_EQ(pgm.substr(0, 2), "P5");
+    const std::string header = "P5\n640 480\n255\n";
+    EXPECT_EQ(pgm.substr(0, header.size()), header);
+    EXPECT_EQ(pgm.size(), header.size() + 640u * 480u);
+
+    const std::string truth = truth_of("a.pgm");
+    ASSERT_TRUE(is_json_object(truth)) << truth;
+    const auto T = matrix_member(truth, "T_camera_target");
+    ASSERT_EQ(T.size(), 4u) << truth;
+    for (const auto& row : T) EXPECT_EQ(row.size(), 4u) << truth;
+    EXPECT_NEAR(T[0][3], 0.0, 1e-9);
+    EXPECT_NEAR(T[1][3], 0.0, 1e-9);
+    EXPECT_NEAR(T[2][3], 450.0, 1e-9);
+    EXPECT_EQ(T[3], (std::vector<double>{0, 0, 0, 1}));
+    const auto pts = matrix_member(truth, "points_px");
+    ASSERT_EQ(pts.size(), 5u) << truth;
+    for (const auto& p : pts) {
+        ASSERT_EQ(p.size(), 2u);
+        EXPECT_GT(p[0], 0.0);
+        EXPECT_LT(p[0], 640.0);
+        EXPECT_GT(p[1], 0.0);
+        EXPECT_LT(p[1], 480.0);
+    }
+    // The truth is also printed.
+    EXPECT_TRUE(contains(r.out, "\"T_camera_target\"")) << r;
+}
+
+TEST_F(Cli, DetectFindsRenderedTargetAccurately) {
+    ASSERT_NO_FATAL_FAILURE(render("a.pgm", "0,0,450,10,-15,20"));
+    const ProcResult r = run_teleaid({"detect", "--config", config_path(), path("a.pgm")});
+    ASSERT_EQ(r.status, 0) << r;
+    const auto lines = lines_of(r.out);
+    ASSERT_EQ(lines.size(), 1u) << r;
+    EXPECT_EQ(r.out.back(), '\n');
+    const std::string& d = lines[0];
+    ASSERT_TRUE(is_json_object(d)) << d;
+    EXPECT_EQ(string_member(d, "image"), path("a.pgm"));
+    EXPECT_EQ(raw_member(d, "found"), "true") << d;
+    EXPECT_FALSE(has_member(d, "reason")) << d;
+    EXPECT_FALSE(has_member(d, "time_us")) << "time_us without --repeat: " << d;
+    const double rms = number_member(d, "reprojection_rms_px");
+    EXPECT_GE(rms, 0.0) << d;
+    EXPECT_LT(rms, 0.5) << d;
+    expect_matches_truth(d, truth_of("a.pgm"));
+}
+
+TEST_F(Cli, DetectMultipleImagesOneLineEachInOrder) {
+    ASSERT_NO_FATAL_FAILURE(render("a.pgm", "0,0,450,10,-15,20"));
+    ASSERT_NO_FATAL_FAILURE(render("b.pgm", "30,-20,600,-20,10,170", {"--seed", "7"}));
+    const ProcResult r = run_teleaid({"detect", "--config", config_path(), path("b.pgm"), path("a.pgm"), path("b.pgm")});
+    ASSERT_EQ(r.status, 0) << r;
+    const auto lines = lines_of(r.out);
+    ASSERT_EQ(lines.size(), 3u) << r;
+    const char* names[] = {"b.pgm", "a.pgm", "b.pgm"};
+    for (int i = 0; i < 3; ++i) {
+        SCOPED_TRACE(lines[i]);
+        ASSERT_TRUE(is_json_object(lines[i]));
+        EXPECT_EQ(string_member(lines[i], "image"), path(names[i]));
+        EXPECT_EQ(raw_member(lines[i], "found"), "true");
+        expect_matches_truth(lines[i], truth_of(names[i]));
+    }
+    EXPECT_EQ(raw_member(lines[0], "points_px"), raw_member(lines[2], "points_px")) << "same image, same answer";
+}
+
+TEST_F(Cli, DetectRepeatAddsPositiveTime) {
+    ASSERT_NO_FATAL_FAILURE(render("a.pgm", "0,0,450,10,-15,20"));
+    const ProcResult r = run_teleaid({"detect", "--config", config_path(), "--repeat", "5", path("a.pgm")});
+    ASSERT_EQ(r.status, 0) << r;
+    const auto lines = lines_of(r.out);
+    ASSERT_EQ(lines.size(), 1u) << r;
+    ASSERT_TRUE(is_json_object(lines[0])) << lines[0];
+    EXPECT_EQ(raw_member(lines[0], "found"), "true") << lines[0];
+    const double t = number_member(lines[0], "time_us");
+    EXPECT_GT(t, 0.0) << lines[0];
+    EXPECT_TRUE(std::isfinite(t)) << lines[0];
+    expect_matches_truth(lines[0], truth_of("a.pgm"));
+}
+
+TEST_F(Cli, DetectTargetWithTwoHiddenRingsIsNotFound) {
+    ASSERT_NO_FATAL_FAILURE(render("h.pgm", "0,0,450,10,-15,20", {"--hide", "2,4"}));
+    const std::string truth = truth_of("h.pgm");
+    const ProcResult r = run_teleaid({"detect", "--config", config_path(), path("h.pgm")});
+    EXPECT_EQ(r.status, 0) << r;
+    const auto lines = lines_of(r.out);
+    ASSERT_EQ(lines.size(), 1u) << r;
+    ASSERT_TRUE(is_json_object(lines[0])) << lines[0];
+    EXPECT_EQ(string_member(lines[0], "image"), path("h.pgm"));
+    EXPECT_EQ(raw_member(lines[0], "found"), "false") << lines[0];
+    const std::string reason = raw_member(lines[0], "reason");
+    ASSERT_GE(reason.size(), 3u) << lines[0];
+    EXPECT_EQ(reason.front(), '"') << lines[0];
+    EXPECT_FALSE(has_member(lines[0], "T_camera_target")) << lines[0];
+}
+
+// ---------------------------------------------------------------- bad images
+
+TEST_F(Cli, DetectBadImagesReportedAndLaterImagesStillProcessed) {
+    ASSERT_NO_FATAL_FAILURE(render("good.pgm", "0,0,450,10,-15,20"));
+    const std::string header = "P5\n640 480\n255\n";
+    ASSERT_NO_FATAL_FAILURE(write_file(path("truncated.pgm"), header + std::string(640 * 480 / 2, '\x80')));
+    ASSERT_NO_FATAL_FAILURE(write_file(path("garbage.pgm"), "GIF89a this is not a netpbm file at all\n"));
+    ASSERT_NO_FATAL_FAILURE(write_file(path("empty.pgm"), ""));
+    for (const char* bad : {"truncated.pgm", "garbage.pgm", "empty.pgm", "missing.pgm"}) {
+        SCOPED_TRACE(bad);
+        const ProcResult r = run_teleaid({"detect", "--config", config_path(), path(bad), path("good.pgm")});
+        EXPECT_EQ(r.status, 1) << r;
+        EXPECT_TRUE(contains(r.err, path(bad))) << r;
+        const auto lines = lines_of(r.out);
+        ASSERT_EQ(lines.size(), 2u) << r;
+        ASSERT_TRUE(is_json_object(lines[0])) << lines[0];
+        EXPECT_EQ(string_member(lines[0], "image"), path(bad));
+        EXPECT_EQ(raw_member(lines[0], "found"), "false") << lines[0];
+        EXPECT_TRUE(has_member(lines[0], "reason")) << lines[0];
+        ASSERT_TRUE(is_json_object(lines[1])) << lines[1];
+        EXPECT_EQ(string_member(lines[1], "image"), path("good.pgm"));
+        EXPECT_EQ(raw_member(lines[1], "found"), "true") << lines[1];
+    }
+}
+
+TEST_F(Cli, DetectBadImageReasonsSayWhatIsWrong) {
+    const std::string header = "P5\n640 480\n255\n";
+    ASSERT_NO_FATAL_FAILURE(write_file(path("truncated.pgm"), header + std::string(640 * 480 / 2, '\x80')));
+    ASSERT_NO_FATAL_FAILURE(write_file(path("empty.pgm"), ""));
+    const ProcResult r = run_teleaid({"detect", "--config", config_path(), path("truncated.pgm"), path("empty.pgm")});
+    EXPECT_EQ(r.status, 1) << r;
+    const auto lines = lines_of(r.out);
+    ASSERT_EQ(lines.size(), 2u) << r;
+    EXPECT_TRUE(contains(string_member(lines[0], "reason"), "truncated")) << lines[0];
+    EXPECT_TRUE(contains(string_member(lines[1], "reason"), "empty")) << lines[1];
+}
+
+TEST_F(Cli, DetectImageOfOtherSizeThanCameraIsNotFound) {
+    // A clean 320x240 frame: readable, but not what the configured 640x480 camera delivers.
+    std::string pgm = "P5\n320 240\n255\n";
+    for (int y = 0; y < 240; ++y)
+        for (int x = 0; x < 320; ++x) pgm += static_cast<char>(((x / 16 + y / 16) % 2) ? 200 : 20);
+    ASSERT_NO_FATAL_FAILURE(write_file(path("small.pgm"), pgm));
+    const ProcResult r = run_teleaid({"detect", "--config", config_path(), path("small.pgm")});
+    EXPECT_EQ(r.status, 0) << r;  // the image was read
+    const auto lines = lines_of(r.out);
+    ASSERT_EQ(lines.size(), 1u) << r;
+    ASSERT_TRUE(is_json_object(lines[0])) << lines[0];
+    EXPECT_EQ(raw_member(lines[0], "found"), "false") << lines[0];
+    EXPECT_TRUE(contains(string_member(lines[0], "reason"), "size")) << lines[0];
+}
+
+// ---------------------------------------------------------------- bad configs
+
+TEST_F(Cli, ConfigWithUnknownKeyNamesFileLineAndKey) {
+    ASSERT_NO_FATAL_FAILURE(write_file(path("unknown.toml"), "# a comment first\n[camera]\nfxx = 3\n"));
+    const ProcResult r = run_teleaid({"detect", "--config", path("unknown.toml"), path("a.pgm")});
+    EXPECT_EQ(r.status, 1) << r;
+    EXPECT_TRUE(contains(r.err, path("unknown.toml") + ":3")) << r;
+    EXPECT_TRUE(contains(r.err, "fxx")) << r;
+    EXPECT_TRUE(r.out.empty()) << r;
+}
+
+TEST_F(Cli, ConfigSyntaxErrorNamesFileAndLine) {
+    ASSERT_NO_FATAL_FAILURE(write_file(path("syntax.toml"), "[camera]\nwidth = 640\nheight = = 480\n"));
+    const ProcResult r = run_teleaid({"detect", "--config", path("syntax.toml"), path("a.pgm")});
+    EXPECT_EQ(r.status, 1) << r;
+    EXPECT_TRUE(contains(r.err, path("syntax.toml") + ":3")) << r;
+    EXPECT_TRUE(r.out.empty()) << r;
+}
+
+TEST_F(Cli, ConfigWrongTypeNamesKey) {
+    ASSERT_NO_FATAL_FAILURE(write_file(path("type.toml"), "[camera]\nfx = \"a\"\n"));
+    const ProcResult r = run_teleaid({"detect", "--config", path("type.toml"), path("a.pgm")});
+    EXPECT_EQ(r.status, 1) << r;
+    EXPECT_TRUE(contains(r.err, path("type.toml") + ":2")) << r;
+    EXPECT_TRUE(contains(r.err, "fx")) << r;
+    EXPECT_TRUE(r.out.empty()) << r;
+}
+
+TEST_F(Cli, MissingConfigFileExits1NamingIt) {
+    const ProcResult r = run_teleaid({"detect", "--config", path("nope.toml"), path("a.pgm")});
+    EXPECT_EQ(r.status, 1) << r;
+    EXPECT_TRUE(contains(r.err, path("nope.toml"))) << r;
+}
+
+TEST_F(Cli, RenderAndEvaluateRefuseBadConfigToo) {
+    ASSERT_NO_FATAL_FAILURE(write_file(path("unknown.toml"), "[camera]\nfxx = 3\n"));
+    {
+        const ProcResult r = run_teleaid({"render", "--config", path("unknown.toml"), "--pose", "0,0,450,0,0,0", "--out",
+                                   path("a.pgm")});
+        EXPECT_EQ(r.status, 1) << r;
+        EXPECT_TRUE(contains(r.err, path("unknown.toml") + ":2")) << r;
+        EXPECT_FALSE(std::filesystem::exists(path("a.pgm")));
+    }
+    {
+        const ProcResult r = run_teleaid({"evaluate", "--config", path("unknown.toml"), "--count", "1", "--negatives", "0"});
+        EXPECT_EQ(r.status, 1) << r;
+        EXPECT_TRUE(contains(r.err, "fxx")) << r;
+    }
+}
+
+TEST_F(Cli, RenderIntoMissingDirectoryExits1) {
+    const std::string out = path("no/such/dir/a.pgm");
+    const ProcResult r = run_teleaid({"render", "--config", config_path(), "--pose", "0,0,450,0,0,0", "--out", out});
+    EXPECT_EQ(r.status, 1) << r;
+    EXPECT_TRUE(contains(r.err, out)) << r;
+}
+
+// ---------------------------------------------------------------- evaluate
+
+TEST_F(Cli, EvaluateSmallRunMeetsTargets) {
+    const ProcResult r = run_teleaid({"evaluate", "--count", "20", "--negatives", "6", "--seed", "3"});
+    EXPECT_EQ(r.status, 0) << r;
+    const auto lines = lines_of(r.out);
+    ASSERT_FALSE(lines.empty()) << r;
+    const std::string& s = lines.back();
+    ASSERT_TRUE(is_json_object(s)) << s;
+    EXPECT_EQ(number_member(s, "images"), 20) << s;
+    EXPECT_EQ(number_member(s, "negatives"), 6) << s;
+    EXPECT_GE(number_member(s, "detection_rate"), 0.9) << s;
+    EXPECT_EQ(raw_member(s, "wrong"), "0") << s;
+    EXPECT_EQ(raw_member(s, "found_on_negatives"), "0") << s;
+    EXPECT_EQ(number_member(s, "detected") + number_member(s, "missed") + number_member(s, "wrong"), 20) << s;
+}
+
+// `teleaid demo` is not tested: src/app/cmd_demo.cpp is still a stub ("demo: not yet", exit 2).
+
+}  // namespace
