@@ -40,58 +40,69 @@ file(READ "${CMAKE_CURRENT_SOURCE_DIR}/firmware-config/teleaid.toml" TELEAID_DEF
 set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS firmware-config/teleaid.toml)
 configure_file(src/config/default_config_text.cpp.in "${CMAKE_CURRENT_BINARY_DIR}/generated/default_config_text.cpp" @ONLY)
 
-# The vision core and everything under the device layer: pure code, no device headers.
-add_library(teleaid_core STATIC
-  "${CMAKE_CURRENT_BINARY_DIR}/generated/default_config_text.cpp"
-  src/image/pgm.cpp
-  src/image/y4m.cpp
-  src/image/png_writer.cpp
-  src/geometry/camera_model.cpp
-  src/geometry/transform.cpp
-  src/geometry/pose_error.cpp
-  src/config/config.cpp
-  src/vision/threshold.cpp
-  src/vision/connected_components.cpp
-  src/vision/ellipse_fit.cpp
-  src/vision/ccc.cpp
-  src/vision/target.cpp
-  src/vision/planar_pose.cpp
-  src/vision/windowed_search.cpp
-  src/vision/detector.cpp
-  src/sim/renderer.cpp
-  src/sim/scene_sampler.cpp
-  src/image/draw.cpp
-)
+find_package(PkgConfig REQUIRED)
+find_package(spdlog REQUIRED)
+pkg_check_modules(LIBV4L2 REQUIRED IMPORTED_TARGET libv4l2)
+pkg_check_modules(LIBGPIOD REQUIRED IMPORTED_TARGET libgpiod)
+pkg_check_modules(LIBSYSTEMD REQUIRED IMPORTED_TARGET libsystemd)
+find_package(ZLIB REQUIRED)
+
+# One folder per stage under src/ (DESIGN.md "Layering"). Files that talk to a device are named
+# for it (v4l2_*, fbdev_*, gpio_*, systemd_*) and go into teleaid_devices; everything else is
+# pure code over views and plain structs and goes into teleaid_core, which includes no device
+# headers.
+set(TELEAID_STAGES image geometry config vision sim track capture display input goal pipeline service calib)
+set(TELEAID_CORE_SOURCES "${CMAKE_CURRENT_BINARY_DIR}/generated/default_config_text.cpp")
+set(TELEAID_DEVICE_SOURCES)
+foreach(stage IN LISTS TELEAID_STAGES)
+  file(GLOB stage_sources CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/src/${stage}/*.cpp")
+  foreach(f IN LISTS stage_sources)
+    get_filename_component(name "${f}" NAME)
+    if(name MATCHES "^(v4l2|fbdev|gpio|systemd)_")
+      list(APPEND TELEAID_DEVICE_SOURCES "${f}")
+    else()
+      list(APPEND TELEAID_CORE_SOURCES "${f}")
+    endif()
+  endforeach()
+endforeach()
+
+add_library(teleaid_core STATIC ${TELEAID_CORE_SOURCES})
 target_include_directories(teleaid_core PUBLIC include)
-target_link_libraries(teleaid_core PUBLIC Eigen3::Eigen PRIVATE tomlplusplus::tomlplusplus PNG::PNG)
+target_link_libraries(teleaid_core PUBLIC Eigen3::Eigen Threads::Threads spdlog::spdlog
+                      PRIVATE tomlplusplus::tomlplusplus PNG::PNG ZLIB::ZLIB)
 target_compile_definitions(teleaid_core PUBLIC EIGEN_MPL2_ONLY)
 
-add_executable(teleaid
-  src/app/main.cpp
-  src/app/cmd_detect.cpp
-  src/app/cmd_render.cpp
-  src/app/cmd_evaluate.cpp
-  src/app/cmd_demo.cpp
-  src/app/json.cpp
-)
-target_include_directories(teleaid PRIVATE src/app)
-target_link_libraries(teleaid PRIVATE teleaid_core)
+add_library(teleaid_devices STATIC ${TELEAID_DEVICE_SOURCES})
+target_link_libraries(teleaid_devices PUBLIC teleaid_core
+                      PRIVATE PkgConfig::LIBV4L2 PkgConfig::LIBGPIOD PkgConfig::LIBSYSTEMD)
+
+file(GLOB TELEAID_APP_SOURCES CONFIGURE_DEPENDS src/app/*.cpp)
+add_executable(teleaid ${TELEAID_APP_SOURCES} bench/bench_pipeline.cpp)
+target_include_directories(teleaid PRIVATE src/app bench)
+target_link_libraries(teleaid PRIVATE teleaid_devices teleaid_core)
 install(TARGETS teleaid RUNTIME DESTINATION bin)
 install(FILES firmware-config/teleaid.toml DESTINATION /etc/teleaid)
+# Install layout, the systemd unit, the udev rule and the Debian package (CPack).
+include(cmake/packaging.cmake OPTIONAL)
 
 if(TELEAID_BUILD_TESTS)
   enable_testing()
   find_package(GTest REQUIRED)
-  file(GLOB TELEAID_TEST_SOURCES CONFIGURE_DEPENDS tests/test_*.cpp)
+  file(GLOB TELEAID_TEST_SOURCES CONFIGURE_DEPENDS tests/test_*.cpp tests/support/*.cpp)
   add_executable(teleaid_tests ${TELEAID_TEST_SOURCES})
-  target_link_libraries(teleaid_tests PRIVATE teleaid_core PNG::PNG GTest::gtest GTest::gtest_main)
+  target_link_libraries(teleaid_tests PRIVATE teleaid_devices teleaid_core PNG::PNG GTest::gtest GTest::gtest_main)
   target_compile_definitions(teleaid_tests PRIVATE
     TELEAID_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}"
     TELEAID_SHARED_DIR="${TELEAID_SHARED_DIR}"
     TELEAID_BINARY="$<TARGET_FILE:teleaid>")
+  target_include_directories(teleaid_tests PRIVATE tests)
   add_dependencies(teleaid_tests teleaid)
   include(GoogleTest)
   gtest_discover_tests(teleaid_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+  # The whole service on a real kernel in a VM (vivid, vfb, gpio-sim).
+  if(EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/tests/vm/CMakeLists.txt")
+    add_subdirectory(tests/vm)
+  endif()
 endif()
 
 if(TELEAID_BUILD_BENCH)

@@ -5,7 +5,9 @@ set -euo pipefail
 
 packages=(
   build-essential cmake ninja-build pkg-config
-  libeigen3-dev libtomlplusplus-dev libpng-dev
+  libeigen3-dev libtomlplusplus-dev libpng-dev zlib1g-dev libspdlog-dev
+  libv4l-dev libgpiod-dev gpiod libsystemd-dev systemd
+  console-setup-linux
   googletest libgtest-dev libbenchmark-dev
   python3 python3-numpy
 )

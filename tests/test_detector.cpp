@@ -2,6 +2,8 @@
 // renderer's frames in ../shared/eval-sample (axes, pixel centres, point order).
 #include <gtest/gtest.h>
 
+#include "support/allocation_counter.hpp"
+
 #include <algorithm>
 #include <atomic>
 #include <cmath>
@@ -15,20 +17,6 @@
 #include "teleaid/image/pgm.hpp"
 #include "teleaid/sim/renderer.hpp"
 #include "teleaid/vision/detector.hpp"
-
-// Counts heap allocations made while `g_count_allocations` is set (to prove detect() makes none).
-namespace {
-std::atomic<bool> g_count_allocations{false};
-std::atomic<int> g_allocations{0};
-}  // namespace
-
-void* operator new(std::size_t n) {
-    if (g_count_allocations.load(std::memory_order_relaxed)) g_allocations.fetch_add(1, std::memory_order_relaxed);
-    if (void* p = std::malloc(n ? n : 1)) return p;
-    throw std::bad_alloc();
-}
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
 
 namespace teleaid {
 namespace {
@@ -151,11 +139,11 @@ TEST_F(DetectorTest, DetectAllocatesNothingOnceConfigured) {
     s.clutter = 10;
     render(s);
     detector.detect(image.view());  // first call may settle any lazy sizing
-    g_allocations = 0;
-    g_count_allocations = true;
+    {
+    testing::AllocationCounter counter;
     for (int k = 0; k < 3; ++k) detector.detect(image.view());
-    g_count_allocations = false;
-    EXPECT_EQ(g_allocations.load(), 0);
+    EXPECT_EQ(counter.count(), 0);
+    }
 }
 
 TEST_F(DetectorTest, ContrastControlsChangeWhatIsDark) {

@@ -21,5 +21,11 @@ int cmd_detect(int argc, char** argv);
 int cmd_render(int argc, char** argv);
 int cmd_evaluate(int argc, char** argv);
 int cmd_demo(int argc, char** argv);
+int cmd_replay(int argc, char** argv);
+int cmd_run(int argc, char** argv);
+int cmd_bench(int argc, char** argv);       // bench/bench_pipeline.cpp
+int cmd_calibrate(int argc, char** argv);
+int cmd_check_config(int argc, char** argv);
+int cmd_screenshots(int argc, char** argv);
 
 }  // namespace teleaid::app

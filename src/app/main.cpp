@@ -17,7 +17,13 @@ void usage(std::FILE* out) {
         "  render    --config FILE --pose x,y,z,pitch,yaw,roll --out F.pgm [scene options]\n"
         "                                                       render a synthetic frame and its truth\n"
         "  evaluate  --config FILE [--count N] [--seed S]     accuracy on random synthetic scenes\n"
-        "  demo      [--config FILE] [--out DIR]              render, detect and draw a few frames (PNG)\n"
+        "  demo      [--config FILE] [--out DIR]              the pipeline on the synthetic camera: PNG screens\n"
+        "  replay    --config FILE --log OUT.jsonl SOURCE     the live pipeline on a recording, a log line per frame\n"
+        "  run       --config FILE                            the service: camera, tracker, display, buttons\n"
+        "  bench     --config FILE [--source S] [--fps N]     latency of the threaded pipeline, JSON summary\n"
+        "  calibrate --target T.toml --out camera.toml IMAGES  camera calibration from views of a circle grid\n"
+        "  screenshots --out DIR                              PNGs of each aid element and the zero-error view\n"
+        "  check-config FILE                                  validate a config and the goal file it names\n"
         "\n"
         "`teleaid COMMAND --help` describes each command's options.\n",
         out);
@@ -36,6 +42,12 @@ int main(int argc, char** argv) {
         if (command == "render") return teleaid::app::cmd_render(argc - 2, argv + 2);
         if (command == "evaluate") return teleaid::app::cmd_evaluate(argc - 2, argv + 2);
         if (command == "demo") return teleaid::app::cmd_demo(argc - 2, argv + 2);
+        if (command == "replay") return teleaid::app::cmd_replay(argc - 2, argv + 2);
+        if (command == "run") return teleaid::app::cmd_run(argc - 2, argv + 2);
+        if (command == "bench") return teleaid::app::cmd_bench(argc - 2, argv + 2);
+        if (command == "calibrate") return teleaid::app::cmd_calibrate(argc - 2, argv + 2);
+        if (command == "screenshots") return teleaid::app::cmd_screenshots(argc - 2, argv + 2);
+        if (command == "check-config") return teleaid::app::cmd_check_config(argc - 2, argv + 2);
     } catch (const std::exception& e) {
         std::fprintf(stderr, "teleaid %s: %s\n", command.c_str(), e.what());
         return 1;

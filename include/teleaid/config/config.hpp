@@ -4,7 +4,14 @@
 
 #include <string>
 
+#include "teleaid/capture/source_params.hpp"
+#include "teleaid/display/display_params.hpp"
 #include "teleaid/geometry/camera_model.hpp"
+#include "teleaid/goal/goal_params.hpp"
+#include "teleaid/input/input_params.hpp"
+#include "teleaid/pipeline/pipeline_params.hpp"
+#include "teleaid/service/service_params.hpp"
+#include "teleaid/track/tracker_params.hpp"
 #include "teleaid/geometry/pose_error.hpp"
 #include "teleaid/geometry/target_model.hpp"
 #include "teleaid/result.hpp"
@@ -19,6 +26,14 @@ struct Config {
     DetectorParams detector;
     Transform T_tool_camera = Transform::Identity();
     PoseErrorMode pose_error_mode = PoseErrorMode::exact;
+    SourceParams source;
+    PipelineParams pipeline;
+    TrackerParams tracker;
+    DisplayParams display;
+    AidParams aid;
+    InputParams input;
+    GoalParams goal;
+    ServiceParams service;
 };
 
 // Reads and validates a config file. Unknown sections or keys, wrong types and out-of-range

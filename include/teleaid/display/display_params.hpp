@@ -1,0 +1,36 @@
+// [display] and [aid]: where the picture goes and how the aid is drawn (paper §3.2).
+#pragma once
+
+#include <string>
+
+namespace teleaid {
+
+struct DisplayParams {
+    enum class Kind { fbdev, file };
+    Kind kind = Kind::file;
+    std::string device = "/dev/fb0";          // fbdev
+    std::string file = "out/framebuffer.raw"; // file-backed framebuffer
+    int file_width = 1280;                    // geometry and format of the file-backed framebuffer
+    int file_height = 1024;
+    std::string file_format = "xrgb8888";
+    int video_x = -1;                          // top-left of the camera view on screen; -1 centres it
+    int video_y = 0;
+    int video_scale = 1;                       // integer scale of the camera view
+    std::string font = "/usr/share/consolefonts/Lat15-Terminus32x16.psf.gz";
+};
+
+// The six aid elements of §3.2, each switched on or off; and how they are drawn.
+struct AidParams {
+    bool crosshairs = true;
+    bool wireframe = true;
+    bool orientation_reticle = true;
+    bool orientation_text = true;
+    bool translation_reticle = true;
+    bool translation_text = true;
+    double reticle_px_per_deg = 6.0;     // orientation reticle displacement per degree
+    double bar_px_per_mm = 2.0;          // translation bars' length per millimetre
+    double tolerance_mm = 2.0;           // "within tolerance" when every translation error is inside
+    double tolerance_deg = 1.0;          // and every rotation error (the paper accepted 0.2 cm, 1°)
+};
+
+}  // namespace teleaid

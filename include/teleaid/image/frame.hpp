@@ -1,0 +1,37 @@
+// A captured frame as it travels capture → vision → display: a borrowed view of the pixels
+// (a driver buffer or a pool slot, never copied) plus its identity and timestamps.
+//
+// Ownership: the Source that produced a frame owns its pixels. Whoever holds a CapturedFrame
+// may read `luma` until the frame is handed back with Source::release(); the pipeline returns
+// every frame to the capture thread, which alone calls release().
+#pragma once
+
+#include <cstdint>
+
+#include "teleaid/image/image.hpp"
+
+namespace teleaid {
+
+// CLOCK_MONOTONIC nanoseconds (the clock V4L2 stamps buffers with).
+std::int64_t monotonic_ns();
+
+// When each stage touched the frame, CLOCK_MONOTONIC ns; 0 = not reached.
+struct FrameTimestamps {
+    std::int64_t capture_ns = 0;        // the driver's timestamp (exposure end) or the source's
+    std::int64_t dequeue_ns = 0;        // handed to the pipeline by the capture thread
+    std::int64_t vision_start_ns = 0;
+    std::int64_t vision_end_ns = 0;
+    std::int64_t compose_start_ns = 0;
+    std::int64_t compose_end_ns = 0;
+    std::int64_t shown_ns = 0;          // on screen (after pan / vsync where the display has them)
+};
+
+struct CapturedFrame {
+    ImageView luma;                 // 8-bit luma; valid until released
+    std::uint64_t sequence = 0;     // the source's frame counter (the driver's, for V4L2)
+    int buffer_index = -1;          // the source's own handle for release()
+    std::uint32_t dropped_before = 0;  // frames the source lost just before this one (sequence gaps)
+    FrameTimestamps times;
+};
+
+}  // namespace teleaid

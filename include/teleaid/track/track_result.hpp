@@ -1,0 +1,39 @@
+// What the vision stage says about one frame: the tracker's state and, when the target is
+// found, its five points and pose. Plain data, copied into rings and logs.
+#pragma once
+
+#include <array>
+#include <cstdint>
+
+#include <Eigen/Core>
+
+#include "teleaid/geometry/target_model.hpp"
+#include "teleaid/geometry/transform.hpp"
+#include "teleaid/vision/detector.hpp"
+
+namespace teleaid {
+
+// Paper §4.6. kNotTracking: video passes through, nothing searched. kAcquire: the whole image
+// is searched. kTrack: each CCC is searched in a small window around its prediction.
+enum class TrackerState : std::uint8_t { kNotTracking, kAcquire, kTrack };
+
+const char* to_string(TrackerState s);  // "not_tracking", "acquire", "track" (DESIGN.md)
+
+struct TrackResult {
+    TrackerState state = TrackerState::kNotTracking;  // the state this frame was processed in
+    bool found = false;       // a pose for this frame
+    bool degraded = false;    // the pose rests on four of five CCCs (the fifth is being searched)
+    std::uint8_t points_valid = 0;  // bit i set: points_px[i] was measured in this frame
+    std::array<Eigen::Vector2d, kTargetPoints> points_px{};  // model order, distorted image
+    std::array<double, kTargetPoints> ring_radius_px{};     // apparent outer radius of each CCC
+    Transform T_camera_target = Transform::Identity();
+    double reprojection_rms_px = 0.0;
+    double ambiguity_ratio = 0.0;   // second pose minimum's cost / first's (large: unambiguous)
+    const char* reason = "";        // why not found (a static string)
+    std::int64_t lost_since_ns = 0; // when the target was last lost (0: never found or tracking)
+    std::int64_t frames_since_found = 0;
+    StageTimes times;               // vision stages of this frame
+    double process_us = 0.0;        // whole vision step
+};
+
+}  // namespace teleaid

@@ -1,0 +1,39 @@
+#include "sections.hpp"
+
+namespace teleaid::config_detail {
+
+void read_display_section(Reader& r, const Section& s, Config& cfg) {
+    DisplayParams& p = cfg.display;
+    r.only_keys(s, {"kind", "device", "file", "file_width", "file_height", "file_format", "video_x", "video_y",
+                    "video_scale", "font"});
+    int kind = static_cast<int>(p.kind);
+    r.choice(s, "kind", kind, {"fbdev", "file"});
+    p.kind = static_cast<DisplayParams::Kind>(kind);
+    r.string(s, "device", p.device);
+    r.string(s, "file", p.file);
+    r.integer(s, "file_width", p.file_width, 16, 8192);
+    r.integer(s, "file_height", p.file_height, 16, 8192);
+    r.string(s, "file_format", p.file_format);
+    r.integer(s, "video_x", p.video_x, -1, 8192);
+    r.integer(s, "video_y", p.video_y, -1, 8192);
+    r.integer(s, "video_scale", p.video_scale, 1, 8);
+    r.string(s, "font", p.font);
+}
+
+void read_aid_section(Reader& r, const Section& s, Config& cfg) {
+    AidParams& p = cfg.aid;
+    r.only_keys(s, {"crosshairs", "wireframe", "orientation_reticle", "orientation_text", "translation_reticle",
+                    "translation_text", "reticle_px_per_deg", "bar_px_per_mm", "tolerance_mm", "tolerance_deg"});
+    r.boolean(s, "crosshairs", p.crosshairs);
+    r.boolean(s, "wireframe", p.wireframe);
+    r.boolean(s, "orientation_reticle", p.orientation_reticle);
+    r.boolean(s, "orientation_text", p.orientation_text);
+    r.boolean(s, "translation_reticle", p.translation_reticle);
+    r.boolean(s, "translation_text", p.translation_text);
+    r.number(s, "reticle_px_per_deg", p.reticle_px_per_deg, kPositive);
+    r.number(s, "bar_px_per_mm", p.bar_px_per_mm, kPositive);
+    r.number(s, "tolerance_mm", p.tolerance_mm, kPositive);
+    r.number(s, "tolerance_deg", p.tolerance_deg, kPositive);
+}
+
+}  // namespace teleaid::config_detail
