@@ -1,0 +1,90 @@
+// The vision system's state machine (paper §4.6), one object per vision thread:
+//
+//   state         on this frame                               next state
+//   NOT_TRACKING  nothing searched, video passes through      ACQUIRE when tracking is switched on
+//   ACQUIRE       whole image searched (Detector::detect)     TRACK if the target was found, else ACQUIRE
+//   TRACK         each CCC searched in a window around its    TRACK while ≥ 4 CCCs are found (4: degraded,
+//                 predicted position; with 4 of 5 the pose    the fifth searched where the pose puts it);
+//                 goes on (degraded) from those               < 4: the same frame is searched whole
+//                                                             (ACQUIRE), so acquiring costs no extra frame
+//   any           tracking switched off                       NOT_TRACKING
+//
+// Each CCC's image position is predicted by an α–β filter; its window's half-size grows with
+// the ring's apparent size and the prediction's uncertainty, and its threshold comes from the
+// grey levels the ring had on the last frame. The pose is continuous across frames: of the
+// planar pose's two minima the one nearer the previous pose is kept.
+#pragma once
+
+#include <array>
+#include <cstdint>
+
+#include "teleaid/track/track_result.hpp"
+#include "teleaid/track/tracker_params.hpp"
+#include "teleaid/vision/detector.hpp"
+#include "teleaid/vision/windowed_search.hpp"
+
+namespace teleaid {
+
+class Tracker {
+public:
+    Tracker(const CameraModel& camera, const TargetModel& target, const DetectorParams& detector,
+            const TrackerParams& params);
+
+    // Processes one frame taken at `capture_ns` (CLOCK_MONOTONIC). The result is owned by the
+    // tracker and valid until the next call. Allocates nothing.
+    const TrackResult& process(ImageView image, std::int64_t capture_ns);
+
+    // Tracking on (ACQUIRE on the next frame) or off (NOT_TRACKING).
+    void set_enabled(bool on);
+    bool enabled() const { return enabled_; }
+    // Forget the target: the next frame is a full ACQUIRE.
+    void reset();
+    // The operator's contrast controls.
+    void set_threshold_params(const ThresholdParams& p);
+    const DetectorParams& detector_params() const { return detector_.params(); }
+
+    TrackerState state() const { return state_; }
+    const CameraModel& camera() const { return detector_.camera(); }
+    const TargetModel& target() const { return detector_.target(); }
+
+    // Counters since construction.
+    struct Counters {
+        std::uint64_t acquires = 0;        // full-image searches
+        std::uint64_t tracked = 0;         // frames tracked with all five CCCs
+        std::uint64_t degraded = 0;        // frames tracked with four
+        std::uint64_t losses = 0;          // TRACK → ACQUIRE transitions
+    };
+    const Counters& counters() const { return counters_; }
+
+private:
+    struct PointFilter {
+        Eigen::Vector2d position = Eigen::Vector2d::Zero();  // px
+        Eigen::Vector2d velocity = Eigen::Vector2d::Zero();  // px per second
+        double residual_px = 0.0;      // recent |measurement − prediction|
+        double radius_px = 0.0;        // apparent outer radius
+        double dark_level = 0.0, bright_level = 0.0;
+        bool measured = false;         // seen on the last frame
+    };
+
+    bool acquire(ImageView image, std::int64_t capture_ns);
+    bool track(ImageView image, std::int64_t capture_ns);
+    void start_tracking(const Detection& d, std::int64_t capture_ns);
+    // Solves the pose from the points measured this frame; keeps the minimum nearest the previous pose.
+    bool solve_tracked(int measured, const std::array<Eigen::Vector2d, kTargetPoints>& points, std::uint8_t mask);
+    void mark_lost(std::int64_t capture_ns);
+
+    TrackerParams params_;
+    Detector detector_;
+    WindowedSearch window_;
+    std::array<PointFilter, kTargetPoints> filters_{};
+    Transform previous_pose_ = Transform::Identity();
+    std::int64_t previous_ns_ = 0;
+    std::int64_t lost_since_ns_ = 0;
+    std::int64_t frames_since_found_ = 0;
+    bool enabled_ = true;
+    TrackerState state_ = TrackerState::kAcquire;
+    TrackResult result_;
+    Counters counters_;
+};
+
+}  // namespace teleaid

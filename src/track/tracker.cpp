@@ -1,0 +1,290 @@
+#include "teleaid/track/tracker.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+
+#include "teleaid/vision/planar_pose.hpp"
+
+namespace teleaid {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double us_since(Clock::time_point t0) {
+    return std::chrono::duration<double, std::micro>(Clock::now() - t0).count();
+}
+
+double ring_radius(const Ccc& c) { return std::sqrt(c.outer.semi_major * c.outer.semi_minor); }
+
+// The frame interval assumed when timestamps are missing or implausible (a 60 fps camera).
+constexpr double kDefaultDt = 1.0 / 60.0;
+
+}  // namespace
+
+Tracker::Tracker(const CameraModel& camera, const TargetModel& target, const DetectorParams& detector,
+                 const TrackerParams& params)
+    : params_(params), detector_(camera, target, detector) {
+    window_.configure(static_cast<int>(std::ceil(2.0 * params.max_window_px)) + 2, detector);
+}
+
+void Tracker::set_enabled(bool on) {
+    if (on == enabled_) return;
+    enabled_ = on;
+    state_ = on ? TrackerState::kAcquire : TrackerState::kNotTracking;
+}
+
+void Tracker::reset() {
+    if (enabled_) state_ = TrackerState::kAcquire;
+}
+
+void Tracker::set_threshold_params(const ThresholdParams& p) { detector_.set_threshold_params(p); }
+
+void Tracker::mark_lost(std::int64_t capture_ns) {
+    if (frames_since_found_ >= 0 && lost_since_ns_ == 0) lost_since_ns_ = capture_ns;
+}
+
+const TrackResult& Tracker::process(ImageView image, std::int64_t capture_ns) {
+    const auto t0 = Clock::now();
+    result_.found = false;
+    result_.degraded = false;
+    result_.points_valid = 0;
+    result_.reason = "";
+    result_.times = StageTimes{};
+    if (!enabled_) {
+        state_ = TrackerState::kNotTracking;
+        result_.state = state_;
+        result_.reason = "tracking is off";
+    } else {
+        if (state_ == TrackerState::kNotTracking) state_ = TrackerState::kAcquire;
+        bool found = false;
+        if (state_ == TrackerState::kTrack) {
+            result_.state = TrackerState::kTrack;
+            found = track(image, capture_ns);
+            if (!found) {
+                // Fewer than four CCCs: this same frame is searched whole, so a target that
+                // jumped is found again without waiting for the next frame.
+                ++counters_.losses;
+                state_ = TrackerState::kAcquire;
+            }
+        }
+        if (!found && state_ == TrackerState::kAcquire) {
+            result_.state = TrackerState::kAcquire;
+            found = acquire(image, capture_ns);
+        }
+        if (found) {
+            state_ = TrackerState::kTrack;
+            lost_since_ns_ = 0;
+            frames_since_found_ = 0;
+        } else {
+            mark_lost(capture_ns);
+            ++frames_since_found_;
+        }
+    }
+    result_.lost_since_ns = lost_since_ns_;
+    result_.frames_since_found = frames_since_found_;
+    previous_ns_ = capture_ns;
+    result_.process_us = us_since(t0);
+    return result_;
+}
+
+bool Tracker::acquire(ImageView image, std::int64_t capture_ns) {
+    ++counters_.acquires;
+    const Detection& d = detector_.detect(image);
+    result_.times = d.times;
+    if (!d.found) {
+        result_.reason = d.reason;
+        return false;
+    }
+    start_tracking(d, capture_ns);
+    result_.found = true;
+    result_.points_valid = 0x1f;
+    result_.points_px = d.points_px;
+    for (int i = 0; i < kTargetPoints; ++i) result_.ring_radius_px[i] = ring_radius(d.cccs[i]);
+    result_.T_camera_target = d.pose.T_camera_target;
+    result_.reprojection_rms_px = d.pose.rms_px;
+    result_.ambiguity_ratio = d.pose.ambiguity_ratio();
+    return true;
+}
+
+void Tracker::start_tracking(const Detection& d, std::int64_t) {
+    for (int i = 0; i < kTargetPoints; ++i) {
+        PointFilter& f = filters_[i];
+        f.position = d.points_px[i];
+        f.velocity.setZero();
+        f.residual_px = 2.0;  // unknown motion: start with a generous window
+        f.radius_px = ring_radius(d.cccs[i]);
+        f.dark_level = d.cccs[i].dark_level;
+        f.bright_level = d.cccs[i].bright_level;
+        f.measured = true;
+    }
+    previous_pose_ = d.pose.T_camera_target;
+}
+
+bool Tracker::track(ImageView image, std::int64_t capture_ns) {
+    const auto t0 = Clock::now();
+    double dt = previous_ns_ > 0 ? static_cast<double>(capture_ns - previous_ns_) * 1e-9 : kDefaultDt;
+    if (!(dt > 0.0 && dt < 0.5)) dt = kDefaultDt;
+
+    const CameraModel& cam = detector_.camera();
+    const TargetModel& target = detector_.target();
+    std::array<Eigen::Vector2d, kTargetPoints> predicted{};
+    std::array<Eigen::Vector2d, kTargetPoints> points{};
+    std::array<Ccc, kTargetPoints> found{};
+    std::uint8_t mask = 0;
+    int measured = 0;
+    for (int i = 0; i < kTargetPoints; ++i) {
+        PointFilter& f = filters_[i];
+        predicted[i] = f.measured ? Eigen::Vector2d(f.position + f.velocity * dt)
+                                  : cam.project(previous_pose_ * target.points_mm[i]);
+        const double uncertainty = 0.5 * (f.velocity * dt).norm() + 2.0 * f.residual_px + 2.0;
+        const double radius =
+            std::clamp(params_.window_scale * f.radius_px + uncertainty, params_.min_window_px, params_.max_window_px);
+        if (!(predicted[i].allFinite())) continue;
+        const WindowLevels levels{f.dark_level, f.bright_level};
+        Ccc c;
+        if (!window_.search(image, predicted[i], radius, levels, cam, target, c) &&
+            !window_.search(image, predicted[i], radius, WindowLevels{}, cam, target, c))
+            continue;
+        // A ring of a very different size is another CCC, not this one.
+        const double r = ring_radius(c);
+        if (f.radius_px > 0.0 && (r < 0.6 * f.radius_px || r > 1.67 * f.radius_px)) continue;
+        found[i] = c;
+        points[i] = c.centre_px;
+        mask |= static_cast<std::uint8_t>(1u << i);
+        ++measured;
+    }
+    // Two windows must not have caught the same ring.
+    for (int i = 0; i < kTargetPoints; ++i)
+        for (int j = i + 1; j < kTargetPoints; ++j)
+            if ((mask >> i & 1) && (mask >> j & 1) &&
+                (points[i] - points[j]).norm() < 0.5 * (filters_[i].radius_px + filters_[j].radius_px)) {
+                result_.reason = "two tracked CCCs merged";
+                result_.times.ccc_us = us_since(t0);
+                return false;
+            }
+    result_.times.ccc_us = us_since(t0);
+    if (measured < kTargetPoints - 1) {
+        result_.reason = "fewer than four CCCs tracked";
+        return false;
+    }
+    const auto t1 = Clock::now();
+    if (!solve_tracked(measured, points, mask)) {
+        result_.times.pose_us = us_since(t1);
+        return false;
+    }
+    // Degraded: look for the fifth where the new pose puts it, with the window's own threshold.
+    if (measured == kTargetPoints - 1) {
+        int missing = 0;
+        while (mask >> missing & 1) ++missing;
+        const Eigen::Vector2d expected = cam.project(result_.T_camera_target * target.points_mm[missing]);
+        const double radius = std::clamp(params_.window_scale * filters_[missing].radius_px + 4.0,
+                                         params_.min_window_px, params_.max_window_px);
+        Ccc c;
+        if (expected.allFinite() &&
+            window_.search(image, expected, radius, WindowLevels{}, cam, target, c)) {
+            std::array<Eigen::Vector2d, kTargetPoints> all = points;
+            all[missing] = c.centre_px;
+            const Transform keep = result_.T_camera_target;
+            const double keep_rms = result_.reprojection_rms_px;
+            if (solve_tracked(kTargetPoints, all, 0x1f)) {
+                found[missing] = c;
+                points = all;
+                mask = 0x1f;
+                measured = kTargetPoints;
+            } else {
+                result_.T_camera_target = keep;
+                result_.reprojection_rms_px = keep_rms;
+            }
+        }
+    }
+    result_.times.pose_us = us_since(t1);
+
+    // α–β update of every measured point; the others follow the pose.
+    for (int i = 0; i < kTargetPoints; ++i) {
+        PointFilter& f = filters_[i];
+        if (mask >> i & 1) {
+            const Eigen::Vector2d innovation = points[i] - predicted[i];
+            f.position = predicted[i] + params_.alpha * innovation;
+            f.velocity += (params_.beta / dt) * innovation;
+            f.residual_px = 0.7 * f.residual_px + 0.3 * innovation.norm();
+            f.radius_px = ring_radius(found[i]);
+            f.dark_level = found[i].dark_level;
+            f.bright_level = found[i].bright_level;
+            f.measured = true;
+        } else {
+            f.position = cam.project(result_.T_camera_target * target.points_mm[i]);
+            f.velocity.setZero();
+            f.residual_px = std::max(f.residual_px, 4.0);
+            f.measured = false;
+        }
+        result_.ring_radius_px[i] = f.radius_px;
+    }
+    previous_pose_ = result_.T_camera_target;
+    result_.found = true;
+    result_.degraded = measured < kTargetPoints;
+    result_.points_valid = mask;
+    for (int i = 0; i < kTargetPoints; ++i)
+        result_.points_px[i] = (mask >> i & 1) ? points[i] : filters_[i].position;
+    ++(result_.degraded ? counters_.degraded : counters_.tracked);
+    return true;
+}
+
+bool Tracker::solve_tracked(int measured, const std::array<Eigen::Vector2d, kTargetPoints>& points,
+                            std::uint8_t mask) {
+    const CameraModel& cam = detector_.camera();
+    const TargetModel& target = detector_.target();
+    const DetectorParams& dp = detector_.params();
+    std::array<Eigen::Vector3d, kTargetPoints> model{};
+    std::array<Eigen::Vector2d, kTargetPoints> image{};
+    double mean_radius = 0.0;
+    int n = 0;
+    for (int i = 0; i < kTargetPoints; ++i)
+        if (mask >> i & 1) {
+            model[n] = target.points_mm[i];
+            image[n] = points[i];
+            mean_radius += filters_[i].radius_px / measured;
+            ++n;
+        }
+    const std::span<const Eigen::Vector3d> m(model.data(), static_cast<std::size_t>(n));
+    const std::span<const Eigen::Vector2d> p(image.data(), static_cast<std::size_t>(n));
+    const double max_rms = dp.target.max_reprojection_rms_px + 0.02 * mean_radius;
+
+    // Warm start from the previous pose: Levenberg–Marquardt stays in the previous pose's basin,
+    // which is what keeps the pose continuous.
+    Transform T = previous_pose_;
+    double rms = refine_pose(cam, m, p, T, dp.pose.max_iterations);
+    double ambiguity = 0.0;
+    if (!(rms <= max_rms) || !(T.translation().z() > 0.0)) {
+        // Lost the basin (fast motion): both minima from scratch, the one nearer the previous pose.
+        PlanarPose pose;
+        if (!estimate_planar_pose(cam, m, p, dp.pose, pose)) {
+            result_.reason = "tracked points have no pose";
+            return false;
+        }
+        T = pose.T_camera_target;
+        rms = pose.rms_px;
+        if (pose.distinct_minima && pose.alternative_rms_px <= max_rms &&
+            rotation_angle_between(pose.alternative.linear(), previous_pose_.linear()) <
+                rotation_angle_between(T.linear(), previous_pose_.linear())) {
+            T = pose.alternative;
+            rms = pose.alternative_rms_px;
+        }
+        ambiguity = pose.ambiguity_ratio();
+    }
+    if (!(rms <= max_rms)) {
+        result_.reason = "tracked points do not fit the target";
+        return false;
+    }
+    // The printed face looks at the camera.
+    if (T.linear()(2, 2) <= 0.0 || T.translation().z() <= 0.0) {
+        result_.reason = "tracked pose faces away";
+        return false;
+    }
+    result_.T_camera_target = T;
+    result_.reprojection_rms_px = rms;
+    result_.ambiguity_ratio = ambiguity;
+    return true;
+}
+
+}  // namespace teleaid
