@@ -5,7 +5,8 @@
 #   - gpio-sim, built out of tree against the matching linux-headers from linux-source-6.1
 #     (Debian's kernel does not ship it), with irq_sim.c compiled into the same module.
 # Idempotent: a second run with everything in place installs and builds nothing.
-# Usage: setup-vm.sh CACHE_DIR        Writes CACHE_DIR/vm.env (ABI, KERNEL, MODROOT, GPIO_SIM_KO).
+# Usage: setup-vm.sh CACHE_DIR        Writes CACHE_DIR/vm.env (ABI, KERNEL = the ELF vmlinux, MODROOT,
+# GPIO_SIM_KO).
 # Exit status 77: the packages cannot be had here (not root and none installed, no archive).
 set -euo pipefail
 
@@ -52,7 +53,7 @@ log "kernel $abi ${kver:+($kver)}"
 source_pkg=linux-source-6.1
 if [ -n "$kver" ] && apt-cache madison linux-source-6.1 | grep -q " $kver "; then source_pkg="linux-source-6.1=$kver"; fi
 status=0
-apt_install qemu-system-x86 busybox-static v4l-utils kmod cpio xz-utils gpiod build-essential \
+apt_install qemu-system-x86 busybox-static v4l-utils kmod cpio xz-utils gpiod build-essential python3 \
   "linux-headers-$abi" || status=$?
 if [ $status -eq 0 ] && ! installed linux-source-6.1; then apt_install "$source_pkg" || status=$?; fi
 [ $status -eq 0 ] || exit $status
@@ -62,10 +63,23 @@ t1=$(date +%s)
 kroot="$cache/kernel-$abi"
 if [ ! -f "$kroot/.done" ]; then
   rm -rf "$kroot" && mkdir -p "$kroot"
-  ( cd "$kroot" && apt-get download -q "linux-image-$abi" >&2 )
+  ( cd "$kroot" && apt-get download -q -o APT::Sandbox::User=root "linux-image-$abi" >&2 )
   dpkg -x "$kroot"/linux-image-"$abi"_*.deb "$kroot/root"
   rm -f "$kroot"/linux-image-"$abi"_*.deb
   depmod -b "$kroot/root" "$abi"
+  # The uncompressed ELF kernel boots through its PVH entry (qemu -kernel): without KVM, the
+  # bzImage's own xz decompression under emulation costs tens of seconds per boot.
+  python3 - "$kroot/root/boot/vmlinuz-$abi" "$kroot/vmlinux" <<'PY'
+import lzma, sys
+data = open(sys.argv[1], "rb").read()
+start = data.find(b"\xfd7zXZ\x00")
+if start < 0:
+    sys.exit("no xz stream in " + sys.argv[1])
+elf = lzma.LZMADecompressor().decompress(data[start:])
+if elf[:4] != b"\x7fELF":
+    sys.exit("the xz stream in " + sys.argv[1] + " is not an ELF kernel")
+open(sys.argv[2], "wb").write(elf)
+PY
   touch "$kroot/.done"
 fi
 t2=$(date +%s)
@@ -91,8 +105,8 @@ if [ ! -f "$gdir/gpio-sim.ko" ]; then
 fi
 t3=$(date +%s)
 
-kernel="$kroot/root/boot/vmlinuz-$abi"
-[ -f "$kernel" ] || { log "no $kernel in the image package"; exit 1; }
+kernel="$kroot/vmlinux"
+[ -f "$kernel" ] || { log "no $kernel (unpacked from the image package)"; exit 1; }
 cat >"$cache/vm.env" <<ENV
 ABI=$abi
 KERNEL=$kernel

@@ -45,6 +45,11 @@ while read -r name path; do
   fi
 done </vm/modules.list
 mount -t configfs configfs /config || loaded_ok=0
+# fbcon takes vfb over as a text console and blinks its cursor into the picture: unbind it, so
+# /dev/fb0 holds only what is written to it.
+for vt in /sys/class/vtconsole/vtcon*; do
+  grep -q "frame buffer" "$vt/name" 2>/dev/null && echo 0 >"$vt/bind"
+done
 [ $loaded_ok -eq 1 ] && step modules PASS "vivid vfb gpio-sim loaded" || step modules FAIL "a module did not load"
 
 find_video() {  # the /dev/videoN whose sysfs name is $1
