@@ -81,12 +81,165 @@ def check_loop_poses(v, out, truth_dir, poses):
              f"{worst_r:.3f} deg (bounds {MAX_TRANSLATION_MM} mm, {MAX_ROTATION_DEG} deg)")
 
 
+def load_screen(out, name):
+    """The dumped screen as an (h, w, 3) array of the colour bytes (their order does not matter:
+    grey is equal in all three), or None."""
+    import numpy as np
+    raw_path, info_path = os.path.join(out, f"fb-{name}.raw"), os.path.join(out, f"fb-{name}.info")
+    if not (os.path.exists(raw_path) and os.path.exists(info_path)):
+        return None
+    with open(info_path) as f:
+        _pan, size, bpp, stride = f.read().split()
+    width, _ = (int(x) for x in size.split(","))
+    if int(bpp) != 32:
+        raise SystemExit(f"check-vm: screen dumps at {bpp} bpp are not handled")
+    data = np.fromfile(raw_path, dtype=np.uint8)
+    stride = int(stride)
+    rows = data.size // stride
+    return data[: rows * stride].reshape(rows, stride)[:, : width * 4].reshape(rows, width, 4)[:, :, :3]
+
+
+def find_video(screen, frame):
+    """Top-left of the camera picture on the screen: where sampled grey pixels agree best."""
+    import numpy as np
+    h, w = frame.shape
+    sh, sw, _ = screen.shape
+    rng = np.random.default_rng(1)
+    ys, xs = rng.integers(0, h, 400), rng.integers(0, w, 400)
+    want = frame[ys, xs][:, None]
+    best = (-1, 0, 0)
+    grey = screen[:, :, 1]
+    for oy in range(0, sh - h + 1):
+        rows = grey[oy + ys]  # (400, sw)
+        cols = xs[:, None] + np.arange(0, sw - w + 1)[None, :]
+        hits = (np.take_along_axis(rows, cols, axis=1) == want).sum(axis=0)
+        ox = int(hits.argmax())
+        if hits[ox] > best[0]:
+            best = (int(hits[ox]), ox, oy)
+    return best[1], best[2], best[0] / len(ys)
+
+
+def coloured(screen):
+    """Pixels that are not grey: the overlay's colours (the video is grey)."""
+    return (screen[:, :, 0] != screen[:, :, 1]) | (screen[:, :, 1] != screen[:, :, 2])
+
+
+def check_service(v, out, truth_dir, poses, frames_dir):
+    import numpy as np
+    log = read_jsonl(os.path.join(out, "run.jsonl"))
+    truths = []
+    for i in range(poses):
+        with open(os.path.join(truth_dir, f"p{i}.json")) as f:
+            truths.append(json.load(f))
+
+    # Poses: the log lines taken while each pose was fed, after it settled.
+    windows_path = os.path.join(out, "pose_windows.txt")
+    if not log:
+        v.report(False, "service_pose", "teleaid run wrote no per-frame log (run.jsonl)")
+    elif os.path.exists(windows_path):
+        worst_t = worst_r = 0.0
+        judged = missing = 0
+        with open(windows_path) as f:
+            for line in f:
+                i, first, last = (int(x) for x in line.split())
+                window = [e for e in log[first:last] if e.get("found")]
+                if not window:
+                    missing += 1
+                    v.info("service_pose", f"pose {i}: no found frame in log lines {first}..{last}")
+                    continue
+                errs = [pose_error(e["T_camera_target"], truths[i]["T_camera_target"]) for e in window]
+                wt, wr = max(e[0] for e in errs), max(e[1] for e in errs)
+                worst_t, worst_r = max(worst_t, wt), max(worst_r, wr)
+                judged += len(window)
+                v.info("service_pose", f"pose {i}: {len(window)}/{last - first} frames found, worst {wt:.3f} mm {wr:.3f} deg")
+        ok = missing == 0 and worst_t <= MAX_TRANSLATION_MM and worst_r <= MAX_ROTATION_DEG
+        v.report(ok, "service_pose", f"{poses - missing}/{poses} poses tracked by teleaid run over /dev/video0, "
+                 f"{judged} frames, worst pose error {worst_t:.3f} mm {worst_r:.3f} deg")
+    else:
+        v.report(False, "service_pose", "the pose step did not run")
+
+    # Screen: the camera picture on /dev/fb0 and the crosshairs at the truth points.
+    frame0 = np.fromfile(os.path.join(frames_dir, "p0.raw"), dtype=np.uint8).reshape(480, 640)
+    shots = {n: load_screen(out, n) for n in ["p0", "b0", "b1", "b2", "b3", "b4"]}
+    if shots["p0"] is None:
+        v.report(False, "service_screen", "no screen dump")
+        return
+    ox, oy, hit = find_video(shots["p0"], frame0)
+    video = shots["p0"][oy:oy + 480, ox:ox + 640, 1]
+    plain = ~coloured(shots["p0"][oy:oy + 480, ox:ox + 640])
+    same = float((video[plain] == frame0[plain]).mean()) if plain.any() else 0.0
+    v.report(same >= 0.9, "service_screen", f"camera picture at ({ox}, {oy}) on /dev/fb0, {100 * same:.1f}% of "
+             "its non-overlay pixels equal to the frame fed to vivid")
+
+    # Buttons, as the screen shows them: b0 all on; b1 crosshairs off; b2 wireframe off too;
+    # b3 crosshairs on again (alone: they must sit on the truth points); b4 wireframe on again.
+    if any(shots[n] is None for n in ["b0", "b1", "b2", "b3", "b4"]):
+        v.report(False, "service_buttons", "screen dumps of the button step missing")
+        return
+    counts = {n: int(coloured(shots[n][oy:oy + 480, ox:ox + 640]).sum()) for n in ["b0", "b1", "b2", "b3", "b4"]}
+    v.info("service_buttons", "overlay pixels over the video: " + ", ".join(f"{n} {c}" for n, c in counts.items()))
+    c0 = max(counts["b0"], 1)
+    toggles = [
+        ("crosshairs off (clean press)", counts["b1"] < counts["b0"]),
+        ("wireframe off (bouncy press)", counts["b2"] < counts["b1"] and counts["b2"] <= 0.05 * c0),
+        ("crosshairs on (bouncy press)", counts["b3"] > counts["b2"]),
+        ("wireframe on (clean press)", abs(counts["b4"] - counts["b0"]) <= 0.1 * c0),
+    ]
+    # Crosshairs alone (b3): the centroid of the overlay pixels near each truth point.
+    cross = coloured(shots["b3"][oy:oy + 480, ox:ox + 640])
+    offsets = []
+    for (u, v_) in truths[0]["points_px"]:
+        x0, y0 = int(round(u)), int(round(v_))
+        ys, xs = np.nonzero(cross[max(0, y0 - 25):y0 + 26, max(0, x0 - 25):x0 + 26])
+        if len(xs) == 0:
+            offsets.append(float("inf"))
+            continue
+        cx, cy = xs.mean() + max(0, x0 - 25), ys.mean() + max(0, y0 - 25)
+        offsets.append(math.hypot(cx - u, cy - v_))
+    worst = max(offsets)
+    v.report(worst <= 3.0, "service_crosshairs", f"crosshairs centred on the 5 truth points within {worst:.2f} px "
+             "(bound 3 px)")
+    # Goal set and saved, tracking off and on: from the goal file and the log's states.
+    goal_path = os.path.join(out, "goal-saved.toml")
+    goal_ok = os.path.exists(goal_path) and os.path.getsize(goal_path) > 0
+    toggles.append(("goal set and saved (bouncy, clean)", goal_ok))
+    if goal_ok:
+        with open(goal_path) as f:
+            v.info("service_goal", " ".join(f.read().split())[:300])
+    tracking_ok = False
+    tw = os.path.join(out, "tracking_windows.txt")
+    if os.path.exists(tw):
+        with open(tw) as f:
+            a, b, c = (int(x) for x in f.read().split())
+        off_states = {e.get("state") for e in log[a:b][-5:]}
+        on_states = {e.get("state") for e in log[b:c][-5:]}
+        tracking_ok = off_states == {"not_tracking"} and "track" in on_states
+        v.info("service_tracking", f"states after 'tracking off': {sorted(map(str, off_states))}, after 'on': "
+               f"{sorted(map(str, on_states))}")
+    toggles.append(("tracking off (bouncy) and on (clean)", tracking_ok))
+    sent = 0
+    if os.path.exists(os.path.join(out, "presses.txt")):
+        with open(os.path.join(out, "presses.txt")) as f:
+            sent = sum(1 for _ in f)
+    seen = sum(1 for _, ok in toggles[:4] if ok) + (2 if goal_ok else 0) + (2 if tracking_ok else 0)
+    for name, ok in toggles:
+        v.info("service_buttons", f"{name}: {'seen' if ok else 'NOT seen'}")
+    v.report(seen == sent and sent == 9, "service_buttons", f"presses seen/sent {seen}/{sent} through gpio-sim")
+
+    # Display kept alive while the camera was away: the screen is not blank.
+    unplugged = load_screen(out, "unplugged")
+    if unplugged is not None:
+        v.info("service_replug", f"screen while unplugged: {int(coloured(unplugged).sum())} overlay pixels, "
+               f"{int((unplugged.max(axis=2) > 0).sum())} lit")
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--out", required=True)
     ap.add_argument("--truth", required=True)
     ap.add_argument("--poses", type=int, required=True)
     ap.add_argument("--have-run", type=int, default=0)
+    ap.add_argument("--frames", required=True, help="the raw frames fed to vivid (p*.raw)")
     args = ap.parse_args()
 
     v = Verdicts()
@@ -100,9 +253,10 @@ def main():
                     steps[parts[0]] = (parts[1], parts[2] if len(parts) > 2 else "")
     required = ["modules", "devices", "loop_bytes", "fb_readback", "gpio_tools"]
     if args.have_run:
-        required += ["service_start", "service_pose", "service_screen", "service_buttons", "service_replug",
-                     "service_stop"]
+        required += ["service_start", "service_replug", "service_stop"]
     for name, (status, detail) in steps.items():
+        if status == "INFO" and name in ("service_pose", "service_buttons"):
+            continue  # judged below from what the VM recorded
         if status == "INFO":
             v.info(name, detail)
         else:
@@ -112,6 +266,8 @@ def main():
             v.report(False, name, "step did not run (the VM stopped early?)")
     if "loop_bytes" in steps:
         check_loop_poses(v, args.out, args.truth, args.poses)
+    if args.have_run and "service_start" in steps:
+        check_service(v, args.out, args.truth, args.poses, args.frames)
     return 1 if v.failed else 0
 
 

@@ -42,7 +42,9 @@ rm -rf "$run" && mkdir -p "$run"
 
 # ---- base initramfs: busybox, the device tools, the modules (cached per kernel) ------------------
 # Modules in load order, dependencies first, as kmod resolves them against the unpacked image.
-button_lines="btn_crosshairs btn_wireframe btn_goal_set btn_goal_save btn_tracking"
+# gpio-sim's lines are named as the config's [[buttons.button]] lines, in that order.
+button_lines=$(sed -n 's/^line *= *"\(.*\)".*/\1/p' "$here/teleaid-vm.toml" | tr '\n' ' ')
+[ -n "$button_lines" ] || die "no button lines in teleaid-vm.toml"
 modlist="$run/modules.list"
 : >"$modlist"
 for m in configfs vivid vfb virtio_pci virtio_blk; do
@@ -85,8 +87,13 @@ fi
 
 # ---- frames at known poses, rendered by teleaid itself ------------------------------------------
 config="$here/teleaid-vm.toml"
-have_run=0
-"$teleaid" run --help >/dev/null 2>&1 && have_run=1
+have_run=0 run_log_args=""
+if "$teleaid" run --help >"$run/run-help.txt" 2>&1; then
+  have_run=1
+  # The per-frame log the pose checks read.
+  if grep -q -- "--log" "$run/run-help.txt"; then run_log_args="--log /out/run.jsonl"
+  else say "NOTE: teleaid run has no --log: the per-frame pose checks will fail"; fi
+fi
 # Until `teleaid run` exists the binary may predate the VM config's keys: the device checks then
 # render and detect with the firmware config (same camera and target); with run, the VM config must load.
 detect_config=$config
@@ -135,6 +142,7 @@ BUTTON_LINES="$button_lines"
 VFB_MODE=1024x768-32@60
 VFB_MEMORY=8388608
 HAVE_RUN=$have_run
+RUN_LOG_ARGS="$run_log_args"
 EOF
 (cd "$ov" && find . | cpio -o -H newc --quiet) >"$run/overlay.cpio"
 cat "$base" "$run/overlay.cpio" >"$run/initramfs.cpio"
@@ -164,7 +172,8 @@ grep -E '^(VM:|STEP )' "$console" | sed 's/^/  /'
 # ---- judge --------------------------------------------------------------------------------------
 mkdir -p "$run/out"
 tar -xf "$run/out.img" -C "$run/out" 2>/dev/null || say "no results on the VM's disk"
-python3 "$here/check-vm.py" --out "$run/out" --truth "$run/truth" --poses "$npose" --have-run "$have_run"
+python3 "$here/check-vm.py" --out "$run/out" --truth "$run/truth" --frames "$run/overlay/vm/frames" \
+  --poses "$npose" --have-run "$have_run"
 verdict=$?
 [ $qemu_status -eq 0 ] || verdict=1
 echo "vm-test: timings: setup ${t_setup} s, VM ${t_vm} s, whole test $(elapsed $t_start) s"
