@@ -1,0 +1,22 @@
+// Crash-safe file replacement: after a power cut or a SIGKILL at any moment the file holds
+// either its old contents or the new ones, never a mix or nothing.
+#pragma once
+
+#include <string>
+#include <string_view>
+
+#include "teleaid/result.hpp"
+
+namespace teleaid {
+
+// Writes `contents` to the temporary file "<dir>/.<name>.tmp" (same directory, so the rename
+// stays on one filesystem), fsyncs it, renames it over `path`, and fsyncs the directory so the
+// rename itself is durable. One writer per path at a time (the temporary name is fixed, so a
+// writer killed midway leaves at most one stale temporary, which the next write replaces).
+// Errors name the file and the step that failed, with strerror.
+Result<void> write_file_atomically(const std::string& path, std::string_view contents);
+
+// The whole file; errors name it.
+Result<std::string> read_whole_file(const std::string& path);
+
+}  // namespace teleaid
