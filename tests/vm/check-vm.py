@@ -15,6 +15,11 @@ import sys
 # size, stride or pixel format on the V4L2 path, which moves the pose by far more.
 MAX_TRANSLATION_MM = 2.0
 MAX_ROTATION_DEG = 1.0
+# The crosshairs' colours, P1..P5 (include/teleaid/display/overlay.hpp, aid_colour::kCrosshair).
+CROSSHAIR_RGB = [(255, 64, 64), (64, 255, 64), (64, 160, 255), (255, 255, 0), (255, 64, 255)]
+# Presses vm-service.sh sends: crosshairs, wireframe, crosshairs, wireframe, goal set, goal save,
+# tracking off, tracking on.
+PRESSES = 8
 
 
 def read_jsonl(path):
@@ -185,20 +190,25 @@ def check_service(v, out, truth_dir, poses, frames_dir):
         ("crosshairs on (bouncy press)", counts["b3"] > counts["b2"]),
         ("wireframe on (clean press)", abs(counts["b4"] - counts["b0"]) <= 0.1 * c0),
     ]
-    # Crosshairs alone (b3): the centroid of the overlay pixels near each truth point.
-    cross = coloured(shots["b3"][oy:oy + 480, ox:ox + 640])
+    # Crosshairs alone (b3): each point's crosshair in its own colour (overlay.hpp's
+    # aid_colour::kCrosshair, P1..P5; either channel order, as vfb may swap red and blue).
+    # Four arms around an open centre: the middle of the extent of its pixels is the point.
+    b3 = shots["b3"][oy:oy + 480, ox:ox + 640].astype(np.int32)
     offsets = []
-    for (u, v_) in truths[0]["points_px"]:
+    for i, (u, v_) in enumerate(truths[0]["points_px"]):
+        rgb = np.array(CROSSHAIR_RGB[i])
+        mask = (b3 == rgb).all(axis=2) | (b3 == rgb[::-1]).all(axis=2)
         x0, y0 = int(round(u)), int(round(v_))
-        ys, xs = np.nonzero(cross[max(0, y0 - 25):y0 + 26, max(0, x0 - 25):x0 + 26])
+        x_lo, y_lo = max(0, x0 - 70), max(0, y0 - 70)
+        ys, xs = np.nonzero(mask[y_lo:y0 + 71, x_lo:x0 + 71])
         if len(xs) == 0:
             offsets.append(float("inf"))
             continue
-        cx, cy = xs.mean() + max(0, x0 - 25), ys.mean() + max(0, y0 - 25)
+        cx, cy = (xs.min() + xs.max()) / 2 + x_lo, (ys.min() + ys.max()) / 2 + y_lo
         offsets.append(math.hypot(cx - u, cy - v_))
     worst = max(offsets)
-    v.report(worst <= 3.0, "service_crosshairs", f"crosshairs centred on the 5 truth points within {worst:.2f} px "
-             "(bound 3 px)")
+    v.report(worst <= 2.0, "service_crosshairs", "crosshairs P1..P5 centred on the truth points within "
+             + ", ".join(f"{o:.2f}" for o in offsets) + " px (bound 2 px)")
     # Goal set and saved, tracking off and on: from the goal file and the log's states.
     goal_path = os.path.join(out, "goal-saved.toml")
     goal_ok = os.path.exists(goal_path) and os.path.getsize(goal_path) > 0
@@ -224,7 +234,7 @@ def check_service(v, out, truth_dir, poses, frames_dir):
     seen = sum(1 for _, ok in toggles[:4] if ok) + (2 if goal_ok else 0) + (2 if tracking_ok else 0)
     for name, ok in toggles:
         v.info("service_buttons", f"{name}: {'seen' if ok else 'NOT seen'}")
-    v.report(seen == sent and sent == 9, "service_buttons", f"presses seen/sent {seen}/{sent} through gpio-sim")
+    v.report(seen == sent == PRESSES, "service_buttons", f"presses seen/sent {seen}/{sent} through gpio-sim")
 
     # Display kept alive while the camera was away: the screen is not blank.
     unplugged = load_screen(out, "unplugged")

@@ -172,7 +172,9 @@ grep -E '^(VM:|STEP )' "$console" | sed 's/^/  /'
 # ---- judge --------------------------------------------------------------------------------------
 mkdir -p "$run/out"
 tar -xf "$run/out.img" -C "$run/out" 2>/dev/null || say "no results on the VM's disk"
-python3 "$here/check-vm.py" --out "$run/out" --truth "$run/truth" --frames "$run/overlay/vm/frames" \
+# Debian's python3 (numpy from python3-numpy), not whatever an environment manager put first on PATH.
+py=/usr/bin/python3; [ -x "$py" ] || py=python3
+"$py" "$here/check-vm.py" --out "$run/out" --truth "$run/truth" --frames "$run/overlay/vm/frames" \
   --poses "$npose" --have-run "$have_run"
 verdict=$?
 [ $qemu_status -eq 0 ] || verdict=1

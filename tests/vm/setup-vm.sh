@@ -53,7 +53,7 @@ log "kernel $abi ${kver:+($kver)}"
 source_pkg=linux-source-6.1
 if [ -n "$kver" ] && apt-cache madison linux-source-6.1 | grep -q " $kver "; then source_pkg="linux-source-6.1=$kver"; fi
 status=0
-apt_install qemu-system-x86 busybox-static v4l-utils kmod cpio xz-utils gpiod build-essential python3 \
+apt_install qemu-system-x86 busybox-static v4l-utils kmod cpio xz-utils gpiod build-essential python3 python3-numpy \
   "linux-headers-$abi" || status=$?
 if [ $status -eq 0 ] && ! installed linux-source-6.1; then apt_install "$source_pkg" || status=$?; fi
 [ $status -eq 0 ] || exit $status
@@ -69,7 +69,7 @@ if [ ! -f "$kroot/.done" ]; then
   depmod -b "$kroot/root" "$abi"
   # The uncompressed ELF kernel boots through its PVH entry (qemu -kernel): without KVM, the
   # bzImage's own xz decompression under emulation costs tens of seconds per boot.
-  python3 - "$kroot/root/boot/vmlinuz-$abi" "$kroot/vmlinux" <<'PY'
+  /usr/bin/python3 - "$kroot/root/boot/vmlinuz-$abi" "$kroot/vmlinux" <<'PY'
 import lzma, sys
 data = open(sys.argv[1], "rb").read()
 start = data.find(b"\xfd7zXZ\x00")
