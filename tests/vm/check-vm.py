@@ -211,11 +211,20 @@ def check_service(v, out, truth_dir, poses, frames_dir):
              + ", ".join(f"{o:.2f}" for o in offsets) + " px (bound 2 px)")
     # Goal set and saved, tracking off and on: from the goal file and the log's states.
     goal_path = os.path.join(out, "goal-saved.toml")
-    goal_ok = os.path.exists(goal_path) and os.path.getsize(goal_path) > 0
+    goal_ok = False
+    if os.path.exists(goal_path):
+        import tomllib
+        try:
+            with open(goal_path, "rb") as f:
+                goal = tomllib.load(f)
+            dt, dr = pose_error(goal["T_camera_target"], truths[0]["T_camera_target"])
+            goal_ok = dt <= MAX_TRANSLATION_MM and dr <= MAX_ROTATION_DEG
+            v.info("service_goal", f"saved goal '{goal.get('name')}' is {dt:.3f} mm {dr:.3f} deg from the pose fed")
+        except (OSError, ValueError, KeyError, TypeError) as e:
+            v.info("service_goal", f"saved goal unreadable: {e}")
+    else:
+        v.info("service_goal", "no goal file after set + save")
     toggles.append(("goal set and saved (bouncy, clean)", goal_ok))
-    if goal_ok:
-        with open(goal_path) as f:
-            v.info("service_goal", " ".join(f.read().split())[:300])
     tracking_ok = False
     tw = os.path.join(out, "tracking_windows.txt")
     if os.path.exists(tw):
