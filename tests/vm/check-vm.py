@@ -259,17 +259,26 @@ def main():
     ap.add_argument("--poses", type=int, required=True)
     ap.add_argument("--have-run", type=int, default=0)
     ap.add_argument("--frames", required=True, help="the raw frames fed to vivid (p*.raw)")
+    ap.add_argument("--console", help="the VM's console log")
     args = ap.parse_args()
 
     v = Verdicts()
     steps_path = os.path.join(args.out, "steps.txt")
     steps = {}
+    # The steps as the VM wrote them to its disk; if it never got there (killed by the timeout),
+    # as it printed them on the console.
+    lines = []
     if os.path.exists(steps_path):
         with open(steps_path) as f:
-            for line in f:
-                parts = line.rstrip("\n").split(" ", 2)
-                if len(parts) >= 2:
-                    steps[parts[0]] = (parts[1], parts[2] if len(parts) > 2 else "")
+            lines = f.read().splitlines()
+    elif args.console and os.path.exists(args.console):
+        with open(args.console, errors="replace") as f:
+            lines = [l[5:].rstrip("\r") for l in f.read().splitlines() if l.startswith("STEP ")]
+        v.info("results", "the VM's disk holds no results: steps as printed on its console")
+    for line in lines:
+        parts = line.split(" ", 2)
+        if len(parts) >= 2:
+            steps[parts[0]] = (parts[1], parts[2] if len(parts) > 2 else "")
     required = ["modules", "devices", "loop_bytes", "fb_readback", "gpio_tools"]
     if args.have_run:
         required += ["service_start", "service_replug", "service_stop"]
@@ -282,7 +291,7 @@ def main():
             v.report(status == "PASS", name, detail)
     for name in required:
         if name not in steps:
-            v.report(False, name, "step did not run (the VM stopped early?)")
+            v.report(False, name, "step did not run (the VM stopped early: see the console log)")
     if "loop_bytes" in steps:
         check_loop_poses(v, args.out, args.truth, args.poses)
     if args.have_run and "service_start" in steps:

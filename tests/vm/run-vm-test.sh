@@ -143,6 +143,7 @@ VFB_MODE=1024x768-32@60
 VFB_MEMORY=8388608
 HAVE_RUN=$have_run
 RUN_LOG_ARGS="$run_log_args"
+export ASAN_OPTIONS="${ASAN_OPTIONS:-}" UBSAN_OPTIONS="${UBSAN_OPTIONS:-}"
 EOF
 (cd "$ov" && find . | cpio -o -H newc --quiet) >"$run/overlay.cpio"
 cat "$base" "$run/overlay.cpio" >"$run/initramfs.cpio"
@@ -174,7 +175,7 @@ mkdir -p "$run/out"
 tar -xf "$run/out.img" -C "$run/out" 2>/dev/null || say "no results on the VM's disk"
 # Debian's python3 (numpy from python3-numpy), not whatever an environment manager put first on PATH.
 py=/usr/bin/python3; [ -x "$py" ] || py=python3
-"$py" "$here/check-vm.py" --out "$run/out" --truth "$run/truth" --frames "$run/overlay/vm/frames" \
+"$py" "$here/check-vm.py" --out "$run/out" --truth "$run/truth" --frames "$run/overlay/vm/frames" --console "$console" \
   --poses "$npose" --have-run "$have_run"
 verdict=$?
 [ $qemu_status -eq 0 ] || verdict=1

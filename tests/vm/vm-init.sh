@@ -12,7 +12,7 @@ exec </dev/console >/dev/console 2>&1
 mkdir -p /tmp /out /config /run
 mount -t tmpfs tmpfs /tmp
 mount -t tmpfs tmpfs /run
-. /vm/params
+. /vm/params   # also exports the host's ASAN_OPTIONS/UBSAN_OPTIONS for a sanitizer build of teleaid
 
 log() { echo "VM: $*"; }
 # STEP NAME PASS|FAIL|INFO DETAIL: the verdict of one check, on the console and in /out/steps.txt.
