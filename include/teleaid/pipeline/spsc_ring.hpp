@@ -59,10 +59,12 @@ public:
         return std::launder(reinterpret_cast<T*>(&storage_[read]));
     }
 
-    // Consumer: removes the element front() returned; front() must not have been null.
+    // Consumer: removes the oldest element; the ring must not be empty.
     void pop() noexcept {
         const std::size_t read = read_.value.load(std::memory_order_relaxed);
-        assert(write_.value.load(std::memory_order_acquire) != read);
+        // Keep the cached write index past `read` (pop() may come without a front() before it).
+        if (read == write_cache_) write_cache_ = write_.value.load(std::memory_order_acquire);
+        assert(write_cache_ != read && "pop() on an empty ring");
         std::launder(reinterpret_cast<T*>(&storage_[read]))->~T();
         read_.value.store(read + 1 == slots_ ? 0 : read + 1, std::memory_order_release);
     }
