@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
-# The main job on the embedded default: no camera or monitor needed. Renders frames with the
-# synthetic camera, runs the detector on them and writes pictures a person can look at
-# (out/demo/*.png, with the detected target drawn) and the detections (out/demo/detections.jsonl).
+# The main job on the embedded default: no camera or monitor needed. The live pipeline (capture,
+# vision, display threads, as the service runs them) on the synthetic camera, composing the
+# operator screen into a file-backed framebuffer: out/demo/screen_*.png, screen.y4m, replay.jsonl.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 ./scripts/setup.sh

@@ -1,12 +1,22 @@
 #!/usr/bin/env bash
-# The test command: installs what is missing, builds with AddressSanitizer and UBSan, and runs
-# the whole GoogleTest suite under ctest.
+# The test command: installs what is missing, builds with AddressSanitizer and UBSan and runs the
+# whole suite under ctest (unit tests, CLI tests, the VM test of the device paths); then builds
+# with ThreadSanitizer and runs the threaded pipeline's tests under it.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 ./scripts/setup.sh
+jobs="$(nproc)"
+
 build=build/asan
 cmake -S . -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DTELEAID_SANITIZE=ON -DTELEAID_BUILD_BENCH=OFF
-cmake --build "$build" --parallel "$(nproc)"
+cmake --build "$build" --parallel "$jobs"
 export ASAN_OPTIONS=detect_leaks=1:abort_on_error=1
 export UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
-ctest --test-dir "$build" --output-on-failure --parallel "$(nproc)" --timeout 900
+ctest --test-dir "$build" --output-on-failure --parallel "$jobs" --timeout 900
+
+tsan=build/tsan
+cmake -S . -B "$tsan" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DTELEAID_TSAN=ON -DTELEAID_BUILD_BENCH=OFF
+cmake --build "$tsan" --parallel "$jobs" --target teleaid_tests
+# TSan needs a fixed address layout on kernels with high mmap randomisation (setarch -R).
+TSAN_OPTIONS=halt_on_error=1:second_deadlock_stack=1 setarch "$(uname -m)" -R \
+  "$tsan/teleaid_tests" --gtest_filter='SpscRing*:Pipeline*:Capture*:Synthetic*:Y4mSource*:Input*:Scripted*'

@@ -1,7 +1,113 @@
+// teleaid replay --config FILE --log OUT.jsonl SOURCE  (DESIGN.md "Fixed interfaces")
+#include <sys/stat.h>
+
 #include <cstdio>
+#include <string>
 
 #include "commands.hpp"
+#include "live_session.hpp"
+#include "options.hpp"
+#include "teleaid/capture/trajectory.hpp"
+#include "teleaid/config/config.hpp"
 
 namespace teleaid::app {
-int cmd_replay(int, char**) { std::fputs("replay: not built yet\n", stderr); return 2; }
+namespace {
+
+const char* kReplayHelp =
+    "usage: teleaid replay --config FILE --log OUT.jsonl [options] SEQUENCE.y4m | PGM_DIR\n"
+    "       teleaid replay --config FILE --log OUT.jsonl --source synthetic [--trajectory NAME] [--frames N]\n"
+    "Runs the live pipeline and the tracker state machine (the service's code) on a recording and\n"
+    "writes one JSON object per frame: frame, sequence, state (not_tracking|acquire|track), found,\n"
+    "points_px, T_camera_target, reprojection_rms_px, degraded, process_us (vision time),\n"
+    "latency_us (capture timestamp to end of vision), stage_us, and for the synthetic camera its\n"
+    "truth (truth_T_camera_target, truth_rings_visible). Every frame of the file is processed.\n"
+    "options:\n"
+    "  --log FILE         the per-frame log ('-' for stdout)\n"
+    "  --out OUT.y4m      the composed operator screen as 4:2:0 video\n"
+    "  --snapshots DIR    a PNG of the screen every --every N frames (default 30)\n"
+    "  --fast             files flat out instead of at their frame rate (latency then includes queueing)\n"
+    "  --source synthetic the synthetic camera ([source] trajectory, or --trajectory NAME:\n"
+    "                     approach, sweep, exit, occluder, tour, still), --frames N (default 300)\n"
+    "  --goal-to-approach the goal is the approach trajectory's goal pose (pose error in the log)\n";
+
+}  // namespace
+
+int cmd_replay(int argc, char** argv) {
+    Options opt(argc, argv);
+    if (opt.flag("--help") || opt.flag("-h")) {
+        std::fputs(kReplayHelp, stdout);
+        return 0;
+    }
+    const std::string config_path = opt.value("--config"), log_path = opt.value("--log");
+    const std::string out_y4m = opt.value("--out"), snapshots = opt.value("--snapshots");
+    const std::string source_kind = opt.value("--source"), trajectory = opt.value("--trajectory");
+    const bool fast = opt.flag("--fast");
+    const bool goal_to_approach = opt.flag("--goal-to-approach");
+    auto every = opt.number("--every", 30), frames = opt.number("--frames", 300);
+    if (!every || !frames) {
+        std::fprintf(stderr, "teleaid replay: %s\n", (!every ? every : frames).message().c_str());
+        return 2;
+    }
+    const auto rest = opt.rest();
+    if (config_path.empty() || log_path.empty() || (rest.size() != 1 && source_kind != "synthetic") ||
+        (rest.size() > 0 && source_kind == "synthetic") || (!source_kind.empty() && source_kind != "synthetic")) {
+        std::fputs(kReplayHelp, stderr);
+        return 2;
+    }
+    auto loaded = load_config(config_path);
+    if (!loaded) {
+        std::fprintf(stderr, "teleaid replay: %s\n", loaded.message().c_str());
+        return 1;
+    }
+    Config config = std::move(loaded).value();
+    SourceParams& src = config.source;
+    if (source_kind == "synthetic") {
+        src.kind = SourceParams::Kind::synthetic;
+        if (!trajectory.empty()) src.trajectory = trajectory;
+        src.frames = static_cast<int>(*frames);
+        src.live = false;  // a replay sees every frame
+        src.prerender = fast ? 0 : src.frames;
+    } else {
+        struct stat st {};
+        if (stat(rest[0].c_str(), &st) != 0) {
+            std::fprintf(stderr, "teleaid replay: %s: no such file or directory\n", rest[0].c_str());
+            return 1;
+        }
+        src.kind = S_ISDIR(st.st_mode) ? SourceParams::Kind::pgm_dir : SourceParams::Kind::y4m;
+        src.path = rest[0];
+    }
+    src.paced = !fast;
+
+    LiveOptions options;
+    options.mode = Pipeline::Mode::kLossless;
+    options.display = !out_y4m.empty() || !snapshots.empty();
+    options.log_path = log_path;
+    options.record_y4m = out_y4m;
+    options.snapshot_dir = snapshots;
+    options.snapshot_every = static_cast<int>(*every);
+    auto session = LiveSession::create(config, options);
+    if (!session) {
+        std::fprintf(stderr, "teleaid replay: %s\n", session.message().c_str());
+        return 1;
+    }
+    LiveSession& s = **session;
+    if (goal_to_approach) {
+        Goal g;
+        std::snprintf(g.name.data(), g.name.size(), "%s", "approach goal");
+        g.T_camera_target = Trajectory::goal_pose();
+        s.vision().set_goal(g);
+    }
+    if (Result<void> r = s.start(); !r.ok()) {
+        std::fprintf(stderr, "teleaid replay: %s\n", r.message().c_str());
+        return 1;
+    }
+    s.wait_finished();
+    s.stop();
+    const PipelineStats st = s.pipeline().stats();
+    std::fprintf(stderr, "teleaid replay: %llu frames, %llu shown, %llu source errors\n",
+                 static_cast<unsigned long long>(st.captured), static_cast<unsigned long long>(st.shown),
+                 static_cast<unsigned long long>(st.source_errors));
+    return 0;
+}
+
 }  // namespace teleaid::app

@@ -1,7 +1,225 @@
+// teleaid screenshots: the operator display (paper §3.2) on a synthetic frame, one PNG per aid
+// element, all of them together, the zero-error view (Figure 3.2-2) and a lost target. The
+// target is rendered by the synthetic camera and found by the real detector; the goal is a
+// nearby pose, so every number on the screen comes from the same code the service runs.
+#include <cerrno>
+#include <cmath>
 #include <cstdio>
+#include <cstring>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include <sys/stat.h>
 
 #include "commands.hpp"
+#include "options.hpp"
+#include "teleaid/config/config.hpp"
+#include "teleaid/display/compositor.hpp"
+#include "teleaid/display/screen_recorder.hpp"
+#include "teleaid/image/frame.hpp"
+#include "teleaid/sim/renderer.hpp"
+#include "teleaid/vision/detector.hpp"
 
 namespace teleaid::app {
-int cmd_screenshots(int, char**) { std::fputs("screenshots: not built yet\n", stderr); return 2; }
+
+namespace {
+
+const char* kScreenshotsHelp =
+    "usage: teleaid screenshots --out DIR [--config FILE] [--width W --height H] [--scale S] [--format F]\n"
+    "Writes PNGs of the operator display on a synthetic frame: each aid element alone (01..06),\n"
+    "all together (07), the zero-error view of the paper's Figure 3.2-2 (08), the goal behind the\n"
+    "camera (09) and a lost target (10). The screen is [display] file_width x file_height at\n"
+    "video_scale unless given; F is rgb565, rgb888, bgr888, xrgb8888 or xbgr8888.\n";
+
+constexpr double kDeg = 3.14159265358979323846 / 180.0;
+
+Transform pose(double x, double y, double z, double pitch_deg, double yaw_deg, double roll_deg) {
+    return make_transform(rotation_from_pitch_yaw_roll({pitch_deg * kDeg, yaw_deg * kDeg, roll_deg * kDeg}),
+                          Eigen::Vector3d(x, y, z));
+}
+
+TrackResult track_from(const Detection& d, TrackerState state) {
+    TrackResult t;
+    t.state = state;
+    t.found = d.found;
+    t.reason = d.reason;
+    if (!d.found) return t;
+    t.points_valid = 0x1F;
+    t.points_px = d.points_px;
+    for (int i = 0; i < kTargetPoints; ++i)
+        t.ring_radius_px[i] = std::sqrt(d.cccs[i].outer.semi_major * d.cccs[i].outer.semi_minor);
+    t.T_camera_target = d.pose.T_camera_target;
+    t.reprojection_rms_px = d.pose.rms_px;
+    t.ambiguity_ratio = d.pose.ambiguity_ratio();
+    t.times = d.times;
+    return t;
+}
+
+struct Shot {
+    const char* file;
+    const char* what;
+};
+
+}  // namespace
+
+int cmd_screenshots(int argc, char** argv) {
+    Options opt(argc, argv);
+    if (opt.flag("--help") || opt.flag("-h")) {
+        std::fputs(kScreenshotsHelp, stdout);
+        return 0;
+    }
+    const std::string out_dir = opt.value("--out"), config_path = opt.value("--config");
+    auto width = opt.number("--width", 0), height = opt.number("--height", 0), scale = opt.number("--scale", 0);
+    const std::string format_name = opt.value("--format", "xrgb8888");
+    for (const auto* r : {&width, &height, &scale})
+        if (!*r) {
+            std::fprintf(stderr, "teleaid screenshots: %s\n", r->message().c_str());
+            return 2;
+        }
+    if (const auto rest = opt.rest(); !rest.empty()) {
+        std::fprintf(stderr, "teleaid screenshots: unexpected argument '%s'\n%s", rest[0].c_str(), kScreenshotsHelp);
+        return 2;
+    }
+    if (out_dir.empty()) {
+        std::fputs(kScreenshotsHelp, stderr);
+        return 2;
+    }
+    Config config = default_config();
+    if (!config_path.empty()) {
+        auto c = load_config(config_path);
+        if (!c) {
+            std::fprintf(stderr, "teleaid screenshots: %s\n", c.message().c_str());
+            return 1;
+        }
+        config = std::move(c).value();
+    }
+    auto format = parse_pixel_format(format_name);
+    if (!format) {
+        std::fprintf(stderr, "teleaid screenshots: --format: %s\n", format.message().c_str());
+        return 2;
+    }
+    DisplayParams display = config.display;
+    if (*width > 0) display.file_width = static_cast<int>(*width);
+    if (*height > 0) display.file_height = static_cast<int>(*height);
+    if (*scale > 0) display.video_scale = static_cast<int>(*scale);
+    if (display.file_width < 64 || display.file_height < 64 || display.file_width > 8192 || display.file_height > 8192 ||
+        display.video_scale < 1 || display.video_scale > 8) {
+        std::fputs("teleaid screenshots: screen 64..8192 px a side, scale 1..8\n", stderr);
+        return 2;
+    }
+    if (::mkdir(out_dir.c_str(), 0755) != 0 && errno != EEXIST) {
+        std::fprintf(stderr, "teleaid screenshots: %s: cannot create: %s\n", out_dir.c_str(), std::strerror(errno));
+        return 1;
+    }
+
+    // The scene: the target a little off to the side and turned, as an operator would start.
+    SyntheticRenderer renderer(config.camera, config.target);
+    Detector detector(config.camera, config.target, config.detector);
+    SceneParams scene;
+    scene.T_camera_target = pose(18.0, 12.0, 430.0, 9.0, -13.0, 7.0);
+    scene.noise_sigma = 1.0;
+    scene.shading = 0.15;
+    scene.shading_dir = 0.6;
+    scene.clutter = 6;
+    scene.seed = 7;
+    Image image(config.camera.width, config.camera.height);
+    renderer.render(scene, image.mutable_view());
+    const Detection found = detector.detect(image.view());
+    if (!found.found) {
+        std::fprintf(stderr, "teleaid screenshots: the detector did not find the synthetic target (%s)\n", found.reason);
+        return 1;
+    }
+    const TrackResult track = track_from(found, TrackerState::kTrack);
+
+    // The goal: where the motion E (in the tool frame) would take the tool. Exact mode:
+    // E = A · now · goal⁻¹ · A⁻¹, so goal = A⁻¹ · E⁻¹ · A · now.
+    const Transform A = config.T_tool_camera;
+    const Transform E = pose(-24.0, 16.0, 38.0, 5.0, -8.0, 6.0);
+    const Transform goal = A.inverse() * E.inverse() * A * track.T_camera_target;
+
+    const std::int64_t now = monotonic_ns();
+    auto aid_for = [&](const TrackResult& t, const Transform& g) {
+        AidFrame aid;
+        aid.track = t;
+        aid.now_ns = now;
+        aid.has_goal = true;
+        std::snprintf(aid.goal_name.data(), aid.goal_name.size(), "%s", "truss connector");
+        aid.T_camera_target_goal = g;
+        aid.has_error = t.found;
+        if (t.found) {
+            aid.error = compute_pose_error(t.T_camera_target, g, A, config.pose_error_mode);
+            aid.within_tolerance = is_within_tolerance(aid.error, config.aid);
+        }
+        aid.aid = config.aid;
+        aid.fps = 30.0;
+        aid.latency_ms = 14.2;
+        return aid;
+    };
+    auto only = [](AidParams p, bool AidParams::*keep) {
+        p.crosshairs = p.wireframe = p.orientation_reticle = p.orientation_text = p.translation_reticle =
+            p.translation_text = false;
+        if (keep) p.*keep = true;
+        return p;
+    };
+
+    const int bpp = format->bytes_per_pixel;
+    std::vector<std::uint8_t> pixels(static_cast<std::size_t>(display.file_width) * display.file_height * bpp);
+    const PixelView screen{pixels.data(), display.file_width, display.file_height, display.file_width * bpp, *format};
+    Compositor compositor(display, config.camera, config.target);
+    int failures = 0;
+    auto shoot = [&](const Shot& shot, ImageView video, const AidFrame& aid) {
+        compositor.invalidate();
+        (void)compositor.draw(video, aid, screen);
+        const std::string path = out_dir + "/" + shot.file;
+        if (auto w = write_screen_png(path, screen); !w) {
+            std::fprintf(stderr, "teleaid screenshots: %s\n", w.message().c_str());
+            ++failures;
+            return;
+        }
+        std::printf("%s  %s\n", path.c_str(), shot.what);
+    };
+
+    AidFrame aid = aid_for(track, goal);
+    const AidParams all = config.aid;
+    const std::pair<Shot, bool AidParams::*> singles[] = {
+        {{"01-crosshairs.png", "crosshairs on the five CCC centres"}, &AidParams::crosshairs},
+        {{"02-wireframe.png", "target wireframe (cyan) and the goal outline (orange, dashed)"}, &AidParams::wireframe},
+        {{"03-orientation-reticle.png", "orientation reticle: moving T against the hollow reference"},
+         &AidParams::orientation_reticle},
+        {{"04-orientation-text.png", "orientation text: pitch, yaw, roll"}, &AidParams::orientation_text},
+        {{"05-translation-reticle.png", "translation reticle: X and Y bars, depth colour on the crosshair"},
+         &AidParams::translation_reticle},
+        {{"06-translation-text.png", "translation text: X, Y, Z in cm"}, &AidParams::translation_text},
+    };
+    for (const auto& [shot, keep] : singles) {
+        aid.aid = only(all, keep);
+        shoot(shot, image.view(), aid);
+    }
+    aid.aid = all;
+    shoot({"07-all.png", "every aid element"}, image.view(), aid);
+
+    // Figure 3.2-2: the goal is where the tool is now.
+    AidFrame zero = aid_for(track, track.T_camera_target);
+    shoot({"08-zero-error.png", "zero error: the T fills the reference, within tolerance"}, image.view(), zero);
+
+    // The goal behind the camera (Z < 0): the reference crosshair changes colour.
+    const Transform E_back = pose(30.0, -20.0, -45.0, -3.0, 10.0, -12.0);
+    AidFrame back = aid_for(track, A.inverse() * E_back.inverse() * A * track.T_camera_target);
+    shoot({"09-goal-behind.png", "goal behind (Z < 0): crosshair colour flips; bars left and up"}, image.view(), back);
+
+    // A lost target: two rings covered, the tracker searching; the video stays live.
+    SceneParams covered = scene;
+    covered.ring_present = {true, false, false, true, true};
+    covered.seed = 8;
+    Image lost_image(config.camera.width, config.camera.height);
+    renderer.render(covered, lost_image.mutable_view());
+    const Detection miss = detector.detect(lost_image.view());
+    TrackResult lost = track_from(miss, TrackerState::kAcquire);
+    lost.lost_since_ns = now - 2'400'000'000;
+    AidFrame lost_aid = aid_for(lost, goal);
+    shoot({"10-lost.png", "target lost: live video, the aid says so"}, lost_image.view(), lost_aid);
+    return failures ? 1 : 0;
+}
+
 }  // namespace teleaid::app

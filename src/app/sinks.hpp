@@ -1,0 +1,58 @@
+// The pipeline's sinks the CLI wires up: the operator's screen, the per-frame log, PNG
+// snapshots and a recording of the composed screen. All run on the display thread.
+#pragma once
+
+#include <cstdio>
+#include <memory>
+#include <string>
+
+#include "teleaid/capture/source.hpp"
+#include "teleaid/display/compositor.hpp"
+#include "teleaid/display/framebuffer.hpp"
+#include "teleaid/display/screen_recorder.hpp"
+#include "teleaid/pipeline/frame_sink.hpp"
+
+namespace teleaid::app {
+
+// Composes each frame into the framebuffer; optionally records the screen (Y4M) and writes a
+// PNG every `snapshot_every` frames into `snapshot_dir`.
+class DisplaySink : public FrameSink {
+public:
+    DisplaySink(Compositor& compositor, Framebuffer& framebuffer) : compositor_(compositor), fb_(framebuffer) {}
+    void record_to(std::unique_ptr<ScreenRecorder> recorder) { recorder_ = std::move(recorder); }
+    void snapshots(std::string dir, int every) {
+        snapshot_dir_ = std::move(dir);
+        snapshot_every_ = every;
+    }
+    // The next frame's screen is also written to `path` (the snapshot command).
+    void snapshot_next(std::string path) { pending_snapshot_ = std::move(path); }
+    Result<void> consume(CapturedFrame& frame, const AidFrame& aid) override;
+    void idle(const AidFrame& aid) override;
+    Result<void> finish();
+    std::uint64_t frames() const { return frames_; }
+
+private:
+    Compositor& compositor_;
+    Framebuffer& fb_;
+    std::unique_ptr<ScreenRecorder> recorder_;
+    std::string snapshot_dir_;
+    int snapshot_every_ = 0;
+    std::string pending_snapshot_;
+    std::uint64_t frames_ = 0;
+};
+
+// One JSON object per frame (DESIGN.md `teleaid replay`): frame, state, found, points_px,
+// T_camera_target, reprojection_rms_px, degraded, process_us, latency_us, stage_us, and the
+// synthetic camera's truth where the source knows it.
+class LogSink : public FrameSink {
+public:
+    LogSink(std::FILE* out, const Source& source) : out_(out), source_(source) {}
+    Result<void> consume(CapturedFrame& frame, const AidFrame& aid) override;
+
+private:
+    std::FILE* out_;
+    const Source& source_;
+    std::uint64_t index_ = 0;
+};
+
+}  // namespace teleaid::app
