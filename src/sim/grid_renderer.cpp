@@ -1,0 +1,513 @@
+// The calibration grid's synthetic camera (grid_renderer.hpp).
+//
+// Every sample position (u, v) of the distorted image maps to its undistorted normalized ray
+// (x, y, 1), which meets the target plane z = 0 through the inverse of H = [r1 r2 t]. A pixel is
+// the mean of N×N samples over its square when a shape boundary passes within its footprint on
+// the plane (a disk around the centre's plane point, from the corners' plane points with a margin
+// for the map's curvature); elsewhere every sample has the centre's value exactly. Sub-sample
+// rays: a step with the inverse distortion Jacobian from the pixel centre's ray and one
+// chord-Newton correction against the exact forward model (far below 1e-4 px at k1 = −0.25).
+#include "teleaid/sim/grid_renderer.hpp"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+
+#include <Eigen/LU>
+
+namespace teleaid {
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+constexpr int kMaxSupersample = 16;
+constexpr int kMaxBlurRadius = 24;
+constexpr int kOutlinePoints = 48;
+constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
+
+inline double norm2(double x, double y) { return std::sqrt(x * x + y * y); }  // std::hypot is slow
+
+// splitmix64-seeded xoshiro256**, deterministic on every platform.
+class Rng {
+public:
+    explicit Rng(std::uint64_t seed) {
+        for (auto& v : s_) v = splitmix64(seed);
+    }
+    static std::uint64_t splitmix64(std::uint64_t& x) {
+        x += 0x9E3779B97F4A7C15ull;
+        std::uint64_t z = x;
+        z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+        z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+        return z ^ (z >> 31);
+    }
+    std::uint64_t next() {
+        const std::uint64_t result = rotl(s_[1] * 5, 7) * 9;
+        const std::uint64_t t = s_[1] << 17;
+        s_[2] ^= s_[0];
+        s_[3] ^= s_[1];
+        s_[1] ^= s_[2];
+        s_[0] ^= s_[3];
+        s_[2] ^= t;
+        s_[3] = rotl(s_[3], 45);
+        return result;
+    }
+    double uniform() { return static_cast<double>(next() >> 11) * 0x1.0p-53; }
+    double uniform(double a, double b) { return a + (b - a) * uniform(); }
+    double gaussian() {
+        if (has_spare_) {
+            has_spare_ = false;
+            return spare_;
+        }
+        double a, b, q;
+        do {
+            a = 2.0 * uniform() - 1.0;
+            b = 2.0 * uniform() - 1.0;
+            q = a * a + b * b;
+        } while (q >= 1.0 || q == 0.0);
+        const double f = std::sqrt(-2.0 * std::log(q) / q);
+        spare_ = b * f;
+        has_spare_ = true;
+        return a * f;
+    }
+
+private:
+    static std::uint64_t rotl(std::uint64_t x, int k) { return (x << k) | (x >> (64 - k)); }
+    std::uint64_t s_[4];
+    double spare_ = 0.0;
+    bool has_spare_ = false;
+};
+
+std::uint64_t stream_seed(std::uint64_t seed, std::uint64_t stream) {
+    std::uint64_t z = seed ^ (0xD1B54A32D192ED03ull * (stream + 1));
+    return Rng::splitmix64(z);
+}
+
+// Normalized undistorted ray → target-plane point (X, Y), through H⁻¹, H = [r1 r2 t].
+struct PlaneMap {
+    double h[9] = {};
+    bool ok = false;
+    explicit PlaneMap(const Transform& T) {
+        const Eigen::Matrix3d R = T.linear();
+        Eigen::Matrix3d H;
+        H.col(0) = R.col(0);
+        H.col(1) = R.col(1);
+        H.col(2) = T.translation();
+        if (!(std::abs(R.col(2).dot(T.translation())) > 1e-9)) return;
+        const Eigen::Matrix3d Hi = H.inverse();
+        for (int r = 0; r < 3; ++r)
+            for (int c = 0; c < 3; ++c) h[3 * r + c] = Hi(r, c);
+        ok = Hi.allFinite();
+    }
+    bool map(double x, double y, double& X, double& Y) const {
+        const double c = h[6] * x + h[7] * y + h[8];
+        if (!ok || !(c > 0.0)) return false;  // behind the camera or beyond the horizon
+        X = (h[0] * x + h[1] * y + h[2]) / c;
+        Y = (h[3] * x + h[4] * y + h[5]) / c;
+        return std::isfinite(X) && std::isfinite(Y);
+    }
+};
+
+// A CCC on the panel: a white square (half size `half`, rotated) with a ring at its centre.
+struct Decoy {
+    double x = 0, y = 0, cs = 1, sn = 0, half = 0, ro = 0, ri = 0;
+};
+
+// What the plane looks like: the card with the grid, the decoys, the panel.
+class Plane {
+public:
+    Plane(const GridTarget& t, double margin, bool grid_present, double ink, double panel)
+        : t_(t), grid_(grid_present), ink_(ink), panel_(panel) {
+        x0_ = t.nominal_point(0, 0).x() - margin;
+        y0_ = t.nominal_point(0, 0).y() - margin;
+        x1_ = t.nominal_point(t.rows - 1, t.cols - 1).x() + margin;
+        y1_ = t.nominal_point(t.rows - 1, t.cols - 1).y() + margin;
+        gx0_ = t.nominal_point(0, 0).x();
+        gy0_ = t.nominal_point(0, 0).y();
+    }
+    std::vector<Decoy> decoys;
+
+    double card_distance(double X, double Y) const {
+        const double dx = std::max({x0_ - X, 0.0, X - x1_}), dy = std::max({y0_ - Y, 0.0, Y - y1_});
+        return std::sqrt(dx * dx + dy * dy);
+    }
+    double reflectance(double X, double Y) const {
+        if (grid_ && X >= x0_ && X <= x1_ && Y >= y0_ && Y <= y1_) {
+            int id = -1;
+            double d2 = 0.0;
+            nearest_circle(X, Y, id, d2);
+            if (id >= 0) {
+                const double ro = 0.5 * t_.outer_diameters_mm[static_cast<std::size_t>(id)];
+                const double ri = 0.5 * t_.inner_diameters_mm[static_cast<std::size_t>(id)];
+                if (d2 <= ro * ro && d2 >= ri * ri) return ink_;
+            }
+            return 1.0;
+        }
+        for (const Decoy& d : decoys) {
+            const double dx = X - d.x, dy = Y - d.y;
+            const double lx = d.cs * dx + d.sn * dy, ly = -d.sn * dx + d.cs * dy;
+            if (std::abs(lx) > d.half || std::abs(ly) > d.half) continue;
+            const double r2 = dx * dx + dy * dy;
+            return (r2 <= d.ro * d.ro && r2 >= d.ri * d.ri) ? ink_ : 1.0;
+        }
+        return panel_;
+    }
+    // Distance from (X, Y) to the nearest edge of anything drawn.
+    double boundary_distance(double X, double Y) const {
+        double best = std::numeric_limits<double>::infinity();
+        if (grid_) {
+            const double ex = std::min(std::abs(X - x0_), std::abs(X - x1_)), ey = std::min(std::abs(Y - y0_), std::abs(Y - y1_));
+            const bool in_x = X >= x0_ && X <= x1_, in_y = Y >= y0_ && Y <= y1_;
+            if (in_x && in_y) best = std::min(ex, ey);
+            else if (in_x) best = ey;
+            else if (in_y) best = ex;
+            else best = std::sqrt(ex * ex + ey * ey);
+            int c, r;
+            const bool near_rim = cell_of(X, Y, c, r);
+            for (int rr = std::max(0, r - near_rim); rr <= std::min(t_.rows - 1, r + near_rim); ++rr)
+                for (int cc = std::max(0, c - near_rim); cc <= std::min(t_.cols - 1, c + near_rim); ++cc) {
+                    const std::size_t id = static_cast<std::size_t>(t_.id(rr, cc));
+                    const Eigen::Vector3d& p = t_.points_mm[id];
+                    const double d = std::sqrt((X - p.x()) * (X - p.x()) + (Y - p.y()) * (Y - p.y()));
+                    best = std::min({best, std::abs(d - 0.5 * t_.outer_diameters_mm[id]), std::abs(d - 0.5 * t_.inner_diameters_mm[id])});
+                }
+        }
+        for (const Decoy& d : decoys) {
+            const double dx = X - d.x, dy = Y - d.y;
+            const double lx = d.cs * dx + d.sn * dy, ly = -d.sn * dx + d.cs * dy;
+            const double qx = std::abs(lx) - d.half, qy = std::abs(ly) - d.half;
+            const double box = (qx > 0.0 || qy > 0.0) ? norm2(std::max(qx, 0.0), std::max(qy, 0.0)) : -std::max(qx, qy);
+            const double r = norm2(dx, dy);
+            best = std::min({best, box, std::abs(r - d.ro), std::abs(r - d.ri)});
+        }
+        return best;
+    }
+
+private:
+    // The grid cell whose nominal centre is nearest; true when (X, Y) lies far enough from it
+    // (≥ 0.3 pitch) that a neighbour's circle could reach it (centres sit within 0.1 pitch of
+    // nominal, outer radii ≤ 0.45 pitch) and the 3×3 cells must be searched.
+    bool cell_of(double X, double Y, int& c, int& r) const {
+        const double fc = (X - gx0_) / t_.pitch_mm, fr = (Y - gy0_) / t_.pitch_mm;
+        c = std::clamp(static_cast<int>(std::floor(fc + 0.5)), 0, t_.cols - 1);
+        r = std::clamp(static_cast<int>(std::floor(fr + 0.5)), 0, t_.rows - 1);
+        const double dc = fc - c, dr = fr - r;
+        return dc * dc + dr * dr >= 0.09;
+    }
+    void nearest_circle(double X, double Y, int& id, double& d2) const {
+        int c, r;
+        const int n = cell_of(X, Y, c, r) ? 1 : 0;
+        id = -1;
+        d2 = std::numeric_limits<double>::infinity();
+        for (int rr = std::max(0, r - n); rr <= std::min(t_.rows - 1, r + n); ++rr)
+            for (int cc = std::max(0, c - n); cc <= std::min(t_.cols - 1, c + n); ++cc) {
+                const Eigen::Vector3d& p = t_.points_mm[static_cast<std::size_t>(t_.id(rr, cc))];
+                const double e = (X - p.x()) * (X - p.x()) + (Y - p.y()) * (Y - p.y());
+                if (e < d2) {
+                    d2 = e;
+                    id = t_.id(rr, cc);
+                }
+            }
+    }
+    const GridTarget& t_;
+    bool grid_;
+    double ink_, panel_;
+    double x0_, y0_, x1_, y1_, gx0_, gy0_;
+};
+
+double card_margin(const GridScene& s, const GridTarget& t) { return s.card_margin_mm >= 0.0 ? s.card_margin_mm : t.pitch_mm; }
+
+// Decoys at the plane points of random pixels, clear of the card and of each other.
+void place_decoys(const GridScene& scene, const GridTarget& t, const CameraModel& cam, const std::vector<float>& rays,
+                  const PlaneMap& pm, Plane& plane) {
+    Rng rng(stream_seed(scene.seed, 1));
+    const double gap = 0.25 * t.pitch_mm;
+    for (int n = 0; n < std::clamp(scene.decoys, 0, 32); ++n) {
+        Decoy d;
+        const std::size_t kind = static_cast<std::size_t>(n) % t.kind_ratio_sq.size();
+        d.ro = 0.5 * t.ring_outer_diameter_mm * rng.uniform(0.9, 1.1);
+        d.ri = d.ro / std::sqrt(t.kind_ratio_sq[kind]);
+        d.half = 0.8 * t.pitch_mm;
+        const double a = rng.uniform(0.0, kPi);
+        d.cs = std::cos(a);
+        d.sn = std::sin(a);
+        for (int tries = 0; tries < 64; ++tries) {
+            const int i = static_cast<int>(rng.uniform() * cam.width), j = static_cast<int>(rng.uniform() * cam.height);
+            const std::size_t k = 2 * (static_cast<std::size_t>(j) * cam.width + i);
+            double X, Y;
+            if (std::isnan(rays[k]) || !pm.map(rays[k], rays[k + 1], X, Y)) continue;
+            if (scene.grid_present && plane.card_distance(X, Y) < d.half * std::sqrt(2.0) + gap) continue;
+            bool clear = true;
+            for (const Decoy& o : plane.decoys) clear = clear && norm2(X - o.x, Y - o.y) > (d.half + o.half) * std::sqrt(2.0) + gap;
+            if (!clear) continue;
+            d.x = X;
+            d.y = Y;
+            plane.decoys.push_back(d);
+            break;
+        }
+    }
+}
+
+}  // namespace
+
+GridRenderer::GridRenderer(const CameraModel& camera, const GridTarget& target) : camera_(camera), target_(target) {
+    const int W = camera_.width, H = camera_.height;
+    if (W <= 0 || H <= 0) throw std::invalid_argument("GridRenderer: empty camera");
+    if (target_.kind_ratio_sq.empty()) throw std::invalid_argument("GridRenderer: target not finished (finish_grid_target)");
+    rays_.assign(2 * static_cast<std::size_t>(W) * H, kNaN);
+    corner_rays_.assign(2 * static_cast<std::size_t>(W + 1) * (H + 1), kNaN);
+    Eigen::Vector2d xy;
+    for (int j = 0; j < H; ++j)
+        for (int i = 0; i < W; ++i)
+            if (camera_.normalized_from_pixel(Eigen::Vector2d(i, j), xy) && xy.allFinite()) {
+                const std::size_t k = 2 * (static_cast<std::size_t>(j) * W + i);
+                rays_[k] = static_cast<float>(xy.x());
+                rays_[k + 1] = static_cast<float>(xy.y());
+            }
+    for (int j = 0; j <= H; ++j)
+        for (int i = 0; i <= W; ++i)
+            if (camera_.normalized_from_pixel(Eigen::Vector2d(i - 0.5, j - 0.5), xy) && xy.allFinite()) {
+                const std::size_t k = 2 * (static_cast<std::size_t>(j) * (W + 1) + i);
+                corner_rays_[k] = static_cast<float>(xy.x());
+                corner_rays_[k + 1] = static_cast<float>(xy.y());
+            }
+    radiance_.assign(static_cast<std::size_t>(W) * H, 0.0f);
+    scratch_.assign(static_cast<std::size_t>(W) * H + static_cast<std::size_t>(std::max(W, H)) + 2 * kMaxBlurRadius + 2, 0.0f);
+}
+
+GridTruth GridRenderer::truth(const GridScene& scene) const {
+    GridTruth out;
+    out.T_camera_target = scene.T_camera_target;
+    const std::size_t n = static_cast<std::size_t>(target_.size());
+    out.points_px.assign(n, Eigen::Vector2d::Constant(std::numeric_limits<double>::quiet_NaN()));
+    out.visible.assign(n, 0);
+    if (!scene.grid_present) return out;
+    const int W = camera_.width, H = camera_.height;
+    for (std::size_t i = 0; i < n; ++i) {
+        const Eigen::Vector3d& P = target_.points_mm[i];
+        const Eigen::Vector3d Pc = scene.T_camera_target * P;
+        if (!(Pc.z() > 0.0)) continue;
+        out.points_px[i] = camera_.project(Pc);
+        bool visible = true;
+        const double ro = 0.5 * target_.outer_diameters_mm[i];
+        for (int k = 0; k < kOutlinePoints && visible; ++k) {
+            const double a = 2.0 * kPi * k / kOutlinePoints;
+            const Eigen::Vector3d Q = scene.T_camera_target * (P + Eigen::Vector3d(ro * std::cos(a), ro * std::sin(a), 0.0));
+            if (!(Q.z() > 0.0)) {
+                visible = false;
+                break;
+            }
+            const Eigen::Vector2d xn(Q.x() / Q.z(), Q.y() / Q.z());
+            const Eigen::Vector2d uv = camera_.pixel_from_normalized(xn);
+            visible = uv.x() >= 1.0 && uv.x() <= W - 2.0 && uv.y() >= 1.0 && uv.y() <= H - 2.0;
+            // Beyond the lens's fold a point can project back into the image: not visible.
+            Eigen::Vector2d back;
+            if (visible && camera_.has_distortion())
+                visible = camera_.normalized_from_pixel(uv, back) && (back - xn).norm() < 1e-7;
+        }
+        out.visible[i] = visible ? 1 : 0;
+        out.visible_count += visible ? 1 : 0;
+    }
+    return out;
+}
+
+GridTruth GridRenderer::render(const GridScene& scene, MutableImageView out) {
+    const int W = camera_.width, H = camera_.height;
+    if (out.data == nullptr || out.width != W || out.height != H || out.stride < W)
+        throw std::invalid_argument("GridRenderer::render: output must be camera.width x camera.height");
+    GridTruth result = truth(scene);
+    const PlaneMap pm(scene.T_camera_target);
+    const double ink = std::clamp(1.0 - scene.contrast, 0.0, 1.0);
+    Plane plane(target_, card_margin(scene, target_), scene.grid_present, ink, scene.panel_level);
+    place_decoys(scene, target_, camera_, rays_, pm, plane);
+    for (const Decoy& d : plane.decoys) {
+        const Eigen::Vector3d Pc = scene.T_camera_target * Eigen::Vector3d(d.x, d.y, 0.0);
+        if (Pc.z() > 0.0) result.decoys_px.push_back(camera_.project(Pc));
+    }
+
+    const int S = std::clamp(scene.supersample, 1, kMaxSupersample);
+    std::array<double, kMaxSupersample> offs{};
+    for (int k = 0; k < S; ++k) offs[static_cast<std::size_t>(k)] = (k + 0.5) / S - 0.5;
+    const double inv_samples = 1.0 / (S * S);
+    const double sc = std::cos(scene.shading_dir), ss = std::sin(scene.shading_dir);
+    const double hw = 0.5 * (W - 1), hh = 0.5 * (H - 1);
+    const double smax = std::abs(sc) * hw + std::abs(ss) * hh;
+    const double ramp = smax > 0.0 ? scene.shading / smax : 0.0;
+    const double gain = scene.white_level - scene.black_level;
+    const bool distorted = camera_.has_distortion();
+    const auto& dist = camera_.distortion;
+
+    // Plane points of the pixel corners, two rows at a time (NaN: the corner misses the plane).
+    std::vector<double>& corners = corner_plane_;
+    corners.assign(4 * static_cast<std::size_t>(W + 1), 0.0);
+    const auto map_corner_row = [&](int row, double* dst) {
+        const float* c = &corner_rays_[2 * static_cast<std::size_t>(row) * (W + 1)];
+        for (int i = 0; i <= W; ++i) {
+            double X, Y;
+            if (!std::isnan(c[2 * i]) && pm.map(c[2 * i], c[2 * i + 1], X, Y)) {
+                dst[2 * i] = X;
+                dst[2 * i + 1] = Y;
+            } else {
+                dst[2 * i] = dst[2 * i + 1] = std::numeric_limits<double>::quiet_NaN();
+            }
+        }
+    };
+    map_corner_row(0, corners.data());
+    for (int j = 0; j < H; ++j) {
+        float* rad_row = radiance_.data() + static_cast<std::size_t>(j) * W;
+        double* c0 = corners.data() + 2 * static_cast<std::size_t>(j % 2) * (W + 1);
+        double* c1 = corners.data() + 2 * static_cast<std::size_t>((j + 1) % 2) * (W + 1);
+        map_corner_row(j + 1, c1);
+        for (int i = 0; i < W; ++i) {
+            const std::size_t k = 2 * (static_cast<std::size_t>(j) * W + i);
+            const double xc = rays_[k], yc = rays_[k + 1];
+            double X = 0.0, Y = 0.0, rho = std::numeric_limits<double>::infinity();
+            const bool centre_ok = !std::isnan(xc) && pm.map(xc, yc, X, Y);
+            if (centre_ok) {
+                // Footprint: the farthest corner's plane point, plus the map's curvature over the pixel.
+                const double* cs[4] = {c0 + 2 * i, c0 + 2 * i + 2, c1 + 2 * i, c1 + 2 * i + 2};
+                bool corners_ok = true;
+                for (int q = 0; q < 4; ++q) corners_ok = corners_ok && !std::isnan(cs[q][0]);
+                if (corners_ok) {
+                    double P[4][2];
+                    for (int q = 0; q < 4; ++q) {
+                        P[q][0] = cs[q][0];
+                        P[q][1] = cs[q][1];
+                    }
+                    double md = 0.0;
+                    for (auto& p : P) md = std::max(md, norm2(p[0] - X, p[1] - Y));
+                    const double nl = norm2((P[1][0] - P[0][0]) - (P[3][0] - P[2][0]), (P[1][1] - P[0][1]) - (P[3][1] - P[2][1])) +
+                                      norm2((P[2][0] - P[0][0]) - (P[3][0] - P[1][0]), (P[2][1] - P[0][1]) - (P[3][1] - P[1][1])) +
+                                      4.0 * norm2(0.25 * (P[0][0] + P[1][0] + P[2][0] + P[3][0]) - X,
+                                                       0.25 * (P[0][1] + P[1][1] + P[2][1] + P[3][1]) - Y);
+                    rho = 1.25 * md + 2.0 * nl + 1e-9 * (1.0 + std::abs(X) + std::abs(Y));
+                }
+            }
+            double refl;
+            if (centre_ok && std::isfinite(rho) && plane.boundary_distance(X, Y) > rho) {
+                refl = plane.reflectance(X, Y);
+            } else if (centre_ok && std::isfinite(rho)) {
+                // Supersampled from the centre's ray: linear step + one chord-Newton correction.
+                double xdc = xc, ydc = yc;
+                Eigen::Matrix2d Ji = Eigen::Matrix2d::Identity();
+                if (distorted) {
+                    Eigen::Matrix2d J;
+                    const Eigen::Vector2d d = camera_.distort_normalized(Eigen::Vector2d(xc, yc), J);
+                    xdc = d.x();
+                    ydc = d.y();
+                    Ji = J.inverse();
+                }
+                double sum = 0.0;
+                for (int sy = 0; sy < S; ++sy) {
+                    const double vd = (j + offs[static_cast<std::size_t>(sy)] - camera_.cy) / camera_.fy;
+                    for (int sx = 0; sx < S; ++sx) {
+                        const double ud = (i + offs[static_cast<std::size_t>(sx)] - camera_.cx) / camera_.fx;
+                        double x = ud, y = vd;
+                        if (distorted) {
+                            x = xc + Ji(0, 0) * (ud - xdc) + Ji(0, 1) * (vd - ydc);
+                            y = yc + Ji(1, 0) * (ud - xdc) + Ji(1, 1) * (vd - ydc);
+                            for (int it = 0; it < 1; ++it) {
+                                const double r2 = x * x + y * y;
+                                const double radial = 1.0 + r2 * (dist[0] + r2 * (dist[1] + r2 * dist[4]));
+                                const double fx = x * radial + 2.0 * dist[2] * x * y + dist[3] * (r2 + 2.0 * x * x) - ud;
+                                const double fy = y * radial + dist[2] * (r2 + 2.0 * y * y) + 2.0 * dist[3] * x * y - vd;
+                                x -= Ji(0, 0) * fx + Ji(0, 1) * fy;
+                                y -= Ji(1, 0) * fx + Ji(1, 1) * fy;
+                            }
+                        }
+                        double PX, PY;
+                        sum += pm.map(x, y, PX, PY) ? plane.reflectance(PX, PY) : scene.panel_level;
+                    }
+                }
+                refl = sum * inv_samples;
+            } else {
+                // The careful path (the plane's horizon, the lens's fold): full Newton per sample.
+                double sum = 0.0;
+                Eigen::Vector2d xy;
+                for (int sy = 0; sy < S; ++sy)
+                    for (int sx = 0; sx < S; ++sx) {
+                        const Eigen::Vector2d uv(i + offs[static_cast<std::size_t>(sx)], j + offs[static_cast<std::size_t>(sy)]);
+                        double PX, PY;
+                        const bool hit = camera_.normalized_from_pixel(uv, xy) && xy.allFinite() && pm.map(xy.x(), xy.y(), PX, PY);
+                        sum += hit ? plane.reflectance(PX, PY) : scene.panel_level;
+                    }
+                refl = sum * inv_samples;
+            }
+            const double shade = 1.0 + ramp * ((i - hw) * sc + (j - hh) * ss);
+            rad_row[i] = static_cast<float>(scene.black_level + gain * refl * shade);
+        }
+    }
+
+    // Defocus: separable Gaussian, border clamp.
+    float* img = radiance_.data();
+    float* tmp = scratch_.data();
+    float* line = scratch_.data() + static_cast<std::size_t>(W) * H;
+    const double sigma = std::min(scene.blur_sigma_px, kMaxBlurRadius / 3.0);
+    if (sigma >= 0.05) {
+        int rad = static_cast<int>(std::ceil(3.0 * sigma));
+        std::array<float, 2 * kMaxBlurRadius + 1> w{};
+        double wsum = 0.0;
+        for (int k = -rad; k <= rad; ++k) wsum += std::exp(-0.5 * k * k / (sigma * sigma));
+        for (int k = -rad; k <= rad; ++k)
+            w[static_cast<std::size_t>(k + rad)] = static_cast<float>(std::exp(-0.5 * k * k / (sigma * sigma)) / wsum);
+        for (int j = 0; j < H; ++j) {
+            const float* src = img + static_cast<std::size_t>(j) * W;
+            for (int k = 0; k < rad; ++k) line[k] = src[0];
+            std::copy(src, src + W, line + rad);
+            for (int k = 0; k < rad; ++k) line[rad + W + k] = src[W - 1];
+            float* dst = tmp + static_cast<std::size_t>(j) * W;
+            for (int i = 0; i < W; ++i) {
+                float acc = 0.0f;
+                for (int k = 0; k <= 2 * rad; ++k) acc += w[static_cast<std::size_t>(k)] * line[i + k];
+                dst[i] = acc;
+            }
+        }
+        for (int j = 0; j < H; ++j) {
+            float* dst = img + static_cast<std::size_t>(j) * W;
+            std::fill(dst, dst + W, 0.0f);
+            for (int k = -rad; k <= rad; ++k) {
+                const float* src = tmp + static_cast<std::size_t>(std::clamp(j + k, 0, H - 1)) * W;
+                const float wk = w[static_cast<std::size_t>(k + rad)];
+                for (int i = 0; i < W; ++i) dst[i] += wk * src[i];
+            }
+        }
+    }
+
+    Rng noise(stream_seed(scene.seed, 2));
+    for (int j = 0; j < H; ++j) {
+        const float* src = img + static_cast<std::size_t>(j) * W;
+        std::uint8_t* dst = out.row(j);
+        for (int i = 0; i < W; ++i) {
+            double v = src[i];
+            if (scene.noise_sigma > 0.0) v += scene.noise_sigma * noise.gaussian();
+            dst[i] = static_cast<std::uint8_t>(std::clamp(std::floor(v + 0.5), 0.0, 255.0));
+        }
+    }
+    return result;
+}
+
+std::vector<Transform> sample_calibration_poses(const CameraModel& camera, const GridTarget& target, int count,
+                                                std::uint64_t seed) {
+    (void)target;
+    // Where the grid's centre goes, as fractions of the image: the middle, the corners, the edges.
+    static constexpr double kAnchors[9][2] = {{0.5, 0.5}, {0.2, 0.2}, {0.8, 0.8}, {0.8, 0.2}, {0.2, 0.8},
+                                              {0.5, 0.15}, {0.85, 0.5}, {0.5, 0.85}, {0.15, 0.5}};
+    Rng rng(stream_seed(seed, 3));
+    std::vector<Transform> out;
+    for (int k = 0; k < count; ++k) {
+        const double fu = kAnchors[k % 9][0] + rng.uniform(-0.05, 0.05), fv = kAnchors[k % 9][1] + rng.uniform(-0.05, 0.05);
+        Eigen::Vector2d xy;
+        if (!camera.normalized_from_pixel(Eigen::Vector2d(fu * (camera.width - 1), fv * (camera.height - 1)), xy))
+            xy = Eigen::Vector2d::Zero();
+        const double depth = rng.uniform(230.0, 420.0);
+        const double tilt = rng.uniform(15.0, 45.0) * kPi / 180.0;
+        const double axis = k * 2.399963 + rng.uniform(-0.3, 0.3);  // golden angle: axes spread evenly
+        const double roll = rng.uniform(-kPi, kPi);
+        const Eigen::Matrix3d R = rotation_from_vector(Eigen::Vector3d(std::cos(axis), std::sin(axis), 0.0) * tilt) *
+                                  Eigen::AngleAxisd(roll, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+        out.push_back(make_transform(R, depth * Eigen::Vector3d(xy.x(), xy.y(), 1.0)));
+    }
+    return out;
+}
+
+}  // namespace teleaid
