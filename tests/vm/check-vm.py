@@ -245,6 +245,9 @@ def check_service(v, out, truth_dir, poses, frames_dir):
         v.info("service_buttons", f"{name}: {'seen' if ok else 'NOT seen'}")
     v.report(seen == sent == PRESSES, "service_buttons", f"presses seen/sent {seen}/{sent} through gpio-sim")
 
+    before, after = load_screen(out, "before"), load_screen(out, "after")
+    if before is not None and after is not None:
+        v.info("service_stop", "screen contents at exit " + ("restored" if (before == after).all() else "NOT restored"))
     # Display kept alive while the camera was away: the screen is not blank.
     unplugged = load_screen(out, "unplugged")
     if unplugged is not None:
