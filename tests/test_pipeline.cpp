@@ -270,9 +270,9 @@ TEST_F(PipelineTest, CommandsReachVisionWithinAFrame) {
     std::vector<HousekeepingRequest::Kind> kinds;
     HousekeepingRequest r;
     while (pipeline.poll_housekeeping(r)) kinds.push_back(r.kind);
-    ASSERT_EQ(kinds.size(), 2u);  // state save after the toggle, goal save after the goal was set
-    EXPECT_EQ(kinds[0], HousekeepingRequest::Kind::kSaveState);
-    EXPECT_EQ(kinds[1], HousekeepingRequest::Kind::kSaveGoal);
+    // The toggle's settings are saved; saving without a goal only says so; then the goal is set and saved.
+    using K = HousekeepingRequest::Kind;
+    EXPECT_EQ(kinds, (std::vector<K>{K::kSaveState, K::kLog, K::kLog, K::kSaveGoal}));
 }
 
 TEST_F(PipelineTest, VisionStageComparesWithTheGoalAndSaysWhenWithinTolerance) {
@@ -284,13 +284,15 @@ TEST_F(PipelineTest, VisionStageComparesWithTheGoalAndSaysWhenWithinTolerance) {
     vision.process(frame, aid);
     ASSERT_TRUE(aid.track.found);
     EXPECT_FALSE(aid.has_error) << "no goal yet";
-    ASSERT_FALSE(vision.apply({Command::kSetGoalToCurrent, 0}).has_value());
+    const auto request = vision.apply({Command::kSetGoalToCurrent, 0});
+    ASSERT_TRUE(request.has_value());
+    ASSERT_TRUE(request->state.goal.has_value()) << request->message;
     frame.times.capture_ns += 16'000'000;
     vision.process(frame, aid);
     ASSERT_TRUE(aid.has_error);
     EXPECT_LT(aid.error.translation_mm.norm(), 0.05);
     EXPECT_TRUE(aid.within_tolerance);
-    Goal far;
+    Goal far = *request->state.goal;
     far.T_camera_target = make_transform(Eigen::Matrix3d::Identity(), Eigen::Vector3d(0, 0, 480));
     vision.set_goal(far);
     frame.times.capture_ns += 16'000'000;

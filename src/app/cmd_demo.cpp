@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <ctime>
 #include <filesystem>
 #include <string>
 #include <vector>
@@ -136,9 +137,8 @@ int cmd_demo(int argc, char** argv) {
         return 1;
     }
     LiveSession& s = **session;
-    Goal goal;
-    std::snprintf(goal.name.data(), goal.name.size(), "%s", "approach goal");
-    goal.T_camera_target = Trajectory::goal_pose();
+    Goal goal = make_goal(Trajectory::goal_pose(), config.camera, config.target, std::time(nullptr));
+    goal.name = "approach-goal";
     s.vision().set_goal(goal);
     TruthSink truth(s.source());
     // The truth sink rides along with the others (it is only read after the run).

@@ -2,6 +2,7 @@
 #include <sys/stat.h>
 
 #include <cstdio>
+#include <ctime>
 #include <string>
 
 #include "commands.hpp"
@@ -92,9 +93,8 @@ int cmd_replay(int argc, char** argv) {
     }
     LiveSession& s = **session;
     if (goal_to_approach) {
-        Goal g;
-        std::snprintf(g.name.data(), g.name.size(), "%s", "approach goal");
-        g.T_camera_target = Trajectory::goal_pose();
+        Goal g = make_goal(Trajectory::goal_pose(), config.camera, config.target, std::time(nullptr));
+        g.name = "approach-goal";
         s.vision().set_goal(g);
     }
     if (Result<void> r = s.start(); !r.ok()) {

@@ -34,7 +34,8 @@ Pipeline::Pipeline(Source& source, VisionStage& vision, std::span<FrameSink* con
       vision_returns_(static_cast<std::size_t>(source.buffer_count() + 2 * params.ring_capacity)),
       display_returns_(static_cast<std::size_t>(source.buffer_count() + 2 * params.ring_capacity)),
       commands_(kCommandSlots),
-      housekeeping_(kHousekeepingSlots) {}
+      housekeeping_(kHousekeepingSlots),
+      goals_(kHousekeepingSlots) {}
 
 Pipeline::~Pipeline() { stop(); }
 
@@ -86,6 +87,12 @@ bool Pipeline::post_command(const CommandEvent& event) {
 }
 
 bool Pipeline::poll_housekeeping(HousekeepingRequest& out) { return housekeeping_.try_pop(out); }
+
+bool Pipeline::post_goal(const std::optional<Goal>& goal) {
+    if (!goals_.try_push(goal)) return false;
+    vision_bell_.ring();
+    return true;
+}
 
 PipelineStats Pipeline::stats() const {
     PipelineStats s;
@@ -221,6 +228,10 @@ void Pipeline::vision_loop() {
     for (;;) {
         const std::uint32_t bell = vision_bell_.value.load(std::memory_order_acquire);
         if (stop_.load(std::memory_order_acquire)) return;
+        while (std::optional<Goal>* goal = goals_.front()) {
+            vision_.set_goal(*goal);
+            goals_.pop();
+        }
         CommandEvent cmd;
         while (commands_.try_pop(cmd)) {
             if (const auto request = vision_.apply(cmd)) {

@@ -19,6 +19,7 @@
 
 #include <atomic>
 #include <cstdint>
+#include <optional>
 #include <span>
 #include <thread>
 #include <vector>
@@ -65,8 +66,10 @@ public:
 
     // From one input thread only (the commands ring has a single producer). False when full.
     bool post_command(const CommandEvent& event);
-    // From one housekeeping thread only: requests the vision thread made (goal saves …).
+    // From one housekeeping thread only: requests the vision thread made (goal saves …), and
+    // a goal loaded from a file for the vision thread to use (nullopt: no goal).
     bool poll_housekeeping(HousekeepingRequest& out);
+    bool post_goal(const std::optional<Goal>& goal);
 
     PipelineStats stats() const;
 
@@ -105,6 +108,7 @@ private:
     SpscRing<CapturedFrame> display_returns_;
     SpscRing<CommandEvent> commands_;
     SpscRing<HousekeepingRequest> housekeeping_;
+    SpscRing<std::optional<Goal>> goals_;
     Doorbell vision_bell_;    // a frame for vision, or stop
     Doorbell display_bell_;   // a frame for display, or stop
     Doorbell capture_bell_;   // a frame returned or a slot freed
