@@ -79,6 +79,7 @@ target_link_libraries(teleaid_devices PUBLIC teleaid_core
 file(GLOB TELEAID_APP_SOURCES CONFIGURE_DEPENDS src/app/*.cpp)
 add_executable(teleaid ${TELEAID_APP_SOURCES} bench/bench_pipeline.cpp)
 target_include_directories(teleaid PRIVATE src/app bench)
+target_compile_definitions(teleaid PRIVATE TELEAID_VERSION="${PROJECT_VERSION}")
 target_link_libraries(teleaid PRIVATE teleaid_devices teleaid_core)
 install(TARGETS teleaid RUNTIME DESTINATION bin)
 install(FILES firmware-config/teleaid.toml DESTINATION /etc/teleaid)

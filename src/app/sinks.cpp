@@ -32,10 +32,8 @@ Result<void> DisplaySink::consume(CapturedFrame& frame, const AidFrame& aid) {
         std::snprintf(name, sizeof name, "/screen_%06" PRIu64 ".png", frame.sequence);
         if (Result<void> r = write_screen_png(snapshot_dir_ + name, fb_.shown_buffer()); !r.ok()) return r;
     }
-    if (!pending_snapshot_.empty()) {
-        const std::string path = std::move(pending_snapshot_);
-        pending_snapshot_.clear();
-        if (Result<void> r = write_screen_png(path, fb_.shown_buffer()); !r.ok()) return r;
+    if (snapshot_requested_.exchange(false, std::memory_order_acq_rel)) {
+        if (Result<void> r = write_screen_png(snapshot_path_, fb_.shown_buffer()); !r.ok()) return r;
     }
     return {};
 }

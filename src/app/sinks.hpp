@@ -2,6 +2,7 @@
 // snapshots and a recording of the composed screen. All run on the display thread.
 #pragma once
 
+#include <atomic>
 #include <cstdio>
 #include <memory>
 #include <string>
@@ -24,8 +25,10 @@ public:
         snapshot_dir_ = std::move(dir);
         snapshot_every_ = every;
     }
-    // The next frame's screen is also written to `path` (the snapshot command).
-    void snapshot_next(std::string path) { pending_snapshot_ = std::move(path); }
+    // Where the snapshot command writes (set before the pipeline starts).
+    void snapshot_path(std::string path) { snapshot_path_ = std::move(path); }
+    // Any thread: the next frame's screen is also written to the snapshot path.
+    void request_snapshot() { snapshot_requested_.store(true, std::memory_order_release); }
     Result<void> consume(CapturedFrame& frame, const AidFrame& aid) override;
     void idle(const AidFrame& aid) override;
     Result<void> finish();
@@ -37,7 +40,8 @@ private:
     std::unique_ptr<ScreenRecorder> recorder_;
     std::string snapshot_dir_;
     int snapshot_every_ = 0;
-    std::string pending_snapshot_;
+    std::string snapshot_path_ = "teleaid-snapshot.png";
+    std::atomic<bool> snapshot_requested_{false};
     std::uint64_t frames_ = 0;
 };
 

@@ -105,6 +105,12 @@ PipelineStats Pipeline::stats() const {
     s.source_errors = source_errors_.load(std::memory_order_relaxed);
     s.sink_errors = sink_errors_.load(std::memory_order_relaxed);
     s.last_shown_ns = last_shown_ns_.load(std::memory_order_relaxed);
+    s.last_captured_ns = last_captured_ns_.load(std::memory_order_relaxed);
+    s.capture_alive_ns = capture_alive_ns_.load(std::memory_order_relaxed);
+    s.state = static_cast<TrackerState>(last_state_.load(std::memory_order_relaxed));
+    const std::uint8_t f = last_found_.load(std::memory_order_relaxed);
+    s.found = f & 1;
+    s.degraded = f & 2;
     s.finished = finished_.load(std::memory_order_acquire);
     return s;
 }
@@ -151,6 +157,7 @@ void Pipeline::capture_loop() {
         CapturedFrame frame;
         const Result<GrabStatus> got = source_.grab(frame, kGrabTimeoutMs);
         const std::int64_t now = monotonic_ns();
+        capture_alive_ns_.store(now, std::memory_order_relaxed);
         if (!got.ok() || *got == GrabStatus::kTimeout) {
             // No picture for a while: wake the display so it can say so over the last one.
             if (now - last_frame_ns > kIdleAfterNs && now - idle_rung_ns > kIdleAfterNs) {
@@ -194,6 +201,7 @@ void Pipeline::capture_loop() {
             case GrabStatus::kFrame: break;
         }
         last_frame_ns = now;
+        last_captured_ns_.store(now, std::memory_order_relaxed);
         frame.times.dequeue_ns = now;
         held_.fetch_add(1, std::memory_order_relaxed);
         captured_.fetch_add(1, std::memory_order_relaxed);
@@ -261,8 +269,10 @@ void Pipeline::vision_loop() {
         }
         capture_bell_.ring();
         frame.times.vision_start_ns = monotonic_ns();
-        if (const int delay = vision_delay_us_.load(std::memory_order_relaxed); delay > 0)
-            std::this_thread::sleep_for(std::chrono::microseconds(delay));
+        // Testing: a slow or stalled vision step, in slices so that stop() still gets through.
+        for (int left = vision_delay_us_.load(std::memory_order_relaxed); left > 0 && !stop_.load(std::memory_order_acquire);
+             left -= 10'000)
+            std::this_thread::sleep_for(std::chrono::microseconds(std::min(left, 10'000)));
         out.frame = frame;
         vision_.process(out.frame, out.aid);
         out.frame.times.vision_end_ns = monotonic_ns();
@@ -347,6 +357,9 @@ void Pipeline::display_loop() {
         const double lat = static_cast<double>(shown - s.frame.times.capture_ns) * 1e-6;
         latency_ms = latency_ms > 0.0 ? 0.9 * latency_ms + 0.1 * lat : lat;
         last_shown_ns_.store(shown, std::memory_order_relaxed);
+        last_state_.store(static_cast<std::uint8_t>(s.aid.track.state), std::memory_order_relaxed);
+        last_found_.store(static_cast<std::uint8_t>((s.aid.track.found ? 1 : 0) | (s.aid.track.degraded ? 2 : 0)),
+                          std::memory_order_relaxed);
         shown_.fetch_add(1, std::memory_order_relaxed);
         last_aid = s.aid;
         have_last = true;

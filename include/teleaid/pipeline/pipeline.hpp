@@ -43,6 +43,11 @@ struct PipelineStats {
     std::uint64_t source_errors = 0;     // grab errors (a vanished camera)
     std::uint64_t sink_errors = 0;
     std::int64_t last_shown_ns = 0;      // CLOCK_MONOTONIC of the last frame through the sinks
+    std::int64_t last_captured_ns = 0;   // of the last frame grabbed
+    std::int64_t capture_alive_ns = 0;   // the capture thread's last turn (it runs every few ms)
+    TrackerState state = TrackerState::kNotTracking;  // of the last frame shown
+    bool found = false;                  // a pose on the last frame shown
+    bool degraded = false;
     bool finished = false;               // the source ended and every frame has been shown
 };
 
@@ -124,7 +129,9 @@ private:
     // Statistics, each written by one thread.
     std::atomic<std::uint64_t> captured_{0}, processed_{0}, shown_{0}, dropped_source_{0}, dropped_vision_{0},
         dropped_display_{0}, source_errors_{0}, sink_errors_{0};
-    std::atomic<std::int64_t> last_shown_ns_{0};
+    std::atomic<std::int64_t> last_shown_ns_{0}, last_captured_ns_{0}, capture_alive_ns_{0};
+    std::atomic<std::uint8_t> last_state_{0};
+    std::atomic<std::uint8_t> last_found_{0};
 
     std::thread capture_, vision_thread_, display_;
     bool running_ = false;

@@ -1,0 +1,147 @@
+// `teleaid run` as systemd sees it: the notify socket's READY, STATUS, WATCHDOG and STOPPING,
+// pings that stop when the pipeline stalls, and a clean stop on SIGTERM that saves the state.
+#include <gtest/gtest.h>
+
+#include <signal.h>
+#include <sys/socket.h>
+#include <sys/un.h>
+#include <sys/wait.h>
+#include <poll.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <string>
+#include <vector>
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+struct Message {
+    double t_s;
+    std::string text;
+};
+
+class ServiceTest : public ::testing::Test {
+protected:
+    void SetUp() override {
+        dir_ = std::filesystem::temp_directory_path() / ("teleaid-service-" + std::to_string(getpid()));
+        std::filesystem::remove_all(dir_);
+        std::filesystem::create_directories(dir_);
+        config_ = (dir_ / "teleaid.toml").string();
+        std::ofstream(config_) << "[source]\nkind = \"synthetic\"\ntrajectory = \"still\"\nfps = 30\nprerender = 8\n"
+                                  "[display]\nkind = \"file\"\nfile = \""
+                               << (dir_ / "fb.raw").string()
+                               << "\"\nfile_width = 800\nfile_height = 600\n"
+                                  "[goal]\nfile = \""
+                               << (dir_ / "goal.toml").string() << "\"\nstate_file = \"" << (dir_ / "state.toml").string()
+                               << "\"\n[service]\nstatus_interval_ms = 200\n";
+        socket_path_ = (dir_ / "notify.sock").string();
+        fd_ = socket(AF_UNIX, SOCK_DGRAM | SOCK_CLOEXEC, 0);
+        ASSERT_GE(fd_, 0);
+        sockaddr_un addr{};
+        addr.sun_family = AF_UNIX;
+        std::snprintf(addr.sun_path, sizeof addr.sun_path, "%s", socket_path_.c_str());
+        ASSERT_EQ(bind(fd_, reinterpret_cast<sockaddr*>(&addr), sizeof addr), 0);
+        start_ = Clock::now();
+    }
+    void TearDown() override {
+        if (pid_ > 0) {
+            kill(pid_, SIGKILL);
+            waitpid(pid_, nullptr, 0);
+        }
+        if (fd_ >= 0) close(fd_);
+        std::filesystem::remove_all(dir_);
+    }
+    void spawn() {
+        pid_ = fork();
+        ASSERT_GE(pid_, 0);
+        if (pid_ == 0) {
+            setenv("NOTIFY_SOCKET", socket_path_.c_str(), 1);
+            setenv("WATCHDOG_USEC", "1000000", 1);
+            setenv("WATCHDOG_PID", std::to_string(getpid()).c_str(), 1);
+            const std::string log = (dir_ / "run.log").string();
+            freopen(log.c_str(), "w", stderr);
+            execl(TELEAID_BINARY, TELEAID_BINARY, "run", "--config", config_.c_str(), static_cast<char*>(nullptr));
+            _exit(127);
+        }
+    }
+    double now_s() const { return std::chrono::duration<double>(Clock::now() - start_).count(); }
+    // Collects messages for `seconds`, or until one starts with `until`.
+    bool collect(double seconds, const std::string& until = "") {
+        const double end = now_s() + seconds;
+        char buf[4096];
+        while (now_s() < end) {
+            pollfd p{fd_, POLLIN, 0};
+            if (poll(&p, 1, 50) <= 0) continue;
+            const ssize_t n = recv(fd_, buf, sizeof buf - 1, 0);
+            if (n <= 0) continue;
+            buf[n] = '\0';
+            messages_.push_back({now_s(), buf});
+            if (!until.empty() && std::string(buf).rfind(until, 0) == 0) return true;
+        }
+        return until.empty();
+    }
+    int count(const std::string& prefix, double from_s, double to_s) const {
+        int n = 0;
+        for (const auto& m : messages_)
+            if (m.t_s >= from_s && m.t_s < to_s && m.text.rfind(prefix, 0) == 0) ++n;
+        return n;
+    }
+    std::string log() const {
+        std::ifstream in(dir_ / "run.log");
+        return std::string(std::istreambuf_iterator<char>(in), {});
+    }
+
+    std::filesystem::path dir_;
+    std::string config_, socket_path_;
+    int fd_ = -1;
+    pid_t pid_ = -1;
+    Clock::time_point start_;
+    std::vector<Message> messages_;
+};
+
+TEST_F(ServiceTest, NotifiesReadyStatusAndWatchdogThenStopsThePingsWhenStalledAndStopsCleanly) {
+    spawn();
+    ASSERT_TRUE(collect(60.0, "READY=1")) << "no READY=1; log:\n" << log();
+    const double ready_s = now_s();
+    collect(2.0);
+    EXPECT_GE(count("WATCHDOG=1", ready_s, now_s()), 3) << "pings while frames flow";
+    bool status_with_fps = false;
+    for (const auto& m : messages_) status_with_fps = status_with_fps || (m.text.rfind("STATUS=", 0) == 0 && m.text.find("fps") != std::string::npos);
+    EXPECT_TRUE(status_with_fps);
+
+    // A stalled pipeline: pings must stop (systemd would then restart the service).
+    ASSERT_EQ(kill(pid_, SIGUSR1), 0);
+    const double stalled_s = now_s();
+    collect(3.0);
+    EXPECT_EQ(count("WATCHDOG=1", stalled_s + 1.0, now_s()), 0) << "pings went on while nothing reached the screen";
+
+    ASSERT_EQ(kill(pid_, SIGTERM), 0);
+    EXPECT_TRUE(collect(10.0, "STOPPING=1"));
+    int status = 0;
+    const double t0 = now_s();
+    while (waitpid(pid_, &status, WNOHANG) == 0 && now_s() - t0 < 20.0) usleep(20'000);
+    ASSERT_TRUE(WIFEXITED(status)) << "did not exit on SIGTERM; log:\n" << log();
+    EXPECT_EQ(WEXITSTATUS(status), 0);
+    pid_ = -1;
+    EXPECT_TRUE(std::filesystem::exists(dir_ / "state.toml")) << "the operator's settings are saved on the way out";
+}
+
+TEST_F(ServiceTest, ABadConfigIsRefusedWithFileLineAndKey) {
+    std::ofstream(config_) << "[display]\nkind = \"file\"\nvideo_scale = 99\n";
+    spawn();
+    int status = 0;
+    waitpid(pid_, &status, 0);
+    pid_ = -1;
+    ASSERT_TRUE(WIFEXITED(status));
+    EXPECT_EQ(WEXITSTATUS(status), 1);
+    const std::string text = log();
+    EXPECT_NE(text.find("teleaid.toml:3"), std::string::npos) << text;
+    EXPECT_NE(text.find("display.video_scale"), std::string::npos) << text;
+}
+
+}  // namespace
