@@ -265,7 +265,6 @@ Config config_in(const TempDir& dir) {
     c.goal.file = dir.file("goal.toml");
     c.goal.state_file = dir.file("state.toml");
     c.goal.directory = dir.file("goals");
-    std::filesystem::create_directory(c.goal.directory);
     return c;
 }
 
@@ -430,6 +429,7 @@ TEST(OperatorController, LoadGoalRereadsTheFileAndARefusedFileKeepsThePreviousGo
 TEST(OperatorController, NextGoalCyclesTheStoredGoalsSkippingBadOnes) {
     TempDir dir;
     const Config c = config_in(dir);
+    std::filesystem::create_directory(c.goal.directory);
     for (int k = 1; k <= 3; ++k) {
         Goal g = some_goal(k);
         g.name = "stored-" + std::to_string(k);

@@ -1,6 +1,7 @@
 #include "teleaid/goal/goal_store.hpp"
 
 #include <dirent.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -108,8 +109,12 @@ Result<void> GoalStore::save_goal(const Goal& goal) const {
         return make_error("no [goal] file or directory configured: nowhere to save the goal");
     if (!params_.file.empty())
         if (auto r = write_goal_file(params_.file, goal); !r) return r;
-    if (!params_.directory.empty())
+    if (!params_.directory.empty()) {
+        // The directory of stored goals is made on the first save (its parent must exist).
+        if (::mkdir(params_.directory.c_str(), 0750) != 0 && errno != EEXIST)
+            return make_error(params_.directory + ": cannot create the goal directory: " + std::strerror(errno));
         if (auto r = write_goal_file(join_path(params_.directory, goal.name + ".toml"), goal); !r) return r;
+    }
     return {};
 }
 
