@@ -152,6 +152,7 @@ def check_service(v, out, truth_dir, poses, frames_dir):
                     missing += 1
                     v.info("service_pose", f"pose {i}: no found frame in log lines {first}..{last}")
                     continue
+                # vm-service.sh switches poses so that every frame logged in the window shows pose i.
                 errs = [pose_error(e["T_camera_target"], truths[i]["T_camera_target"]) for e in window]
                 wt, wr = max(e[0] for e in errs), max(e[1] for e in errs)
                 worst_t, worst_r = max(worst_t, wt), max(worst_r, wr)

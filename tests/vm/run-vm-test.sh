@@ -4,8 +4,8 @@
 # PID 1 (which drives the real V4L2, fbdev and GPIO paths) and judges what it wrote with
 # check-vm.py. Exit status: 0 pass, 1 fail, 77 skip (qemu cannot run here at all).
 # Usage: run-vm-test.sh TELEAID_BINARY WORK_DIR
-#   Environment: VM_TIMEOUT (s, default 600), VM_MEMORY (MiB, default 1024), VM_KEEP=1 keeps WORK_DIR/run
-#   even on success.
+#   Environment: VM_TIMEOUT (s, default 600), VM_MEMORY (MiB, default 1024), VM_CPUS (default 2 where
+#   the host has 2 cores, else 1), VM_KEEP=1 keeps WORK_DIR/run even on success.
 set -uo pipefail
 
 here=$(cd "$(dirname "$0")" && pwd)
@@ -73,7 +73,7 @@ if [ ! -f "$base" ]; then
   root="$cache/base-root"
   rm -rf "$root" && mkdir -p "$root"/{bin,sbin,usr/bin,usr/sbin,proc,sys,dev,tmp,run,out,config,vm,etc}
   cp /bin/busybox "$root/bin/busybox"
-  for tool in v4l2-ctl gpioinfo gpioget gpioset gpiomon gpiodetect; do
+  for tool in v4l2-ctl gpioinfo gpioget gpioset gpiomon gpiodetect chrt; do
     copy_elf "$(command -v "$tool")" "$root" || die "cannot copy $tool"
   done
   while read -r name rel; do
@@ -156,7 +156,8 @@ if [ -r /dev/kvm ] && [ -w /dev/kvm ]; then accel=(-accel kvm -cpu host); fi
 console="$run/console.log"
 say "booting $ABI (${accel[1]}), console: $console"
 t0=$(date +%s)
-nice -n 10 timeout "$timeout_s" qemu-system-x86_64 -nodefaults -no-reboot "${accel[@]}" -m "$memory" -smp 1 \
+cpus=${VM_CPUS:-$(( $(nproc) >= 2 ? 2 : 1 ))}
+nice -n 10 timeout "$timeout_s" qemu-system-x86_64 -nodefaults -no-reboot "${accel[@]}" -m "$memory" -smp "$cpus" \
   -display none -monitor none -serial "file:$console" \
   -kernel "$KERNEL" -initrd "$run/initramfs.cpio" \
   -append "console=ttyS0 panic=-1 loglevel=4 rdinit=/init" \

@@ -13,6 +13,10 @@ mkdir -p /tmp /out /config /run
 mount -t tmpfs tmpfs /tmp
 mount -t tmpfs tmpfs /run
 . /vm/params   # also exports the host's ASAN_OPTIONS/UBSAN_OPTIONS for a sanitizer build of teleaid
+# This shell drives the test (frames, presses, replug) at SCHED_FIFO: emulated CPUs are slow and
+# teleaid keeps them busy; the test's timing (bounces a few ms apart) must not depend on that.
+# teleaid itself is started back at SCHED_OTHER.
+chrt -f -p 10 $$ >/dev/null 2>&1 || echo "VM: chrt failed: the driver runs at normal priority"
 
 log() { echo "VM: $*"; }
 # STEP NAME PASS|FAIL|INFO DETAIL: the verdict of one check, on the console and in /out/steps.txt.

@@ -9,6 +9,29 @@ log_lines() { wc -l <"$RUN_LOG" 2>/dev/null || echo 0; }
 found_after() {  # found frames in the log after line $1
   tail -n +$(($1 + 1)) "$RUN_LOG" 2>/dev/null | grep -cE '"found": ?true'
 }
+not_found_after() {  # frames without the target in the log after line $1
+  tail -n +$(($1 + 1)) "$RUN_LOG" 2>/dev/null | grep -cE '"found": ?false'
+}
+wait_not_found() {  # wait_not_found AFTER_LINE TIMEOUT_MS
+  local t=0
+  while [ $t -lt "$2" ]; do
+    [ "$(not_found_after "$1")" -gt 0 ] && return 0
+    usleep 100000; t=$((t + 100))
+  done
+  return 1
+}
+# Switches vivid's output to the frames of $1 so that every frame logged afterwards shows it: the
+# output stops, a frame without the target is logged (the old pose is gone), the new one starts
+# and a frame with the target is logged. Returns non-zero if either wait timed out.
+switch_pose() {
+  local ok=0
+  stop_output
+  wait_not_found "$(log_lines)" 20000 || ok=1
+  local mark=$(log_lines)
+  start_output "$1"
+  wait_found "$mark" 30000 || ok=1
+  return $ok
+}
 wait_found() {  # wait_found AFTER_LINE TIMEOUT_MS: until a found frame is logged after AFTER_LINE
   local t=0
   while [ $t -lt "$2" ]; do
@@ -39,7 +62,16 @@ press() {  # press LINE clean|bouncy: a press (line pulled low: active low) and 
     pull "$1" pull-down; usleep 200000; pull "$1" pull-up
   fi
   echo "$1 $2 $(now_ms)" >>/out/presses.txt
-  usleep 1200000  # the next frames carry the change
+  wait_frames 3 5000  # the frames after the press carry the change
+}
+wait_frames() {  # wait_frames N TIMEOUT_MS: until N more frames are logged
+  local t=0 start
+  start=$(log_lines)
+  while [ $t -lt "$2" ]; do
+    [ "$(log_lines)" -ge $((start + $1)) ] && return 0
+    usleep 100000; t=$((t + 100))
+  done
+  return 1
 }
 line_of() {  # the offset of the line named $1
   local i=0 n
@@ -53,7 +85,7 @@ fb_dump before
 start_output /vm/frames/p0.raw
 usleep 500000
 t0=$(now_ms)
-/usr/bin/teleaid run --config /vm/teleaid-vm.toml $RUN_LOG_ARGS >/out/run.stdout 2>/out/run.log &
+chrt -o 0 /usr/bin/teleaid run --config /vm/teleaid-vm.toml $RUN_LOG_ARGS >/out/run.stdout 2>/out/run.log &
 TPID=$!
 if wait_found 0 60000 && alive; then
   step service_start PASS "teleaid run up, first pose logged $(($(now_ms) - t0)) ms after start"
@@ -65,8 +97,7 @@ fi
 if alive; then
   : >/out/pose_windows.txt
   for i in $(seq 0 $((NPOSES - 1))); do
-    stop_output; start_output /vm/frames/p$i.raw
-    usleep 1500000
+    switch_pose /vm/frames/p$i.raw || log "pose $i: the switch timed out"
     first=$(log_lines)
     usleep 2000000
     last=$(log_lines)
@@ -78,8 +109,8 @@ fi
 
 # ---- buttons: toggles seen on the screen, goal set and saved ------------------------------------
 if alive; then
-  stop_output; start_output /vm/frames/p0.raw
-  usleep 1500000
+  switch_pose /vm/frames/p0.raw || log "buttons: the switch to pose 0 timed out"
+  usleep 1000000
   : >/out/presses.txt
   fb_dump b0                                           # all elements on
   press "$(line_of btn_crosshairs)" clean;  fb_dump b1 # crosshairs off
@@ -99,8 +130,7 @@ fi
 
 # ---- replug: vivid unbound and bound again while teleaid runs ----------------------------------
 if alive; then
-  stop_output; start_output /vm/frames/p0.raw
-  usleep 1000000
+  switch_pose /vm/frames/p0.raw || log "replug: the switch to pose 0 timed out"
   lines_before=$(log_lines)
   echo vivid.0 >/sys/bus/platform/drivers/vivid/unbind
   t_unbind=$(now_ms)
