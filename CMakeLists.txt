@@ -82,7 +82,10 @@ target_include_directories(teleaid PRIVATE src/app bench)
 target_compile_definitions(teleaid PRIVATE TELEAID_VERSION="${PROJECT_VERSION}")
 target_link_libraries(teleaid PRIVATE teleaid_devices teleaid_core)
 install(TARGETS teleaid RUNTIME DESTINATION bin)
-install(FILES firmware-config/teleaid.toml DESTINATION /etc/teleaid)
+# The box's config becomes /etc/teleaid/teleaid.toml; the embedded default is the documented
+# reference beside it.
+install(FILES firmware-config/box.toml DESTINATION /etc/teleaid RENAME teleaid.toml)
+install(FILES firmware-config/teleaid.toml DESTINATION /usr/share/doc/teleaid RENAME teleaid.reference.toml)
 # Install layout, the systemd unit, the udev rule and the Debian package (CPack).
 include(cmake/packaging.cmake OPTIONAL)
 

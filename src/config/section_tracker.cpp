@@ -4,15 +4,12 @@ namespace teleaid::config_detail {
 
 void read_tracker_section(Reader& r, const Section& s, Config& cfg) {
     TrackerParams& p = cfg.tracker;
-    r.only_keys(s, {"window_scale", "min_window_px", "max_window_px", "alpha", "beta", "max_jump_rel",
-                    "degraded_frames_max"});
+    r.only_keys(s, {"window_scale", "min_window_px", "max_window_px", "alpha", "beta"});
     r.number(s, "window_scale", p.window_scale, Range{1.0, 20.0});
     r.number(s, "min_window_px", p.min_window_px, Range{4.0, 1000.0});
     r.number(s, "max_window_px", p.max_window_px, Range{4.0, 4000.0});
     r.number(s, "alpha", p.alpha, Range{0.0, 1.0, true});
     r.number(s, "beta", p.beta, Range{0.0, 2.0});
-    r.number(s, "max_jump_rel", p.max_jump_rel, kPositive);
-    r.integer(s, "degraded_frames_max", p.degraded_frames_max, 1, 100000);
     if (!r.failed() && p.max_window_px < p.min_window_px)
         r.fail_key(r.line_of(s, "max_window_px"), s, "max_window_px", "must be >= min_window_px");
 }
