@@ -17,6 +17,7 @@ MAX_TRANSLATION_MM = 2.0
 MAX_ROTATION_DEG = 1.0
 # The crosshairs' colours, P1..P5 (include/teleaid/display/overlay.hpp, aid_colour::kCrosshair).
 CROSSHAIR_RGB = [(255, 64, 64), (64, 255, 64), (64, 160, 255), (255, 255, 0), (255, 64, 255)]
+WIREFRAME_RGB = (0, 230, 255)
 # Presses vm-service.sh sends: crosshairs, wireframe, crosshairs, wireframe, goal set, goal save,
 # tracking off, tracking on.
 PRESSES = 8
@@ -132,6 +133,15 @@ def coloured(screen):
 def check_service(v, out, truth_dir, poses, frames_dir):
     import numpy as np
     log = read_jsonl(os.path.join(out, "run.jsonl"))
+    # vm-service.sh marks the log by byte offsets: the line an offset falls in.
+    log_bytes = b""
+    if os.path.exists(os.path.join(out, "run.jsonl")):
+        with open(os.path.join(out, "run.jsonl"), "rb") as f:
+            log_bytes = f.read()
+
+    def line_at(offset):
+        return log_bytes.count(b"\n", 0, offset)
+
     truths = []
     for i in range(poses):
         with open(os.path.join(truth_dir, f"p{i}.json")) as f:
@@ -147,6 +157,7 @@ def check_service(v, out, truth_dir, poses, frames_dir):
         with open(windows_path) as f:
             for line in f:
                 i, first, last = (int(x) for x in line.split())
+                first, last = line_at(first), line_at(last)
                 window = [e for e in log[first:last] if e.get("found")]
                 if not window:
                     missing += 1
@@ -182,19 +193,29 @@ def check_service(v, out, truth_dir, poses, frames_dir):
     if any(shots[n] is None for n in ["b0", "b1", "b2", "b3", "b4"]):
         v.report(False, "service_buttons", "screen dumps of the button step missing")
         return
-    counts = {n: int(coloured(shots[n][oy:oy + 480, ox:ox + 640]).sum()) for n in ["b0", "b1", "b2", "b3", "b4"]}
-    v.info("service_buttons", "overlay pixels over the video: " + ", ".join(f"{n} {c}" for n, c in counts.items()))
-    c0 = max(counts["b0"], 1)
+    # Each element by its own colours (overlay.hpp): the crosshairs' five and the wireframe's.
+    def has(name, colours):
+        shot = shots[name][oy:oy + 480, ox:ox + 640].astype(np.int32)
+        n = 0
+        for c in colours:
+            rgb = np.array(c)
+            n += int(((shot == rgb).all(axis=2) | (shot == rgb[::-1]).all(axis=2)).sum())
+        return n
+    names = ["b0", "b1", "b2", "b3", "b4"]
+    cross = {n: has(n, CROSSHAIR_RGB) for n in names}
+    wire = {n: has(n, [WIREFRAME_RGB]) for n in names}
+    v.info("service_buttons", "crosshair / wireframe pixels: " + ", ".join(f"{n} {cross[n]}/{wire[n]}" for n in names))
+    on = lambda d, n: d[n] >= 20
     toggles = [
-        ("crosshairs off (clean press)", counts["b1"] < counts["b0"]),
-        ("wireframe off (bouncy press)", counts["b2"] < counts["b1"] and counts["b2"] <= 0.05 * c0),
-        ("crosshairs on (bouncy press)", counts["b3"] > counts["b2"]),
-        ("wireframe on (clean press)", abs(counts["b4"] - counts["b0"]) <= 0.1 * c0),
+        ("crosshairs off (clean press)", on(cross, "b0") and not on(cross, "b1") and on(wire, "b1")),
+        ("wireframe off (bouncy press)", not on(wire, "b2") and not on(cross, "b2")),
+        ("crosshairs on (bouncy press)", on(cross, "b3") and not on(wire, "b3")),
+        ("wireframe on (clean press)", on(cross, "b4") and on(wire, "b4")),
     ]
-    # Crosshairs alone (b3): each point's crosshair in its own colour (overlay.hpp's
+    # Before any press (b0): each point's crosshair in its own colour (overlay.hpp's
     # aid_colour::kCrosshair, P1..P5; either channel order, as vfb may swap red and blue).
     # Four arms around an open centre: the middle of the extent of its pixels is the point.
-    b3 = shots["b3"][oy:oy + 480, ox:ox + 640].astype(np.int32)
+    b3 = shots["b0"][oy:oy + 480, ox:ox + 640].astype(np.int32)
     offsets = []
     for i, (u, v_) in enumerate(truths[0]["points_px"]):
         rgb = np.array(CROSSHAIR_RGB[i])
@@ -230,7 +251,7 @@ def check_service(v, out, truth_dir, poses, frames_dir):
     tw = os.path.join(out, "tracking_windows.txt")
     if os.path.exists(tw):
         with open(tw) as f:
-            a, b, c = (int(x) for x in f.read().split())
+            a, b, c = (line_at(int(x)) for x in f.read().split())
         off_states = {e.get("state") for e in log[a:b][-5:]}
         on_states = {e.get("state") for e in log[b:c][-5:]}
         tracking_ok = off_states == {"not_tracking"} and "track" in on_states
@@ -244,6 +265,16 @@ def check_service(v, out, truth_dir, poses, frames_dir):
     seen = sum(1 for _, ok in toggles[:4] if ok) + (2 if goal_ok else 0) + (2 if tracking_ok else 0)
     for name, ok in toggles:
         v.info("service_buttons", f"{name}: {'seen' if ok else 'NOT seen'}")
+    # One command per press, bouncy or not: teleaid logs each command it applies ("panel: ...").
+    commands = 0
+    if os.path.exists(os.path.join(out, "run.log")):
+        with open(os.path.join(out, "run.log"), errors="replace") as f:
+            commands = sum(1 for l in f if " panel: " in l)
+    if commands:
+        v.report(commands == sent, "service_debounce", f"{commands} commands logged by teleaid for {sent} presses "
+                 "(4 of them bouncy: 5 edges 2 ms apart on press and on release)")
+    else:
+        v.info("service_debounce", "teleaid logged no 'panel:' lines: commands per press not counted")
     v.report(seen == sent == PRESSES, "service_buttons", f"presses seen/sent {seen}/{sent} through gpio-sim")
 
     before, after = load_screen(out, "before"), load_screen(out, "after")

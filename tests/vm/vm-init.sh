@@ -41,7 +41,9 @@ while read -r name path; do
   case "$name" in
     # Only the capture and output nodes, one HDMI input and one HDMI output (so a freshly bound
     # vivid starts on HDMI), and the video looped from output into capture.
-    vivid) args="n_devs=1 node_types=0x101 num_inputs=1 input_types=0x3 num_outputs=1 output_types=0x1" ;;
+    # No cropping, composing or scaling (ccs_*_mode=0): a capture size other than the DV timings'
+    # is refused, as from a real HDMI receiver, instead of scaled (which would end the loop).
+    vivid) args="n_devs=1 node_types=0x101 num_inputs=1 input_types=0x3 num_outputs=1 output_types=0x1 ccs_cap_mode=0 ccs_out_mode=0" ;;
     vfb) args="vfb_enable=1 videomemorysize=$VFB_MEMORY mode_option=$VFB_MODE" ;;
   esac
   if ! insmod "$path" $args 2>/tmp/insmod.err; then
@@ -177,7 +179,10 @@ if [ -c "/dev/$GS_CHIP" ]; then
   presses=5
   gpiomon -n $((2 * presses)) -F '%e %o %s.%n' "$GS_CHIP" 1 >/out/gpiomon.txt 2>&1 &
   mon=$!
-  usleep 500000
+  k=0  # until gpiomon holds the line
+  until gpioinfo "$GS_CHIP" 2>/dev/null | grep -E '^\s*line\s+1:' | grep -q '"gpiomon"'; do
+    k=$((k + 1)); [ $k -gt 100 ] && break; usleep 100000
+  done
   for k in $(seq 1 $presses); do pull 1 pull-down; usleep 100000; pull 1 pull-up; usleep 100000; done
   usleep 500000
   kill $mon 2>/dev/null; wait $mon 2>/dev/null

@@ -1,22 +1,35 @@
 # Sourced by vm-init.sh once the devices work: `teleaid run` on vivid, vfb and gpio-sim.
 # Writes under /out what check-vm.py judges: run.jsonl (teleaid's per-frame log), pose_windows.txt
-# ("POSE FIRST_LINE LAST_LINE": log lines taken while pose POSE was fed), fb-*.raw (screen dumps
+# ("POSE FIRST LAST": byte offsets in run.jsonl of the frames logged while pose POSE was fed), fb-*.raw (screen dumps
 # of the shown half, fb-*.info: pan, virtual size, bpp, stride), presses.txt and the service_* steps.
 RUN_LOG=/out/run.jsonl
 FB_BYTES_ALL=$((2 * fb_stride * ${fb_size#*,}))  # both halves when teleaid pans
 
-log_lines() { wc -l <"$RUN_LOG" 2>/dev/null || echo 0; }
-found_after() {  # found frames in the log after line $1
-  tail -n +$(($1 + 1)) "$RUN_LOG" 2>/dev/null | grep -cE '"found": ?true'
+# Marks in the log are byte offsets (tail -c seeks): counting lines of a log that grows by
+# megabytes is too slow on emulated CPUs. check-vm.py turns them into line numbers.
+log_lines() { stat -c %s "$RUN_LOG" 2>/dev/null || echo 0; }
+found_after() {  # found frames in the log after byte offset $1
+  tail -c +$(($1 + 1)) "$RUN_LOG" 2>/dev/null | grep -cE '"found": ?true'
+}
+deadline() { echo $(($(now_ms) + $1)); }
+wait_found() {  # wait_found AFTER TIMEOUT_MS: until a found frame is logged after offset AFTER
+  local end
+  end=$(deadline "$2")
+  while [ "$(now_ms)" -lt "$end" ]; do
+    [ "$(found_after "$1")" -gt 0 ] && return 0
+    usleep 100000
+  done
+  return 1
 }
 not_found_after() {  # frames without the target in the log after line $1
-  tail -n +$(($1 + 1)) "$RUN_LOG" 2>/dev/null | grep -cE '"found": ?false'
+  tail -c +$(($1 + 1)) "$RUN_LOG" 2>/dev/null | grep -cE '"found": ?false'
 }
-wait_not_found() {  # wait_not_found AFTER_LINE TIMEOUT_MS
-  local t=0
-  while [ $t -lt "$2" ]; do
+wait_not_found() {  # wait_not_found AFTER TIMEOUT_MS
+  local end
+  end=$(deadline "$2")
+  while [ "$(now_ms)" -lt "$end" ]; do
     [ "$(not_found_after "$1")" -gt 0 ] && return 0
-    usleep 100000; t=$((t + 100))
+    usleep 100000
   done
   return 1
 }
@@ -31,14 +44,6 @@ switch_pose() {
   start_output "$1"
   wait_found "$mark" 30000 || ok=1
   return $ok
-}
-wait_found() {  # wait_found AFTER_LINE TIMEOUT_MS: until a found frame is logged after AFTER_LINE
-  local t=0
-  while [ $t -lt "$2" ]; do
-    [ "$(found_after "$1")" -gt 0 ] && return 0
-    usleep 100000; t=$((t + 100))
-  done
-  return 1
 }
 alive() { kill -0 "$TPID" 2>/dev/null; }
 fb_dump() {  # fb_dump NAME: the screen shown (the half panned to), retried if a flip came between
@@ -65,11 +70,11 @@ press() {  # press LINE clean|bouncy: a press (line pulled low: active low) and 
   wait_frames 3 5000  # the frames after the press carry the change
 }
 wait_frames() {  # wait_frames N TIMEOUT_MS: until N more frames are logged
-  local t=0 start
-  start=$(log_lines)
-  while [ $t -lt "$2" ]; do
-    [ "$(log_lines)" -ge $((start + $1)) ] && return 0
-    usleep 100000; t=$((t + 100))
+  local end start
+  end=$(deadline "$2"); start=$(log_lines)
+  while [ "$(now_ms)" -lt "$end" ]; do
+    [ "$(tail -c +$((start + 1)) "$RUN_LOG" | grep -c .)" -ge "$1" ] && return 0
+    usleep 100000
   done
   return 1
 }
@@ -142,11 +147,13 @@ if alive; then
   t_bind=$(now_ms)
   wait_video vivid-000-vid-cap 10000 >/dev/null && wait_video vivid-000-vid-out 10000 >/dev/null
   CAP=$(find_video vivid-000-vid-cap); OUT=$(find_video vivid-000-vid-out)
-  # A freshly bound vivid is back at 1280x720: teleaid refuses that size and retries, and the
-  # test sets 640x480 again between its attempts (the driver refuses while buffers are held).
-  k=0
-  until v4l2-ctl -d "$CAP" --set-dv-bt-timings index=0 2>/dev/null; do
-    k=$((k + 1)); [ $k -gt 200 ] && break; usleep 50000
+  # A freshly bound vivid is back at 1280x720 (and, loaded with ccs_cap_mode=0, cannot scale):
+  # teleaid refuses that size and retries, and the test sets 640x480 again between its attempts
+  # (the driver refuses while buffers are held).
+  end=$(deadline 20000)
+  until v4l2-ctl -d "$CAP" --set-dv-bt-timings index=0 >/dev/null 2>&1; do
+    [ "$(now_ms)" -lt "$end" ] || { log "replug: S_DV_TIMINGS still refused after 20 s"; break; }
+    usleep 50000
   done
   v4l2-ctl -d "$CAP" -v width=640,height=480,pixelformat=GREY,field=none 2>/dev/null
   v4l2-ctl -d "$CAP" -c osd_text_mode=2,loop_video=1
