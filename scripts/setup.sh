@@ -8,7 +8,7 @@ packages=(
   libeigen3-dev libtomlplusplus-dev libpng-dev zlib1g-dev libspdlog-dev
   libv4l-dev libgpiod-dev gpiod libsystemd-dev systemd
   console-setup-linux
-  googletest libgtest-dev libbenchmark-dev
+  googletest libgtest-dev libbenchmark-dev libapriltag-dev
   python3 python3-numpy
 )
 
