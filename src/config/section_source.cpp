@@ -4,7 +4,9 @@ namespace teleaid::config_detail {
 
 void read_source_section(Reader& r, const Section& s, Config& cfg) {
     SourceParams& p = cfg.source;
-    r.only_keys(s, {"kind", "device", "path", "fps", "buffers", "paced", "trajectory"});
+    r.only_keys(s, {"kind", "device", "path", "fps", "buffers", "paced", "trajectory", "pixel_format",
+                    "reopen_min_ms", "reopen_max_ms", "stall_ms", "live", "frames", "prerender", "exposure_ms",
+                    "noise_sigma", "seed"});
     int kind = static_cast<int>(p.kind);
     r.choice(s, "kind", kind, {"synthetic", "v4l2", "y4m", "pgm_dir"});
     p.kind = static_cast<SourceParams::Kind>(kind);
@@ -13,7 +15,35 @@ void read_source_section(Reader& r, const Section& s, Config& cfg) {
     r.integer(s, "fps", p.fps, 0, 1000);
     r.integer(s, "buffers", p.buffers, 2, 32);
     r.boolean(s, "paced", p.paced);
-    r.string(s, "trajectory", p.trajectory);
+
+    // Names as in trajectory.hpp (kept here as a list so a typo is refused at FILE:LINE).
+    static constexpr const char* kTrajectories[] = {"approach", "sweep", "exit", "occluder", "tour", "still"};
+    int trajectory = -1;
+    for (int i = 0; i < 6; ++i)
+        if (p.trajectory == kTrajectories[i]) trajectory = i;
+    r.choice(s, "trajectory", trajectory, {"approach", "sweep", "exit", "occluder", "tour", "still"});
+    if (trajectory >= 0) p.trajectory = kTrajectories[trajectory];
+
+    static constexpr const char* kFormats[] = {"auto", "GREY", "YUYV", "NV12", "YU12"};
+    int format = -1;
+    for (int i = 0; i < 5; ++i)
+        if (p.pixel_format == kFormats[i]) format = i;
+    r.choice(s, "pixel_format", format, {"auto", "GREY", "YUYV", "NV12", "YU12"});
+    if (format >= 0) p.pixel_format = kFormats[format];
+
+    r.integer(s, "reopen_min_ms", p.reopen_min_ms, 1, 600000);
+    r.integer(s, "reopen_max_ms", p.reopen_max_ms, 1, 600000);
+    if (!r.failed() && p.reopen_max_ms < p.reopen_min_ms)
+        r.fail_key(r.line_of(s, "reopen_max_ms"), s, "reopen_max_ms", "must be >= source.reopen_min_ms");
+    r.integer(s, "stall_ms", p.stall_ms, 0, 600000);
+    r.boolean(s, "live", p.live);
+    r.integer(s, "frames", p.frames, 0, 100000000);
+    r.integer(s, "prerender", p.prerender, 0, 1200);
+    r.number(s, "exposure_ms", p.exposure_ms, Range{0.0, 1000.0});
+    r.number(s, "noise_sigma", p.noise_sigma, Range{0.0, 64.0});
+    int seed = static_cast<int>(p.seed);
+    r.integer(s, "seed", seed, 0, 2147483647);
+    p.seed = static_cast<std::uint64_t>(seed);
 }
 
 }  // namespace teleaid::config_detail

@@ -385,6 +385,15 @@ inline double eval_radiance(const ShapeList& shapes, const std::uint16_t* rel, i
 
 }  // namespace
 
+double ImageOccluder::signed_distance_px(double u, double v) const {
+    const double cs = std::cos(angle), sn = std::sin(angle);
+    const double du = u - u_px, dv = v - v_px;
+    const double qx = std::abs(cs * du + sn * dv) - half_length_px;
+    const double qy = std::abs(-sn * du + cs * dv) - half_width_px;
+    if (qx > 0.0 || qy > 0.0) return std::hypot(std::max(qx, 0.0), std::max(qy, 0.0));
+    return std::max(qx, qy);
+}
+
 SyntheticRenderer::SyntheticRenderer(const CameraModel& camera, const TargetModel& target)
     : camera_(camera), target_(target) {
     const int W = camera_.width, H = camera_.height;
@@ -449,6 +458,21 @@ RenderTruth SyntheticRenderer::truth(const SceneParams& scene) const {
                 // Beyond the lens's fold a point can project back into the image: reject it.
                 Eigen::Vector2d back;
                 if (!camera_.normalized_from_pixel(uv, back) || (back - xn).norm() > 1e-7) visible = false;
+            }
+        }
+        if (visible && scene.occluder.active()) {
+            // Touched: the centre or an outline vertex within reach of the rectangle. The reach
+            // adds half the vertex spacing so a thin bar cannot slip between two vertices.
+            double spacing = 0.0;
+            for (int k = 0; k < kCirclePoints; ++k)
+                spacing = std::max(spacing, (poly[static_cast<std::size_t>((k + 1) % kCirclePoints)] -
+                                             poly[static_cast<std::size_t>(k)]).norm());
+            const double reach = 1.0 + 0.5 * spacing;
+            const Eigen::Vector2d& c = out.points_px[ui];
+            if (scene.occluder.signed_distance_px(c.x(), c.y()) <= reach) visible = false;
+            for (int k = 0; k < kCirclePoints && visible; ++k) {
+                const Eigen::Vector2d& q = poly[static_cast<std::size_t>(k)];
+                if (scene.occluder.signed_distance_px(q.x(), q.y()) <= reach) visible = false;
             }
         }
         out.visible[ui] = visible;
@@ -710,6 +734,25 @@ RenderTruth SyntheticRenderer::render(const SceneParams& scene, MutableImageView
                     const double shade_factor = 1.0 + ramp_scale * ((i - hw) * sc + (j - hh) * ss);
                     rad_row[i] = static_cast<float>(scene.black_level + gain * refl * shade_factor);
                 }
+            }
+        }
+    }
+
+    // The occluder, in front of everything: its coverage of each pixel from the signed
+    // distance (a box filter of the edge), blended over the scene.
+    if (scene.occluder.active()) {
+        const ImageOccluder& oc = scene.occluder;
+        const double reach = std::hypot(oc.half_length_px, oc.half_width_px) + 1.0;
+        const int u0 = std::max(0, static_cast<int>(std::floor(oc.u_px - reach)));
+        const int u1 = std::min(W - 1, static_cast<int>(std::ceil(oc.u_px + reach)));
+        const int v0 = std::max(0, static_cast<int>(std::floor(oc.v_px - reach)));
+        const int v1 = std::min(H - 1, static_cast<int>(std::ceil(oc.v_px + reach)));
+        const double level = scene.black_level + gain * oc.reflectance;
+        for (int j = v0; j <= v1; ++j) {
+            float* rad_row = radiance_.data() + static_cast<std::size_t>(j) * W;
+            for (int i = u0; i <= u1; ++i) {
+                const double cover = std::clamp(0.5 - oc.signed_distance_px(i, j), 0.0, 1.0);
+                if (cover > 0.0) rad_row[i] = static_cast<float>(rad_row[i] + cover * (level - rad_row[i]));
             }
         }
     }

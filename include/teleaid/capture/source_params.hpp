@@ -1,6 +1,8 @@
-// [source]: where frames come from. Plain data, read by config and used by app/ to pick a Source.
+// [source]: where frames come from. Plain data, read by config and used by make_source() to
+// pick a Source (firmware-config/teleaid.toml documents every key).
 #pragma once
 
+#include <cstdint>
 #include <string>
 
 namespace teleaid {
@@ -13,7 +15,26 @@ struct SourceParams {
     int fps = 60;                        // requested camera rate; pacing rate of file/synthetic sources
     int buffers = 4;                     // driver buffers (v4l2) or frames in the pool
     bool paced = true;                   // file/synthetic: hold each frame to its time, or run flat out
-    std::string trajectory = "approach"; // synthetic: the scripted motion
+    std::string trajectory = "tour";     // synthetic: the scripted motion (trajectory.hpp)
+
+    // v4l2: "auto" (GREY, else NV12, else YUYV natively, else YU12 through libv4l2's
+    // conversion), or one of "GREY", "YUYV", "NV12" (native only) or "YU12" (converted by
+    // libv4l2 from whatever the camera gives, e.g. MJPG).
+    std::string pixel_format = "auto";
+    // v4l2: a vanished camera is reopened after reopen_min_ms, doubling up to reopen_max_ms.
+    int reopen_min_ms = 100;
+    int reopen_max_ms = 5000;
+    // v4l2: no frame for this long while streaming counts as a vanished camera (0: never).
+    int stall_ms = 2000;
+
+    // synthetic: a live camera (drops frames nobody takes in time) or a replay that waits for
+    // the pipeline and so yields every frame.
+    bool live = true;
+    int frames = 0;           // synthetic: frames before kEnd (0: endless)
+    int prerender = 0;        // synthetic: frames rendered before the clock starts, then looped (0: render per grab)
+    double exposure_ms = 2.0; // synthetic: exposure time; motion blur is the image motion during it
+    double noise_sigma = 1.5; // synthetic: sensor noise, grey levels
+    std::uint64_t seed = 1;   // synthetic: noise seed
 };
 
 }  // namespace teleaid

@@ -14,6 +14,20 @@
 
 namespace teleaid {
 
+// Something between the camera and the target (a gripper finger, a cable): a rotated rectangle
+// in the image, drawn over the scene before the blur, with anti-aliased edges. Nothing is drawn
+// while either half size is 0. A ring it touches is not `visible` in the truth.
+struct ImageOccluder {
+    double u_px = 0.0, v_px = 0.0;  // centre
+    double half_length_px = 0.0;    // along `angle`
+    double half_width_px = 0.0;     // across it
+    double angle = 0.0;             // radians, from the image's u axis towards v
+    double reflectance = 0.12;      // under the scene's white/black levels, no shading
+    bool active() const { return half_length_px > 0.0 && half_width_px > 0.0; }
+    // Signed distance of an image point from the rectangle's edge in px (negative inside).
+    double signed_distance_px(double u, double v) const;
+};
+
 struct SceneParams {
     Transform T_camera_target = Transform::Identity();
     // Grey level of the white card under full light, and the black level the sensor adds.
@@ -32,6 +46,7 @@ struct SceneParams {
     int decoys = 0;   // non-concentric rings and rings of the wrong ratio on the panel
     int extra_cccs = 0;  // genuine CCCs of the model's size on the panel, off the target's pattern
     std::array<bool, kTargetPoints> ring_present{true, true, true, true, true};  // false: covered
+    ImageOccluder occluder;  // none by default
     double card_margin_mm = 18.0;  // white card beyond the CCC centres' rectangle
     double panel_level = 0.55;     // panel reflectance around the card
     std::uint64_t seed = 1;
@@ -42,7 +57,8 @@ struct SceneParams {
 struct RenderTruth {
     Transform T_camera_target = Transform::Identity();
     std::array<Eigen::Vector2d, kTargetPoints> points_px{};  // distort(project(P_i))
-    // Ring fully inside the image and in front of the camera (and present).
+    // Ring fully inside the image and in front of the camera (and present, and not touched by
+    // the occluder).
     std::array<bool, kTargetPoints> visible{};
     std::array<double, kTargetPoints> ring_minor_px{};  // apparent minor axis of the outer edge
     bool target_present = true;  // all five rings present and visible

@@ -1,0 +1,109 @@
+// Pieces shared by the file and synthetic sources: a pool of preallocated frames with a held
+// flag each, and the pacing of a source that waits for the pipeline rather than dropping.
+// Neither is thread-safe: both belong to the capture thread.
+#pragma once
+
+#include <algorithm>
+#include <cerrno>
+#include <cstdint>
+#include <ctime>
+#include <vector>
+
+#include "teleaid/image/frame.hpp"
+#include "teleaid/image/image.hpp"
+
+namespace teleaid {
+
+// Sleeps until CLOCK_MONOTONIC reaches `deadline_ns` (returns early only on a signal).
+inline void sleep_until_ns(std::int64_t deadline_ns) {
+    timespec ts{};
+    ts.tv_sec = static_cast<time_t>(deadline_ns / 1'000'000'000);
+    ts.tv_nsec = static_cast<long>(deadline_ns % 1'000'000'000);
+    while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
+    }
+}
+
+inline std::int64_t ms_to_ns(int ms) { return static_cast<std::int64_t>(ms) * 1'000'000; }
+
+// Frames of one size, allocated once; acquire() hands out a free one, release() takes it back.
+class FramePool {
+public:
+    void configure(int count, int width, int height) {
+        images_.clear();
+        images_.reserve(static_cast<std::size_t>(count));
+        for (int i = 0; i < count; ++i) images_.emplace_back(width, height);
+        held_.assign(static_cast<std::size_t>(count), false);
+        held_count_ = 0;
+    }
+    // Index of a free frame, now held; -1 while every frame is held.
+    int acquire() {
+        for (std::size_t i = 0; i < held_.size(); ++i)
+            if (!held_[i]) {
+                held_[i] = true;
+                ++held_count_;
+                return static_cast<int>(i);
+            }
+        return -1;
+    }
+    // Hands a frame back unused (acquired, then nothing to put in it).
+    void unacquire(int index) { release(index); }
+    // False for an index that is not held (a bug in the caller).
+    bool release(int index) {
+        if (index < 0 || index >= static_cast<int>(held_.size()) || !held_[static_cast<std::size_t>(index)])
+            return false;
+        held_[static_cast<std::size_t>(index)] = false;
+        --held_count_;
+        return true;
+    }
+    bool full() const { return held_count_ == static_cast<int>(held_.size()); }
+    int size() const { return static_cast<int>(images_.size()); }
+    int held_count() const { return held_count_; }
+    Image& image(int index) { return images_[static_cast<std::size_t>(index)]; }
+
+private:
+    std::vector<Image> images_;
+    std::vector<bool> held_;
+    int held_count_ = 0;
+};
+
+// Pacing of a source that never drops (files, synthetic replays): frame k is due one period
+// after frame k−1; when the pipeline has fallen more than a period behind, the schedule starts
+// again from now instead of handing out a burst.
+class ReplayPacer {
+public:
+    void start(std::int64_t period_ns) {
+        period_ns_ = period_ns;
+        next_due_ns_ = monotonic_ns();
+    }
+    // Waits up to `timeout_ms` for the next frame's time. True and its time in `due_ns` when it
+    // came; false on a timeout.
+    bool wait(int timeout_ms, std::int64_t& due_ns) {
+        const std::int64_t now = monotonic_ns();
+        if (now < next_due_ns_) {
+            const std::int64_t limit = now + ms_to_ns(std::max(timeout_ms, 0));
+            if (limit < next_due_ns_) {
+                sleep_until_ns(limit);
+                return false;
+            }
+            sleep_until_ns(next_due_ns_);
+        }
+        due_ns = next_due_ns_;
+        return true;
+    }
+    // The frame due at `due_ns` was handed out.
+    void advance() {
+        next_due_ns_ += period_ns_;
+        const std::int64_t now = monotonic_ns();
+        if (next_due_ns_ < now - period_ns_) next_due_ns_ = now;
+    }
+
+private:
+    std::int64_t period_ns_ = 0;
+    std::int64_t next_due_ns_ = 0;
+};
+
+inline std::int64_t period_ns_of(double fps) {
+    return fps > 0.0 ? static_cast<std::int64_t>(1e9 / fps + 0.5) : 0;
+}
+
+}  // namespace teleaid

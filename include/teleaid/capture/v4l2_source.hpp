@@ -1,0 +1,93 @@
+// A V4L2 camera through libv4l2: mmap streaming over a small pool of driver buffers handed
+// along without copying. GREY and NV12 luma is a view straight into the driver buffer (stride
+// = bytesperline); YUYV luma is extracted into a preallocated plane per buffer; anything else
+// is converted by libv4l2 to YU12, whose first plane is the luma. Each frame keeps the
+// driver's timestamp (CLOCK_MONOTONIC) and sequence number; gaps in the sequence are counted
+// in dropped_before.
+//
+// This header names no kernel types; the implementation lives in the device library.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "teleaid/capture/source.hpp"
+#include "teleaid/image/image.hpp"
+
+namespace teleaid {
+
+struct V4l2SourceOptions {
+    std::string device = "/dev/video0";
+    int width = 640;   // refused unless the camera delivers exactly this size
+    int height = 480;
+    int fps = 60;      // requested with VIDIOC_S_PARM (0: leave as is); a refusal is a warning
+    int buffers = 4;   // driver buffers requested (the driver may give more or fewer, >= 2)
+    // "auto", "GREY", "YUYV", "NV12" (native only) or "YU12" (libv4l2 converts if needed).
+    std::string pixel_format = "auto";
+};
+
+// Threading: every method from one thread (the capture thread). The pixels of a held frame may
+// be read from any thread until it is released; stop() invalidates frames still held, so
+// release every frame first.
+class V4l2Source final : public Source {
+public:
+    explicit V4l2Source(V4l2SourceOptions options);
+    ~V4l2Source() override;
+
+    // Opens, checks and configures the device, maps its buffers and starts streaming. Errors
+    // name the device: missing, no permission, busy, not a V4L2 capture device, no streaming,
+    // unsupported pixel format, another size than asked for.
+    Result<void> start() override;
+    // Streams off, unmaps and closes; safe after the device vanished and when not started.
+    void stop() override;
+    // Polls up to `timeout_ms`. kFrame, kTimeout, kStarved (every buffer held); a vanished
+    // camera (ENODEV, EIO, a poll error) is an Error "camera DEV vanished: ...": stop(), then
+    // start() again later (ReopeningSource does that).
+    Result<GrabStatus> grab(CapturedFrame& out, int timeout_ms) override;
+    // Queues the buffer back to the driver.
+    void release(const CapturedFrame& frame) override;
+
+    int buffer_count() const override { return static_cast<int>(buffers_.size()); }
+    int width() const override { return options_.width; }
+    int height() const override { return options_.height; }
+    bool live() const override { return true; }
+    std::string describe() const override;
+
+    // The pixel format in use (a fourcc, e.g. "GREY"), and whether libv4l2 converts to it.
+    const std::string& pixel_format() const { return format_name_; }
+    bool converted() const { return converted_; }
+    // Frames the driver skipped (sequence gaps) or marked bad, since start().
+    std::uint64_t dropped_total() const { return dropped_total_; }
+
+private:
+    struct Buffer {
+        void* start = nullptr;
+        std::size_t length = 0;
+        bool held = false;
+        Image luma;  // YUYV only: the extracted luma plane
+    };
+
+    Result<void> open_and_configure();
+    void close_device();
+    Error device_error(const std::string& what, int err) const;
+
+    V4l2SourceOptions options_;
+    int fd_ = -1;
+    bool streaming_ = false;
+    std::vector<Buffer> buffers_;
+    int held_count_ = 0;
+    std::uint32_t fourcc_ = 0;
+    std::string format_name_;
+    bool converted_ = false;
+    int bytes_per_line_ = 0;
+    std::string card_;  // the driver's name for the camera
+    bool have_sequence_ = false;
+    std::uint32_t last_sequence_ = 0;
+    std::uint32_t pending_drops_ = 0;  // bad buffers since the last frame
+    std::uint64_t dropped_total_ = 0;
+    bool warned_timestamp_ = false;
+    bool warned_short_ = false;
+};
+
+}  // namespace teleaid
