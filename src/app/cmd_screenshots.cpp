@@ -108,6 +108,9 @@ int cmd_screenshots(int argc, char** argv) {
         std::fputs("teleaid screenshots: screen 64..8192 px a side, scale 1..8\n", stderr);
         return 2;
     }
+    // Like mkdir -p: every missing folder on the way.
+    for (std::size_t slash = out_dir.find('/', 1); slash != std::string::npos; slash = out_dir.find('/', slash + 1))
+        ::mkdir(out_dir.substr(0, slash).c_str(), 0755);
     if (::mkdir(out_dir.c_str(), 0755) != 0 && errno != EEXIST) {
         std::fprintf(stderr, "teleaid screenshots: %s: cannot create: %s\n", out_dir.c_str(), std::strerror(errno));
         return 1;
@@ -206,7 +209,7 @@ int cmd_screenshots(int argc, char** argv) {
     // The goal behind the camera (Z < 0): the reference crosshair changes colour.
     const Transform E_back = pose(30.0, -20.0, -45.0, -3.0, 10.0, -12.0);
     AidFrame back = aid_for(track, A.inverse() * E_back.inverse() * A * track.T_camera_target);
-    shoot({"09-goal-behind.png", "goal behind (Z < 0): crosshair colour flips; bars left and up"}, image.view(), back);
+    shoot({"09-goal-behind.png", "goal behind (Z < 0): crosshair colour flips; bars right and up"}, image.view(), back);
 
     // A lost target: two rings covered, the tracker searching; the video stays live.
     SceneParams covered = scene;

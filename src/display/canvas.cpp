@@ -57,6 +57,23 @@ void Canvas::fill_rect(Rect r, std::uint32_t pixel) {
     mark(r.x, r.y, r.right() - 1, r.bottom() - 1);
 }
 
+void Canvas::fill_mask(int x, int y, const std::uint8_t* bits, int bytes_per_row, int w, int h, std::uint32_t pixel) {
+    const Rect r = intersect(Rect{x, y, w, h}, clip_);
+    if (r.empty()) return;
+    const int bpp = view_.format.bytes_per_pixel;
+    for (int py = r.y; py < r.bottom(); ++py) {
+        const std::uint8_t* row = bits + static_cast<std::ptrdiff_t>(py - y) * bytes_per_row;
+        std::uint8_t* out = view_.at(0, py);
+        for (int px = r.x; px < r.right(); ++px) {
+            const int gx = px - x;
+            if (!(row[gx >> 3] & (0x80 >> (gx & 7)))) continue;
+            if (bpp == 4) std::memcpy(out + 4 * px, &pixel, 4);
+            else store_pixel(out + static_cast<std::ptrdiff_t>(px) * bpp, bpp, pixel);
+        }
+    }
+    mark(r.x, r.y, r.right() - 1, r.bottom() - 1);
+}
+
 void Canvas::frame_rect(Rect r, int width, std::uint32_t pixel) {
     if (r.empty() || width <= 0) return;
     width = std::min({width, (r.w + 1) / 2, (r.h + 1) / 2});

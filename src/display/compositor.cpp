@@ -26,6 +26,12 @@ std::uint64_t fnv1a(const char* s, Rgb c) {
     return h | 1;  // never 0: 0 means "nothing drawn yet"
 }
 
+// A value as printed with `decimals` decimals, without "-0.00".
+double shown(double v, int decimals) {
+    const double unit = std::pow(10.0, -decimals);
+    return std::abs(v) < 0.5 * unit ? 0.0 : v;
+}
+
 bool contains(const Rect& outer, const Rect& inner) {
     return inner.x >= outer.x && inner.y >= outer.y && inner.right() <= outer.right() && inner.bottom() <= outer.bottom();
 }
@@ -75,6 +81,7 @@ OverlayLayout Compositor::layout_for(int screen_width, int screen_height, int vi
     // The anchor sits between pixel centres so the T covers whole pixels at zero error.
     l.orientation_anchor = Point2{std::round(ox) - 0.5, std::round(cy + 0.5 * t.stem_height) - 0.5};
     l.translation_centre = Point2{std::round(tx), std::round(cy)};
+    l.reticles_beside_video = left_margin >= need && right_margin >= need;
     return l;
 }
 
@@ -125,13 +132,14 @@ void Compositor::format_fields(const AidFrame& aid) {
     if (!aid.aid.translation_text) set(kTranslation, aid_colour::kText, "%s", "");
     else if (pose) {
         const Eigen::Vector3d cm = aid.error.translation_mm / 10.0;
-        set(kTranslation, value_colour, "X %+7.2f cm  Y %+7.2f cm  Z %+7.2f cm", cm.x(), cm.y(), cm.z());
+        set(kTranslation, value_colour, "X %+7.2f cm  Y %+7.2f cm  Z %+7.2f cm", shown(cm.x(), 2), shown(cm.y(), 2),
+            shown(cm.z(), 2));
     } else set(kTranslation, aid_colour::kTextDim, "%s", "X    --- cm  Y    --- cm  Z    --- cm");
     if (!aid.aid.orientation_text) set(kOrientation, aid_colour::kText, "%s", "");
     else if (pose) {
         const PitchYawRoll& r = aid.error.rotation;
-        set(kOrientation, value_colour, "Pitch %+6.1f\u00b0  Yaw %+6.1f\u00b0  Roll %+6.1f\u00b0", r.pitch * kRadToDeg,
-            r.yaw * kRadToDeg, r.roll * kRadToDeg);
+        set(kOrientation, value_colour, "Pitch %+6.1f\u00b0  Yaw %+6.1f\u00b0  Roll %+6.1f\u00b0", shown(r.pitch * kRadToDeg, 1),
+            shown(r.yaw * kRadToDeg, 1), shown(r.roll * kRadToDeg, 1));
     } else set(kOrientation, aid_colour::kTextDim, "%s", "Pitch   ---\u00b0  Yaw   ---\u00b0  Roll   ---\u00b0");
 
     const TrackResult& t = aid.track;
@@ -180,10 +188,13 @@ void Compositor::draw_signs(Canvas& canvas, const AidFrame& aid) {
     if (vis.empty()) return;
     char text[96];
     int line = 0;
+    const int h = font_.height() + 8;
+    // In the margin above the picture where there is room for two signs, over it otherwise.
+    const bool above = vis.y >= 2 * (h + 6) + 20;
     auto sign = [&](Rgb bg, Rgb fg) {
         const int w = font_.text_width(text) + font_.width();
-        const int h = font_.height() + 8;
-        const Rect box{vis.x + (vis.w - w) / 2, vis.y + 12 + line * (h + 6), w, h};
+        const int y = above ? vis.y - 14 - (line + 1) * (h + 6) + 6 : vis.y + 12 + line * (h + 6);
+        const Rect box{vis.x + (vis.w - w) / 2, y, w, h};
         canvas.fill_rect(Rect{box.x - 2, box.y - 2, box.w + 4, box.h + 4}, canvas.pack(aid_colour::kHalo));
         canvas.fill_rect(box, canvas.pack(bg));
         TextStyle style;
@@ -276,7 +287,7 @@ RowSpan Compositor::draw(ImageView video, const AidFrame& aid, const PixelView& 
         canvas.set_clip(layout_.aid_area);
         const PoseError* error = aid.has_error ? &aid.error : nullptr;
         if (p.orientation_reticle) {
-            draw_orientation_reticle(canvas, layout_, p, error, aid.within_tolerance);
+            draw_orientation_reticle(canvas, layout_, p, error, aid.within_tolerance, label_font_);
             record();
         }
         if (p.translation_reticle) {

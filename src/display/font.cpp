@@ -228,11 +228,7 @@ int draw_text(Canvas& canvas, const Font& font, int x, int y, std::string_view u
                                              bit(gx - 1, gy - 1) || bit(gx + 1, gy + 1) || bit(gx - 1, gy + 1) ||
                                              bit(gx + 1, gy - 1)))
                             canvas.put(x + gx, y + gy, style.outline);
-            for (int gy = 0; gy < h; ++gy) {
-                const std::uint8_t* row = g + gy * bpr;
-                for (int gx = 0; gx < w; ++gx)
-                    if (row[gx / 8] & (0x80 >> (gx % 8))) canvas.put(x + gx, y + gy, style.foreground);
-            }
+            canvas.fill_mask(x, y, g, bpr, w, h, style.foreground);
         }
         x += w;
     }

@@ -22,14 +22,6 @@ double clamp_abs(double v, double limit, bool& clamped) {
     return v;
 }
 
-// Pixel-centre test for the axis-aligned T grown by `e` around anchor `a`.
-bool in_t(const TShape& t, Point2 a, double e, int px, int py) {
-    const double rx = px - a.x, ry = py - a.y;
-    const bool bar = std::abs(rx) <= 0.5 * t.bar_length + e && std::abs(ry) <= 0.5 * t.bar_thickness + e;
-    const bool stem = std::abs(rx) <= 0.5 * t.stem_width + e && ry >= -t.stem_height - e && ry <= 0.0;
-    return bar || stem;
-}
-
 // The T's two convex pieces (crossbar, stem), grown by e, rotated and placed.
 void t_quads(const TShape& t, Point2 anchor, const TPlacement& pl, double e, Point2 bar[4], Point2 stem[4]) {
     const double c = std::cos(pl.rotation), s = std::sin(pl.rotation);
@@ -166,24 +158,50 @@ void draw_wireframe(Canvas& canvas, const OverlayLayout& layout, const CameraMod
     }
 }
 
+static void draw_caption(Canvas& canvas, const OverlayLayout& layout, const AidParams& aid, Point2 centre, const char* text,
+                  const Font& font) {
+    if (!layout.reticles_beside_video) return;
+    TextStyle style;
+    style.foreground = canvas.pack(aid_colour::kTextDim);
+    draw_text(canvas, font, static_cast<int>(centre.x) - font.text_width(text) / 2,
+              static_cast<int>(centre.y - aid.reticle_max_px) - 24 - font.height(), text, style);
+}
+
 void draw_orientation_reticle(Canvas& canvas, const OverlayLayout& layout, const AidParams& aid, const PoseError* error,
-                              bool within_tolerance) {
+                              bool within_tolerance, const Font& label_font) {
     const TShape& t = layout.t_shape;
     const Point2 a = layout.orientation_anchor;
+    draw_caption(canvas, layout, aid, Point2{a.x, a.y - 0.5 * t.stem_height}, "ORIENTATION", label_font);
     const std::uint32_t halo = canvas.pack(aid_colour::kHalo);
     const std::uint32_t ref = canvas.pack(error ? aid_colour::kReference : aid_colour::kReferenceIdle);
-    // The fixed hollow reference T: the T grown by gap … gap + outline, with a black halo.
+    // The fixed hollow reference T: the T grown by gap … gap + outline, with a black halo. On
+    // each row the grown T is one interval centred on the anchor, so a row is two spans.
     const double outer = t.gap + t.outline;
-    const int x0 = static_cast<int>(std::floor(a.x - 0.5 * t.bar_length - outer - 1));
-    const int x1 = static_cast<int>(std::ceil(a.x + 0.5 * t.bar_length + outer + 1));
+    auto half_width = [&](int py, double e) {  // of the T grown by e on row py; < 0: not on it
+        const double ry = py - a.y;
+        double hw = -1.0;
+        if (std::abs(ry) <= 0.5 * t.bar_thickness + e) hw = 0.5 * t.bar_length + e;
+        if (ry >= -t.stem_height - e && ry <= 0.0) hw = std::max(hw, 0.5 * t.stem_width + e);
+        return hw;
+    };
+    auto ring = [&](int py, double e_out, double e_in, std::uint32_t colour) {
+        const double ho = half_width(py, e_out), hi = half_width(py, e_in);
+        if (ho < 0.0) return;
+        const int l0 = static_cast<int>(std::ceil(a.x - ho)), r1 = static_cast<int>(std::floor(a.x + ho));
+        if (hi < 0.0) {
+            canvas.fill_rect(Rect{l0, py, r1 - l0 + 1, 1}, colour);
+            return;
+        }
+        const int l1 = static_cast<int>(std::ceil(a.x - hi)), r0 = static_cast<int>(std::floor(a.x + hi));
+        canvas.fill_rect(Rect{l0, py, l1 - l0, 1}, colour);
+        canvas.fill_rect(Rect{r0 + 1, py, r1 - r0, 1}, colour);
+    };
     const int y0 = static_cast<int>(std::floor(a.y - t.stem_height - outer - 1));
     const int y1 = static_cast<int>(std::ceil(a.y + 0.5 * t.bar_thickness + outer + 1));
-    const Rect clip = canvas.clip();
-    for (int y = std::max(y0, clip.y); y <= std::min(y1, clip.bottom() - 1); ++y)
-        for (int x = std::max(x0, clip.x); x <= std::min(x1, clip.right() - 1); ++x) {
-            if (in_t(t, a, outer, x, y) && !in_t(t, a, t.gap, x, y)) canvas.put(x, y, ref);
-            else if (in_t(t, a, outer + 1, x, y) && !in_t(t, a, t.gap - 1, x, y)) canvas.put(x, y, halo);
-        }
+    for (int y = y0; y <= y1; ++y) {
+        ring(y, outer + 1, t.gap - 1, halo);
+        ring(y, outer, t.gap, ref);
+    }
     if (!error) return;
     const TPlacement pl = t_placement(*error, aid);
     const Rgb fill = within_tolerance ? aid_colour::kWithin : pl.clamped ? aid_colour::kOffScale : aid_colour::kMovingT;
@@ -202,6 +220,7 @@ void draw_translation_reticle(Canvas& canvas, const OverlayLayout& layout, const
     const int cx = static_cast<int>(std::lround(layout.translation_centre.x));
     const int cy = static_cast<int>(std::lround(layout.translation_centre.y));
     const int arm = layout.crosshair_arm_px;
+    draw_caption(canvas, layout, aid, layout.translation_centre, "TRANSLATION", label_font);
     const std::uint32_t halo = canvas.pack(aid_colour::kHalo);
     Rgb ref = aid_colour::kReferenceIdle;
     const char* label = "";

@@ -53,6 +53,9 @@ public:
     void thick_line(Point2 a, Point2 b, double width, std::uint32_t pixel);
     // Fills the convex polygon's pixels whose centres lie inside it (either winding).
     void fill_convex(const Point2* points, int count, std::uint32_t pixel);
+    // A 1-bit mask (MSB first, `bytes_per_row` bytes a row, w × h) with its top-left at (x, y):
+    // the set bits in `pixel` (glyphs).
+    void fill_mask(int x, int y, const std::uint8_t* bits, int bytes_per_row, int w, int h, std::uint32_t pixel);
     // A rectangle's outline, `width` px thick, inside r.
     void frame_rect(Rect r, int width, std::uint32_t pixel);
 

@@ -63,6 +63,7 @@ struct OverlayLayout {
     Point2 orientation_anchor;  // centre of the reference T's crossbar
     Point2 translation_centre;  // centre of the reference crosshair
     int crosshair_arm_px = 24;  // reference crosshair half size
+    bool reticles_beside_video = false;  // in the margins (captioned), not over the picture
     TShape t_shape;
 };
 
@@ -96,7 +97,7 @@ void draw_wireframe(Canvas& canvas, const OverlayLayout& layout, const CameraMod
                     const Transform& T_camera_target, Rgb colour, bool dashed);
 // `error` null: no pose or no goal (the reference alone, dimmed).
 void draw_orientation_reticle(Canvas& canvas, const OverlayLayout& layout, const AidParams& aid, const PoseError* error,
-                              bool within_tolerance);
+                              bool within_tolerance, const Font& label_font);
 void draw_translation_reticle(Canvas& canvas, const OverlayLayout& layout, const AidParams& aid, const PoseError* error,
                               const Font& label_font);
 
