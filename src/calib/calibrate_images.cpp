@@ -48,7 +48,9 @@ Result<ImageCalibration> calibrate_images(const std::vector<ViewImage>& images, 
         }
         auto result = calibrate_camera(out.views, target, width, height, options, round > 0 ? &camera : nullptr);
         if (!result) return result.error();
+        const std::string first = out.result.initialisation;
         out.result = std::move(*result);
+        if (round > 0) out.result.initialisation = first + ", then centres re-measured through it";
         camera = out.result.camera;
         out.rounds = round + 1;
     }
