@@ -12,7 +12,14 @@ cmake -S . -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DTELEAID_SANI
 cmake --build "$build" --parallel "$jobs"
 export ASAN_OPTIONS=detect_leaks=1:abort_on_error=1
 export UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
-ctest --test-dir "$build" --output-on-failure --parallel "$jobs" --timeout 900
+ctest --test-dir "$build" --output-on-failure --parallel "$jobs" --timeout 900 --label-exclude vm
+
+# The device paths on a real kernel (tests/vm): qemu runs the optimised build, whose timings the
+# VM test's waits were measured with (under emulation an ASan binary is several times slower).
+release=build/release
+cmake -S . -B "$release" -G Ninja -DCMAKE_BUILD_TYPE=Release -DTELEAID_BUILD_BENCH=OFF
+cmake --build "$release" --parallel "$jobs" --target teleaid
+ctest --test-dir "$release" --output-on-failure --timeout 900 --label-regex vm
 
 tsan=build/tsan
 cmake -S . -B "$tsan" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DTELEAID_TSAN=ON -DTELEAID_BUILD_BENCH=OFF

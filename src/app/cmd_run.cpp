@@ -135,6 +135,7 @@ void handle(const HousekeepingRequest& r, const GoalStore& store, LiveSession& s
                 if (Result<void> w = store.save_state(r.state); !w.ok()) spdlog::error("state: {}", w.message());
             return;
         case K::kSaveGoal:
+            spdlog::info("panel: {}", r.message);
             if (!r.state.goal) return;
             if (store.params().file.empty()) {
                 spdlog::warn("goal: no [goal] file configured: '{}' not saved", r.state.goal->name);
@@ -148,6 +149,7 @@ void handle(const HousekeepingRequest& r, const GoalStore& store, LiveSession& s
             return;
         case K::kLoadGoal:
         case K::kNextGoal: {
+            spdlog::info("panel: {}", r.message);
             std::vector<std::string> skipped;
             auto g = r.kind == K::kLoadGoal ? store.load_goal()
                                             : store.next_goal(r.state.goal ? r.state.goal->name : "", &skipped);
@@ -162,6 +164,7 @@ void handle(const HousekeepingRequest& r, const GoalStore& store, LiveSession& s
             return;
         }
         case K::kSnapshot:
+            spdlog::info("panel: {}", r.message);
             if (DisplaySink* d = session.display()) d->request_snapshot();
             return;
     }
