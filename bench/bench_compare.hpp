@@ -4,8 +4,10 @@
 // and an AprilTag (tag36h11, id 0) is drawn on the same plane just below the card, with the
 // same perspective, lens distortion and sensor noise. Reports per-frame times and the ratio.
 //
-// Compiled only with TELEAID_HAVE_APRILTAG (libapriltag-dev found by CMake). OpenCV's ArUco
-// is not compared: libopencv-dev is not installed on the bench machine (it is large).
+// Compiled where libapriltag-dev's headers are found, and the library is opened with dlopen()
+// when the bench runs: the teleaid executable never links it, so the service does not depend
+// on it. OpenCV's ArUco is not compared: libopencv-dev is not installed on the bench machine
+// (it is large).
 #pragma once
 
 #include <chrono>
@@ -14,6 +16,7 @@
 #include <cstdlib>
 #include <random>
 #include <string>
+#include <type_traits>
 #include <vector>
 
 #include "bench_stats.hpp"
@@ -23,7 +26,9 @@
 #include "teleaid/sim/renderer.hpp"
 #include "teleaid/vision/detector.hpp"
 
-#ifdef TELEAID_HAVE_APRILTAG
+#if __has_include(<apriltag/apriltag.h>) && __has_include(<dlfcn.h>)
+#define TELEAID_BENCH_APRILTAG 1
+#include <dlfcn.h>
 extern "C" {
 #include <apriltag/apriltag.h>
 #include <apriltag/tag36h11.h>
@@ -32,7 +37,7 @@ extern "C" {
 
 namespace teleaid::bench {
 
-#ifdef TELEAID_HAVE_APRILTAG
+#ifdef TELEAID_BENCH_APRILTAG
 namespace compare_detail {
 
 // Draws the tag image (`cells`×`cells` grey cells, a white quiet zone of one more cell around
@@ -94,6 +99,39 @@ inline void draw_tag(MutableImageView out, const CameraModel& cam, const Transfo
     }
 }
 
+// The few AprilTag functions the comparison calls, looked up in libapriltag.so.3.
+struct AprilTagLibrary {
+    void* handle = nullptr;
+    apriltag_detector_t* (*detector_create)() = nullptr;
+    void (*add_family_bits)(apriltag_detector_t*, apriltag_family_t*, int) = nullptr;
+    zarray_t* (*detect)(apriltag_detector_t*, image_u8_t*) = nullptr;
+    void (*detections_destroy)(zarray_t*) = nullptr;
+    void (*detector_destroy)(apriltag_detector_t*) = nullptr;
+    apriltag_family_t* (*family_create)() = nullptr;
+    void (*family_destroy)(apriltag_family_t*) = nullptr;
+    image_u8_t* (*to_image)(apriltag_family_t*, int) = nullptr;
+
+    // Empty on success, else why not.
+    std::string open() {
+        handle = dlopen("libapriltag.so.3", RTLD_NOW | RTLD_LOCAL);
+        if (!handle) return std::string("dlopen: ") + dlerror();
+        const auto sym = [&](auto& fn, const char* name) {
+            fn = reinterpret_cast<std::remove_reference_t<decltype(fn)>>(dlsym(handle, name));
+            return fn != nullptr;
+        };
+        if (!sym(detector_create, "apriltag_detector_create") ||
+            !sym(add_family_bits, "apriltag_detector_add_family_bits") || !sym(detect, "apriltag_detector_detect") ||
+            !sym(detections_destroy, "apriltag_detections_destroy") ||
+            !sym(detector_destroy, "apriltag_detector_destroy") || !sym(family_create, "tag36h11_create") ||
+            !sym(family_destroy, "tag36h11_destroy") || !sym(to_image, "apriltag_to_image"))
+            return "libapriltag.so.3 lacks a function the bench calls";
+        return "";
+    }
+    ~AprilTagLibrary() {
+        if (handle) dlclose(handle);
+    }
+};
+
 inline double now_us() {
     return std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now().time_since_epoch()).count();
 }
@@ -102,7 +140,7 @@ inline double now_us() {
 #endif
 
 inline bool compare_available() {
-#ifdef TELEAID_HAVE_APRILTAG
+#ifdef TELEAID_BENCH_APRILTAG
     return true;
 #else
     return false;
@@ -113,17 +151,23 @@ inline bool compare_available() {
 // them, in turn. Returns the JSON object for the summary's "compare" key; `image_path`, when
 // given, receives the first frame (PNG) to look at.
 inline std::string compare_json(const Config& config, int frames, const std::string& image_path = "") {
-#ifndef TELEAID_HAVE_APRILTAG
+#ifndef TELEAID_BENCH_APRILTAG
     (void)config;
     (void)frames;
     (void)image_path;
-    return "{\"available\": false, \"why\": \"built without libapriltag-dev\", \"aruco\": "
+    return "{\"available\": false, \"why\": \"built without libapriltag-dev's headers\", \"aruco\": "
            "\"not compared: libopencv-dev is not installed\"}";
 #else
     using namespace compare_detail;
+    AprilTagLibrary lib;
+    if (std::string why = lib.open(); !why.empty()) {
+        for (char& c : why)
+            if (c == '"' || c == '\\' || static_cast<unsigned char>(c) < 0x20) c = ' ';
+        return "{\"available\": false, \"why\": \"" + why + "\", \"aruco\": \"not compared: libopencv-dev is not installed\"}";
+    }
     SyntheticRenderer renderer(config.camera, config.target);
-    apriltag_family_t* family = tag36h11_create();
-    image_u8_t* tag = apriltag_to_image(family, 0);
+    apriltag_family_t* family = lib.family_create();
+    image_u8_t* tag = lib.to_image(family, 0);
     // The tag: as high as the card's CCC rectangle is tall, centred below the card.
     const TargetModel& tm = config.target;
     const double rect_h = std::abs(tm.points_mm[3].y() - tm.points_mm[0].y());
@@ -154,8 +198,8 @@ inline std::string compare_json(const Config& config, int frames, const std::str
     constexpr float kDecimates[2] = {1.0f, 2.0f};
     apriltag_detector_t* tds[2];
     for (int i = 0; i < 2; ++i) {
-        tds[i] = apriltag_detector_create();
-        apriltag_detector_add_family(tds[i], family);
+        tds[i] = lib.detector_create();
+        lib.add_family_bits(tds[i], family, 2);  // apriltag_detector_add_family()'s default
         tds[i]->nthreads = 1;  // teleaid's detector is single-threaded too
         tds[i]->quad_decimate = kDecimates[i];
     }
@@ -174,7 +218,7 @@ inline std::string compare_json(const Config& config, int frames, const std::str
         for (int i = 0; i < 2; ++i) {
             image_u8_t im{img.width(), img.height(), img.width(), const_cast<std::uint8_t*>(img.data())};
             t0 = now_us();
-            zarray_t* detections = apriltag_detector_detect(tds[i], &im);
+            zarray_t* detections = lib.detect(tds[i], &im);
             dt = now_us() - t0;
             bool seen = false;
             for (int d = 0; d < zarray_size(detections); ++d) {
@@ -182,13 +226,13 @@ inline std::string compare_json(const Config& config, int frames, const std::str
                 zarray_get(detections, d, &det);
                 seen = seen || det->id == 0;
             }
-            apriltag_detections_destroy(detections);
+            lib.detections_destroy(detections);
             if (warm_up) continue;
             april_us[i].push_back(dt);
             april_found[i] += seen;
         }
     }
-    for (apriltag_detector_t* td : tds) apriltag_detector_destroy(td);
+    for (apriltag_detector_t* td : tds) lib.detector_destroy(td);
     if (!image_path.empty() && !images.empty()) {
         if (Result<void> r = write_png_gray(image_path, images[0].view()); !r.ok())
             std::fprintf(stderr, "teleaid bench: %s\n", r.message().c_str());
@@ -203,7 +247,7 @@ inline std::string compare_json(const Config& config, int frames, const std::str
                "\": {\"us\": " + summary_json(a) + ", \"found\": " + std::to_string(april_found[i]) +
                ", \"ratio_p50\": " + json_number(a.p50 / teleaid.p50, 2) + "}";
     }
-    tag36h11_destroy(family);
+    lib.family_destroy(family);
     out += "}, \"aruco\": \"not compared: libopencv-dev is not installed\"}";
     return out;
 #endif

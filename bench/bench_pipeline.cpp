@@ -38,6 +38,7 @@
 #include "teleaid/capture/trajectory.hpp"
 #include "teleaid/config/config.hpp"
 #include "teleaid/goal/goal_file.hpp"
+#include "teleaid/sim/renderer.hpp"
 
 namespace teleaid::app {
 namespace {
@@ -86,6 +87,9 @@ public:
         if (records_.size() < records_.capacity()) {
             FrameRecord r;
             r.times = frame.times;
+            // Without a display nothing stamps "shown": the display thread's having the result
+            // stands for it.
+            if (r.times.shown_ns == 0) r.times.shown_ns = monotonic_ns();
             r.stages = aid.track.times;
             r.process_us = aid.track.process_us;
             r.sequence = frame.sequence;
@@ -398,6 +402,15 @@ int cmd_bench(int argc, char** argv) {
     }
     // Apparent CCC size (synthetic only: it changes the card the synthetic camera films).
     if ((*ring_px > 0 || *depth_mm > 0) && !synthetic) return usage_error("--ring-size-px/--depth-mm need --source synthetic");
+    // The synthetic card reaches card_margin_mm beyond the CCC centres (SceneParams); a ring
+    // wider than that would hang off the card and never be found.
+    const double card_margin_mm = SceneParams{}.card_margin_mm;
+    const double max_ring_outer_mm = 2.0 * (card_margin_mm - 2.0);
+    if (*depth_mm > 0 && config.target.ring_outer_diameter_mm * kHomeDepthMm / *depth_mm > max_ring_outer_mm)
+        return usage_error("--depth-mm " + std::to_string(*depth_mm) + ": nearer than " +
+                           std::to_string(config.target.ring_outer_diameter_mm * kHomeDepthMm / max_ring_outer_mm) +
+                           " mm the synthetic card (scaled about the home pose) is too small for its rings; "
+                           "use a larger --size for larger rings");
     if (*depth_mm > 0) {
         // A card s times larger at 450 mm looks exactly like the real card at 450/s mm (the home
         // pose lies on the optical axis), and the trajectories all stay about that pose.
@@ -410,9 +423,11 @@ int cmd_bench(int argc, char** argv) {
         const double ratio = config.target.ring_inner_diameter_mm / config.target.ring_outer_diameter_mm;
         const double outer = 2.0 * *ring_px * kHomeDepthMm / config.camera.fx;
         const double spacing = std::abs(config.target.points_mm[3].y() - config.target.points_mm[0].y());
-        if (outer > 0.8 * spacing)
-            return usage_error("--ring-size-px " + std::to_string(*ring_px) + ": rings that large would touch (at most " +
-                               std::to_string(0.4 * spacing * config.camera.fx / kHomeDepthMm) + " px here)");
+        const double limit_mm = std::min(0.8 * spacing, max_ring_outer_mm * (*depth_mm > 0 ? kHomeDepthMm / *depth_mm : 1.0));
+        if (outer > limit_mm)
+            return usage_error("--ring-size-px " + std::to_string(*ring_px) + ": rings that large would touch or hang "
+                               "off the card (at most " + std::to_string(0.5 * limit_mm * config.camera.fx / kHomeDepthMm) +
+                               " px here; a larger --size gives larger rings)");
         config.target.ring_outer_diameter_mm = outer;
         config.target.ring_inner_diameter_mm = outer * ratio;
     }
@@ -615,14 +630,14 @@ int cmd_bench(int argc, char** argv) {
         "{\"label\": %s, \"source\": %s, \"size\": \"%dx%d\", \"mode\": \"%s\", \"trajectory\": \"%s\", "
         "\"fps_requested\": %g, \"frames\": %zu, \"warmup\": %zu, \"captured\": %llu, \"processed\": %llu, "
         "\"dropped\": %llu, \"dropped_by\": {\"source\": %llu, \"vision\": %llu, \"display\": %llu, "
-        "\"sequence_gaps\": %llu}, \"fps\": %.2f, \"timed_out\": %s, \"states\": {\"track\": %llu, \"acquire\": %llu}, "
+        "\"sequence_gaps\": %llu}, \"fps\": %s, \"timed_out\": %s, \"states\": {\"track\": %llu, \"acquire\": %llu}, "
         "\"found\": %llu, \"ring_radius_px\": %s, \"display\": %s, \"hog\": %s, \"pins\": [%d, %d, %d], "
         "\"fifo_priority\": %d, \"fifo_threads\": %d, ",
         json::quote(label).c_str(), json::quote(source_arg).c_str(), W, H, mode_arg.c_str(), synthetic ? trajectory.c_str() : "", *fps,
         records.size(), skip, static_cast<unsigned long long>(stats.captured),
         static_cast<unsigned long long>(stats.processed), static_cast<unsigned long long>(dropped),
         static_cast<unsigned long long>(stats.dropped_source), static_cast<unsigned long long>(stats.dropped_vision),
-        static_cast<unsigned long long>(stats.dropped_display), static_cast<unsigned long long>(gaps), shown_fps,
+        static_cast<unsigned long long>(stats.dropped_display), static_cast<unsigned long long>(gaps), bench::json_number(shown_fps, 2).c_str(),
         timed_out ? "true" : "false", static_cast<unsigned long long>(in_track),
         static_cast<unsigned long long>(in_acquire), static_cast<unsigned long long>(found),
         bench::json_number(bench::summarise(radii).p50, 2).c_str(),

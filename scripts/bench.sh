@@ -24,37 +24,43 @@ if [[ -z "${FB:-}" ]]; then
   if [[ -d /dev/shm && -w /dev/shm ]]; then FB=/dev/shm/teleaid-bench-framebuffer.raw; else FB=$out/framebuffer.raw; fi
 fi
 
+mkdir -p "$out"
+jsonl=$out/results.jsonl
+# REPORT_ONLY=1: rewrite RESULTS.md from the runs already in out/bench/results.jsonl.
+if [[ -z "${REPORT_ONLY:-}" ]]; then
 if [[ ! -x "$build/teleaid" ]]; then
   cmake -S "$root" -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=Release -DTELEAID_BUILD_BENCH=ON >/dev/null
 fi
 nice ninja -C "$build" teleaid >/dev/null
 teleaid=$build/teleaid
-
-mkdir -p "$out"
-jsonl=$out/results.jsonl
 : >"$jsonl"
 
-# name | arguments (each run also gets --frames, --csv, --plot, --fb, --label)
+# name | arguments (each run also gets --frames, --csv, --plot, --fb, --label); the side by side
+# with AprilTag runs with the three acquire scenarios only (the table quotes those)
 scenarios=(
-  "640x480-track|--size 640x480 --mode track"
+  "640x480-track|--size 640x480 --mode track --no-compare"
   "640x480-acquire|--size 640x480 --mode acquire"
-  "1280x720-track|--size 1280x720 --mode track"
+  "1280x720-track|--size 1280x720 --mode track --no-compare"
   "1280x720-acquire|--size 1280x720 --mode acquire"
-  "1920x1080-track|--size 1920x1080 --mode track --display 1920x1200"
+  "1920x1080-track|--size 1920x1080 --mode track --display 1920x1200 --no-compare"
   "1920x1080-acquire|--size 1920x1080 --mode acquire --display 1920x1200"
-  "640x480-track-far-900mm|--size 640x480 --mode track --depth-mm 900"
-  "640x480-acquire-far-900mm|--size 640x480 --mode acquire --depth-mm 900"
-  "640x480-track-near-200mm|--size 640x480 --mode track --depth-mm 200"
-  "640x480-acquire-near-200mm|--size 640x480 --mode acquire --depth-mm 200"
-  "640x480-track-pinned-cpu0|--size 640x480 --mode track --pin 0,0,0"
-  "640x480-track-hog|--size 640x480 --mode track --hog"
-  "640x480-acquire-pinned-cpu0|--size 640x480 --mode acquire --pin 0,0,0"
-  "640x480-acquire-hog|--size 640x480 --mode acquire --hog"
-  "1920x1080-track-hog|--size 1920x1080 --mode track --display 1920x1200 --hog"
-  "640x480-track-fifo|--size 640x480 --mode track --fifo 50"
-  "640x480-track-hog-fifo|--size 640x480 --mode track --hog --fifo 50"
-  "640x480-track-120fps|--size 640x480 --mode track --fps 120"
-  "640x480-acquire-flat-out|--size 640x480 --mode acquire --fps 0"
+  "640x480-track-far-900mm|--size 640x480 --mode track --depth-mm 900 --no-compare"
+  "640x480-acquire-far-900mm|--size 640x480 --mode acquire --depth-mm 900 --no-compare"
+  "640x480-track-near-300mm|--size 640x480 --mode track --depth-mm 300 --no-compare"
+  "640x480-acquire-near-300mm|--size 640x480 --mode acquire --depth-mm 300 --no-compare"
+  "1920x1080-track-near-300mm|--size 1920x1080 --mode track --display 1920x1200 --depth-mm 300 --no-compare"
+  "1920x1080-acquire-near-300mm|--size 1920x1080 --mode acquire --display 1920x1200 --depth-mm 300 --no-compare"
+  "640x480-track-pinned-cpu0|--size 640x480 --mode track --pin 0,0,0 --no-compare"
+  "640x480-track-hog|--size 640x480 --mode track --hog --no-compare"
+  "640x480-acquire-pinned-cpu0|--size 640x480 --mode acquire --pin 0,0,0 --no-compare"
+  "640x480-acquire-hog|--size 640x480 --mode acquire --hog --no-compare"
+  "1920x1080-track-hog|--size 1920x1080 --mode track --display 1920x1200 --hog --no-compare"
+  "640x480-track-fifo|--size 640x480 --mode track --fifo 50 --no-compare"
+  "640x480-track-hog-fifo|--size 640x480 --mode track --hog --fifo 50 --no-compare"
+  "640x480-track-display-800x600|--size 640x480 --mode track --display 800x600 --no-compare"
+  "640x480-track-no-display|--size 640x480 --mode track --no-display --no-compare"
+  "640x480-track-120fps|--size 640x480 --mode track --fps 120 --no-compare"
+  "640x480-acquire-flat-out|--size 640x480 --mode acquire --fps 0 --no-compare"
 )
 
 for entry in "${scenarios[@]}"; do
@@ -76,11 +82,13 @@ for entry in "${scenarios[@]}"; do
 done
 rm -f "$FB"
 
+fi
+
 # Plots quoted by RESULTS.md, kept beside it.
 for name in 640x480-track 640x480-acquire 1920x1080-track 640x480-track-hog; do
   src=$out/$name.png
   ((repeat > 1)) && src=$out/$name.run1.png
-  [[ -f "$src" ]] && cp "$src" "$root/bench/plot-$name.png"
+  if [[ -f "$src" ]]; then cp "$src" "$root/bench/plot-$name.png"; fi
 done
 
 python3 - "$jsonl" "$results" "$frames" "$repeat" <<'EOF'
@@ -137,16 +145,17 @@ L.append("")
 L.append("e2e = capture timestamp → framebuffer shown. vision = the whole vision step; queue = dequeue → vision "
          "start; compose = drawing the screen. CPU = process CPU time per frame shown (all threads).")
 L.append("")
-L.append("| scenario | ring r px | e2e p50 | p90 | p99 | p99.9 | max | vision p99 | queue p99 | compose p99 | "
+L.append("| scenario | ring r px | found | e2e p50 | p90 | p99 | p99.9 | max | vision p99 | queue p99 | compose p99 | "
          "dropped (src/vis/disp) | fps | CPU µs/frame | load |" + (" p99 range |" if repeat > 1 else ""))
-L.append("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|" + ("---|" if repeat > 1 else ""))
+L.append("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|" + ("---|" if repeat > 1 else ""))
 for label, rs in by_label.items():
     r = median_run(rs)
     e, st, d = r["e2e_us"], r["stages"], r["dropped_by"]
-    row = (f"| {label} | {r['ring_radius_px'] if r['ring_radius_px'] is not None else '–'} | {ms(e['p50'])} | "
+    row = (f"| {label} | {r['ring_radius_px'] if r['ring_radius_px'] is not None else '–'} | {r['found']}/{r['frames']} | "
+           f"{ms(e['p50'])} | "
            f"{ms(e['p90'])} | {ms(e['p99'])} | {ms(e['p999'])} | {ms(e['max'])} | {ms(st['vision']['p99'])} | "
            f"{ms(st['queue']['p99'])} | {ms(st['compose']['p99'])} | {r['dropped']} ({d['source']}/{d['vision']}/"
-           f"{d['display']}) | {r['fps']:.1f} | {r['cpu_us_per_frame']} | {r['machine']['load_before'][0]:.1f} |")
+           f"{d['display']}) | {r['fps'] if r['fps'] is not None else '–'} | {r['cpu_us_per_frame']} | {r['machine']['load_before'][0]:.1f} |")
     if repeat > 1:
         p = [x["e2e_us"]["p99"] for x in rs if x["e2e_us"]["p99"] is not None]
         row += f" {ms(min(p))}–{ms(max(p))} |"

@@ -20,7 +20,7 @@
 
 namespace {
 
-struct Run {
+struct BenchRun {
     int status = -1;
     std::string out, err;
 };
@@ -36,8 +36,8 @@ protected:
         std::error_code ec;
         std::filesystem::remove_all(dir_, ec);
     }
-    Run run(const std::string& args) {
-        Run r;
+    BenchRun bench(const std::string& args) {
+        BenchRun r;
         const std::string err_path = dir_ + "/stderr.txt";
         const std::string cmd = std::string(TELEAID_BINARY) + " bench " + args + " 2>" + err_path;
         std::FILE* p = ::popen(cmd.c_str(), "r");
@@ -93,7 +93,7 @@ void expect_sane_summary(const std::string& summary, const std::string& what) {
 
 TEST_F(BenchCli, PrintsTheSummaryAsTheLastLineWithSaneValues) {
     const std::string csv = dir_ + "/frames.csv", png = dir_ + "/plot.png";
-    const Run r = run("--frames 24 --prerender 3 --warmup 2 --fps 60 --no-compare --fb " + dir_ + "/fb.raw --csv " +
+    const BenchRun r = bench("--frames 24 --prerender 3 --warmup 2 --fps 60 --no-compare --fb " + dir_ + "/fb.raw --csv " +
                       csv + " --plot " + png);
     ASSERT_EQ(r.status, 0) << r.err;
     const std::string json = last_line(r.out);
@@ -130,7 +130,7 @@ TEST_F(BenchCli, PrintsTheSummaryAsTheLastLineWithSaneValues) {
 }
 
 TEST_F(BenchCli, AcquireModeSearchesTheWholeImageOnEveryFrame) {
-    const Run r = run("--mode acquire --frames 12 --prerender 2 --warmup 0 --fps 0 --no-compare --no-display");
+    const BenchRun r = bench("--mode acquire --frames 12 --prerender 2 --warmup 0 --fps 0 --no-compare --no-display");
     ASSERT_EQ(r.status, 0) << r.err;
     const std::string json = last_line(r.out);
     EXPECT_EQ(number_after(object_after(json, "states"), "track"), 0.0) << json;
@@ -139,10 +139,11 @@ TEST_F(BenchCli, AcquireModeSearchesTheWholeImageOnEveryFrame) {
 }
 
 TEST_F(BenchCli, RefusesBadArguments) {
-    EXPECT_EQ(run("--mode sideways").status, 2);
-    EXPECT_EQ(run("--size 640").status, 2);
-    EXPECT_EQ(run("--ring-size-px 5 --depth-mm 300").status, 2);
-    EXPECT_EQ(run("--ring-size-px 500").status, 2);
+    EXPECT_EQ(bench("--mode sideways").status, 2);
+    EXPECT_EQ(bench("--size 640").status, 2);
+    EXPECT_EQ(bench("--ring-size-px 5 --depth-mm 300").status, 2);
+    EXPECT_EQ(bench("--ring-size-px 500").status, 2);
+    EXPECT_EQ(bench("--depth-mm 100").status, 2) << "rings off the synthetic card";
 }
 
 }  // namespace
