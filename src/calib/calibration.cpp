@@ -470,7 +470,7 @@ Result<CalibrationResult> calibrate_camera(const std::vector<CalibrationView>& v
 
     // Poses alone first (each view on its own), then everything.
     res.iterations = levenberg_marquardt(pb, s, {}, 50);
-    for (int round = 0; round < 4; ++round) {
+    for (int round = 0; round < 5; ++round) {
         res.iterations += levenberg_marquardt(pb, s, free, opt.max_iterations);
         // Outliers: beyond max(min, k·σ) with σ from the median residual (|r| of a 2-D Gaussian
         // has median 1.1774 σ).
@@ -484,18 +484,18 @@ Result<CalibrationResult> calibrate_camera(const std::vector<CalibrationView>& v
                 norms.push_back((uv - views[v].points_px[i]).norm());
             }
         const double limit = std::max(opt.outlier_min_px, opt.outlier_sigmas * median(norms) / 1.1774);
-        int dropped = 0;
+        // Every point is judged again against the new fit: one the gross error had pulled away
+        // comes back once the error is gone.
+        int changed = 0;
         for (std::size_t v = 0; v < views.size(); ++v)
             for (std::size_t i = 0; i < views[v].ids.size(); ++i) {
-                if (!pb.inlier[v][i]) continue;
                 Eigen::Vector2d uv;
                 const bool ok = project(cam, s.R[v], s.t[v], target.points_mm[static_cast<std::size_t>(views[v].ids[i])], uv, nullptr, nullptr);
-                if (!ok || (uv - views[v].points_px[i]).norm() > limit) {
-                    pb.inlier[v][i] = 0;
-                    ++dropped;
-                }
+                const std::uint8_t in = ok && (uv - views[v].points_px[i]).norm() <= limit ? 1 : 0;
+                changed += in != pb.inlier[v][i] ? 1 : 0;
+                pb.inlier[v][i] = in;
             }
-        if (dropped == 0 || round == 3) break;
+        if (changed == 0) break;
     }
 
     // Results, statistics.

@@ -17,9 +17,14 @@ namespace teleaid {
 namespace {
 
 std::string num(double v) {
+    // The shortest text that reads back as the same double.
     char buf[40];
-    std::snprintf(buf, sizeof buf, "%.12g", v);
+    for (int digits = 12; digits <= 17; ++digits) {
+        std::snprintf(buf, sizeof buf, "%.*g", digits, v);
+        if (std::strtod(buf, nullptr) == v) break;
+    }
     std::string s = buf;
+    // TOML wants a float to look like one.
     if (s.find_first_of(".eEn") == std::string::npos) s += ".0";
     return s;
 }

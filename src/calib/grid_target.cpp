@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <fstream>
 #include <sstream>
 
@@ -18,11 +19,15 @@ constexpr double kSameKindTolerance = 0.02;
 constexpr double kMinKindSeparation = 1.5;
 
 std::string fmt(double v) {
-    char buf[32];
-    std::snprintf(buf, sizeof buf, "%.10g", v);
+    // The shortest text that reads back as the same double.
+    char buf[40];
+    for (int digits = 12; digits <= 17; ++digits) {
+        std::snprintf(buf, sizeof buf, "%.*g", digits, v);
+        if (std::strtod(buf, nullptr) == v) break;
+    }
     std::string s = buf;
     // TOML wants a float to look like one.
-    if (s.find_first_of(".eE") == std::string::npos && s.find("inf") == std::string::npos) s += ".0";
+    if (s.find_first_of(".eEn") == std::string::npos) s += ".0";
     return s;
 }
 
