@@ -6,6 +6,7 @@
 #include <dirent.h>
 #include <sched.h>
 #include <signal.h>
+#include <pthread.h>
 #include <sys/prctl.h>
 #include <sys/resource.h>
 #include <sys/types.h>
@@ -53,7 +54,7 @@ const char* kBenchHelp =
     "                     [--trajectory NAME] [--prerender N] [--warmup N] [--hog] [--hog-cpu C]\n"
     "                     [--pin C,V,D] [--fifo PRIO] [--display WxH | --no-display] [--fb FILE]\n"
     "                     [--csv FILE] [--plot FILE.png] [--label TEXT] [--target-us T] [--no-compare]\n"
-    "                     [--compare-image FILE.png]\n"
+    "                     [--compare-image FILE.png] [--no-probe]\n"
     "Runs the live pipeline (the service's threads and rings) on a source paced at --fps (0: flat out)\n"
     "and measures every frame: capture timestamp -> framebuffer shown (e2e) and each stage between.\n"
     "  --source      synthetic (default: the synthetic camera, frames rendered before the clock starts),\n"
@@ -75,6 +76,8 @@ const char* kBenchHelp =
     "  --csv, --plot every frame's timestamps (CSV); latency CDF per stage and per-frame series (PNG)\n"
     "  --no-compare  skip the side-by-side run against AprilTag 3 (when built with libapriltag);\n"
     "                --compare-image writes its first frame (both markers in one scene)\n"
+    "  --no-probe    no stall probe (a thread waking every 1 ms at the pipeline's priority that\n"
+    "                reports how late the machine let it wake: \"machine_stalls\" in the summary)\n"
     "The last line of stdout is the JSON summary; times are in microseconds.\n";
 
 constexpr double kHomeDepthMm = 450.0;  // Trajectory::home_pose()'s distance (0, 0, 450)
@@ -192,6 +195,59 @@ private:
     std::thread thread_;
     mutable std::mutex mutex_;
     std::map<std::string, ThreadSample> samples_;
+};
+
+// A cyclictest-like probe: a thread that sleeps 1 ms at a time (at the pipeline's priority)
+// and records how late it wakes. Its worst lateness is the machine's (the scheduler, the
+// hypervisor), measured beside teleaid in the same run: a frame the source dropped at the
+// moment the probe saw a 80 ms gap was lost to the machine, not to the pipeline.
+class StallProbe {
+public:
+    ~StallProbe() { stop(); }
+    void start(int fifo_priority) {
+        running_ = true;
+        thread_ = std::thread([this, fifo_priority] {
+            if (fifo_priority > 0) {
+                sched_param sp{};
+                sp.sched_priority = fifo_priority;
+                (void)pthread_setschedparam(pthread_self(), SCHED_FIFO, &sp);
+            }
+            pthread_setname_np(pthread_self(), "bench-probe");
+            timespec next{};
+            clock_gettime(CLOCK_MONOTONIC, &next);
+            while (running_.load(std::memory_order_relaxed)) {
+                next.tv_nsec += 1'000'000;
+                if (next.tv_nsec >= 1'000'000'000) {
+                    next.tv_nsec -= 1'000'000'000;
+                    ++next.tv_sec;
+                }
+                clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &next, nullptr);
+                const std::int64_t due = static_cast<std::int64_t>(next.tv_sec) * 1'000'000'000 + next.tv_nsec;
+                const std::int64_t late = monotonic_ns() - due;
+                max_late_ns_ = std::max(max_late_ns_, late);
+                over_1ms_ += late > 1'000'000;
+                over_10ms_ += late > 10'000'000;
+                ++wakeups_;
+                if (late > 1'000'000) clock_gettime(CLOCK_MONOTONIC, &next);  // no burst to catch up
+            }
+        });
+    }
+    void stop() {
+        if (!thread_.joinable()) return;
+        running_ = false;
+        thread_.join();
+    }
+    std::string json() const {  // after stop()
+        return "{\"wakeups\": " + std::to_string(wakeups_) + ", \"max_late_us\": " +
+               bench::json_number(max_late_ns_ * 1e-3) + ", \"late_over_1ms\": " + std::to_string(over_1ms_) +
+               ", \"late_over_10ms\": " + std::to_string(over_10ms_) + "}";
+    }
+
+private:
+    std::atomic<bool> running_{false};
+    std::thread thread_;
+    std::int64_t max_late_ns_ = 0;
+    std::uint64_t over_1ms_ = 0, over_10ms_ = 0, wakeups_ = 0;
 };
 
 // A busy loop in a child process pinned to one CPU: the "other core" competing for time.
@@ -351,6 +407,7 @@ int cmd_bench(int argc, char** argv) {
     const bool hog = opt.flag("--hog");
     const bool no_display = opt.flag("--no-display");
     const bool no_compare = opt.flag("--no-compare");
+    const bool no_probe = opt.flag("--no-probe");
     auto fps = opt.number("--fps", 60), frames = opt.number("--frames", 600), ring_px = opt.number("--ring-size-px", 0),
          depth_mm = opt.number("--depth-mm", 0), prerender = opt.number("--prerender", 0),
          warmup = opt.number("--warmup", 10), fifo = opt.number("--fifo", 0),
@@ -503,6 +560,8 @@ int cmd_bench(int argc, char** argv) {
         return 1;
     }
     monitor.start();
+    StallProbe probe;
+    if (!no_probe) probe.start(config.pipeline.realtime_priority);
     // File and synthetic sources end by themselves; a camera runs until enough frames are shown.
     const double period_s = *fps > 0 ? 1.0 / *fps : 0.01;
     const std::int64_t deadline = wall_before + static_cast<std::int64_t>((*frames * period_s * 3.0 + 20.0) * 1e9);
@@ -518,6 +577,7 @@ int cmd_bench(int argc, char** argv) {
     }
     const PipelineStats stats = session.pipeline().stats();
     monitor.stop();
+    probe.stop();
     session.stop();
     const std::int64_t wall_after = monotonic_ns();
     const std::int64_t cpu_after = process_cpu_ns();
@@ -538,7 +598,7 @@ int cmd_bench(int argc, char** argv) {
         for (const FrameRecord& r : records) col.push_back(bench::quantity_us(r, q));
         summaries[q] = bench::summarise(std::vector<double>(col.begin() + static_cast<std::ptrdiff_t>(skip), col.end()));
     }
-    std::uint64_t in_track = 0, in_acquire = 0, found = 0, gaps = 0;
+    std::uint64_t in_track = 0, in_acquire = 0, found = 0, gaps = 0, gaps_after_warmup = 0;
     std::vector<double> radii;
     std::vector<int> dropped_at;
     for (std::size_t i = 0; i < records.size(); ++i) {
@@ -549,6 +609,7 @@ int cmd_bench(int argc, char** argv) {
         if (r.ring_radius_px > 0) radii.push_back(r.ring_radius_px);
         if (i > 0 && r.sequence > records[i - 1].sequence + 1) {
             gaps += r.sequence - records[i - 1].sequence - 1;
+            if (i >= skip) gaps_after_warmup += r.sequence - records[i - 1].sequence - 1;
             dropped_at.push_back(static_cast<int>(i));
         }
     }
@@ -630,14 +691,15 @@ int cmd_bench(int argc, char** argv) {
         "{\"label\": %s, \"source\": %s, \"size\": \"%dx%d\", \"mode\": \"%s\", \"trajectory\": \"%s\", "
         "\"fps_requested\": %g, \"frames\": %zu, \"warmup\": %zu, \"captured\": %llu, \"processed\": %llu, "
         "\"dropped\": %llu, \"dropped_by\": {\"source\": %llu, \"vision\": %llu, \"display\": %llu, "
-        "\"sequence_gaps\": %llu}, \"fps\": %s, \"timed_out\": %s, \"states\": {\"track\": %llu, \"acquire\": %llu}, "
+        "\"sequence_gaps\": %llu, \"after_warmup\": %llu}, \"fps\": %s, \"timed_out\": %s, \"states\": {\"track\": %llu, \"acquire\": %llu}, "
         "\"found\": %llu, \"ring_radius_px\": %s, \"display\": %s, \"hog\": %s, \"pins\": [%d, %d, %d], "
         "\"fifo_priority\": %d, \"fifo_threads\": %d, ",
         json::quote(label).c_str(), json::quote(source_arg).c_str(), W, H, mode_arg.c_str(), synthetic ? trajectory.c_str() : "", *fps,
         records.size(), skip, static_cast<unsigned long long>(stats.captured),
         static_cast<unsigned long long>(stats.processed), static_cast<unsigned long long>(dropped),
         static_cast<unsigned long long>(stats.dropped_source), static_cast<unsigned long long>(stats.dropped_vision),
-        static_cast<unsigned long long>(stats.dropped_display), static_cast<unsigned long long>(gaps), bench::json_number(shown_fps, 2).c_str(),
+        static_cast<unsigned long long>(stats.dropped_display), static_cast<unsigned long long>(gaps), static_cast<unsigned long long>(gaps_after_warmup),
+        bench::json_number(shown_fps, 2).c_str(),
         timed_out ? "true" : "false", static_cast<unsigned long long>(in_track),
         static_cast<unsigned long long>(in_acquire), static_cast<unsigned long long>(found),
         bench::json_number(bench::summarise(radii).p50, 2).c_str(),
@@ -667,7 +729,8 @@ int cmd_bench(int argc, char** argv) {
                       .c_str());
     std::string summary = head;
     summary += "\"e2e_us\": " + bench::summary_json(summaries[Quantity::e2e]) + ", \"stages\": " + stages +
-               ", \"threads\": " + thread_json + ", " + tail + ", \"compare\": " + compare + "}";
+               ", \"threads\": " + thread_json + ", \"machine_stalls\": " + (no_probe ? "null" : probe.json()) + ", " +
+               tail + ", \"compare\": " + compare + "}";
     std::fprintf(stderr, "teleaid bench: e2e p50 %.0f us, p99 %.0f us, max %.0f us; vision p99 %.0f us, compose p99 %.0f us; "
                  "%zu shown, %llu dropped\n",
                  summaries[Quantity::e2e].p50, e2e_p99, summaries[Quantity::e2e].max, summaries[Quantity::vision].p99,

@@ -57,6 +57,13 @@ scenarios=(
   "1920x1080-track-hog|--size 1920x1080 --mode track --display 1920x1200 --hog --no-compare"
   "640x480-track-fifo|--size 640x480 --mode track --fifo 50 --no-compare"
   "640x480-track-hog-fifo|--size 640x480 --mode track --hog --fifo 50 --no-compare"
+  "640x480-track-fifo-pinned-cpu0|--size 640x480 --mode track --fifo 50 --pin 0,0,0 --no-compare"
+  "640x480-acquire-fifo|--size 640x480 --mode acquire --fifo 50 --no-compare"
+  "640x480-acquire-fifo-pinned-cpu0|--size 640x480 --mode acquire --fifo 50 --pin 0,0,0 --no-compare"
+  "640x480-acquire-hog-fifo|--size 640x480 --mode acquire --hog --fifo 50 --no-compare"
+  "1920x1080-track-fifo|--size 1920x1080 --mode track --display 1920x1200 --fifo 50 --no-compare"
+  "1920x1080-track-fifo-pinned-cpu0|--size 1920x1080 --mode track --display 1920x1200 --fifo 50 --pin 0,0,0 --no-compare"
+  "1920x1080-track-hog-fifo|--size 1920x1080 --mode track --display 1920x1200 --hog --fifo 50 --no-compare"
   "640x480-track-display-800x600|--size 640x480 --mode track --display 800x600 --no-compare"
   "640x480-track-no-display|--size 640x480 --mode track --no-display --no-compare"
   "640x480-track-120fps|--size 640x480 --mode track --fps 120 --no-compare"
@@ -143,11 +150,15 @@ L.append("")
 L.append("## End to end and per stage (ms)")
 L.append("")
 L.append("e2e = capture timestamp → framebuffer shown. vision = the whole vision step; queue = dequeue → vision "
-         "start; compose = drawing the screen. CPU = process CPU time per frame shown (all threads).")
+         "start; compose = drawing the screen. dropped: by the source (the capture thread came too late: the frame "
+         "was overwritten), by vision (a newer frame was waiting), by the display (a newer result was waiting); "
+         "*after warm-up*: frames missing from the sequence after the first 10. *machine stall max*: the worst lateness "
+         "of a probe thread waking every 1 ms at the pipeline's priority in the same run (a cyclictest): what the "
+         "machine itself did. CPU = process CPU time per frame shown (all threads).")
 L.append("")
 L.append("| scenario | ring r px | found | e2e p50 | p90 | p99 | p99.9 | max | vision p99 | queue p99 | compose p99 | "
-         "dropped (src/vis/disp) | fps | CPU µs/frame | load |" + (" p99 range |" if repeat > 1 else ""))
-L.append("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|" + ("---|" if repeat > 1 else ""))
+         "dropped (src/vis/disp) | after warm-up | machine stall max | fps | CPU µs/frame | load |" + (" p99 range |" if repeat > 1 else ""))
+L.append("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|" + ("---|" if repeat > 1 else ""))
 for label, rs in by_label.items():
     r = median_run(rs)
     e, st, d = r["e2e_us"], r["stages"], r["dropped_by"]
@@ -155,7 +166,8 @@ for label, rs in by_label.items():
            f"{ms(e['p50'])} | "
            f"{ms(e['p90'])} | {ms(e['p99'])} | {ms(e['p999'])} | {ms(e['max'])} | {ms(st['vision']['p99'])} | "
            f"{ms(st['queue']['p99'])} | {ms(st['compose']['p99'])} | {r['dropped']} ({d['source']}/{d['vision']}/"
-           f"{d['display']}) | {r['fps'] if r['fps'] is not None else '–'} | {r['cpu_us_per_frame']} | {r['machine']['load_before'][0]:.1f} |")
+           f"{d['display']}) | {d.get('after_warmup', '–')} | "
+           f"{ms(r['machine_stalls']['max_late_us']) if r.get('machine_stalls') else '–'} | {r['fps'] if r['fps'] is not None else '–'} | {r['cpu_us_per_frame']} | {r['machine']['load_before'][0]:.1f} |")
     if repeat > 1:
         p = [x["e2e_us"]["p99"] for x in rs if x["e2e_us"]["p99"] is not None]
         row += f" {ms(min(p))}–{ms(max(p))} |"
@@ -183,20 +195,43 @@ def check(label, limit_ms, need_no_drops):
     if r is None:
         return f"- {label}: not run"
     p99 = r["e2e_us"]["p99"]
-    ok = p99 is not None and p99 <= limit_ms * 1000 and (not need_no_drops or r["dropped"] == 0)
-    return (f"- {label}: e2e p99 {ms(p99)} ms (target ≤ {limit_ms} ms), {r['dropped']} dropped"
-            f"{' (target: none)' if need_no_drops else ''} → {verdict(ok)}")
+    p99_ok = p99 is not None and p99 <= limit_ms * 1000
+    ok = p99_ok and (not need_no_drops or r["dropped"] == 0)
+    stall = r.get("machine_stalls") or {}
+    return (f"- {label}: e2e p99 {ms(p99)} ms (target ≤ {limit_ms} ms: {'yes' if p99_ok else 'no'}), "
+            f"{r['dropped']} dropped ({r['dropped_by'].get('after_warmup', '?')} after warm-up)"
+            f"{' (target: none)' if need_no_drops else ''}; machine stall max {ms(stall.get('max_late_us'))} ms "
+            f"→ {verdict(ok)}")
+L.append("SCHED_OTHER (the default, competing with every other job on the machine):")
+L.append("")
 L.append(check("640x480-track", 3, True))
 L.append(check("640x480-acquire", 4, False))
 L.append(check("1920x1080-track", 8, True))
+L.append("")
+L.append("SCHED_FIFO priority 50 (`[pipeline] realtime_priority`, as the service is meant to run):")
+L.append("")
+L.append(check("640x480-track-fifo", 3, True))
+L.append(check("640x480-acquire-fifo", 4, False))
+L.append(check("1920x1080-track-fifo", 8, True))
+L.append("")
+L.append("SCHED_FIFO priority 50 with the three threads pinned to CPU 0:")
+L.append("")
+L.append(check("640x480-track-fifo-pinned-cpu0", 3, True))
+L.append(check("640x480-acquire-fifo-pinned-cpu0", 4, False))
+L.append(check("1920x1080-track-fifo-pinned-cpu0", 8, True))
+L.append("")
+L.append("With a CPU hog (a busy loop pinned to CPU 1; the pipeline's threads on CPU 0):")
+L.append("")
 for hog, quiet in (("640x480-track-hog", "640x480-track"), ("640x480-acquire-hog", "640x480-acquire"),
-                   ("1920x1080-track-hog", "1920x1080-track")):
+                   ("1920x1080-track-hog", "1920x1080-track"), ("640x480-track-hog-fifo", "640x480-track-fifo"),
+                   ("640x480-acquire-hog-fifo", "640x480-acquire-fifo"),
+                   ("1920x1080-track-hog-fifo", "1920x1080-track-fifo")):
     h, q = get(hog), get(quiet)
     if h and q and h["e2e_us"]["p99"] and q["e2e_us"]["p99"]:
         ratio = h["e2e_us"]["p99"] / q["e2e_us"]["p99"]
         line = (f"- {hog}: p99 {ms(h['e2e_us']['p99'])} ms vs {ms(q['e2e_us']['p99'])} ms quiet = {ratio:.2f}x "
                 f"(target ≤ 1.5x) → {verdict(ratio <= 1.5)}")
-        pinned = get(quiet + "-pinned-cpu0")
+        pinned = get(quiet + "-pinned-cpu0") or get(quiet.replace("-fifo", "") + "-fifo-pinned-cpu0")
         if pinned and pinned["e2e_us"]["p99"]:
             line += (f"; against the same pinning without the hog ({ms(pinned['e2e_us']['p99'])} ms): "
                      f"{h['e2e_us']['p99'] / pinned['e2e_us']['p99']:.2f}x")
