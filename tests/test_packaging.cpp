@@ -309,7 +309,7 @@ TEST(DebianPackage, InstallsEveryFileWhereItBelongsWithConffiles) {
                           "/usr/lib/sysusers.d/teleaid.conf"})
         EXPECT_TRUE(fs::is_regular_file(root + f)) << f << " missing from the package";
     EXPECT_EQ(::access((root + "/usr/bin/teleaid").c_str(), X_OK), 0);
-    EXPECT_EQ(read_text(root + "/etc/teleaid/teleaid.toml"), read_text(kSource + "/firmware-config/teleaid.toml"));
+    EXPECT_EQ(read_text(root + "/etc/teleaid/teleaid.toml"), read_text(kSource + "/firmware-config/box.toml"));
     const std::string unit = read_text(root + "/lib/systemd/system/teleaid.service");
     EXPECT_EQ(unit_value(unit, "ExecStart"), "/usr/bin/teleaid run --config /etc/teleaid/teleaid.toml");
 

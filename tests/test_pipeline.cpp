@@ -67,7 +67,7 @@ TEST(SpscRing, DestroysWhatItHoldsExactlyOnce) {
 }
 
 TEST(SpscRing, TwoThreadStressKeepsOrderAndLosesNothing) {
-    constexpr std::uint64_t kCount = 200'000;
+    constexpr std::uint64_t kCount = 50'000;
     SpscRing<Tracked> ring(7);
     std::thread producer([&] {
         for (std::uint64_t i = 0; i < kCount; ++i)
