@@ -16,10 +16,10 @@ ctest --test-dir "$build" --output-on-failure --parallel "$jobs" --timeout 900 -
 
 # The device paths on a real kernel (tests/vm): qemu runs the optimised build, whose timings the
 # VM test's waits were measured with (under emulation an ASan binary is several times slower).
-release=build/release
-cmake -S . -B "$release" -G Ninja -DCMAKE_BUILD_TYPE=Release -DTELEAID_BUILD_BENCH=OFF
+release=build/vm-release
+cmake -S . -B "$release" -G Ninja -DCMAKE_BUILD_TYPE=Release -DTELEAID_BUILD_TESTS=ON -DTELEAID_BUILD_BENCH=OFF
 cmake --build "$release" --parallel "$jobs" --target teleaid
-ctest --test-dir "$release" --output-on-failure --timeout 900 --label-regex vm
+ctest --test-dir "$release" --output-on-failure --timeout 900 --label-regex vm --no-tests=error
 
 tsan=build/tsan
 cmake -S . -B "$tsan" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DTELEAID_TSAN=ON -DTELEAID_BUILD_BENCH=OFF
