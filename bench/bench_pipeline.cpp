@@ -626,8 +626,8 @@ int cmd_bench(int argc, char** argv) {
             std::fprintf(stderr, "teleaid bench: %s\n", r.message().c_str());
     }
     char title[256];
-    std::snprintf(title, sizeof title, "teleaid bench%s%s: %dx%d %s, %g fps, %zu frames shown, %llu dropped, e2e p99 %.2f ms",
-                  label.empty() ? "" : " ", label.c_str(), W, H, mode_arg.c_str(), *fps, records.size(), static_cast<unsigned long long>(dropped),
+    std::snprintf(title, sizeof title, "%s%s%dx%d %s %g fps: %zu shown, %llu dropped, e2e p99 %.2f ms",
+                  label.c_str(), label.empty() ? "" : " | ", W, H, mode_arg.c_str(), *fps, records.size(), static_cast<unsigned long long>(dropped),
                   summaries[Quantity::e2e].p99 * 1e-3);
     if (!plot_path.empty()) {
         bench::PlotInput plot;
