@@ -92,7 +92,7 @@ rm -f "$FB"
 fi
 
 # Plots quoted by RESULTS.md, kept beside it.
-for name in 640x480-track 640x480-acquire 1920x1080-track 640x480-track-hog; do
+for name in 640x480-track 640x480-acquire 1920x1080-track 640x480-track-hog 640x480-track-fifo-pinned-cpu0; do
   src=$out/$name.png
   ((repeat > 1)) && src=$out/$name.run1.png
   if [[ -f "$src" ]]; then cp "$src" "$root/bench/plot-$name.png"; fi
@@ -306,7 +306,7 @@ L.append("OpenCV's ArUco is not compared: libopencv-dev is not installed on the 
 L.append("")
 L.append("## Plots")
 L.append("")
-for name in ("640x480-track", "640x480-acquire", "1920x1080-track", "640x480-track-hog"):
+for name in ("640x480-track-fifo-pinned-cpu0", "640x480-track", "640x480-acquire", "1920x1080-track", "640x480-track-hog"):
     L.append(f"![{name}](plot-{name}.png)")
     L.append("")
 L.append("Every run's JSON summary, per-frame CSV and plot: `out/bench/` after `scripts/bench.sh`.")
