@@ -21,6 +21,7 @@
 #include "teleaid/calib/target_print.hpp"
 #include "teleaid/config/config.hpp"
 #include "teleaid/image/pgm.hpp"
+#include "teleaid/image/y4m.hpp"
 #include "teleaid/sim/grid_renderer.hpp"
 
 namespace teleaid {
@@ -449,6 +450,35 @@ TEST(CalibrateCli, MakesATargetAndConvertsYaml) {
     ASSERT_TRUE(y) << y.message();
     EXPECT_DOUBLE_EQ(y->cy, 236.8);
     EXPECT_NE(run("--target " + dir + "/missing.toml --out " + dir + "/c.toml x.pgm"), 0);
+    std::filesystem::remove_all(dir);
+}
+
+TEST(CalibrateCli, CalibratesFromAY4mRecording) {
+    const std::string dir = temp_dir("y4m");
+    ASSERT_EQ(run("--simulate 6 --empty-views 1 --supersample 4 --out " + dir), 0);
+    {
+        auto writer = Y4mWriter::create(dir + "/views.y4m", 640, 480, 30, 1);
+        ASSERT_TRUE(writer) << writer.message();
+        for (int k = 0; k < 7; ++k) {
+            char name[32];
+            std::snprintf(name, sizeof name, "/view_%02d.pgm", k);
+            auto image = read_pgm(dir + name);
+            ASSERT_TRUE(image) << image.message();
+            ASSERT_TRUE((*writer)->write_frame(image->view()));
+        }
+        ASSERT_TRUE((*writer)->close());
+    }
+    ASSERT_EQ(run("--target " + dir + "/target.toml --out " + dir + "/camera.toml --rounds 1 --report " + dir +
+                  "/report.json " + dir + "/views.y4m"),
+              0);
+    auto cfg = load_config(dir + "/camera.toml");
+    ASSERT_TRUE(cfg) << cfg.message();
+    EXPECT_NEAR(cfg->camera.fx, 580.0, 2.0);
+    EXPECT_NEAR(cfg->camera.distortion[0], -0.25, 0.01);
+    std::ifstream report(dir + "/report.json");
+    std::string json((std::istreambuf_iterator<char>(report)), std::istreambuf_iterator<char>());
+    EXPECT_NE(json.find("views.y4m#6\", \"found\": false"), std::string::npos) << json.substr(0, 400);
+    EXPECT_NE(json.find("\"warnings\": [\"only 6 views"), std::string::npos);
     std::filesystem::remove_all(dir);
 }
 

@@ -37,7 +37,7 @@ const char* kHelp =
     "  teleaid calibrate --make-target --out DIR [--rows R] [--cols C] [--pitch-mm P] [--dpi D] [--margin-mm M]\n"
     "      write DIR/target.toml, DIR/target.png (at D dpi, 300) and DIR/target.pdf (vector); 7 x 9 at 20 mm\n"
     "  teleaid calibrate --simulate N --out DIR [--config FILE] [--seed S] [--noise SIGMA] [--blur PX]\n"
-    "                    [--decoys-every K] [--empty-views E] [--rows R --cols C --pitch-mm P]\n"
+    "                    [--decoys-every K] [--empty-views E] [--supersample S] [--rows R --cols C --pitch-mm P]\n"
     "      render N synthetic views (and E without the grid) of a known camera: DIR/view_NN.pgm,\n"
     "      DIR/target.toml, DIR/truth_camera.toml (default camera: fx 580, fy 578, cx 322.3, cy 236.8,\n"
     "      k1 -0.25, k2 0.08; --config takes [camera] from a teleaid config instead)\n"
@@ -94,7 +94,8 @@ int simulate(Options& opt, int count) {
     const std::string dir = opt.value("--out"), config_path = opt.value("--config");
     auto seed = opt.number("--seed", 1), noise = opt.number("--noise", 2.0), blur = opt.number("--blur", 0.8);
     auto decoys_every = opt.number("--decoys-every", 4), empty = opt.number("--empty-views", 1);
-    for (auto* r : {&seed, &noise, &blur, &decoys_every, &empty})
+    auto supersample = opt.number("--supersample", 8);
+    for (auto* r : {&seed, &noise, &blur, &decoys_every, &empty, &supersample})
         if (!*r) return fail(r->message());
     auto target = target_from_options(opt);
     if (!target) return fail(target.message());
@@ -125,6 +126,7 @@ int simulate(Options& opt, int count) {
         scene.T_camera_target = poses[static_cast<std::size_t>(k % count)];
         scene.noise_sigma = *noise;
         scene.blur_sigma_px = *blur;
+        scene.supersample = static_cast<int>(*supersample);
         scene.seed = static_cast<std::uint64_t>(*seed) * 1000 + static_cast<std::uint64_t>(k);
         const bool grid = k < count;
         scene.grid_present = grid;
