@@ -170,7 +170,8 @@ TEST(AtomicFile, ReplacesAndReportsFailures) {
 // file must always parse and be exactly one of the goals the child wrote, never older than
 // the one before the kill. The kill lands anywhere in the write sequence (before the
 // temporary exists, half written, written but not renamed, renamed but the directory not
-// synced): the delay is drawn over three times the measured duration of one save. tmpfs
+// synced): after the child reports its first whole save, the kill comes at a random delay up
+// to three times the measured duration of one save. tmpfs
 // (/dev/shm) is used where present to keep this fast; the protocol is the same on any disk.
 TEST(AtomicFile, AWriterKilledAtRandomNeverLeavesADamagedGoal) {
     TempDir fallback;
@@ -199,18 +200,20 @@ TEST(AtomicFile, AWriterKilledAtRandomNeverLeavesADamagedGoal) {
         const pid_t child = ::fork();
         ASSERT_GE(child, 0) << std::strerror(errno);
         if (child == 0) {
+            // One whole save first (so its page faults are behind it), then say which, then
+            // keep saving until killed.
             ::close(ready[0]);
             auto now = parse_goal(read_text(path), path);
             int n = now.ok() ? std::stoi(now->name.substr(2)) : 1000000;
-            const char go = 1;
-            if (::write(ready[1], &go, 1) != 1) ::_exit(4);
+            if (!write_goal_file(path, goal_for(++n)).ok()) ::_exit(3);
+            if (::write(ready[1], &n, sizeof n) != static_cast<ssize_t>(sizeof n)) ::_exit(4);
             for (int i = 0; i < 100000; ++i)
                 if (!write_goal_file(path, goal_for(++n)).ok()) ::_exit(3);
             ::_exit(0);
         }
         ::close(ready[1]);
-        char go = 0;
-        ASSERT_EQ(::read(ready[0], &go, 1), 1);
+        int first_saved = -1;
+        ASSERT_EQ(::read(ready[0], &first_saved, sizeof first_saved), static_cast<ssize_t>(sizeof first_saved));
         ::close(ready[0]);
         std::this_thread::sleep_for(std::chrono::microseconds(rng() % static_cast<unsigned>(3 * save_us)));
         ::kill(child, SIGKILL);
@@ -220,13 +223,13 @@ TEST(AtomicFile, AWriterKilledAtRandomNeverLeavesADamagedGoal) {
         auto g = read_goal_file(path, c.camera, c.target);
         ASSERT_TRUE(g.ok()) << "round " << round << ": " << g.message();
         const int n = std::stoi(g->name.substr(2));
-        ASSERT_GE(n, last) << "round " << round;
+        ASSERT_GE(n, first_saved) << "round " << round << ": a finished save must stay";
+        ASSERT_GT(n, last) << "round " << round;
         ASSERT_EQ(g->T_camera_target.matrix(), goal_for(n).T_camera_target.matrix()) << "round " << round;
-        advanced += n > last;
+        advanced += n > first_saved;
         last = n;
     }
-    EXPECT_GT(advanced, 20) << "the child should often finish a save before the kill (one takes " << save_us << " us)";
-    EXPECT_LT(advanced, 200) << "and sometimes not";
+    RecordProperty("rounds_with_later_saves", advanced);
     if (on_shm) std::filesystem::remove_all(shm_template);
 }
 

@@ -1,6 +1,7 @@
 #include "teleaid/input/debounce.hpp"
 
 #include <algorithm>
+#include <utility>
 
 namespace teleaid {
 
@@ -51,9 +52,10 @@ void Debouncer::advance(std::int64_t now_ns, std::vector<Press>& out) {
     seen_time_ = true;
     const std::size_t first = out.size();
     for (std::size_t i = 0; i < lines_.size(); ++i) advance_line(static_cast<int>(i), lines_[i], now_ns, out);
-    // Presses of different lines completed in one step, in time order.
-    std::stable_sort(out.begin() + static_cast<std::ptrdiff_t>(first), out.end(),
-                     [](const Press& a, const Press& b) { return a.time_ns < b.time_ns; });
+    // Presses of different lines completed in one step, in time order: an insertion sort,
+    // stable and allocation-free (there are a handful at most).
+    for (std::size_t i = first + 1; i < out.size(); ++i)
+        for (std::size_t j = i; j > first && out[j].time_ns < out[j - 1].time_ns; --j) std::swap(out[j], out[j - 1]);
 }
 
 void Debouncer::feed(const RawEdge& edge, std::vector<Press>& out) {

@@ -8,6 +8,7 @@
 #include <cstdlib>
 #include <cstring>
 #include <limits>
+#include <utility>
 
 #include <gpiod.h>
 #include <spdlog/spdlog.h>
@@ -260,7 +261,10 @@ Result<WaitStatus> GpioButtons::wait(int timeout_ms, std::vector<CommandEvent>& 
             edges_.push_back({l.binding, events[i].event_type == GPIOD_LINE_EVENT_RISING_EDGE, t});
         }
     }
-    std::stable_sort(edges_.begin(), edges_.end(), [](const RawEdge& a, const RawEdge& b) { return a.time_ns < b.time_ns; });
+    // Lines were read one after the other: merge their edges by time (insertion sort: stable,
+    // allocation-free, a few edges).
+    for (std::size_t i = 1; i < edges_.size(); ++i)
+        for (std::size_t j = i; j > 0 && edges_[j].time_ns < edges_[j - 1].time_ns; --j) std::swap(edges_[j], edges_[j - 1]);
     const std::size_t before = out.size();
     presses_.clear();
     for (const RawEdge& e : edges_) debouncer_.feed(e, presses_);

@@ -87,8 +87,17 @@ Result<std::vector<ScriptEvent>> parse_script(const std::string& text, const std
                                    "'<time_ms> key <key>' or '<time_ms> command <name>'");
         }
     }
-    std::stable_sort(events.begin(), events.end(),
-                     [](const ScriptEvent& a, const ScriptEvent& b) { return a.time_ms < b.time_ms; });
+    // By time, keeping the file's order among equal times (index as the tie-break: std::sort
+    // needs no temporary buffer).
+    std::vector<std::size_t> order(events.size());
+    for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
+    std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
+        return events[a].time_ms != events[b].time_ms ? events[a].time_ms < events[b].time_ms : a < b;
+    });
+    std::vector<ScriptEvent> sorted;
+    sorted.reserve(events.size());
+    for (const std::size_t i : order) sorted.push_back(events[i]);
+    events = std::move(sorted);
     return events;
 }
 
