@@ -177,12 +177,10 @@ struct RecordingSink : FrameSink {
     std::vector<std::uint64_t> sequences;
     std::vector<bool> found;
     std::vector<bool> crosshairs;
-    std::vector<std::int64_t> age_ns;  // capture → consume
     Result<void> consume(CapturedFrame& frame, const AidFrame& aid) override {
         sequences.push_back(frame.sequence);
         found.push_back(aid.track.found);
         crosshairs.push_back(aid.aid.crosshairs);
-        age_ns.push_back(monotonic_ns() - frame.times.capture_ns);
         EXPECT_GE(frame.times.vision_end_ns, frame.times.vision_start_ns);
         EXPECT_GE(frame.times.vision_start_ns, frame.times.dequeue_ns);
         return {};
@@ -243,10 +241,14 @@ TEST_F(PipelineTest, SlowVisionShowsOnlyNewestFramesAndCountsTheSkipped) {
     EXPECT_LE(st.captured + st.dropped_source, 150u);
     EXPECT_GE(st.captured + st.dropped_source, 140u) << "every frame is either captured or counted as lost";
     EXPECT_EQ(st.processed + st.dropped_vision, st.captured);
-    // Age at the display: one vision step plus at most a frame period or two, never a queue.
-    std::vector<std::int64_t> ages = sink.age_ns;
-    std::sort(ages.begin(), ages.end());
-    EXPECT_LT(ages[ages.size() / 2], 20'000'000) << "median age " << ages[ages.size() / 2] / 1e6 << " ms";
+    // Never a queue: a queue behind a slow stage would hand on consecutive frames; newest-wins
+    // skips the frames captured during each 10 ms step (about four at 2 ms). Judged on the
+    // sequence gaps, not on wall-clock ages, so a slow machine (or TSan) cannot fake a pass or
+    // a failure.
+    std::vector<std::uint64_t> gaps;
+    for (std::size_t i = 1; i < sink.sequences.size(); ++i) gaps.push_back(sink.sequences[i] - sink.sequences[i - 1]);
+    std::sort(gaps.begin(), gaps.end());
+    EXPECT_GE(gaps[gaps.size() / 2], 3u) << "median gap between shown frames " << gaps[gaps.size() / 2];
     EXPECT_EQ(source.held(), 0);
 }
 

@@ -258,7 +258,10 @@ Result<WaitStatus> GpioButtons::wait(int timeout_ms, std::vector<CommandEvent>& 
             std::int64_t t = to_ns(events[i].ts);
             // Kernels before 5.7 stamp with CLOCK_REALTIME: take the time of reading instead.
             if (t > now + 1'000'000'000 || t < now - 60'000'000'000) t = now;
-            edges_.push_back({l.binding, events[i].event_type == GPIOD_LINE_EVENT_RISING_EDGE, t});
+            const bool active = events[i].event_type == GPIOD_LINE_EVENT_RISING_EDGE;
+            // One line per edge at debug level: the raw material to check the debounce against.
+            spdlog::debug("gpio: line '{}' {} at {} ns", l.name, active ? "active" : "inactive", t);
+            edges_.push_back({l.binding, active, t});
         }
     }
     // Lines were read one after the other: merge their edges by time (insertion sort: stable,
