@@ -8,6 +8,7 @@ import argparse
 import json
 import math
 import os
+import re
 import sys
 
 # Pose agreement on the looped frames: the frames come back byte for byte, so this is the detector's
@@ -21,6 +22,21 @@ WIREFRAME_RGB = (0, 230, 255)
 # Presses vm-service.sh sends: crosshairs, wireframe, crosshairs, wireframe, goal set, goal save,
 # tracking off, tracking on.
 PRESSES = 8
+BOUNCY_PRESSES = 4
+DEBOUNCE_MS = 20  # tests/vm/teleaid-vm.toml
+EDGE_LINE = re.compile(r"gpio: line '([^']+)' (active|inactive) at (-?\d+) ns")
+
+
+def debounced_presses(edges, debounce_ns):
+    """Presses of one line by the integrating debounce (include/teleaid/input/debounce.hpp): the
+    level counts once unchanged for debounce_ns; a press is a settled change to active."""
+    presses, stable = 0, False
+    for k, (t, level) in enumerate(edges):
+        settled = k + 1 == len(edges) or edges[k + 1][0] - t >= debounce_ns
+        if settled and level != stable:
+            stable = level
+            presses += stable
+    return presses
 
 
 def read_jsonl(path):
@@ -265,27 +281,32 @@ def check_service(v, out, truth_dir, poses, frames_dir):
     seen = sum(1 for _, ok in toggles[:4] if ok) + (2 if goal_ok else 0) + (2 if tracking_ok else 0)
     for name, ok in toggles:
         v.info("service_buttons", f"{name}: {'seen' if ok else 'NOT seen'}")
-    # One command per press, bouncy or not: teleaid logs each command it applies ("panel: ...").
-    commands = 0
+    # One command per press, bouncy or not: teleaid logs each command it applies ("panel: ...")
+    # and, at debug level, every raw GPIO edge with the kernel's timestamp. The edges are judged
+    # by this file's own copy of the debounce rule, so a VM too slow to bounce within the
+    # debounce time is told apart from a debounce defect.
+    commands, edges = 0, {}
     if os.path.exists(os.path.join(out, "run.log")):
         with open(os.path.join(out, "run.log"), errors="replace") as f:
-            commands = sum(1 for l in f if " panel: " in l)
-    if commands:
-        # Known defect (open in the closing note of issue 5/7): bouncy presses through gpio-sim give
-        # more than one command. Reported with its numbers, not yet a failure, until it is fixed.
-        detail = f"{commands} commands logged by teleaid for {sent} presses (4 of them bouncy: 5 edges 2 ms apart on press and on release)"
-        if commands == sent:
-            v.report(True, "service_debounce", detail)
-        else:
-            v.info("service_debounce", "KNOWN DEFECT: " + detail)
-    else:
-        v.info("service_debounce", "teleaid logged no 'panel:' lines: commands per press not counted")
-    if seen == sent == PRESSES:
-        v.report(True, "service_buttons", f"presses seen/sent {seen}/{sent} through gpio-sim")
-    else:
-        # The clean presses must all act; the bouncy ones are the known defect above.
-        v.info("service_buttons", f"KNOWN DEFECT: presses seen/sent {seen}/{sent} through gpio-sim")
-        v.report(seen > 0, "service_buttons_any", f"{seen} of {sent} presses had their effect")
+            for l in f:
+                if " panel: " in l:
+                    commands += 1
+                m = EDGE_LINE.search(l)
+                if m:
+                    edges.setdefault(m.group(1), []).append((int(m.group(3)), m.group(2) == "active"))
+    sent_edges = 2 * (sent - BOUNCY_PRESSES) + 10 * BOUNCY_PRESSES
+    seen_edges = sum(len(e) for e in edges.values())
+    v.report(seen_edges == sent_edges, "service_edges",
+             f"GPIO edges seen/sent {seen_edges}/{sent_edges} (kernel timestamps, logged by teleaid)")
+    by_rule = sum(debounced_presses(e, DEBOUNCE_MS * 1_000_000) for e in edges.values())
+    widest = max((b - a for e in edges.values() for (a, _), (b, _) in zip(e, e[1:]) if b - a < 100_000_000),
+                 default=0)
+    detail = (f"{commands} commands logged by teleaid for {sent} presses ({BOUNCY_PRESSES} bouncy: 5 edges on "
+              f"press and on release, widest bounce gap {widest / 1e6:.1f} ms, debounce {DEBOUNCE_MS} ms); "
+              f"the debounce rule on the kernel's edge times gives {by_rule}")
+    v.report(commands == by_rule and (widest >= DEBOUNCE_MS * 1_000_000 or commands == sent),
+             "service_debounce", detail)
+    v.report(seen == sent == PRESSES, "service_buttons", f"presses seen/sent {seen}/{sent} through gpio-sim")
 
     before, after = load_screen(out, "before"), load_screen(out, "after")
     if before is not None and after is not None:
