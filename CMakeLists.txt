@@ -119,4 +119,18 @@ if(TELEAID_BUILD_BENCH)
   else()
     message(STATUS "Google Benchmark not found: bench/ not built")
   endif()
+  # Calibration side by side with OpenCV's calibrateCamera (issue 8), only where Debian's
+  # libopencv-dev is installed: teleaid itself never needs OpenCV, nor does CI.
+  find_package(OpenCV QUIET COMPONENTS core calib3d)
+  if(OpenCV_FOUND)
+    add_executable(bench_calib_opencv bench/bench_calib_opencv.cpp)
+    target_link_libraries(bench_calib_opencv PRIVATE teleaid_core opencv_core opencv_calib3d)
+    if(TELEAID_BUILD_TESTS)
+      # The tests' 15 views; in the normal suite only where it is built.
+      add_test(NAME CalibrationVsOpenCv.SameDetectedPoints COMMAND bench_calib_opencv --views 15)
+      set_tests_properties(CalibrationVsOpenCv.SameDetectedPoints PROPERTIES LABELS "calib;opencv" TIMEOUT 600)
+    endif()
+  else()
+    message(STATUS "OpenCV (core, calib3d) not found: bench_calib_opencv not built")
+  endif()
 endif()

@@ -7,8 +7,10 @@
 
 #include <vector>
 
+#include "teleaid/capture/trajectory.hpp"
 #include "teleaid/config/config.hpp"
 #include "teleaid/sim/renderer.hpp"
+#include "teleaid/track/tracker.hpp"
 #include "teleaid/vision/detector.hpp"
 
 namespace teleaid {
@@ -118,6 +120,55 @@ void BM_Pose(benchmark::State& state) {
         benchmark::DoNotOptimize(pose.rms_px);
     }
 }
+
+// One TRACK step (paper §4.6: the five windows, their CCCs and the warm-started pose) on a 60 fps
+// sequence of the synthetic camera's trajectories, rendered before timing. The sequence is played
+// in order; the ACQUIRE at its start is outside the timing. Arguments: [tracker] rays and
+// profile_tracking (1: refine from the last ray profile, 0: search every window), so one run
+// compares them on the same machine state.
+void BM_TrackStep(benchmark::State& state, TrajectoryKind kind) {
+    Config c = default_config();
+    static std::vector<std::pair<TrajectoryKind, std::vector<Image>>> cache;
+    const std::vector<Image>* seq = nullptr;
+    for (const auto& [k, images] : cache)
+        if (k == kind) seq = &images;
+    if (!seq) {
+        const Trajectory trajectory(kind, c.camera, c.target);
+        SyntheticRenderer renderer(c.camera, c.target);
+        std::vector<Image> images;
+        for (int i = 0; i < 120; ++i) {
+            images.emplace_back(c.camera.width, c.camera.height);
+            renderer.render(trajectory.scene(i, 60.0), images.back().mutable_view());
+        }
+        cache.emplace_back(kind, std::move(images));
+        seq = &cache.back().second;
+    }
+    c.tracker.rays = static_cast<int>(state.range(0));
+    c.tracker.profile_tracking = state.range(1) != 0;
+    Tracker tracker(c.camera, c.target, c.detector, c.tracker);
+    constexpr std::int64_t kFrameNs = 16'666'667;
+    std::size_t i = 0, tracked = 0, n = 0;
+    std::int64_t t_ns = 0;
+    for (auto _ : state) {
+        if (i % seq->size() == 0) {
+            state.PauseTiming();
+            tracker.reset();
+            tracker.process((*seq)[0].view(), t_ns += kFrameNs);
+            ++i;
+            state.ResumeTiming();
+        }
+        const TrackResult& r = tracker.process((*seq)[i++ % seq->size()].view(), t_ns += kFrameNs);
+        tracked += r.found && r.state == TrackerState::kTrack;
+        ++n;
+        benchmark::DoNotOptimize(r.T_camera_target);
+    }
+    state.counters["tracked_fraction"] = double(tracked) / double(n);
+    const auto& k = tracker.counters();
+    state.counters["from_profile"] =
+        double(k.points_from_profile) / double(std::max<std::uint64_t>(1, k.points_from_profile + k.points_from_window));
+}
+BENCHMARK_CAPTURE(BM_TrackStep, approach, TrajectoryKind::approach)->ArgNames({"rays", "profile"})->Args({24, 1})->Args({24, 0})->Args({16, 1})->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(BM_TrackStep, sweep, TrajectoryKind::sweep)->ArgNames({"rays", "profile"})->Args({24, 1})->Args({24, 0})->Args({16, 1})->Unit(benchmark::kMicrosecond);
 
 #define SIZES ->Args({640, 480})->Args({1280, 720})->Args({1920, 1080})->Unit(benchmark::kMicrosecond)
 BENCHMARK(BM_Detect) SIZES;

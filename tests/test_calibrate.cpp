@@ -245,23 +245,27 @@ struct SyntheticViews {
     std::vector<GridTruth> truths;
 };
 
-// Rendered once for the suite (the expensive part): 14 views, noise σ 2, blur 0.8 px, decoys
-// in every fourth, plus one view of decoys without the grid.
+// The issue's fewest views (15–25). bench/bench_calib_opencv.cpp renders the same set.
+constexpr int kSyntheticViews = 15;
+
+// Rendered once for the suite (the expensive part): kSyntheticViews views, noise σ 2, blur
+// 0.8 px, decoys in every fourth, plus one view of decoys without the grid.
 const SyntheticViews& synthetic_views() {
     static const SyntheticViews views = [] {
         SyntheticViews out;
         const CameraModel cam = true_camera();
         GridRenderer renderer(cam, default_target());
-        const auto poses = sample_calibration_poses(cam, default_target(), 14, 1);
-        for (int k = 0; k <= 14; ++k) {
+        const int n = kSyntheticViews;
+        const auto poses = sample_calibration_poses(cam, default_target(), n, 1);
+        for (int k = 0; k <= n; ++k) {
             GridScene s;
-            s.T_camera_target = poses[static_cast<std::size_t>(k % 14)];
+            s.T_camera_target = poses[static_cast<std::size_t>(k % n)];
             s.noise_sigma = 2.0;
             s.blur_sigma_px = 0.8;
-            s.decoys = k % 4 == 3 || k == 14 ? 5 : 0;
-            s.grid_present = k < 14;
+            s.decoys = k % 4 == 3 || k == n ? 5 : 0;
+            s.grid_present = k < n;
             s.seed = static_cast<std::uint64_t>(k + 1);
-            ViewImage v{k < 14 ? "view" + std::to_string(k) : "no_grid", Image(cam.width, cam.height)};
+            ViewImage v{k < n ? "view" + std::to_string(k) : "no_grid", Image(cam.width, cam.height)};
             out.truths.push_back(renderer.render(s, v.image.mutable_view()));
             out.images.push_back(std::move(v));
         }
@@ -352,7 +356,13 @@ TEST(Calibration, SyntheticViewsMeetTheIssuesAccuracy) {
     EXPECT_FALSE(r->reports.back().reason.empty());
     for (std::size_t k = 0; k + 1 < r->reports.size(); ++k) EXPECT_TRUE(r->reports[k].found) << r->reports[k].reason;
     const CalibrationResult& c = r->result;
-    EXPECT_EQ(c.views.size(), 14u);
+    EXPECT_EQ(c.views.size(), static_cast<std::size_t>(kSyntheticViews));
+    // The numbers README.md quotes (the bars below are the issue's).
+    std::printf("fx error %.4f %%, fy error %.4f %%, cx error %+.3f px, cy error %+.3f px, k1 error %+.5f, "
+                "k2 error %+.5f, RMS %.4f px\n",
+                100.0 * (c.camera.fx / cam.fx - 1.0), 100.0 * (c.camera.fy / cam.fy - 1.0), c.camera.cx - cam.cx,
+                c.camera.cy - cam.cy, c.camera.distortion[0] - cam.distortion[0],
+                c.camera.distortion[1] - cam.distortion[1], c.rms_px);
     EXPECT_LT(std::abs(c.camera.fx / cam.fx - 1.0), 0.001);
     EXPECT_LT(std::abs(c.camera.fy / cam.fy - 1.0), 0.001);
     EXPECT_LT(std::abs(c.camera.cx - cam.cx), 0.5);

@@ -7,6 +7,7 @@
 #include "teleaid/config/config.hpp"
 #include "teleaid/sim/renderer.hpp"
 #include "teleaid/track/tracker.hpp"
+#include "teleaid/vision/detector.hpp"
 
 namespace teleaid {
 namespace {
@@ -136,6 +137,69 @@ TEST_F(TrackerTest, LosesTheTargetLeavingTheImageAndReacquiresOnTheFirstWholeFra
     EXPECT_EQ(missed_visible, 0);
     EXPECT_EQ(wrong, 0);
     EXPECT_GE(tracker.counters().losses, 1u);
+}
+
+TEST_F(TrackerTest, ProfileTrackingIsUsedOnSmoothMotionAndIsAsAccurateAsTheWindowSearch) {
+    // The same slow drift through both TRACK paths: refining from the last ray profile
+    // (the default) and searching every window (profile_tracking = false).
+    TrackerParams windows_only = config.tracker;
+    windows_only.profile_tracking = false;
+    Tracker by_window(config.camera, config.target, config.detector, windows_only);
+    double worst_profile = 0.0, worst_window = 0.0;
+    for (int k = 0; k < 30; ++k) {
+        SceneParams s;
+        s.T_camera_target = pose(-40.0 + 3.0 * k, 10.0 - 0.5 * k, 500 - 2.0 * k, 10 + 0.3 * k, -20 + 0.5 * k, 5);
+        s.noise_sigma = 2.0;
+        s.seed = static_cast<std::uint64_t>(k + 7);
+        auto [truth, r] = step(s);
+        const TrackResult& w = by_window.process(image.view(), t_ns);
+        ASSERT_TRUE(r->found && w.found) << r->reason << " / " << w.reason;
+        if (k == 0) continue;
+        for (int i = 0; i < kTargetPoints; ++i) {
+            worst_profile = std::max(worst_profile, (r->points_px[i] - truth.points_px[i]).norm());
+            worst_window = std::max(worst_window, (w.points_px[i] - truth.points_px[i]).norm());
+        }
+    }
+    const auto& c = tracker.counters();
+    EXPECT_EQ(c.acquires, 1u);
+    EXPECT_GE(c.points_from_profile, 29u * kTargetPoints) << "from the window: " << c.points_from_window;
+    EXPECT_EQ(by_window.counters().points_from_profile, 0u);
+    EXPECT_LT(worst_profile, 0.15);
+    EXPECT_LT(worst_profile, worst_window + 0.05) << "window search worst " << worst_window;
+}
+
+TEST(CccExtractorTrack, FollowsAShiftAndRefusesAProfileThatIsNotThere) {
+    const Config config = default_config();
+    SyntheticRenderer renderer(config.camera, config.target);
+    Image image(config.camera.width, config.camera.height);
+    SceneParams s;
+    s.T_camera_target = pose(0, 0, 450, 25, -15, 10);
+    renderer.render(s, image.mutable_view());
+    Detector detector(config.camera, config.target, config.detector);
+    const Detection d = detector.detect(image.view());
+    ASSERT_TRUE(d.found) << d.reason;
+    const Ccc before = d.cccs[0];
+    ASSERT_GT(before.profile.rays, 0);
+
+    // Move the target by a few pixels and refine P1 from its old profile moved by a rough guess.
+    s.T_camera_target.translation() += Eigen::Vector3d(4.0, -3.0, 0.0);
+    const RenderTruth truth = renderer.render(s, image.mutable_view());
+    CccExtractor extractor;
+    CccParams params = config.detector.ccc;
+    params.rays = config.tracker.rays;
+    extractor.configure(params);
+    const Eigen::Vector2d actual_shift = truth.points_px[0] - before.centre_px;
+    Ccc after;
+    ASSERT_TRUE(extractor.track(image.view(), before.profile, actual_shift + Eigen::Vector2d(1.5, -1.0), 3.0,
+                                config.camera, config.target, after));
+    EXPECT_LT((after.centre_px - truth.points_px[0]).norm(), 0.1);
+    EXPECT_TRUE(after.concentric);
+    EXPECT_EQ(after.profile.rays, params.rays);
+
+    // A profile moved onto the white card (no ring there) is refused, not measured.
+    Ccc nowhere;
+    EXPECT_FALSE(extractor.track(image.view(), before.profile, Eigen::Vector2d(0.0, 60.0), 3.0, config.camera,
+                                 config.target, nowhere));
 }
 
 TEST_F(TrackerTest, TrackingStepAllocatesNothing) {

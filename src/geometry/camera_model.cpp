@@ -1,5 +1,6 @@
 #include "teleaid/geometry/camera_model.hpp"
 
+#include <algorithm>
 #include <cmath>
 
 #include <Eigen/LU>
@@ -35,7 +36,7 @@ bool CameraModel::undistort_normalized(const Eigen::Vector2d& xy_distorted, Eige
 }
 
 bool CameraModel::undistort_normalized_from(const Eigen::Vector2d& xy_distorted, const Eigen::Vector2d& guess,
-                                            Eigen::Vector2d& xy) const {
+                                            Eigen::Vector2d& xy, double tolerance) const {
     if (!has_distortion()) {
         xy = xy_distorted;
         return true;
@@ -46,7 +47,7 @@ bool CameraModel::undistort_normalized_from(const Eigen::Vector2d& xy_distorted,
     for (int iter = 0; iter < 30; ++iter) {
         Eigen::Matrix2d J;
         const Eigen::Vector2d residual = distort_normalized(xy, J) - xy_distorted;
-        if (residual.squaredNorm() < 1e-26) return true;
+        if (residual.squaredNorm() < tolerance * tolerance) return true;
         const double det = J.determinant();
         if (!(std::abs(det) > 1e-12)) return false;
         Eigen::Vector2d step = J.inverse() * residual;
@@ -55,7 +56,7 @@ bool CameraModel::undistort_normalized_from(const Eigen::Vector2d& xy_distorted,
         if (n > 0.5) step *= 0.5 / n;
         xy -= step;
     }
-    return (distort_normalized(xy) - xy_distorted).squaredNorm() < 1e-20;
+    return (distort_normalized(xy) - xy_distorted).squaredNorm() < std::max(1e-20, tolerance * tolerance);
 }
 
 Eigen::Vector2d CameraModel::pixel_from_normalized(const Eigen::Vector2d& xy) const {

@@ -25,7 +25,10 @@ constexpr double kDefaultDt = 1.0 / 60.0;
 Tracker::Tracker(const CameraModel& camera, const TargetModel& target, const DetectorParams& detector,
                  const TrackerParams& params)
     : params_(params), detector_(camera, target, detector) {
-    window_.configure(static_cast<int>(std::ceil(2.0 * params.max_window_px)) + 2, detector);
+    DetectorParams tracking = detector;
+    tracking.ccc.rays = params.rays;
+    window_.configure(static_cast<int>(std::ceil(2.0 * params.max_window_px)) + 2, tracking);
+    profile_tracker_.configure(tracking.ccc);
 }
 
 void Tracker::set_enabled(bool on) {
@@ -117,6 +120,8 @@ void Tracker::start_tracking(const Detection& d, std::int64_t) {
         f.dark_level = d.cccs[i].dark_level;
         f.bright_level = d.cccs[i].bright_level;
         f.measured = true;
+        f.profile = d.cccs[i].profile;
+        f.profile_centre_px = d.cccs[i].centre_px;
     }
     previous_pose_ = d.pose.T_camera_target;
 }
@@ -141,11 +146,10 @@ bool Tracker::track(ImageView image, std::int64_t capture_ns) {
         const double radius =
             std::clamp(params_.window_scale * f.radius_px + uncertainty, params_.min_window_px, params_.max_window_px);
         if (!(predicted[i].allFinite())) continue;
-        const WindowLevels levels{f.dark_level, f.bright_level};
         Ccc c;
-        if (!window_.search(image, predicted[i], radius, levels, cam, target, c) &&
-            !window_.search(image, predicted[i], radius, WindowLevels{}, cam, target, c))
-            continue;
+        // The profile is trusted to the filter's recent prediction error, not the window's margin.
+        const double profile_uncertainty = 1.5 * f.residual_px + 1.0;
+        if (!track_point(image, f, predicted[i], profile_uncertainty, radius, c)) continue;
         // A ring of a very different size is another CCC, not this one.
         const double r = ring_radius(c);
         if (f.radius_px > 0.0 && (r < 0.6 * f.radius_px || r > 1.67 * f.radius_px)) continue;
@@ -212,11 +216,14 @@ bool Tracker::track(ImageView image, std::int64_t capture_ns) {
             f.dark_level = found[i].dark_level;
             f.bright_level = found[i].bright_level;
             f.measured = true;
+            f.profile = found[i].profile;
+            f.profile_centre_px = found[i].centre_px;
         } else {
             f.position = cam.project(result_.T_camera_target * target.points_mm[i]);
             f.velocity.setZero();
             f.residual_px = std::max(f.residual_px, 4.0);
             f.measured = false;
+            f.profile.rays = 0;
         }
         result_.ring_radius_px[i] = f.radius_px;
     }
@@ -228,6 +235,22 @@ bool Tracker::track(ImageView image, std::int64_t capture_ns) {
         result_.points_px[i] = (mask >> i & 1) ? points[i] : filters_[i].position;
     ++(result_.degraded ? counters_.degraded : counters_.tracked);
     return true;
+}
+
+bool Tracker::track_point(ImageView image, PointFilter& f, const Eigen::Vector2d& predicted, double uncertainty_px,
+                          double radius_px, Ccc& out) {
+    const CameraModel& cam = detector_.camera();
+    const TargetModel& target = detector_.target();
+    if (params_.profile_tracking && f.measured && f.profile.rays > 0 &&
+        profile_tracker_.track(image, f.profile, predicted - f.profile_centre_px, uncertainty_px, cam, target, out) &&
+        (out.centre_px - predicted).norm() <= radius_px) {
+        ++counters_.points_from_profile;
+        return true;
+    }
+    ++counters_.points_from_window;
+    const WindowLevels levels{f.dark_level, f.bright_level};
+    return window_.search(image, predicted, radius_px, levels, cam, target, out) ||
+           window_.search(image, predicted, radius_px, WindowLevels{}, cam, target, out);
 }
 
 bool Tracker::solve_tracked(int measured, const std::array<Eigen::Vector2d, kTargetPoints>& points,

@@ -52,7 +52,8 @@ public:
     bool ideal(const Eigen::Vector2d& uv, Eigen::Vector2d& out) const {
         const Eigen::Vector2d d((uv.x() - camera_.cx) / camera_.fx, (uv.y() - camera_.cy) / camera_.fy);
         Eigen::Vector2d xy;
-        if (!camera_.undistort_normalized_from(d, xy0_ + Jinv_ * (d - d0_), xy)) return false;
+        // 1e-4 px: two orders below the centre's accuracy, and one Newton step fewer.
+        if (!camera_.undistort_normalized_from(d, xy0_ + Jinv_ * (d - d0_), xy, 1e-4 / camera_.fx)) return false;
         out = Eigen::Vector2d(camera_.fx * xy.x() + camera_.cx, camera_.fy * xy.y() + camera_.cy);
         return true;
     }
@@ -120,6 +121,35 @@ float sample_bilinear(ImageView image, double u, double v) {
     return top + fy * (bottom - top);
 }
 
+namespace {
+
+// n bilinear samples along a ray, at c0 + (r0 + j·step)·d. Where the whole segment lies inside
+// the image (convex: both ends suffice) no sample needs clamping.
+void sample_ray(ImageView image, const Eigen::Vector2d& c0, const Eigen::Vector2d& d, double r0, double step, int n,
+                float* out) {
+    if (n <= 0) return;
+    const double u0 = c0.x() + r0 * d.x(), v0 = c0.y() + r0 * d.y();
+    const double u1 = u0 + (n - 1) * step * d.x(), v1 = v0 + (n - 1) * step * d.y();
+    const double w = image.width - 1, h = image.height - 1;
+    if (!(std::min(u0, u1) >= 0.0 && std::max(u0, u1) < w && std::min(v0, v1) >= 0.0 && std::max(v0, v1) < h)) {
+        for (int j = 0; j < n; ++j) out[j] = sample_bilinear(image, u0 + j * step * d.x(), v0 + j * step * d.y());
+        return;
+    }
+    const double du = step * d.x(), dv = step * d.y();
+    for (int j = 0; j < n; ++j) {
+        const double u = u0 + j * du, v = v0 + j * dv;
+        const int x = static_cast<int>(u), y = static_cast<int>(v);
+        const float fx = static_cast<float>(u - x), fy = static_cast<float>(v - y);
+        const std::uint8_t* r0p = image.row(y) + x;
+        const std::uint8_t* r1p = r0p + image.stride;
+        const float top = r0p[0] + fx * (r0p[1] - r0p[0]);
+        const float bottom = r1p[0] + fx * (r1p[1] - r1p[0]);
+        out[j] = top + fy * (bottom - top);
+    }
+}
+
+}  // namespace
+
 void CccExtractor::configure(const CccParams& params, int max_candidates_hint) {
     params_ = params;
     const std::size_t cap = static_cast<std::size_t>(std::max(params.max_candidates, max_candidates_hint));
@@ -131,6 +161,8 @@ void CccExtractor::configure(const CccParams& params, int max_candidates_hint) {
     profile_.resize(rays * (2 * kMaxWindowSamples + 8) + 4 * rays);
     const int n = std::clamp(params.rays, 16, 256);
     directions_.resize(static_cast<std::size_t>(n));
+    inner_pred_.resize(static_cast<std::size_t>(n));
+    outer_pred_.resize(static_cast<std::size_t>(n));
     for (int k = 0; k < n; ++k) directions_[k] = Eigen::Vector2d(std::cos(2.0 * kPi * k / n), std::sin(2.0 * kPi * k / n));
 }
 
@@ -256,6 +288,96 @@ bool CccExtractor::refine_impl(ImageView image, const Component& ring, const Com
     const Eigen::Vector2d c0 = m_i;
     out.centroid_px = m_o;
     const int rays = std::clamp(params_.rays, 16, 256);
+    for (int k = 0; k < rays; ++k) {
+        inner_pred_[k] = ray_to_ellipse(c0, directions_[k], m_i, Q_i);
+        outer_pred_[k] = ray_to_ellipse(c0, directions_[k], m_o, Q_o);
+    }
+    return refine_rays(image, c0, inner_pred_.data(), outer_pred_.data(), has_hole, camera, target, out, reject);
+}
+
+bool CccExtractor::track(ImageView image, const RingProfile& previous, const Eigen::Vector2d& shift_px,
+                         double uncertainty_px, const CameraModel& camera, const TargetModel& target, Ccc& out) {
+    if (previous.rays < 8 || previous.rays > RingProfile::kMaxRays) return false;
+    if (directions_.size() != static_cast<std::size_t>(std::clamp(params_.rays, 16, 256))) configure(params_);
+    const int rays = static_cast<int>(directions_.size());
+    const double inner_over_outer = target.ring_inner_diameter_mm / target.ring_outer_diameter_mm;
+    // The previous distances at this extractor's ray angles (the profile may have other rays).
+    const auto at = [&](const std::array<float, RingProfile::kMaxRays>& r, int k) {
+        const double pos = double(k) * previous.rays / rays;
+        const int k0 = static_cast<int>(pos) % previous.rays, k1 = (k0 + 1) % previous.rays;
+        const double a = r[k0], b = r[k1], f = pos - std::floor(pos);
+        return a > 0.0 && b > 0.0 ? a + f * (b - a) : std::max(a, b);
+    };
+    int holes_seen = 0;
+    for (int k = 0; k < previous.rays; ++k) holes_seen += previous.inner_px[k] > 0.0f;
+    const bool has_hole = holes_seen >= previous.rays / 2;
+    for (int k = 0; k < rays; ++k) {
+        outer_pred_[k] = at(previous.outer_px, k);
+        inner_pred_[k] = has_hole ? at(previous.inner_px, k) : -1.0;
+        if (outer_pred_[k] > 0.0 && inner_pred_[k] <= 0.0) inner_pred_[k] = inner_over_outer * outer_pred_[k];
+    }
+
+    // Re-centre on the outer boundary (dark to bright going out) with eight rays: moved by e
+    // from where the profile was taken, a ray in direction d meets it at r − e·d. Near the
+    // prediction the window may reach into the ring's dark band but never to the inner edge,
+    // whose polarity differs. When the prediction is less sure than that, the first pass takes
+    // the first outward dark-to-bright crossing from inside the hole instead: the outer edge,
+    // as long as the origin is still inside the hole.
+    Eigen::Vector2d c0 = previous.origin_px + shift_px;
+    const float level_out = 0.5f * (previous.dark_level + previous.bright_outer_level);
+    if (!(previous.bright_outer_level - previous.dark_level >= 4.0f)) return false;
+    constexpr int kCentringRays = 8;
+    constexpr double kCentringStepPx = 0.5;
+    constexpr int kMaxCentringSamples = 256;
+    Eigen::Vector2d moved = Eigen::Vector2d::Zero();
+    double uncertainty = uncertainty_px;
+    for (int iteration = 0; iteration < 3; ++iteration) {
+        Eigen::Matrix2d A = Eigen::Matrix2d::Zero();
+        Eigen::Vector2d b = Eigen::Vector2d::Zero();
+        int found = 0;
+        for (int j = 0; j < kCentringRays; ++j) {
+            const int k = j * rays / kCentringRays;
+            const double ro = outer_pred_[k], ri = inner_pred_[k];
+            if (ro <= 0.0 || ri <= 0.0 || ro <= ri + 0.5) continue;
+            const Eigen::Vector2d& d = directions_[k];
+            const bool near = uncertainty + 1.0 <= 0.9 * (ro - ri);
+            const double r0 = near ? ro - uncertainty - 1.0 : 0.5 * ri;
+            const double r1 = near ? ro + uncertainty + 1.0 : ro + std::min(uncertainty + 1.0, ri);
+            float samples[kMaxCentringSamples];
+            const int n = std::min(kMaxCentringSamples, static_cast<int>((r1 - r0) / kCentringStepPx) + 1);
+            sample_ray(image, c0, d, r0, kCentringStepPx, n, samples);
+            double best = -1.0;
+            for (int i = 1; i < n; ++i) {
+                const float prev_v = samples[i - 1], v = samples[i];
+                if (prev_v < level_out && v >= level_out) {
+                    const double x = r0 + kCentringStepPx * (i - (v - level_out) / (v - prev_v));
+                    if (best < 0.0 || (near && std::abs(x - ro) < std::abs(best - ro))) best = x;
+                    if (!near) break;
+                }
+            }
+            if (best < 0.0) continue;
+            A += d * d.transpose();
+            b += (best - ro) * d;
+            ++found;
+        }
+        if (found < kCentringRays - 2) return false;
+        const Eigen::Vector2d correction = A.inverse() * b;
+        c0 += correction;
+        moved += correction;
+        if (correction.norm() < 0.25) break;
+        uncertainty = std::min(uncertainty, 0.5 * correction.norm() + 0.5);
+    }
+    if (!(moved.norm() <= uncertainty_px + 2.0)) return false;
+    out.centroid_px = c0;
+    out.ring_component = out.hole_component = UINT32_MAX;
+    int* reject = nullptr;
+    return refine_rays(image, c0, inner_pred_.data(), outer_pred_.data(), has_hole, camera, target, out, reject);
+}
+
+bool CccExtractor::refine_rays(ImageView image, const Eigen::Vector2d& c0, const double* inner_pred,
+                               const double* outer_pred, bool has_hole, const CameraModel& camera,
+                               const TargetModel& target, Ccc& out, int*& reject) {
+    const int rays = std::clamp(params_.rays, 16, 256);
 
     // Pass 1: sample both boundary windows of every ray.
     struct RayWindows {
@@ -274,7 +396,7 @@ bool CccExtractor::refine_impl(ImageView image, const Component& ring, const Com
         const Eigen::Vector2d& d = dirs[k];
         RayWindows& w = win[k];
         w.ok = false;
-        const double ri = ray_to_ellipse(c0, d, m_i, Q_i), ro = ray_to_ellipse(c0, d, m_o, Q_o);
+        const double ri = inner_pred[k], ro = outer_pred[k];
         if (ri <= 0.0 || ro <= ri + 0.5) continue;
         const double band = ro - ri;
         const double half_in = std::clamp(0.35 * band, 1.0, 2.75), half_out = half_in;
@@ -287,15 +409,13 @@ bool CccExtractor::refine_impl(ImageView image, const Component& ring, const Com
         float* s_in = prof + k * 2 * kMaxWindowSamples;
         float* s_out = s_in + kMaxWindowSamples;
         float lo = 255.0f, hi_in = 0.0f, hi_out = 0.0f;
+        sample_ray(image, c0, d, w.r_in0, kStepPx, w.n_in, s_in);
+        sample_ray(image, c0, d, w.r_out0, kStepPx, w.n_out, s_out);
         for (int j = 0; j < w.n_in; ++j) {
-            const double r = w.r_in0 + j * kStepPx;
-            s_in[j] = sample_bilinear(image, c0.x() + r * d.x(), c0.y() + r * d.y());
             lo = std::min(lo, s_in[j]);
             hi_in = std::max(hi_in, s_in[j]);
         }
         for (int j = 0; j < w.n_out; ++j) {
-            const double r = w.r_out0 + j * kStepPx;
-            s_out[j] = sample_bilinear(image, c0.x() + r * d.x(), c0.y() + r * d.y());
             lo = std::min(lo, s_out[j]);
             hi_out = std::max(hi_out, s_out[j]);
         }
@@ -326,8 +446,15 @@ bool CccExtractor::refine_impl(ImageView image, const Component& ring, const Com
     if (!undistort.ok()) return reject = &stats_.rejected_edges, false;
     int n_in = 0, n_out = 0;
     double sum_r_out = 0.0, sum_r_in = 0.0;
+    RingProfile& profile = out.profile;
+    profile.rays = rays <= RingProfile::kMaxRays ? rays : 0;
+    profile.origin_px = c0;
+    profile.dark_level = dark;
+    profile.bright_inner_level = bright_in;
+    profile.bright_outer_level = bright_out;
     for (int k = 0; k < rays; ++k) {
         const RayWindows& w = win[k];
+        if (k < profile.rays) profile.inner_px[k] = profile.outer_px[k] = -1.0f;
         if (!w.ok) continue;
         const Eigen::Vector2d& d = dirs[k];
         const float* s_in = prof + k * 2 * kMaxWindowSamples;
@@ -344,6 +471,10 @@ bool CccExtractor::refine_impl(ImageView image, const Component& ring, const Com
                 const double r = w.r_out0 + kStepPx * (j + (level_out - s_out[j]) / (s_out[j + 1] - s_out[j]));
                 if (best_out < 0.0 || std::abs(r - w.r_out_pred) < std::abs(best_out - w.r_out_pred)) best_out = r;
             }
+        }
+        if (k < profile.rays) {
+            profile.inner_px[k] = static_cast<float>(best_in);
+            profile.outer_px[k] = static_cast<float>(best_out);
         }
         Eigen::Vector2d ideal;
         if (best_in > 0.0 && undistort.ideal(c0 + best_in * d, ideal)) {

@@ -1,12 +1,79 @@
 #include "teleaid/vision/ellipse_fit.hpp"
 
+#include <algorithm>
 #include <cmath>
-#include <complex>
 
 #include <Eigen/Eigenvalues>
 #include <Eigen/LU>
 
 namespace teleaid {
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+
+// The eigenvalues of a real 3×3 matrix as the roots of its characteristic cubic, in closed form
+// (Eigen's general solver — Hessenberg, real Schur — costs ten times more, and both conic
+// problems here are small, well-scaled matrices). Returns the number of real roots: 3 in
+// `real`, or 1 in real[0] (the others are a complex pair).
+int characteristic_roots(const Eigen::Matrix3d& M, double real[3]) {
+    // λ³ − a λ² + b λ − c = 0
+    const double a = M.trace();
+    const double b = M(0, 0) * M(1, 1) - M(0, 1) * M(1, 0) + M(0, 0) * M(2, 2) - M(0, 2) * M(2, 0) +
+                     M(1, 1) * M(2, 2) - M(1, 2) * M(2, 1);
+    const double c = M.determinant();
+    // λ = t + a/3: t³ + p t + q = 0
+    const double p = b - a * a / 3.0;
+    const double q = -2.0 * a * a * a / 27.0 + a * b / 3.0 - c;
+    const double shift = a / 3.0;
+    const double disc = q * q / 4.0 + p * p * p / 27.0;
+    const auto polish = [&](double l) {  // one Newton step on the cubic itself
+        const double f = ((l - a) * l + b) * l - c, df = (3.0 * l - 2.0 * a) * l + b;
+        return df != 0.0 ? l - f / df : l;
+    };
+    if (disc > 0.0) {
+        const double s = std::sqrt(disc);
+        const double t = std::cbrt(-q / 2.0 + s) + std::cbrt(-q / 2.0 - s);
+        real[0] = polish(t + shift);
+        return 1;
+    }
+    const double m = 2.0 * std::sqrt(std::max(0.0, -p / 3.0));
+    const double arg = m > 0.0 ? std::clamp(3.0 * q / (p * m), -1.0, 1.0) : 0.0;
+    const double theta = std::acos(arg) / 3.0;
+    for (int k = 0; k < 3; ++k) real[k] = polish(m * std::cos(theta - 2.0 * kPi * k / 3.0) + shift);
+    return 3;
+}
+
+// The eigenvector of a simple eigenvalue λ: the null vector of M − λI, the largest cross
+// product of two of its rows.
+Eigen::Vector3d eigenvector_of(const Eigen::Matrix3d& M, double lambda) {
+    const Eigen::Matrix3d A = M - lambda * Eigen::Matrix3d::Identity();
+    const Eigen::Vector3d c01 = A.row(0).transpose().cross(A.row(1).transpose());
+    const Eigen::Vector3d c02 = A.row(0).transpose().cross(A.row(2).transpose());
+    const Eigen::Vector3d c12 = A.row(1).transpose().cross(A.row(2).transpose());
+    const double n01 = c01.squaredNorm(), n02 = c02.squaredNorm(), n12 = c12.squaredNorm();
+    return n01 >= n02 && n01 >= n12 ? c01 : n02 >= n12 ? c02 : c12;
+}
+
+// False when M is singular to working precision relative to its largest entry (for the
+// fitter's well-scaled scatter matrices).
+bool inverse_3x3(const Eigen::Matrix3d& M, Eigen::Matrix3d& inv) {
+    const double det = M.determinant();
+    const double scale = M.cwiseAbs().maxCoeff();
+    if (!std::isfinite(det) || !(std::abs(det) > 1e-13 * scale * scale * scale)) return false;
+    inv(0, 0) = M(1, 1) * M(2, 2) - M(1, 2) * M(2, 1);
+    inv(0, 1) = M(0, 2) * M(2, 1) - M(0, 1) * M(2, 2);
+    inv(0, 2) = M(0, 1) * M(1, 2) - M(0, 2) * M(1, 1);
+    inv(1, 0) = M(1, 2) * M(2, 0) - M(1, 0) * M(2, 2);
+    inv(1, 1) = M(0, 0) * M(2, 2) - M(0, 2) * M(2, 0);
+    inv(1, 2) = M(0, 2) * M(1, 0) - M(0, 0) * M(1, 2);
+    inv(2, 0) = M(1, 0) * M(2, 1) - M(1, 1) * M(2, 0);
+    inv(2, 1) = M(0, 1) * M(2, 0) - M(0, 0) * M(2, 1);
+    inv(2, 2) = M(0, 0) * M(1, 1) - M(0, 1) * M(1, 0);
+    inv /= det;
+    return inv.allFinite();
+}
+
+}  // namespace
 
 void EllipseFitter::add(const Eigen::Vector2d& p) {
     const Eigen::Vector2d q = to_local(p);
@@ -20,22 +87,26 @@ void EllipseFitter::add(const Eigen::Vector2d& p) {
 
 bool EllipseFitter::fit(Conic& local_conic) const {
     if (n_ < 6) return false;
-    Eigen::FullPivLU<Eigen::Matrix3d> lu3(s3_);
-    if (!lu3.isInvertible()) return false;
-    const Eigen::Matrix3d T = -lu3.inverse() * s2_.transpose();
+    Eigen::Matrix3d s3_inv;
+    if (!inverse_3x3(s3_, s3_inv)) return false;
+    const Eigen::Matrix3d T = -s3_inv * s2_.transpose();
     const Eigen::Matrix3d M = s1_ + s2_ * T;
     // Premultiply by C1⁻¹ of the constraint 4ac − b² = 1.
     Eigen::Matrix3d Mc;
     Mc.row(0) = M.row(2) / 2.0;
     Mc.row(1) = -M.row(1);
     Mc.row(2) = M.row(0) / 2.0;
-    Eigen::EigenSolver<Eigen::Matrix3d> es(Mc);
-    if (es.info() != Eigen::Success) return false;
+    // The ellipse is the eigenvector with 4ac − b² > 0 (Fitzgibbon et al.; one eigenvalue).
+    double roots[3];
+    const int real_roots = characteristic_roots(Mc, roots);
     int best = -1;
     double best_cond = 0.0;
     Eigen::Vector3d a1;
-    for (int i = 0; i < 3; ++i) {
-        const Eigen::Vector3d v = es.eigenvectors().col(i).real();
+    for (int i = 0; i < real_roots; ++i) {
+        Eigen::Vector3d v = eigenvector_of(Mc, roots[i]);
+        const double norm = v.norm();
+        if (!(norm > 0.0)) continue;
+        v /= norm;
         const double cond = 4.0 * v(0) * v(2) - v(1) * v(1);
         if (cond > best_cond) {
             best_cond = cond;
@@ -74,33 +145,41 @@ bool ellipse_params(const Conic& conic, EllipseParams& out) {
 }
 
 bool concentric_centre(const Conic& inner, const Conic& outer, ConcentricCentre& out) {
+    // Full pivoting: conics in pixel units are badly scaled (x² terms ~1, the constant ~r²).
     Eigen::FullPivLU<Eigen::Matrix3d> lu(inner.C);
     if (!lu.isInvertible()) return false;
     const Eigen::Matrix3d M = lu.inverse() * outer.C;
-    Eigen::EigenSolver<Eigen::Matrix3d> es(M);
-    if (es.info() != Eigen::Success) return false;
-    const auto ev = es.eigenvalues();
-    // The eigenvalue that stands apart: the largest distance to its nearest neighbour.
-    int apart = -1;
-    double best = -1.0;
-    for (int i = 0; i < 3; ++i) {
-        if (std::abs(ev(i).imag()) > 1e-9 * std::abs(ev(i))) continue;
-        double nearest = INFINITY;
-        for (int j = 0; j < 3; ++j)
-            if (j != i) nearest = std::min(nearest, std::abs(ev(i) - ev(j)));
-        if (nearest > best) {
-            best = nearest;
-            apart = i;
+    double roots[3];
+    const int real_roots = characteristic_roots(M, roots);
+    // The eigenvalue that stands apart (the pair belongs to the line at infinity's side of the
+    // pencil): the one farthest from its nearest neighbour, or the real one beside a complex pair.
+    double apart = roots[0];
+    if (real_roots == 3) {
+        double best = -1.0;
+        for (int i = 0; i < 3; ++i) {
+            const double nearest = std::min(std::abs(roots[i] - roots[(i + 1) % 3]), std::abs(roots[i] - roots[(i + 2) % 3]));
+            if (nearest > best) {
+                best = nearest;
+                apart = roots[i];
+            }
         }
     }
-    if (apart < 0) return false;
-    const Eigen::Vector3cd v = es.eigenvectors().col(apart);
-    if (std::abs(v(2)) < 1e-12) return false;
-    out.centre = Eigen::Vector2d((v(0) / v(2)).real(), (v(1) / v(2)).real());
-    const int j = (apart + 1) % 3, k = (apart + 2) % 3;
-    const std::complex<double> pair_mean = 0.5 * (ev(j) + ev(k));
-    out.ratio_sq = std::abs(pair_mean) > 0.0 ? (ev(apart) / pair_mean).real() : 0.0;
-    out.degeneracy = std::abs(ev(j) - ev(k)) / std::max(1e-300, std::abs(ev(apart) - pair_mean));
+    Eigen::Vector3d v = eigenvector_of(M, apart);
+    const double norm = v.norm();
+    if (!(norm > 0.0) || !(std::abs(v(2)) > 1e-12 * norm)) return false;
+    v /= norm;
+    out.centre = Eigen::Vector2d(v(0) / v(2), v(1) / v(2));
+    // The pair from M deflated by v (B = Q₂ᵀ M Q₂ with [v Q₂] orthonormal): a near-double root
+    // read off the cubic is only good to √ε, off B's entries to ε.
+    const int least = std::abs(v(0)) <= std::abs(v(1)) && std::abs(v(0)) <= std::abs(v(2)) ? 0 : std::abs(v(1)) <= std::abs(v(2)) ? 1 : 2;
+    const Eigen::Vector3d q1 = v.cross(Eigen::Vector3d::Unit(least)).normalized();
+    const Eigen::Vector3d q2 = v.cross(q1);
+    const double b00 = q1.dot(M * q1), b01 = q1.dot(M * q2), b10 = q2.dot(M * q1), b11 = q2.dot(M * q2);
+    const double pair_mean = 0.5 * (b00 + b11);
+    const double half_diff = 0.5 * (b00 - b11);
+    const double pair_gap = 2.0 * std::sqrt(std::abs(half_diff * half_diff + b01 * b10));  // |λj − λk|, real or complex
+    out.ratio_sq = pair_mean != 0.0 ? apart / pair_mean : 0.0;
+    out.degeneracy = pair_gap / std::max(1e-300, std::abs(apart - pair_mean));
     return std::isfinite(out.centre.x()) && std::isfinite(out.centre.y());
 }
 

@@ -26,9 +26,10 @@ struct CameraModel {
     // monotonic region). Returns false if it did not converge (a point beyond the lens's fold).
     bool undistort_normalized(const Eigen::Vector2d& xy_distorted, Eigen::Vector2d& xy) const;
     // Same, starting Newton from `guess` (a nearby point's solution): one or two steps instead of
-    // five when many points of one small region are undistorted.
+    // five when many points of one small region are undistorted. Stops once the residual is
+    // below `tolerance` (normalized units; the default is exact to rounding).
     bool undistort_normalized_from(const Eigen::Vector2d& xy_distorted, const Eigen::Vector2d& guess,
-                                   Eigen::Vector2d& xy) const;
+                                   Eigen::Vector2d& xy, double tolerance = 1e-13) const;
 
     // Pixel (distorted image) ↔ normalized undistorted.
     Eigen::Vector2d pixel_from_normalized(const Eigen::Vector2d& xy) const;

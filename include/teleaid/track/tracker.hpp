@@ -53,6 +53,8 @@ public:
         std::uint64_t tracked = 0;         // frames tracked with all five CCCs
         std::uint64_t degraded = 0;        // frames tracked with four
         std::uint64_t losses = 0;          // TRACK → ACQUIRE transitions
+        std::uint64_t points_from_profile = 0;  // CCCs refined from their last ray profile
+        std::uint64_t points_from_window = 0;   // CCCs searched for in their window
     };
     const Counters& counters() const { return counters_; }
 
@@ -64,7 +66,12 @@ private:
         double radius_px = 0.0;        // apparent outer radius
         double dark_level = 0.0, bright_level = 0.0;
         bool measured = false;         // seen on the last frame
+        RingProfile profile;           // where its edges were when last measured (rays = 0: none)
+        Eigen::Vector2d profile_centre_px = Eigen::Vector2d::Zero();  // its centre then
     };
+    // One CCC of TRACK: from its profile, else by searching its window.
+    bool track_point(ImageView image, PointFilter& f, const Eigen::Vector2d& predicted, double uncertainty_px,
+                     double radius_px, Ccc& out);
 
     bool acquire(ImageView image, std::int64_t capture_ns);
     bool track(ImageView image, std::int64_t capture_ns);
@@ -76,6 +83,7 @@ private:
     TrackerParams params_;
     Detector detector_;
     WindowedSearch window_;
+    CccExtractor profile_tracker_;
     std::array<PointFilter, kTargetPoints> filters_{};
     Transform previous_pose_ = Transform::Identity();
     std::int64_t previous_ns_ = 0;

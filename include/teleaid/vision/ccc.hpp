@@ -6,6 +6,7 @@
 // conics — not the area centroid, which perspective moves by up to ~2 px at 18 cm and 60°.
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <span>
 #include <vector>
@@ -21,6 +22,17 @@
 
 namespace teleaid {
 
+// Where the rays of one refinement, cast from `origin_px`, crossed the ring's two boundaries
+// (distorted pixels, so the lens needs no model here). The next frame's refinement starts from
+// it, moved by the predicted motion, instead of from a connected-component search (TRACK).
+struct RingProfile {
+    static constexpr int kMaxRays = 64;
+    Eigen::Vector2d origin_px = Eigen::Vector2d::Zero();
+    int rays = 0;  // 0: no profile (more rays than kMaxRays, or not refined)
+    std::array<float, kMaxRays> inner_px{}, outer_px{};  // distance along ray k; < 0: not found
+    float dark_level = 0.0f, bright_inner_level = 0.0f, bright_outer_level = 0.0f;
+};
+
 struct Ccc {
     Eigen::Vector2d centre_px = Eigen::Vector2d::Zero();  // projected circle centre, distorted image
     // The same point in ideal (undistorted pinhole) pixel coordinates: fx·x + cx, fy·y + cy.
@@ -34,6 +46,7 @@ struct Ccc {
     // hole too small to fit), whose perspective bias is negligible at that size.
     bool concentric = false;
     std::uint32_t ring_component = 0, hole_component = 0;
+    RingProfile profile;
 };
 
 // Owns the scratch for candidate search and refinement; configure once, extract per frame with no
@@ -48,6 +61,14 @@ public:
     // refinement. Returns the CCCs found, largest first; valid until the next extract().
     std::span<const Ccc> extract(ImageView image, const ConnectedComponents& components, Eigen::Vector2i origin,
                                  const CameraModel& camera, const TargetModel& target, const ComponentParams& cparams);
+
+    // TRACK (paper §4.6): refines the CCC last seen with `previous`, moved by `shift_px` (the
+    // predicted image motion, trusted to within `uncertainty_px`), from the grey levels along
+    // rays alone: no threshold, no components. It first re-centres on the outer boundary with
+    // a few wide rays, then refines as extract() does. False when the boundaries are not where
+    // the profile says; the caller then searches a window.
+    bool track(ImageView image, const RingProfile& previous, const Eigen::Vector2d& shift_px, double uncertainty_px,
+               const CameraModel& camera, const TargetModel& target, Ccc& out);
 
     // Counters of the last extract(), for diagnostics.
     struct Stats {
@@ -65,6 +86,11 @@ private:
                 const TargetModel& target, Ccc& out);
     bool refine_impl(ImageView image, const Component& ring, const Component& hole, const CameraModel& camera,
                      const TargetModel& target, Ccc& out, int*& reject_counter);
+    // The refinement proper, from rays cast at `c0` with the boundaries predicted at distances
+    // `inner_pred[k]`, `outer_pred[k]` (≤ 0: no prediction on ray k).
+    bool refine_rays(ImageView image, const Eigen::Vector2d& c0, const double* inner_pred, const double* outer_pred,
+                     bool has_hole, const CameraModel& camera, const TargetModel& target, Ccc& out,
+                     int*& reject_counter);
 
     CccParams params_;
     std::vector<Ccc> cccs_;
@@ -72,6 +98,7 @@ private:
     std::vector<Eigen::Vector2d> inner_points_, outer_points_;
     std::vector<float> profile_;
     std::vector<Eigen::Vector2d> directions_;  // unit ray directions
+    std::vector<double> inner_pred_, outer_pred_;
     Stats stats_;
 };
 
