@@ -7,8 +7,10 @@
 //
 // Two models: teleaid's default (fx fy cx cy k1 k2; p1 p2 k3 held at 0) and with tangential
 // terms (k1 k2 p1 p2; k3 held at 0). Also prints teleaid's accuracy against the truth and the
-// issue's bars. Exit 1 when a parameter differs by more than `--max-diff-sd` (default 1) times
-// the larger of the two standard deviations, or when a bar is missed.
+// issue's bars. Exit 1 when a parameter differs by more than `--max-diff-sd` (default 1, the
+// issue's "equal within their standard deviations") times the larger of the two standard
+// deviations, when the two sets of standard deviations disagree beyond OpenCV's known
+// convention, or when a bar is missed.
 //
 // Built only where Debian's libopencv-dev is found (CMakeLists.txt); teleaid never links OpenCV.
 #include <algorithm>
@@ -108,29 +110,45 @@ std::array<double, kCalibParams> params_of(const CameraModel& c) {
     return {c.fx, c.fy, c.cx, c.cy, c.distortion[0], c.distortion[1], c.distortion[2], c.distortion[3], c.distortion[4]};
 }
 
-// Prints the table for one model; returns the worst |difference| / max(sd).
-double compare(const char* model, const CalibrationResult& t, const OpenCvResult& o, const CameraModel& truth) {
+struct Comparison {
+    double worst_diff_sd = 0.0;  // the largest |teleaid − OpenCV| / max(sd) over the free parameters
+    bool sd_explained = true;    // every sd ratio is one of the two OpenCV σ² conventions
+};
+
+// Prints the table for one model.
+Comparison compare(const char* model, const CalibrationResult& t, const OpenCvResult& o, const CameraModel& truth) {
     const auto tv = params_of(t.camera), truth_v = params_of(truth);
     std::printf("\n%s: %d points in %zu views\n", model, t.points, t.views.size());
     std::printf("| parameter | truth | teleaid ± sd | OpenCV ± sd | difference | in sd | sd ratio |\n");
     std::printf("|---|---|---|---|---|---|---|\n");
-    double worst = 0.0;
+    // OpenCV before 4.8 estimates σ² as SSR / (N − p) with N the point count, not the residual
+    // count 2N (opencv/opencv#19803, fixed by #22992); teleaid divides by 2N − p. Both share the
+    // same J^T J, so their sd differ by exactly sqrt((N − p) / (2N − p)) there, by 1 after.
+    int free_params = 6 * static_cast<int>(t.views.size());
+    for (bool f : t.free) free_params += f ? 1 : 0;
+    const double n = t.points, old_ratio = std::sqrt((n - free_params) / (2.0 * n - free_params));
+    Comparison out;
     for (int p = 0; p < kCalibParams; ++p) {
         const auto i = static_cast<std::size_t>(p);
         if (!t.free[i]) continue;  // held fixed in both
         const double diff = tv[i] - o.value[i], sd = std::max(t.stddev[i], o.stddev[i]);
-        const double in_sd = std::abs(diff) / sd;
-        worst = std::max(worst, std::isfinite(in_sd) ? in_sd : 1e9);
+        const double in_sd = std::abs(diff) / sd, ratio = t.stddev[i] / o.stddev[i];
+        out.worst_diff_sd = std::max(out.worst_diff_sd, std::isfinite(in_sd) ? in_sd : 1e9);
+        // 2 %: the two solvers stop at slightly different points, and J^T J is taken there.
+        out.sd_explained = out.sd_explained && (std::abs(ratio - 1.0) < 0.02 || std::abs(ratio / old_ratio - 1.0) < 0.02);
         const bool px = p <= kCy;  // pixels: 3 decimals; distortion: 5
         std::printf(px ? "| %s | %.3f | %.4f ± %.4f | %.4f ± %.4f | %+.2e | %.3f | %.3f |\n"
                        : "| %s | %.5f | %.6f ± %.6f | %.6f ± %.6f | %+.2e | %.3f | %.3f |\n",
                     kCalibParamNames[p], truth_v[i], tv[i], t.stddev[i], o.value[i], o.stddev[i], diff, in_sd,
-                    t.stddev[i] / o.stddev[i]);
+                    ratio);
     }
     std::printf("| RMS px | | %.5f | %.5f | %+.2e | | |\n", t.rms_px, o.rms_px, t.rms_px - o.rms_px);
     if (t.outliers > 0)
         std::printf("note: teleaid dropped %d outlier(s) that OpenCV was given\n", t.outliers);
-    return worst;
+    std::printf("sd ratio teleaid/OpenCV: 1 with OpenCV >= 4.8's sigma^2 = SSR/(2N - p), %.3f with the older "
+                "SSR/(N - p) (N = %d points, p = %d parameters)\n",
+                old_ratio, t.points, free_params);
+    return out;
 }
 
 int usage() {
@@ -198,8 +216,10 @@ int main(int argc, char** argv) {
     }
     const OpenCvResult cv_tangential = opencv_calibrate(ic->views, *target, truth.width, truth.height, true);
 
-    const double worst = std::max(compare("k1 k2 (p1 p2 k3 fixed at 0: teleaid's default)", radial, cv_radial, truth),
-                                  compare("k1 k2 p1 p2 (k3 fixed at 0: --tangential)", *tangential, cv_tangential, truth));
+    const Comparison a = compare("k1 k2 (p1 p2 k3 fixed at 0: teleaid's default)", radial, cv_radial, truth);
+    const Comparison b = compare("k1 k2 p1 p2 (k3 fixed at 0: --tangential)", *tangential, cv_tangential, truth);
+    const double worst = std::max(a.worst_diff_sd, b.worst_diff_sd);
+    const bool sd_explained = a.sd_explained && b.sd_explained;
 
     // The bars, on teleaid's default model.
     const CameraModel& c = radial.camera;
@@ -216,7 +236,8 @@ int main(int argc, char** argv) {
                 std::abs(c.distortion[1] - truth.distortion[1]), radial.rms_px);
 
     const bool same = worst <= max_diff_sd;
-    std::printf("\nlargest teleaid - OpenCV difference: %.3f sd (allowed %.2f): %s; issue's bars: %s\n", worst,
-                max_diff_sd, same ? "same" : "DIFFERENT", bars ? "met" : "MISSED");
-    return same && bars ? 0 : 1;
+    std::printf("\nlargest teleaid - OpenCV difference: %.4f sd (allowed %.2f): %s; sd ratios %s; issue's bars: %s\n",
+                worst, max_diff_sd, same ? "same" : "DIFFERENT", sd_explained ? "as expected" : "UNEXPLAINED",
+                bars ? "met" : "MISSED");
+    return same && sd_explained && bars ? 0 : 1;
 }
