@@ -167,8 +167,8 @@ void BM_TrackStep(benchmark::State& state, TrajectoryKind kind) {
     state.counters["from_profile"] =
         double(k.points_from_profile) / double(std::max<std::uint64_t>(1, k.points_from_profile + k.points_from_window));
 }
-BENCHMARK_CAPTURE(BM_TrackStep, approach, TrajectoryKind::approach)->ArgNames({"rays", "profile"})->Args({24, 1})->Args({24, 0})->Args({16, 1})->Unit(benchmark::kMicrosecond);
-BENCHMARK_CAPTURE(BM_TrackStep, sweep, TrajectoryKind::sweep)->ArgNames({"rays", "profile"})->Args({24, 1})->Args({24, 0})->Args({16, 1})->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(BM_TrackStep, approach, TrajectoryKind::approach)->ArgNames({"rays", "profile"})->Args({16, 1})->Args({16, 0})->Args({32, 1})->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(BM_TrackStep, sweep, TrajectoryKind::sweep)->ArgNames({"rays", "profile"})->Args({16, 1})->Args({16, 0})->Args({32, 1})->Unit(benchmark::kMicrosecond);
 
 #define SIZES ->Args({640, 480})->Args({1280, 720})->Args({1920, 1080})->Unit(benchmark::kMicrosecond)
 BENCHMARK(BM_Detect) SIZES;

@@ -27,6 +27,7 @@ Tracker::Tracker(const CameraModel& camera, const TargetModel& target, const Det
     : params_(params), detector_(camera, target, detector) {
     DetectorParams tracking = detector;
     tracking.ccc.rays = params.rays;
+    tracking.ccc.ray_step_px = 0.5;
     window_.configure(static_cast<int>(std::ceil(2.0 * params.max_window_px)) + 2, tracking);
     profile_tracker_.configure(tracking.ccc);
 }
@@ -115,6 +116,7 @@ void Tracker::start_tracking(const Detection& d, std::int64_t) {
         PointFilter& f = filters_[i];
         f.position = d.points_px[i];
         f.velocity.setZero();
+        f.acceleration.setZero();
         f.residual_px = 2.0;  // unknown motion: start with a generous window
         f.radius_px = ring_radius(d.cccs[i]);
         f.dark_level = d.cccs[i].dark_level;
@@ -140,7 +142,7 @@ bool Tracker::track(ImageView image, std::int64_t capture_ns) {
     int measured = 0;
     for (int i = 0; i < kTargetPoints; ++i) {
         PointFilter& f = filters_[i];
-        predicted[i] = f.measured ? Eigen::Vector2d(f.position + f.velocity * dt)
+        predicted[i] = f.measured ? Eigen::Vector2d(f.position + f.velocity * dt + 0.5 * f.acceleration * dt * dt)
                                   : cam.project(previous_pose_ * target.points_mm[i]);
         const double uncertainty = 0.5 * (f.velocity * dt).norm() + 2.0 * f.residual_px + 2.0;
         const double radius =
@@ -210,7 +212,8 @@ bool Tracker::track(ImageView image, std::int64_t capture_ns) {
         if (mask >> i & 1) {
             const Eigen::Vector2d innovation = points[i] - predicted[i];
             f.position = predicted[i] + params_.alpha * innovation;
-            f.velocity += (params_.beta / dt) * innovation;
+            f.velocity += (params_.beta / dt) * innovation + f.acceleration * dt;
+            f.acceleration += (2.0 * params_.gamma / (dt * dt)) * innovation;
             f.residual_px = 0.7 * f.residual_px + 0.3 * innovation.norm();
             f.radius_px = ring_radius(found[i]);
             f.dark_level = found[i].dark_level;
@@ -221,6 +224,7 @@ bool Tracker::track(ImageView image, std::int64_t capture_ns) {
         } else {
             f.position = cam.project(result_.T_camera_target * target.points_mm[i]);
             f.velocity.setZero();
+            f.acceleration.setZero();
             f.residual_px = std::max(f.residual_px, 4.0);
             f.measured = false;
             f.profile.rays = 0;

@@ -10,7 +10,6 @@ namespace teleaid {
 namespace {
 
 constexpr double kPi = 3.14159265358979323846;
-constexpr double kStepPx = 0.25;     // profile sampling step along a ray
 constexpr int kMaxWindowSamples = 32;  // per boundary window
 
 // Distance along `d` from `c0` to the ellipse {p : (p − m)ᵀ Q (p − m) = 1}; < 0 if none.
@@ -88,9 +87,9 @@ bool robust_fit(const std::vector<Eigen::Vector2d>& pts, int n, const Eigen::Vec
     std::copy(scratch, scratch + n, tmp);
     const double med = median_of(tmp, n);
     const double limit = std::max(0.35, 4.0 * 1.4826 * med);
-    EllipseFitter refit(origin, scale);
+    EllipseFitter refit = fitter;
     for (int i = 0; i < n; ++i)
-        if (scratch[i] <= limit) refit.add(pts[i]);
+        if (scratch[i] > limit) refit.remove(pts[i]);
     if (refit.count() == n) return true;
     if (refit.count() < std::max(8, n / 2)) return false;
     return refit.fit(conic);
@@ -318,11 +317,10 @@ bool CccExtractor::track(ImageView image, const RingProfile& previous, const Eig
     }
 
     // Re-centre on the outer boundary (dark to bright going out) with eight rays: moved by e
-    // from where the profile was taken, a ray in direction d meets it at r − e·d. Near the
-    // prediction the window may reach into the ring's dark band but never to the inner edge,
-    // whose polarity differs. When the prediction is less sure than that, the first pass takes
-    // the first outward dark-to-bright crossing from inside the hole instead: the outer edge,
-    // as long as the origin is still inside the hole.
+    // from where the profile was taken, a ray in direction d meets it at r − e·d. The window
+    // starts no further in than halfway into the hole and takes the crossing nearest the
+    // prediction: from inside the hole the only outward dark-to-bright crossing is the outer
+    // edge (the inner edge's polarity differs), as long as the origin is still in the hole.
     Eigen::Vector2d c0 = previous.origin_px + shift_px;
     const float level_out = 0.5f * (previous.dark_level + previous.bright_outer_level);
     if (!(previous.bright_outer_level - previous.dark_level >= 4.0f)) return false;
@@ -340,9 +338,8 @@ bool CccExtractor::track(ImageView image, const RingProfile& previous, const Eig
             const double ro = outer_pred_[k], ri = inner_pred_[k];
             if (ro <= 0.0 || ri <= 0.0 || ro <= ri + 0.5) continue;
             const Eigen::Vector2d& d = directions_[k];
-            const bool near = uncertainty + 1.0 <= 0.9 * (ro - ri);
-            const double r0 = near ? ro - uncertainty - 1.0 : 0.5 * ri;
-            const double r1 = near ? ro + uncertainty + 1.0 : ro + std::min(uncertainty + 1.0, ri);
+            const double r0 = std::max(0.5 * ri, ro - uncertainty - 1.0);
+            const double r1 = ro + std::min(uncertainty + 1.0, ri);
             float samples[kMaxCentringSamples];
             const int n = std::min(kMaxCentringSamples, static_cast<int>((r1 - r0) / kCentringStepPx) + 1);
             sample_ray(image, c0, d, r0, kCentringStepPx, n, samples);
@@ -351,8 +348,7 @@ bool CccExtractor::track(ImageView image, const RingProfile& previous, const Eig
                 const float prev_v = samples[i - 1], v = samples[i];
                 if (prev_v < level_out && v >= level_out) {
                     const double x = r0 + kCentringStepPx * (i - (v - level_out) / (v - prev_v));
-                    if (best < 0.0 || (near && std::abs(x - ro) < std::abs(best - ro))) best = x;
-                    if (!near) break;
+                    if (best < 0.0 || std::abs(x - ro) < std::abs(best - ro)) best = x;
                 }
             }
             if (best < 0.0) continue;
@@ -378,6 +374,7 @@ bool CccExtractor::refine_rays(ImageView image, const Eigen::Vector2d& c0, const
                                const double* outer_pred, bool has_hole, const CameraModel& camera,
                                const TargetModel& target, Ccc& out, int*& reject) {
     const int rays = std::clamp(params_.rays, 16, 256);
+    const double step_px = std::clamp(params_.ray_step_px, 0.1, 1.0);
 
     // Pass 1: sample both boundary windows of every ray.
     struct RayWindows {
@@ -404,13 +401,13 @@ bool CccExtractor::refine_rays(ImageView image, const Eigen::Vector2d& c0, const
         w.r_out_pred = ro;
         w.r_in0 = std::max(0.0, ri - half_in);
         w.r_out0 = ro - half_out;
-        w.n_in = std::min(kMaxWindowSamples, static_cast<int>((ri + half_in - w.r_in0) / kStepPx) + 1);
-        w.n_out = std::min(kMaxWindowSamples, static_cast<int>(2.0 * half_out / kStepPx) + 1);
+        w.n_in = std::min(kMaxWindowSamples, static_cast<int>((ri + half_in - w.r_in0) / step_px) + 1);
+        w.n_out = std::min(kMaxWindowSamples, static_cast<int>(2.0 * half_out / step_px) + 1);
         float* s_in = prof + k * 2 * kMaxWindowSamples;
         float* s_out = s_in + kMaxWindowSamples;
         float lo = 255.0f, hi_in = 0.0f, hi_out = 0.0f;
-        sample_ray(image, c0, d, w.r_in0, kStepPx, w.n_in, s_in);
-        sample_ray(image, c0, d, w.r_out0, kStepPx, w.n_out, s_out);
+        sample_ray(image, c0, d, w.r_in0, step_px, w.n_in, s_in);
+        sample_ray(image, c0, d, w.r_out0, step_px, w.n_out, s_out);
         for (int j = 0; j < w.n_in; ++j) {
             lo = std::min(lo, s_in[j]);
             hi_in = std::max(hi_in, s_in[j]);
@@ -462,13 +459,13 @@ bool CccExtractor::refine_rays(ImageView image, const Eigen::Vector2d& c0, const
         double best_in = -1.0, best_out = -1.0;
         for (int j = 0; j + 1 < w.n_in; ++j) {
             if (s_in[j] >= level_in && s_in[j + 1] < level_in) {
-                const double r = w.r_in0 + kStepPx * (j + (s_in[j] - level_in) / (s_in[j] - s_in[j + 1]));
+                const double r = w.r_in0 + step_px * (j + (s_in[j] - level_in) / (s_in[j] - s_in[j + 1]));
                 if (best_in < 0.0 || std::abs(r - w.r_in_pred) < std::abs(best_in - w.r_in_pred)) best_in = r;
             }
         }
         for (int j = 0; j + 1 < w.n_out; ++j) {
             if (s_out[j] < level_out && s_out[j + 1] >= level_out) {
-                const double r = w.r_out0 + kStepPx * (j + (level_out - s_out[j]) / (s_out[j + 1] - s_out[j]));
+                const double r = w.r_out0 + step_px * (j + (level_out - s_out[j]) / (s_out[j + 1] - s_out[j]));
                 if (best_out < 0.0 || std::abs(r - w.r_out_pred) < std::abs(best_out - w.r_out_pred)) best_out = r;
             }
         }

@@ -75,14 +75,15 @@ bool inverse_3x3(const Eigen::Matrix3d& M, Eigen::Matrix3d& inv) {
 
 }  // namespace
 
-void EllipseFitter::add(const Eigen::Vector2d& p) {
+void EllipseFitter::accumulate(const Eigen::Vector2d& p, double weight) {
     const Eigen::Vector2d q = to_local(p);
     const Eigen::Vector3d d1(q.x() * q.x(), q.x() * q.y(), q.y() * q.y());
     const Eigen::Vector3d d2(q.x(), q.y(), 1.0);
-    s1_ += d1 * d1.transpose();
-    s2_ += d1 * d2.transpose();
-    s3_ += d2 * d2.transpose();
-    ++n_;
+    const Eigen::Vector3d w1 = weight * d1;
+    s1_.noalias() += w1 * d1.transpose();
+    s2_.noalias() += w1 * d2.transpose();
+    s3_.noalias() += (weight * d2) * d2.transpose();
+    n_ += weight > 0.0 ? 1 : -1;
 }
 
 bool EllipseFitter::fit(Conic& local_conic) const {

@@ -62,6 +62,7 @@ private:
     struct PointFilter {
         Eigen::Vector2d position = Eigen::Vector2d::Zero();  // px
         Eigen::Vector2d velocity = Eigen::Vector2d::Zero();  // px per second
+        Eigen::Vector2d acceleration = Eigen::Vector2d::Zero();  // px per second²
         double residual_px = 0.0;      // recent |measurement − prediction|
         double radius_px = 0.0;        // apparent outer radius
         double dark_level = 0.0, bright_level = 0.0;

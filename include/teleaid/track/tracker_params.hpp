@@ -9,7 +9,8 @@ struct TrackerParams {
     double max_window_px = 160.0;      // largest window half-size
     double alpha = 0.85;               // α–β filter gains of each CCC's image position
     double beta = 0.5;
-    int rays = 24;                     // rays per CCC in TRACK (ACQUIRE uses [ccc] rays)
+    double gamma = 0.25;               // acceleration gain (α–β–γ); 0: constant velocity
+    int rays = 16;                     // rays per CCC in TRACK (ACQUIRE uses [ccc] rays)
     // TRACK first refines each CCC from its last ray profile, moved by the prediction, with no
     // window search (CccExtractor::track); false: always search the window.
     bool profile_tracking = true;

@@ -52,6 +52,10 @@ struct CccParams {
     // pixel of its outer perimeter (a power of two, 16..256). More find centres with less noise
     // on large rings, at some cost per ring.
     int rays = 64;
+    // Sampling step along each ray (px, 0.1..1). The mid-level crossing sits at the edge's
+    // inflection, where linear interpolation between samples is exact to third order, so TRACK
+    // samples twice as coarsely as ACQUIRE.
+    double ray_step_px = 0.25;
     // Generalised eigenvalue check that the two fitted conics are images of concentric circles
     // with the model's diameter ratio: allowed relative deviation of the measured ratio².
     double max_ratio_deviation = 0.45;

@@ -23,7 +23,9 @@ struct EllipseParams {
 class EllipseFitter {
 public:
     EllipseFitter(const Eigen::Vector2d& origin, double scale) : origin_(origin), scale_(scale) {}
-    void add(const Eigen::Vector2d& p);
+    void add(const Eigen::Vector2d& p) { accumulate(p, 1.0); }
+    // Takes back a point added before (a robust refit drops outliers without a second pass).
+    void remove(const Eigen::Vector2d& p) { accumulate(p, -1.0); }
     int count() const { return n_; }
     // Fits; false when the points do not determine an ellipse. The conic is in the fitter's
     // local coordinates (see to_local()).
@@ -33,6 +35,8 @@ public:
     double scale() const { return scale_; }
 
 private:
+    void accumulate(const Eigen::Vector2d& p, double weight);
+
     Eigen::Vector2d origin_;
     double scale_;
     Eigen::Matrix3d s1_ = Eigen::Matrix3d::Zero(), s2_ = Eigen::Matrix3d::Zero(), s3_ = Eigen::Matrix3d::Zero();
