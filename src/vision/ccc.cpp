@@ -284,7 +284,7 @@ bool CccExtractor::refine_impl(ImageView image, const Component& ring, const Com
     const double k_sq = std::pow(target.ring_outer_diameter_mm / target.ring_inner_diameter_mm, 2.0);
     const Eigen::Vector2d m_i = has_hole ? hole.centroid() : m_o;
     const Eigen::Matrix2d Q_i = has_hole ? boundary_form(hole.covariance()) : Eigen::Matrix2d(Q_o * k_sq);
-    const Eigen::Vector2d c0 = m_i;
+    const Eigen::Vector2d& c0 = m_i;
     out.centroid_px = m_o;
     const int rays = std::clamp(params_.rays, 16, 256);
     for (int k = 0; k < rays; ++k) {

@@ -131,7 +131,7 @@ bool ellipse_params(const Conic& conic, EllipseParams& out) {
     const Eigen::Vector2d centre = -A.inverse() * C.topRightCorner<2, 1>();
     const double f0 = C(2, 2) + C.topRightCorner<2, 1>().dot(centre);  // value at the centre
     Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> es(A);
-    const Eigen::Vector2d l = es.eigenvalues();
+    const Eigen::Vector2d& l = es.eigenvalues();
     // Ellipse: both eigenvalues of the sign opposite to f0.
     if (!(l(0) * f0 < 0.0 && l(1) * f0 < 0.0)) return false;
     const double r0 = std::sqrt(-f0 / l(0)), r1 = std::sqrt(-f0 / l(1));
