@@ -34,18 +34,6 @@ namespace {
 
 using namespace teleaid;
 
-// The camera, as in tests/test_calibrate.cpp (fy and the principal point off the
-// obvious values so that nothing is right by accident).
-CameraModel true_camera() {
-    CameraModel c;
-    c.fx = 580.0;
-    c.fy = 578.0;
-    c.cx = 322.3;
-    c.cy = 236.8;
-    c.distortion = {-0.25, 0.08, 0.0, 0.0, 0.0};
-    return c;
-}
-
 // The views of tests/test_calibrate.cpp's synthetic_views(): `count` grid views (decoys in
 // every fourth), then one view of decoys without the grid (it must be reported and skipped).
 std::vector<ViewImage> render_views(const CameraModel& cam, const GridTarget& target, int count, std::uint64_t seed) {
@@ -53,13 +41,7 @@ std::vector<ViewImage> render_views(const CameraModel& cam, const GridTarget& ta
     const auto poses = sample_calibration_poses(cam, target, count, seed);
     std::vector<ViewImage> out;
     for (int k = 0; k <= count; ++k) {
-        GridScene s;
-        s.T_camera_target = poses[static_cast<std::size_t>(k % count)];
-        s.noise_sigma = 2.0;
-        s.blur_sigma_px = 0.8;
-        s.decoys = k % 4 == 3 || k == count ? 5 : 0;
-        s.grid_present = k < count;
-        s.seed = static_cast<std::uint64_t>(k + 1);
+        const GridScene s = calibration_test_scene(poses, k);
         ViewImage v{k < count ? "view" + std::to_string(k) : "no_grid", Image(cam.width, cam.height)};
         renderer.render(s, v.image.mutable_view());
         out.push_back(std::move(v));
@@ -175,7 +157,7 @@ int main(int argc, char** argv) {
     if (views < 3 || views > 100 || !(max_diff_sd > 0.0)) return usage();
     cv::setNumThreads(1);  // a shared 2-core machine; and the numbers do not depend on threads
 
-    const CameraModel truth = true_camera();
+    const CameraModel truth = simulated_calibration_camera();
     auto target = make_grid_target(7, 9, 20.0);
     if (!target) {
         std::fprintf(stderr, "%s\n", target.message().c_str());

@@ -29,18 +29,6 @@ namespace {
 
 constexpr double kDeg = 3.14159265358979323846 / 180.0;
 
-// The issue's camera: fx = 580, k1 = −0.25, k2 = 0.08 (fy and the principal point off the
-// obvious values so that nothing is right by accident).
-CameraModel true_camera() {
-    CameraModel c;
-    c.fx = 580.0;
-    c.fy = 578.0;
-    c.cx = 322.3;
-    c.cy = 236.8;
-    c.distortion = {-0.25, 0.08, 0.0, 0.0, 0.0};
-    return c;
-}
-
 const GridTarget& default_target() {
     static const GridTarget t = *make_grid_target(7, 9, 20.0);
     return t;
@@ -171,7 +159,7 @@ std::vector<CalibrationView> projected_views(const CameraModel& cam, const GridT
 }
 
 TEST(Calibration, ZhangRecoversAPinholeCameraExactly) {
-    CameraModel cam = true_camera();
+    CameraModel cam = simulated_calibration_camera();
     cam.distortion = {};
     const auto poses = sample_calibration_poses(cam, default_target(), 6, 7);
     std::vector<Eigen::Matrix3d> Hs;
@@ -191,7 +179,7 @@ TEST(Calibration, ZhangRecoversAPinholeCameraExactly) {
 }
 
 TEST(Calibration, LevenbergMarquardtRecoversTheLensFromNoisyPoints) {
-    const CameraModel cam = true_camera();
+    const CameraModel cam = simulated_calibration_camera();
     const auto poses = sample_calibration_poses(cam, default_target(), 18, 3);
     const auto views = projected_views(cam, default_target(), poses, 0.02, 2);
     auto r = calibrate_camera(views, default_target(), cam.width, cam.height, CalibrationOptions{});
@@ -211,7 +199,7 @@ TEST(Calibration, LevenbergMarquardtRecoversTheLensFromNoisyPoints) {
 }
 
 TEST(Calibration, OutliersAreDroppedAndPoorCoverageIsWarnedAbout) {
-    const CameraModel cam = true_camera();
+    const CameraModel cam = simulated_calibration_camera();
     // Five views, all head-on at the image's middle: too few, no tilt, corners never seen.
     std::vector<Transform> poses;
     for (int k = 0; k < 5; ++k)
@@ -231,7 +219,7 @@ TEST(Calibration, OutliersAreDroppedAndPoorCoverageIsWarnedAbout) {
 }
 
 TEST(Calibration, RefusesTooFewViews) {
-    const CameraModel cam = true_camera();
+    const CameraModel cam = simulated_calibration_camera();
     const auto views = projected_views(cam, default_target(), sample_calibration_poses(cam, default_target(), 2, 1), 0.0, 1);
     auto r = calibrate_camera(views, default_target(), cam.width, cam.height, CalibrationOptions{});
     ASSERT_FALSE(r);
@@ -253,18 +241,12 @@ constexpr int kSyntheticViews = 15;
 const SyntheticViews& synthetic_views() {
     static const SyntheticViews views = [] {
         SyntheticViews out;
-        const CameraModel cam = true_camera();
+        const CameraModel cam = simulated_calibration_camera();
         GridRenderer renderer(cam, default_target());
         const int n = kSyntheticViews;
         const auto poses = sample_calibration_poses(cam, default_target(), n, 1);
         for (int k = 0; k <= n; ++k) {
-            GridScene s;
-            s.T_camera_target = poses[static_cast<std::size_t>(k % n)];
-            s.noise_sigma = 2.0;
-            s.blur_sigma_px = 0.8;
-            s.decoys = k % 4 == 3 || k == n ? 5 : 0;
-            s.grid_present = k < n;
-            s.seed = static_cast<std::uint64_t>(k + 1);
+            const GridScene s = calibration_test_scene(poses, k);
             ViewImage v{k < n ? "view" + std::to_string(k) : "no_grid", Image(cam.width, cam.height)};
             out.truths.push_back(renderer.render(s, v.image.mutable_view()));
             out.images.push_back(std::move(v));
@@ -276,7 +258,7 @@ const SyntheticViews& synthetic_views() {
 
 TEST(GridDetection, NumbersEveryCircleCorrectlyInPartialViewsAndAmongDecoys) {
     const auto& sv = synthetic_views();
-    const CameraModel cam = true_camera();
+    const CameraModel cam = simulated_calibration_camera();
     GridDetector detector(default_target(), cam.width, cam.height);
     CameraModel plain = cam;
     plain.distortion = {};
@@ -299,7 +281,7 @@ TEST(GridDetection, NumbersEveryCircleCorrectlyInPartialViewsAndAmongDecoys) {
 
 TEST(GridDetection, AViewWithoutTheGridIsRefused) {
     const auto& sv = synthetic_views();
-    const CameraModel cam = true_camera();
+    const CameraModel cam = simulated_calibration_camera();
     GridDetector detector(default_target(), cam.width, cam.height);
     const GridDetection none = detector.detect(sv.images.back().image.view(), cam);
     EXPECT_FALSE(none.found);
@@ -310,7 +292,7 @@ TEST(GridDetection, AViewWithoutTheGridIsRefused) {
 // The grid head-on, then everything below row `keep_rows` painted over with the card's white:
 // a strip of whole rows.
 GridDetection detect_strip(int keep_rows, GridTruth& truth) {
-    const CameraModel cam = true_camera();
+    const CameraModel cam = simulated_calibration_camera();
     GridRenderer renderer(cam, default_target());
     GridScene s;
     s.T_camera_target = make_transform(Eigen::Matrix3d::Identity(), Eigen::Vector3d(0.0, 0.0, 330.0));
@@ -348,7 +330,7 @@ TEST(GridDetection, AStripOfOneBlockIsNumbered) {
 
 TEST(Calibration, SyntheticViewsMeetTheIssuesAccuracy) {
     const auto& sv = synthetic_views();
-    const CameraModel cam = true_camera();
+    const CameraModel cam = simulated_calibration_camera();
     auto r = calibrate_images(sv.images, default_target(), CalibrationOptions{});
     ASSERT_TRUE(r) << r.message();
     ASSERT_EQ(r->reports.size(), sv.images.size());
@@ -377,7 +359,7 @@ TEST(Calibration, SyntheticViewsMeetTheIssuesAccuracy) {
 // --- files ----------------------------------------------------------------------------------
 
 TEST(CameraFile, TomlLoadsThroughTeleaidsConfigReader) {
-    const CameraModel cam = true_camera();
+    const CameraModel cam = simulated_calibration_camera();
     auto cfg = parse_config(camera_toml(cam, "a comment\non two lines"), "camera.toml");
     ASSERT_TRUE(cfg) << cfg.message();
     EXPECT_EQ(cfg->camera.width, cam.width);
@@ -387,7 +369,7 @@ TEST(CameraFile, TomlLoadsThroughTeleaidsConfigReader) {
 }
 
 TEST(CameraFile, YamlRoundTripAndOpenCvForm) {
-    CameraModel cam = true_camera();
+    CameraModel cam = simulated_calibration_camera();
     cam.distortion = {-0.25, 0.08, 1e-4, -2e-4, 0.01};
     auto back = parse_camera_yaml(camera_yaml(cam), "c.yaml");
     ASSERT_TRUE(back) << back.message();
@@ -421,7 +403,7 @@ TEST(CameraFile, YamlRoundTripAndOpenCvForm) {
 TEST(CameraFile, AtomicWriteLeavesNoTemporary) {
     const std::string dir = temp_dir("atomic");
     ASSERT_TRUE(write_file_atomic(dir + "/camera.toml", "[camera]\n"));
-    ASSERT_TRUE(write_file_atomic(dir + "/camera.toml", camera_toml(true_camera())));
+    ASSERT_TRUE(write_file_atomic(dir + "/camera.toml", camera_toml(simulated_calibration_camera())));
     int files = 0;
     for (const auto& e : std::filesystem::directory_iterator(dir)) files += e.is_regular_file() ? 1 : 0;
     EXPECT_EQ(files, 1);
@@ -448,7 +430,7 @@ TEST(CalibrateCli, MakesATargetAndConvertsYaml) {
 
     {
         std::ofstream y(dir + "/in.yaml");
-        y << camera_yaml(true_camera());
+        y << camera_yaml(simulated_calibration_camera());
     }
     ASSERT_EQ(run("--import-yaml " + dir + "/in.yaml --out " + dir + "/camera.toml"), 0);
     auto cfg = load_config(dir + "/camera.toml");

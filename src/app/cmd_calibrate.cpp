@@ -101,12 +101,7 @@ int simulate(Options& opt, int count) {
     if (!target) return fail(target.message());
     if (!opt.rest().empty()) return fail("unexpected argument '" + opt.rest()[0] + "'");
     if (dir.empty() || count < 1 || count > 1000) return fail("--simulate N (1..1000) needs --out DIR");
-    CameraModel camera;
-    camera.fx = 580.0;
-    camera.fy = 578.0;
-    camera.cx = 322.3;
-    camera.cy = 236.8;
-    camera.distortion = {-0.25, 0.08, 0.0, 0.0, 0.0};
+    CameraModel camera = simulated_calibration_camera();
     if (!config_path.empty()) {
         auto config = load_config(config_path);
         if (!config) return fail(config.message());

@@ -486,6 +486,28 @@ GridTruth GridRenderer::render(const GridScene& scene, MutableImageView out) {
     return result;
 }
 
+CameraModel simulated_calibration_camera() {
+    CameraModel c;
+    c.fx = 580.0;
+    c.fy = 578.0;
+    c.cx = 322.3;
+    c.cy = 236.8;
+    c.distortion = {-0.25, 0.08, 0.0, 0.0, 0.0};
+    return c;
+}
+
+GridScene calibration_test_scene(const std::vector<Transform>& poses, int k) {
+    const int count = static_cast<int>(poses.size());
+    GridScene s;
+    s.T_camera_target = poses[static_cast<std::size_t>(k % count)];
+    s.noise_sigma = 2.0;
+    s.blur_sigma_px = 0.8;
+    s.decoys = k % 4 == 3 || k == count ? 5 : 0;
+    s.grid_present = k < count;
+    s.seed = static_cast<std::uint64_t>(k + 1);
+    return s;
+}
+
 std::vector<Transform> sample_calibration_poses(const CameraModel& camera, const GridTarget& target, int count,
                                                 std::uint64_t seed) {
     (void)target;

@@ -69,4 +69,13 @@ private:
 std::vector<Transform> sample_calibration_poses(const CameraModel& camera, const GridTarget& target, int count,
                                                 std::uint64_t seed);
 
+// The camera of the synthetic calibration views (issue 8: fx 580, k1 −0.25, k2 0.08; fy and the
+// principal point off the obvious values, so that nothing comes out right by accident).
+CameraModel simulated_calibration_camera();
+
+// View k of issue 8's synthetic set of `poses.size()` views: noise σ 2, blur 0.8 px, decoys in
+// every fourth; k == poses.size() is one more view of decoys without the grid (to be reported
+// and skipped). The calibration test and bench_calib_opencv render the same set from it.
+GridScene calibration_test_scene(const std::vector<Transform>& poses, int k);
+
 }  // namespace teleaid
