@@ -579,6 +579,38 @@ TEST_F(Cli, DetectImageOfOtherSizeThanCameraIsNotFound) {
 
 // ---------------------------------------------------------------- bad configs
 
+// Issue 14/16: a recording whose last frame is cut short ends the replay with the file and the
+// frame named and a non-zero exit, after logging every whole frame (it used to reopen the file
+// and replay its first frames forever, and crash on a freed frame pool).
+TEST_F(Cli, ReplayOfARecordingWithATruncatedLastFrameExitsNonZeroNamingFileAndFrame) {
+    render("still.pgm", "0,0,450,5,-5,10");
+    const std::string pgm = read_file(path("still.pgm"));
+    const std::size_t luma_bytes = 640u * 480u;
+    ASSERT_GT(pgm.size(), luma_bytes);
+    const std::string luma = pgm.substr(pgm.size() - luma_bytes);
+    const std::string chroma(luma_bytes / 2, '\x80');
+    std::string y4m = "YUV4MPEG2 W640 H480 F30:1 Ip A1:1 C420jpeg\n";
+    constexpr int kWhole = 4;
+    for (int k = 0; k < kWhole; ++k) y4m += "FRAME\n" + luma + chroma;
+    y4m += "FRAME\n" + luma + chroma.substr(0, 1000);  // the last frame, cut inside its chroma
+    {
+        std::ofstream out(path("cut.y4m"), std::ios::binary);
+        out << y4m;
+    }
+    const ProcResult r = run_teleaid({"replay", "--config", config_path(), "--log", path("log.jsonl"), path("cut.y4m")},
+                                     std::chrono::seconds(60));
+    ASSERT_FALSE(r.timed_out) << r;
+    EXPECT_EQ(r.status, 1) << r;
+    EXPECT_NE(r.err.find(path("cut.y4m") + ": frame " + std::to_string(kWhole)), std::string::npos) << r;
+    EXPECT_NE(r.err.find("truncated chroma"), std::string::npos) << r;
+    const std::vector<std::string> lines = lines_of(read_file(path("log.jsonl")));
+    ASSERT_EQ(lines.size(), static_cast<std::size_t>(kWhole)) << "every whole frame is logged, once";
+    for (int k = 0; k < kWhole; ++k) {
+        EXPECT_EQ(raw_member(lines[static_cast<std::size_t>(k)], "frame"), std::to_string(k)) << lines[static_cast<std::size_t>(k)];
+        EXPECT_EQ(raw_member(lines[static_cast<std::size_t>(k)], "found"), "true") << lines[static_cast<std::size_t>(k)];
+    }
+}
+
 TEST_F(Cli, ConfigWithUnknownKeyNamesFileLineAndKey) {
     ASSERT_NO_FATAL_FAILURE(write_file(path("unknown.toml"), "# a comment first\n[camera]\nfxx = 3\n"));
     const ProcResult r = run_teleaid({"detect", "--config", path("unknown.toml"), path("a.pgm")});

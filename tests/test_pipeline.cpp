@@ -2,12 +2,21 @@
 // Built into the TSan run as well (TELEAID_TSAN=ON).
 #include <gtest/gtest.h>
 
+#include <unistd.h>
+
 #include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
 #include <mutex>
+#include <string>
 #include <thread>
 #include <vector>
+
+#include "teleaid/capture/y4m_source.hpp"
+#include "teleaid/image/y4m.hpp"
 
 #include "teleaid/config/config.hpp"
 #include "teleaid/pipeline/pipeline.hpp"
@@ -251,6 +260,106 @@ TEST_F(PipelineTest, SlowVisionShowsOnlyNewestFramesAndCountsTheSkipped) {
     EXPECT_GE(gaps[gaps.size() / 2], 3u) << "median gap between shown frames " << gaps[gaps.size() / 2];
     EXPECT_EQ(source.held(), 0);
 }
+
+// A recording damaged at frame `kBad` in one of the ways a real file breaks.
+enum class Damage { kBadFrameMarker, kGarbageBetweenFrames, kEofInFrameHeader, kFrameCutShort };
+
+struct DamagedRecordingCase {
+    Damage damage;
+    Pipeline::Mode mode;
+};
+
+std::string case_name(const ::testing::TestParamInfo<DamagedRecordingCase>& info) {
+    static const char* const damage[] = {"BadFrameMarker", "GarbageBetweenFrames", "EofInFrameHeader", "FrameCutShort"};
+    return std::string(damage[static_cast<int>(info.param.damage)]) +
+           (info.param.mode == Pipeline::Mode::kLive ? "Live" : "Lossless");
+}
+
+struct DamagedRecordingTest : PipelineTest, ::testing::WithParamInterface<DamagedRecordingCase> {};
+
+// Issue 16, item 1: a damaged frame ended in a source restart that freed the frame pool while
+// vision still sampled rings in its frames (use after free), then replayed the file forever.
+// Now the error ends the stream: every earlier frame is shown, the error names the file and
+// frame, and the pipeline finishes. ASan (the test build) catches any read of a freed frame.
+TEST_P(DamagedRecordingTest, EndsTheStreamWithTheErrorAndNoFrameOutlivesItsPool) {
+    constexpr int kFrames = 12;
+    constexpr int kBad = 7;
+    std::string name = ::testing::UnitTest::GetInstance()->current_test_info()->name();
+    std::replace(name.begin(), name.end(), '/', '_');
+    const std::string path = (std::filesystem::temp_directory_path() /
+                              ("teleaid_damaged_" + std::to_string(::getpid()) + "_" + name + ".y4m"))
+                                 .string();
+    {
+        auto writer = Y4mWriter::create(path, image.width(), image.height(), 1000, 1);
+        ASSERT_TRUE(writer.ok());
+        for (int k = 0; k < kFrames; ++k) ASSERT_TRUE(writer.value()->write_frame(image.view()).ok());
+        ASSERT_TRUE(writer.value()->close().ok());
+    }
+    std::string bytes;
+    {
+        std::ifstream in(path, std::ios::binary);
+        bytes.assign(std::istreambuf_iterator<char>(in), {});
+    }
+    const std::size_t header = bytes.find('\n') + 1;
+    const std::size_t frame_bytes = (bytes.size() - header) / kFrames;
+    const std::size_t bad_at = header + kBad * frame_bytes;
+    ASSERT_EQ(bytes.compare(bad_at, 5, "FRAME"), 0);
+    switch (GetParam().damage) {
+        case Damage::kBadFrameMarker: bytes[bad_at + 4] = 'X'; break;
+        case Damage::kGarbageBetweenFrames: bytes.insert(bad_at, "garbage\n"); break;
+        case Damage::kEofInFrameHeader: bytes.resize(bad_at + 3); break;
+        case Damage::kFrameCutShort: bytes.resize(bad_at + frame_bytes - 100); break;
+    }
+    {
+        std::ofstream out(path, std::ios::binary | std::ios::trunc);
+        out << bytes;
+    }
+    FileSourceOptions o;
+    o.path = path;
+    o.buffers = 3;
+    o.paced = false;
+    Y4mSource source(o);
+    ASSERT_TRUE(source.start().ok());
+    VisionStage vision(config);
+    RecordingSink sink;
+    FrameSink* sinks[] = {&sink};
+    Pipeline pipeline(source, vision, sinks, config.pipeline, GetParam().mode);
+    ASSERT_TRUE(pipeline.start().ok());
+    // Bounded: the old restart loop never finished.
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+    while (!pipeline.stats().finished && std::chrono::steady_clock::now() < deadline)
+        std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    const PipelineStats st = pipeline.stats();
+    pipeline.stop();
+    source.stop();
+    // Every frame came back before the stop: the source starts again cleanly.
+    EXPECT_TRUE(source.start().ok());
+    source.stop();
+    std::filesystem::remove(path);
+    ASSERT_TRUE(st.finished) << "the stream did not end at the damaged frame";
+    EXPECT_TRUE(st.source_failed);
+    EXPECT_TRUE(pipeline.source_failed());
+    EXPECT_NE(pipeline.source_error().find(path), std::string::npos) << pipeline.source_error();
+    EXPECT_NE(pipeline.source_error().find("frame " + std::to_string(kBad)), std::string::npos)
+        << pipeline.source_error();
+    EXPECT_EQ(st.captured, static_cast<std::uint64_t>(kBad));
+    EXPECT_EQ(st.source_errors, 1u);
+    for (std::size_t i = 1; i < sink.sequences.size(); ++i) EXPECT_GT(sink.sequences[i], sink.sequences[i - 1]);
+    if (GetParam().mode == Pipeline::Mode::kLossless) {
+        ASSERT_EQ(sink.sequences.size(), static_cast<std::size_t>(kBad));
+        for (bool f : sink.found) EXPECT_TRUE(f);
+    }
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Pipeline, DamagedRecordingTest,
+    ::testing::Values(DamagedRecordingCase{Damage::kBadFrameMarker, Pipeline::Mode::kLossless},
+                      DamagedRecordingCase{Damage::kGarbageBetweenFrames, Pipeline::Mode::kLossless},
+                      DamagedRecordingCase{Damage::kEofInFrameHeader, Pipeline::Mode::kLossless},
+                      DamagedRecordingCase{Damage::kFrameCutShort, Pipeline::Mode::kLossless},
+                      DamagedRecordingCase{Damage::kBadFrameMarker, Pipeline::Mode::kLive},
+                      DamagedRecordingCase{Damage::kFrameCutShort, Pipeline::Mode::kLive}),
+    case_name);
 
 TEST_F(PipelineTest, CommandsReachVisionWithinAFrame) {
     MemorySource source(image, 3, 400, false, std::chrono::microseconds(0));

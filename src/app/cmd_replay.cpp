@@ -107,6 +107,11 @@ int cmd_replay(int argc, char** argv) {
     std::fprintf(stderr, "teleaid replay: %llu frames, %llu shown, %llu source errors\n",
                  static_cast<unsigned long long>(st.captured), static_cast<unsigned long long>(st.shown),
                  static_cast<unsigned long long>(st.source_errors));
+    // A damaged recording ends the replay: what came before it was shown and logged.
+    if (s.pipeline().source_failed()) {
+        std::fprintf(stderr, "teleaid replay: %s\n", s.pipeline().source_error().c_str());
+        return 1;
+    }
     return 0;
 }
 

@@ -284,6 +284,18 @@ int cmd_run(int argc, char** argv) {
             while (session->pipeline().poll_housekeeping(request)) handle(request, store, *session);
 
             const PipelineStats st = session->pipeline().stats();
+            if (st.finished) {
+                // Only a file source ends (a live camera is reopened by its source): the
+                // service stops with it, non-zero when the file was damaged.
+                if (st.source_failed) {
+                    spdlog::error("stopping: {}", session->pipeline().source_error());
+                    exit_status = 1;
+                } else {
+                    spdlog::info("stopping: {} ended", session->source().describe());
+                }
+                stop = true;
+                break;
+            }
             const std::int64_t now = monotonic_ns();
             if (!ready && st.shown > 0) {
                 ready = true;

@@ -25,6 +25,7 @@ PgmDirectorySource::PgmDirectorySource(FileSourceOptions options) : options_(std
 
 Result<void> PgmDirectorySource::start() {
     stop();
+    if (pool_.held_count() > 0) return frames_still_held(options_.path, pool_);
     namespace fs = std::filesystem;
     std::error_code ec;
     fs::directory_iterator it(options_.path, ec);
@@ -66,10 +67,10 @@ Result<void> PgmDirectorySource::start() {
 }
 
 void PgmDirectorySource::stop() {
-    if (started_ && pool_.held_count() > 0)
-        spdlog::warn("{}: stopped with {} frames still held", options_.path, pool_.held_count());
     started_ = false;
-    pool_.configure(0, 0, 0);
+    if (!pool_.clear())
+        spdlog::error("{}: stopped with {} frames still held (kept until they are released)", options_.path,
+                      pool_.held_count());
 }
 
 Result<GrabStatus> PgmDirectorySource::grab(CapturedFrame& out, int timeout_ms) {

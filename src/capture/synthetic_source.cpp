@@ -42,6 +42,7 @@ Result<void> SyntheticSource::prerender(int count) {
 Result<void> SyntheticSource::start() {
     if (!(options_.fps > 0.0) && options_.paced)
         return make_error("synthetic camera: paced needs fps > 0");
+    if (pool_.held_count() > 0) return frames_still_held("synthetic camera", pool_);
     // Pixels of their own only when rendering per grab.
     if (prerendered_.empty()) pool_.configure(options_.buffers, width(), height());
     else pool_.configure(options_.buffers, 0, 0);

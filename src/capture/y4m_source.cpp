@@ -22,6 +22,7 @@ Y4mSource::~Y4mSource() { stop(); }
 
 Result<void> Y4mSource::start() {
     stop();
+    if (pool_.held_count() > 0) return frames_still_held(options_.path, pool_);
     Y4mHeader h;
     {
         // The header: parsed and checked by the reader.
@@ -58,11 +59,11 @@ Result<void> Y4mSource::start() {
 
 void Y4mSource::stop() {
     if (!file_) return;
-    if (pool_.held_count() > 0)
-        spdlog::warn("{}: stopped with {} frames still held", options_.path, pool_.held_count());
     std::fclose(file_);
     file_ = nullptr;
-    pool_.configure(0, 0, 0);
+    if (!pool_.clear())
+        spdlog::error("{}: stopped with {} frames still held (kept until they are released)", options_.path,
+                      pool_.held_count());
 }
 
 Result<bool> Y4mSource::read_frame(Image& luma) {

@@ -17,8 +17,6 @@ constexpr std::int64_t kIdleAfterNs = 250'000'000;  // no frame this long: the s
 constexpr std::size_t kCommandSlots = 64;
 constexpr std::size_t kHousekeepingSlots = 16;
 
-void sleep_ms(int ms) { std::this_thread::sleep_for(std::chrono::milliseconds(ms)); }
-
 }  // namespace
 
 Pipeline::Pipeline(Source& source, VisionStage& vision, std::span<FrameSink* const> sinks,
@@ -72,6 +70,12 @@ void Pipeline::stop() {
     finished_bell_.ring();
 }
 
+bool Pipeline::source_failed() const {
+    return (finished_.load(std::memory_order_acquire) || !running_) && !source_error_.empty();
+}
+
+std::string Pipeline::source_error() const { return source_failed() ? source_error_ : std::string(); }
+
 void Pipeline::wait_finished() {
     for (;;) {
         const std::uint32_t seen = finished_bell_.value.load(std::memory_order_acquire);
@@ -112,6 +116,7 @@ PipelineStats Pipeline::stats() const {
     s.found = f & 1;
     s.degraded = f & 2;
     s.finished = finished_.load(std::memory_order_acquire);
+    s.source_failed = s.finished && source_failed();
     return s;
 }
 
@@ -145,10 +150,21 @@ void Pipeline::give_back_returns() {
     }
 }
 
+void Pipeline::end_of_stream() {
+    source_ended_.store(true, std::memory_order_release);
+    vision_bell_.ring();
+    // Keep giving buffers back until the others are done.
+    while (!stop_.load(std::memory_order_acquire) && !finished_.load(std::memory_order_acquire)) {
+        const std::uint32_t b = capture_bell_.value.load(std::memory_order_acquire);
+        give_back_returns();
+        if (stop_.load(std::memory_order_acquire) || finished_.load(std::memory_order_acquire)) break;
+        capture_bell_.value.wait(b, std::memory_order_acquire);
+    }
+    give_back_returns();
+}
+
 void Pipeline::capture_loop() {
     configure_thread(params_.capture_cpu, "teleaid-capture");
-    bool in_error = false;
-    int backoff_ms = 50;
     std::int64_t last_frame_ns = monotonic_ns();
     std::int64_t idle_rung_ns = 0;
     while (!stop_.load(std::memory_order_acquire)) {
@@ -166,19 +182,15 @@ void Pipeline::capture_loop() {
             }
         }
         if (!got.ok()) {
+            // Recovering is the source's own business (a live camera is wrapped in a
+            // ReopeningSource, which closes the device only once every frame is back). An error
+            // that reaches the pipeline ends the stream: the pipeline never stops or restarts a
+            // source while stages hold its frames.
             source_errors_.fetch_add(1, std::memory_order_relaxed);
-            if (!in_error) spdlog::error("capture: {}", got.message());
-            in_error = true;
-            // A source that cannot recover by itself is restarted here, with backoff.
-            source_.stop();
-            sleep_ms(backoff_ms);
-            backoff_ms = std::min(backoff_ms * 2, 2000);
-            if (const Result<void> r = source_.start(); r.ok()) {
-                spdlog::info("capture: {} is back", source_.describe());
-                in_error = false;
-                backoff_ms = 50;
-            }
-            continue;
+            spdlog::error("capture: {}", got.message());
+            source_error_ = got.message();
+            end_of_stream();
+            return;
         }
         switch (*got) {
             case GrabStatus::kTimeout: continue;
@@ -186,18 +198,7 @@ void Pipeline::capture_loop() {
                 // Every buffer is out: wait for one to come back.
                 if (held_.load(std::memory_order_relaxed) > 0) capture_bell_.value.wait(bell, std::memory_order_acquire);
                 continue;
-            case GrabStatus::kEnd:
-                source_ended_.store(true, std::memory_order_release);
-                vision_bell_.ring();
-                // Keep giving buffers back until the others are done.
-                while (!stop_.load(std::memory_order_acquire) && !finished_.load(std::memory_order_acquire)) {
-                    const std::uint32_t b = capture_bell_.value.load(std::memory_order_acquire);
-                    give_back_returns();
-                    if (stop_.load(std::memory_order_acquire) || finished_.load(std::memory_order_acquire)) break;
-                    capture_bell_.value.wait(b, std::memory_order_acquire);
-                }
-                give_back_returns();
-                return;
+            case GrabStatus::kEnd: end_of_stream(); return;
             case GrabStatus::kFrame: break;
         }
         last_frame_ns = now;

@@ -7,10 +7,12 @@
 #include <cerrno>
 #include <cstdint>
 #include <ctime>
+#include <string>
 #include <vector>
 
 #include "teleaid/image/frame.hpp"
 #include "teleaid/image/image.hpp"
+#include "teleaid/result.hpp"
 
 namespace teleaid {
 
@@ -26,15 +28,22 @@ inline void sleep_until_ns(std::int64_t deadline_ns) {
 inline std::int64_t ms_to_ns(int ms) { return static_cast<std::int64_t>(ms) * 1'000'000; }
 
 // Frames of one size, allocated once; acquire() hands out a free one, release() takes it back.
+// The memory of a held frame is never freed: configure() and clear() refuse while any frame is
+// held, so no stage can be left reading pixels whose pool is gone (whatever path stops the
+// source: an error, a reload, a reopen).
 class FramePool {
 public:
-    void configure(int count, int width, int height) {
+    // False (and nothing changed) while frames are held.
+    bool configure(int count, int width, int height) {
+        if (held_count_ > 0) return false;
         images_.clear();
         images_.reserve(static_cast<std::size_t>(count));
         for (int i = 0; i < count; ++i) images_.emplace_back(width, height);
         held_.assign(static_cast<std::size_t>(count), false);
-        held_count_ = 0;
+        return true;
     }
+    // Frees the frames unless some are held (false: they stay until configure() succeeds).
+    bool clear() { return configure(0, 0, 0); }
     // Index of a free frame, now held; -1 while every frame is held.
     int acquire() {
         for (std::size_t i = 0; i < held_.size(); ++i)
@@ -65,6 +74,12 @@ private:
     std::vector<bool> held_;
     int held_count_ = 0;
 };
+
+// What start() says when the frames of an earlier run have not all come back.
+inline Error frames_still_held(const std::string& who, const FramePool& pool) {
+    return make_error(who + ": cannot start: " + std::to_string(pool.held_count()) +
+                      " frames of the last run are still held");
+}
 
 // Pacing of a source that never drops (files, synthetic replays): frame k is due one period
 // after frame k−1; when the pipeline has fallen more than a period behind, the schedule starts

@@ -6,6 +6,11 @@
 //      └──return rings───┴────────────────┘      input ──commands ring──▶ vision
 //                                                 vision ──housekeeping ring──▶ caller
 //
+// A source error (a damaged recording, a camera that a ReopeningSource could not hide) ends the
+// stream like kEnd: every frame still in flight is shown and returned, then the pipeline
+// finishes and source_error() says why. The pipeline never stops or restarts the source; its
+// owner does that after stop(), when no frame is held.
+//
 // Frame ownership: a frame grabbed from the Source is owned by whichever stage holds its handle;
 // every frame goes back to the capture thread through a return ring, and only the capture
 // thread calls Source::release(). In Mode::kLive the newest frame wins: a stage that finds
@@ -21,6 +26,7 @@
 #include <cstdint>
 #include <optional>
 #include <span>
+#include <string>
 #include <thread>
 #include <vector>
 
@@ -49,6 +55,7 @@ struct PipelineStats {
     bool found = false;                  // a pose on the last frame shown
     bool degraded = false;
     bool finished = false;               // the source ended and every frame has been shown
+    bool source_failed = false;          // … because of a source error (source_error() says which)
 };
 
 class Pipeline {
@@ -68,6 +75,10 @@ public:
     void stop();
     // Blocks until the source has ended and the last frame has been shown (file sources).
     void wait_finished();
+    // After the stream has finished (or stop()): whether a source error ended it, and its
+    // message (naming the file or device and the frame).
+    bool source_failed() const;
+    std::string source_error() const;
 
     // From one input thread only (the commands ring has a single producer). False when full.
     bool post_command(const CommandEvent& event);
@@ -96,6 +107,7 @@ private:
     };
 
     void capture_loop();
+    void end_of_stream();  // capture: no more frames; give buffers back until the others finish
     void vision_loop();
     void display_loop();
     void give_back_returns();
@@ -123,6 +135,8 @@ private:
     std::atomic<bool> source_ended_{false};
     std::atomic<bool> vision_ended_{false};
     std::atomic<bool> finished_{false};
+    // Written by the capture thread before source_ended_ (release); read once finished_ is seen.
+    std::string source_error_;
     std::atomic<int> vision_delay_us_{0};
     std::atomic<int> held_{0};  // frames out of the source
 
