@@ -98,7 +98,8 @@ if(TELEAID_BUILD_TESTS)
   target_compile_definitions(teleaid_tests PRIVATE
     TELEAID_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}"
     TELEAID_SHARED_DIR="${TELEAID_SHARED_DIR}"
-    TELEAID_BINARY="$<TARGET_FILE:teleaid>")
+    TELEAID_BINARY="$<TARGET_FILE:teleaid>"
+    TELEAID_VERSION="${PROJECT_VERSION}")
   target_include_directories(teleaid_tests PRIVATE tests)
   add_dependencies(teleaid_tests teleaid)
   include(GoogleTest)

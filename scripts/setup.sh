@@ -4,7 +4,7 @@
 set -euo pipefail
 
 packages=(
-  build-essential cmake ninja-build pkg-config
+  build-essential cmake ninja-build pkg-config file dpkg-dev
   libeigen3-dev libtomlplusplus-dev libpng-dev zlib1g-dev libspdlog-dev
   libv4l-dev libgpiod-dev gpiod libsystemd-dev systemd
   console-setup-linux

@@ -611,6 +611,47 @@ TEST_F(Cli, ReplayOfARecordingWithATruncatedLastFrameExitsNonZeroNamingFileAndFr
     }
 }
 
+TEST_F(Cli, VersionPrintsTheProjectVersion) {
+    for (const char* flag : {"--version", "-V"}) {
+        const ProcResult r = run_teleaid({flag});
+        EXPECT_EQ(r.status, 0) << r;
+        EXPECT_EQ(r.out, std::string("teleaid ") + TELEAID_VERSION + "\n") << r;
+    }
+}
+
+TEST_F(Cli, OptionEqualsValueMeansTheSameAsTwoWords) {
+    render("a.pgm", "0,0,450,0,0,0");
+    const ProcResult two = run_teleaid({"detect", "--config", config_path(), path("a.pgm")});
+    const ProcResult eq = run_teleaid({"detect", "--config=" + config_path(), path("a.pgm")});
+    ASSERT_EQ(two.status, 0) << two;
+    ASSERT_EQ(eq.status, 0) << eq;
+    EXPECT_EQ(raw_member(lines_of(eq.out).at(0), "points_px"), raw_member(lines_of(two.out).at(0), "points_px"));
+}
+
+// Issue 13: stdout carries only data. A warning (here: the configured font is missing) goes to
+// stderr, so `replay --log -` stays parseable JSON lines.
+TEST_F(Cli, WarningsGoToStderrAndStdoutStaysJsonLines) {
+    std::string config = read_file(config_path());
+    const std::string key = "font = \"/usr/share/consolefonts/Lat15-Terminus32x16.psf.gz\"";
+    ASSERT_NE(config.find(key), std::string::npos);
+    config.replace(config.find(key), key.size(), "font = \"" + path("no-such-font.psf") + "\"");
+    {
+        std::ofstream out(path("nofont.toml"));
+        out << config;
+    }
+    const ProcResult r = run_teleaid({"replay", "--config", path("nofont.toml"), "--source", "synthetic", "--frames", "5",
+                                      "--log", "-", "--snapshots", path("shots"), "--every", "5"});
+    ASSERT_EQ(r.status, 0) << r;
+    EXPECT_NE(r.err.find("no-such-font.psf"), std::string::npos) << "the warning is on stderr\n" << r;
+    const std::vector<std::string> lines = lines_of(r.out);
+    ASSERT_EQ(lines.size(), 5u) << r;
+    for (const std::string& line : lines) {
+        EXPECT_EQ(line.front(), '{') << line;
+        EXPECT_EQ(line.back(), '}') << line;
+        EXPECT_FALSE(raw_member(line, "frame").empty()) << line;
+    }
+}
+
 TEST_F(Cli, ConfigWithUnknownKeyNamesFileLineAndKey) {
     ASSERT_NO_FATAL_FAILURE(write_file(path("unknown.toml"), "# a comment first\n[camera]\nfxx = 3\n"));
     const ProcResult r = run_teleaid({"detect", "--config", path("unknown.toml"), path("a.pgm")});

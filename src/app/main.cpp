@@ -3,8 +3,10 @@
 #include <cstring>
 #include <exception>
 #include <string>
+#include <vector>
 
 #include "commands.hpp"
+#include "teleaid/service/logging.hpp"
 
 namespace {
 
@@ -25,17 +27,46 @@ void usage(std::FILE* out) {
         "  screenshots --out DIR                              PNGs of each aid element and the zero-error view\n"
         "  check-config FILE                                  validate a config and the goal file it names\n"
         "\n"
-        "`teleaid COMMAND --help` describes each command's options.\n",
+        "`teleaid COMMAND --help` describes each command's options; `teleaid --version` the version.\n",
         out);
+}
+
+// "--name=value" (as GNU tools take it) becomes "--name" "value", for every subcommand.
+std::vector<std::string> split_equals(int argc, char** argv) {
+    std::vector<std::string> out;
+    for (int i = 0; i < argc; ++i) {
+        const std::string a = argv[i];
+        const std::size_t eq = a.find('=');
+        if (a.size() > 2 && a.compare(0, 2, "--") == 0 && eq != std::string::npos && eq > 2) {
+            out.push_back(a.substr(0, eq));
+            out.push_back(a.substr(eq + 1));
+        } else {
+            out.push_back(a);
+        }
+    }
+    return out;
 }
 
 }  // namespace
 
-int main(int argc, char** argv) {
+int main(int argc, char** argv_in) {
+    std::vector<std::string> args = split_equals(argc, argv_in);
+    std::vector<char*> arg_pointers;
+    for (std::string& a : args) arg_pointers.push_back(a.data());
+    arg_pointers.push_back(nullptr);
+    argc = static_cast<int>(args.size());
+    char** argv = arg_pointers.data();
     if (argc < 2 || !std::strcmp(argv[1], "--help") || !std::strcmp(argv[1], "-h")) {
         usage(argc < 2 ? stderr : stdout);
         return argc < 2 ? 2 : 0;
     }
+    if (!std::strcmp(argv[1], "--version") || !std::strcmp(argv[1], "-V")) {
+        std::printf("teleaid %s\n", TELEAID_VERSION);
+        return 0;
+    }
+    // Logs and warnings go to stderr (or the journal) in every command: stdout carries only data
+    // (the JSON of detect, replay --log -, bench …). `run` sets its configured level later.
+    teleaid::setup_logging("info");
     const std::string command = argv[1];
     try {
         if (command == "detect") return teleaid::app::cmd_detect(argc - 2, argv + 2);
