@@ -10,6 +10,7 @@ packages=(
   console-setup-linux
   googletest libgtest-dev libbenchmark-dev libapriltag-dev
   python3 python3-numpy
+  lintian
 )
 
 missing=()

@@ -304,19 +304,33 @@ TEST(DebianPackage, InstallsEveryFileWhereItBelongsWithConffiles) {
     const std::string root = scratch.path() + "/root";
     const RunResult x = run("dpkg-deb -x " + quote(deb) + " " + quote(root));
     ASSERT_EQ(x.status, 0) << x.output;
-    for (const char* f : {"/usr/bin/teleaid", "/etc/teleaid/teleaid.toml", "/etc/teleaid/target.toml",
-                          "/lib/systemd/system/teleaid.service", "/lib/udev/rules.d/60-teleaid-gpio.rules",
-                          "/usr/lib/sysusers.d/teleaid.conf"})
+    for (const char* f : {"/usr/bin/teleaid", "/etc/teleaid/teleaid.toml", "/lib/systemd/system/teleaid.service",
+                          "/lib/udev/rules.d/60-teleaid-gpio.rules", "/usr/lib/sysusers.d/teleaid.conf",
+                          "/usr/share/doc/teleaid/copyright", "/usr/share/doc/teleaid/changelog.gz",
+                          "/usr/share/doc/teleaid/examples/target.toml", "/usr/share/man/man1/teleaid.1.gz",
+                          "/usr/share/bash-completion/completions/teleaid"})
         EXPECT_TRUE(fs::is_regular_file(root + f)) << f << " missing from the package";
+    // Nothing reads a separate target file: the target is teleaid.toml's [target] table.
+    EXPECT_FALSE(fs::exists(root + "/etc/teleaid/target.toml"));
+    EXPECT_FALSE(fs::exists(root + "/usr/local")) << "the package's prefix is /usr";
     EXPECT_EQ(::access((root + "/usr/bin/teleaid").c_str(), X_OK), 0);
     EXPECT_EQ(read_text(root + "/etc/teleaid/teleaid.toml"), read_text(kSource + "/firmware-config/box.toml"));
     const std::string unit = read_text(root + "/lib/systemd/system/teleaid.service");
     EXPECT_EQ(unit_value(unit, "ExecStart"), "/usr/bin/teleaid run --config /etc/teleaid/teleaid.toml");
 
+    // The unit is written at install time for that install's prefix: a /usr/local install names
+    // /usr/local/bin, while the package (above) says /usr/bin whatever the cache holds.
+    const std::string local_root = scratch.path() + "/local";
+    const RunResult local = run("DESTDIR=" + quote(local_root) + " cmake --install " + quote(build) + " --prefix /usr/local");
+    ASSERT_EQ(local.status, 0) << local.output;
+    EXPECT_EQ(unit_value(read_text(local_root + "/lib/systemd/system/teleaid.service"), "ExecStart"),
+              "/usr/local/bin/teleaid run --config /etc/teleaid/teleaid.toml");
+    EXPECT_TRUE(fs::is_regular_file(local_root + "/usr/local/bin/teleaid"));
+
     const RunResult conffiles = run("dpkg-deb -I " + quote(deb) + " conffiles");
     ASSERT_EQ(conffiles.status, 0) << conffiles.output;
     EXPECT_TRUE(contains(conffiles.output, "/etc/teleaid/teleaid.toml\n")) << conffiles.output;
-    EXPECT_TRUE(contains(conffiles.output, "/etc/teleaid/target.toml\n")) << conffiles.output;
+    EXPECT_FALSE(contains(conffiles.output, "target.toml")) << conffiles.output;
     const RunResult info = run("dpkg-deb -I " + quote(deb));
     EXPECT_TRUE(contains(info.output, "Package: teleaid")) << info.output;
     // dpkg-shlibdeps turned the binary's libraries into dependencies, systemd added by hand.
@@ -325,10 +339,25 @@ TEST(DebianPackage, InstallsEveryFileWhereItBelongsWithConffiles) {
     if (run("ldd " + quote(TELEAID_BINARY) + " | grep -q libgpiod").status == 0) {
         EXPECT_TRUE(std::regex_search(info.output, std::regex("Depends:.*libgpiod"))) << info.output;
     }
-    EXPECT_TRUE(contains(info.output, "\n  draws the pose error")) << "a multi-line description" << info.output;
+    EXPECT_TRUE(contains(info.output, "\n  computes its pose")) << "a multi-line description" << info.output;
     const RunResult postinst = run("dpkg-deb -I " + quote(deb) + " postinst");
     EXPECT_TRUE(contains(postinst.output, "systemd-sysusers /usr/lib/sysusers.d/teleaid.conf")) << postinst.output;
     EXPECT_TRUE(contains(postinst.output, "udevadm trigger")) << postinst.output;
+    // Debian's own way with units: the admin's enable/disable choice survives upgrades, an
+    // upgrade restarts a running service, removal stops it first, purge forgets it.
+    EXPECT_TRUE(contains(postinst.output, "deb-systemd-helper --quiet was-enabled 'teleaid.service'")) << postinst.output;
+    EXPECT_TRUE(contains(postinst.output, "deb-systemd-invoke try-restart 'teleaid.service'")) << postinst.output;
+    const RunResult prerm = run("dpkg-deb -I " + quote(deb) + " prerm");
+    EXPECT_TRUE(contains(prerm.output, "deb-systemd-invoke stop 'teleaid.service'")) << prerm.output;
+    const RunResult postrm = run("dpkg-deb -I " + quote(deb) + " postrm");
+    EXPECT_TRUE(contains(postrm.output, "deb-systemd-helper purge 'teleaid.service'")) << postrm.output;
+    EXPECT_TRUE(contains(postrm.output, "rm -rf /var/lib/teleaid")) << postrm.output;
+    EXPECT_TRUE(std::regex_search(info.output, std::regex("Depends:.*init-system-helpers"))) << info.output;
+    // Debian's own checker: no error and no warning (the overrides carry their reasons).
+    if (have("lintian")) {
+        const RunResult lint = run("lintian --fail-on error,warning " + quote(deb));
+        EXPECT_EQ(lint.status, 0) << lint.output;
+    }
     const RunResult listing = run("dpkg-deb -c " + quote(deb));
     EXPECT_TRUE(std::regex_search(listing.output, std::regex(R"(-rwxr-xr-x root/root .* \./usr/bin/teleaid)")))
         << listing.output;
