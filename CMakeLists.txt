@@ -46,12 +46,14 @@ pkg_check_modules(LIBV4L2 REQUIRED IMPORTED_TARGET libv4l2)
 pkg_check_modules(LIBGPIOD REQUIRED IMPORTED_TARGET libgpiod)
 pkg_check_modules(LIBSYSTEMD REQUIRED IMPORTED_TARGET libsystemd)
 find_package(ZLIB REQUIRED)
+# Boost.Math (header-only): the t distribution of trial mode's statistics.
+find_package(Boost 1.74 REQUIRED)
 
 # One folder per stage under src/ (DESIGN.md "Layering"). Files that talk to a device are named
 # for it (v4l2_*, fbdev_*, gpio_*, systemd_*) and go into teleaid_devices; everything else is
 # pure code over views and plain structs and goes into teleaid_core, which includes no device
 # headers.
-set(TELEAID_STAGES image geometry config vision sim track capture display input goal pipeline service calib)
+set(TELEAID_STAGES image geometry config vision sim track capture display input goal pipeline service calib trials)
 set(TELEAID_CORE_SOURCES "${CMAKE_CURRENT_BINARY_DIR}/generated/default_config_text.cpp")
 set(TELEAID_DEVICE_SOURCES)
 foreach(stage IN LISTS TELEAID_STAGES)
@@ -69,7 +71,7 @@ endforeach()
 add_library(teleaid_core STATIC ${TELEAID_CORE_SOURCES})
 target_include_directories(teleaid_core PUBLIC include)
 target_link_libraries(teleaid_core PUBLIC Eigen3::Eigen Threads::Threads spdlog::spdlog
-                      PRIVATE tomlplusplus::tomlplusplus PNG::PNG ZLIB::ZLIB)
+                      PRIVATE tomlplusplus::tomlplusplus PNG::PNG ZLIB::ZLIB Boost::headers)
 target_compile_definitions(teleaid_core PUBLIC EIGEN_MPL2_ONLY)
 
 add_library(teleaid_devices STATIC ${TELEAID_DEVICE_SOURCES})

@@ -10,7 +10,7 @@ packages=(
   console-setup-linux
   googletest libgtest-dev libbenchmark-dev libapriltag-dev
   python3 python3-numpy
-  lintian
+  lintian libboost-math-dev
 )
 
 missing=()

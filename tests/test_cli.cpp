@@ -652,6 +652,43 @@ TEST_F(Cli, WarningsGoToStderrAndStdoutStaysJsonLines) {
     }
 }
 
+// Trial mode (issue 12 part 2): a schedule, then a report of a known trial file.
+TEST_F(Cli, TrialsScheduleAndReport) {
+    const ProcResult sched = run_teleaid({"trials", "schedule", "--subjects", "2", "--seed", "9", "--out", path("s.toml")});
+    ASSERT_EQ(sched.status, 0) << sched;
+    const std::string toml = read_file(path("s.toml"));
+    std::size_t tables = 0;
+    for (std::size_t at = toml.find("[[trial]]"); at != std::string::npos; at = toml.find("[[trial]]", at + 1)) ++tables;
+    EXPECT_EQ(tables, 32u) << "2 subjects x 8 locations x with/without";
+
+    // Subject 1, n = 2 per condition: times 10, 14 (mean 12, s 2.828…) with, 30, 34 without.
+    std::string csv = "subject,trial,start_location,aid,time_s,position_error_cm,orientation_error_deg\n"
+                      "1,1,1,yes,10,0.1,0.5\n1,2,2,yes,14,0.3,0.7\n1,3,1,no,30,1.0,2.0\n1,4,2,no,34,1.4,2.5\n";
+    {
+        std::ofstream out(path("t.csv"));
+        out << csv;
+    }
+    const ProcResult rep = run_teleaid({"trials", "report", "--in", path("t.csv"), "--out-dir", path("rep")});
+    ASSERT_EQ(rep.status, 0) << rep;
+    const std::string json = read_file(path("rep/summary.json"));
+    EXPECT_NE(json.find("\"subject\": 1, \"aid\": \"yes\", \"measure\": \"time_s\", \"n\": 2, \"mean\": 12,"),
+              std::string::npos)
+        << json;
+    // c = t(0.995, 1) * s / sqrt(2) = 63.657 * 2.828 / 1.414 = 127.3: the ranges overlap.
+    EXPECT_NE(json.find("\"c\": 127.3"), std::string::npos) << json;
+    EXPECT_TRUE(std::filesystem::is_regular_file(path("rep/summary.csv")));
+    EXPECT_GT(std::filesystem::file_size(path("rep/summary.png")), 1000u);
+
+    {
+        std::ofstream out(path("bad.csv"));
+        out << csv << "1,5,3,yes,fast,0.1,0.5\n";
+    }
+    const ProcResult bad = run_teleaid({"trials", "report", "--in", path("bad.csv"), "--out-dir", path("rep2")});
+    EXPECT_EQ(bad.status, 1) << bad;
+    EXPECT_NE(bad.err.find(path("bad.csv") + ":6: time_s: not a number"), std::string::npos) << bad;
+    EXPECT_FALSE(std::filesystem::exists(path("rep2/summary.json"))) << "nothing written from a bad file";
+}
+
 TEST_F(Cli, ConfigWithUnknownKeyNamesFileLineAndKey) {
     ASSERT_NO_FATAL_FAILURE(write_file(path("unknown.toml"), "# a comment first\n[camera]\nfxx = 3\n"));
     const ProcResult r = run_teleaid({"detect", "--config", path("unknown.toml"), path("a.pgm")});

@@ -27,5 +27,6 @@ int cmd_bench(int argc, char** argv);       // bench/bench_pipeline.cpp
 int cmd_calibrate(int argc, char** argv);
 int cmd_check_config(int argc, char** argv);
 int cmd_screenshots(int argc, char** argv);
+int cmd_trials(int argc, char** argv);
 
 }  // namespace teleaid::app
