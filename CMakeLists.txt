@@ -13,8 +13,12 @@ option(TELEAID_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSaniti
 option(TELEAID_TSAN "Build with ThreadSanitizer" OFF)
 option(TELEAID_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(TELEAID_BUILD_BENCH "Build the Google Benchmark programs" ON)
-set(TELEAID_SHARED_DIR "${CMAKE_CURRENT_SOURCE_DIR}/../shared" CACHE PATH
-    "The shared/ folder beside the checkout (eval-sample/ for the cross-check test)")
+# The eval-sample (an independent renderer's frames with truth, docs/DESIGN.md "Testing without
+# the box") is given to the project outside this repository: -DTELEAID_SHARED_DIR=DIR (or the
+# environment variable of that name) names the folder holding eval-sample/; without it the
+# cross-check tests skip.
+set(TELEAID_SHARED_DIR "$ENV{TELEAID_SHARED_DIR}" CACHE PATH
+    "The folder holding eval-sample/ (for the cross-check tests; empty: they skip)")
 
 add_compile_options(-Wall -Wextra -Wpedantic)
 if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
@@ -47,7 +51,7 @@ pkg_check_modules(LIBGPIOD REQUIRED IMPORTED_TARGET libgpiod)
 pkg_check_modules(LIBSYSTEMD REQUIRED IMPORTED_TARGET libsystemd)
 find_package(ZLIB REQUIRED)
 
-# One folder per stage under src/ (DESIGN.md "Layering"). Files that talk to a device are named
+# One folder per stage under src/ (docs/DESIGN.md "Layering"). Files that talk to a device are named
 # for it (v4l2_*, fbdev_*, gpio_*, systemd_*) and go into teleaid_devices; everything else is
 # pure code over views and plain structs and goes into teleaid_core, which includes no device
 # headers.

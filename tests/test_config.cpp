@@ -1,4 +1,4 @@
-// The TOML config: the default file, the keys DESIGN.md fixes, and the errors people see.
+// The TOML config: the default file, the keys docs/DESIGN.md "Configuration" fixes, and the errors people see.
 #include <cmath>
 #include <fstream>
 #include <iterator>
@@ -92,7 +92,7 @@ TEST(Config, MissingFileNamed) {
 }
 
 TEST(Config, DesignKeysAcceptedAsWritten) {
-    // /work/shared/eval-sample/config.toml, verbatim.
+    // The eval-sample's config.toml, verbatim.
     const std::string text = R"(# camera + target of this evaluation set (keys per INTERFACE.md)
 [camera]
 width = 640

@@ -1,5 +1,5 @@
 // The whole detection against ground truth: the synthetic camera's, and the independent
-// renderer's frames in ../shared/eval-sample (axes, pixel centres, point order).
+// renderer's frames in the eval-sample, TELEAID_SHARED_DIR (axes, pixel centres, point order).
 #include <gtest/gtest.h>
 
 #include "support/allocation_counter.hpp"
@@ -160,11 +160,11 @@ TEST_F(DetectorTest, ContrastControlsChangeWhatIsDark) {
     EXPECT_FALSE(detector.detect(image.view()).found);
 }
 
-// ../shared/eval-sample: sixteen frames from an independent renderer, with truth.
+// TELEAID_SHARED_DIR/eval-sample: sixteen frames from an independent renderer, with truth.
 TEST(EvalSample, AgreesWithTheIndependentRenderer) {
     const std::string dir = std::string(TELEAID_SHARED_DIR) + "/eval-sample";
     std::ifstream truth_file(dir + "/truth.jsonl");
-    if (!truth_file) GTEST_SKIP() << "no " << dir << " (the shared folder is not beside this checkout)";
+    if (!truth_file) GTEST_SKIP() << "no " << dir << " (configure with -DTELEAID_SHARED_DIR=DIR holding eval-sample/)";
     auto config = load_config(dir + "/config.toml");
     ASSERT_TRUE(config.ok()) << config.message();
     Detector detector(config->camera, config->target, config->detector);

@@ -1,6 +1,6 @@
-// Unit tests of the geometry layer: camera model (DESIGN.md "Lens" convention), rotations and
-// transforms, and the pose error against a goal (DESIGN.md "Pose error", paper Appendix 1).
-// Expected values are derived independently in the tests (formulas written out from DESIGN.md,
+// Unit tests of the geometry layer: camera model (docs/DESIGN.md "Lens"), rotations and
+// transforms, and the pose error against a goal (docs/DESIGN.md "Pose error", paper Appendix 1).
+// Expected values are derived independently in the tests (formulas written out from docs/DESIGN.md,
 // explicit rotation matrices, a world model of target, tool and camera), never copied from the
 // code's output.
 
@@ -21,7 +21,7 @@ namespace {
 constexpr double kPi = std::numbers::pi;
 constexpr double kDeg = kPi / 180.0;
 
-// The plumb_bob model exactly as DESIGN.md writes it.
+// The plumb_bob model exactly as docs/DESIGN.md "Lens" writes it.
 Eigen::Vector2d design_distort(const std::array<double, 5>& d, const Eigen::Vector2d& p) {
     const double k1 = d[0], k2 = d[1], p1 = d[2], p2 = d[3], k3 = d[4];
     const double x = p.x(), y = p.y();

@@ -461,13 +461,13 @@ TEST(SceneSampler, HonoursAnAsymmetricEnvelope) {
     }
 }
 
-// ---- Cross-check against the independent renderer's sample (../shared/eval-sample) ----
+// ---- Cross-check against the independent renderer's sample (TELEAID_SHARED_DIR/eval-sample) ----
 
 std::string shared_dir() {
 #ifdef TELEAID_SHARED_DIR
     return TELEAID_SHARED_DIR;
 #else
-    return "../shared";
+    return "";
 #endif
 }
 
@@ -558,7 +558,7 @@ bool read_pgm(const std::string& path, Image& im) {
 TEST(SyntheticRenderer, TruthAgreesWithEvalSample) {
     CameraModel cam;
     std::ifstream truth(shared_dir() + "/eval-sample/truth.jsonl");
-    if (!truth || !load_eval_camera(cam)) GTEST_SKIP() << "no eval-sample beside the checkout";
+    if (!truth || !load_eval_camera(cam)) GTEST_SKIP() << "no eval-sample (configure with -DTELEAID_SHARED_DIR=DIR)";
     std::string line;
     SyntheticRenderer r(cam, TargetModel{});
     int frames = 0;
@@ -599,7 +599,7 @@ TEST(SyntheticRenderer, TruthAgreesWithEvalSample) {
 TEST(SyntheticRenderer, RingsLandWhereTheEvalSampleHasThem) {
     CameraModel cam;
     std::ifstream truth(shared_dir() + "/eval-sample/truth.jsonl");
-    if (!truth || !load_eval_camera(cam)) GTEST_SKIP() << "no eval-sample beside the checkout";
+    if (!truth || !load_eval_camera(cam)) GTEST_SKIP() << "no eval-sample (configure with -DTELEAID_SHARED_DIR=DIR)";
     const TargetModel tm;
     SyntheticRenderer r(cam, tm);
     Image ours(cam.width, cam.height), theirs;

@@ -1,7 +1,7 @@
 // Unit tests of the pure vision stages: histogram / threshold, connected components, ellipse and
 // concentric-conic fitting, planar pose, bilinear sampling. Expected values come from first
 // principles (analytic shapes, brute-force per-pixel computations, exact projections through the
-// DESIGN.md camera model), not from the code's own output.
+// docs/DESIGN.md "Lens"), not from the code's own output.
 
 #include <algorithm>
 #include <array>

@@ -1,4 +1,4 @@
-// teleaid detect --config FILE [--repeat N] IMAGE.pgm…  (DESIGN.md "Fixed interfaces")
+// teleaid detect --config FILE [--repeat N] IMAGE.pgm…  (docs/DESIGN.md "teleaid detect")
 #include <algorithm>
 #include <chrono>
 #include <cstdio>

@@ -1,4 +1,4 @@
-// teleaid replay --config FILE --log OUT.jsonl SOURCE  (DESIGN.md "Fixed interfaces")
+// teleaid replay --config FILE --log OUT.jsonl SOURCE  (docs/DESIGN.md "teleaid replay")
 #include <sys/stat.h>
 
 #include <cstdio>

@@ -1,4 +1,4 @@
-// teleaid run: the service on the wrist-camera box (DESIGN.md data flow). The main thread does
+// teleaid run: the service on the wrist-camera box (docs/DESIGN.md "Threads"). The main thread does
 // the housekeeping: signals, sd_notify (READY, STATUS, WATCHDOG, STOPPING), goal and state
 // files; the input thread turns button presses into commands; the pipeline's three threads do
 // the rest.

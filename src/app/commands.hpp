@@ -12,7 +12,7 @@ struct SceneParams;
 
 namespace teleaid::app {
 
-// The JSON object `teleaid detect` prints for one image (DESIGN.md), without a newline.
+// The JSON object `teleaid detect` prints for one image (docs/DESIGN.md "teleaid detect"), without a newline.
 std::string detection_json(const std::string& image, const Detection& detection);
 // The ground-truth JSON object of a rendered frame (the eval-sample truth.jsonl fields).
 std::string truth_json(const std::string& image, const RenderTruth& truth, const SceneParams& scene);

@@ -45,7 +45,7 @@ private:
     std::uint64_t frames_ = 0;
 };
 
-// One JSON object per frame (DESIGN.md `teleaid replay`): frame, state, found, points_px,
+// One JSON object per frame (docs/DESIGN.md "teleaid replay"): frame, state, found, points_px,
 // T_camera_target, reprojection_rms_px, degraded, process_us, latency_us, stage_us, and the
 // synthetic camera's truth where the source knows it.
 class LogSink : public FrameSink {

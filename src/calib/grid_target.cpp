@@ -278,7 +278,7 @@ std::string grid_target_toml(const GridTarget& t) {
     o << "# teleaid calibration grid: " << t.cols << " columns x " << t.rows << " rows at " << fmt(t.pitch_mm)
       << " mm pitch.\n"
       << "# Circle id = row * cols + col; the target frame's origin is the grid's centre, x along a row,\n"
-      << "# y down a column (DESIGN.md). Circles whose inner diameter differs are the markers that number\n"
+      << "# y down a column (docs/DESIGN.md). Circles whose inner diameter differs are the markers that number\n"
       << "# the grid; every " << t.decode_block << "x" << t.decode_block
       << " block of circles identifies its place. Measure the print: if the pitch is off,\n"
       << "# edit pitch_mm and points_mm (the numbering tolerates 0.1 pitch).\n\n"

@@ -1,5 +1,5 @@
-// One reader per config section outside the vision core; each lives in section_<name>.cpp,
-// next to nothing but the Reader, so a module's keys are found in one place.
+// One reader per config section outside the vision core, in the section_*.cpp files (a module's
+// keys in one place, next to nothing but the Reader).
 #pragma once
 
 #include "config_reader.hpp"

@@ -206,7 +206,7 @@ bool Tracker::track(ImageView image, std::int64_t capture_ns) {
     }
     result_.times.pose_us = us_since(t1);
 
-    // α–β update of every measured point; the others follow the pose.
+    // α–β–γ update of every measured point; the others follow the pose.
     for (int i = 0; i < kTargetPoints; ++i) {
         PointFilter& f = filters_[i];
         if (mask >> i & 1) {

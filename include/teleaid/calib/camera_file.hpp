@@ -1,4 +1,4 @@
-// Where a calibration goes: the [camera] section of teleaid's config (DESIGN.md's keys), written
+// Where a calibration goes: the [camera] section of teleaid's config (docs/DESIGN.md "Configuration"), written
 // atomically, and the OpenCV / ROS camera-info YAML (camera_matrix, distortion_coefficients,
 // plumb_bob) in both directions, so that calibrations made elsewhere carry over. The YAML is
 // read and written by hand for this fixed format: no YAML library.

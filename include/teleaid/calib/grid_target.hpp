@@ -6,7 +6,7 @@
 //
 // Target frame: origin at the grid's centre, x along a row (columns increase), y along a column
 // (rows increase), z = x × y away from the camera when the printed face looks at it — the pose
-// target's convention (DESIGN.md). Circle id = row · cols + col.
+// target's convention (docs/DESIGN.md "Target"). Circle id = row · cols + col.
 #pragma once
 
 #include <cstdint>

@@ -1,4 +1,4 @@
-// Pinhole camera with OpenCV "plumb_bob" distortion [k1, k2, p1, p2, k3] (DESIGN.md):
+// Pinhole camera with OpenCV "plumb_bob" distortion [k1, k2, p1, p2, k3] (docs/DESIGN.md "Lens"):
 // camera frame x right, y down, z forward; pixel centres at integer coordinates.
 #pragma once
 

@@ -1,4 +1,4 @@
-// Pose error against a goal (DESIGN.md "Pose error", paper §3.1 and Appendix 1).
+// Pose error against a goal (docs/DESIGN.md "Pose error", paper §3.1 and Appendix 1).
 #pragma once
 
 #include "teleaid/geometry/transform.hpp"

@@ -1,4 +1,4 @@
-// The five-CCC target (DESIGN.md "Default target"): CCC centres in the target frame {S}, mm.
+// The five-CCC target (docs/DESIGN.md "Target"): CCC centres in the target frame {S}, mm.
 #pragma once
 
 #include <array>

@@ -1,5 +1,5 @@
-// Rigid transforms. `T_a_b` maps coordinates in frame b into frame a (DESIGN.md); millimetres
-// and radians. Rotation shown to people: R = Rz(roll) · Ry(yaw) · Rx(pitch).
+// Rigid transforms (docs/DESIGN.md "Transforms and units"). `T_a_b` maps coordinates in frame b
+// into frame a; millimetres and radians. Rotation shown to people: R = Rz(roll) · Ry(yaw) · Rx(pitch).
 #pragma once
 
 #include <Eigen/Core>

@@ -1,5 +1,6 @@
 // 8-bit luma images: a non-owning view (what every vision stage takes) and an owning buffer.
-// Pixel (0, 0) is the top-left pixel and its centre is at coordinates (0, 0) (DESIGN.md).
+// Pixel (0, 0) is the top-left pixel and its centre is at coordinates (0, 0)
+// (docs/DESIGN.md "Camera frame and pixels").
 #pragma once
 
 #include <cstddef>

@@ -1,4 +1,4 @@
-// The live pipeline (DESIGN.md "Data flow"): capture, vision and display, each on its own
+// The live pipeline (docs/DESIGN.md "Data flow"): capture, vision and display, each on its own
 // thread, connected by SPSC rings of frame handles; buffers are never copied.
 //
 //   capture ──ring──▶ vision ──ring──▶ display ──▶ sinks

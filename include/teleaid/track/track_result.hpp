@@ -14,10 +14,11 @@
 namespace teleaid {
 
 // Paper §4.6. kNotTracking: video passes through, nothing searched. kAcquire: the whole image
-// is searched. kTrack: each CCC is searched in a small window around its prediction.
+// is searched. kTrack: each CCC is refined from its last ray profile at its predicted position,
+// or searched in a small window around the prediction where that fails.
 enum class TrackerState : std::uint8_t { kNotTracking, kAcquire, kTrack };
 
-const char* to_string(TrackerState s);  // "not_tracking", "acquire", "track" (DESIGN.md)
+const char* to_string(TrackerState s);  // "not_tracking", "acquire", "track" (docs/DESIGN.md "teleaid replay")
 
 struct TrackResult {
     TrackerState state = TrackerState::kNotTracking;  // the state this frame was processed in

@@ -1,18 +1,22 @@
 // The vision system's state machine (paper §4.6), one object per vision thread:
 //
-//   state         on this frame                               next state
-//   NOT_TRACKING  nothing searched, video passes through      ACQUIRE when tracking is switched on
-//   ACQUIRE       whole image searched (Detector::detect)     TRACK if the target was found, else ACQUIRE
-//   TRACK         each CCC searched in a window around its    TRACK while ≥ 4 CCCs are found (4: degraded,
-//                 predicted position; with 4 of 5 the pose    the fifth searched where the pose puts it);
-//                 goes on (degraded) from those               < 4: the same frame is searched whole
-//                                                             (ACQUIRE), so acquiring costs no extra frame
-//   any           tracking switched off                       NOT_TRACKING
+//   state         on this frame                                next state
+//   NOT_TRACKING  nothing searched, video passes through       ACQUIRE when tracking is switched on
+//   ACQUIRE       whole image searched (Detector::detect)      TRACK if the target was found, else ACQUIRE
+//   TRACK         each CCC refined from its last ray profile,  TRACK while ≥ 4 CCCs are found (4: degraded,
+//                 moved by its predicted motion; where that    the fifth searched where the pose puts it);
+//                 fails, searched in a window around the       < 4: the same frame is searched whole
+//                 prediction; with 4 of 5 the pose goes on     (ACQUIRE), so acquiring costs no extra frame
+//                 (degraded) from those
+//   any           tracking switched off                        NOT_TRACKING
 //
-// Each CCC's image position is predicted by an α–β filter; its window's half-size grows with
-// the ring's apparent size and the prediction's uncertainty, and its threshold comes from the
-// grey levels the ring had on the last frame. The pose is continuous across frames: of the
-// planar pose's two minima the one nearer the previous pose is kept.
+// Each CCC's image position is predicted by an α–β–γ filter (position, velocity, acceleration).
+// TRACK first refines the CCC straight from where its edges were on the last frame (its
+// RingProfile, CccExtractor::track), with no threshold and no components. Only where that fails
+// is its window searched: the half-size grows with the ring's apparent size and the prediction's
+// uncertainty, the threshold comes from the grey levels the ring had on the last frame (then the
+// window's own). The pose is continuous across frames: of the planar pose's two minima the one
+// nearer the previous pose is kept.
 #pragma once
 
 #include <array>

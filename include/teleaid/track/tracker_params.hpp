@@ -4,10 +4,11 @@
 namespace teleaid {
 
 struct TrackerParams {
+    // The window searched where refining from the profile fails.
     double window_scale = 2.5;         // window half-size = scale × ring radius + prediction uncertainty (px)
     double min_window_px = 24.0;       // smallest window half-size
     double max_window_px = 160.0;      // largest window half-size
-    double alpha = 0.85;               // α–β filter gains of each CCC's image position
+    double alpha = 0.85;               // α–β–γ filter gains of each CCC's image position
     double beta = 0.5;
     double gamma = 0.25;               // acceleration gain (α–β–γ); 0: constant velocity
     int rays = 16;                     // rays per CCC in TRACK (ACQUIRE uses [ccc] rays)
