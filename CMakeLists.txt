@@ -51,18 +51,18 @@ pkg_check_modules(LIBGPIOD REQUIRED IMPORTED_TARGET libgpiod)
 pkg_check_modules(LIBSYSTEMD REQUIRED IMPORTED_TARGET libsystemd)
 find_package(ZLIB REQUIRED)
 
-# One folder per stage under src/ (docs/DESIGN.md "Layering"). Files that talk to a device are named
-# for it (v4l2_*, fbdev_*, gpio_*, systemd_*) and go into teleaid_devices; everything else is
-# pure code over views and plain structs and goes into teleaid_core, which includes no device
-# headers.
-set(TELEAID_STAGES image geometry config vision sim track capture display input goal pipeline service calib)
+# One folder per module under src/ (docs/DESIGN.md "Layering"). Files that talk to a device are
+# named for it (v4l2_*, fbdev_*, gpio_*, systemd_*) and go into teleaid_devices with the device
+# factories (src/devices/); everything else is pure code over views and plain structs and goes
+# into teleaid_core, which includes no device headers.
+set(TELEAID_STAGES image geometry vision sim track display input goal calib capture service pipeline config devices)
 set(TELEAID_CORE_SOURCES "${CMAKE_CURRENT_BINARY_DIR}/generated/default_config_text.cpp")
 set(TELEAID_DEVICE_SOURCES)
 foreach(stage IN LISTS TELEAID_STAGES)
   file(GLOB stage_sources CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/src/${stage}/*.cpp")
   foreach(f IN LISTS stage_sources)
     get_filename_component(name "${f}" NAME)
-    if(name MATCHES "^(v4l2|fbdev|gpio|systemd)_")
+    if(stage STREQUAL "devices" OR name MATCHES "^(v4l2|fbdev|gpio|systemd)_")
       list(APPEND TELEAID_DEVICE_SOURCES "${f}")
     else()
       list(APPEND TELEAID_CORE_SOURCES "${f}")
@@ -81,8 +81,8 @@ target_link_libraries(teleaid_devices PUBLIC teleaid_core
                       PRIVATE PkgConfig::LIBV4L2 PkgConfig::LIBGPIOD PkgConfig::LIBSYSTEMD)
 
 file(GLOB TELEAID_APP_SOURCES CONFIGURE_DEPENDS src/app/*.cpp)
-add_executable(teleaid ${TELEAID_APP_SOURCES} bench/bench_pipeline.cpp)
-target_include_directories(teleaid PRIVATE src/app bench)
+add_executable(teleaid ${TELEAID_APP_SOURCES})
+target_include_directories(teleaid PRIVATE src/app)
 target_compile_definitions(teleaid PRIVATE TELEAID_VERSION="${PROJECT_VERSION}")
 target_link_libraries(teleaid PRIVATE teleaid_devices teleaid_core)
 install(TARGETS teleaid RUNTIME DESTINATION bin)
@@ -107,6 +107,11 @@ if(TELEAID_BUILD_TESTS)
   add_dependencies(teleaid_tests teleaid)
   include(GoogleTest)
   gtest_discover_tests(teleaid_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+  # The module layering of docs/DESIGN.md "Layering", from the #include lines.
+  find_program(TELEAID_PYTHON3 python3 REQUIRED)
+  add_test(NAME Layering.IncludesPointDownward
+           COMMAND ${TELEAID_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/scripts/check_layers.py ${CMAKE_CURRENT_SOURCE_DIR})
+  set_tests_properties(Layering.IncludesPointDownward PROPERTIES LABELS "layering" TIMEOUT 60)
   # The whole service on a real kernel in a VM (vivid, vfb, gpio-sim).
   if(EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/tests/vm/CMakeLists.txt")
     add_subdirectory(tests/vm)

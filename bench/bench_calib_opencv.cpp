@@ -28,7 +28,7 @@
 #include "teleaid/calib/calibrate_images.hpp"
 #include "teleaid/calib/calibration.hpp"
 #include "teleaid/calib/grid_target.hpp"
-#include "teleaid/sim/grid_renderer.hpp"
+#include "teleaid/calib/grid_renderer.hpp"
 
 namespace {
 

@@ -22,7 +22,7 @@
 #include "teleaid/config/config.hpp"
 #include "teleaid/image/pgm.hpp"
 #include "teleaid/image/y4m.hpp"
-#include "teleaid/sim/grid_renderer.hpp"
+#include "teleaid/calib/grid_renderer.hpp"
 
 namespace teleaid {
 namespace {

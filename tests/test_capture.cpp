@@ -17,7 +17,7 @@
 #include <string>
 #include <vector>
 
-#include "teleaid/capture/make_source.hpp"
+#include "teleaid/devices/make_source.hpp"
 #include "teleaid/capture/pgm_directory_source.hpp"
 #include "teleaid/capture/reopening_source.hpp"
 #include "teleaid/capture/synthetic_source.hpp"

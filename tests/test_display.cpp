@@ -17,7 +17,7 @@
 #include "teleaid/display/compositor.hpp"
 #include "teleaid/display/fbdev_framebuffer.hpp"
 #include "teleaid/display/file_framebuffer.hpp"
-#include "teleaid/display/make_framebuffer.hpp"
+#include "teleaid/devices/make_framebuffer.hpp"
 #include "teleaid/display/screen_recorder.hpp"
 #include "teleaid/image/y4m.hpp"
 

@@ -18,11 +18,14 @@
 #include <gtest/gtest.h>
 
 #include "teleaid/config/config.hpp"
+#include "teleaid/config/from_config.hpp"
 #include "teleaid/goal/atomic_file.hpp"
 #include "teleaid/goal/goal_file.hpp"
 #include "teleaid/goal/goal_store.hpp"
-#include "teleaid/goal/operator_state.hpp"
 #include "teleaid/geometry/transform.hpp"
+#include "teleaid/pipeline/operator_controller.hpp"
+#include "teleaid/pipeline/operator_state.hpp"
+#include "teleaid/pipeline/state_file.hpp"
 
 namespace teleaid {
 namespace {
@@ -236,20 +239,20 @@ TEST(AtomicFile, AWriterKilledAtRandomNeverLeavesADamagedGoal) {
 // ---------------------------------------------------------------- state file
 
 TEST(StateFile, RoundTripsAndRefusesNonsense) {
-    OperatorState s = OperatorState::from_config(default_config());
+    OperatorState s = initial_operator_state(default_config());
     s.aid.wireframe = false;
     s.aid.translation_text = false;
     s.threshold_offset = -6;
     s.min_contrast = 40;
     s.tracking = false;
-    OperatorState back = OperatorState::from_config(default_config());
+    OperatorState back = initial_operator_state(default_config());
     ASSERT_TRUE(parse_state(state_to_toml(s), "state.toml", back).ok());
     EXPECT_EQ(state_to_toml(back), state_to_toml(s));
     EXPECT_FALSE(back.aid.wireframe);
     EXPECT_EQ(back.threshold_offset, -6);
     EXPECT_FALSE(back.tracking);
 
-    OperatorState untouched = OperatorState::from_config(default_config());
+    OperatorState untouched = initial_operator_state(default_config());
     const std::string before = state_to_toml(untouched);
     auto r = parse_state("[aid]\ncrosshairs = false\n[threshold]\nmin_contrast = 900\n", "state.toml", untouched);
     EXPECT_TRUE(contains(r.message(), "state.toml:4: key 'threshold.min_contrast': expected an integer in 1..255"))
@@ -273,7 +276,7 @@ Config config_in(const TempDir& dir) {
 
 TEST(CommandHandler, EachToggleFlipsItsElementAndNothingElse) {
     const Config c = default_config();
-    const CommandHandler h(c);
+    const CommandHandler h = command_handler(c);
     struct Case {
         Command command;
         bool AidParams::*field;
@@ -285,7 +288,7 @@ TEST(CommandHandler, EachToggleFlipsItsElementAndNothingElse) {
                           {Command::kToggleTranslationReticle, &AidParams::translation_reticle},
                           {Command::kToggleTranslationText, &AidParams::translation_text}};
     for (const Case& k : cases) {
-        OperatorState s = OperatorState::from_config(c);
+        OperatorState s = initial_operator_state(c);
         const std::string before = state_to_toml(s);
         const CommandOutcome o = h.apply(s, k.command, std::nullopt, 0);
         EXPECT_EQ(o.changed, kChangedAid) << to_string(k.command);
@@ -304,8 +307,8 @@ TEST(CommandHandler, EachToggleFlipsItsElementAndNothingElse) {
 TEST(CommandHandler, TrackingContrastAndGoalCommands) {
     Config c = default_config();
     c.input.threshold_offset_step = 5;
-    const CommandHandler h(c);
-    OperatorState s = OperatorState::from_config(c);
+    const CommandHandler h = command_handler(c);
+    OperatorState s = initial_operator_state(c);
 
     auto o = h.apply(s, Command::kToggleTracking, std::nullopt, 0);
     EXPECT_EQ(o.changed, kChangedTracking);
@@ -360,7 +363,7 @@ TEST(OperatorController, SettingsAndTheSavedGoalSurviveARestart) {
     TempDir dir;
     const Config c = config_in(dir);
     {
-        OperatorController first(c);
+        OperatorController first = operator_controller(c);
         EXPECT_TRUE(first.load_at_start().empty()) << "first start: no files yet, no complaints";
         first.handle(Command::kToggleWireframe, std::nullopt, 0);
         first.handle(Command::kContrastUp, std::nullopt, 0);
@@ -375,7 +378,7 @@ TEST(OperatorController, SettingsAndTheSavedGoalSurviveARestart) {
         // Set a different goal without saving: a restart goes back to the saved one.
         first.handle(Command::kSetGoalToCurrent, some_pose(5), 1714566999);
     }
-    OperatorController second(c);
+    OperatorController second = operator_controller(c);
     const auto problems = second.load_at_start();
     EXPECT_TRUE(problems.empty()) << problems.front();
     const OperatorState& s = second.state();
@@ -391,7 +394,7 @@ TEST(OperatorController, SettingsAndTheSavedGoalSurviveARestart) {
 TEST(OperatorController, LoadGoalRereadsTheFileAndARefusedFileKeepsThePreviousGoal) {
     TempDir dir;
     const Config c = config_in(dir);
-    OperatorController ctl(c);
+    OperatorController ctl = operator_controller(c);
     ctl.load_at_start();
     ctl.handle(Command::kSetGoalToCurrent, some_pose(6), 1714566896);
     ASSERT_FALSE(ctl.handle(Command::kSaveGoal, std::nullopt, 0).refused);
@@ -421,7 +424,7 @@ TEST(OperatorController, LoadGoalRereadsTheFileAndARefusedFileKeepsThePreviousGo
     EXPECT_EQ(ctl.state().goal->T_camera_target.matrix(), some_pose(6).matrix());
 
     // At start, a refused goal file is a warning and no goal.
-    OperatorController restarted(c);
+    OperatorController restarted = operator_controller(c);
     const auto problems = restarted.load_at_start();
     ASSERT_EQ(problems.size(), 1u);
     EXPECT_TRUE(contains(problems[0], "camera.cx = 300")) << problems[0];
@@ -441,7 +444,7 @@ TEST(OperatorController, NextGoalCyclesTheStoredGoalsSkippingBadOnes) {
     write_text(c.goal.directory + "/stored-2b.toml", "not a goal");
     write_text(c.goal.directory + "/.stored-0.toml.tmp", "a temporary");
     write_text(c.goal.directory + "/notes.txt", "not a goal either");
-    OperatorController ctl(c);
+    OperatorController ctl = operator_controller(c);
     ctl.load_at_start();
     std::vector<std::string> seen;
     for (int i = 0; i < 4; ++i) {
@@ -459,7 +462,7 @@ TEST(OperatorController, NextGoalCyclesTheStoredGoalsSkippingBadOnes) {
 
     Config no_dir = c;
     no_dir.goal.directory.clear();
-    OperatorController without(no_dir);
+    OperatorController without = operator_controller(no_dir);
     const auto o = without.handle(Command::kNextGoal, std::nullopt, 0);
     EXPECT_TRUE(o.refused);
     EXPECT_TRUE(contains(o.message, "no [goal] directory configured")) << o.message;
@@ -469,14 +472,14 @@ TEST(OperatorController, ACorruptStateFileKeepsTheConfigsSettings) {
     TempDir dir;
     const Config c = config_in(dir);
     write_text(c.goal.state_file, "[aid]\ncrosshairs = \"maybe\"\n");
-    OperatorController ctl(c);
+    OperatorController ctl = operator_controller(c);
     const auto problems = ctl.load_at_start();
     ASSERT_EQ(problems.size(), 1u);
     EXPECT_TRUE(contains(problems[0], "state.toml:2: key 'aid.crosshairs': expected true or false")) << problems[0];
     EXPECT_TRUE(ctl.state().aid.crosshairs);
     // The next change writes a good file again.
     ctl.handle(Command::kToggleCrosshairs, std::nullopt, 0);
-    OperatorState back = OperatorState::from_config(c);
+    OperatorState back = initial_operator_state(c);
     ASSERT_TRUE(parse_state(read_text(c.goal.state_file), "state.toml", back).ok());
     EXPECT_FALSE(back.aid.crosshairs);
 }
@@ -484,7 +487,7 @@ TEST(OperatorController, ACorruptStateFileKeepsTheConfigsSettings) {
 TEST(OperatorController, SavingWithoutAGoalFileIsRefusedNotLost) {
     Config c = default_config();
     c.goal = GoalParams{};
-    OperatorController ctl(c);
+    OperatorController ctl = operator_controller(c);
     ctl.handle(Command::kSetGoalToCurrent, some_pose(1), 0);
     const auto o = ctl.handle(Command::kSaveGoal, std::nullopt, 0);
     EXPECT_TRUE(o.refused);

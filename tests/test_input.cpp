@@ -20,7 +20,7 @@
 #include "teleaid/input/debounce.hpp"
 #include "teleaid/input/gpio_buttons.hpp"
 #include "teleaid/input/keyboard_input.hpp"
-#include "teleaid/input/make_command_source.hpp"
+#include "teleaid/devices/make_command_source.hpp"
 #include "teleaid/input/scripted_input.hpp"
 
 namespace teleaid {

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "teleaid/config/config.hpp"
+#include "teleaid/config/from_config.hpp"
 #include "teleaid/pipeline/pipeline.hpp"
 #include "teleaid/pipeline/spsc_ring.hpp"
 #include "teleaid/sim/renderer.hpp"
@@ -200,7 +201,7 @@ struct PipelineTest : ::testing::Test {
 TEST_F(PipelineTest, LosslessModeShowsEveryFrameInOrderAndReturnsEveryBuffer) {
     MemorySource source(image, 3, 40, false, std::chrono::microseconds(0));
     ASSERT_TRUE(source.start().ok());
-    VisionStage vision(config);
+    VisionStage vision(vision_stage_params(config));
     RecordingSink sink;
     FrameSink* sinks[] = {&sink};
     Pipeline pipeline(source, vision, sinks, config.pipeline, Pipeline::Mode::kLossless);
@@ -223,7 +224,7 @@ TEST_F(PipelineTest, SlowVisionShowsOnlyNewestFramesAndCountsTheSkipped) {
     // Frames every 2 ms, vision takes 10 ms: four of five frames must be skipped, and what is
     // shown must be fresh (never queued behind older frames).
     MemorySource source(image, 4, 150, true, std::chrono::microseconds(2000));
-    VisionStage vision(config);
+    VisionStage vision(vision_stage_params(config));
     RecordingSink sink;
     FrameSink* sinks[] = {&sink};
     Pipeline pipeline(source, vision, sinks, config.pipeline, Pipeline::Mode::kLive);
@@ -255,7 +256,7 @@ TEST_F(PipelineTest, SlowVisionShowsOnlyNewestFramesAndCountsTheSkipped) {
 TEST_F(PipelineTest, CommandsReachVisionWithinAFrame) {
     MemorySource source(image, 3, 400, false, std::chrono::microseconds(0));
     ASSERT_TRUE(source.start().ok());
-    VisionStage vision(config);
+    VisionStage vision(vision_stage_params(config));
     RecordingSink sink;
     FrameSink* sinks[] = {&sink};
     Pipeline pipeline(source, vision, sinks, config.pipeline, Pipeline::Mode::kLossless);
@@ -278,7 +279,7 @@ TEST_F(PipelineTest, CommandsReachVisionWithinAFrame) {
 }
 
 TEST_F(PipelineTest, VisionStageComparesWithTheGoalAndSaysWhenWithinTolerance) {
-    VisionStage vision(config);
+    VisionStage vision(vision_stage_params(config));
     CapturedFrame frame;
     frame.luma = image.view();
     frame.times.capture_ns = monotonic_ns();

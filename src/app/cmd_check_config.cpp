@@ -6,8 +6,10 @@
 
 #include "commands.hpp"
 #include "teleaid/config/config.hpp"
+#include "teleaid/config/from_config.hpp"
 #include "teleaid/goal/goal_store.hpp"
-#include "teleaid/input/make_command_source.hpp"
+#include "teleaid/pipeline/state_file.hpp"
+#include "teleaid/devices/make_command_source.hpp"
 
 namespace teleaid::app {
 namespace {
@@ -58,8 +60,8 @@ int cmd_check_config(int argc, char** argv) {
         }
     }
     if (!c.goal.state_file.empty() && exists(c.goal.state_file)) {
-        OperatorState st = OperatorState::from_config(c);
-        if (Result<void> r = store.load_state(st); !r.ok()) {
+        OperatorState st = initial_operator_state(c);
+        if (Result<void> r = load_state_file(c.goal.state_file, st); !r.ok()) {
             std::fprintf(stderr, "%s\n", r.message().c_str());
             ++problems;
         }

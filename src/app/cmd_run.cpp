@@ -22,8 +22,10 @@
 #include "live_session.hpp"
 #include "options.hpp"
 #include "teleaid/config/config.hpp"
+#include "teleaid/config/from_config.hpp"
 #include "teleaid/goal/goal_store.hpp"
-#include "teleaid/input/make_command_source.hpp"
+#include "teleaid/pipeline/state_file.hpp"
+#include "teleaid/devices/make_command_source.hpp"
 #include "teleaid/service/logging.hpp"
 #include "teleaid/service/notifier.hpp"
 
@@ -108,9 +110,9 @@ private:
 
 // The operator's settings and goal from [goal]'s files (warnings for what is refused).
 OperatorState load_operator_state(const Config& config, const GoalStore& store) {
-    OperatorState st = OperatorState::from_config(config);
+    OperatorState st = initial_operator_state(config);
     if (!config.goal.state_file.empty()) {
-        if (Result<void> r = store.load_state(st); !r.ok()) spdlog::warn("state: {} (the config's settings are used)", r.message());
+        if (Result<void> r = load_state_file(config.goal.state_file, st); !r.ok()) spdlog::warn("state: {} (the config's settings are used)", r.message());
     }
     if (!config.goal.file.empty()) {
         if (auto g = store.load_goal(); g.ok()) {
@@ -132,7 +134,7 @@ void handle(const HousekeepingRequest& r, const GoalStore& store, LiveSession& s
         case K::kSaveState:
             spdlog::info("panel: {}", r.message);
             if (!store.params().state_file.empty())
-                if (Result<void> w = store.save_state(r.state); !w.ok()) spdlog::error("state: {}", w.message());
+                if (Result<void> w = save_state_file(store.params().state_file, r.state); !w.ok()) spdlog::error("state: {}", w.message());
             return;
         case K::kSaveGoal:
             spdlog::info("panel: {}", r.message);
@@ -308,7 +310,7 @@ int cmd_run(int argc, char** argv) {
         // The threads are joined: the vision stage's state can be read.
         const OperatorState saved = session->vision().state();
         if (!config.goal.state_file.empty())
-            if (Result<void> w = store.save_state(saved); !w.ok()) spdlog::error("state: {}", w.message());
+            if (Result<void> w = save_state_file(store.params().state_file, saved); !w.ok()) spdlog::error("state: {}", w.message());
         const PipelineStats st = session->pipeline().stats();
         spdlog::info("stopped: {} frames shown, {} dropped, {} camera errors", st.shown,
                      st.dropped_source + st.dropped_vision + st.dropped_display, st.source_errors);

@@ -23,7 +23,7 @@ int cmd_evaluate(int argc, char** argv);
 int cmd_demo(int argc, char** argv);
 int cmd_replay(int argc, char** argv);
 int cmd_run(int argc, char** argv);
-int cmd_bench(int argc, char** argv);       // bench/bench_pipeline.cpp
+int cmd_bench(int argc, char** argv);
 int cmd_calibrate(int argc, char** argv);
 int cmd_check_config(int argc, char** argv);
 int cmd_screenshots(int argc, char** argv);

@@ -4,8 +4,9 @@
 #include <cstring>
 #include <filesystem>
 
-#include "teleaid/capture/make_source.hpp"
-#include "teleaid/display/make_framebuffer.hpp"
+#include "teleaid/config/from_config.hpp"
+#include "teleaid/devices/make_source.hpp"
+#include "teleaid/devices/make_framebuffer.hpp"
 
 namespace teleaid::app {
 
@@ -15,7 +16,7 @@ Result<std::unique_ptr<LiveSession>> LiveSession::create(const Config& config, c
     auto source = make_source(config);
     if (!source.ok()) return source.error();
     s->source_ = std::move(source).value();
-    s->vision_ = std::make_unique<VisionStage>(config);
+    s->vision_ = std::make_unique<VisionStage>(vision_stage_params(config));
     s->mode_ = options.mode;
 
     if (options.display || !options.record_y4m.empty() || !options.snapshot_dir.empty()) {

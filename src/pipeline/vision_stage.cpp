@@ -12,15 +12,15 @@ constexpr double kRadToDeg = 180.0 / 3.14159265358979323846;
 
 }  // namespace
 
-VisionStage::VisionStage(const Config& config)
-    : config_(config),
-      tracker_(config.camera, config.target, config.detector, config.tracker),
-      handler_(config),
-      state_(OperatorState::from_config(config)) {}
+VisionStage::VisionStage(const VisionStageParams& params)
+    : params_(params),
+      tracker_(params.camera, params.target, params.detector, params.tracker),
+      handler_(params.camera, params.target, params.threshold_offset_step, params.min_contrast_step),
+      state_(OperatorState::initial(params.aid, params.detector.threshold)) {}
 
 void VisionStage::set_state(const OperatorState& state) {
     state_ = state;
-    ThresholdParams p = config_.detector.threshold;
+    ThresholdParams p = params_.detector.threshold;
     state_.apply_to(p);
     tracker_.set_threshold_params(p);
     tracker_.set_enabled(state_.tracking);
@@ -29,7 +29,7 @@ void VisionStage::set_state(const OperatorState& state) {
 std::optional<HousekeepingRequest> VisionStage::apply(const CommandEvent& event) {
     const CommandOutcome o = handler_.apply(state_, event.command, last_pose_, std::time(nullptr));
     if (o.changed & kChangedThreshold) {
-        ThresholdParams p = config_.detector.threshold;
+        ThresholdParams p = params_.detector.threshold;
         state_.apply_to(p);
         tracker_.set_threshold_params(p);
     }
@@ -66,8 +66,8 @@ void VisionStage::process(CapturedFrame& frame, AidFrame& out) {
     out.within_tolerance = false;
     out.aid = state_.aid;
     if (out.has_error) {
-        out.error = compute_pose_error(r.T_camera_target, goal->T_camera_target, config_.T_tool_camera,
-                                       config_.pose_error_mode);
+        out.error = compute_pose_error(r.T_camera_target, goal->T_camera_target, params_.T_tool_camera,
+                                       params_.pose_error_mode);
         const Eigen::Vector3d& t = out.error.translation_mm;
         const double worst_deg = kRadToDeg * std::max({std::abs(out.error.rotation.pitch), std::abs(out.error.rotation.yaw),
                                                        std::abs(out.error.rotation.roll)});

@@ -8,7 +8,7 @@
 
 #include "teleaid/display/display_params.hpp"
 #include "teleaid/geometry/pose_error.hpp"
-#include "teleaid/track/track_result.hpp"
+#include "teleaid/vision/track_result.hpp"
 
 namespace teleaid {
 

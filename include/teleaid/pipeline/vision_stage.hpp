@@ -9,12 +9,17 @@
 #include <optional>
 #include <string>
 
-#include "teleaid/config/config.hpp"
 #include "teleaid/display/aid_frame.hpp"
-#include "teleaid/goal/operator_state.hpp"
+#include "teleaid/display/display_params.hpp"
+#include "teleaid/geometry/camera_model.hpp"
+#include "teleaid/geometry/pose_error.hpp"
+#include "teleaid/geometry/target_model.hpp"
 #include "teleaid/image/frame.hpp"
 #include "teleaid/input/command.hpp"
+#include "teleaid/pipeline/operator_state.hpp"
 #include "teleaid/track/tracker.hpp"
+#include "teleaid/track/tracker_params.hpp"
+#include "teleaid/vision/detector_params.hpp"
 
 namespace teleaid {
 
@@ -26,11 +31,24 @@ struct HousekeepingRequest {
     std::string message;   // what the command did, for the log
 };
 
+// What the vision stage is made of (config/from_config.hpp assembles it from a Config).
+struct VisionStageParams {
+    CameraModel camera;
+    TargetModel target;
+    DetectorParams detector;
+    TrackerParams tracker;
+    Transform T_tool_camera = Transform::Identity();
+    PoseErrorMode pose_error_mode = PoseErrorMode::exact;
+    AidParams aid;                  // the operator's toggles at start
+    int threshold_offset_step = 2;  // contrast steps per press ([buttons])
+    int min_contrast_step = 4;
+};
+
 class VisionStage {
 public:
-    explicit VisionStage(const Config& config);
+    explicit VisionStage(const VisionStageParams& params);
 
-    // Applies one operator command (CommandHandler, goal/operator_state.hpp). Returns the file
+    // Applies one operator command (CommandHandler, operator_state.hpp). Returns the file
     // work it asks for, if any. Allocates only when a goal is set (its name).
     std::optional<HousekeepingRequest> apply(const CommandEvent& event);
 
@@ -47,7 +65,7 @@ public:
     const Tracker& tracker() const { return tracker_; }
 
 private:
-    Config config_;
+    VisionStageParams params_;
     Tracker tracker_;
     CommandHandler handler_;
     OperatorState state_;

@@ -22,9 +22,9 @@
 #include <array>
 #include <cstdint>
 
-#include "teleaid/track/track_result.hpp"
 #include "teleaid/track/tracker_params.hpp"
 #include "teleaid/vision/detector.hpp"
+#include "teleaid/vision/track_result.hpp"
 #include "teleaid/vision/windowed_search.hpp"
 
 namespace teleaid {

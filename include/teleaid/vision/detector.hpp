@@ -14,20 +14,12 @@
 #include "teleaid/vision/connected_components.hpp"
 #include "teleaid/vision/detector_params.hpp"
 #include "teleaid/vision/planar_pose.hpp"
+#include "teleaid/vision/stage_times.hpp"
 #include "teleaid/vision/target.hpp"
 #include "teleaid/vision/threshold.hpp"
 #include "teleaid/vision/windowed_search.hpp"
 
 namespace teleaid {
-
-struct StageTimes {
-    double threshold_us = 0.0;
-    double components_us = 0.0;
-    double ccc_us = 0.0;
-    double target_us = 0.0;
-    double pose_us = 0.0;
-    double total_us = 0.0;
-};
 
 struct Detection {
     bool found = false;

@@ -1,6 +1,6 @@
 // The latency harness's per-frame record and its summaries: percentiles by nearest rank, and
-// the stage times of one frame derived from its timestamps. Header-only (bench/ is compiled
-// into the teleaid executable through bench_pipeline.cpp).
+// the stage times of one frame derived from its timestamps. Header-only, for `teleaid bench`
+// (cmd_bench.cpp).
 #pragma once
 
 #include <algorithm>

@@ -1,6 +1,6 @@
 // make_source() (make_source.hpp). In the device library because it can make a V4L2 source;
 // the other sources are in teleaid_core.
-#include "teleaid/capture/make_source.hpp"
+#include "teleaid/devices/make_source.hpp"
 
 #include "teleaid/capture/pgm_directory_source.hpp"
 #include "teleaid/capture/reopening_source.hpp"

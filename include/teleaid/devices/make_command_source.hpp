@@ -1,5 +1,5 @@
 // The command source a config asks for ([buttons] kind): GPIO buttons, the keyboard or a script.
-// Only the app calls this (it picks devices); the source is not started yet.
+// In the devices module: only the app calls this (it picks devices); the source is not started yet.
 #pragma once
 
 #include <memory>

@@ -1,4 +1,4 @@
-#include "teleaid/track/track_result.hpp"
+#include "teleaid/vision/track_result.hpp"
 
 namespace teleaid {
 

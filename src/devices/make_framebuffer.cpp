@@ -1,6 +1,6 @@
 // make_framebuffer: the one place that turns [display] into a concrete framebuffer. In the
 // device library because it can open /dev/fbN.
-#include "teleaid/display/make_framebuffer.hpp"
+#include "teleaid/devices/make_framebuffer.hpp"
 
 #include "teleaid/display/fbdev_framebuffer.hpp"
 #include "teleaid/display/file_framebuffer.hpp"

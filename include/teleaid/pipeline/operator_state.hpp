@@ -3,8 +3,9 @@
 //
 // CommandHandler is pure (no files, no clock): it applies a command to an OperatorState and
 // says what changed, so the pipeline can apply that within one frame. The file side of the
-// goal commands (save, load, next) is GoalStore's (goal_store.hpp); OperatorController ties
-// the two together.
+// goal commands (save, load, next) is GoalStore's (goal/goal_store.hpp); OperatorController
+// (operator_controller.hpp) ties the two together. Here in pipeline because it joins display's
+// toggles, input's commands and goal's files (docs/DESIGN.md "Layering").
 #pragma once
 
 #include <cstdint>
@@ -12,8 +13,9 @@
 #include <optional>
 #include <string>
 
-#include "teleaid/config/config.hpp"
 #include "teleaid/display/display_params.hpp"
+#include "teleaid/geometry/camera_model.hpp"
+#include "teleaid/geometry/target_model.hpp"
 #include "teleaid/goal/goal_file.hpp"
 #include "teleaid/input/command.hpp"
 #include "teleaid/vision/detector_params.hpp"
@@ -27,7 +29,8 @@ struct OperatorState {
     bool tracking = true;      // false: NOT_TRACKING, the video passes through untouched
     std::optional<Goal> goal;  // none: no pose error is shown
 
-    static OperatorState from_config(const Config& config);
+    // The configured settings ([aid], [threshold]) and no goal.
+    static OperatorState initial(const AidParams& aid, const ThresholdParams& threshold);
     // The contrast controls into the detector's parameters.
     void apply_to(ThresholdParams& threshold) const {
         threshold.threshold_offset = threshold_offset;
@@ -58,8 +61,10 @@ struct CommandOutcome {
 
 class CommandHandler {
 public:
-    // Takes the camera and target (for new goals) and the contrast steps from the config.
-    explicit CommandHandler(const Config& config);
+    // The camera and target (for new goals) and the contrast steps per press ([buttons]
+    // threshold_offset_step, min_contrast_step).
+    CommandHandler(const CameraModel& camera, const TargetModel& target, int threshold_offset_step,
+                   int min_contrast_step);
 
     // `T_camera_target_now`: the pose in the current frame if the target is tracked.
     // `wall_time`: names and dates a goal set now.

@@ -4,8 +4,8 @@
 //   v4l2      → V4l2Source on source.device, inside a ReopeningSource (reopen_*_ms, stall_ms)
 //   y4m       → Y4mSource on source.path;  pgm_dir → PgmDirectorySource on source.path
 // File sources refuse (in start()) frames of another size than [camera] width × height.
-// Nothing is opened here; call start() on the result. Lives in the device library (it can
-// make a V4L2 source): link teleaid_devices.
+// Nothing is opened here; call start() on the result. In the devices module (docs/DESIGN.md
+// "Layering"), which only app includes, and the device library: link teleaid_devices.
 #pragma once
 
 #include <memory>

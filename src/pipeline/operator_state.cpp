@@ -1,4 +1,4 @@
-#include "teleaid/goal/operator_state.hpp"
+#include "teleaid/pipeline/operator_state.hpp"
 
 #include <algorithm>
 
@@ -37,19 +37,20 @@ CommandOutcome step(int& value, int delta, int lo, int hi, Command c, const char
 
 }  // namespace
 
-OperatorState OperatorState::from_config(const Config& config) {
+OperatorState OperatorState::initial(const AidParams& aid, const ThresholdParams& threshold) {
     OperatorState s;
-    s.aid = config.aid;
-    s.threshold_offset = config.detector.threshold.threshold_offset;
-    s.min_contrast = config.detector.threshold.min_contrast;
+    s.aid = aid;
+    s.threshold_offset = threshold.threshold_offset;
+    s.min_contrast = threshold.min_contrast;
     return s;
 }
 
-CommandHandler::CommandHandler(const Config& config)
-    : camera_(config.camera),
-      target_(config.target),
-      threshold_offset_step_(config.input.threshold_offset_step),
-      min_contrast_step_(config.input.min_contrast_step) {}
+CommandHandler::CommandHandler(const CameraModel& camera, const TargetModel& target, int threshold_offset_step,
+                               int min_contrast_step)
+    : camera_(camera),
+      target_(target),
+      threshold_offset_step_(threshold_offset_step),
+      min_contrast_step_(min_contrast_step) {}
 
 CommandOutcome CommandHandler::apply(OperatorState& s, Command c, const std::optional<Transform>& pose,
                                      std::time_t wall_time) const {

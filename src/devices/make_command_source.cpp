@@ -1,5 +1,5 @@
 // In the device library because it builds GpioButtons.
-#include "teleaid/input/make_command_source.hpp"
+#include "teleaid/devices/make_command_source.hpp"
 
 #include "teleaid/input/gpio_buttons.hpp"
 #include "teleaid/input/keyboard_input.hpp"

@@ -1,6 +1,6 @@
 // The framebuffer the config asks for: [display] kind = "fbdev" (device) or "file" (file,
-// file_width × file_height, file_format). Defined in the device library
-// (src/display/fbdev_make_framebuffer.cpp) because it can open a device.
+// file_width × file_height, file_format). In the devices module, which only app includes, and
+// the device library (src/devices/make_framebuffer.cpp) because it can open a device.
 #pragma once
 
 #include <memory>

@@ -1,5 +1,6 @@
 // What the vision stage says about one frame: the tracker's state and, when the target is
-// found, its five points and pose. Plain data, copied into rings and logs.
+// found, its five points and pose. Plain data, copied into rings and logs; here, below the
+// tracker that fills it and the display that draws it (docs/DESIGN.md "Layering").
 #pragma once
 
 #include <array>
@@ -9,7 +10,7 @@
 
 #include "teleaid/geometry/target_model.hpp"
 #include "teleaid/geometry/transform.hpp"
-#include "teleaid/vision/detector.hpp"
+#include "teleaid/vision/stage_times.hpp"
 
 namespace teleaid {
 

@@ -7,7 +7,7 @@
 // for the map's curvature); elsewhere every sample has the centre's value exactly. Sub-sample
 // rays: a step with the inverse distortion Jacobian from the pixel centre's ray and one
 // chord-Newton correction against the exact forward model (far below 1e-4 px at k1 = −0.25).
-#include "teleaid/sim/grid_renderer.hpp"
+#include "teleaid/calib/grid_renderer.hpp"
 
 #include <algorithm>
 #include <array>
