@@ -314,5 +314,29 @@ TEST(Config, ToolCameraTransformFromRotationAndTranslation) {
     EXPECT_TRUE(contains(bad, "pose_error.tool_camera_translation_mm")) << bad;
 }
 
+// One backoff ([source] reopen_*_ms); the start-up retry's old [service] names still set it,
+// with a warning naming file, line and key, unless the new names are given too.
+TEST(Config, DeprecatedRetryKeysSetTheOneBackoffWithAWarning) {
+    auto old_names = parse_config("[service]\nretry_initial_ms = 300\nretry_max_ms = 9000\n", "old.toml");
+    ASSERT_TRUE(old_names.ok()) << old_names.message();
+    EXPECT_EQ(old_names->source.reopen_min_ms, 300);
+    EXPECT_EQ(old_names->source.reopen_max_ms, 9000);
+    ASSERT_EQ(old_names->warnings.size(), 2u);
+    EXPECT_TRUE(contains(old_names->warnings[0], "old.toml:2: key 'service.retry_initial_ms': deprecated: use "
+                                                 "source.reopen_min_ms")) << old_names->warnings[0];
+    EXPECT_TRUE(contains(old_names->warnings[1], "old.toml:3: key 'service.retry_max_ms'")) << old_names->warnings[1];
+
+    auto both = parse_config("[source]\nreopen_min_ms = 50\n[service]\nretry_initial_ms = 300\n", "both.toml");
+    ASSERT_TRUE(both.ok()) << both.message();
+    EXPECT_EQ(both->source.reopen_min_ms, 50);
+    ASSERT_EQ(both->warnings.size(), 1u);
+    EXPECT_TRUE(contains(both->warnings[0], "source.reopen_min_ms is used")) << both->warnings[0];
+
+    EXPECT_TRUE(default_config().warnings.empty()) << default_config().warnings.front();
+    auto bad = parse_config("[service]\nretry_initial_ms = 6000\nretry_max_ms = 100\n", "bad.toml");
+    ASSERT_FALSE(bad.ok());
+    EXPECT_TRUE(contains(bad.message(), "bad.toml:3: key 'service.retry_max_ms'")) << bad.message();
+}
+
 }  // namespace
 }  // namespace teleaid

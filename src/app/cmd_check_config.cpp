@@ -45,6 +45,7 @@ int cmd_check_config(int argc, char** argv) {
     }
     int problems = 0;
     const Config& c = *config;
+    for (const std::string& w : c.warnings) std::fprintf(stderr, "warning: %s\n", w.c_str());
     if (c.input.kind == InputParams::Kind::script && !c.input.script.empty()) {
         // A script is parsed by the source itself; making it reads the file, opens no device.
         if (auto s = make_command_source(c.input); !s.ok()) {

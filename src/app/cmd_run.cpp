@@ -21,6 +21,7 @@
 #include "commands.hpp"
 #include "live_session.hpp"
 #include "options.hpp"
+#include "teleaid/capture/backoff.hpp"
 #include "teleaid/config/config.hpp"
 #include "teleaid/config/from_config.hpp"
 #include "teleaid/goal/goal_store.hpp"
@@ -176,7 +177,7 @@ void handle(const HousekeepingRequest& r, const GoalStore& store, LiveSession& s
 // Null when a stop signal came first.
 std::unique_ptr<LiveSession> start_session(const Config& config, const LiveOptions& options, const sigset_t& signals,
                                            bool& stop) {
-    int backoff_ms = config.service.retry_initial_ms;
+    Backoff backoff(config.source.reopen_min_ms, config.source.reopen_max_ms);
     bool reported = false;
     for (;;) {
         auto s = LiveSession::create(config, options);
@@ -185,15 +186,14 @@ std::unique_ptr<LiveSession> start_session(const Config& config, const LiveOptio
             if (reported) spdlog::info("started after retrying");
             return std::move(s).value();
         }
-        if (!reported) spdlog::error("cannot start: {} (retrying every {}..{} ms)", started.message(), backoff_ms,
-                                     config.service.retry_max_ms);
+        if (!reported) spdlog::error("cannot start: {} (retrying every {}..{} ms)", started.message(), backoff.min_ms(),
+                                     backoff.max_ms());
         reported = true;
-        const int sig = wait_signal(signals, backoff_ms);
+        const int sig = wait_signal(signals, backoff.next_wait_ms());
         if (sig == SIGTERM || sig == SIGINT) {
             stop = true;
             return nullptr;
         }
-        backoff_ms = std::min(backoff_ms * 2, config.service.retry_max_ms);
     }
 }
 
@@ -219,6 +219,7 @@ int cmd_run(int argc, char** argv) {
     }
     Config config = std::move(loaded).value();
     setup_logging(config.service.log_level);
+    for (const std::string& w : config.warnings) spdlog::warn("{}", w);
     spdlog::info("teleaid {} starting with {}", TELEAID_VERSION, config_path);
 
     // Signals are taken synchronously by the main thread; every thread started from here on

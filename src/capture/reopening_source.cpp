@@ -9,10 +9,7 @@
 namespace teleaid {
 
 ReopeningSource::ReopeningSource(std::unique_ptr<Source> inner, ReopenOptions options)
-    : inner_(std::move(inner)), options_(options) {
-    options_.backoff_min_ms = std::max(options_.backoff_min_ms, 1);
-    options_.backoff_max_ms = std::max(options_.backoff_max_ms, options_.backoff_min_ms);
-}
+    : inner_(std::move(inner)), options_(options), backoff_(options.backoff_min_ms, options.backoff_max_ms) {}
 
 ReopeningSource::~ReopeningSource() { stop(); }
 
@@ -41,12 +38,11 @@ void ReopeningSource::wait_until(std::int64_t deadline_ns, int timeout_ms) {
 }
 
 void ReopeningSource::lose(const std::string& why) {
-    spdlog::warn("{}; reopening (retry after {} ms, backing off to {} ms)", why, options_.backoff_min_ms,
-                 options_.backoff_max_ms);
+    spdlog::warn("{}; reopening (retry after {} ms, backing off to {} ms)", why, backoff_.min_ms(), backoff_.max_ms());
     state_ = State::kDraining;
     connected_ = false;
     lost_at_ns_ = monotonic_ns();
-    backoff_ms_ = options_.backoff_min_ms;
+    backoff_.reset();
     attempts_ = 0;
     last_failure_.clear();
 }
@@ -89,7 +85,7 @@ Result<GrabStatus> ReopeningSource::grab(CapturedFrame& out, int timeout_ms) {
             }
             inner_->stop();
             state_ = State::kWaiting;
-            next_attempt_ns_ = monotonic_ns() + ms_to_ns(backoff_ms_);
+            next_attempt_ns_ = monotonic_ns() + ms_to_ns(backoff_.next_wait_ms());
             [[fallthrough]];
 
         case State::kWaiting: {
@@ -112,13 +108,12 @@ Result<GrabStatus> ReopeningSource::grab(CapturedFrame& out, int timeout_ms) {
             }
             // The same failure over and over is logged once; a new one is logged again.
             if (r.message() != last_failure_) {
-                spdlog::warn("{} (retrying every {} ms at most)", r.message(), options_.backoff_max_ms);
+                spdlog::warn("{} (retrying every {} ms at most)", r.message(), backoff_.max_ms());
                 last_failure_ = r.message();
             } else {
                 spdlog::debug("{} (attempt {})", r.message(), attempts_);
             }
-            backoff_ms_ = std::min(2 * backoff_ms_, options_.backoff_max_ms);
-            next_attempt_ns_ = monotonic_ns() + ms_to_ns(backoff_ms_);
+            next_attempt_ns_ = monotonic_ns() + ms_to_ns(backoff_.next_wait_ms());
             return GrabStatus::kTimeout;
         }
     }

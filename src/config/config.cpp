@@ -212,7 +212,9 @@ Result<Config> parse_config(const std::string& toml_text, const std::string& nam
     read_buttons_section(r, section("buttons"), cfg);
     read_goal_section(r, section("goal"), cfg);
     read_service_section(r, section("service"), cfg);
+    read_deprecated_retry_keys(r, section("source"), section("service"), cfg);
     if (r.failed()) return r.error();
+    cfg.warnings = r.take_warnings();
     return cfg;
 }
 

@@ -11,6 +11,7 @@
 #include <optional>
 #include <string>
 #include <string_view>
+#include <vector>
 
 #include <toml++/toml.h>
 
@@ -86,6 +87,12 @@ public:
     void fail_key(int line, const Section& s, std::string_view key, std::string what) {
         fail(line, "key '" + s.name + "." + std::string(key) + "': " + std::move(what));
     }
+    // Accepted, but worth a line in the log (a deprecated key).
+    void warn_key(int line, const Section& s, std::string_view key, std::string what) {
+        warnings_.push_back(file_ + ":" + std::to_string(line) + ": key '" + s.name + "." + std::string(key) + "': " +
+                            std::move(what));
+    }
+    std::vector<std::string> take_warnings() { return std::move(warnings_); }
 
     static int line_of(const toml::node& n) { return static_cast<int>(n.source().begin.line); }
     int line_of(const Section& s, std::string_view key) const {
@@ -240,6 +247,7 @@ public:
 private:
     std::string file_;
     std::optional<Error> error_;
+    std::vector<std::string> warnings_;
 };
 
 }  // namespace teleaid::config_detail

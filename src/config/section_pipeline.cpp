@@ -23,8 +23,31 @@ void read_service_section(Reader& r, const Section& s, Config& cfg) {
     r.choice(s, "log_level", level, {"trace", "debug", "info", "warn", "error"});
     p.log_level = std::string(kLevels[level]);
     r.integer(s, "status_interval_ms", p.status_interval_ms, 50, 60000);
-    r.integer(s, "retry_initial_ms", p.retry_initial_ms, 10, 60000);
-    r.integer(s, "retry_max_ms", p.retry_max_ms, 10, 600000);
+}
+
+void read_deprecated_retry_keys(Reader& r, const Section& source, const Section& service, Config& cfg) {
+    // [service] retry_initial_ms / retry_max_ms were the start-up retry's own backoff; there is
+    // one backoff now, [source] reopen_min_ms / reopen_max_ms. The old names still set it, where
+    // the new ones are not given.
+    struct Alias {
+        const char* old_key;
+        const char* new_key;
+        int* value;
+    };
+    const Alias aliases[] = {{"retry_initial_ms", "reopen_min_ms", &cfg.source.reopen_min_ms},
+                             {"retry_max_ms", "reopen_max_ms", &cfg.source.reopen_max_ms}};
+    for (const Alias& a : aliases) {
+        if (!service.get(a.old_key)) continue;
+        int v = *a.value;
+        r.integer(service, a.old_key, v, 1, 600000);
+        const bool overridden = source.get(a.new_key) != nullptr;
+        r.warn_key(r.line_of(service, a.old_key), service, a.old_key,
+                   std::string("deprecated: use source.") + a.new_key + " (the one backoff for a camera or screen" +
+                       " missing or vanished)" + (overridden ? "; source." + std::string(a.new_key) + " is used" : ""));
+        if (!overridden) *a.value = v;
+    }
+    if (!r.failed() && cfg.source.reopen_max_ms < cfg.source.reopen_min_ms)
+        r.fail_key(r.line_of(service, "retry_max_ms"), service, "retry_max_ms", "must be >= source.reopen_min_ms");
 }
 
 }  // namespace teleaid::config_detail

@@ -14,5 +14,7 @@ void read_aid_section(Reader& r, const Section& s, Config& cfg);
 void read_buttons_section(Reader& r, const Section& s, Config& cfg);
 void read_goal_section(Reader& r, const Section& s, Config& cfg);
 void read_service_section(Reader& r, const Section& s, Config& cfg);
+// After [source] and [service]: the deprecated [service] retry_* names of [source] reopen_*.
+void read_deprecated_retry_keys(Reader& r, const Section& source, const Section& service, Config& cfg);
 
 }  // namespace teleaid::config_detail

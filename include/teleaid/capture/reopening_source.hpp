@@ -11,12 +11,13 @@
 #include <memory>
 #include <string>
 
+#include "teleaid/capture/backoff.hpp"
 #include "teleaid/capture/source.hpp"
 
 namespace teleaid {
 
 struct ReopenOptions {
-    int backoff_min_ms = 100;   // first retry after this long
+    int backoff_min_ms = 100;   // first retry after this long (Backoff, backoff.hpp)
     int backoff_max_ms = 5000;  // the wait doubles up to this
     int stall_ms = 2000;        // live sources: no frame for this long counts as vanished (0: never)
 };
@@ -59,7 +60,7 @@ private:
     ReopenOptions options_;
     State state_ = State::kStopped;
     int held_ = 0;
-    int backoff_ms_ = 0;
+    Backoff backoff_;
     int attempts_ = 0;
     std::int64_t next_attempt_ns_ = 0;
     std::int64_t lost_at_ns_ = 0;

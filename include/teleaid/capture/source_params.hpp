@@ -21,7 +21,8 @@ struct SourceParams {
     // conversion), or one of "GREY", "YUYV", "NV12" (native only) or "YU12" (converted by
     // libv4l2 from whatever the camera gives, e.g. MJPG).
     std::string pixel_format = "auto";
-    // v4l2: a vanished camera is reopened after reopen_min_ms, doubling up to reopen_max_ms.
+    // The one backoff (capture/backoff.hpp): a vanished camera is reopened, and `teleaid run`
+    // retries a camera or screen missing at start, after reopen_min_ms, doubling up to reopen_max_ms.
     int reopen_min_ms = 100;
     int reopen_max_ms = 5000;
     // v4l2: no frame for this long while streaming counts as a vanished camera (0: never).

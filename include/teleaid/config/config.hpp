@@ -3,6 +3,7 @@
 #pragma once
 
 #include <string>
+#include <vector>
 
 #include "teleaid/capture/source_params.hpp"
 #include "teleaid/display/display_params.hpp"
@@ -21,6 +22,7 @@ namespace teleaid {
 
 struct Config {
     std::string source_path;  // the file it was read from ("<embedded>" for the default)
+    std::vector<std::string> warnings;  // "FILE:LINE: key 'a.b': ..." for deprecated keys, to log
     CameraModel camera;
     TargetModel target;
     DetectorParams detector;
