@@ -20,6 +20,7 @@
 #include "teleaid/calib/grid_target.hpp"
 #include "teleaid/calib/target_print.hpp"
 #include "teleaid/config/config.hpp"
+#include "teleaid/image/atomic_file.hpp"
 #include "teleaid/image/pgm.hpp"
 #include "teleaid/image/y4m.hpp"
 #include "teleaid/calib/grid_renderer.hpp"
@@ -402,15 +403,15 @@ TEST(CameraFile, YamlRoundTripAndOpenCvForm) {
 
 TEST(CameraFile, AtomicWriteLeavesNoTemporary) {
     const std::string dir = temp_dir("atomic");
-    ASSERT_TRUE(write_file_atomic(dir + "/camera.toml", "[camera]\n"));
-    ASSERT_TRUE(write_file_atomic(dir + "/camera.toml", camera_toml(simulated_calibration_camera())));
+    ASSERT_TRUE(write_file_atomically(dir + "/camera.toml", "[camera]\n"));
+    ASSERT_TRUE(write_file_atomically(dir + "/camera.toml", camera_toml(simulated_calibration_camera())));
     int files = 0;
     for (const auto& e : std::filesystem::directory_iterator(dir)) files += e.is_regular_file() ? 1 : 0;
     EXPECT_EQ(files, 1);
     auto cfg = load_config(dir + "/camera.toml");
     ASSERT_TRUE(cfg) << cfg.message();
     EXPECT_DOUBLE_EQ(cfg->camera.fx, 580.0);
-    EXPECT_FALSE(write_file_atomic(dir + "/no/such/dir/camera.toml", "x"));
+    EXPECT_FALSE(write_file_atomically(dir + "/no/such/dir/camera.toml", "x"));
     std::filesystem::remove_all(dir);
 }
 

@@ -19,7 +19,7 @@
 
 #include "teleaid/config/config.hpp"
 #include "teleaid/config/from_config.hpp"
-#include "teleaid/goal/atomic_file.hpp"
+#include "teleaid/image/atomic_file.hpp"
 #include "teleaid/goal/goal_file.hpp"
 #include "teleaid/goal/goal_store.hpp"
 #include "teleaid/geometry/transform.hpp"

@@ -17,6 +17,7 @@
 #include "teleaid/calib/grid_target.hpp"
 #include "teleaid/calib/target_print.hpp"
 #include "teleaid/config/config.hpp"
+#include "teleaid/image/atomic_file.hpp"
 #include "teleaid/image/pgm.hpp"
 #include "teleaid/image/y4m.hpp"
 #include "teleaid/calib/grid_renderer.hpp"
@@ -79,7 +80,7 @@ int make_target(Options& opt) {
     PrintLayout layout;
     layout.dpi = *dpi;
     layout.margin_mm = *margin;
-    if (auto r = write_file_atomic(dir + "/target.toml", grid_target_toml(*target)); !r) return fail(r.message());
+    if (auto r = write_file_atomically(dir + "/target.toml", grid_target_toml(*target)); !r) return fail(r.message());
     if (auto r = write_target_png(*target, dir + "/target.png", layout); !r) return fail(r.message());
     if (auto r = write_target_pdf(*target, dir + "/target.pdf", layout); !r) return fail(r.message());
     double w, h, bar;
@@ -108,8 +109,8 @@ int simulate(Options& opt, int count) {
         camera = config->camera;
     }
     if (auto r = make_dir(dir); !r) return fail(r.message());
-    if (auto r = write_file_atomic(dir + "/target.toml", grid_target_toml(*target)); !r) return fail(r.message());
-    if (auto r = write_file_atomic(dir + "/truth_camera.toml", camera_toml(camera, "the camera the synthetic views were rendered with"));
+    if (auto r = write_file_atomically(dir + "/target.toml", grid_target_toml(*target)); !r) return fail(r.message());
+    if (auto r = write_file_atomically(dir + "/truth_camera.toml", camera_toml(camera, "the camera the synthetic views were rendered with"));
         !r)
         return fail(r.message());
     GridRenderer renderer(camera, *target);
@@ -258,14 +259,14 @@ int calibrate(Options& opt) {
                   "σ: fx %.3g, fy %.3g, cx %.3g, cy %.3g, k1 %.3g, k2 %.3g (px; k dimensionless)",
                   found, r.points, r.rms_px, r.stddev[kFx], r.stddev[kFy], r.stddev[kCx], r.stddev[kCy], r.stddev[kK1],
                   r.stddev[kK2]);
-    if (auto w = write_file_atomic(out, camera_toml(r.camera, comment)); !w) return fail(w.message());
+    if (auto w = write_file_atomically(out, camera_toml(r.camera, comment)); !w) return fail(w.message());
     std::printf("wrote %s\n", out.c_str());
     if (!yaml.empty()) {
-        if (auto w = write_file_atomic(yaml, camera_yaml(r.camera)); !w) return fail(w.message());
+        if (auto w = write_file_atomically(yaml, camera_yaml(r.camera)); !w) return fail(w.message());
         std::printf("wrote %s\n", yaml.c_str());
     }
     if (!report.empty()) {
-        if (auto w = write_file_atomic(report, report_json(*result) + "\n"); !w) return fail(w.message());
+        if (auto w = write_file_atomically(report, report_json(*result) + "\n"); !w) return fail(w.message());
         std::printf("wrote %s\n", report.c_str());
     }
     return 0;
@@ -293,7 +294,7 @@ int cmd_calibrate(int argc, char** argv) {
         // Through teleaid's own config reader: what is written must load.
         const std::string text = camera_toml(*camera, "imported from " + import_yaml);
         if (auto check = parse_config(text, out); !check) return fail(check.message());
-        if (auto wr = write_file_atomic(out, text); !wr) return fail(wr.message());
+        if (auto wr = write_file_atomically(out, text); !wr) return fail(wr.message());
         std::printf("wrote %s\n", out.c_str());
         return 0;
     }
@@ -302,7 +303,7 @@ int cmd_calibrate(int argc, char** argv) {
     if (!export_yaml.empty() && !config_path.empty()) {
         auto config = load_config(config_path);
         if (!config) return fail(config.message());
-        if (auto wr = write_file_atomic(export_yaml, camera_yaml(config->camera)); !wr) return fail(wr.message());
+        if (auto wr = write_file_atomically(export_yaml, camera_yaml(config->camera)); !wr) return fail(wr.message());
         std::printf("wrote %s\n", export_yaml.c_str());
         return 0;
     }

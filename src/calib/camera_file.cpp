@@ -197,49 +197,4 @@ Result<CameraModel> load_camera_yaml(const std::string& path, int fallback_width
     return parse_camera_yaml(s.str(), path, fallback_width, fallback_height);
 }
 
-Result<void> write_file_atomic(const std::string& path, const std::string& text) {
-    const std::string tmp = path + ".tmp." + std::to_string(::getpid());
-    const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
-    if (fd < 0) return make_error(path + ": cannot create " + tmp + ": " + std::strerror(errno));
-    std::size_t done = 0;
-    while (done < text.size()) {
-        const ssize_t n = ::write(fd, text.data() + done, text.size() - done);
-        if (n < 0 && errno == EINTR) continue;
-        if (n <= 0) {
-            const std::string why = std::strerror(errno);
-            ::close(fd);
-            ::unlink(tmp.c_str());
-            return make_error(path + ": write failed: " + why);
-        }
-        done += static_cast<std::size_t>(n);
-    }
-    // The data must be on disk before the rename makes it visible under the real name.
-    if (::fsync(fd) != 0) {
-        const std::string why = std::strerror(errno);
-        ::close(fd);
-        ::unlink(tmp.c_str());
-        return make_error(path + ": fsync failed: " + why);
-    }
-    if (::close(fd) != 0) {
-        const std::string why = std::strerror(errno);
-        ::unlink(tmp.c_str());
-        return make_error(path + ": close failed: " + why);
-    }
-    if (std::rename(tmp.c_str(), path.c_str()) != 0) {
-        const std::string why = std::strerror(errno);
-        ::unlink(tmp.c_str());
-        return make_error(path + ": rename from " + tmp + " failed: " + why);
-    }
-    // And the rename itself must survive a power cut: sync the directory.
-    const std::size_t slash = path.rfind('/');
-    const std::string dir = slash == std::string::npos ? "." : slash == 0 ? "/" : path.substr(0, slash);
-    const int dfd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
-    if (dfd < 0) return make_error(dir + ": cannot open the directory to sync it: " + std::strerror(errno));
-    const int rc = ::fsync(dfd);
-    const std::string why = rc != 0 ? std::strerror(errno) : "";
-    ::close(dfd);
-    if (rc != 0) return make_error(dir + ": fsync of the directory failed: " + why);
-    return {};
-}
-
 }  // namespace teleaid

@@ -3,15 +3,14 @@
 #include <algorithm>
 #include <cerrno>
 #include <cmath>
-#include <csetjmp>
 #include <cstdio>
 #include <cstring>
 #include <sstream>
 #include <vector>
 
-#include <png.h>
-
 #include "teleaid/calib/camera_file.hpp"
+#include "teleaid/image/atomic_file.hpp"
+#include "teleaid/image/png_writer.hpp"
 
 namespace teleaid {
 
@@ -31,41 +30,6 @@ Bar bar_of(const GridTarget& t, const PrintLayout& l) {
     const double m = margin_of(t, l);
     const double y = h - 0.5 * m;
     return Bar{0.5 * (w - len), 0.5 * (w + len), y - 0.5, y + 0.5};
-}
-
-struct PngError {
-    char message[256];
-};
-[[noreturn]] void on_error(png_structp png, png_const_charp msg) {
-    auto* e = static_cast<PngError*>(png_get_error_ptr(png));
-    std::snprintf(e->message, sizeof e->message, "%s", msg ? msg : "libpng error");
-    png_longjmp(png, 1);
-}
-void on_warning(png_structp, png_const_charp) {}
-
-// libpng's part; longjmp skips destructors, so only trivially destructible locals here.
-bool encode(std::FILE* f, const std::uint8_t* pixels, int width, int height, double dpi, PngError* err) {
-    png_structp png = png_create_write_struct(PNG_LIBPNG_VER_STRING, err, on_error, on_warning);
-    if (!png) return std::snprintf(err->message, sizeof err->message, "out of memory"), false;
-    png_infop info = png_create_info_struct(png);
-    if (!info) {
-        png_destroy_write_struct(&png, nullptr);
-        return std::snprintf(err->message, sizeof err->message, "out of memory"), false;
-    }
-    if (setjmp(png_jmpbuf(png))) {
-        png_destroy_write_struct(&png, &info);
-        return false;
-    }
-    png_init_io(png, f);
-    png_set_IHDR(png, info, static_cast<png_uint_32>(width), static_cast<png_uint_32>(height), 8, PNG_COLOR_TYPE_GRAY,
-                 PNG_INTERLACE_NONE, PNG_COMPRESSION_TYPE_DEFAULT, PNG_FILTER_TYPE_DEFAULT);
-    const auto ppm = static_cast<png_uint_32>(std::lround(dpi / kMmPerInch * 1000.0));  // pixels per metre
-    png_set_pHYs(png, info, ppm, ppm, PNG_RESOLUTION_METER);
-    png_write_info(png, info);
-    for (int y = 0; y < height; ++y) png_write_row(png, pixels + static_cast<std::ptrdiff_t>(y) * width);
-    png_write_end(png, info);
-    png_destroy_write_struct(&png, &info);
-    return true;
 }
 
 std::string pdf_num(double v) {
@@ -134,25 +98,10 @@ Result<void> write_target_png(const GridTarget& t, const std::string& path, cons
                 for (int sx = 0; sx < kS; ++sx) dark += ink((i + (sx + 0.5) / kS) / px_per_mm, (j + (sy + 0.5) / kS) / px_per_mm) ? 1 : 0;
             pixels[static_cast<std::size_t>(j) * W + i] = static_cast<std::uint8_t>(std::lround(255.0 * (1.0 - double(dark) / (kS * kS))));
         }
-    const std::string tmp = path + ".tmp";
-    std::FILE* f = std::fopen(tmp.c_str(), "wb");
-    if (!f) return make_error(path + ": cannot create " + tmp + ": " + std::strerror(errno));
-    PngError err{};
-    bool ok = encode(f, pixels.data(), W, H, l.dpi, &err);
-    std::string why = ok ? "" : std::string("libpng: ") + err.message;
-    if (std::fclose(f) != 0 && ok) {
-        ok = false;
-        why = std::strerror(errno);
-    }
-    if (ok && std::rename(tmp.c_str(), path.c_str()) != 0) {
-        ok = false;
-        why = std::strerror(errno);
-    }
-    if (!ok) {
-        std::remove(tmp.c_str());
-        return make_error(path + ": " + why);
-    }
-    return {};
+    PngOptions png;
+    png.compression_level = -1;  // a print: size over speed
+    png.dpi = l.dpi;
+    return write_png_gray(path, ImageView{pixels.data(), W, H, W}, png);
 }
 
 Result<void> write_target_pdf(const GridTarget& t, const std::string& path, const PrintLayout& l) {
@@ -203,7 +152,7 @@ Result<void> write_target_pdf(const GridTarget& t, const std::string& path, cons
         o << line;
     }
     o << "trailer\n<< /Size " << offsets.size() + 1 << " /Root 1 0 R >>\nstartxref\n" << xref << "\n%%EOF\n";
-    return write_file_atomic(path, o.str());
+    return write_file_atomically(path, o.str());
 }
 
 }  // namespace teleaid

@@ -1,9 +1,7 @@
 #include "teleaid/display/screen_recorder.hpp"
 
 #include <algorithm>
-#include <cerrno>
 #include <cmath>
-#include <cstring>
 
 #include "teleaid/image/png_writer.hpp"
 
@@ -35,23 +33,21 @@ Result<std::unique_ptr<ScreenRecorder>> ScreenRecorder::create_y4m(const std::st
     r->path_ = path;
     r->width_ = width;
     r->height_ = height;
-    r->file_ = std::fopen(path.c_str(), "wb");
-    if (!r->file_) return make_error(path + ": cannot create: " + std::strerror(errno));
+    // No rate known: 30 fps (players need some F token).
+    auto writer = Y4mWriter::create(path, width, height, fps_num > 0 ? fps_num : 30, fps_den > 0 ? fps_den : 1,
+                                    Y4mWriter::Chroma::k420jpeg);
+    if (!writer) return writer.error();
+    r->writer_ = std::move(writer).value();
     const int cw = (width + 1) / 2, ch = (height + 1) / 2;
     r->planes_.assign(static_cast<std::size_t>(width) * height + 2u * cw * ch, 0);
     r->chroma_sums_.assign(static_cast<std::size_t>(cw) * 3, 0);
-    if (std::fprintf(r->file_, "YUV4MPEG2 W%d H%d F%d:%d Ip A1:1 C420jpeg\n", width, height, fps_num > 0 ? fps_num : 30,
-                     fps_den > 0 ? fps_den : 1) < 0)
-        return make_error(path + ": write: " + std::strerror(errno));
     return r;
 }
 
-ScreenRecorder::~ScreenRecorder() {
-    if (file_) std::fclose(file_);
-}
+ScreenRecorder::~ScreenRecorder() = default;
 
 Result<void> ScreenRecorder::write(const PixelView& screen) {
-    if (!file_) return make_error(path_ + ": already closed");
+    if (!writer_) return make_error(path_ + ": already closed");
     if (screen.width != width_ || screen.height != height_)
         return make_error(path_ + ": screen is " + std::to_string(screen.width) + "x" + std::to_string(screen.height) +
                           ", the recording " + std::to_string(width_) + "x" + std::to_string(height_));
@@ -80,20 +76,16 @@ Result<void> ScreenRecorder::write(const PixelView& screen) {
             cr[static_cast<std::size_t>(cy) * cw + x] = clamp8(128 + static_cast<int>(std::lround(s[1] / n / 65536.0)));
         }
     }
-    if (std::fputs("FRAME\n", file_) < 0 || std::fwrite(planes_.data(), 1, planes_.size(), file_) != planes_.size())
-        return make_error(path_ + ": write frame " + std::to_string(frames_) + ": " + std::strerror(errno));
+    if (Result<void> w = writer_->write_frame_planes(planes_.data(), planes_.size()); !w) return w;
     ++frames_;
     return {};
 }
 
 Result<void> ScreenRecorder::close() {
-    if (!file_) return {};
-    const bool ok = std::fflush(file_) == 0;
-    const int err = errno;
-    const bool closed = std::fclose(file_) == 0;
-    file_ = nullptr;
-    if (!ok || !closed) return make_error(path_ + ": close: " + std::strerror(ok ? errno : err));
-    return {};
+    if (!writer_) return {};
+    Result<void> r = writer_->close();
+    writer_.reset();
+    return r;
 }
 
 }  // namespace teleaid

@@ -8,7 +8,7 @@
 #include <cerrno>
 #include <cstring>
 
-#include "teleaid/goal/atomic_file.hpp"
+#include "teleaid/image/atomic_file.hpp"
 
 namespace teleaid {
 namespace {

@@ -6,7 +6,7 @@
 #include <cstring>
 #include <string_view>
 
-#include <unistd.h>
+#include "teleaid/image/atomic_file.hpp"
 
 namespace teleaid {
 namespace {
@@ -110,27 +110,11 @@ Result<Image> read_pgm(const std::string& path) {
 
 Result<void> write_pgm(const std::string& path, ImageView image) {
     if (image.empty()) return make_error(path + ": cannot write an empty image");
-    const std::string tmp = path + ".tmp." + std::to_string(::getpid());
-    std::FILE* f = std::fopen(tmp.c_str(), "wb");
-    if (!f) return make_error(path + ": cannot create " + tmp + ": " + errno_text());
-
-    bool ok = std::fprintf(f, "P5\n%d %d\n255\n", image.width, image.height) > 0;
-    for (int y = 0; ok && y < image.height; ++y)
-        ok = std::fwrite(image.row(y), 1, static_cast<std::size_t>(image.width), f) ==
-             static_cast<std::size_t>(image.width);
-    // Data must be on disk before the rename makes it visible under the real name.
-    ok = ok && std::fflush(f) == 0 && ::fsync(::fileno(f)) == 0;
-    const std::string why = ok ? std::string() : errno_text();
-    ok = (std::fclose(f) == 0) && ok;
-    if (!ok) {
-        std::remove(tmp.c_str());
-        return make_error(path + ": write failed: " + (why.empty() ? errno_text() : why));
-    }
-    if (std::rename(tmp.c_str(), path.c_str()) != 0) {
-        const std::string err = errno_text();
-        std::remove(tmp.c_str());
-        return make_error(path + ": cannot rename " + tmp + ": " + err);
-    }
+    std::string bytes = "P5\n" + std::to_string(image.width) + " " + std::to_string(image.height) + "\n255\n";
+    bytes.reserve(bytes.size() + static_cast<std::size_t>(image.width) * static_cast<std::size_t>(image.height));
+    for (int y = 0; y < image.height; ++y)
+        bytes.append(reinterpret_cast<const char*>(image.row(y)), static_cast<std::size_t>(image.width));
+    if (auto r = write_file_atomically(path, bytes); !r) return make_error(path + ": write failed: " + r.message());
     return {};
 }
 

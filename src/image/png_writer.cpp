@@ -1,12 +1,12 @@
 #include "teleaid/image/png_writer.hpp"
 
-#include <cerrno>
+#include <cmath>
 #include <csetjmp>
 #include <cstdio>
-#include <cstring>
 
 #include <png.h>
-#include <unistd.h>
+
+#include "teleaid/image/atomic_file.hpp"
 
 namespace teleaid {
 namespace {
@@ -30,9 +30,22 @@ struct RowSource {
     std::ptrdiff_t stride;
 };
 
+// libpng's output callback: appends to the std::string behind the io pointer. A failed append
+// (bad_alloc) cannot unwind through libpng's C frames, so it is caught and reported as an error.
+void append_to_string(png_structp png, png_bytep data, png_size_t length) {
+    auto* out = static_cast<std::string*>(png_get_io_ptr(png));
+    try {
+        out->append(reinterpret_cast<const char*>(data), length);
+    } catch (...) {
+        png_error(png, "out of memory");
+    }
+}
+void flush_nothing(png_structp) {}
+
 // The libpng part. longjmp skips destructors, so this frame holds only trivially destructible
 // locals; everything that owns memory lives in the caller. Returns false with `err` filled.
-bool encode_png(std::FILE* f, int width, int height, int color_type, RowSource rows, PngErrorBuffer* err) {
+bool encode_png(std::string* out, int width, int height, int color_type, RowSource rows, const PngOptions* options,
+                PngErrorBuffer* err) {
     png_structp png = png_create_write_struct(PNG_LIBPNG_VER_STRING, err, on_png_error, on_png_warning);
     if (!png) {
         std::snprintf(err->message, sizeof err->message, "out of memory");
@@ -48,11 +61,15 @@ bool encode_png(std::FILE* f, int width, int height, int color_type, RowSource r
         png_destroy_write_struct(&png, &info);
         return false;
     }
-    png_init_io(png, f);
+    png_set_write_fn(png, out, append_to_string, flush_nothing);
     png_set_IHDR(png, info, static_cast<png_uint_32>(width), static_cast<png_uint_32>(height), 8, color_type,
                  PNG_INTERLACE_NONE, PNG_COMPRESSION_TYPE_DEFAULT, PNG_FILTER_TYPE_DEFAULT);
-    // Snapshots are written while the operator waits: favour speed over the last few percent.
-    png_set_compression_level(png, 3);
+    if (options->compression_level >= 0) png_set_compression_level(png, options->compression_level);
+    if (options->dpi > 0.0) {
+        constexpr double kMmPerInch = 25.4;
+        const auto ppm = static_cast<png_uint_32>(std::lround(options->dpi / kMmPerInch * 1000.0));  // per metre
+        png_set_pHYs(png, info, ppm, ppm, PNG_RESOLUTION_METER);
+    }
     png_write_info(png, info);
     for (int y = 0; y < height; ++y) png_write_row(png, rows.data + static_cast<std::ptrdiff_t>(y) * rows.stride);
     png_write_end(png, info);
@@ -60,53 +77,37 @@ bool encode_png(std::FILE* f, int width, int height, int color_type, RowSource r
     return true;
 }
 
-std::string errno_text() { return std::strerror(errno); }
-
-Result<void> write_png_atomic(const std::string& path, int width, int height, int color_type, RowSource rows) {
-    if (width <= 0 || height <= 0 || rows.data == nullptr) return make_error(path + ": cannot write an empty image");
-    const std::string tmp = path + ".tmp." + std::to_string(::getpid());
-    std::FILE* f = std::fopen(tmp.c_str(), "wb");
-    if (!f) return make_error(path + ": cannot create " + tmp + ": " + errno_text());
-
+Result<std::string> encode(const std::string& name, int width, int height, int color_type, RowSource rows,
+                           const PngOptions& options) {
+    std::string bytes;
     PngErrorBuffer err{};
-    std::string why;
-    bool ok = encode_png(f, width, height, color_type, rows, &err);
-    if (!ok) why = std::string("libpng: ") + err.message;
-    // Data must be on disk before the rename makes it visible under the real name.
-    if (ok && (std::fflush(f) != 0 || ::fsync(::fileno(f)) != 0)) {
-        ok = false;
-        why = errno_text();
-    }
-    if (std::fclose(f) != 0 && ok) {
-        ok = false;
-        why = errno_text();
-    }
-    if (!ok) {
-        std::remove(tmp.c_str());
-        return make_error(path + ": PNG write failed: " + why);
-    }
-    if (std::rename(tmp.c_str(), path.c_str()) != 0) {
-        why = errno_text();
-        std::remove(tmp.c_str());
-        return make_error(path + ": cannot rename " + tmp + ": " + why);
-    }
+    if (!encode_png(&bytes, width, height, color_type, rows, &options, &err))
+        return make_error(name + ": PNG encoding failed: libpng: " + err.message);
+    return bytes;
+}
+
+Result<void> write_png_file(const std::string& path, int width, int height, int color_type, RowSource rows,
+                            const PngOptions& options) {
+    auto bytes = encode(path, width, height, color_type, rows, options);
+    if (!bytes) return bytes.error();
+    if (auto r = write_file_atomically(path, *bytes); !r) return make_error(path + ": PNG write failed: " + r.message());
     return {};
 }
 
 }  // namespace
 
-Result<void> write_png(const std::string& path, const RgbImage& image) {
+Result<void> write_png(const std::string& path, const RgbImage& image, const PngOptions& options) {
     if (image.rgb.size() != static_cast<std::size_t>(image.width) * static_cast<std::size_t>(image.height) * 3 ||
         image.empty())
         return make_error(path + ": cannot write an empty or inconsistent RGB image");
-    return write_png_atomic(path, image.width, image.height, PNG_COLOR_TYPE_RGB,
-                            RowSource{image.rgb.data(), static_cast<std::ptrdiff_t>(image.width) * 3});
+    return write_png_file(path, image.width, image.height, PNG_COLOR_TYPE_RGB,
+                          RowSource{image.rgb.data(), static_cast<std::ptrdiff_t>(image.width) * 3}, options);
 }
 
-Result<void> write_png_gray(const std::string& path, ImageView image) {
+Result<void> write_png_gray(const std::string& path, ImageView image, const PngOptions& options) {
     if (image.empty() || image.stride < image.width) return make_error(path + ": cannot write an empty image");
-    return write_png_atomic(path, image.width, image.height, PNG_COLOR_TYPE_GRAY,
-                            RowSource{image.data, static_cast<std::ptrdiff_t>(image.stride)});
+    return write_png_file(path, image.width, image.height, PNG_COLOR_TYPE_GRAY,
+                          RowSource{image.data, static_cast<std::ptrdiff_t>(image.stride)}, options);
 }
 
 }  // namespace teleaid

@@ -240,15 +240,15 @@ Result<void> Y4mReader::rewind() {
 
 // ---- Y4mWriter ----
 
-Y4mWriter::Y4mWriter(std::FILE* f, std::string path, int width, int height)
-    : file_(f), path_(std::move(path)), width_(width), height_(height) {}
+Y4mWriter::Y4mWriter(std::FILE* f, std::string path, int width, int height, Chroma chroma)
+    : file_(f), path_(std::move(path)), width_(width), height_(height), chroma_(chroma) {}
 
 Y4mWriter::~Y4mWriter() {
     if (file_) std::fclose(file_);
 }
 
 Result<std::unique_ptr<Y4mWriter>> Y4mWriter::create(const std::string& path, int width, int height, int fps_num,
-                                                     int fps_den) {
+                                                     int fps_den, Chroma chroma) {
     if (width <= 0 || height <= 0 ||
         static_cast<long long>(width) * static_cast<long long>(height) > kMaxImagePixels)
         return make_error(path + ": bad Y4M frame size " + std::to_string(width) + "x" + std::to_string(height));
@@ -261,16 +261,36 @@ Result<std::unique_ptr<Y4mWriter>> Y4mWriter::create(const std::string& path, in
         return make_error(path + ": bad Y4M frame rate " + std::to_string(fps_num) + ":" + std::to_string(fps_den));
     std::FILE* f = std::fopen(path.c_str(), "wb");
     if (!f) return make_error(path + ": cannot create: " + errno_text());
-    if (std::fprintf(f, "YUV4MPEG2 W%d H%d F%d:%d Ip A1:1 Cmono\n", width, height, fps_num, fps_den) < 0) {
+    const char* colour = chroma == Chroma::kMono ? "mono" : "420jpeg";
+    if (std::fprintf(f, "YUV4MPEG2 W%d H%d F%d:%d Ip A1:1 C%s\n", width, height, fps_num, fps_den, colour) < 0) {
         const std::string err = errno_text();
         std::fclose(f);
         return make_error(path + ": write failed: " + err);
     }
-    return std::unique_ptr<Y4mWriter>(new Y4mWriter(f, path, width, height));
+    return std::unique_ptr<Y4mWriter>(new Y4mWriter(f, path, width, height, chroma));
+}
+
+std::size_t Y4mWriter::frame_bytes() const {
+    const std::size_t luma = static_cast<std::size_t>(width_) * static_cast<std::size_t>(height_);
+    if (chroma_ == Chroma::kMono) return luma;
+    const std::size_t cw = static_cast<std::size_t>(width_ + 1) / 2, ch = static_cast<std::size_t>(height_ + 1) / 2;
+    return luma + 2 * cw * ch;
+}
+
+Result<void> Y4mWriter::write_frame_planes(const std::uint8_t* planes, std::size_t bytes) {
+    if (!file_) return make_error(path_ + ": write after close");
+    if (planes == nullptr || bytes != frame_bytes())
+        return make_error(path_ + ": frame of " + std::to_string(bytes) + " bytes, the stream's are " +
+                          std::to_string(frame_bytes()));
+    if (std::fputs("FRAME\n", file_) < 0 || std::fwrite(planes, 1, bytes, file_) != bytes)
+        return make_error(path_ + ": write frame " + std::to_string(frames_) + ": " + errno_text());
+    ++frames_;
+    return {};
 }
 
 Result<void> Y4mWriter::write_frame(ImageView luma) {
     if (!file_) return make_error(path_ + ": write after close");
+    if (chroma_ != Chroma::kMono) return make_error(path_ + ": a 4:2:0 stream takes whole frames (write_frame_planes)");
     if (luma.data == nullptr || luma.width != width_ || luma.height != height_)
         return make_error(path_ + ": frame " + std::to_string(luma.width) + "x" + std::to_string(luma.height) +
                           " does not match the stream's " + std::to_string(width_) + "x" +
@@ -279,6 +299,7 @@ Result<void> Y4mWriter::write_frame(ImageView luma) {
     const auto w = static_cast<std::size_t>(width_);
     for (int y = 0; ok && y < height_; ++y) ok = std::fwrite(luma.row(y), 1, w, file_) == w;
     if (!ok) return make_error(path_ + ": write failed: " + errno_text());
+    ++frames_;
     return {};
 }
 

@@ -6,7 +6,7 @@
 
 #include <toml++/toml.h>
 
-#include "teleaid/goal/atomic_file.hpp"
+#include "teleaid/image/atomic_file.hpp"
 
 namespace teleaid {
 namespace {

@@ -26,8 +26,4 @@ Result<CameraModel> parse_camera_yaml(const std::string& text, const std::string
                                       int fallback_height = 0);
 Result<CameraModel> load_camera_yaml(const std::string& path, int fallback_width = 0, int fallback_height = 0);
 
-// Writes `text` to `path` atomically: a temporary file beside it, fsync, rename, fsync of the
-// directory. Errors name the file and strerror.
-Result<void> write_file_atomic(const std::string& path, const std::string& text);
-
 }  // namespace teleaid

@@ -3,13 +3,13 @@
 // whatever format it has.
 #pragma once
 
-#include <cstdio>
 #include <memory>
 #include <string>
 #include <vector>
 
 #include "teleaid/display/framebuffer.hpp"
 #include "teleaid/image/rgb_image.hpp"
+#include "teleaid/image/y4m.hpp"
 #include "teleaid/result.hpp"
 
 namespace teleaid {
@@ -20,8 +20,9 @@ void read_screen(const PixelView& screen, RgbImage& out);
 Result<void> write_screen_png(const std::string& path, const PixelView& screen);
 
 // Writes the composed screen as a Y4M sequence, `C420jpeg` (full-range BT.601 as JFIF, chroma
-// averaged over 2×2 pixels; odd sizes round the chroma planes up). Buffers are allocated at
-// create(); write() allocates nothing. One writer per thread.
+// averaged over 2×2 pixels; odd sizes round the chroma planes up), through the one Y4M writer
+// (image/y4m.hpp). Buffers are allocated at create(); write() allocates nothing. One writer
+// per thread.
 class ScreenRecorder {
 public:
     static Result<std::unique_ptr<ScreenRecorder>> create_y4m(const std::string& path, int width, int height,
@@ -37,7 +38,7 @@ public:
 
 private:
     ScreenRecorder() = default;
-    std::FILE* file_ = nullptr;
+    std::unique_ptr<Y4mWriter> writer_;
     std::string path_;
     int width_ = 0;
     int height_ = 0;

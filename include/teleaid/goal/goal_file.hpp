@@ -48,7 +48,7 @@ Result<Goal> parse_goal_for(const std::string& text, const std::string& file, co
 
 // Reads, parses and checks against the current camera and target.
 Result<Goal> read_goal_file(const std::string& path, const CameraModel& camera, const TargetModel& target);
-// Written atomically (atomic_file.hpp).
+// Written atomically (image/atomic_file.hpp).
 Result<void> write_goal_file(const std::string& path, const Goal& goal);
 
 }  // namespace teleaid

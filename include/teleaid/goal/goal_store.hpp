@@ -7,7 +7,7 @@
 //                   also writes a copy there named after the goal
 //   goal.state_file the six aid toggles, tracking on/off and the two contrast controls
 //
-// Every write is atomic (atomic_file.hpp). A file that is corrupt, or a goal taken with another
+// Every write is atomic (image/atomic_file.hpp). A file that is corrupt, or a goal taken with another
 // camera or target, is refused with a message and whatever was in use before stays.
 #pragma once
 

@@ -54,23 +54,31 @@ private:
     std::vector<std::uint8_t> chroma_scratch_;
 };
 
-// Writes a mono (`C mono`) Y4M sequence. Not atomic (sequences are long); flushed on close.
+// The one Y4M writer: a mono (`C mono`) or 4:2:0 (`C420jpeg`, full range) sequence. Not
+// atomic (sequences are long); flushed on close.
 class Y4mWriter {
 public:
+    enum class Chroma { kMono, k420jpeg };
     static Result<std::unique_ptr<Y4mWriter>> create(const std::string& path, int width, int height,
-                                                     int fps_num, int fps_den);
+                                                     int fps_num, int fps_den, Chroma chroma = Chroma::kMono);
     ~Y4mWriter();
     Y4mWriter(const Y4mWriter&) = delete;
     Y4mWriter& operator=(const Y4mWriter&) = delete;
+    // A mono stream's frame: the luma view must have the stream's size.
     Result<void> write_frame(ImageView luma);
+    // A whole frame's planes as stored (Y, then Cb and Cr for 4:2:0): frame_bytes() of them.
+    Result<void> write_frame_planes(const std::uint8_t* planes, std::size_t bytes);
+    std::size_t frame_bytes() const;
     Result<void> close();
 
 private:
-    Y4mWriter(std::FILE* f, std::string path, int width, int height);
+    Y4mWriter(std::FILE* f, std::string path, int width, int height, Chroma chroma);
     std::FILE* file_;
     std::string path_;
     int width_;
     int height_;
+    Chroma chroma_;
+    int frames_ = 0;
 };
 
 }  // namespace teleaid

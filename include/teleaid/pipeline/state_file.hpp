@@ -1,5 +1,5 @@
 // The operator's settings on disk ([goal] state_file): the six aid toggles, tracking on/off and
-// the two contrast controls, kept across restarts. Written atomically (goal/atomic_file.hpp).
+// the two contrast controls, kept across restarts. Written atomically (image/atomic_file.hpp).
 #pragma once
 
 #include <string>

@@ -1,4 +1,4 @@
-#include "teleaid/goal/atomic_file.hpp"
+#include "teleaid/image/atomic_file.hpp"
 
 #include <fcntl.h>
 #include <sys/stat.h>

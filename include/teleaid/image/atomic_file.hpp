@@ -1,5 +1,7 @@
 // Crash-safe file replacement: after a power cut or a SIGKILL at any moment the file holds
-// either its old contents or the new ones, never a mix or nothing.
+// either its old contents or the new ones, never a mix or nothing. The one writer of every file
+// teleaid writes whole (goals, the state file, calibrations, PGM and PNG pictures, printable
+// targets); here at the bottom so that every module can use it.
 #pragma once
 
 #include <string>
@@ -10,7 +12,7 @@
 namespace teleaid {
 
 // Writes `contents` to the temporary file "<dir>/.<name>.tmp" (same directory, so the rename
-// stays on one filesystem), fsyncs it, renames it over `path`, and fsyncs the directory so the
+// stays on one filesystem; opened with O_NOFOLLOW, so a planted symlink is not followed), fsyncs it, renames it over `path`, and fsyncs the directory so the
 // rename itself is durable. One writer per path at a time (the temporary name is fixed, so a
 // writer killed midway leaves at most one stale temporary, which the next write replaces).
 // Errors name the file and the step that failed, with strerror.
