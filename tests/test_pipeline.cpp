@@ -321,7 +321,7 @@ TEST_P(DamagedRecordingTest, EndsTheStreamWithTheErrorAndNoFrameOutlivesItsPool)
     o.paced = false;
     Y4mSource source(o);
     ASSERT_TRUE(source.start().ok());
-    VisionStage vision(config);
+    VisionStage vision(vision_stage_params(config));
     RecordingSink sink;
     FrameSink* sinks[] = {&sink};
     Pipeline pipeline(source, vision, sinks, config.pipeline, GetParam().mode);
