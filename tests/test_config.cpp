@@ -2,6 +2,7 @@
 #include <cmath>
 #include <fstream>
 #include <iterator>
+#include <numbers>
 #include <string>
 
 #include <gtest/gtest.h>
@@ -12,7 +13,6 @@
 namespace teleaid {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
 
 bool contains(const std::string& haystack, const std::string& needle) {
     return haystack.find(needle) != std::string::npos;
@@ -302,7 +302,7 @@ TEST(Config, ToolCameraTransformFromRotationAndTranslation) {
     // All three: R = Rz(roll) Ry(yaw) Rx(pitch), written out by hand.
     auto all = parse_config("[pose_error]\ntool_camera_rotation_deg = [10, 20, 30]\n", "a.toml");
     ASSERT_TRUE(all.ok());
-    const double a = 10 * kPi / 180, b = 20 * kPi / 180, g = 30 * kPi / 180;
+    const double a = 10 * std::numbers::pi / 180, b = 20 * std::numbers::pi / 180, g = 30 * std::numbers::pi / 180;
     Eigen::Matrix3d Rx, Ry, Rz;
     Rx << 1, 0, 0, 0, std::cos(a), -std::sin(a), 0, std::sin(a), std::cos(a);
     Ry << std::cos(b), 0, std::sin(b), 0, 1, 0, -std::sin(b), 0, std::cos(b);

@@ -10,6 +10,7 @@
 #include <cstdlib>
 #include <fstream>
 #include <new>
+#include <numbers>
 #include <string>
 #include <vector>
 
@@ -21,7 +22,7 @@
 namespace teleaid {
 namespace {
 
-constexpr double kDeg = 3.14159265358979323846 / 180.0;
+constexpr double kDeg = std::numbers::pi / 180.0;
 
 Transform pose(double x, double y, double z, double pitch_deg, double yaw_deg, double roll_deg) {
     return make_transform(rotation_from_pitch_yaw_roll({pitch_deg * kDeg, yaw_deg * kDeg, roll_deg * kDeg}),

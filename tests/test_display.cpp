@@ -6,6 +6,7 @@
 #include <cstring>
 #include <fstream>
 #include <iterator>
+#include <numbers>
 #include <string>
 #include <vector>
 
@@ -24,7 +25,7 @@
 namespace teleaid {
 namespace {
 
-constexpr double kDeg = 3.14159265358979323846 / 180.0;
+constexpr double kDeg = std::numbers::pi / 180.0;
 
 std::string temp_path(const std::string& name) {
     return ::testing::TempDir() + "teleaid_display_" + std::to_string(::getpid()) + "_" + name;

@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <numbers>
 
 #include "support/allocation_counter.hpp"
 #include "teleaid/config/config.hpp"
@@ -12,7 +13,7 @@
 namespace teleaid {
 namespace {
 
-constexpr double kDeg = 3.14159265358979323846 / 180.0;
+constexpr double kDeg = std::numbers::pi / 180.0;
 constexpr std::int64_t kFrameNs = 16'666'667;  // 60 fps
 
 Transform pose(double x, double y, double z, double pitch_deg, double yaw_deg, double roll_deg) {

@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <ctime>
 #include <filesystem>
+#include <numbers>
 #include <string>
 #include <vector>
 
@@ -50,7 +51,7 @@ public:
             if (truth) {
                 const double t = (aid.track.T_camera_target.translation() - truth->T_camera_target.translation()).norm();
                 const double r = rotation_angle_between(aid.track.T_camera_target.linear(), truth->T_camera_target.linear()) *
-                                 180.0 / M_PI;
+                                 180.0 / std::numbers::pi;
                 if (t > 5.0 || r > 1.0) ++wrong;
                 if (translation_mm.size() < translation_mm.capacity()) {
                     translation_mm.push_back(t);

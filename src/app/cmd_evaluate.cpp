@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <numbers>
 #include <string>
 #include <vector>
 
@@ -122,7 +123,7 @@ int cmd_evaluate(int argc, char** argv) {
                 const Transform& T = d.pose.T_camera_target;
                 trans.add((T.translation() - truth.T_camera_target.translation()).norm());
                 depth.add(std::abs(T.translation().z() - truth.T_camera_target.translation().z()));
-                rot.add(rotation_angle_between(T.linear(), truth.T_camera_target.linear()) * 180.0 / 3.14159265358979323846);
+                rot.add(rotation_angle_between(T.linear(), truth.T_camera_target.linear()) * 180.0 / std::numbers::pi);
                 rms.add(d.pose.rms_px);
             }
         } else {

@@ -2,6 +2,7 @@
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <numbers>
 #include <string>
 
 #include "commands.hpp"
@@ -96,7 +97,7 @@ int cmd_render(int argc, char** argv) {
         std::fprintf(stderr, "teleaid render: %s\n", config.message().c_str());
         return 1;
     }
-    constexpr double kDeg = 3.14159265358979323846 / 180.0;
+    constexpr double kDeg = std::numbers::pi / 180.0;
     const auto& p = *pose;
     scene.T_camera_target = make_transform(rotation_from_pitch_yaw_roll({p[3] * kDeg, p[4] * kDeg, p[5] * kDeg}),
                                            Eigen::Vector3d(p[0], p[1], p[2]));

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <numbers>
 #include <string>
 #include <utility>
 #include <vector>
@@ -32,7 +33,7 @@ const char* kScreenshotsHelp =
     "camera (09) and a lost target (10). The screen is [display] file_width x file_height at\n"
     "video_scale unless given; F is rgb565, rgb888, bgr888, xrgb8888 or xbgr8888.\n";
 
-constexpr double kDeg = 3.14159265358979323846 / 180.0;
+constexpr double kDeg = std::numbers::pi / 180.0;
 
 Transform pose(double x, double y, double z, double pitch_deg, double yaw_deg, double roll_deg) {
     return make_transform(rotation_from_pitch_yaw_roll({pitch_deg * kDeg, yaw_deg * kDeg, roll_deg * kDeg}),

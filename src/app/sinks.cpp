@@ -2,6 +2,7 @@
 
 #include <cinttypes>
 #include <cmath>
+#include <numbers>
 
 namespace teleaid::app {
 namespace {
@@ -77,7 +78,8 @@ Result<void> LogSink::consume(CapturedFrame& frame, const AidFrame& aid) {
                      ", \"error\": {\"x_mm\": %.4f, \"y_mm\": %.4f, \"z_mm\": %.4f, \"pitch_deg\": %.4f, "
                      "\"yaw_deg\": %.4f, \"roll_deg\": %.4f, \"within_tolerance\": %s}",
                      e.translation_mm.x(), e.translation_mm.y(), e.translation_mm.z(),
-                     e.rotation.pitch * 180.0 / M_PI, e.rotation.yaw * 180.0 / M_PI, e.rotation.roll * 180.0 / M_PI,
+                     e.rotation.pitch * 180.0 / std::numbers::pi, e.rotation.yaw * 180.0 / std::numbers::pi,
+                     e.rotation.roll * 180.0 / std::numbers::pi,
                      aid.within_tolerance ? "true" : "false");
     }
     if (const auto truth = source_.truth(frame)) {

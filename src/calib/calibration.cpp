@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdio>
 #include <limits>
+#include <numbers>
 
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
@@ -14,7 +15,6 @@ namespace teleaid {
 
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 using Intrinsics = std::array<double, kCalibParams>;
@@ -295,9 +295,9 @@ void coverage_warnings(const Problem& pb, CalibrationResult& res, const Calibrat
     bool spread = false;
     for (std::size_t i = 0; i < directions.size() && !spread; ++i)
         for (std::size_t j = i + 1; j < directions.size() && !spread; ++j) {
-            double d = std::fmod(std::abs(directions[i] - directions[j]), kPi);
-            d = std::min(d, kPi - d);
-            spread = d > 30.0 * kPi / 180.0;
+            double d = std::fmod(std::abs(directions[i] - directions[j]), std::numbers::pi);
+            d = std::min(d, std::numbers::pi - d);
+            spread = d > 30.0 * std::numbers::pi / 180.0;
         }
     if (tilted < 3)
         res.warnings.push_back("only " + std::to_string(tilted) +
@@ -508,7 +508,7 @@ Result<CalibrationResult> calibrate_camera(const std::vector<CalibrationView>& v
         CalibrationViewResult vr;
         vr.name = views[v].name;
         vr.T_camera_target = make_transform(s.R[v], s.t[v]);
-        vr.tilt_deg = std::acos(std::clamp(std::abs(s.R[v](2, 2)), 0.0, 1.0)) * 180.0 / kPi;
+        vr.tilt_deg = std::acos(std::clamp(std::abs(s.R[v](2, 2)), 0.0, 1.0)) * 180.0 / std::numbers::pi;
         double sum = 0.0;
         for (std::size_t i = 0; i < views[v].ids.size(); ++i) {
             if (!pb.inlier[v][i]) {

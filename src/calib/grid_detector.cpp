@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <numbers>
 
 #include <Eigen/LU>
 #include <Eigen/Geometry>
@@ -11,7 +12,6 @@ namespace teleaid {
 
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
 // A measured ratio² within this factor of a kind's is that kind; else the kind is unknown.
 constexpr double kKindTolerance = 1.35;
 
@@ -216,11 +216,11 @@ bool seed_neighbours(const std::vector<Node>& nodes, int i, double expected, con
     }
     if (cand.size() != 4) return false;
     std::sort(cand.begin(), cand.end());
-    const double tol = params.seed_angle_tolerance_deg * kPi / 180.0;
+    const double tol = params.seed_angle_tolerance_deg * std::numbers::pi / 180.0;
     for (int k = 0; k < 4; ++k) {
         double d = cand[static_cast<std::size_t>((k + 1) % 4)].first - cand[static_cast<std::size_t>(k)].first;
-        if (d < 0.0) d += 2.0 * kPi;
-        if (std::abs(d - 0.5 * kPi) > tol) return false;
+        if (d < 0.0) d += 2.0 * std::numbers::pi;
+        if (std::abs(d - 0.5 * std::numbers::pi) > tol) return false;
     }
     for (int k = 0; k < 4; ++k) out[static_cast<std::size_t>(k)] = cand[static_cast<std::size_t>(k)].second;
     // Ascending atan2 in image coordinates (y down) turns +x towards +y: the lattice (a, b) is

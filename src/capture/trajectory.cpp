@@ -6,14 +6,14 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <numbers>
 
 #include <Eigen/Geometry>
 
 namespace teleaid {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
-constexpr double kDeg = kPi / 180.0;
+constexpr double kDeg = std::numbers::pi / 180.0;
 
 // Pieces of a pass (a tour has all of them; the other trajectories one each).
 enum class Piece { approach, hold_goal, retreat, sweep, exit, occluder, still };
@@ -132,8 +132,8 @@ struct SweepShape {
         w_max = peak_speed_px / std::sqrt(amp_u_px * amp_u_px + 0.25 * amp_v_px * amp_v_px);
         const double N = static_cast<double>(kSweepFrames);
         // Total phase N (w_min + w_max) / 2 = 2π k, with the vertical (half rate) also closing.
-        const double k = std::floor(N * (0.03 + w_max) / (4.0 * kPi));
-        w_min = 4.0 * kPi * k / N - w_max;
+        const double k = std::floor(N * (0.03 + w_max) / (4.0 * std::numbers::pi));
+        w_min = 4.0 * std::numbers::pi * k / N - w_max;
     }
     double phase(double f) const {
         const double N = static_cast<double>(kSweepFrames);
@@ -193,7 +193,7 @@ Transform piece_pose(Piece piece, double f, double frames, double fps, const Cam
         case Piece::hold_goal: {
             // A hand holding still: a few tenths of a millimetre and a few hundredths of a degree.
             const Transform g = Trajectory::goal_pose();
-            const double w = 2.0 * kPi * t;
+            const double w = 2.0 * std::numbers::pi * t;
             const Eigen::Vector3d dt(0.3 * std::sin(1.3 * w), 0.2 * std::sin(0.7 * w + 1.0), 0.25 * std::sin(0.9 * w));
             const Eigen::Matrix3d dR = rotation_from_pitch_yaw_roll(
                 {0.04 * kDeg * std::sin(1.1 * w), 0.03 * kDeg * std::sin(0.6 * w + 2.0), 0.0});
@@ -227,7 +227,7 @@ ImageOccluder piece_occluder(Piece piece, double f, double fps, const CameraMode
     // left, stopping over P5 for 0.8 s, leaving to the right.
     oc.half_width_px = 22.0;
     oc.half_length_px = 290.0;
-    oc.angle = 0.5 * kPi;
+    oc.angle = 0.5 * std::numbers::pi;
     oc.v_px = 60.0;
     oc.reflectance = 0.12;
     const double u5 = cam.project(Trajectory::home_pose() * target.points_mm[4]).x();

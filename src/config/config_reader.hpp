@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <initializer_list>
 #include <limits>
+#include <numbers>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -21,7 +22,6 @@
 namespace teleaid::config_detail {
 
 inline constexpr double kInf = std::numeric_limits<double>::infinity();
-inline constexpr double kPi = 3.14159265358979323846;
 
 inline std::string format_number(double v) {
     char buf[32];

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <numbers>
 
 #include <spdlog/spdlog.h>
 
@@ -14,7 +15,7 @@ namespace teleaid {
 
 namespace {
 
-constexpr double kRadToDeg = 180.0 / 3.14159265358979323846;
+constexpr double kRadToDeg = 180.0 / std::numbers::pi;
 constexpr std::int64_t kContrastShownNs = 3'000'000'000;  // contrast readout after a change
 constexpr int kLeftColumns = 41;  // translation and orientation text
 constexpr int kRateColumns = 13;  // the frame-rate readout, in label-font cells

@@ -3,12 +3,13 @@
 
 #include <algorithm>
 #include <cmath>
+#include <numbers>
 
 namespace teleaid {
 
 namespace {
 
-constexpr double kRadToDeg = 180.0 / 3.14159265358979323846;
+constexpr double kRadToDeg = 180.0 / std::numbers::pi;
 
 double clamp_abs(double v, double limit, bool& clamped) {
     if (!std::isfinite(v)) {
@@ -151,7 +152,7 @@ void draw_wireframe(Canvas& canvas, const OverlayLayout& layout, const CameraMod
     for (const Eigen::Vector3d& centre : target.points_mm) {
         polyline(
             [&](double t) {
-                const double a = 2.0 * 3.14159265358979323846 * t;
+                const double a = 2.0 * std::numbers::pi * t;
                 return Eigen::Vector3d(centre + Eigen::Vector3d(r * std::cos(a), r * std::sin(a), 0.0));
             },
             dashed ? 16 : 24);

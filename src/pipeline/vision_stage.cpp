@@ -4,11 +4,12 @@
 #include <cmath>
 #include <cstdio>
 #include <ctime>
+#include <numbers>
 
 namespace teleaid {
 namespace {
 
-constexpr double kRadToDeg = 180.0 / 3.14159265358979323846;
+constexpr double kRadToDeg = 180.0 / std::numbers::pi;
 
 }  // namespace
 
