@@ -147,8 +147,8 @@ void read_pose_error(Reader& r, const Section& s, Config& cfg) {
     r.numbers(s, "tool_camera_translation_mm", t, 3, kAny);
     r.numbers(s, "tool_camera_rotation_deg", deg, 3, Range{-360.0, 360.0});
     if (r.failed()) return;
-    const double pi = std::numbers::pi;  // (deg · π) / 180 as before, not deg · (π / 180)
-    const PitchYawRoll pyr{deg[0] * pi / 180.0, deg[1] * pi / 180.0, deg[2] * pi / 180.0};
+    const PitchYawRoll pyr{deg[0] * std::numbers::pi / 180.0, deg[1] * std::numbers::pi / 180.0,
+                           deg[2] * std::numbers::pi / 180.0};
     cfg.T_tool_camera = make_transform(rotation_from_pitch_yaw_roll(pyr), Eigen::Vector3d(t[0], t[1], t[2]));
 }
 
