@@ -7,4 +7,4 @@ cd "$(dirname "$0")/.."
 ./scripts/setup.sh
 cmake -S . -B build/release -G Ninja -DCMAKE_BUILD_TYPE=Release -DTELEAID_BUILD_TESTS=OFF
 cmake --build build/release --parallel "$(nproc)" --target teleaid
-./build/release/teleaid demo --out out/demo "$@"
+./build/release/teleaid demo --out-dir out/demo "$@"

@@ -364,6 +364,23 @@ TEST_F(Cli, TopLevelHelpExits0WithUsageOnStdout) {
     for (const char* cmd : {"detect", "render", "evaluate", "demo"}) EXPECT_TRUE(contains(r.out, cmd)) << cmd;
 }
 
+// Counts are whole numbers: a fraction is refused, not truncated; --out-dir is the directory
+// option, the old --out DIR of the directory commands still works and says so.
+TEST_F(Cli, OptionsMeanOneThingEverywhere) {
+    ProcResult r = run_teleaid({"demo", "--frames", "2.7", "--out-dir", path("demo")});
+    EXPECT_EQ(r.status, 2) << r;
+    EXPECT_TRUE(contains(r.err, "--frames: not a whole number: '2.7'")) << r;
+    EXPECT_FALSE(std::filesystem::exists(path("demo")));
+    r = run_teleaid({"replay", "--config", config_path(), "--log", path("r.jsonl"), "--source", "synthetic", "--frames",
+                     "1e2"});
+    EXPECT_EQ(r.status, 2) << r;
+    EXPECT_TRUE(contains(r.err, "--frames: not a whole number: '1e2'")) << r;
+    r = run_teleaid({"calibrate", "--make-target", "--out", path("card"), "--rows", "4", "--cols", "5", "--dpi", "50"});
+    EXPECT_EQ(r.status, 0) << r;
+    EXPECT_TRUE(contains(r.err, "'--out " + path("card") + "' is now '--out-dir " + path("card") + "'")) << r;
+    EXPECT_TRUE(std::filesystem::exists(path("card") + "/target.toml"));
+}
+
 TEST_F(Cli, UnknownCommandExits2NamingIt) {
     const ProcResult r = run_teleaid({"bogus"});
     EXPECT_EQ(r.status, 2) << r;

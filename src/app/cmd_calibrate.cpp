@@ -32,12 +32,12 @@ const char* kHelp =
     "      detect the grid in every view, calibrate, write the [camera] section (atomically)\n"
     "      --tangential        also estimate p1, p2      --k3      also estimate k3\n"
     "      --rounds N          detection rounds (2: re-measure centres through the first estimate)\n"
-    "      --every N           Y4M: use every Nth frame  --max-views M  Y4M: at most M frames, evenly spread (60)\n"
+    "      --frame-step N      Y4M: use every Nth frame  --max-views M  Y4M: at most M frames, evenly spread (60)\n"
     "      --export-yaml F     also write the result as a ROS/OpenCV camera-info YAML\n"
     "      --report F.json     per-view and overall results as JSON\n"
-    "  teleaid calibrate --make-target --out DIR [--rows R] [--cols C] [--pitch-mm P] [--dpi D] [--margin-mm M]\n"
+    "  teleaid calibrate --make-target --out-dir DIR [--rows R] [--cols C] [--pitch-mm P] [--dpi D] [--margin-mm M]\n"
     "      write DIR/target.toml, DIR/target.png (at D dpi, 300) and DIR/target.pdf (vector); 7 x 9 at 20 mm\n"
-    "  teleaid calibrate --simulate N --out DIR [--config FILE] [--seed S] [--noise SIGMA] [--blur PX]\n"
+    "  teleaid calibrate --simulate N --out-dir DIR [--config FILE] [--seed S] [--noise SIGMA] [--blur PX]\n"
     "                    [--decoys-every K] [--empty-views E] [--supersample S] [--rows R --cols C --pitch-mm P]\n"
     "      render N synthetic views (and E without the grid) of a known camera: DIR/view_NN.pgm,\n"
     "      DIR/target.toml, DIR/truth_camera.toml (default camera: fx 580, fy 578, cx 322.3, cy 236.8,\n"
@@ -69,13 +69,13 @@ Result<GridTarget> target_from_options(Options& opt) {
 }
 
 int make_target(Options& opt) {
-    const std::string dir = opt.value("--out");
+    const std::string dir = opt.out_dir("calibrate --make-target");
     auto dpi = opt.number("--dpi", 300.0), margin = opt.number("--margin-mm", -1.0);
     if (!dpi || !margin) return fail(!dpi ? dpi.message() : margin.message());
     auto target = target_from_options(opt);
     if (!target) return fail(target.message());
     if (!opt.rest().empty()) return fail("unexpected argument '" + opt.rest()[0] + "'");
-    if (dir.empty()) return fail("--make-target needs --out DIR");
+    if (dir.empty()) return fail("--make-target needs --out-dir DIR");
     if (auto r = make_dir(dir); !r) return fail(r.message());
     PrintLayout layout;
     layout.dpi = *dpi;
@@ -92,7 +92,7 @@ int make_target(Options& opt) {
 }
 
 int simulate(Options& opt, int count) {
-    const std::string dir = opt.value("--out"), config_path = opt.value("--config");
+    const std::string dir = opt.out_dir("calibrate --simulate"), config_path = opt.value("--config");
     auto seed = opt.number("--seed", 1), noise = opt.number("--noise", 2.0), blur = opt.number("--blur", 0.8);
     auto decoys_every = opt.number("--decoys-every", 4), empty = opt.number("--empty-views", 1);
     auto supersample = opt.number("--supersample", 8);
@@ -101,7 +101,7 @@ int simulate(Options& opt, int count) {
     auto target = target_from_options(opt);
     if (!target) return fail(target.message());
     if (!opt.rest().empty()) return fail("unexpected argument '" + opt.rest()[0] + "'");
-    if (dir.empty() || count < 1 || count > 1000) return fail("--simulate N (1..1000) needs --out DIR");
+    if (dir.empty() || count < 1 || count > 1000) return fail("--simulate N (1..1000) needs --out-dir DIR");
     CameraModel camera = simulated_calibration_camera();
     if (!config_path.empty()) {
         auto config = load_config(config_path);
@@ -208,7 +208,9 @@ int calibrate(Options& opt) {
     CalibrationOptions options;
     options.tangential = opt.flag("--tangential");
     options.k3 = opt.flag("--k3");
-    auto rounds = opt.number("--rounds", 2), every = opt.number("--every", 1), max_views = opt.number("--max-views", 60);
+    // --every is the PNG cadence elsewhere; here the frame decimation is --frame-step.
+    auto every = Options::whole_number("--frame-step", opt.renamed("calibrate", "--every", "--frame-step", "1"));
+    auto rounds = opt.integer("--rounds", 2), max_views = opt.integer("--max-views", 60);
     for (auto* r : {&rounds, &every, &max_views})
         if (!*r) return fail(r->message());
     const auto inputs = opt.rest();
@@ -218,7 +220,8 @@ int calibrate(Options& opt) {
         std::fputs(kHelp, stderr);
         return 2;
     }
-    if (*rounds < 1 || *every < 1 || *max_views < 3) return fail("--rounds, --every must be >= 1 and --max-views >= 3");
+    if (*rounds < 1 || *every < 1 || *max_views < 3)
+        return fail("--rounds, --frame-step must be >= 1 and --max-views >= 3");
     auto target = load_grid_target(target_path);
     if (!target) return fail(target.message());
     auto views = read_views(inputs, static_cast<int>(*every), static_cast<int>(*max_views));

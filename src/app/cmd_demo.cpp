@@ -19,7 +19,7 @@ namespace teleaid::app {
 namespace {
 
 const char* kDemoHelp =
-    "usage: teleaid demo [--config FILE] [--out DIR] [--frames N] [--every K] [--video]\n"
+    "usage: teleaid demo [--config FILE] [--out-dir DIR] [--frames N] [--every K] [--video]\n"
     "Runs the live pipeline (capture, vision, display threads, as the service does) on the synthetic\n"
     "camera flying the tour trajectory (approach to the goal, fast sweeps, exit and re-entry, an\n"
     "occluder) at the config's frame rate, composing the operator's screen into a file-backed\n"
@@ -85,10 +85,14 @@ int cmd_demo(int argc, char** argv) {
         return 0;
     }
     const std::string config_path = opt.value("--config");
-    const std::string out = opt.value("--out", "out/demo");
+    const std::string out = opt.out_dir("demo", "out/demo");
     const bool video = opt.flag("--video");
-    auto frames = opt.number("--frames", 900), every = opt.number("--every", 60);
-    if (!frames || !every || *frames < 1) {
+    auto frames = opt.integer("--frames", 900), every = opt.integer("--every", 60);
+    if (!frames || !every) {
+        std::fprintf(stderr, "teleaid demo: %s\n%s", (!frames ? frames : every).message().c_str(), kDemoHelp);
+        return 2;
+    }
+    if (*frames < 1) {
         std::fputs(kDemoHelp, stderr);
         return 2;
     }

@@ -44,7 +44,7 @@ int cmd_replay(int argc, char** argv) {
     const std::string source_kind = opt.value("--source"), trajectory = opt.value("--trajectory");
     const bool fast = opt.flag("--fast");
     const bool goal_to_approach = opt.flag("--goal-to-approach");
-    auto every = opt.number("--every", 30), frames = opt.number("--frames", 300);
+    auto every = opt.integer("--every", 30), frames = opt.integer("--frames", 300);
     if (!every || !frames) {
         std::fprintf(stderr, "teleaid replay: %s\n", (!every ? every : frames).message().c_str());
         return 2;

@@ -27,7 +27,7 @@ namespace teleaid::app {
 namespace {
 
 const char* kScreenshotsHelp =
-    "usage: teleaid screenshots --out DIR [--config FILE] [--width W --height H] [--scale S] [--format F]\n"
+    "usage: teleaid screenshots --out-dir DIR [--config FILE] [--width W --height H] [--scale S] [--format F]\n"
     "Writes PNGs of the operator display on a synthetic frame: each aid element alone (01..06),\n"
     "all together (07), the zero-error view of the paper's Figure 3.2-2 (08), the goal behind the\n"
     "camera (09) and a lost target (10). The screen is [display] file_width x file_height at\n"
@@ -70,7 +70,7 @@ int cmd_screenshots(int argc, char** argv) {
         std::fputs(kScreenshotsHelp, stdout);
         return 0;
     }
-    const std::string out_dir = opt.value("--out"), config_path = opt.value("--config");
+    const std::string out_dir = opt.out_dir("screenshots"), config_path = opt.value("--config");
     auto width = opt.number("--width", 0), height = opt.number("--height", 0), scale = opt.number("--scale", 0);
     const std::string format_name = opt.value("--format", "xrgb8888");
     for (const auto* r : {&width, &height, &scale})

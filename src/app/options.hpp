@@ -1,6 +1,10 @@
 // Tiny command-line option reading shared by the subcommands: "--name value" pairs and flags.
+// The same name means the same thing in every subcommand: --out FILE names a file, --out-dir DIR
+// a directory; --every N is a PNG cadence (frames between pictures); counts are whole numbers.
 #pragma once
 
+#include <cerrno>
+#include <cstdio>
 #include <cstdlib>
 #include <string>
 #include <vector>
@@ -39,6 +43,37 @@ public:
         const double x = std::strtod(v.c_str(), &end);
         if (end == v.c_str() || *end != '\0') return make_error(name + ": not a number: '" + v + "'");
         return x;
+    }
+    // A whole number (a count): "2.7" is an error, not 2.
+    Result<long long> integer(const std::string& name, long long fallback) {
+        const std::string v = value(name);
+        if (v.empty()) return fallback;
+        return whole_number(name, v);
+    }
+    static Result<long long> whole_number(const std::string& name, const std::string& text) {
+        char* end = nullptr;
+        errno = 0;
+        const long long x = std::strtoll(text.c_str(), &end, 10);
+        if (end == text.c_str() || *end != '\0' || errno == ERANGE)
+            return make_error(name + ": not a whole number: '" + text + "'");
+        return x;
+    }
+    // The directory of --out-dir DIR. `old_name` (the spelling this subcommand once had, e.g.
+    // --out) still works, with a note on stderr saying what to write instead.
+    std::string out_dir(const char* command, const std::string& fallback = "", const std::string& old_name = "--out") {
+        if (std::string dir = value("--out-dir"); !dir.empty()) return dir;
+        return renamed(command, old_name, "--out-dir", fallback);
+    }
+    // The value of `name`, or of its former spelling `old_name` with a note on stderr.
+    std::string renamed(const char* command, const std::string& old_name, const std::string& name,
+                        const std::string& fallback = "") {
+        if (std::string v = value(name); !v.empty()) return v;
+        const std::string v = value(old_name);
+        if (v.empty()) return fallback;
+        std::fprintf(stderr, "teleaid %s: '%s %s' is now '%s %s' (%s); using %s\n", command, old_name.c_str(), v.c_str(),
+                     name.c_str(), v.c_str(), name == "--out-dir" ? "--out names a file in every command" : "renamed",
+                     v.c_str());
+        return v;
     }
     // Comma-separated numbers.
     Result<std::vector<double>> numbers(const std::string& name) {
