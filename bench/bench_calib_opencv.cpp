@@ -27,8 +27,8 @@
 
 #include "teleaid/calib/calibrate_images.hpp"
 #include "teleaid/calib/calibration.hpp"
-#include "teleaid/calib/grid_target.hpp"
 #include "teleaid/calib/grid_renderer.hpp"
+#include "teleaid/calib/grid_target.hpp"
 
 namespace {
 

@@ -18,13 +18,13 @@
 #include "teleaid/calib/calibration.hpp"
 #include "teleaid/calib/camera_file.hpp"
 #include "teleaid/calib/grid_detector.hpp"
+#include "teleaid/calib/grid_renderer.hpp"
 #include "teleaid/calib/grid_target.hpp"
 #include "teleaid/calib/target_print.hpp"
 #include "teleaid/config/config.hpp"
 #include "teleaid/image/atomic_file.hpp"
 #include "teleaid/image/pgm.hpp"
 #include "teleaid/image/y4m.hpp"
-#include "teleaid/calib/grid_renderer.hpp"
 
 namespace teleaid {
 namespace {

@@ -17,7 +17,6 @@
 #include <string>
 #include <vector>
 
-#include "teleaid/devices/make_source.hpp"
 #include "teleaid/capture/pgm_directory_source.hpp"
 #include "teleaid/capture/reopening_source.hpp"
 #include "teleaid/capture/synthetic_source.hpp"
@@ -25,6 +24,7 @@
 #include "teleaid/capture/v4l2_source.hpp"
 #include "teleaid/capture/y4m_source.hpp"
 #include "teleaid/config/config.hpp"
+#include "teleaid/devices/make_source.hpp"
 #include "teleaid/image/pgm.hpp"
 #include "teleaid/image/y4m.hpp"
 #include "teleaid/sim/renderer.hpp"

@@ -15,10 +15,10 @@
 
 #include "support/allocation_counter.hpp"
 #include "teleaid/config/config.hpp"
+#include "teleaid/devices/make_framebuffer.hpp"
 #include "teleaid/display/compositor.hpp"
 #include "teleaid/display/fbdev_framebuffer.hpp"
 #include "teleaid/display/file_framebuffer.hpp"
-#include "teleaid/devices/make_framebuffer.hpp"
 #include "teleaid/display/screen_recorder.hpp"
 #include "teleaid/image/y4m.hpp"
 

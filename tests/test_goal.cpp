@@ -19,10 +19,10 @@
 
 #include "teleaid/config/config.hpp"
 #include "teleaid/config/from_config.hpp"
-#include "teleaid/image/atomic_file.hpp"
+#include "teleaid/geometry/transform.hpp"
 #include "teleaid/goal/goal_file.hpp"
 #include "teleaid/goal/goal_store.hpp"
-#include "teleaid/geometry/transform.hpp"
+#include "teleaid/image/atomic_file.hpp"
 #include "teleaid/pipeline/operator_controller.hpp"
 #include "teleaid/pipeline/operator_state.hpp"
 #include "teleaid/pipeline/state_file.hpp"

@@ -16,11 +16,11 @@
 #include <gtest/gtest.h>
 
 #include "teleaid/config/config.hpp"
+#include "teleaid/devices/make_command_source.hpp"
 #include "teleaid/input/button_map.hpp"
 #include "teleaid/input/debounce.hpp"
 #include "teleaid/input/gpio_buttons.hpp"
 #include "teleaid/input/keyboard_input.hpp"
-#include "teleaid/devices/make_command_source.hpp"
 #include "teleaid/input/scripted_input.hpp"
 
 namespace teleaid {

@@ -14,13 +14,13 @@
 #include "options.hpp"
 #include "teleaid/calib/calibrate_images.hpp"
 #include "teleaid/calib/camera_file.hpp"
+#include "teleaid/calib/grid_renderer.hpp"
 #include "teleaid/calib/grid_target.hpp"
 #include "teleaid/calib/target_print.hpp"
 #include "teleaid/config/config.hpp"
 #include "teleaid/image/atomic_file.hpp"
 #include "teleaid/image/pgm.hpp"
 #include "teleaid/image/y4m.hpp"
-#include "teleaid/calib/grid_renderer.hpp"
 
 namespace teleaid::app {
 
@@ -110,9 +110,8 @@ int simulate(Options& opt, int count) {
     }
     if (auto r = make_dir(dir); !r) return fail(r.message());
     if (auto r = write_file_atomically(dir + "/target.toml", grid_target_toml(*target)); !r) return fail(r.message());
-    if (auto r = write_file_atomically(dir + "/truth_camera.toml", camera_toml(camera, "the camera the synthetic views were rendered with"));
-        !r)
-        return fail(r.message());
+    const std::string truth_toml = camera_toml(camera, "the camera the synthetic views were rendered with");
+    if (auto r = write_file_atomically(dir + "/truth_camera.toml", truth_toml); !r) return fail(r.message());
     GridRenderer renderer(camera, *target);
     Image image(camera.width, camera.height);
     const auto poses = sample_calibration_poses(camera, *target, count, static_cast<std::uint64_t>(*seed));

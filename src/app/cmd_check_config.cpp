@@ -7,9 +7,9 @@
 #include "commands.hpp"
 #include "teleaid/config/config.hpp"
 #include "teleaid/config/from_config.hpp"
+#include "teleaid/devices/make_command_source.hpp"
 #include "teleaid/goal/goal_store.hpp"
 #include "teleaid/pipeline/state_file.hpp"
-#include "teleaid/devices/make_command_source.hpp"
 
 namespace teleaid::app {
 namespace {

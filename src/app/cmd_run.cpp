@@ -24,9 +24,9 @@
 #include "teleaid/capture/backoff.hpp"
 #include "teleaid/config/config.hpp"
 #include "teleaid/config/from_config.hpp"
+#include "teleaid/devices/make_command_source.hpp"
 #include "teleaid/goal/goal_store.hpp"
 #include "teleaid/pipeline/state_file.hpp"
-#include "teleaid/devices/make_command_source.hpp"
 #include "teleaid/service/logging.hpp"
 #include "teleaid/service/notifier.hpp"
 
@@ -113,7 +113,8 @@ private:
 OperatorState load_operator_state(const Config& config, const GoalStore& store) {
     OperatorState st = initial_operator_state(config);
     if (!config.goal.state_file.empty()) {
-        if (Result<void> r = load_state_file(config.goal.state_file, st); !r.ok()) spdlog::warn("state: {} (the config's settings are used)", r.message());
+        if (Result<void> r = load_state_file(config.goal.state_file, st); !r.ok())
+            spdlog::warn("state: {} (the config's settings are used)", r.message());
     }
     if (!config.goal.file.empty()) {
         if (auto g = store.load_goal(); g.ok()) {
@@ -135,7 +136,8 @@ void handle(const HousekeepingRequest& r, const GoalStore& store, LiveSession& s
         case K::kSaveState:
             spdlog::info("panel: {}", r.message);
             if (!store.params().state_file.empty())
-                if (Result<void> w = save_state_file(store.params().state_file, r.state); !w.ok()) spdlog::error("state: {}", w.message());
+                if (Result<void> w = save_state_file(store.params().state_file, r.state); !w.ok())
+                    spdlog::error("state: {}", w.message());
             return;
         case K::kSaveGoal:
             spdlog::info("panel: {}", r.message);
@@ -186,8 +188,9 @@ std::unique_ptr<LiveSession> start_session(const Config& config, const LiveOptio
             if (reported) spdlog::info("started after retrying");
             return std::move(s).value();
         }
-        if (!reported) spdlog::error("cannot start: {} (retrying every {}..{} ms)", started.message(), backoff.min_ms(),
-                                     backoff.max_ms());
+        if (!reported)
+            spdlog::error("cannot start: {} (retrying every {}..{} ms)", started.message(), backoff.min_ms(),
+                          backoff.max_ms());
         reported = true;
         const int sig = wait_signal(signals, backoff.next_wait_ms());
         if (sig == SIGTERM || sig == SIGINT) {
@@ -323,7 +326,8 @@ int cmd_run(int argc, char** argv) {
         // The threads are joined: the vision stage's state can be read.
         const OperatorState saved = session->vision().state();
         if (!config.goal.state_file.empty())
-            if (Result<void> w = save_state_file(store.params().state_file, saved); !w.ok()) spdlog::error("state: {}", w.message());
+            if (Result<void> w = save_state_file(store.params().state_file, saved); !w.ok())
+                spdlog::error("state: {}", w.message());
         const PipelineStats st = session->pipeline().stats();
         spdlog::info("stopped: {} frames shown, {} dropped, {} camera errors", st.shown,
                      st.dropped_source + st.dropped_vision + st.dropped_display, st.source_errors);

@@ -5,8 +5,8 @@
 #include <filesystem>
 
 #include "teleaid/config/from_config.hpp"
-#include "teleaid/devices/make_source.hpp"
 #include "teleaid/devices/make_framebuffer.hpp"
+#include "teleaid/devices/make_source.hpp"
 
 namespace teleaid::app {
 

@@ -70,9 +70,9 @@ public:
         if (std::string v = value(name); !v.empty()) return v;
         const std::string v = value(old_name);
         if (v.empty()) return fallback;
-        std::fprintf(stderr, "teleaid %s: '%s %s' is now '%s %s' (%s); using %s\n", command, old_name.c_str(), v.c_str(),
-                     name.c_str(), v.c_str(), name == "--out-dir" ? "--out names a file in every command" : "renamed",
-                     v.c_str());
+        const char* why = name == "--out-dir" ? "--out names a file in every command" : "renamed";
+        std::fprintf(stderr, "teleaid %s: '%s %s' is now '%s %s' (%s); using %s\n", command, old_name.c_str(),
+                     v.c_str(), name.c_str(), v.c_str(), why, v.c_str());
         return v;
     }
     // Comma-separated numbers.

@@ -90,7 +90,8 @@ Result<void> write_png_file(const std::string& path, int width, int height, int 
                             const PngOptions& options) {
     auto bytes = encode(path, width, height, color_type, rows, options);
     if (!bytes) return bytes.error();
-    if (auto r = write_file_atomically(path, *bytes); !r) return make_error(path + ": PNG write failed: " + r.message());
+    if (auto r = write_file_atomically(path, *bytes); !r)
+        return make_error(path + ": PNG write failed: " + r.message());
     return {};
 }
 

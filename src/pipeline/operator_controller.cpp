@@ -14,7 +14,8 @@ OperatorController::OperatorController(const CommandHandler& handler, const Goal
 
 std::vector<std::string> OperatorController::load_at_start() {
     std::vector<std::string> problems;
-    if (auto r = load_state_file(store_.params().state_file, state_); !r) problems.push_back(r.message() + "; using the config's settings");
+    if (auto r = load_state_file(store_.params().state_file, state_); !r)
+        problems.push_back(r.message() + "; using the config's settings");
     if (!store_.params().file.empty()) {
         if (::access(store_.params().file.c_str(), F_OK) != 0 && errno == ENOENT) return problems;  // no goal yet
         if (auto g = store_.load_goal())
@@ -58,7 +59,8 @@ CommandOutcome OperatorController::handle(Command command, const std::optional<T
             break;
     }
     if (o.state_to_save) {
-        if (auto r = save_state_file(store_.params().state_file, state_); !r) o.message += " (settings not saved: " + r.message() + ")";
+        if (auto r = save_state_file(store_.params().state_file, state_); !r)
+            o.message += " (settings not saved: " + r.message() + ")";
         o.state_to_save = false;
     }
     return o;

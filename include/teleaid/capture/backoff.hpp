@@ -10,7 +10,8 @@ namespace teleaid {
 
 class Backoff {
 public:
-    Backoff(int min_ms, int max_ms) : min_ms_(std::max(min_ms, 1)), max_ms_(std::max(max_ms, min_ms_)), next_ms_(min_ms_) {}
+    Backoff(int min_ms, int max_ms)
+        : min_ms_(std::max(min_ms, 1)), max_ms_(std::max(max_ms, min_ms_)), next_ms_(min_ms_) {}
 
     // The wait before the next attempt; each call doubles the one after, up to max_ms.
     int next_wait_ms() {

@@ -8,14 +8,14 @@
 #include "teleaid/capture/source_params.hpp"
 #include "teleaid/display/display_params.hpp"
 #include "teleaid/geometry/camera_model.hpp"
+#include "teleaid/geometry/pose_error.hpp"
+#include "teleaid/geometry/target_model.hpp"
 #include "teleaid/goal/goal_params.hpp"
 #include "teleaid/input/input_params.hpp"
 #include "teleaid/pipeline/pipeline_params.hpp"
+#include "teleaid/result.hpp"
 #include "teleaid/service/service_params.hpp"
 #include "teleaid/track/tracker_params.hpp"
-#include "teleaid/geometry/pose_error.hpp"
-#include "teleaid/geometry/target_model.hpp"
-#include "teleaid/result.hpp"
 #include "teleaid/vision/detector_params.hpp"
 
 namespace teleaid {

@@ -12,10 +12,12 @@
 namespace teleaid {
 
 // Writes `contents` to the temporary file "<dir>/.<name>.tmp" (same directory, so the rename
-// stays on one filesystem; opened with O_NOFOLLOW, so a planted symlink is not followed), fsyncs it, renames it over `path`, and fsyncs the directory so the
-// rename itself is durable. One writer per path at a time (the temporary name is fixed, so a
-// writer killed midway leaves at most one stale temporary, which the next write replaces).
-// Errors name the file and the step that failed, with strerror.
+// stays on one filesystem; opened with O_NOFOLLOW, so a planted symlink is not followed), fsyncs
+// it, renames it over `path`, and fsyncs the directory so the rename itself is durable (a
+// filesystem that refuses fsync on directories, EINVAL, is not an error). One writer per path at
+// a time (the temporary name is fixed, so a writer killed midway leaves at most one stale
+// temporary, which the next write replaces). Errors name the file and the step that failed,
+// with strerror.
 Result<void> write_file_atomically(const std::string& path, std::string_view contents);
 
 // The whole file; errors name it.
