@@ -33,6 +33,7 @@
 #include "bench_plot.hpp"
 #include "bench_stats.hpp"
 #include "commands.hpp"
+#include "config_option.hpp"
 #include "json.hpp"
 #include "live_session.hpp"
 #include "options.hpp"
@@ -422,17 +423,12 @@ int cmd_bench(int argc, char** argv) {
     if (mode_arg != "track" && mode_arg != "acquire") return usage_error("--mode must be track or acquire");
     if (*ring_px > 0 && *depth_mm > 0) return usage_error("give --ring-size-px or --depth-mm, not both");
 
-    Config config;
-    if (config_path.empty()) {
-        config = default_config();
-    } else {
-        auto loaded = load_config(config_path);
-        if (!loaded) {
-            std::fprintf(stderr, "teleaid bench: %s\n", loaded.message().c_str());
-            return 1;
-        }
-        config = std::move(loaded).value();
+    auto loaded = config_or_default(config_path);
+    if (!loaded) {
+        std::fprintf(stderr, "teleaid bench: %s\n", loaded.message().c_str());
+        return 1;
     }
+    Config config = std::move(loaded).value();
 
     // The source.
     const bool synthetic = source_arg == "synthetic";

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "commands.hpp"
+#include "config_option.hpp"
 #include "live_session.hpp"
 #include "options.hpp"
 #include "teleaid/capture/trajectory.hpp"
@@ -100,17 +101,12 @@ int cmd_demo(int argc, char** argv) {
         std::fprintf(stderr, "teleaid demo: unexpected argument '%s'\n%s", rest[0].c_str(), kDemoHelp);
         return 2;
     }
-    Config config;
-    if (config_path.empty()) {
-        config = default_config();
-    } else {
-        auto loaded = load_config(config_path);
-        if (!loaded) {
-            std::fprintf(stderr, "teleaid demo: %s\n", loaded.message().c_str());
-            return 1;
-        }
-        config = std::move(loaded).value();
+    auto loaded = config_or_default(config_path);
+    if (!loaded) {
+        std::fprintf(stderr, "teleaid demo: %s\n", loaded.message().c_str());
+        return 1;
     }
+    Config config = std::move(loaded).value();
     std::error_code ec;
     std::filesystem::create_directories(out, ec);
     if (ec) {

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "commands.hpp"
+#include "config_option.hpp"
 #include "json.hpp"
 #include "options.hpp"
 #include "teleaid/config/config.hpp"
@@ -75,15 +76,12 @@ int cmd_evaluate(int argc, char** argv) {
         std::fputs(kEvaluateHelp, stderr);
         return 2;
     }
-    Config config = default_config();
-    if (!config_path.empty()) {
-        auto c = load_config(config_path);
-        if (!c) {
-            std::fprintf(stderr, "teleaid evaluate: %s\n", c.message().c_str());
-            return 1;
-        }
-        config = *c;
+    auto loaded = config_or_default(config_path);
+    if (!loaded) {
+        std::fprintf(stderr, "teleaid evaluate: %s\n", loaded.message().c_str());
+        return 1;
     }
+    Config config = std::move(loaded).value();
     SceneEnvelope envelope;
     envelope.noise_max = *noise_max;
     envelope.blur_max_px = *blur_max;

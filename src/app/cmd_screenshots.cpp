@@ -14,6 +14,7 @@
 #include <sys/stat.h>
 
 #include "commands.hpp"
+#include "config_option.hpp"
 #include "options.hpp"
 #include "teleaid/config/config.hpp"
 #include "teleaid/display/compositor.hpp"
@@ -86,15 +87,12 @@ int cmd_screenshots(int argc, char** argv) {
         std::fputs(kScreenshotsHelp, stderr);
         return 2;
     }
-    Config config = default_config();
-    if (!config_path.empty()) {
-        auto c = load_config(config_path);
-        if (!c) {
-            std::fprintf(stderr, "teleaid screenshots: %s\n", c.message().c_str());
-            return 1;
-        }
-        config = std::move(c).value();
+    auto loaded = config_or_default(config_path);
+    if (!loaded) {
+        std::fprintf(stderr, "teleaid screenshots: %s\n", loaded.message().c_str());
+        return 1;
     }
+    Config config = std::move(loaded).value();
     auto format = parse_pixel_format(format_name);
     if (!format) {
         std::fprintf(stderr, "teleaid screenshots: --format: %s\n", format.message().c_str());

@@ -9,25 +9,9 @@
 #include <sstream>
 #include <vector>
 
-#include <fcntl.h>
-#include <unistd.h>
-
 namespace teleaid {
 
 namespace {
-
-std::string num(double v) {
-    // The shortest text that reads back as the same double.
-    char buf[40];
-    for (int digits = 12; digits <= 17; ++digits) {
-        std::snprintf(buf, sizeof buf, "%.*g", digits, v);
-        if (std::strtod(buf, nullptr) == v) break;
-    }
-    std::string s = buf;
-    // TOML wants a float to look like one.
-    if (s.find_first_of(".eEn") == std::string::npos) s += ".0";
-    return s;
-}
 
 std::string trim(const std::string& s) {
     const std::size_t a = s.find_first_not_of(" \t\r");
@@ -52,6 +36,19 @@ struct Matrix {
 
 }  // namespace
 
+std::string toml_number(double v) {
+    // The shortest text that reads back as the same double.
+    char buf[40];
+    for (int digits = 12; digits <= 17; ++digits) {
+        std::snprintf(buf, sizeof buf, "%.*g", digits, v);
+        if (std::strtod(buf, nullptr) == v) break;
+    }
+    std::string s = buf;
+    // TOML wants a float to look like one.
+    if (s.find_first_of(".eEn") == std::string::npos) s += ".0";
+    return s;
+}
+
 std::string camera_toml(const CameraModel& c, const std::string& comment) {
     std::ostringstream o;
     std::istringstream lines(comment);
@@ -60,12 +57,12 @@ std::string camera_toml(const CameraModel& c, const std::string& comment) {
     o << "[camera]\n"
       << "width = " << c.width << "\n"
       << "height = " << c.height << "\n"
-      << "fx = " << num(c.fx) << "\n"
-      << "fy = " << num(c.fy) << "\n"
-      << "cx = " << num(c.cx) << "\n"
-      << "cy = " << num(c.cy) << "\n"
-      << "distortion = [" << num(c.distortion[0]) << ", " << num(c.distortion[1]) << ", " << num(c.distortion[2]) << ", "
-      << num(c.distortion[3]) << ", " << num(c.distortion[4]) << "]  # k1, k2, p1, p2, k3 (plumb_bob)\n";
+      << "fx = " << toml_number(c.fx) << "\n"
+      << "fy = " << toml_number(c.fy) << "\n"
+      << "cx = " << toml_number(c.cx) << "\n"
+      << "cy = " << toml_number(c.cy) << "\n"
+      << "distortion = [" << toml_number(c.distortion[0]) << ", " << toml_number(c.distortion[1]) << ", " << toml_number(c.distortion[2]) << ", "
+      << toml_number(c.distortion[3]) << ", " << toml_number(c.distortion[4]) << "]  # k1, k2, p1, p2, k3 (plumb_bob)\n";
     return o.str();
 }
 
@@ -74,14 +71,14 @@ std::string camera_yaml(const CameraModel& c, const std::string& name) {
     o << "image_width: " << c.width << "\n"
       << "image_height: " << c.height << "\n"
       << "camera_name: " << name << "\n"
-      << "camera_matrix:\n  rows: 3\n  cols: 3\n  data: [" << num(c.fx) << ", 0, " << num(c.cx) << ", 0, " << num(c.fy)
-      << ", " << num(c.cy) << ", 0, 0, 1]\n"
+      << "camera_matrix:\n  rows: 3\n  cols: 3\n  data: [" << toml_number(c.fx) << ", 0, " << toml_number(c.cx) << ", 0, " << toml_number(c.fy)
+      << ", " << toml_number(c.cy) << ", 0, 0, 1]\n"
       << "distortion_model: plumb_bob\n"
-      << "distortion_coefficients:\n  rows: 1\n  cols: 5\n  data: [" << num(c.distortion[0]) << ", " << num(c.distortion[1])
-      << ", " << num(c.distortion[2]) << ", " << num(c.distortion[3]) << ", " << num(c.distortion[4]) << "]\n"
+      << "distortion_coefficients:\n  rows: 1\n  cols: 5\n  data: [" << toml_number(c.distortion[0]) << ", " << toml_number(c.distortion[1])
+      << ", " << toml_number(c.distortion[2]) << ", " << toml_number(c.distortion[3]) << ", " << toml_number(c.distortion[4]) << "]\n"
       << "rectification_matrix:\n  rows: 3\n  cols: 3\n  data: [1, 0, 0, 0, 1, 0, 0, 0, 1]\n"
-      << "projection_matrix:\n  rows: 3\n  cols: 4\n  data: [" << num(c.fx) << ", 0, " << num(c.cx) << ", 0, 0, " << num(c.fy)
-      << ", " << num(c.cy) << ", 0, 0, 0, 1, 0]\n";
+      << "projection_matrix:\n  rows: 3\n  cols: 4\n  data: [" << toml_number(c.fx) << ", 0, " << toml_number(c.cx) << ", 0, 0, " << toml_number(c.fy)
+      << ", " << toml_number(c.cy) << ", 0, 0, 0, 1, 0]\n";
     return o.str();
 }
 

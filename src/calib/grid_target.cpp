@@ -9,6 +9,8 @@
 
 #include <toml++/toml.h>
 
+#include "teleaid/calib/camera_file.hpp"
+
 namespace teleaid {
 
 namespace {
@@ -18,18 +20,6 @@ constexpr double kSameKindTolerance = 0.02;
 // Kinds must differ by this factor in ratio² to be told apart in an image.
 constexpr double kMinKindSeparation = 1.5;
 
-std::string fmt(double v) {
-    // The shortest text that reads back as the same double.
-    char buf[40];
-    for (int digits = 12; digits <= 17; ++digits) {
-        std::snprintf(buf, sizeof buf, "%.*g", digits, v);
-        if (std::strtod(buf, nullptr) == v) break;
-    }
-    std::string s = buf;
-    // TOML wants a float to look like one.
-    if (s.find_first_of(".eEn") == std::string::npos) s += ".0";
-    return s;
-}
 
 // splitmix64: a small deterministic generator for the layout search.
 struct SplitMix {
@@ -275,21 +265,21 @@ Result<void> finish_grid_target(GridTarget& t) {
 
 std::string grid_target_toml(const GridTarget& t) {
     std::ostringstream o;
-    o << "# teleaid calibration grid: " << t.cols << " columns x " << t.rows << " rows at " << fmt(t.pitch_mm)
+    o << "# teleaid calibration grid: " << t.cols << " columns x " << t.rows << " rows at " << toml_number(t.pitch_mm)
       << " mm pitch.\n"
       << "# Circle id = row * cols + col; the target frame's origin is the grid's centre, x along a row,\n"
       << "# y down a column (docs/DESIGN.md). Circles whose inner diameter differs are the markers that number\n"
       << "# the grid; every " << t.decode_block << "x" << t.decode_block
       << " block of circles identifies its place. Measure the print: if the pitch is off,\n"
       << "# edit pitch_mm and points_mm (the numbering tolerates 0.1 pitch).\n\n"
-      << "[grid]\nrows = " << t.rows << "\ncols = " << t.cols << "\npitch_mm = " << fmt(t.pitch_mm) << "\n\n"
-      << "[target]\nring_outer_diameter_mm = " << fmt(t.ring_outer_diameter_mm)
-      << "\nring_inner_diameter_mm = " << fmt(t.ring_inner_diameter_mm) << "\npoints_mm = [\n";
+      << "[grid]\nrows = " << t.rows << "\ncols = " << t.cols << "\npitch_mm = " << toml_number(t.pitch_mm) << "\n\n"
+      << "[target]\nring_outer_diameter_mm = " << toml_number(t.ring_outer_diameter_mm)
+      << "\nring_inner_diameter_mm = " << toml_number(t.ring_inner_diameter_mm) << "\npoints_mm = [\n";
     for (int r = 0; r < t.rows; ++r) {
         o << "  ";
         for (int c = 0; c < t.cols; ++c) {
             const Eigen::Vector3d& p = t.points_mm[static_cast<std::size_t>(t.id(r, c))];
-            o << "[" << fmt(p.x()) << ", " << fmt(p.y()) << ", " << fmt(p.z()) << "],";
+            o << "[" << toml_number(p.x()) << ", " << toml_number(p.y()) << ", " << toml_number(p.z()) << "],";
             o << (c + 1 < t.cols ? " " : "\n");
         }
     }
@@ -299,7 +289,8 @@ std::string grid_target_toml(const GridTarget& t) {
         o << (list == 0 ? "ring_outer_diameters_mm" : "ring_inner_diameters_mm") << " = [\n";
         for (int r = 0; r < t.rows; ++r) {
             o << "  ";
-            for (int c = 0; c < t.cols; ++c) o << fmt(v[static_cast<std::size_t>(t.id(r, c))]) << (c + 1 < t.cols ? ", " : ",\n");
+            for (int c = 0; c < t.cols; ++c)
+                o << toml_number(v[static_cast<std::size_t>(t.id(r, c))]) << (c + 1 < t.cols ? ", " : ",\n");
         }
         o << "]\n";
     }

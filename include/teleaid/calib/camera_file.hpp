@@ -11,6 +11,9 @@
 
 namespace teleaid {
 
+// The shortest text that reads back as the same double, written as a TOML float ("580.0").
+std::string toml_number(double v);
+
 // The [camera] table, preceded by `comment` (each line prefixed with "# "). teleaid's config
 // reader accepts the text as a whole config.
 std::string camera_toml(const CameraModel& camera, const std::string& comment = "");
