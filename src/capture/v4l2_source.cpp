@@ -68,6 +68,18 @@ Result<void> V4l2Source::start() {
 }
 
 Result<void> V4l2Source::open_and_configure() {
+    if (Result<void> r = open_device(); !r) return r;
+    auto want = choose_format();
+    if (!want) return want.error();
+    if (Result<void> r = set_format(*want); !r) return r;
+    request_frame_rate();
+    if (Result<void> r = map_buffers(); !r) return r;
+    return start_streaming();
+}
+
+// The device node checked (a character device), opened, asked what it is (a streaming video
+// capture device) and handed to libv4l2.
+Result<void> V4l2Source::open_device() {
     const std::string& dev = options_.device;
     struct stat st {};
     if (::stat(dev.c_str(), &st) != 0) {
@@ -117,7 +129,13 @@ Result<void> V4l2Source::open_and_configure() {
         ::close(fd);
         return device_error("libv4l2 cannot take the device (v4l2_fd_open)", err);
     }
+    return {};
+}
 
+// The pixel format to ask for: options_.pixel_format, or for "auto" GREY, NV12, YUYV natively,
+// else YU12 converted by libv4l2. Sets converted_.
+Result<std::uint32_t> V4l2Source::choose_format() {
+    const std::string& dev = options_.device;
     // The formats on offer, native and converted.
     std::vector<FormatOffer> offers;
     for (std::uint32_t i = 0;; ++i) {
@@ -158,7 +176,12 @@ Result<void> V4l2Source::open_and_configure() {
                               " (it offers " + offer_list() + "; try source.pixel_format = \"auto\")");
     }
     converted_ = !offered(want, true);
+    return want;
+}
 
+// VIDIOC_S_FMT at [camera] width × height; the driver must give exactly that.
+Result<void> V4l2Source::set_format(std::uint32_t want) {
+    const std::string& dev = options_.device;
     v4l2_format fmt{};
     fmt.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
     fmt.fmt.pix.width = static_cast<std::uint32_t>(options_.width);
@@ -183,7 +206,12 @@ Result<void> V4l2Source::open_and_configure() {
     if (bytes_per_line_ == 0) bytes_per_line_ = min_bpl;
     if (bytes_per_line_ < min_bpl)
         return make_error("camera " + dev + ": bytesperline " + std::to_string(bytes_per_line_) + " is less than a row");
+    return {};
+}
 
+// VIDIOC_S_PARM; a refusal or another rate is a warning, not an error.
+void V4l2Source::request_frame_rate() {
+    const std::string& dev = options_.device;
     if (options_.fps > 0) {
         v4l2_streamparm parm{};
         parm.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
@@ -199,7 +227,11 @@ Result<void> V4l2Source::open_and_configure() {
                              tpf.denominator, tpf.numerator);
         }
     }
+}
 
+// The driver's mmap buffers, each mapped (and a luma plane for YUYV) and queued.
+Result<void> V4l2Source::map_buffers() {
+    const std::string& dev = options_.device;
     v4l2_requestbuffers req{};
     req.count = static_cast<std::uint32_t>(options_.buffers);
     req.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
@@ -220,7 +252,7 @@ Result<void> V4l2Source::open_and_configure() {
         Buffer& b = buffers_[i];
         b.start = p;
         b.length = buf.length;
-        if (want == V4L2_PIX_FMT_YUYV) b.luma = Image(options_.width, options_.height);
+        if (fourcc_ == V4L2_PIX_FMT_YUYV) b.luma = Image(options_.width, options_.height);
     }
     for (std::uint32_t i = 0; i < req.count; ++i) {
         v4l2_buffer buf{};
@@ -229,6 +261,11 @@ Result<void> V4l2Source::open_and_configure() {
         buf.index = i;
         if (xioctl(fd_, VIDIOC_QBUF, &buf) < 0) return device_error("VIDIOC_QBUF", errno);
     }
+    return {};
+}
+
+Result<void> V4l2Source::start_streaming() {
+    const std::string& dev = options_.device;
     v4l2_buf_type type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
     if (xioctl(fd_, VIDIOC_STREAMON, &type) < 0) return device_error("VIDIOC_STREAMON", errno);
     streaming_ = true;

@@ -69,6 +69,13 @@ private:
     };
 
     Result<void> open_and_configure();
+    // The steps of open_and_configure(), in order.
+    Result<void> open_device();
+    Result<std::uint32_t> choose_format();
+    Result<void> set_format(std::uint32_t fourcc);
+    void request_frame_rate();
+    Result<void> map_buffers();
+    Result<void> start_streaming();
     void close_device();
     Error device_error(const std::string& what, int err) const;
 
