@@ -25,6 +25,7 @@
 #include <fstream>
 #include <map>
 #include <mutex>
+#include <optional>
 #include <string>
 #include <thread>
 #include <vector>
@@ -381,6 +382,378 @@ Result<void> write_csv(const std::string& path, const std::vector<FrameRecord>& 
     return {};
 }
 
+// The command line of `teleaid bench` (kBenchHelp).
+struct BenchArgs {
+    std::string config_path, source, mode, size, trajectory, pin, display, fb, csv_path, plot_path, label,
+        compare_image;
+    bool hog = false, no_display = false, no_compare = false, no_probe = false;
+    double fps = 60, frames = 600, ring_px = 0, depth_mm = 0, prerender = 0, warmup = 10, fifo = 0, hog_cpu = 0,
+           target_arg = -1;
+    bool synthetic() const { return source == "synthetic"; }
+    bool acquire() const { return mode == "acquire"; }
+};
+
+// The command line into `a`; a usage error's message, or nothing.
+std::optional<std::string> parse_bench_args(Options& opt, BenchArgs& a) {
+    a.config_path = opt.value("--config");
+    a.source = opt.value("--source", "synthetic");
+    a.mode = opt.value("--mode", "track");
+    a.size = opt.value("--size");
+    a.trajectory = opt.value("--trajectory", "still");
+    a.pin = opt.value("--pin");
+    a.display = opt.value("--display");
+    a.fb = opt.value("--fb");
+    a.csv_path = opt.value("--csv");
+    a.plot_path = opt.value("--plot");
+    a.label = opt.value("--label");
+    a.compare_image = opt.value("--compare-image");
+    a.hog = opt.flag("--hog");
+    a.no_display = opt.flag("--no-display");
+    a.no_compare = opt.flag("--no-compare");
+    a.no_probe = opt.flag("--no-probe");
+    auto fps = opt.number("--fps", 60), frames = opt.number("--frames", 600), ring_px = opt.number("--ring-size-px", 0),
+         depth_mm = opt.number("--depth-mm", 0), prerender = opt.number("--prerender", 0),
+         warmup = opt.number("--warmup", 10), fifo = opt.number("--fifo", 0),
+         hog_cpu = opt.number("--hog-cpu", static_cast<double>(std::max(1L, sysconf(_SC_NPROCESSORS_ONLN)) - 1)),
+         target_arg = opt.number("--target-us", -1);
+    for (const auto* r : {&fps, &frames, &ring_px, &depth_mm, &prerender, &warmup, &fifo, &hog_cpu, &target_arg})
+        if (!r->ok()) return r->message();
+    a.fps = *fps, a.frames = *frames, a.ring_px = *ring_px, a.depth_mm = *depth_mm, a.prerender = *prerender;
+    a.warmup = *warmup, a.fifo = *fifo, a.hog_cpu = *hog_cpu, a.target_arg = *target_arg;
+    if (const auto rest = opt.rest(); !rest.empty()) return std::string("unexpected argument '" + rest[0] + "'");
+    if (a.fps < 0 || a.frames < 1 || a.warmup < 0 || a.prerender < 0 || a.ring_px < 0 || a.depth_mm < 0 || a.fifo < 0 ||
+        a.fifo > 99)
+        return std::string("a number is out of range");
+    if (a.mode != "track" && a.mode != "acquire") return std::string("--mode must be track or acquire");
+    if (a.ring_px > 0 && a.depth_mm > 0) return std::string("give --ring-size-px or --depth-mm, not both");
+    return std::nullopt;
+}
+
+// The bench's options over the config: the source, the camera size, the card scaled to the
+// asked ring size or depth, the threads' pins and priority, the display; `pins` as used.
+std::optional<std::string> apply_bench_args(const BenchArgs& a, Config& config, int pins[3]) {
+    // The source.
+    const bool synthetic = a.synthetic();
+    if (synthetic) {
+        config.source.kind = SourceParams::Kind::synthetic;
+        config.source.trajectory = a.trajectory;
+        config.source.live = true;
+        config.source.frames = static_cast<int>(a.frames);
+        config.source.prerender =
+            static_cast<int>(a.prerender > 0 ? std::min(a.prerender, a.frames) : std::min(a.frames, 60.0));
+    } else if (a.source.rfind("/dev/", 0) == 0) {
+        config.source.kind = SourceParams::Kind::v4l2;
+        config.source.device = a.source;
+    } else {
+        config.source.kind = SourceParams::Kind::y4m;
+        config.source.path = a.source;
+    }
+    config.source.fps = static_cast<int>(a.fps);
+    config.source.paced = a.fps > 0;
+    if (!a.size.empty()) {
+        int w = 0, h = 0;
+        if (!parse_size(a.size, w, h)) return std::string("--size: expected WxH, got '" + a.size + "'");
+        resize_camera(config.camera, w, h);
+    }
+    // Apparent CCC size (synthetic only: it changes the card the synthetic camera films).
+    if ((a.ring_px > 0 || a.depth_mm > 0) && !synthetic)
+        return std::string("--ring-size-px/--depth-mm need --source synthetic");
+    // The synthetic card reaches card_margin_mm beyond the CCC centres (SceneParams); a ring
+    // wider than that would hang off the card and never be found.
+    const double card_margin_mm = SceneParams{}.card_margin_mm;
+    const double max_ring_outer_mm = 2.0 * (card_margin_mm - 2.0);
+    if (a.depth_mm > 0 && config.target.ring_outer_diameter_mm * kHomeDepthMm / a.depth_mm > max_ring_outer_mm)
+        return std::string("--depth-mm " + std::to_string(a.depth_mm) + ": nearer than " +
+                           std::to_string(config.target.ring_outer_diameter_mm * kHomeDepthMm / max_ring_outer_mm) +
+                           " mm the synthetic card (scaled about the home pose) is too small for its rings; "
+                           "use a larger --size for larger rings");
+    if (a.depth_mm > 0) {
+        // A card s times larger at 450 mm looks exactly like the real card at 450/s mm (the home
+        // pose lies on the optical axis), and the trajectories all stay about that pose.
+        const double s = kHomeDepthMm / a.depth_mm;
+        for (auto& p : config.target.points_mm) p *= s;
+        config.target.ring_outer_diameter_mm *= s;
+        config.target.ring_inner_diameter_mm *= s;
+    }
+    if (a.ring_px > 0) {
+        const double ratio = config.target.ring_inner_diameter_mm / config.target.ring_outer_diameter_mm;
+        const double outer = 2.0 * a.ring_px * kHomeDepthMm / config.camera.fx;
+        const double spacing = std::abs(config.target.points_mm[3].y() - config.target.points_mm[0].y());
+        const double limit_mm =
+            std::min(0.8 * spacing, max_ring_outer_mm * (a.depth_mm > 0 ? kHomeDepthMm / a.depth_mm : 1.0));
+        if (outer > limit_mm)
+            return std::string("--ring-size-px " + std::to_string(a.ring_px) + ": rings that large would touch or hang "
+                               "off the card (at most " + std::to_string(0.5 * limit_mm * config.camera.fx / kHomeDepthMm) +
+                               " px here; a larger --size gives larger rings)");
+        config.target.ring_outer_diameter_mm = outer;
+        config.target.ring_inner_diameter_mm = outer * ratio;
+    }
+    // Threads.
+    pins[0] = config.pipeline.capture_cpu, pins[1] = config.pipeline.vision_cpu, pins[2] = config.pipeline.display_cpu;
+    if (!a.pin.empty() && !parse_pins(a.pin, pins)) return std::string("--pin: expected C,V,D");
+    if (a.hog && a.pin.empty() && pins[0] < 0 && pins[1] < 0 && pins[2] < 0) pins[0] = pins[1] = pins[2] = 0;
+    config.pipeline.capture_cpu = pins[0];
+    config.pipeline.vision_cpu = pins[1];
+    config.pipeline.display_cpu = pins[2];
+    if (a.fifo > 0) config.pipeline.realtime_priority = static_cast<int>(a.fifo);
+    // Display.
+    if (!a.display.empty()) {
+        int w = 0, h = 0;
+        if (!parse_size(a.display, w, h)) return std::string("--display: expected WxH, got '" + a.display + "'");
+        config.display.kind = DisplayParams::Kind::file;
+        config.display.file_width = w;
+        config.display.file_height = h;
+    }
+    if (!a.fb.empty()) {
+        config.display.kind = DisplayParams::Kind::file;
+        config.display.file = a.fb;
+    }
+    return std::nullopt;
+}
+
+// What one run measured, besides every frame's record.
+struct BenchRun {
+    std::vector<FrameRecord> records;
+    PipelineStats stats;
+    std::map<std::string, ThreadSample> threads;
+    std::string machine_stalls = "null";  // the stall probe's JSON
+    bool timed_out = false;
+    double load_before[3] = {0, 0, 0}, load_after[3] = {0, 0, 0};
+    rusage ru_before{}, ru_after{};
+    MachineTicks ticks_before, ticks_after;
+    std::int64_t cpu_before = 0, cpu_after = 0, wall_before = 0, wall_after = 0;
+};
+
+// Runs the service's pipeline on `config` until the frames are shown (or the source ends, or
+// the time is up), recording every frame, the threads and the machine around it.
+Result<BenchRun> run_bench(const BenchArgs& a, const Config& config) {
+    BenchRun run;
+    LiveOptions options;
+    options.mode = Pipeline::Mode::kLive;
+    options.display = !a.no_display;
+    auto created = LiveSession::create(config, options);
+    if (!created) return created.error();
+    LiveSession& session = **created;
+    session.vision().set_force_acquire(a.acquire());
+    // A goal, so the aid draws the pose error as in service.
+    Goal goal = make_goal(Trajectory::goal_pose(), config.camera, config.target, std::time(nullptr));
+    goal.name = "bench-goal";
+    session.vision().set_goal(goal);
+    const std::size_t capacity = static_cast<std::size_t>(a.frames) + 16;
+    RecordingSink recorder(capacity);
+    LiveSession::add_sink(session, &recorder);
+    ThreadMonitor monitor(recorder);
+
+    CpuHog cpu_hog;
+    if (a.hog) {
+        if (Result<void> r = cpu_hog.start(static_cast<int>(a.hog_cpu)); !r.ok()) return r.error();
+        std::this_thread::sleep_for(std::chrono::milliseconds(100));  // the hog is spinning before the clock starts
+    }
+    (void)getloadavg(run.load_before, 3);
+    getrusage(RUSAGE_SELF, &run.ru_before);
+    run.ticks_before = machine_ticks();
+    run.cpu_before = process_cpu_ns();
+    run.wall_before = monotonic_ns();
+    if (Result<void> r = session.start(); !r.ok()) return r.error();
+    monitor.start();
+    StallProbe probe;
+    if (!a.no_probe) probe.start(config.pipeline.realtime_priority);
+    // File and synthetic sources end by themselves; a camera runs until enough frames are shown.
+    const double period_s = a.fps > 0 ? 1.0 / a.fps : 0.01;
+    const std::int64_t deadline = run.wall_before + static_cast<std::int64_t>((a.frames * period_s * 3.0 + 20.0) * 1e9);
+    for (;;) {
+        const PipelineStats st = session.pipeline().stats();
+        if (st.finished || recorder.shown() >= static_cast<std::uint64_t>(a.frames)) break;
+        if (monotonic_ns() > deadline) {
+            run.timed_out = true;
+            break;
+        }
+        std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+    run.stats = session.pipeline().stats();
+    monitor.stop();
+    probe.stop();
+    session.stop();
+    run.wall_after = monotonic_ns();
+    run.cpu_after = process_cpu_ns();
+    getrusage(RUSAGE_SELF, &run.ru_after);
+    run.ticks_after = machine_ticks();
+    (void)getloadavg(run.load_after, 3);
+    cpu_hog.stop();
+    run.threads = monitor.samples();
+    if (!a.no_probe) run.machine_stalls = probe.json();
+    if (run.timed_out) std::fprintf(stderr, "teleaid bench: timed out waiting for %g frames\n", a.frames);
+    run.records = recorder.records();
+    return run;
+}
+
+// The run's frames after the warm-up, summed up.
+struct BenchTotals {
+    std::size_t skip = 0;  // warm-up frames left out of the summaries
+    std::map<Quantity, Summary> summaries;
+    std::map<Quantity, std::vector<double>> columns;  // every frame, warm-up included
+    std::uint64_t in_track = 0, in_acquire = 0, found = 0, gaps = 0, gaps_after_warmup = 0;
+    std::vector<double> radii;
+    std::vector<int> dropped_at;
+    double shown_fps = 0.0;
+    std::uint64_t dropped = 0;
+    double shown_n = 1.0;
+};
+
+BenchTotals total_up(const BenchArgs& a, const BenchRun& run) {
+    BenchTotals t;
+    const std::vector<FrameRecord>& records = run.records;
+    t.skip = std::min(records.size(), static_cast<std::size_t>(a.warmup));
+    for (Quantity q : bench::kQuantities) {
+        std::vector<double>& col = t.columns[q];
+        col.reserve(records.size());
+        for (const FrameRecord& r : records) col.push_back(bench::quantity_us(r, q));
+        t.summaries[q] =
+            bench::summarise(std::vector<double>(col.begin() + static_cast<std::ptrdiff_t>(t.skip), col.end()));
+    }
+    for (std::size_t i = 0; i < records.size(); ++i) {
+        const FrameRecord& r = records[i];
+        t.in_track += r.state == static_cast<std::uint8_t>(TrackerState::kTrack);
+        t.in_acquire += r.state == static_cast<std::uint8_t>(TrackerState::kAcquire);
+        t.found += r.found;
+        if (r.ring_radius_px > 0) t.radii.push_back(r.ring_radius_px);
+        if (i > 0 && r.sequence > records[i - 1].sequence + 1) {
+            t.gaps += r.sequence - records[i - 1].sequence - 1;
+            if (i >= t.skip) t.gaps_after_warmup += r.sequence - records[i - 1].sequence - 1;
+            t.dropped_at.push_back(static_cast<int>(i));
+        }
+    }
+    t.shown_fps = records.size() > 1
+                      ? (records.size() - 1) * 1e9 /
+                            static_cast<double>(records.back().times.shown_ns - records.front().times.shown_ns)
+                      : 0.0;
+    t.dropped = run.stats.dropped_source + run.stats.dropped_vision + run.stats.dropped_display;
+    t.shown_n = std::max<double>(1.0, static_cast<double>(records.size()));
+    return t;
+}
+
+// --csv and --plot, for people; failures are reported, not fatal.
+void write_pictures(const BenchArgs& a, const BenchRun& run, const BenchTotals& t, int W, int H, double target_us) {
+    if (!a.csv_path.empty()) {
+        if (Result<void> r = write_csv(a.csv_path, run.records, static_cast<int>(t.skip)); !r.ok())
+            std::fprintf(stderr, "teleaid bench: %s\n", r.message().c_str());
+    }
+    if (a.plot_path.empty()) return;
+    char title[256];
+    std::snprintf(title, sizeof title, "%s%s%dx%d %s %g fps: %zu shown, %llu dropped, e2e p99 %.2f ms",
+                  a.label.c_str(), a.label.empty() ? "" : " | ", W, H, a.mode.c_str(), a.fps, run.records.size(),
+                  static_cast<unsigned long long>(t.dropped), t.summaries.at(Quantity::e2e).p99 * 1e-3);
+    bench::PlotInput plot;
+    plot.title = title;
+    plot.target_us = target_us;
+    const struct {
+        Quantity q;
+        Rgb colour;
+    } cdf_series[] = {{Quantity::e2e, {0, 0, 0}},          {Quantity::vision, {30, 90, 220}},
+                      {Quantity::threshold, {120, 180, 255}}, {Quantity::components, {0, 170, 170}},
+                      {Quantity::ccc, {150, 100, 30}},      {Quantity::target, {170, 170, 0}},
+                      {Quantity::pose, {200, 0, 200}},      {Quantity::queue, {0, 150, 0}},
+                      {Quantity::capture, {140, 140, 140}}, {Quantity::compose, {240, 130, 0}},
+                      {Quantity::present, {120, 0, 160}}};
+    for (const auto& s : cdf_series) {
+        const std::vector<double>& col = t.columns.at(s.q);
+        plot.cdf.push_back({bench::quantity_name(s.q), s.colour,
+                            std::vector<double>(col.begin() + static_cast<std::ptrdiff_t>(t.skip), col.end())});
+    }
+    for (const auto& s : {cdf_series[0], cdf_series[1], cdf_series[9], cdf_series[7]})
+        plot.timeline.push_back({bench::quantity_name(s.q), s.colour, t.columns.at(s.q)});
+    plot.dropped_at = t.dropped_at;
+    plot.warmup = static_cast<int>(t.skip);
+    if (Result<void> r = bench::write_plot(a.plot_path, plot); !r.ok())
+        std::fprintf(stderr, "teleaid bench: %s\n", r.message().c_str());
+}
+
+// The summary, the last line of stdout (bench/RESULTS.md and scripts/bench.sh read it).
+std::string summary_json(const BenchArgs& a, const Config& config, const BenchRun& run, const BenchTotals& t,
+                         const int pins[3], double target_us, const std::string& compare) {
+    const int W = config.camera.width, H = config.camera.height;
+    const bool synthetic = a.synthetic();
+    const std::vector<FrameRecord>& records = run.records;
+    const PipelineStats& stats = run.stats;
+    std::string stages = "{";
+    bool first = true;
+    for (Quantity q : bench::kQuantities) {
+        if (q == Quantity::e2e) continue;
+        stages += std::string(first ? "" : ", ") + "\"" + bench::quantity_name(q) +
+                  "\": " + bench::summary_json(t.summaries.at(q));
+        first = false;
+    }
+    stages += "}";
+    std::string thread_json = "{";
+    first = true;
+    int fifo_threads = 0;
+    for (const auto& [name, s] : run.threads) {
+        fifo_threads += s.policy == SCHED_FIFO;
+        thread_json += std::string(first ? "" : ", ") + "\"" + name + "\": {\"cpu_us_per_frame\": " +
+                       bench::json_number(s.shown_at_sample ? s.cpu_ns * 1e-3 / s.shown_at_sample : NAN) +
+                       ", \"involuntary_switches\": " + std::to_string(s.involuntary_switches) +
+                       ", \"voluntary_switches\": " + std::to_string(s.voluntary_switches) + ", \"policy\": \"" +
+                       policy_name(s.policy) + "\"}";
+        first = false;
+    }
+    thread_json += "}";
+    const double e2e_p99 = t.summaries.at(Quantity::e2e).p99;
+    utsname un{};
+    uname(&un);
+    char head[2048];
+    std::snprintf(
+        head, sizeof head,
+        "{\"label\": %s, \"source\": %s, \"size\": \"%dx%d\", \"mode\": \"%s\", \"trajectory\": \"%s\", "
+        "\"fps_requested\": %g, \"frames\": %zu, \"warmup\": %zu, \"captured\": %llu, \"processed\": %llu, "
+        "\"dropped\": %llu, \"dropped_by\": {\"source\": %llu, \"vision\": %llu, \"display\": %llu, "
+        "\"sequence_gaps\": %llu, \"after_warmup\": %llu}, \"fps\": %s, \"timed_out\": %s, "
+        "\"states\": {\"track\": %llu, \"acquire\": %llu}, "
+        "\"found\": %llu, \"ring_radius_px\": %s, \"display\": %s, \"hog\": %s, \"pins\": [%d, %d, %d], "
+        "\"fifo_priority\": %d, \"fifo_threads\": %d, ",
+        json::quote(a.label).c_str(), json::quote(a.source).c_str(), W, H, a.mode.c_str(),
+        synthetic ? a.trajectory.c_str() : "", a.fps, records.size(), t.skip,
+        static_cast<unsigned long long>(stats.captured), static_cast<unsigned long long>(stats.processed),
+        static_cast<unsigned long long>(t.dropped), static_cast<unsigned long long>(stats.dropped_source),
+        static_cast<unsigned long long>(stats.dropped_vision), static_cast<unsigned long long>(stats.dropped_display),
+        static_cast<unsigned long long>(t.gaps), static_cast<unsigned long long>(t.gaps_after_warmup),
+        bench::json_number(t.shown_fps, 2).c_str(), run.timed_out ? "true" : "false",
+        static_cast<unsigned long long>(t.in_track), static_cast<unsigned long long>(t.in_acquire),
+        static_cast<unsigned long long>(t.found), bench::json_number(bench::summarise(t.radii).p50, 2).c_str(),
+        a.no_display
+            ? "null"
+            : ("\"" + std::to_string(config.display.file_width) + "x" + std::to_string(config.display.file_height) +
+               (config.display.kind == DisplayParams::Kind::file ? " file" : " fbdev") + "\"")
+                  .c_str(),
+        a.hog ? "true" : "false", pins[0], pins[1], pins[2], config.pipeline.realtime_priority, fifo_threads);
+    const double wall_s = static_cast<double>(run.wall_after - run.wall_before) * 1e-9;
+    const double cpu_ns = static_cast<double>(run.cpu_after - run.cpu_before);
+    char tail[1024];
+    std::snprintf(tail, sizeof tail,
+                  "\"cpu_us_per_frame\": %s, \"cpu_percent\": %s, \"minor_faults_per_frame\": %s, "
+                  "\"target_p99_us\": %s, \"p99_met\": %s, \"machine\": {\"cpu\": \"%s\", \"cpus\": %ld, "
+                  "\"kernel\": \"%s\", \"load_before\": [%.2f, %.2f, %.2f], \"load_after\": [%.2f, %.2f, %.2f], "
+                  "\"busy_percent\": %s}",
+                  bench::json_number(cpu_ns * 1e-3 / t.shown_n).c_str(),
+                  bench::json_number(cpu_ns * 1e-7 / std::max(wall_s, 1e-9)).c_str(),
+                  bench::json_number(static_cast<double>(run.ru_after.ru_minflt - run.ru_before.ru_minflt) / t.shown_n,
+                                     2)
+                      .c_str(),
+                  target_us > 0 ? bench::json_number(target_us, 0).c_str() : "null",
+                  target_us > 0 ? (e2e_p99 <= target_us ? "true" : "false") : "null", cpu_model().c_str(),
+                  sysconf(_SC_NPROCESSORS_ONLN), un.release, run.load_before[0], run.load_before[1],
+                  run.load_before[2], run.load_after[0], run.load_after[1], run.load_after[2],
+                  bench::json_number(run.ticks_after.total > run.ticks_before.total
+                                         ? 100.0 * static_cast<double>(run.ticks_after.busy - run.ticks_before.busy) /
+                                               static_cast<double>(run.ticks_after.total - run.ticks_before.total)
+                                         : NAN)
+                      .c_str());
+    std::string summary = head;
+    summary += "\"e2e_us\": " + bench::summary_json(t.summaries.at(Quantity::e2e)) + ", \"stages\": " + stages +
+               ", \"threads\": " + thread_json + ", \"machine_stalls\": " + run.machine_stalls + ", " + tail +
+               ", \"compare\": " + compare + "}";
+    return summary;
+}
+
 }  // namespace
 
 int cmd_bench(int argc, char** argv) {
@@ -393,348 +766,53 @@ int cmd_bench(int argc, char** argv) {
         std::fprintf(stderr, "teleaid bench: %s\n%s", what.c_str(), kBenchHelp);
         return 2;
     };
-    const std::string config_path = opt.value("--config");
-    const std::string source_arg = opt.value("--source", "synthetic");
-    const std::string mode_arg = opt.value("--mode", "track");
-    const std::string size_arg = opt.value("--size");
-    const std::string trajectory = opt.value("--trajectory", "still");
-    const std::string pin_arg = opt.value("--pin");
-    const std::string display_arg = opt.value("--display");
-    const std::string fb_arg = opt.value("--fb");
-    const std::string csv_path = opt.value("--csv");
-    const std::string plot_path = opt.value("--plot");
-    const std::string label = opt.value("--label");
-    const std::string compare_image = opt.value("--compare-image");
-    const bool hog = opt.flag("--hog");
-    const bool no_display = opt.flag("--no-display");
-    const bool no_compare = opt.flag("--no-compare");
-    const bool no_probe = opt.flag("--no-probe");
-    auto fps = opt.number("--fps", 60), frames = opt.number("--frames", 600), ring_px = opt.number("--ring-size-px", 0),
-         depth_mm = opt.number("--depth-mm", 0), prerender = opt.number("--prerender", 0),
-         warmup = opt.number("--warmup", 10), fifo = opt.number("--fifo", 0),
-         hog_cpu = opt.number("--hog-cpu", static_cast<double>(std::max(1L, sysconf(_SC_NPROCESSORS_ONLN)) - 1)),
-         target_arg = opt.number("--target-us", -1);
-    for (const auto* r : {&fps, &frames, &ring_px, &depth_mm, &prerender, &warmup, &fifo, &hog_cpu, &target_arg})
-        if (!r->ok()) return usage_error(r->message());
-    if (const auto rest = opt.rest(); !rest.empty()) return usage_error("unexpected argument '" + rest[0] + "'");
-    if (*fps < 0 || *frames < 1 || *warmup < 0 || *prerender < 0 || *ring_px < 0 || *depth_mm < 0 || *fifo < 0 ||
-        *fifo > 99)
-        return usage_error("a number is out of range");
-    if (mode_arg != "track" && mode_arg != "acquire") return usage_error("--mode must be track or acquire");
-    if (*ring_px > 0 && *depth_mm > 0) return usage_error("give --ring-size-px or --depth-mm, not both");
-
-    auto loaded = config_or_default(config_path);
+    BenchArgs a;
+    if (const auto bad = parse_bench_args(opt, a)) return usage_error(*bad);
+    auto loaded = config_or_default(a.config_path);
     if (!loaded) {
         std::fprintf(stderr, "teleaid bench: %s\n", loaded.message().c_str());
         return 1;
     }
     Config config = std::move(loaded).value();
-
-    // The source.
-    const bool synthetic = source_arg == "synthetic";
-    if (synthetic) {
-        config.source.kind = SourceParams::Kind::synthetic;
-        config.source.trajectory = trajectory;
-        config.source.live = true;
-        config.source.frames = static_cast<int>(*frames);
-        config.source.prerender =
-            static_cast<int>(*prerender > 0 ? std::min(*prerender, *frames) : std::min(*frames, 60.0));
-    } else if (source_arg.rfind("/dev/", 0) == 0) {
-        config.source.kind = SourceParams::Kind::v4l2;
-        config.source.device = source_arg;
-    } else {
-        config.source.kind = SourceParams::Kind::y4m;
-        config.source.path = source_arg;
-    }
-    config.source.fps = static_cast<int>(*fps);
-    config.source.paced = *fps > 0;
-    if (!size_arg.empty()) {
-        int w = 0, h = 0;
-        if (!parse_size(size_arg, w, h)) return usage_error("--size: expected WxH, got '" + size_arg + "'");
-        resize_camera(config.camera, w, h);
-    }
-    // Apparent CCC size (synthetic only: it changes the card the synthetic camera films).
-    if ((*ring_px > 0 || *depth_mm > 0) && !synthetic) return usage_error("--ring-size-px/--depth-mm need --source synthetic");
-    // The synthetic card reaches card_margin_mm beyond the CCC centres (SceneParams); a ring
-    // wider than that would hang off the card and never be found.
-    const double card_margin_mm = SceneParams{}.card_margin_mm;
-    const double max_ring_outer_mm = 2.0 * (card_margin_mm - 2.0);
-    if (*depth_mm > 0 && config.target.ring_outer_diameter_mm * kHomeDepthMm / *depth_mm > max_ring_outer_mm)
-        return usage_error("--depth-mm " + std::to_string(*depth_mm) + ": nearer than " +
-                           std::to_string(config.target.ring_outer_diameter_mm * kHomeDepthMm / max_ring_outer_mm) +
-                           " mm the synthetic card (scaled about the home pose) is too small for its rings; "
-                           "use a larger --size for larger rings");
-    if (*depth_mm > 0) {
-        // A card s times larger at 450 mm looks exactly like the real card at 450/s mm (the home
-        // pose lies on the optical axis), and the trajectories all stay about that pose.
-        const double s = kHomeDepthMm / *depth_mm;
-        for (auto& p : config.target.points_mm) p *= s;
-        config.target.ring_outer_diameter_mm *= s;
-        config.target.ring_inner_diameter_mm *= s;
-    }
-    if (*ring_px > 0) {
-        const double ratio = config.target.ring_inner_diameter_mm / config.target.ring_outer_diameter_mm;
-        const double outer = 2.0 * *ring_px * kHomeDepthMm / config.camera.fx;
-        const double spacing = std::abs(config.target.points_mm[3].y() - config.target.points_mm[0].y());
-        const double limit_mm = std::min(0.8 * spacing, max_ring_outer_mm * (*depth_mm > 0 ? kHomeDepthMm / *depth_mm : 1.0));
-        if (outer > limit_mm)
-            return usage_error("--ring-size-px " + std::to_string(*ring_px) + ": rings that large would touch or hang "
-                               "off the card (at most " + std::to_string(0.5 * limit_mm * config.camera.fx / kHomeDepthMm) +
-                               " px here; a larger --size gives larger rings)");
-        config.target.ring_outer_diameter_mm = outer;
-        config.target.ring_inner_diameter_mm = outer * ratio;
-    }
-    // Threads.
-    int pins[3] = {config.pipeline.capture_cpu, config.pipeline.vision_cpu, config.pipeline.display_cpu};
-    if (!pin_arg.empty() && !parse_pins(pin_arg, pins)) return usage_error("--pin: expected C,V,D");
-    if (hog && pin_arg.empty() && pins[0] < 0 && pins[1] < 0 && pins[2] < 0) pins[0] = pins[1] = pins[2] = 0;
-    config.pipeline.capture_cpu = pins[0];
-    config.pipeline.vision_cpu = pins[1];
-    config.pipeline.display_cpu = pins[2];
-    if (*fifo > 0) config.pipeline.realtime_priority = static_cast<int>(*fifo);
-    // Display.
-    if (!display_arg.empty()) {
-        int w = 0, h = 0;
-        if (!parse_size(display_arg, w, h)) return usage_error("--display: expected WxH, got '" + display_arg + "'");
-        config.display.kind = DisplayParams::Kind::file;
-        config.display.file_width = w;
-        config.display.file_height = h;
-    }
-    if (!fb_arg.empty()) {
-        config.display.kind = DisplayParams::Kind::file;
-        config.display.file = fb_arg;
-    }
-    const bool acquire = mode_arg == "acquire";
+    int pins[3] = {-1, -1, -1};
+    if (const auto bad = apply_bench_args(a, config, pins)) return usage_error(*bad);
     const int W = config.camera.width, H = config.camera.height;
     // The issue's targets: 640×480 p99 ≤ 3 ms (track) / 4 ms (acquire), 1920×1080 ≤ 8 ms.
-    double target_us = *target_arg;
+    double target_us = a.target_arg;
     if (target_us < 0) {
         target_us = 0;
-        if (W * H <= 640 * 480) target_us = acquire ? 4000 : 3000;
+        if (W * H <= 640 * 480) target_us = a.acquire() ? 4000 : 3000;
         else if (W == 1920 && H == 1080) target_us = 8000;
     }
 
-    std::fprintf(stderr, "teleaid bench: %dx%d %s, %s at %g fps, %d frames%s\n", W, H, mode_arg.c_str(),
-                 source_arg.c_str(), *fps, static_cast<int>(*frames),
-                 synthetic ? (" (rendering " + std::to_string(config.source.prerender) + " first)").c_str() : "");
-    LiveOptions options;
-    options.mode = Pipeline::Mode::kLive;
-    options.display = !no_display;
-    auto created = LiveSession::create(config, options);
-    if (!created) {
-        std::fprintf(stderr, "teleaid bench: %s\n", created.message().c_str());
+    std::fprintf(stderr, "teleaid bench: %dx%d %s, %s at %g fps, %d frames%s\n", W, H, a.mode.c_str(),
+                 a.source.c_str(), a.fps, static_cast<int>(a.frames),
+                 a.synthetic() ? (" (rendering " + std::to_string(config.source.prerender) + " first)").c_str() : "");
+    auto measured = run_bench(a, config);
+    if (!measured) {
+        std::fprintf(stderr, "teleaid bench: %s\n", measured.message().c_str());
         return 1;
     }
-    LiveSession& session = **created;
-    session.vision().set_force_acquire(acquire);
-    // A goal, so the aid draws the pose error as in service.
-    Goal goal = make_goal(Trajectory::goal_pose(), config.camera, config.target, std::time(nullptr));
-    goal.name = "bench-goal";
-    session.vision().set_goal(goal);
-    const std::size_t capacity = static_cast<std::size_t>(*frames) + 16;
-    RecordingSink recorder(capacity);
-    LiveSession::add_sink(session, &recorder);
-    ThreadMonitor monitor(recorder);
-
-    CpuHog cpu_hog;
-    if (hog) {
-        if (Result<void> r = cpu_hog.start(static_cast<int>(*hog_cpu)); !r.ok()) {
-            std::fprintf(stderr, "teleaid bench: %s\n", r.message().c_str());
-            return 1;
-        }
-        std::this_thread::sleep_for(std::chrono::milliseconds(100));  // the hog is spinning before the clock starts
-    }
-    double load_before[3] = {0, 0, 0}, load_after[3] = {0, 0, 0};
-    (void)getloadavg(load_before, 3);
-    rusage ru_before{}, ru_after{};
-    getrusage(RUSAGE_SELF, &ru_before);
-    const MachineTicks ticks_before = machine_ticks();
-    const std::int64_t cpu_before = process_cpu_ns();
-    const std::int64_t wall_before = monotonic_ns();
-    if (Result<void> r = session.start(); !r.ok()) {
-        std::fprintf(stderr, "teleaid bench: %s\n", r.message().c_str());
-        return 1;
-    }
-    monitor.start();
-    StallProbe probe;
-    if (!no_probe) probe.start(config.pipeline.realtime_priority);
-    // File and synthetic sources end by themselves; a camera runs until enough frames are shown.
-    const double period_s = *fps > 0 ? 1.0 / *fps : 0.01;
-    const std::int64_t deadline = wall_before + static_cast<std::int64_t>((*frames * period_s * 3.0 + 20.0) * 1e9);
-    bool timed_out = false;
-    for (;;) {
-        const PipelineStats st = session.pipeline().stats();
-        if (st.finished || recorder.shown() >= static_cast<std::uint64_t>(*frames)) break;
-        if (monotonic_ns() > deadline) {
-            timed_out = true;
-            break;
-        }
-        std::this_thread::sleep_for(std::chrono::milliseconds(20));
-    }
-    const PipelineStats stats = session.pipeline().stats();
-    monitor.stop();
-    probe.stop();
-    session.stop();
-    const std::int64_t wall_after = monotonic_ns();
-    const std::int64_t cpu_after = process_cpu_ns();
-    getrusage(RUSAGE_SELF, &ru_after);
-    const MachineTicks ticks_after = machine_ticks();
-    (void)getloadavg(load_after, 3);
-    cpu_hog.stop();
-    const std::map<std::string, ThreadSample> threads = monitor.samples();
-    if (timed_out) std::fprintf(stderr, "teleaid bench: timed out waiting for %g frames\n", *frames);
-
-    const std::vector<FrameRecord>& records = recorder.records();
-    const std::size_t skip = std::min(records.size(), static_cast<std::size_t>(*warmup));
-    std::map<Quantity, Summary> summaries;
-    std::map<Quantity, std::vector<double>> columns;
-    for (Quantity q : bench::kQuantities) {
-        std::vector<double>& col = columns[q];
-        col.reserve(records.size());
-        for (const FrameRecord& r : records) col.push_back(bench::quantity_us(r, q));
-        summaries[q] = bench::summarise(std::vector<double>(col.begin() + static_cast<std::ptrdiff_t>(skip), col.end()));
-    }
-    std::uint64_t in_track = 0, in_acquire = 0, found = 0, gaps = 0, gaps_after_warmup = 0;
-    std::vector<double> radii;
-    std::vector<int> dropped_at;
-    for (std::size_t i = 0; i < records.size(); ++i) {
-        const FrameRecord& r = records[i];
-        in_track += r.state == static_cast<std::uint8_t>(TrackerState::kTrack);
-        in_acquire += r.state == static_cast<std::uint8_t>(TrackerState::kAcquire);
-        found += r.found;
-        if (r.ring_radius_px > 0) radii.push_back(r.ring_radius_px);
-        if (i > 0 && r.sequence > records[i - 1].sequence + 1) {
-            gaps += r.sequence - records[i - 1].sequence - 1;
-            if (i >= skip) gaps_after_warmup += r.sequence - records[i - 1].sequence - 1;
-            dropped_at.push_back(static_cast<int>(i));
-        }
-    }
-    const double shown_fps = records.size() > 1
-                                 ? (records.size() - 1) * 1e9 /
-                                       static_cast<double>(records.back().times.shown_ns - records.front().times.shown_ns)
-                                 : 0.0;
-    const std::uint64_t dropped = stats.dropped_source + stats.dropped_vision + stats.dropped_display;
-    const double shown_n = std::max<double>(1.0, static_cast<double>(records.size()));
-
-    // Outputs for people.
-    if (!csv_path.empty()) {
-        if (Result<void> r = write_csv(csv_path, records, static_cast<int>(skip)); !r.ok())
-            std::fprintf(stderr, "teleaid bench: %s\n", r.message().c_str());
-    }
-    char title[256];
-    std::snprintf(title, sizeof title, "%s%s%dx%d %s %g fps: %zu shown, %llu dropped, e2e p99 %.2f ms",
-                  label.c_str(), label.empty() ? "" : " | ", W, H, mode_arg.c_str(), *fps, records.size(), static_cast<unsigned long long>(dropped),
-                  summaries[Quantity::e2e].p99 * 1e-3);
-    if (!plot_path.empty()) {
-        bench::PlotInput plot;
-        plot.title = title;
-        plot.target_us = target_us;
-        const struct {
-            Quantity q;
-            Rgb colour;
-        } cdf_series[] = {{Quantity::e2e, {0, 0, 0}},          {Quantity::vision, {30, 90, 220}},
-                          {Quantity::threshold, {120, 180, 255}}, {Quantity::components, {0, 170, 170}},
-                          {Quantity::ccc, {150, 100, 30}},      {Quantity::target, {170, 170, 0}},
-                          {Quantity::pose, {200, 0, 200}},      {Quantity::queue, {0, 150, 0}},
-                          {Quantity::capture, {140, 140, 140}}, {Quantity::compose, {240, 130, 0}},
-                          {Quantity::present, {120, 0, 160}}};
-        for (const auto& s : cdf_series) {
-            const std::vector<double>& col = columns[s.q];
-            plot.cdf.push_back({bench::quantity_name(s.q), s.colour,
-                                std::vector<double>(col.begin() + static_cast<std::ptrdiff_t>(skip), col.end())});
-        }
-        for (const auto& s : {cdf_series[0], cdf_series[1], cdf_series[9], cdf_series[7]})
-            plot.timeline.push_back({bench::quantity_name(s.q), s.colour, columns[s.q]});
-        plot.dropped_at = dropped_at;
-        plot.warmup = static_cast<int>(skip);
-        if (Result<void> r = bench::write_plot(plot_path, plot); !r.ok())
-            std::fprintf(stderr, "teleaid bench: %s\n", r.message().c_str());
-    }
+    const BenchRun& run = *measured;
+    const BenchTotals t = total_up(a, run);
+    write_pictures(a, run, t, W, H, target_us);
     std::string compare = "null";
-    if (!no_compare && synthetic) {
-        std::fprintf(stderr, "teleaid bench: side by side%s...\n", bench::compare_available() ? " with AprilTag 3" : "");
-        compare = bench::compare_json(config, 20, compare_image);
+    if (!a.no_compare && a.synthetic()) {
+        const char* with = bench::compare_available() ? " with AprilTag 3" : "";
+        std::fprintf(stderr, "teleaid bench: side by side%s...\n", with);
+        compare = bench::compare_json(config, 20, a.compare_image);
     }
-
-    // The summary: the last line of stdout.
-    std::string stages = "{";
-    bool first = true;
-    for (Quantity q : bench::kQuantities) {
-        if (q == Quantity::e2e) continue;
-        stages += std::string(first ? "" : ", ") + "\"" + bench::quantity_name(q) + "\": " + bench::summary_json(summaries[q]);
-        first = false;
-    }
-    stages += "}";
-    std::string thread_json = "{";
-    first = true;
-    int fifo_threads = 0;
-    for (const auto& [name, s] : threads) {
-        fifo_threads += s.policy == SCHED_FIFO;
-        thread_json += std::string(first ? "" : ", ") + "\"" + name + "\": {\"cpu_us_per_frame\": " +
-                       bench::json_number(s.shown_at_sample ? s.cpu_ns * 1e-3 / s.shown_at_sample : NAN) +
-                       ", \"involuntary_switches\": " + std::to_string(s.involuntary_switches) +
-                       ", \"voluntary_switches\": " + std::to_string(s.voluntary_switches) + ", \"policy\": \"" +
-                       policy_name(s.policy) + "\"}";
-        first = false;
-    }
-    thread_json += "}";
-    const double e2e_p99 = summaries[Quantity::e2e].p99;
-    utsname un{};
-    uname(&un);
-    char head[2048];
-    std::snprintf(
-        head, sizeof head,
-        "{\"label\": %s, \"source\": %s, \"size\": \"%dx%d\", \"mode\": \"%s\", \"trajectory\": \"%s\", "
-        "\"fps_requested\": %g, \"frames\": %zu, \"warmup\": %zu, \"captured\": %llu, \"processed\": %llu, "
-        "\"dropped\": %llu, \"dropped_by\": {\"source\": %llu, \"vision\": %llu, \"display\": %llu, "
-        "\"sequence_gaps\": %llu, \"after_warmup\": %llu}, \"fps\": %s, \"timed_out\": %s, \"states\": {\"track\": %llu, \"acquire\": %llu}, "
-        "\"found\": %llu, \"ring_radius_px\": %s, \"display\": %s, \"hog\": %s, \"pins\": [%d, %d, %d], "
-        "\"fifo_priority\": %d, \"fifo_threads\": %d, ",
-        json::quote(label).c_str(), json::quote(source_arg).c_str(), W, H, mode_arg.c_str(), synthetic ? trajectory.c_str() : "", *fps,
-        records.size(), skip, static_cast<unsigned long long>(stats.captured),
-        static_cast<unsigned long long>(stats.processed), static_cast<unsigned long long>(dropped),
-        static_cast<unsigned long long>(stats.dropped_source), static_cast<unsigned long long>(stats.dropped_vision),
-        static_cast<unsigned long long>(stats.dropped_display), static_cast<unsigned long long>(gaps), static_cast<unsigned long long>(gaps_after_warmup),
-        bench::json_number(shown_fps, 2).c_str(),
-        timed_out ? "true" : "false", static_cast<unsigned long long>(in_track),
-        static_cast<unsigned long long>(in_acquire), static_cast<unsigned long long>(found),
-        bench::json_number(bench::summarise(radii).p50, 2).c_str(),
-        no_display ? "null"
-                   : ("\"" + std::to_string(config.display.file_width) + "x" + std::to_string(config.display.file_height) +
-                      (config.display.kind == DisplayParams::Kind::file ? " file" : " fbdev") + "\"")
-                         .c_str(),
-        hog ? "true" : "false", pins[0], pins[1], pins[2], config.pipeline.realtime_priority, fifo_threads);
-    const double wall_s = static_cast<double>(wall_after - wall_before) * 1e-9;
-    char tail[1024];
-    std::snprintf(tail, sizeof tail,
-                  "\"cpu_us_per_frame\": %s, \"cpu_percent\": %s, \"minor_faults_per_frame\": %s, "
-                  "\"target_p99_us\": %s, \"p99_met\": %s, \"machine\": {\"cpu\": \"%s\", \"cpus\": %ld, "
-                  "\"kernel\": \"%s\", \"load_before\": [%.2f, %.2f, %.2f], \"load_after\": [%.2f, %.2f, %.2f], "
-                  "\"busy_percent\": %s}",
-                  bench::json_number(static_cast<double>(cpu_after - cpu_before) * 1e-3 / shown_n).c_str(),
-                  bench::json_number(static_cast<double>(cpu_after - cpu_before) * 1e-7 / std::max(wall_s, 1e-9)).c_str(),
-                  bench::json_number(static_cast<double>(ru_after.ru_minflt - ru_before.ru_minflt) / shown_n, 2).c_str(),
-                  target_us > 0 ? bench::json_number(target_us, 0).c_str() : "null",
-                  target_us > 0 ? (e2e_p99 <= target_us ? "true" : "false") : "null", cpu_model().c_str(),
-                  sysconf(_SC_NPROCESSORS_ONLN), un.release, load_before[0], load_before[1], load_before[2],
-                  load_after[0], load_after[1], load_after[2],
-                  bench::json_number(ticks_after.total > ticks_before.total
-                                         ? 100.0 * static_cast<double>(ticks_after.busy - ticks_before.busy) /
-                                               static_cast<double>(ticks_after.total - ticks_before.total)
-                                         : NAN)
-                      .c_str());
-    std::string summary = head;
-    summary += "\"e2e_us\": " + bench::summary_json(summaries[Quantity::e2e]) + ", \"stages\": " + stages +
-               ", \"threads\": " + thread_json + ", \"machine_stalls\": " + (no_probe ? "null" : probe.json()) + ", " +
-               tail + ", \"compare\": " + compare + "}";
-    std::fprintf(stderr, "teleaid bench: e2e p50 %.0f us, p99 %.0f us, max %.0f us; vision p99 %.0f us, compose p99 %.0f us; "
+    const std::string summary = summary_json(a, config, run, t, pins, target_us, compare);
+    const Summary& e2e = t.summaries.at(Quantity::e2e);
+    std::fprintf(stderr,
+                 "teleaid bench: e2e p50 %.0f us, p99 %.0f us, max %.0f us; vision p99 %.0f us, compose p99 %.0f us; "
                  "%zu shown, %llu dropped\n",
-                 summaries[Quantity::e2e].p50, e2e_p99, summaries[Quantity::e2e].max, summaries[Quantity::vision].p99,
-                 summaries[Quantity::compose].p99, records.size(), static_cast<unsigned long long>(dropped));
+                 e2e.p50, e2e.p99, e2e.max, t.summaries.at(Quantity::vision).p99,
+                 t.summaries.at(Quantity::compose).p99, run.records.size(), static_cast<unsigned long long>(t.dropped));
     std::fflush(stderr);
     std::printf("%s\n", summary.c_str());
     std::fflush(stdout);
-    return records.empty() || timed_out ? 1 : 0;
+    return run.records.empty() || run.timed_out ? 1 : 0;
 }
 
 }  // namespace teleaid::app
