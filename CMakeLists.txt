@@ -13,8 +13,12 @@ option(TELEAID_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSaniti
 option(TELEAID_TSAN "Build with ThreadSanitizer" OFF)
 option(TELEAID_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(TELEAID_BUILD_BENCH "Build the Google Benchmark programs" ON)
-set(TELEAID_SHARED_DIR "${CMAKE_CURRENT_SOURCE_DIR}/../shared" CACHE PATH
-    "The shared/ folder beside the checkout (eval-sample/ for the cross-check test)")
+# The eval-sample (an independent renderer's frames with truth, docs/DESIGN.md "Testing without
+# the box") is given to the project outside this repository: -DTELEAID_SHARED_DIR=DIR (or the
+# environment variable of that name) names the folder holding eval-sample/; without it the
+# cross-check tests skip.
+set(TELEAID_SHARED_DIR "$ENV{TELEAID_SHARED_DIR}" CACHE PATH
+    "The folder holding eval-sample/ (for the cross-check tests; empty: they skip)")
 
 add_compile_options(-Wall -Wextra -Wpedantic)
 if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
@@ -49,18 +53,18 @@ find_package(ZLIB REQUIRED)
 # Boost.Math (header-only): the t distribution of trial mode's statistics.
 find_package(Boost 1.74 REQUIRED)
 
-# One folder per stage under src/ (DESIGN.md "Layering"). Files that talk to a device are named
-# for it (v4l2_*, fbdev_*, gpio_*, systemd_*) and go into teleaid_devices; everything else is
-# pure code over views and plain structs and goes into teleaid_core, which includes no device
-# headers.
-set(TELEAID_STAGES image geometry config vision sim track capture display input goal pipeline service calib trials)
+# One folder per module under src/ (docs/DESIGN.md "Layering"). Files that talk to a device are
+# named for it (v4l2_*, fbdev_*, gpio_*, systemd_*) and go into teleaid_devices with the device
+# factories (src/devices/); everything else is pure code over views and plain structs and goes
+# into teleaid_core, which includes no device headers.
+set(TELEAID_STAGES image geometry vision sim track display input goal calib trials capture service pipeline config devices)
 set(TELEAID_CORE_SOURCES "${CMAKE_CURRENT_BINARY_DIR}/generated/default_config_text.cpp")
 set(TELEAID_DEVICE_SOURCES)
 foreach(stage IN LISTS TELEAID_STAGES)
   file(GLOB stage_sources CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/src/${stage}/*.cpp")
   foreach(f IN LISTS stage_sources)
     get_filename_component(name "${f}" NAME)
-    if(name MATCHES "^(v4l2|fbdev|gpio|systemd)_")
+    if(stage STREQUAL "devices" OR name MATCHES "^(v4l2|fbdev|gpio|systemd)_")
       list(APPEND TELEAID_DEVICE_SOURCES "${f}")
     else()
       list(APPEND TELEAID_CORE_SOURCES "${f}")
@@ -79,8 +83,8 @@ target_link_libraries(teleaid_devices PUBLIC teleaid_core
                       PRIVATE PkgConfig::LIBV4L2 PkgConfig::LIBGPIOD PkgConfig::LIBSYSTEMD)
 
 file(GLOB TELEAID_APP_SOURCES CONFIGURE_DEPENDS src/app/*.cpp)
-add_executable(teleaid ${TELEAID_APP_SOURCES} bench/bench_pipeline.cpp)
-target_include_directories(teleaid PRIVATE src/app bench)
+add_executable(teleaid ${TELEAID_APP_SOURCES})
+target_include_directories(teleaid PRIVATE src/app)
 target_compile_definitions(teleaid PRIVATE TELEAID_VERSION="${PROJECT_VERSION}")
 target_link_libraries(teleaid PRIVATE teleaid_devices teleaid_core)
 install(TARGETS teleaid RUNTIME DESTINATION bin)
@@ -106,6 +110,11 @@ if(TELEAID_BUILD_TESTS)
   add_dependencies(teleaid_tests teleaid)
   include(GoogleTest)
   gtest_discover_tests(teleaid_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+  # The module layering of docs/DESIGN.md "Layering", from the #include lines.
+  find_program(TELEAID_PYTHON3 python3 REQUIRED)
+  add_test(NAME Layering.IncludesPointDownward
+           COMMAND ${TELEAID_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/scripts/check_layers.py ${CMAKE_CURRENT_SOURCE_DIR})
+  set_tests_properties(Layering.IncludesPointDownward PROPERTIES LABELS "layering" TIMEOUT 60)
   # The whole service on a real kernel in a VM (vivid, vfb, gpio-sim).
   if(EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/tests/vm/CMakeLists.txt")
     add_subdirectory(tests/vm)

@@ -1,7 +1,8 @@
-// The TOML config: the default file, the keys DESIGN.md fixes, and the errors people see.
+// The TOML config: the default file, the keys docs/DESIGN.md "Configuration" fixes, and the errors people see.
 #include <cmath>
 #include <fstream>
 #include <iterator>
+#include <numbers>
 #include <string>
 
 #include <gtest/gtest.h>
@@ -12,7 +13,6 @@
 namespace teleaid {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
 
 bool contains(const std::string& haystack, const std::string& needle) {
     return haystack.find(needle) != std::string::npos;
@@ -92,7 +92,7 @@ TEST(Config, MissingFileNamed) {
 }
 
 TEST(Config, DesignKeysAcceptedAsWritten) {
-    // /work/shared/eval-sample/config.toml, verbatim.
+    // The eval-sample's config.toml, verbatim.
     const std::string text = R"(# camera + target of this evaluation set (keys per INTERFACE.md)
 [camera]
 width = 640
@@ -302,7 +302,7 @@ TEST(Config, ToolCameraTransformFromRotationAndTranslation) {
     // All three: R = Rz(roll) Ry(yaw) Rx(pitch), written out by hand.
     auto all = parse_config("[pose_error]\ntool_camera_rotation_deg = [10, 20, 30]\n", "a.toml");
     ASSERT_TRUE(all.ok());
-    const double a = 10 * kPi / 180, b = 20 * kPi / 180, g = 30 * kPi / 180;
+    const double a = 10 * std::numbers::pi / 180, b = 20 * std::numbers::pi / 180, g = 30 * std::numbers::pi / 180;
     Eigen::Matrix3d Rx, Ry, Rz;
     Rx << 1, 0, 0, 0, std::cos(a), -std::sin(a), 0, std::sin(a), std::cos(a);
     Ry << std::cos(b), 0, std::sin(b), 0, 1, 0, -std::sin(b), 0, std::cos(b);
@@ -312,6 +312,30 @@ TEST(Config, ToolCameraTransformFromRotationAndTranslation) {
 
     const std::string bad = error_of("[pose_error]\ntool_camera_translation_mm = [1, 2]\n");
     EXPECT_TRUE(contains(bad, "pose_error.tool_camera_translation_mm")) << bad;
+}
+
+// One backoff ([source] reopen_*_ms); the start-up retry's old [service] names still set it,
+// with a warning naming file, line and key, unless the new names are given too.
+TEST(Config, DeprecatedRetryKeysSetTheOneBackoffWithAWarning) {
+    auto old_names = parse_config("[service]\nretry_initial_ms = 300\nretry_max_ms = 9000\n", "old.toml");
+    ASSERT_TRUE(old_names.ok()) << old_names.message();
+    EXPECT_EQ(old_names->source.reopen_min_ms, 300);
+    EXPECT_EQ(old_names->source.reopen_max_ms, 9000);
+    ASSERT_EQ(old_names->warnings.size(), 2u);
+    EXPECT_TRUE(contains(old_names->warnings[0], "old.toml:2: key 'service.retry_initial_ms': deprecated: use "
+                                                 "source.reopen_min_ms")) << old_names->warnings[0];
+    EXPECT_TRUE(contains(old_names->warnings[1], "old.toml:3: key 'service.retry_max_ms'")) << old_names->warnings[1];
+
+    auto both = parse_config("[source]\nreopen_min_ms = 50\n[service]\nretry_initial_ms = 300\n", "both.toml");
+    ASSERT_TRUE(both.ok()) << both.message();
+    EXPECT_EQ(both->source.reopen_min_ms, 50);
+    ASSERT_EQ(both->warnings.size(), 1u);
+    EXPECT_TRUE(contains(both->warnings[0], "source.reopen_min_ms is used")) << both->warnings[0];
+
+    EXPECT_TRUE(default_config().warnings.empty()) << default_config().warnings.front();
+    auto bad = parse_config("[service]\nretry_initial_ms = 6000\nretry_max_ms = 100\n", "bad.toml");
+    ASSERT_FALSE(bad.ok());
+    EXPECT_TRUE(contains(bad.message(), "bad.toml:3: key 'service.retry_max_ms'")) << bad.message();
 }
 
 }  // namespace

@@ -19,6 +19,7 @@
 #include "teleaid/image/y4m.hpp"
 
 #include "teleaid/config/config.hpp"
+#include "teleaid/config/from_config.hpp"
 #include "teleaid/pipeline/pipeline.hpp"
 #include "teleaid/pipeline/spsc_ring.hpp"
 #include "teleaid/sim/renderer.hpp"
@@ -209,7 +210,7 @@ struct PipelineTest : ::testing::Test {
 TEST_F(PipelineTest, LosslessModeShowsEveryFrameInOrderAndReturnsEveryBuffer) {
     MemorySource source(image, 3, 40, false, std::chrono::microseconds(0));
     ASSERT_TRUE(source.start().ok());
-    VisionStage vision(config);
+    VisionStage vision(vision_stage_params(config));
     RecordingSink sink;
     FrameSink* sinks[] = {&sink};
     Pipeline pipeline(source, vision, sinks, config.pipeline, Pipeline::Mode::kLossless);
@@ -232,7 +233,7 @@ TEST_F(PipelineTest, SlowVisionShowsOnlyNewestFramesAndCountsTheSkipped) {
     // Frames every 2 ms, vision takes 10 ms: four of five frames must be skipped, and what is
     // shown must be fresh (never queued behind older frames).
     MemorySource source(image, 4, 150, true, std::chrono::microseconds(2000));
-    VisionStage vision(config);
+    VisionStage vision(vision_stage_params(config));
     RecordingSink sink;
     FrameSink* sinks[] = {&sink};
     Pipeline pipeline(source, vision, sinks, config.pipeline, Pipeline::Mode::kLive);
@@ -320,7 +321,7 @@ TEST_P(DamagedRecordingTest, EndsTheStreamWithTheErrorAndNoFrameOutlivesItsPool)
     o.paced = false;
     Y4mSource source(o);
     ASSERT_TRUE(source.start().ok());
-    VisionStage vision(config);
+    VisionStage vision(vision_stage_params(config));
     RecordingSink sink;
     FrameSink* sinks[] = {&sink};
     Pipeline pipeline(source, vision, sinks, config.pipeline, GetParam().mode);
@@ -364,7 +365,7 @@ INSTANTIATE_TEST_SUITE_P(
 TEST_F(PipelineTest, CommandsReachVisionWithinAFrame) {
     MemorySource source(image, 3, 400, false, std::chrono::microseconds(0));
     ASSERT_TRUE(source.start().ok());
-    VisionStage vision(config);
+    VisionStage vision(vision_stage_params(config));
     RecordingSink sink;
     FrameSink* sinks[] = {&sink};
     Pipeline pipeline(source, vision, sinks, config.pipeline, Pipeline::Mode::kLossless);
@@ -387,7 +388,7 @@ TEST_F(PipelineTest, CommandsReachVisionWithinAFrame) {
 }
 
 TEST_F(PipelineTest, VisionStageComparesWithTheGoalAndSaysWhenWithinTolerance) {
-    VisionStage vision(config);
+    VisionStage vision(vision_stage_params(config));
     CapturedFrame frame;
     frame.luma = image.view();
     frame.times.capture_ns = monotonic_ns();

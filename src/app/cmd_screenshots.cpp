@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <numbers>
 #include <string>
 #include <utility>
 #include <vector>
@@ -13,6 +14,7 @@
 #include <sys/stat.h>
 
 #include "commands.hpp"
+#include "config_option.hpp"
 #include "options.hpp"
 #include "teleaid/config/config.hpp"
 #include "teleaid/display/compositor.hpp"
@@ -26,13 +28,13 @@ namespace teleaid::app {
 namespace {
 
 const char* kScreenshotsHelp =
-    "usage: teleaid screenshots --out DIR [--config FILE] [--width W --height H] [--scale S] [--format F]\n"
+    "usage: teleaid screenshots --out-dir DIR [--config FILE] [--width W --height H] [--scale S] [--format F]\n"
     "Writes PNGs of the operator display on a synthetic frame: each aid element alone (01..06),\n"
     "all together (07), the zero-error view of the paper's Figure 3.2-2 (08), the goal behind the\n"
     "camera (09) and a lost target (10). The screen is [display] file_width x file_height at\n"
     "video_scale unless given; F is rgb565, rgb888, bgr888, xrgb8888 or xbgr8888.\n";
 
-constexpr double kDeg = 3.14159265358979323846 / 180.0;
+constexpr double kDeg = std::numbers::pi / 180.0;
 
 Transform pose(double x, double y, double z, double pitch_deg, double yaw_deg, double roll_deg) {
     return make_transform(rotation_from_pitch_yaw_roll({pitch_deg * kDeg, yaw_deg * kDeg, roll_deg * kDeg}),
@@ -69,7 +71,7 @@ int cmd_screenshots(int argc, char** argv) {
         std::fputs(kScreenshotsHelp, stdout);
         return 0;
     }
-    const std::string out_dir = opt.value("--out"), config_path = opt.value("--config");
+    const std::string out_dir = opt.out_dir("screenshots"), config_path = opt.value("--config");
     auto width = opt.number("--width", 0), height = opt.number("--height", 0), scale = opt.number("--scale", 0);
     const std::string format_name = opt.value("--format", "xrgb8888");
     for (const auto* r : {&width, &height, &scale})
@@ -85,15 +87,12 @@ int cmd_screenshots(int argc, char** argv) {
         std::fputs(kScreenshotsHelp, stderr);
         return 2;
     }
-    Config config = default_config();
-    if (!config_path.empty()) {
-        auto c = load_config(config_path);
-        if (!c) {
-            std::fprintf(stderr, "teleaid screenshots: %s\n", c.message().c_str());
-            return 1;
-        }
-        config = std::move(c).value();
+    auto loaded = config_or_default(config_path);
+    if (!loaded) {
+        std::fprintf(stderr, "teleaid screenshots: %s\n", loaded.message().c_str());
+        return 1;
     }
+    Config config = std::move(loaded).value();
     auto format = parse_pixel_format(format_name);
     if (!format) {
         std::fprintf(stderr, "teleaid screenshots: --format: %s\n", format.message().c_str());

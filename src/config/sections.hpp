@@ -1,5 +1,5 @@
-// One reader per config section outside the vision core; each lives in section_<name>.cpp,
-// next to nothing but the Reader, so a module's keys are found in one place.
+// One reader per config section outside the vision core, in the section_*.cpp files (a module's
+// keys in one place, next to nothing but the Reader).
 #pragma once
 
 #include "config_reader.hpp"
@@ -14,5 +14,7 @@ void read_aid_section(Reader& r, const Section& s, Config& cfg);
 void read_buttons_section(Reader& r, const Section& s, Config& cfg);
 void read_goal_section(Reader& r, const Section& s, Config& cfg);
 void read_service_section(Reader& r, const Section& s, Config& cfg);
+// After [source] and [service]: the deprecated [service] retry_* names of [source] reopen_*.
+void read_deprecated_retry_keys(Reader& r, const Section& source, const Section& service, Config& cfg);
 
 }  // namespace teleaid::config_detail

@@ -1,4 +1,4 @@
-// Where a calibration goes: the [camera] section of teleaid's config (DESIGN.md's keys), written
+// Where a calibration goes: the [camera] section of teleaid's config (docs/DESIGN.md "Configuration"), written
 // atomically, and the OpenCV / ROS camera-info YAML (camera_matrix, distortion_coefficients,
 // plumb_bob) in both directions, so that calibrations made elsewhere carry over. The YAML is
 // read and written by hand for this fixed format: no YAML library.
@@ -10,6 +10,9 @@
 #include "teleaid/result.hpp"
 
 namespace teleaid {
+
+// The shortest text that reads back as the same double, written as a TOML float ("580.0").
+std::string toml_number(double v);
 
 // The [camera] table, preceded by `comment` (each line prefixed with "# "). teleaid's config
 // reader accepts the text as a whole config.
@@ -25,9 +28,5 @@ std::string camera_yaml(const CameraModel& camera, const std::string& camera_nam
 Result<CameraModel> parse_camera_yaml(const std::string& text, const std::string& name, int fallback_width = 0,
                                       int fallback_height = 0);
 Result<CameraModel> load_camera_yaml(const std::string& path, int fallback_width = 0, int fallback_height = 0);
-
-// Writes `text` to `path` atomically: a temporary file beside it, fsync, rename, fsync of the
-// directory. Errors name the file and strerror.
-Result<void> write_file_atomic(const std::string& path, const std::string& text);
 
 }  // namespace teleaid
