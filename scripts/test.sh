@@ -6,6 +6,13 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 ./scripts/setup.sh
 jobs="$(nproc)"
+# Frames from an independent renderer, with truth (eval-sample/), are handed to the project in a
+# folder beside the clone on the development machines and in CI; the accuracy tests use them
+# where they are given (TELEAID_SHARED_DIR), and skip, saying so, where not.
+if [ -z "${TELEAID_SHARED_DIR:-}" ] && [ -d ../shared/eval-sample ]; then
+  TELEAID_SHARED_DIR="$(cd ../shared && pwd)"
+  export TELEAID_SHARED_DIR
+fi
 
 build=build/asan
 cmake -S . -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DTELEAID_SANITIZE=ON -DTELEAID_BUILD_BENCH=OFF
