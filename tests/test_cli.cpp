@@ -706,6 +706,25 @@ TEST_F(Cli, TrialsScheduleAndReport) {
     EXPECT_FALSE(std::filesystem::exists(path("rep2/summary.json"))) << "nothing written from a bad file";
 }
 
+// Issue 13: `record` writes the camera's raw frames as Y4M, which replay reads back.
+TEST_F(Cli, RecordWritesTheCamerasFramesThatReplayReadsBack) {
+    const ProcResult rec = run_teleaid({"record", "--out", path("cam.y4m"), "--frames", "6"});
+    ASSERT_EQ(rec.status, 0) << rec;
+    EXPECT_NE(rec.err.find("6 frames of 640x480"), std::string::npos) << rec;
+    const std::string y4m = read_file(path("cam.y4m"));
+    ASSERT_EQ(y4m.compare(0, 20, "YUV4MPEG2 W640 H480 "), 0) << y4m.substr(0, 40);
+    const std::size_t header = y4m.find('\n') + 1;
+    EXPECT_EQ(y4m.size(), header + 6 * (6 + 640u * 480u)) << "six whole mono frames";
+    const ProcResult rep = run_teleaid({"replay", "--config", config_path(), "--log", path("log.jsonl"), path("cam.y4m")});
+    ASSERT_EQ(rep.status, 0) << rep;
+    const std::vector<std::string> lines = lines_of(read_file(path("log.jsonl")));
+    ASSERT_EQ(lines.size(), 6u);
+    int found = 0;
+    for (const std::string& l : lines) found += raw_member(l, "found") == "true";
+    EXPECT_GE(found, 1) << "the synthetic camera's card is found in its own recording";
+    EXPECT_EQ(run_teleaid({"record", "--out", path("x.y4m")}).status, 2) << "--frames or --seconds is needed";
+}
+
 TEST_F(Cli, ConfigWithUnknownKeyNamesFileLineAndKey) {
     ASSERT_NO_FATAL_FAILURE(write_file(path("unknown.toml"), "# a comment first\n[camera]\nfxx = 3\n"));
     const ProcResult r = run_teleaid({"detect", "--config", path("unknown.toml"), path("a.pgm")});

@@ -15,7 +15,7 @@
 #include "teleaid/display/canvas.hpp"
 #include "teleaid/display/font.hpp"
 #include "teleaid/display/screen_recorder.hpp"
-#include "teleaid/goal/atomic_file.hpp"
+#include "teleaid/image/atomic_file.hpp"
 #include "teleaid/trials/trials.hpp"
 
 namespace teleaid::app {

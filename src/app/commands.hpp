@@ -28,5 +28,6 @@ int cmd_calibrate(int argc, char** argv);
 int cmd_check_config(int argc, char** argv);
 int cmd_screenshots(int argc, char** argv);
 int cmd_trials(int argc, char** argv);
+int cmd_record(int argc, char** argv);
 
 }  // namespace teleaid::app

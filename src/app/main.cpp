@@ -26,6 +26,7 @@ void usage(std::FILE* out) {
         "  calibrate --target T.toml --out camera.toml IMAGES  camera calibration from views of a circle grid\n"
         "  screenshots --out-dir DIR                          PNGs of each aid element and the zero-error view\n"
         "  check-config FILE                                  validate a config and the goal file it names\n"
+        "  record    [--config FILE] --out CAMERA.y4m --frames N  the camera's raw frames, for replay and calibrate\n"
         "  trials    schedule --subjects N | report --in T.csv --out-dir DIR\n"
         "                                                       the paper's trial protocol and statistics (§6)\n"
         "\n"
@@ -82,6 +83,7 @@ int main(int argc, char** argv_in) {
         if (command == "screenshots") return teleaid::app::cmd_screenshots(argc - 2, argv + 2);
         if (command == "check-config") return teleaid::app::cmd_check_config(argc - 2, argv + 2);
         if (command == "trials") return teleaid::app::cmd_trials(argc - 2, argv + 2);
+        if (command == "record") return teleaid::app::cmd_record(argc - 2, argv + 2);
     } catch (const std::exception& e) {
         std::fprintf(stderr, "teleaid %s: %s\n", command.c_str(), e.what());
         return 1;
