@@ -19,10 +19,11 @@ namespace {
 
 const char* kRecordHelp =
     "usage: teleaid record [--config FILE] --out CAMERA.y4m (--frames N | --seconds S)\n"
-    "Records the raw frames of the camera the config's [source] names (the embedded default's\n"
-    "synthetic camera without --config) as 8-bit mono Y4M at the camera's rate: the input of\n"
-    "`teleaid replay` and `teleaid calibrate`. Stops after N frames or S seconds, or on SIGINT/\n"
-    "SIGTERM (the file then holds every whole frame so far). A file source's end stops it too.\n";
+    "Records the raw frames of the camera the config's [source] names as 8-bit mono Y4M at the\n"
+    "camera's rate: the input of `teleaid replay` and `teleaid calibrate`. Without --config:\n"
+    "/etc/teleaid/teleaid.toml where it exists, else the embedded default's synthetic camera.\n"
+    "Stops after N frames or S seconds, or on SIGINT/SIGTERM (the file then holds every whole\n"
+    "frame so far). A file source's end stops it too.\n";
 
 volatile std::sig_atomic_t g_stop = 0;
 void on_signal(int) { g_stop = 1; }
@@ -42,7 +43,7 @@ int cmd_record(int argc, char** argv) {
         std::fputs(kRecordHelp, stderr);
         return 2;
     }
-    auto loaded = config_or_default(config_path);
+    auto loaded = config_or_installed(config_path);
     if (!loaded.ok()) {
         std::fprintf(stderr, "teleaid record: %s\n", loaded.message().c_str());
         return 1;
