@@ -51,7 +51,7 @@ find_package(ZLIB REQUIRED)
 # for it (v4l2_*, fbdev_*, gpio_*, systemd_*) and go into teleaid_devices; everything else is
 # pure code over views and plain structs and goes into teleaid_core, which includes no device
 # headers.
-set(TELEAID_STAGES image geometry config vision sim track capture display input goal pipeline service calib)
+set(TELEAID_STAGES image geometry config vision sim track capture display input goal pipeline service calib telemetry)
 set(TELEAID_CORE_SOURCES "${CMAKE_CURRENT_BINARY_DIR}/generated/default_config_text.cpp")
 set(TELEAID_DEVICE_SOURCES)
 foreach(stage IN LISTS TELEAID_STAGES)

@@ -54,7 +54,7 @@ const char* kBenchHelp =
     "                     [--trajectory NAME] [--prerender N] [--warmup N] [--hog] [--hog-cpu C]\n"
     "                     [--pin C,V,D] [--fifo PRIO] [--display WxH | --no-display] [--fb FILE]\n"
     "                     [--csv FILE] [--plot FILE.png] [--label TEXT] [--target-us T] [--no-compare]\n"
-    "                     [--compare-image FILE.png] [--no-probe]\n"
+    "                     [--compare-image FILE.png] [--no-probe] [--telemetry HOST:PORT]...\n"
     "Runs the live pipeline (the service's threads and rings) on a source paced at --fps (0: flat out)\n"
     "and measures every frame: capture timestamp -> framebuffer shown (e2e) and each stage between.\n"
     "  --source      synthetic (default: the synthetic camera, frames rendered before the clock starts),\n"
@@ -78,6 +78,8 @@ const char* kBenchHelp =
     "                --compare-image writes its first frame (both markers in one scene)\n"
     "  --no-probe    no stall probe (a thread waking every 1 ms at the pipeline's priority that\n"
     "                reports how late the machine let it wake: \"machine_stalls\" in the summary)\n"
+    "  --telemetry   a datagram per frame to HOST:PORT (repeatable; or the config's [telemetry]): the\n"
+    "                summary's \"telemetry\" has capture -> datagram sent and the datagrams dropped\n"
     "The last line of stdout is the JSON summary; times are in microseconds.\n";
 
 constexpr double kHomeDepthMm = 450.0;  // Trajectory::home_pose()'s distance (0, 0, 450)
@@ -408,6 +410,7 @@ int cmd_bench(int argc, char** argv) {
     const bool no_display = opt.flag("--no-display");
     const bool no_compare = opt.flag("--no-compare");
     const bool no_probe = opt.flag("--no-probe");
+    const std::vector<std::string> telemetry_args = opt.values("--telemetry");
     auto fps = opt.number("--fps", 60), frames = opt.number("--frames", 600), ring_px = opt.number("--ring-size-px", 0),
          depth_mm = opt.number("--depth-mm", 0), prerender = opt.number("--prerender", 0),
          warmup = opt.number("--warmup", 10), fifo = opt.number("--fifo", 0),
@@ -524,6 +527,7 @@ int cmd_bench(int argc, char** argv) {
     LiveOptions options;
     options.mode = Pipeline::Mode::kLive;
     options.display = !no_display;
+    options.telemetry_destinations = telemetry_args;
     auto created = LiveSession::create(config, options);
     if (!created) {
         std::fprintf(stderr, "teleaid bench: %s\n", created.message().c_str());
@@ -538,6 +542,7 @@ int cmd_bench(int argc, char** argv) {
     const std::size_t capacity = static_cast<std::size_t>(*frames) + 16;
     RecordingSink recorder(capacity);
     LiveSession::add_sink(session, &recorder);
+    if (TelemetrySink* t = session.telemetry()) t->record_latencies(capacity);
     ThreadMonitor monitor(recorder);
 
     CpuHog cpu_hog;
@@ -727,10 +732,23 @@ int cmd_bench(int argc, char** argv) {
                                                static_cast<double>(ticks_after.total - ticks_before.total)
                                          : NAN)
                       .c_str());
+    // Capture -> datagram sent (the telemetry sink runs first on the display thread).
+    std::string telemetry_json = "null";
+    if (const TelemetrySink* t = session.telemetry()) {
+        std::vector<double> sent_us;
+        for (std::size_t i = skip; i < t->latencies_ns().size(); ++i) sent_us.push_back(t->latencies_ns()[i] * 1e-3);
+        const bench::Summary sent = bench::summarise(sent_us);
+        telemetry_json = "{\"capture_to_sent_us\": " + bench::summary_json(sent) + ", \"datagrams\": " +
+                         std::to_string(t->datagrams()) + ", \"sent\": " + std::to_string(t->sender().sent()) +
+                         ", \"dropped\": " + std::to_string(t->sender().dropped()) +
+                         ", \"errors\": " + std::to_string(t->sender().errors()) + "}";
+        std::fprintf(stderr, "teleaid bench: telemetry capture->sent p50 %.0f us, p99 %.0f us; %s\n", sent.p50, sent.p99,
+                     t->summary().c_str());
+    }
     std::string summary = head;
     summary += "\"e2e_us\": " + bench::summary_json(summaries[Quantity::e2e]) + ", \"stages\": " + stages +
                ", \"threads\": " + thread_json + ", \"machine_stalls\": " + (no_probe ? "null" : probe.json()) + ", " +
-               tail + ", \"compare\": " + compare + "}";
+               tail + ", \"telemetry\": " + telemetry_json + ", \"compare\": " + compare + "}";
     std::fprintf(stderr, "teleaid bench: e2e p50 %.0f us, p99 %.0f us, max %.0f us; vision p99 %.0f us, compose p99 %.0f us; "
                  "%zu shown, %llu dropped\n",
                  summaries[Quantity::e2e].p50, e2e_p99, summaries[Quantity::e2e].max, summaries[Quantity::vision].p99,

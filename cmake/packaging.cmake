@@ -5,6 +5,7 @@
 #   /lib/systemd/system/teleaid.service       the unit
 #   /lib/udev/rules.d/60-teleaid-gpio.rules   gpiochip devices to the gpio group
 #   /usr/lib/sysusers.d/teleaid.conf          the teleaid user, in groups video and gpio
+#   /usr/share/doc/teleaid/teleaid-telemetry.conf.example  the drop-in that opens UDP for [telemetry]
 #
 # `cmake --install build` (with DESTDIR=… for a scratch root) and `cpack -G DEB` in the build
 # directory (→ teleaid_<version>_<arch>.deb) install the same files.
@@ -27,6 +28,7 @@ install(FILES firmware-config/target.toml DESTINATION /etc/teleaid)
 install(FILES "${CMAKE_CURRENT_BINARY_DIR}/packaging/teleaid.service" DESTINATION /lib/systemd/system)
 install(FILES systemd/60-teleaid-gpio.rules DESTINATION /lib/udev/rules.d)
 install(FILES systemd/teleaid.sysusers DESTINATION lib/sysusers.d RENAME teleaid.conf)
+install(FILES systemd/teleaid-telemetry.conf.example DESTINATION /usr/share/doc/teleaid)
 
 # dpkg marks nothing as a conffile by itself (debhelper would): list them.
 file(WRITE "${CMAKE_CURRENT_BINARY_DIR}/packaging/conffiles" "/etc/teleaid/teleaid.toml\n/etc/teleaid/target.toml\n")

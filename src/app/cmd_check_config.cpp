@@ -8,6 +8,7 @@
 #include "teleaid/config/config.hpp"
 #include "teleaid/goal/goal_store.hpp"
 #include "teleaid/input/make_command_source.hpp"
+#include "teleaid/telemetry/udp_sender.hpp"
 
 namespace teleaid::app {
 namespace {
@@ -16,7 +17,7 @@ const char* kCheckHelp =
     "usage: teleaid check-config FILE\n"
     "Reads FILE as teleaid's config and checks it without opening any device: every key and value,\n"
     "the button map, the goal file and the state file it names (parsed and matched against the\n"
-    "config's camera and target). Prints 'FILE: ok' and exits 0, or prints each problem\n"
+    "config's camera and target), and that every [telemetry] destination resolves. Prints 'FILE: ok' and exits 0, or prints each problem\n"
     "(FILE:LINE: key ...) and exits 1.\n";
 
 bool exists(const std::string& path) {
@@ -61,6 +62,12 @@ int cmd_check_config(int argc, char** argv) {
         OperatorState st = OperatorState::from_config(c);
         if (Result<void> r = store.load_state(st); !r.ok()) {
             std::fprintf(stderr, "%s\n", r.message().c_str());
+            ++problems;
+        }
+    }
+    if (c.telemetry.enabled) {
+        if (auto resolved = telemetry::resolve_destinations(c.telemetry); !resolved.ok()) {
+            std::fprintf(stderr, "%s\n", resolved.message().c_str());
             ++problems;
         }
     }

@@ -18,7 +18,7 @@ namespace teleaid::app {
 namespace {
 
 const char* kDemoHelp =
-    "usage: teleaid demo [--config FILE] [--out DIR] [--frames N] [--every K] [--video]\n"
+    "usage: teleaid demo [--config FILE] [--out DIR] [--frames N] [--every K] [--video] [--telemetry HOST:PORT]\n"
     "Runs the live pipeline (capture, vision, display threads, as the service does) on the synthetic\n"
     "camera flying the tour trajectory (approach to the goal, fast sweeps, exit and re-entry, an\n"
     "occluder) at the config's frame rate, composing the operator's screen into a file-backed\n"
@@ -26,7 +26,8 @@ const char* kDemoHelp =
     "replay.jsonl (one line per frame), summary.json, and with --video screen.y4m (the composed\n"
     "screen; writing it costs the display thread a few ms per frame), and\n"
     "prints the summary: frames, poses found, error against the synthetic truth, latency.\n"
-    "Without --config the embedded default (firmware-config/teleaid.toml) is used.\n";
+    "Without --config the embedded default (firmware-config/teleaid.toml) is used. --telemetry sends a\n"
+    "UDP datagram per frame to HOST:PORT (repeatable; README \"Telemetry\").\n";
 
 double percentile(std::vector<double> v, double p) {
     if (v.empty()) return NAN;
@@ -86,6 +87,7 @@ int cmd_demo(int argc, char** argv) {
     const std::string config_path = opt.value("--config");
     const std::string out = opt.value("--out", "out/demo");
     const bool video = opt.flag("--video");
+    const std::vector<std::string> telemetry = opt.values("--telemetry");
     auto frames = opt.number("--frames", 900), every = opt.number("--every", 60);
     if (!frames || !every || *frames < 1) {
         std::fputs(kDemoHelp, stderr);
@@ -129,6 +131,7 @@ int cmd_demo(int argc, char** argv) {
     if (video) options.record_y4m = out + "/screen.y4m";
     options.snapshot_dir = out;
     options.snapshot_every = static_cast<int>(*every);
+    options.telemetry_destinations = telemetry;
     std::fprintf(stderr, "teleaid demo: rendering %d frames of the '%s' trajectory...\n", config.source.frames,
                  config.source.trajectory.c_str());
     auto session = LiveSession::create(config, options);
@@ -167,6 +170,7 @@ int cmd_demo(int argc, char** argv) {
                   percentile(truth.process_us, 0.5), percentile(truth.process_us, 0.99),
                   percentile(truth.latency_us, 0.5), percentile(truth.latency_us, 0.99), out.c_str());
     std::printf("%s\n", summary);
+    if (const TelemetrySink* t = s.telemetry()) std::fprintf(stderr, "teleaid demo: telemetry: %s\n", t->summary().c_str());
     if (std::FILE* f = std::fopen((out + "/summary.json").c_str(), "w")) {
         std::fprintf(f, "%s\n", summary);
         std::fclose(f);

@@ -4,12 +4,14 @@
 #include <cstdio>
 #include <ctime>
 #include <string>
+#include <vector>
 
 #include "commands.hpp"
 #include "live_session.hpp"
 #include "options.hpp"
 #include "teleaid/capture/trajectory.hpp"
 #include "teleaid/config/config.hpp"
+#include "teleaid/service/logging.hpp"
 
 namespace teleaid::app {
 namespace {
@@ -29,7 +31,9 @@ const char* kReplayHelp =
     "  --fast             files flat out instead of at their frame rate (latency then includes queueing)\n"
     "  --source synthetic the synthetic camera ([source] trajectory, or --trajectory NAME:\n"
     "                     approach, sweep, exit, occluder, tour, still), --frames N (default 300)\n"
-    "  --goal-to-approach the goal is the approach trajectory's goal pose (pose error in the log)\n";
+    "  --goal-to-approach the goal is the approach trajectory's goal pose (pose error in the log)\n"
+    "  --telemetry HOST:PORT  a UDP datagram per frame to HOST:PORT as well (repeatable; README\n"
+    "                     \"Telemetry\"), beside the config's [telemetry] destinations\n";
 
 }  // namespace
 
@@ -44,6 +48,7 @@ int cmd_replay(int argc, char** argv) {
     const std::string source_kind = opt.value("--source"), trajectory = opt.value("--trajectory");
     const bool fast = opt.flag("--fast");
     const bool goal_to_approach = opt.flag("--goal-to-approach");
+    const std::vector<std::string> telemetry = opt.values("--telemetry");
     auto every = opt.number("--every", 30), frames = opt.number("--frames", 300);
     if (!every || !frames) {
         std::fprintf(stderr, "teleaid replay: %s\n", (!every ? every : frames).message().c_str());
@@ -86,6 +91,10 @@ int cmd_replay(int argc, char** argv) {
     options.record_y4m = out_y4m;
     options.snapshot_dir = snapshots;
     options.snapshot_every = static_cast<int>(*every);
+    options.telemetry_destinations = telemetry;
+    // Warnings (a telemetry destination refusing, a thread that cannot be pinned) go to
+    // stderr: stdout may be the log.
+    setup_logging("warn");
     auto session = LiveSession::create(config, options);
     if (!session) {
         std::fprintf(stderr, "teleaid replay: %s\n", session.message().c_str());
@@ -107,6 +116,7 @@ int cmd_replay(int argc, char** argv) {
     std::fprintf(stderr, "teleaid replay: %llu frames, %llu shown, %llu source errors\n",
                  static_cast<unsigned long long>(st.captured), static_cast<unsigned long long>(st.shown),
                  static_cast<unsigned long long>(st.source_errors));
+    if (const TelemetrySink* t = s.telemetry()) std::fprintf(stderr, "teleaid replay: telemetry: %s\n", t->summary().c_str());
     // A damaged recording ends the replay: what came before it was shown and logged.
     if (s.pipeline().source_failed()) {
         std::fprintf(stderr, "teleaid replay: %s\n", s.pipeline().source_error().c_str());

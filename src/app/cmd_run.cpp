@@ -31,7 +31,7 @@ namespace teleaid::app {
 namespace {
 
 const char* kRunHelp =
-    "usage: teleaid run --config FILE [--log OUT.jsonl] [--snapshot FILE.png]\n"
+    "usage: teleaid run --config FILE [--log OUT.jsonl] [--snapshot FILE.png] [--telemetry HOST:PORT]...\n"
     "The service: the camera ([source]), the tracker, the operator's screen ([display]) and the\n"
     "button panel ([buttons]), with the goal and the operator's settings kept in [goal]'s files.\n"
     "Under systemd (Type=notify) it sends READY=1 once frames reach the screen, STATUS= with the\n"
@@ -40,7 +40,8 @@ const char* kRunHelp =
     "the config (or keeps the old one and says why); SIGUSR1 stalls the vision thread (testing the\n"
     "watchdog). A camera or framebuffer missing at start is retried with backoff.\n"
     "options: --log FILE   one JSON line per frame shown (as `teleaid replay`)\n"
-    "         --snapshot F where the panel's snapshot command writes (default /tmp/teleaid-snapshot.png)\n";
+    "         --snapshot F where the panel's snapshot command writes (default /tmp/teleaid-snapshot.png)\n"
+    "         --telemetry HOST:PORT  a UDP datagram per frame to HOST:PORT, beside [telemetry]'s (repeatable)\n";
 
 // Waits for one of the blocked signals for up to `ms`; 0 when none came.
 int wait_signal(const sigset_t& set, int ms) {
@@ -206,6 +207,7 @@ int cmd_run(int argc, char** argv) {
     const std::string config_path = opt.value("--config");
     const std::string log_path = opt.value("--log");
     const std::string snapshot = opt.value("--snapshot", "/tmp/teleaid-snapshot.png");
+    const std::vector<std::string> telemetry = opt.values("--telemetry");
     if (config_path.empty() || !opt.rest().empty()) {
         std::fputs(kRunHelp, stderr);
         return 2;
@@ -217,6 +219,12 @@ int cmd_run(int argc, char** argv) {
     }
     Config config = std::move(loaded).value();
     setup_logging(config.service.log_level);
+    // A telemetry destination that does not parse, resolve or open is the config's error, not
+    // a device to wait for: refused here rather than retried with the camera.
+    if (Result<void> t = check_telemetry(telemetry_params(config, telemetry)); !t.ok()) {
+        spdlog::error("{}", t.message());
+        return 1;
+    }
     spdlog::info("teleaid {} starting with {}", TELEAID_VERSION, config_path);
 
     // Signals are taken synchronously by the main thread; every thread started from here on
@@ -234,6 +242,7 @@ int cmd_run(int argc, char** argv) {
     options.mode = Pipeline::Mode::kLive;
     options.display = true;
     options.log_path = log_path;
+    options.telemetry_destinations = telemetry;
     bool stop = false;
     int exit_status = 0;
     while (!stop) {
@@ -266,8 +275,12 @@ int cmd_run(int argc, char** argv) {
             }
             if (sig == SIGHUP) {
                 auto fresh = load_config(config_path);
+                Result<void> fresh_telemetry =
+                    fresh ? check_telemetry(telemetry_params(*fresh, telemetry)) : Result<void>();
                 if (!fresh) {
                     spdlog::error("reload: keeping the running config: {}", fresh.message());
+                } else if (!fresh_telemetry.ok()) {
+                    spdlog::error("reload: keeping the running config: {}", fresh_telemetry.message());
                 } else {
                     spdlog::info("reload: {} read, restarting the pipeline", config_path);
                     notifier.reloading();
@@ -324,6 +337,7 @@ int cmd_run(int argc, char** argv) {
         const PipelineStats st = session->pipeline().stats();
         spdlog::info("stopped: {} frames shown, {} dropped, {} camera errors", st.shown,
                      st.dropped_source + st.dropped_vision + st.dropped_display, st.source_errors);
+        if (const TelemetrySink* t = session->telemetry()) spdlog::info("telemetry: {}", t->summary());
     }
     return exit_status;
 }

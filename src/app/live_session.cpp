@@ -9,6 +9,22 @@
 
 namespace teleaid::app {
 
+TelemetryParams telemetry_params(const Config& config, const std::vector<std::string>& cli_destinations) {
+    TelemetryParams p = config.telemetry;
+    for (const std::string& d : cli_destinations) {
+        p.destinations.push_back({d, "--telemetry"});
+        p.enabled = true;
+    }
+    return p;
+}
+
+Result<void> check_telemetry(const TelemetryParams& params) {
+    if (!params.enabled) return {};
+    auto sender = telemetry::UdpSender::open(params);
+    if (!sender.ok()) return sender.error();
+    return {};
+}
+
 Result<std::unique_ptr<LiveSession>> LiveSession::create(const Config& config, const LiveOptions& options) {
     std::unique_ptr<LiveSession> s(new LiveSession());
     s->config_ = config;
@@ -53,6 +69,14 @@ Result<std::unique_ptr<LiveSession>> LiveSession::create(const Config& config, c
         }
         s->log_sink_ = std::make_unique<LogSink>(s->log_file_, *s->source_);
         s->sinks_.push_back(s->log_sink_.get());
+    }
+    if (const TelemetryParams tp = telemetry_params(config, options.telemetry_destinations); tp.enabled) {
+        auto sender = telemetry::UdpSender::open(tp);
+        if (!sender.ok()) return sender.error();
+        s->telemetry_sender_ = std::move(sender).value();
+        s->telemetry_sink_ = std::make_unique<TelemetrySink>(*s->telemetry_sender_);
+        // First: the datagram leaves before the frame is composed and logged.
+        s->sinks_.insert(s->sinks_.begin(), s->telemetry_sink_.get());
     }
     return s;
 }

@@ -25,7 +25,14 @@ struct LiveOptions {
     std::string record_y4m;      // the composed screen as 4:2:0 video ("" for none)
     std::string snapshot_dir;    // PNG of the screen every snapshot_every frames ("" for none)
     int snapshot_every = 0;
+    std::vector<std::string> telemetry_destinations;  // --telemetry HOST:PORT, beside [telemetry]'s (and turning it on)
 };
+
+// [telemetry] with the command line's destinations added.
+TelemetryParams telemetry_params(const Config& config, const std::vector<std::string>& cli_destinations);
+// When on: every destination resolves and its socket opens (then closes again). The service
+// checks this before it starts and before it accepts a reloaded config.
+Result<void> check_telemetry(const TelemetryParams& params);
 
 class LiveSession {
 public:
@@ -42,6 +49,7 @@ public:
     Source& source() { return *source_; }
     Framebuffer* framebuffer() { return framebuffer_.get(); }
     DisplaySink* display() { return display_sink_.get(); }
+    TelemetrySink* telemetry() { return telemetry_sink_.get(); }  // null when telemetry is off
     const Config& config() const { return config_; }
     // Adds a sink before start() (borrowed; it must outlive the session).
     static void add_sink(LiveSession& s, FrameSink* sink) { s.extra_sinks_.push_back(sink); }
@@ -55,6 +63,8 @@ private:
     std::unique_ptr<Compositor> compositor_;
     std::unique_ptr<DisplaySink> display_sink_;
     std::unique_ptr<LogSink> log_sink_;
+    std::unique_ptr<telemetry::UdpSender> telemetry_sender_;
+    std::unique_ptr<TelemetrySink> telemetry_sink_;
     std::FILE* log_file_ = nullptr;
     std::vector<FrameSink*> sinks_;
     std::vector<FrameSink*> extra_sinks_;

@@ -32,6 +32,18 @@ public:
             }
         return fallback;
     }
+    // Every value after `name`, for an option that may be given several times.
+    std::vector<std::string> values(const std::string& name) {
+        std::vector<std::string> out;
+        for (std::size_t i = 0; i + 1 < args_.size(); ++i)
+            if (args_[i] == name) {
+                used_.push_back(i);
+                used_.push_back(i + 1);
+                out.push_back(args_[i + 1]);
+                ++i;
+            }
+        return out;
+    }
     Result<double> number(const std::string& name, double fallback) {
         const std::string v = value(name);
         if (v.empty()) return fallback;

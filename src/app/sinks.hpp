@@ -1,17 +1,21 @@
 // The pipeline's sinks the CLI wires up: the operator's screen, the per-frame log, PNG
-// snapshots and a recording of the composed screen. All run on the display thread.
+// snapshots, a recording of the composed screen and the telemetry datagrams. All run on the
+// display thread.
 #pragma once
 
 #include <atomic>
 #include <cstdio>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "teleaid/capture/source.hpp"
 #include "teleaid/display/compositor.hpp"
 #include "teleaid/display/framebuffer.hpp"
 #include "teleaid/display/screen_recorder.hpp"
 #include "teleaid/pipeline/frame_sink.hpp"
+#include "teleaid/telemetry/datagram.hpp"
+#include "teleaid/telemetry/udp_sender.hpp"
 
 namespace teleaid::app {
 
@@ -45,9 +49,15 @@ private:
     std::uint64_t frames_ = 0;
 };
 
+// One processed frame as both the per-frame log and the telemetry datagram carry it: the pose
+// row-major, the error as the display shows it (mm, degrees). `index` is the frame's "frame".
+// The report borrows the goal's name from `aid`.
+telemetry::FrameReport frame_report(std::uint64_t index, const CapturedFrame& frame, const AidFrame& aid);
+
 // One JSON object per frame (DESIGN.md `teleaid replay`): frame, state, found, points_px,
 // T_camera_target, reprojection_rms_px, degraded, process_us, latency_us, stage_us, and the
-// synthetic camera's truth where the source knows it.
+// synthetic camera's truth where the source knows it. The pose, the error and the truth are
+// written in full precision (telemetry::JsonWriter), the same digits as the telemetry datagram.
 class LogSink : public FrameSink {
 public:
     LogSink(std::FILE* out, const Source& source) : out_(out), source_(source) {}
@@ -57,6 +67,32 @@ private:
     std::FILE* out_;
     const Source& source_;
     std::uint64_t index_ = 0;
+};
+
+// One telemetry datagram per frame (telemetry/datagram.hpp) to every destination of `sender`,
+// without blocking. First in the sink list, so a datagram leaves before the frame is composed.
+class TelemetrySink : public FrameSink {
+public:
+    explicit TelemetrySink(telemetry::UdpSender& sender) : sender_(sender) {}
+    // Never fails: drops and unreachable destinations are counted by the sender.
+    Result<void> consume(CapturedFrame& frame, const AidFrame& aid) override;
+
+    // Before the pipeline starts (bench): keep sent_ns - capture_ns of the first `capacity`
+    // datagrams, preallocated.
+    void record_latencies(std::size_t capacity) { latencies_ns_.reserve(capacity); }
+    const std::vector<std::int64_t>& latencies_ns() const { return latencies_ns_; }  // after the run
+    std::uint64_t datagrams() const { return seq_; }  // after the run
+    const telemetry::UdpSender& sender() const { return sender_; }
+    // "N datagrams: addr (resolved) S sent, D dropped (socket buffer full), E errors; ...", for
+    // the commands' closing lines.
+    std::string summary() const;
+
+private:
+    telemetry::UdpSender& sender_;
+    std::uint64_t index_ = 0;
+    std::uint64_t seq_ = 0;
+    std::vector<std::int64_t> latencies_ns_;
+    char buffer_[telemetry::kMaxDatagramBytes];
 };
 
 }  // namespace teleaid::app

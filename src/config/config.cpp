@@ -165,7 +165,7 @@ Result<Config> parse_config(const std::string& toml_text, const std::string& nam
     static constexpr std::string_view kSections[] = {"camera", "threshold", "components", "ccc",
                                                       "target", "target_match", "pose", "pose_error",
                                                       "source", "pipeline", "tracker", "display", "aid",
-                                                      "buttons", "goal", "service"};
+                                                      "buttons", "goal", "service", "telemetry"};
     std::array<Section, std::size(kSections)> sections;
     for (std::size_t i = 0; i < sections.size(); ++i) sections[i].name = std::string(kSections[i]);
 
@@ -212,6 +212,7 @@ Result<Config> parse_config(const std::string& toml_text, const std::string& nam
     read_buttons_section(r, section("buttons"), cfg);
     read_goal_section(r, section("goal"), cfg);
     read_service_section(r, section("service"), cfg);
+    read_telemetry_section(r, section("telemetry"), cfg);
     if (r.failed()) return r.error();
     return cfg;
 }

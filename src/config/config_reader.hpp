@@ -77,6 +77,7 @@ public:
     explicit Reader(std::string file) : file_(std::move(file)) {}
 
     bool failed() const { return error_.has_value(); }
+    const std::string& file() const { return file_; }
     const Error& error() const { return *error_; }
 
     void fail(int line, std::string what) {

@@ -14,5 +14,6 @@ void read_aid_section(Reader& r, const Section& s, Config& cfg);
 void read_buttons_section(Reader& r, const Section& s, Config& cfg);
 void read_goal_section(Reader& r, const Section& s, Config& cfg);
 void read_service_section(Reader& r, const Section& s, Config& cfg);
+void read_telemetry_section(Reader& r, const Section& s, Config& cfg);
 
 }  // namespace teleaid::config_detail

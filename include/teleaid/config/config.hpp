@@ -11,6 +11,7 @@
 #include "teleaid/input/input_params.hpp"
 #include "teleaid/pipeline/pipeline_params.hpp"
 #include "teleaid/service/service_params.hpp"
+#include "teleaid/telemetry/telemetry_params.hpp"
 #include "teleaid/track/tracker_params.hpp"
 #include "teleaid/geometry/pose_error.hpp"
 #include "teleaid/geometry/target_model.hpp"
@@ -34,6 +35,7 @@ struct Config {
     InputParams input;
     GoalParams goal;
     ServiceParams service;
+    TelemetryParams telemetry;
 };
 
 // Reads and validates a config file. Unknown sections or keys, wrong types and out-of-range
