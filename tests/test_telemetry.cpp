@@ -367,10 +367,10 @@ TEST(TelemetrySender, SendsToIpv4AndIpv6Loopback) {
         EXPECT_EQ((*sender)->send(msg), p.destinations.size());
     }
     std::vector<std::string> got4, got6;
-    v4.receive(got4, 1000);
+    v4.receive(got4, 300);
     EXPECT_EQ(got4, (std::vector<std::string>{"datagram 0", "datagram 1", "datagram 2"}));
     if (v6.ok()) {
-        v6.receive(got6, 1000);
+        v6.receive(got6, 300);
         EXPECT_EQ(got6, got4);
     }
     EXPECT_EQ((*sender)->sent(), 3 * p.destinations.size());
