@@ -11,7 +11,6 @@
 #include "options.hpp"
 #include "teleaid/capture/trajectory.hpp"
 #include "teleaid/config/config.hpp"
-#include "teleaid/service/logging.hpp"
 
 namespace teleaid::app {
 namespace {
@@ -92,9 +91,6 @@ int cmd_replay(int argc, char** argv) {
     options.snapshot_dir = snapshots;
     options.snapshot_every = static_cast<int>(*every);
     options.telemetry_destinations = telemetry;
-    // Warnings (a telemetry destination refusing, a thread that cannot be pinned) go to
-    // stderr: stdout may be the log.
-    setup_logging("warn");
     auto session = LiveSession::create(config, options);
     if (!session) {
         std::fprintf(stderr, "teleaid replay: %s\n", session.message().c_str());
