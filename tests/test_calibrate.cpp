@@ -8,6 +8,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <numbers>
 #include <random>
 #include <sstream>
 #include <string>
@@ -17,17 +18,18 @@
 #include "teleaid/calib/calibration.hpp"
 #include "teleaid/calib/camera_file.hpp"
 #include "teleaid/calib/grid_detector.hpp"
+#include "teleaid/calib/grid_renderer.hpp"
 #include "teleaid/calib/grid_target.hpp"
 #include "teleaid/calib/target_print.hpp"
 #include "teleaid/config/config.hpp"
+#include "teleaid/image/atomic_file.hpp"
 #include "teleaid/image/pgm.hpp"
 #include "teleaid/image/y4m.hpp"
-#include "teleaid/sim/grid_renderer.hpp"
 
 namespace teleaid {
 namespace {
 
-constexpr double kDeg = 3.14159265358979323846 / 180.0;
+constexpr double kDeg = std::numbers::pi / 180.0;
 
 const GridTarget& default_target() {
     static const GridTarget t = *make_grid_target(7, 9, 20.0);
@@ -402,15 +404,15 @@ TEST(CameraFile, YamlRoundTripAndOpenCvForm) {
 
 TEST(CameraFile, AtomicWriteLeavesNoTemporary) {
     const std::string dir = temp_dir("atomic");
-    ASSERT_TRUE(write_file_atomic(dir + "/camera.toml", "[camera]\n"));
-    ASSERT_TRUE(write_file_atomic(dir + "/camera.toml", camera_toml(simulated_calibration_camera())));
+    ASSERT_TRUE(write_file_atomically(dir + "/camera.toml", "[camera]\n"));
+    ASSERT_TRUE(write_file_atomically(dir + "/camera.toml", camera_toml(simulated_calibration_camera())));
     int files = 0;
     for (const auto& e : std::filesystem::directory_iterator(dir)) files += e.is_regular_file() ? 1 : 0;
     EXPECT_EQ(files, 1);
     auto cfg = load_config(dir + "/camera.toml");
     ASSERT_TRUE(cfg) << cfg.message();
     EXPECT_DOUBLE_EQ(cfg->camera.fx, 580.0);
-    EXPECT_FALSE(write_file_atomic(dir + "/no/such/dir/camera.toml", "x"));
+    EXPECT_FALSE(write_file_atomically(dir + "/no/such/dir/camera.toml", "x"));
     std::filesystem::remove_all(dir);
 }
 

@@ -6,8 +6,10 @@
 
 #include "commands.hpp"
 #include "teleaid/config/config.hpp"
+#include "teleaid/config/from_config.hpp"
+#include "teleaid/devices/make_command_source.hpp"
 #include "teleaid/goal/goal_store.hpp"
-#include "teleaid/input/make_command_source.hpp"
+#include "teleaid/pipeline/state_file.hpp"
 #include "teleaid/telemetry/udp_sender.hpp"
 
 namespace teleaid::app {
@@ -44,6 +46,7 @@ int cmd_check_config(int argc, char** argv) {
     }
     int problems = 0;
     const Config& c = *config;
+    for (const std::string& w : c.warnings) std::fprintf(stderr, "warning: %s\n", w.c_str());
     if (c.input.kind == InputParams::Kind::script && !c.input.script.empty()) {
         // A script is parsed by the source itself; making it reads the file, opens no device.
         if (auto s = make_command_source(c.input); !s.ok()) {
@@ -59,8 +62,8 @@ int cmd_check_config(int argc, char** argv) {
         }
     }
     if (!c.goal.state_file.empty() && exists(c.goal.state_file)) {
-        OperatorState st = OperatorState::from_config(c);
-        if (Result<void> r = store.load_state(st); !r.ok()) {
+        OperatorState st = initial_operator_state(c);
+        if (Result<void> r = load_state_file(c.goal.state_file, st); !r.ok()) {
             std::fprintf(stderr, "%s\n", r.message().c_str());
             ++problems;
         }

@@ -1,4 +1,4 @@
-// teleaid replay --config FILE --log OUT.jsonl SOURCE  (DESIGN.md "Fixed interfaces")
+// teleaid replay --config FILE --log OUT.jsonl SOURCE  (docs/DESIGN.md "teleaid replay")
 #include <sys/stat.h>
 
 #include <cstdio>
@@ -48,7 +48,7 @@ int cmd_replay(int argc, char** argv) {
     const bool fast = opt.flag("--fast");
     const bool goal_to_approach = opt.flag("--goal-to-approach");
     const std::vector<std::string> telemetry = opt.values("--telemetry");
-    auto every = opt.number("--every", 30), frames = opt.number("--frames", 300);
+    auto every = opt.integer("--every", 30), frames = opt.integer("--frames", 300);
     if (!every || !frames) {
         std::fprintf(stderr, "teleaid replay: %s\n", (!every ? every : frames).message().c_str());
         return 2;

@@ -1,4 +1,4 @@
-// teleaid run: the service on the wrist-camera box (DESIGN.md data flow). The main thread does
+// teleaid run: the service on the wrist-camera box (docs/DESIGN.md "Threads"). The main thread does
 // the housekeeping: signals, sd_notify (READY, STATUS, WATCHDOG, STOPPING), goal and state
 // files; the input thread turns button presses into commands; the pipeline's three threads do
 // the rest.
@@ -21,9 +21,12 @@
 #include "commands.hpp"
 #include "live_session.hpp"
 #include "options.hpp"
+#include "teleaid/capture/backoff.hpp"
 #include "teleaid/config/config.hpp"
+#include "teleaid/config/from_config.hpp"
+#include "teleaid/devices/make_command_source.hpp"
 #include "teleaid/goal/goal_store.hpp"
-#include "teleaid/input/make_command_source.hpp"
+#include "teleaid/pipeline/state_file.hpp"
 #include "teleaid/service/logging.hpp"
 #include "teleaid/service/notifier.hpp"
 
@@ -109,9 +112,10 @@ private:
 
 // The operator's settings and goal from [goal]'s files (warnings for what is refused).
 OperatorState load_operator_state(const Config& config, const GoalStore& store) {
-    OperatorState st = OperatorState::from_config(config);
+    OperatorState st = initial_operator_state(config);
     if (!config.goal.state_file.empty()) {
-        if (Result<void> r = store.load_state(st); !r.ok()) spdlog::warn("state: {} (the config's settings are used)", r.message());
+        if (Result<void> r = load_state_file(config.goal.state_file, st); !r.ok())
+            spdlog::warn("state: {} (the config's settings are used)", r.message());
     }
     if (!config.goal.file.empty()) {
         if (auto g = store.load_goal(); g.ok()) {
@@ -133,7 +137,8 @@ void handle(const HousekeepingRequest& r, const GoalStore& store, LiveSession& s
         case K::kSaveState:
             spdlog::info("panel: {}", r.message);
             if (!store.params().state_file.empty())
-                if (Result<void> w = store.save_state(r.state); !w.ok()) spdlog::error("state: {}", w.message());
+                if (Result<void> w = save_state_file(store.params().state_file, r.state); !w.ok())
+                    spdlog::error("state: {}", w.message());
             return;
         case K::kSaveGoal:
             spdlog::info("panel: {}", r.message);
@@ -175,7 +180,7 @@ void handle(const HousekeepingRequest& r, const GoalStore& store, LiveSession& s
 // Null when a stop signal came first.
 std::unique_ptr<LiveSession> start_session(const Config& config, const LiveOptions& options, const sigset_t& signals,
                                            bool& stop) {
-    int backoff_ms = config.service.retry_initial_ms;
+    Backoff backoff(config.source.reopen_min_ms, config.source.reopen_max_ms);
     bool reported = false;
     for (;;) {
         auto s = LiveSession::create(config, options);
@@ -184,15 +189,15 @@ std::unique_ptr<LiveSession> start_session(const Config& config, const LiveOptio
             if (reported) spdlog::info("started after retrying");
             return std::move(s).value();
         }
-        if (!reported) spdlog::error("cannot start: {} (retrying every {}..{} ms)", started.message(), backoff_ms,
-                                     config.service.retry_max_ms);
+        if (!reported)
+            spdlog::error("cannot start: {} (retrying every {}..{} ms)", started.message(), backoff.min_ms(),
+                          backoff.max_ms());
         reported = true;
-        const int sig = wait_signal(signals, backoff_ms);
+        const int sig = wait_signal(signals, backoff.next_wait_ms());
         if (sig == SIGTERM || sig == SIGINT) {
             stop = true;
             return nullptr;
         }
-        backoff_ms = std::min(backoff_ms * 2, config.service.retry_max_ms);
     }
 }
 
@@ -219,6 +224,7 @@ int cmd_run(int argc, char** argv) {
     }
     Config config = std::move(loaded).value();
     setup_logging(config.service.log_level);
+    for (const std::string& w : config.warnings) spdlog::warn("{}", w);
     // A telemetry destination that does not parse, resolve or open is the config's error, not
     // a device to wait for: refused here rather than retried with the camera.
     if (Result<void> t = check_telemetry(telemetry_params(config, telemetry)); !t.ok()) {
@@ -333,7 +339,8 @@ int cmd_run(int argc, char** argv) {
         // The threads are joined: the vision stage's state can be read.
         const OperatorState saved = session->vision().state();
         if (!config.goal.state_file.empty())
-            if (Result<void> w = store.save_state(saved); !w.ok()) spdlog::error("state: {}", w.message());
+            if (Result<void> w = save_state_file(store.params().state_file, saved); !w.ok())
+                spdlog::error("state: {}", w.message());
         const PipelineStats st = session->pipeline().stats();
         spdlog::info("stopped: {} frames shown, {} dropped, {} camera errors", st.shown,
                      st.dropped_source + st.dropped_vision + st.dropped_display, st.source_errors);

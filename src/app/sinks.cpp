@@ -4,13 +4,14 @@
 #include <cmath>
 #include <cstring>
 #include <ctime>
+#include <numbers>
 
 #include "teleaid/telemetry/json_writer.hpp"
 
 namespace teleaid::app {
 namespace {
 
-constexpr double kRadToDeg = 180.0 / 3.14159265358979323846;  // as the display converts
+constexpr double kRadToDeg = 180.0 / std::numbers::pi;  // as the display converts
 
 std::array<double, 16> row_major(const Transform& T) {
     const Eigen::Matrix4d m = T.matrix();

@@ -54,7 +54,7 @@ private:
 // The report borrows the goal's name from `aid`.
 telemetry::FrameReport frame_report(std::uint64_t index, const CapturedFrame& frame, const AidFrame& aid);
 
-// One JSON object per frame (DESIGN.md `teleaid replay`): frame, state, found, points_px,
+// One JSON object per frame (docs/DESIGN.md "teleaid replay"): frame, state, found, points_px,
 // T_camera_target, reprojection_rms_px, degraded, process_us, latency_us, stage_us, and the
 // synthetic camera's truth where the source knows it. The pose, the error and the truth are
 // written in full precision (telemetry::JsonWriter), the same digits as the telemetry datagram.
