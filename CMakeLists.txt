@@ -57,7 +57,7 @@ find_package(Boost 1.74 REQUIRED)
 # named for it (v4l2_*, fbdev_*, gpio_*, systemd_*) and go into teleaid_devices with the device
 # factories (src/devices/); everything else is pure code over views and plain structs and goes
 # into teleaid_core, which includes no device headers.
-set(TELEAID_STAGES image geometry vision sim track display input goal calib trials capture service pipeline config devices)
+set(TELEAID_STAGES image geometry vision sim track display input goal calib trials capture service telemetry pipeline config devices)
 set(TELEAID_CORE_SOURCES "${CMAKE_CURRENT_BINARY_DIR}/generated/default_config_text.cpp")
 set(TELEAID_DEVICE_SOURCES)
 foreach(stage IN LISTS TELEAID_STAGES)

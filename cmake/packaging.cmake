@@ -6,7 +6,8 @@
 #   /lib/udev/rules.d/60-teleaid-gpio.rules   gpiochip devices to the gpio group
 #   /usr/lib/sysusers.d/teleaid.conf          the teleaid user, in groups video and gpio
 #   /usr/share/doc/teleaid/                   copyright, changelog.gz, the reference config,
-#                                             examples/target.toml
+#                                             examples/target.toml, examples/teleaid-telemetry.conf.example
+#                                             (the drop-in that opens UDP for [telemetry])
 #   /usr/share/man/man1/teleaid.1.gz          teleaid(1)
 #   /usr/share/bash-completion/completions/teleaid
 #
@@ -47,7 +48,7 @@ add_custom_command(
   VERBATIM)
 add_custom_target(teleaid_package_docs ALL DEPENDS "${TELEAID_PKG_DIR}/changelog.gz" "${TELEAID_PKG_DIR}/teleaid.1.gz")
 install(FILES packaging/deb/copyright "${TELEAID_PKG_DIR}/changelog.gz" DESTINATION share/doc/teleaid)
-install(FILES firmware-config/target.toml DESTINATION share/doc/teleaid/examples)
+install(FILES firmware-config/target.toml systemd/teleaid-telemetry.conf.example DESTINATION share/doc/teleaid/examples)
 install(FILES "${TELEAID_PKG_DIR}/teleaid.1.gz" DESTINATION share/man/man1)
 install(FILES packaging/bash-completion/teleaid DESTINATION share/bash-completion/completions)
 install(FILES packaging/deb/lintian-overrides DESTINATION share/lintian/overrides RENAME teleaid)

@@ -18,7 +18,7 @@ LEVELS = [
     ["image"],
     ["geometry"],
     ["vision", "sim"],
-    ["track", "display", "input", "goal", "calib", "trials"],
+    ["track", "display", "input", "goal", "calib", "trials", "telemetry"],
     ["capture"],
     ["service", "pipeline"],
     ["config"],

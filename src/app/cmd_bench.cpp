@@ -56,7 +56,7 @@ const char* kBenchHelp =
     "                     [--trajectory NAME] [--prerender N] [--warmup N] [--hog] [--hog-cpu C]\n"
     "                     [--pin C,V,D] [--fifo PRIO] [--display WxH | --no-display] [--fb FILE]\n"
     "                     [--csv FILE] [--plot FILE.png] [--label TEXT] [--target-us T] [--no-compare]\n"
-    "                     [--compare-image FILE.png] [--no-probe]\n"
+    "                     [--compare-image FILE.png] [--no-probe] [--telemetry HOST:PORT]...\n"
     "Runs the live pipeline (the service's threads and rings) on a source paced at --fps (0: flat out)\n"
     "and measures every frame: capture timestamp -> framebuffer shown (e2e) and each stage between.\n"
     "  --source      synthetic (default: the synthetic camera, frames rendered before the clock starts),\n"
@@ -80,6 +80,8 @@ const char* kBenchHelp =
     "                --compare-image writes its first frame (both markers in one scene)\n"
     "  --no-probe    no stall probe (a thread waking every 1 ms at the pipeline's priority that\n"
     "                reports how late the machine let it wake: \"machine_stalls\" in the summary)\n"
+    "  --telemetry   a datagram per frame to HOST:PORT (repeatable; or the config's [telemetry]): the\n"
+    "                summary's \"telemetry\" has capture -> datagram sent and the datagrams dropped\n"
     "The last line of stdout is the JSON summary; times are in microseconds.\n";
 
 constexpr double kHomeDepthMm = 450.0;  // Trajectory::home_pose()'s distance (0, 0, 450)
@@ -386,6 +388,7 @@ Result<void> write_csv(const std::string& path, const std::vector<FrameRecord>& 
 struct BenchArgs {
     std::string config_path, source, mode, size, trajectory, pin, display, fb, csv_path, plot_path, label,
         compare_image;
+    std::vector<std::string> telemetry;  // --telemetry HOST:PORT
     bool hog = false, no_display = false, no_compare = false, no_probe = false;
     double fps = 60, frames = 600, ring_px = 0, depth_mm = 0, prerender = 0, warmup = 10, fifo = 0, hog_cpu = 0,
            target_arg = -1;
@@ -411,6 +414,7 @@ std::optional<std::string> parse_bench_args(Options& opt, BenchArgs& a) {
     a.no_display = opt.flag("--no-display");
     a.no_compare = opt.flag("--no-compare");
     a.no_probe = opt.flag("--no-probe");
+    a.telemetry = opt.values("--telemetry");
     auto fps = opt.number("--fps", 60), frames = opt.number("--frames", 600), ring_px = opt.number("--ring-size-px", 0),
          depth_mm = opt.number("--depth-mm", 0), prerender = opt.number("--prerender", 0),
          warmup = opt.number("--warmup", 10), fifo = opt.number("--fifo", 0),
@@ -517,6 +521,7 @@ struct BenchRun {
     PipelineStats stats;
     std::map<std::string, ThreadSample> threads;
     std::string machine_stalls = "null";  // the stall probe's JSON
+    std::string telemetry = "null";       // capture -> datagram sent, datagrams dropped
     bool timed_out = false;
     double load_before[3] = {0, 0, 0}, load_after[3] = {0, 0, 0};
     rusage ru_before{}, ru_after{};
@@ -531,6 +536,7 @@ Result<BenchRun> run_bench(const BenchArgs& a, const Config& config) {
     LiveOptions options;
     options.mode = Pipeline::Mode::kLive;
     options.display = !a.no_display;
+    options.telemetry_destinations = a.telemetry;
     auto created = LiveSession::create(config, options);
     if (!created) return created.error();
     LiveSession& session = **created;
@@ -542,6 +548,7 @@ Result<BenchRun> run_bench(const BenchArgs& a, const Config& config) {
     const std::size_t capacity = static_cast<std::size_t>(a.frames) + 16;
     RecordingSink recorder(capacity);
     LiveSession::add_sink(session, &recorder);
+    if (TelemetrySink* t = session.telemetry()) t->record_latencies(capacity);
     ThreadMonitor monitor(recorder);
 
     CpuHog cpu_hog;
@@ -584,6 +591,19 @@ Result<BenchRun> run_bench(const BenchArgs& a, const Config& config) {
     if (!a.no_probe) run.machine_stalls = probe.json();
     if (run.timed_out) std::fprintf(stderr, "teleaid bench: timed out waiting for %g frames\n", a.frames);
     run.records = recorder.records();
+    if (const TelemetrySink* t = session.telemetry()) {
+        // The telemetry sink runs first on the display thread, for the frames the recorder has.
+        std::vector<double> sent_us;
+        for (std::size_t i = static_cast<std::size_t>(a.warmup); i < t->latencies_ns().size(); ++i)
+            sent_us.push_back(static_cast<double>(t->latencies_ns()[i]) * 1e-3);
+        const Summary sent = bench::summarise(sent_us);
+        run.telemetry = "{\"capture_to_sent_us\": " + bench::summary_json(sent) +
+                        ", \"datagrams\": " + std::to_string(t->datagrams()) + ", \"sent\": " +
+                        std::to_string(t->sender().sent()) + ", \"dropped\": " + std::to_string(t->sender().dropped()) +
+                        ", \"errors\": " + std::to_string(t->sender().errors()) + "}";
+        std::fprintf(stderr, "teleaid bench: telemetry capture->sent p50 %.0f us, p99 %.0f us; %s\n", sent.p50, sent.p99,
+                     t->summary().c_str());
+    }
     return run;
 }
 
@@ -750,7 +770,7 @@ std::string summary_json(const BenchArgs& a, const Config& config, const BenchRu
     std::string summary = head;
     summary += "\"e2e_us\": " + bench::summary_json(t.summaries.at(Quantity::e2e)) + ", \"stages\": " + stages +
                ", \"threads\": " + thread_json + ", \"machine_stalls\": " + run.machine_stalls + ", " + tail +
-               ", \"compare\": " + compare + "}";
+               ", \"telemetry\": " + run.telemetry + ", \"compare\": " + compare + "}";
     return summary;
 }
 

@@ -10,6 +10,7 @@
 #include "teleaid/devices/make_command_source.hpp"
 #include "teleaid/goal/goal_store.hpp"
 #include "teleaid/pipeline/state_file.hpp"
+#include "teleaid/telemetry/udp_sender.hpp"
 
 namespace teleaid::app {
 namespace {
@@ -18,7 +19,7 @@ const char* kCheckHelp =
     "usage: teleaid check-config FILE\n"
     "Reads FILE as teleaid's config and checks it without opening any device: every key and value,\n"
     "the button map, the goal file and the state file it names (parsed and matched against the\n"
-    "config's camera and target). Prints 'FILE: ok' and exits 0, or prints each problem\n"
+    "config's camera and target), and that every [telemetry] destination resolves. Prints 'FILE: ok' and exits 0, or prints each problem\n"
     "(FILE:LINE: key ...) and exits 1.\n";
 
 bool exists(const std::string& path) {
@@ -64,6 +65,12 @@ int cmd_check_config(int argc, char** argv) {
         OperatorState st = initial_operator_state(c);
         if (Result<void> r = load_state_file(c.goal.state_file, st); !r.ok()) {
             std::fprintf(stderr, "%s\n", r.message().c_str());
+            ++problems;
+        }
+    }
+    if (c.telemetry.enabled) {
+        if (auto resolved = telemetry::resolve_destinations(c.telemetry); !resolved.ok()) {
+            std::fprintf(stderr, "%s\n", resolved.message().c_str());
             ++problems;
         }
     }

@@ -15,6 +15,7 @@
 #include "teleaid/pipeline/pipeline_params.hpp"
 #include "teleaid/result.hpp"
 #include "teleaid/service/service_params.hpp"
+#include "teleaid/telemetry/telemetry_params.hpp"
 #include "teleaid/track/tracker_params.hpp"
 #include "teleaid/vision/detector_params.hpp"
 
@@ -36,6 +37,7 @@ struct Config {
     InputParams input;
     GoalParams goal;
     ServiceParams service;
+    TelemetryParams telemetry;
 };
 
 // Reads and validates a config file. Unknown sections or keys, wrong types and out-of-range
