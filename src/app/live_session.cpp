@@ -76,8 +76,7 @@ Result<std::unique_ptr<LiveSession>> LiveSession::create(const Config& config, c
         if (!sender.ok()) return sender.error();
         s->telemetry_sender_ = std::move(sender).value();
         s->telemetry_sink_ = std::make_unique<TelemetrySink>(*s->telemetry_sender_);
-        // First: the datagram leaves before the frame is composed and logged.
-        s->sinks_.insert(s->sinks_.begin(), s->telemetry_sink_.get());
+        // Not a display sink: the pipeline tells it of each frame on the vision thread.
     }
     return s;
 }
@@ -90,7 +89,8 @@ LiveSession::~LiveSession() {
 Result<void> LiveSession::start() {
     for (FrameSink* extra : extra_sinks_) sinks_.push_back(extra);
     extra_sinks_.clear();
-    if (!pipeline_) pipeline_ = std::make_unique<Pipeline>(*source_, *vision_, sinks_, config_.pipeline, mode_);
+    if (!pipeline_)
+        pipeline_ = std::make_unique<Pipeline>(*source_, *vision_, sinks_, config_.pipeline, mode_, telemetry_sink_.get());
     if (Result<void> r = source_->start(); !r.ok()) return r;
     if (Result<void> r = pipeline_->start(); !r.ok()) {
         source_->stop();

@@ -71,11 +71,18 @@ private:
 
 // One telemetry datagram per frame (telemetry/datagram.hpp) to every destination of `sender`,
 // without blocking. First in the sink list, so a datagram leaves before the frame is composed.
-class TelemetrySink : public FrameSink {
+// A datagram per processed frame. The live session hands it to the pipeline as its
+// VisionObserver, so it is sent on the vision thread right after the vision step: every processed
+// frame, not only those the display shows, and never behind the display thread.
+class TelemetrySink : public FrameSink, public VisionObserver {
 public:
     explicit TelemetrySink(telemetry::UdpSender& sender) : sender_(sender) {}
     // Never fails: drops and unreachable destinations are counted by the sender.
     Result<void> consume(CapturedFrame& frame, const AidFrame& aid) override;
+    void processed(const CapturedFrame& frame, const AidFrame& aid) noexcept override {
+        CapturedFrame copy = frame;
+        (void)consume(copy, aid);
+    }
 
     // Before the pipeline starts (bench): keep sent_ns - capture_ns of the first `capacity`
     // datagrams, preallocated.

@@ -20,10 +20,11 @@ constexpr std::size_t kHousekeepingSlots = 16;
 }  // namespace
 
 Pipeline::Pipeline(Source& source, VisionStage& vision, std::span<FrameSink* const> sinks,
-                   const PipelineParams& params, Mode mode)
+                   const PipelineParams& params, Mode mode, VisionObserver* observer)
     : source_(source),
       vision_(vision),
       sinks_(sinks.begin(), sinks.end()),
+      observer_(observer),
       params_(params),
       mode_(mode),
       to_vision_(static_cast<std::size_t>(params.ring_capacity)),
@@ -278,6 +279,7 @@ void Pipeline::vision_loop() {
         vision_.process(out.frame, out.aid);
         out.frame.times.vision_end_ns = monotonic_ns();
         processed_.fetch_add(1, std::memory_order_relaxed);
+        if (observer_) observer_->processed(out.frame, out.aid);
         if (mode_ == Mode::kLossless) {
             while (!to_display_.try_push(out)) {
                 if (stop_.load(std::memory_order_acquire)) {

@@ -20,4 +20,14 @@ public:
     virtual void idle(const AidFrame& aid) { (void)aid; }
 };
 
+// Told of every processed frame on the vision thread, right after its vision step and before the
+// frame is queued for the display: for an output that must see every processed frame (the
+// display's newest-frame-wins may skip some) and must not wait for the display thread
+// (telemetry to the robot controller). Must not block; the frame is valid only during the call.
+class VisionObserver {
+public:
+    virtual ~VisionObserver() = default;
+    virtual void processed(const CapturedFrame& frame, const AidFrame& aid) noexcept = 0;
+};
+
 }  // namespace teleaid

@@ -63,8 +63,9 @@ public:
     enum class Mode { kLive, kLossless };
 
     // Borrows everything; all must outlive the pipeline. The source must already be started.
+    // `observer` (optional) is told of every processed frame on the vision thread.
     Pipeline(Source& source, VisionStage& vision, std::span<FrameSink* const> sinks, const PipelineParams& params,
-             Mode mode);
+             Mode mode, VisionObserver* observer = nullptr);
     ~Pipeline();
     Pipeline(const Pipeline&) = delete;
     Pipeline& operator=(const Pipeline&) = delete;
@@ -116,6 +117,7 @@ private:
     Source& source_;
     VisionStage& vision_;
     std::vector<FrameSink*> sinks_;
+    VisionObserver* observer_ = nullptr;
     PipelineParams params_;
     Mode mode_;
 
