@@ -90,6 +90,8 @@ void Tracker::set_enabled(bool on) {
 
 void Tracker::reset() {
     if (enabled_) state_ = TrackerState::kAcquire;
+    // Forgotten: the next acquisition takes no motion from where the target was.
+    for (PointFilter& f : filters_) f.measured = false;
 }
 
 void Tracker::set_threshold_params(const ThresholdParams& p) { detector_.set_threshold_params(p); }
@@ -363,6 +365,9 @@ bool Tracker::track_point(ImageView image, PointFilter& f, int index, const Eige
     // The motion over the exposure the filter expects.
     const Eigen::Vector2d streak = f.velocity * (dt * exposure_fraction_);
     const double blur_uncertainty = 0.5 * (f.velocity * dt).norm() + 2.0 * f.residual_px + 2.0;
+    // The exposure is a guess (half the frame; a camera with a shorter one pays for the
+    // symmetry path where the fast paths would do): smeared rings must not reach the fast
+    // paths, whose edges a smear biases.
     const bool smeared = std::max(streak.norm(), f.streak_px.norm()) > kBlurPathStreakPx;
     if (smeared && measure_blurred(image, f, index, predicted, streak, blur_uncertainty, out)) return true;
     if (params_.profile_tracking && f.measured && f.profile.rays > 0 &&
