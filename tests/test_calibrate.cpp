@@ -400,6 +400,20 @@ TEST(CameraFile, YamlRoundTripAndOpenCvForm) {
     EXPECT_NE(bad.message().find("b.yaml:4"), std::string::npos) << bad.message();
 }
 
+TEST(CameraFile, ANegativeFocalLengthIsReportedAsSuch) {
+    auto neg = parse_camera_yaml("image_width: 640\nimage_height: 480\ncamera_matrix:\n  data: [-500, 0, 320, 0, 500, 240, 0, 0, 1]\n",
+                                 "n.yaml");
+    ASSERT_FALSE(neg);
+    EXPECT_EQ(neg.message().rfind("n.yaml:", 0), 0u) << neg.message();
+    EXPECT_NE(neg.message().find("focal lengths must be positive"), std::string::npos) << neg.message();
+    EXPECT_EQ(neg.message().find("skew"), std::string::npos) << neg.message();
+    // A real skew is still named as one.
+    auto skew = parse_camera_yaml("image_width: 640\nimage_height: 480\ncamera_matrix:\n  data: [500, 3, 320, 0, 500, 240, 0, 0, 1]\n",
+                                  "s.yaml");
+    ASSERT_FALSE(skew);
+    EXPECT_NE(skew.message().find("skew is not supported"), std::string::npos) << skew.message();
+}
+
 TEST(CameraFile, AtomicWriteLeavesNoTemporary) {
     const std::string dir = temp_dir("atomic");
     ASSERT_TRUE(write_file_atomic(dir + "/camera.toml", "[camera]\n"));

@@ -4,12 +4,15 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <filesystem>
 #include <fstream>
 #include <iterator>
 #include <string>
 #include <vector>
 
 #include <gtest/gtest.h>
+#include <fcntl.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include "support/allocation_counter.hpp"
@@ -663,7 +666,7 @@ TEST(DisplayFileFramebuffer, RoundTripsThroughTheFileWithPaddedLines) {
     }
     std::ifstream in(p.path, std::ios::binary);
     std::vector<std::uint8_t> bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-    ASSERT_EQ(bytes.size(), static_cast<std::size_t>(p.line_length) * 600 * 2);
+    ASSERT_EQ(bytes.size(), static_cast<std::size_t>(p.line_length) * 600 * 2 + FileFramebuffer::kTrailerBytes);
     const PixelView file_view{bytes.data() + shown_offset, 800, 600, p.line_length, p.format};
     RgbImage from_file;
     read_screen(file_view, from_file);
@@ -674,6 +677,84 @@ TEST(DisplayFileFramebuffer, RoundTripsThroughTheFileWithPaddedLines) {
     RgbImage reopened;
     read_screen((*again)->buffer(1), reopened);
     EXPECT_EQ(reopened.rgb, shown.rgb);
+    std::remove(p.path.c_str());
+}
+
+// Issue 16, item 3: a file that is not ours, a symlink or a FIFO is refused and left as it was.
+TEST(DisplayFileFramebuffer, RefusesToOverwriteWhatIsNotOurs) {
+    FileFramebufferParams p;
+    p.width = 64;
+    p.height = 48;
+    p.format = pixel_format_xrgb8888();
+    p.path = temp_path("notes.txt");
+    { std::ofstream(p.path) << "someone else's file\n"; }
+    auto r = FileFramebuffer::open(p);
+    ASSERT_FALSE(r.ok());
+    EXPECT_NE(r.message().find("not a teleaid framebuffer file"), std::string::npos) << r.message();
+    std::ifstream in(p.path);
+    EXPECT_EQ(std::string(std::istreambuf_iterator<char>(in), {}), "someone else's file\n");
+
+    const std::string link = temp_path("link.raw");
+    std::remove(link.c_str());
+    ASSERT_EQ(::symlink(p.path.c_str(), link.c_str()), 0);
+    FileFramebufferParams l = p;
+    l.path = link;
+    r = FileFramebuffer::open(l);
+    ASSERT_FALSE(r.ok());
+    EXPECT_NE(r.message().find("symbolic link"), std::string::npos) << r.message();
+
+    FileFramebufferParams f = p;
+    f.path = temp_path("fb.fifo");
+    std::remove(f.path.c_str());
+    ASSERT_EQ(::mkfifo(f.path.c_str(), 0600), 0);
+    r = FileFramebuffer::open(f);
+    ASSERT_FALSE(r.ok());
+    EXPECT_NE(r.message().find("not a regular file"), std::string::npos) << r.message();
+
+    // Ours (it ends with the trailer): reopened with another geometry, it is taken.
+    FileFramebufferParams o = p;
+    o.path = temp_path("ours.raw");
+    std::remove(o.path.c_str());
+    ASSERT_TRUE(FileFramebuffer::open(o).ok());
+    o.width = 32;
+    auto again = FileFramebuffer::open(o);
+    ASSERT_TRUE(again.ok()) << again.message();
+    EXPECT_EQ(std::filesystem::file_size(o.path), (*again)->file_bytes());
+    for (const std::string& q : {p.path, link, f.path, o.path}) std::remove(q.c_str());
+}
+
+// Item 3: the file cut short by another process is no SIGBUS: the next present writes it whole.
+TEST(DisplayFileFramebuffer, SurvivesTruncationByAnotherProcess) {
+    FileFramebufferParams p;
+    p.path = temp_path("cut.raw");
+    std::remove(p.path.c_str());
+    p.width = 320;
+    p.height = 240;
+    p.format = pixel_format_xrgb8888();
+    auto fb = FileFramebuffer::open(p);
+    ASSERT_TRUE(fb.ok()) << fb.message();
+    const std::size_t bytes = (*fb)->file_bytes();
+    ASSERT_EQ(std::filesystem::file_size(p.path), bytes);
+    std::memset((*fb)->back_buffer().row(0), 0x5A, static_cast<std::size_t>((*fb)->line_length()) * 240);
+    ASSERT_EQ(::truncate(p.path.c_str(), 100), 0);
+    ASSERT_TRUE((*fb)->present({0, 10}).ok());
+    EXPECT_EQ((*fb)->repairs(), 1u);
+    ASSERT_EQ(std::filesystem::file_size(p.path), bytes);
+    std::ifstream in(p.path, std::ios::binary);
+    std::vector<std::uint8_t> file((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    // Every row of the picture, not only the 10 said to have changed.
+    EXPECT_EQ(file[static_cast<std::size_t>((*fb)->line_length()) * 200], 0x5A);
+    // The trailer marks it as ours again.
+    const int fd = ::open(p.path.c_str(), O_RDONLY);
+    ASSERT_GE(fd, 0);
+    EXPECT_TRUE(FileFramebuffer::is_ours(fd, bytes));
+    ::close(fd);
+    // Cut to nothing while drawing: drawing goes to memory, present writes the file again.
+    ASSERT_EQ(::truncate(p.path.c_str(), 0), 0);
+    std::memset((*fb)->back_buffer().row(0), 0x11, 16);
+    ASSERT_TRUE((*fb)->present().ok());
+    EXPECT_EQ((*fb)->repairs(), 2u);
+    EXPECT_EQ(std::filesystem::file_size(p.path), bytes);
     std::remove(p.path.c_str());
 }
 

@@ -125,6 +125,13 @@ TEST(GoalFile, CorruptFilesAreRefusedWithFileAndLine) {
     t = good;
     t.replace(t.find("[target]"), 8, "[targets]");
     EXPECT_TRUE(contains(error_of(t), "key 'targets': unknown key in a goal file")) << error_of(t);
+    // A typo inside [camera] or [target] is refused, not left silently at its default (issue 16).
+    t = good;
+    t.replace(t.find("fy = "), 5, "fyy = ");
+    EXPECT_TRUE(contains(error_of(t), "key 'camera.fyy': unknown key in a goal file")) << error_of(t);
+    t = good;
+    t.replace(t.find("ring_inner_diameter_mm"), 22, "ring_inner_diameter");
+    EXPECT_TRUE(contains(error_of(t), "key 'target.ring_inner_diameter': unknown key in a goal file")) << error_of(t);
     t = good;
     t.replace(t.find("name = \""), 8, "name = \"../");
     EXPECT_TRUE(contains(error_of(t), "key 'name': must be letters")) << error_of(t);

@@ -388,7 +388,12 @@ TEST(ScriptedInput, ParseErrorsNameTheFileAndLine) {
         auto s = ScriptedInput::from_text(text, "panel.txt", panel_map(), {}, {});
         return s.ok() ? std::string("<parsed ok>") : s.message();
     };
-    EXPECT_EQ(error_of("# fine\n100 press 5\n-4 5 1\n"), "panel.txt:3: expected a time in ms >= 0, got '-4'");
+    EXPECT_EQ(error_of("# fine\n100 press 5\n-4 5 1\n"), "panel.txt:3: expected a time in ms from 0 to 1000000000, got '-4'");
+    // Times beyond what the ns clock holds are refused, not overflowed (issue 16).
+    EXPECT_TRUE(contains(error_of("9223372036854775807 command save_goal\n"), "panel.txt:1: expected a time in ms from 0 to"));
+    EXPECT_TRUE(contains(error_of("1000000001 command save_goal\n"), "panel.txt:1: expected a time in ms"));
+    EXPECT_TRUE(contains(error_of("100 press 5 9223372036854775000\n"), "panel.txt:1: expected a duration in ms from 0 to"));
+    EXPECT_EQ(error_of("1000000000 command save_goal\n"), "<parsed ok>");
     EXPECT_TRUE(contains(error_of("100 7 1\n"), "panel.txt:1: line '7' is not bound to a button (bound: 5, BTN_GOAL)"));
     EXPECT_TRUE(contains(error_of("\n100 command fly\n"), "panel.txt:2: unknown command 'fly'"));
     EXPECT_TRUE(contains(error_of("100 5 2\n"), "panel.txt:1: expected"));

@@ -12,6 +12,8 @@
 #include <fcntl.h>
 #include <unistd.h>
 
+#include "teleaid/image/input_file.hpp"
+
 namespace teleaid {
 
 namespace {
@@ -175,10 +177,13 @@ Result<CameraModel> parse_camera_yaml(const std::string& text, const std::string
     cam.fy = K.data[4];
     cam.cx = K.data[2];
     cam.cy = K.data[5];
+    // The focal lengths first: the skew test is relative to fx.
+    if (!(cam.fx > 0.0) || !(cam.fy > 0.0) || !std::isfinite(cam.fx) || !std::isfinite(cam.fy))
+        return err(K.line, "camera_matrix: focal lengths must be positive (fx = " + std::to_string(cam.fx) +
+                               ", fy = " + std::to_string(cam.fy) + ")");
     if (std::abs(K.data[1]) > 1e-9 * cam.fx) return err(K.line, "camera_matrix: skew is not supported");
     if (K.data[3] != 0.0 || K.data[6] != 0.0 || K.data[7] != 0.0 || K.data[8] != 1.0)
         return err(K.line, "camera_matrix: expected [fx, 0, cx, 0, fy, cy, 0, 0, 1]");
-    if (!(cam.fx > 0.0) || !(cam.fy > 0.0)) return err(K.line, "camera_matrix: focal lengths must be positive");
     cam.distortion = {};
     if (D.present) {
         if (D.data.size() < 4) return err(D.line, "distortion_coefficients: expected 4 or 5 (plumb_bob), got " + std::to_string(D.data.size()));
@@ -190,11 +195,9 @@ Result<CameraModel> parse_camera_yaml(const std::string& text, const std::string
 }
 
 Result<CameraModel> load_camera_yaml(const std::string& path, int fallback_width, int fallback_height) {
-    std::ifstream f(path, std::ios::binary);
-    if (!f) return make_error(path + ": cannot open: " + std::strerror(errno));
-    std::ostringstream s;
-    s << f.rdbuf();
-    return parse_camera_yaml(s.str(), path, fallback_width, fallback_height);
+    auto text = read_input_file(path, 1u << 20, "camera file");
+    if (!text) return text.error();
+    return parse_camera_yaml(*text, path, fallback_width, fallback_height);
 }
 
 Result<void> write_file_atomic(const std::string& path, const std::string& text) {

@@ -17,11 +17,14 @@
 #include <toml++/toml.h>
 
 #include "teleaid/geometry/transform.hpp"
+#include "teleaid/image/input_file.hpp"
 
 namespace teleaid {
 using namespace config_detail;
 
 namespace {
+
+constexpr std::size_t kMaxConfigBytes = 1u << 20;
 
 void read_camera(Reader& r, const Section& s, CameraModel& cam) {
     r.only_keys(s, {"width", "height", "fx", "fy", "cx", "cy", "distortion"});
@@ -217,12 +220,11 @@ Result<Config> parse_config(const std::string& toml_text, const std::string& nam
 }
 
 Result<Config> load_config(const std::string& path) {
-    std::ifstream in(path, std::ios::binary);
-    if (!in) return make_error(path + ": cannot open: " + std::strerror(errno));
-    std::ostringstream text;
-    text << in.rdbuf();
-    if (in.bad()) return make_error(path + ": read error");
-    return parse_config(text.str(), path);
+    // The config is a few KiB; the limit keeps a wrong path (a log, an image) from taking
+    // seconds and hundreds of MiB in the TOML parser.
+    auto text = read_input_file(path, kMaxConfigBytes, "config");
+    if (!text) return text.error();
+    return parse_config(*text, path);
 }
 
 Config default_config() {

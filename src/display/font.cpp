@@ -5,10 +5,13 @@
 #include <cerrno>
 #include <cstring>
 
+#include <unistd.h>
+
 #include <spdlog/spdlog.h>
 #include <zlib.h>
 
 #include "teleaid/image/draw.hpp"
+#include "teleaid/image/input_file.hpp"
 #include "teleaid/image/rgb_image.hpp"
 
 namespace teleaid {
@@ -24,8 +27,13 @@ constexpr std::uint32_t kPsf2HasUnicodeTable = 0x01;
 constexpr std::size_t kMaxFontBytes = 16u << 20;
 
 Result<std::vector<std::uint8_t>> read_gz(const std::string& path) {
-    gzFile f = gzopen(path.c_str(), "rb");
-    if (!f) return make_error(path + ": cannot open font: " + std::strerror(errno ? errno : ENOENT));
+    Result<int> fd = open_input_file(path, "console font");
+    if (!fd) return fd.error();
+    gzFile f = gzdopen(*fd, "rb");
+    if (!f) {
+        ::close(*fd);
+        return make_error(path + ": cannot open font: " + std::strerror(errno ? errno : ENOMEM));
+    }
     std::vector<std::uint8_t> out;
     std::uint8_t buf[16384];
     for (;;) {

@@ -1,5 +1,7 @@
 #include "teleaid/goal/atomic_file.hpp"
 
+#include "teleaid/image/input_file.hpp"
+
 #include <fcntl.h>
 #include <sys/stat.h>
 #include <unistd.h>
@@ -71,27 +73,7 @@ Result<void> write_file_atomically(const std::string& path, std::string_view con
 }
 
 Result<std::string> read_whole_file(const std::string& path) {
-    const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
-    if (fd < 0) return make_error(failure(path, "cannot open", errno));
-    std::string text;
-    char buf[8192];
-    for (;;) {
-        const ssize_t n = ::read(fd, buf, sizeof buf);
-        if (n < 0) {
-            if (errno == EINTR) continue;
-            const int err = errno;
-            ::close(fd);
-            return make_error(failure(path, "read failed", err));
-        }
-        if (n == 0) break;
-        text.append(buf, static_cast<std::size_t>(n));
-        if (text.size() > (1u << 20)) {
-            ::close(fd);
-            return make_error(path + ": larger than 1 MiB, not a teleaid file");
-        }
-    }
-    ::close(fd);
-    return text;
+    return read_input_file(path, 1u << 20, "file");
 }
 
 }  // namespace teleaid

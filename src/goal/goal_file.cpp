@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <initializer_list>
 #include <optional>
 
 #include <toml++/toml.h>
@@ -109,7 +110,19 @@ struct GoalReader {
     }
 };
 
+// Keys of a [camera] or [target] table that are not in `known` are refused (a typo would
+// otherwise leave a value silently at its default).
+void refuse_unknown(GoalReader& r, const toml::table& t, const char* prefix, std::initializer_list<const char*> known) {
+    for (auto&& [key, node] : t) {
+        bool ok = false;
+        for (const char* k : known) ok = ok || key.str() == k;
+        if (!ok) r.fail(line_of(node), std::string(prefix) + std::string(key.str()), "unknown key in a goal file");
+    }
+}
+
 void read_camera(GoalReader& r, const toml::table& t, int line, CameraModel& cam) {
+    refuse_unknown(r, t, "camera.", {"width", "height", "fx", "fy", "cx", "cy", "distortion"});
+    if (r.failed()) return;
     r.integer(t, line, "camera.", "width", cam.width);
     r.integer(t, line, "camera.", "height", cam.height);
     r.number(t, line, "camera.", "fx", cam.fx);
@@ -122,6 +135,8 @@ void read_camera(GoalReader& r, const toml::table& t, int line, CameraModel& cam
 }
 
 void read_target(GoalReader& r, const toml::table& t, int line, TargetModel& target) {
+    refuse_unknown(r, t, "target.", {"ring_outer_diameter_mm", "ring_inner_diameter_mm", "points_mm"});
+    if (r.failed()) return;
     r.number(t, line, "target.", "ring_outer_diameter_mm", target.ring_outer_diameter_mm);
     r.number(t, line, "target.", "ring_inner_diameter_mm", target.ring_inner_diameter_mm);
     if (r.failed()) return;

@@ -1,5 +1,7 @@
 #include "teleaid/image/pgm.hpp"
 
+#include "teleaid/image/input_file.hpp"
+
 #include <algorithm>
 #include <cerrno>
 #include <cstdio>
@@ -88,8 +90,9 @@ Result<Image> parse_pgm(const std::string& bytes, const std::string& name) {
 }
 
 Result<Image> read_pgm(const std::string& path) {
-    std::FILE* f = std::fopen(path.c_str(), "rb");
-    if (!f) return make_error(path + ": cannot open: " + errno_text());
+    Result<std::FILE*> opened = fopen_input_file(path, "PGM image");
+    if (!opened) return opened.error();
+    std::FILE* f = *opened;
     // Read no more than the largest acceptable file: trailing bytes are ignored anyway, and a
     // huge file must not become a huge allocation.
     constexpr std::size_t kMaxHeader = 64 * 1024;

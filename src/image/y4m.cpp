@@ -6,6 +6,7 @@
 #include <string_view>
 
 #include "teleaid/image/pgm.hpp"  // kMaxImagePixels
+#include "teleaid/image/input_file.hpp"
 
 namespace teleaid {
 namespace {
@@ -155,8 +156,9 @@ Y4mReader::~Y4mReader() {
 }
 
 Result<std::unique_ptr<Y4mReader>> Y4mReader::open(const std::string& path) {
-    std::FILE* f = std::fopen(path.c_str(), "rb");
-    if (!f) return make_error(path + ": cannot open: " + errno_text());
+    Result<std::FILE*> opened = fopen_input_file(path, "Y4M recording");
+    if (!opened) return opened.error();
+    std::FILE* f = *opened;
     std::string line;
     const LineRead r = read_line(f, line);
     if (r != LineRead::ok) {

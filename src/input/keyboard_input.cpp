@@ -30,9 +30,11 @@ Result<void> KeyboardInput::start() {
         fd_ = STDIN_FILENO;
         owns_fd_ = false;
     } else {
-        fd_ = ::open(device_.c_str(), O_RDONLY | O_NOCTTY | O_CLOEXEC);
+        // Non-blocking: a FIFO without a writer must not hang start-up (reads wait in poll()).
+        fd_ = ::open(device_.c_str(), O_RDONLY | O_NOCTTY | O_CLOEXEC | O_NONBLOCK);
         if (fd_ < 0) return make_error(device_ + ": cannot open the keyboard terminal: " + std::strerror(errno));
         owns_fd_ = true;
+        if (const int flags = ::fcntl(fd_, F_GETFL); flags >= 0) (void)::fcntl(fd_, F_SETFL, flags & ~O_NONBLOCK);
     }
     eof_ = false;
     if (::isatty(fd_)) {

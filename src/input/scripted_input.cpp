@@ -11,9 +11,13 @@
 #include <sstream>
 
 #include "teleaid/image/frame.hpp"
+#include "teleaid/image/input_file.hpp"
 
 namespace teleaid {
 namespace {
+
+// Event times are kept in ns from start() (int64): a script may run at most ~11.6 days.
+constexpr long long kMaxScriptTimeMs = 1'000'000'000;
 
 bool parse_int(const std::string& s, long long& out) {
     const char* end = s.data() + s.size();
@@ -36,7 +40,9 @@ Result<std::vector<ScriptEvent>> parse_script(const std::string& text, const std
         if (w.empty()) continue;
         const std::string at = name + ":" + std::to_string(line_no) + ": ";
         long long t = 0;
-        if (!parse_int(w[0], t) || t < 0) return make_error(at + "expected a time in ms >= 0, got '" + w[0] + "'");
+        if (!parse_int(w[0], t) || t < 0 || t > kMaxScriptTimeMs)
+            return make_error(at + "expected a time in ms from 0 to " + std::to_string(kMaxScriptTimeMs) + ", got '" +
+                              w[0] + "'");
         const auto line_index = [&](const std::string& line) -> Result<int> {
             if (const auto i = map.index_of_line(line)) return *i;
             std::string bound;
@@ -52,8 +58,9 @@ Result<std::vector<ScriptEvent>> parse_script(const std::string& text, const std
             auto li = line_index(w[2]);
             if (!li) return li.error();
             long long duration = 100;
-            if (w.size() == 4 && (!parse_int(w[3], duration) || duration < 0))
-                return make_error(at + "expected a duration in ms >= 0, got '" + w[3] + "'");
+            if (w.size() == 4 && (!parse_int(w[3], duration) || duration < 0 || duration > kMaxScriptTimeMs))
+                return make_error(at + "expected a duration in ms from 0 to " + std::to_string(kMaxScriptTimeMs) +
+                                  ", got '" + w[3] + "'");
             e.kind = ScriptEvent::Kind::kEdge;
             e.line = *li;
             e.active = true;
@@ -124,11 +131,9 @@ Result<std::unique_ptr<ScriptedInput>> ScriptedInput::from_text(const std::strin
 
 Result<std::unique_ptr<ScriptedInput>> ScriptedInput::from_file(const std::string& path, ButtonMap map,
                                                                 DebounceParams debounce, Options options) {
-    std::ifstream in(path, std::ios::binary);
-    if (!in) return make_error(path + ": cannot open the input script: " + std::strerror(errno));
-    std::ostringstream text;
-    text << in.rdbuf();
-    return from_text(text.str(), path, std::move(map), debounce, options);
+    auto text = read_input_file(path, 1u << 20, "input script");
+    if (!text) return text.error();
+    return from_text(*text, path, std::move(map), debounce, options);
 }
 
 Result<void> ScriptedInput::start() {
