@@ -16,6 +16,7 @@
 #include <fcntl.h>
 #include <poll.h>
 #include <signal.h>
+#include <sys/stat.h>
 #include <sys/types.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -684,5 +685,103 @@ TEST_F(Cli, EvaluateSmallRunMeetsTargets) {
 }
 
 // `teleaid demo` is not tested: src/app/cmd_demo.cpp is still a stub ("demo: not yet", exit 2).
+
+// ---------------------------------------------------------------- faults and bad input (issue 16)
+
+// Item 6: what is not a regular file is refused at once, never waited on.
+TEST_F(Cli, CheckConfigRefusesADirectoryAndAFifo) {
+    ASSERT_EQ(::mkdir(path("conf.d").c_str(), 0700), 0);
+    ProcResult r = run_teleaid({"check-config", path("conf.d")}, std::chrono::seconds(30));
+    EXPECT_EQ(r.status, 1) << r;
+    EXPECT_TRUE(contains(r.err, "a directory")) << r;
+    EXPECT_FALSE(contains(r.out, "ok")) << r;
+
+    ASSERT_EQ(::mkfifo(path("conf.fifo").c_str(), 0600), 0);
+    r = run_teleaid({"check-config", path("conf.fifo")}, std::chrono::seconds(30));
+    EXPECT_FALSE(r.timed_out) << "blocked on a FIFO";
+    EXPECT_EQ(r.status, 1) << r;
+    EXPECT_TRUE(contains(r.err, path("conf.fifo") + ": a FIFO")) << r;
+}
+
+TEST_F(Cli, AConfigLargerThanOneMebibyteIsRefused) {
+    std::string big = "# padding\n";
+    while (big.size() <= (1u << 20)) big += "# " + std::string(77, 'x') + "\n";
+    ASSERT_NO_FATAL_FAILURE(write_file(path("big.toml"), big));
+    const ProcResult r = run_teleaid({"check-config", path("big.toml")});
+    EXPECT_EQ(r.status, 1) << r;
+    EXPECT_TRUE(contains(r.err, "larger than 1 MiB")) << r;
+}
+
+TEST_F(Cli, AFifoAsRecordingOrGoalFileIsRefusedAtOnce) {
+    ASSERT_EQ(::mkfifo(path("video.y4m").c_str(), 0600), 0);
+    ProcResult r = run_teleaid({"replay", "--config", config_path(), "--log", path("log.jsonl"), path("video.y4m")},
+                               std::chrono::seconds(30));
+    EXPECT_FALSE(r.timed_out) << "blocked on a FIFO";
+    EXPECT_EQ(r.status, 1) << r;
+    EXPECT_TRUE(contains(r.err, "a FIFO")) << r;
+
+    ASSERT_EQ(::mkfifo(path("goal.toml").c_str(), 0600), 0);
+    ASSERT_NO_FATAL_FAILURE(write_file(path("c.toml"), "[goal]\nfile = \"" + path("goal.toml") + "\"\n"));
+    r = run_teleaid({"check-config", path("c.toml")}, std::chrono::seconds(30));
+    EXPECT_FALSE(r.timed_out) << "blocked on a FIFO";
+    EXPECT_EQ(r.status, 1) << r;
+    EXPECT_TRUE(contains(r.err, path("goal.toml") + ": a FIFO")) << r;
+}
+
+// Item 2: check-config refuses what cannot start, whatever the devices do.
+TEST_F(Cli, CheckConfigRefusesAFileSourceWithoutAUsablePath) {
+    ASSERT_NO_FATAL_FAILURE(write_file(path("y4m.toml"), "[source]\nkind = \"y4m\"\n"));
+    ProcResult r = run_teleaid({"check-config", path("y4m.toml")});
+    EXPECT_EQ(r.status, 1) << r;
+    EXPECT_TRUE(contains(r.err, "source.path")) << r;
+
+    ASSERT_NO_FATAL_FAILURE(write_file(path("pgm.toml"), "[source]\nkind = \"pgm_dir\"\npath = \"" + path("nope") + "\"\n"));
+    r = run_teleaid({"check-config", path("pgm.toml")});
+    EXPECT_EQ(r.status, 1) << r;
+    EXPECT_TRUE(contains(r.err, path("nope"))) << r;
+
+    // And `run` refuses it at once instead of retrying for ever.
+    r = run_teleaid({"run", "--config", path("y4m.toml")}, std::chrono::seconds(30));
+    EXPECT_FALSE(r.timed_out);
+    EXPECT_EQ(r.status, 1) << r;
+
+    ASSERT_NO_FATAL_FAILURE(write_file(path("ok.toml"), "[source]\nkind = \"pgm_dir\"\npath = \"" + dir_ + "\"\n"
+                                                         "[display]\nkind = \"file\"\nfile = \"" + path("fb.raw") + "\"\n"));
+    r = run_teleaid({"check-config", path("ok.toml")});
+    EXPECT_EQ(r.status, 0) << r;
+}
+
+// Item 3: [display] file naming a file that is not teleaid's, or a symlink, is refused and the
+// file is left as it was.
+TEST_F(Cli, CheckConfigRefusesAFramebufferFileThatIsNotOurs) {
+    ASSERT_NO_FATAL_FAILURE(write_file(path("precious.txt"), "the operator's notes\n"));
+    ASSERT_NO_FATAL_FAILURE(write_file(path("fb.toml"), "[display]\nkind = \"file\"\nfile = \"" + path("precious.txt") + "\"\n"));
+    ProcResult r = run_teleaid({"check-config", path("fb.toml")});
+    EXPECT_EQ(r.status, 1) << r;
+    EXPECT_TRUE(contains(r.err, "not a teleaid framebuffer file")) << r;
+
+    ASSERT_EQ(::symlink(path("precious.txt").c_str(), path("link.raw").c_str()), 0);
+    ASSERT_NO_FATAL_FAILURE(write_file(path("fb.toml"), "[display]\nkind = \"file\"\nfile = \"" + path("link.raw") + "\"\n"));
+    r = run_teleaid({"check-config", path("fb.toml")});
+    EXPECT_EQ(r.status, 1) << r;
+    EXPECT_TRUE(contains(r.err, "symbolic link")) << r;
+    EXPECT_EQ(read_file(path("precious.txt")), "the operator's notes\n");
+}
+
+// Item 7: --frames takes a whole number in range, else a clear error and exit 2 (not a run for ever).
+TEST_F(Cli, ReplayRefusesFrameCountsOutOfRange) {
+    for (const std::string bad : {"-1", "1e12", "0", "2.5", "many"}) {
+        const ProcResult r = run_teleaid({"replay", "--config", config_path(), "--log", path("log.jsonl"), "--source",
+                                          "synthetic", "--frames", bad},
+                                         std::chrono::seconds(30));
+        EXPECT_EQ(r.status, 2) << bad << ": " << r;
+        EXPECT_TRUE(contains(r.err, "--frames: expected a whole number")) << bad << ": " << r;
+    }
+    const ProcResult r = run_teleaid({"replay", "--config", config_path(), "--log", path("log.jsonl"), "--source",
+                                      "synthetic", "--frames", "9000000"},
+                                     std::chrono::seconds(30));
+    EXPECT_EQ(r.status, 2) << r;
+    EXPECT_TRUE(contains(r.err, "GiB")) << r;
+}
 
 }  // namespace

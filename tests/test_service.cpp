@@ -31,6 +31,7 @@ protected:
         dir_ = std::filesystem::temp_directory_path() / ("teleaid-service-" + std::to_string(getpid()));
         std::filesystem::remove_all(dir_);
         std::filesystem::create_directories(dir_);
+        state_file_ = (dir_ / "state.toml").string();
         config_ = (dir_ / "teleaid.toml").string();
         std::ofstream(config_) << "[source]\nkind = \"synthetic\"\ntrajectory = \"still\"\nfps = 30\nprerender = 8\n"
                                   "[display]\nkind = \"file\"\nfile = \""
@@ -95,9 +96,40 @@ protected:
         std::ifstream in(dir_ / "run.log");
         return std::string(std::istreambuf_iterator<char>(in), {});
     }
+    // The config of SetUp() with `extra` appended (more sections, or keys of [service]).
+    void write_config(const std::string& extra) {
+        std::ofstream(config_) << "[source]\nkind = \"synthetic\"\ntrajectory = \"still\"\nfps = 30\nprerender = 8\n"
+                                  "[display]\nkind = \"file\"\nfile = \""
+                               << (dir_ / "fb.raw").string()
+                               << "\"\nfile_width = 800\nfile_height = 600\n"
+                                  "[goal]\nfile = \""
+                               << (dir_ / "goal.toml").string() << "\"\nstate_file = \"" << state_file_
+                               << "\"\n" << extra << "[service]\nstatus_interval_ms = 200\nlog_level = \"debug\"\n";
+    }
+    // Waits until the log holds `text` (true) or `seconds` pass.
+    bool wait_log(const std::string& text, double seconds) {
+        const double end = now_s() + seconds;
+        while (now_s() < end) {
+            if (log().find(text) != std::string::npos) return true;
+            collect(0.05);
+        }
+        return false;
+    }
+    // Sends SIGTERM and waits for the exit; the exit status, or -1 on a signal or no exit in 20 s.
+    int terminate() {
+        kill(pid_, SIGTERM);
+        int status = 0;
+        const double t0 = now_s();
+        pid_t done = 0;
+        while ((done = waitpid(pid_, &status, WNOHANG)) == 0 && now_s() - t0 < 20.0) usleep(20'000);
+        if (done != pid_) return -1;
+        pid_ = -1;
+        return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+    }
 
     std::filesystem::path dir_;
     std::string config_, socket_path_;
+    std::string state_file_;  // [goal] state_file of write_config()
     int fd_ = -1;
     pid_t pid_ = -1;
     Clock::time_point start_;
@@ -142,6 +174,90 @@ TEST_F(ServiceTest, ABadConfigIsRefusedWithFileLineAndKey) {
     const std::string text = log();
     EXPECT_NE(text.find("teleaid.toml:3"), std::string::npos) << text;
     EXPECT_NE(text.find("display.video_scale"), std::string::npos) << text;
+}
+
+// Issue 16, item 2: a reload whose config cannot start is refused while the running session goes
+// on (frames, pings), and a later reload with a good config is taken.
+TEST_F(ServiceTest, AReloadThatCannotStartKeepsTheRunningSessionAndTheNextReloadIsTaken) {
+    write_config("");
+    spawn();
+    ASSERT_TRUE(collect(60.0, "READY=1")) << "no READY=1; log:\n" << log();
+
+    // Parses, but a Y4M source with no path cannot start: refused, the old session runs on.
+    const std::string good = [&] { std::ifstream in(config_); return std::string(std::istreambuf_iterator<char>(in), {}); }();
+    std::ofstream(config_) << "[source]\nkind = \"y4m\"\n[display]\nkind = \"file\"\nfile = \"" << (dir_ / "fb.raw").string()
+                           << "\"\nfile_width = 800\nfile_height = 600\n";
+    ASSERT_EQ(kill(pid_, SIGHUP), 0);
+    ASSERT_TRUE(wait_log("reload: refused", 10.0)) << log();
+    EXPECT_NE(log().find("source.path"), std::string::npos) << log();
+    const double refused_s = now_s();
+    collect(1.5);
+    EXPECT_GE(count("WATCHDOG=1", refused_s, now_s()), 2) << "the running session stopped after a refused reload";
+    EXPECT_EQ(count("RELOADING=1", 0, now_s()), 0);
+
+    // A device that is not there passes the offline check but cannot start: the previous config runs again.
+    std::ofstream(config_) << "[source]\nkind = \"synthetic\"\ntrajectory = \"still\"\nfps = 30\nprerender = 8\n"
+                              "[display]\nkind = \"fbdev\"\ndevice = \"" << (dir_ / "no-fb").string() << "\"\n";
+    ASSERT_EQ(kill(pid_, SIGHUP), 0);
+    ASSERT_TRUE(wait_log("going back to the previous config", 20.0)) << log();
+    ASSERT_TRUE(collect(30.0, "READY=1")) << "the previous config did not run again; log:\n" << log();
+
+    // Good again (another status interval): taken.
+    std::ofstream(config_) << good;
+    const std::size_t reloading_before = static_cast<std::size_t>(count("RELOADING=1", 0, now_s()));
+    ASSERT_EQ(kill(pid_, SIGHUP), 0);
+    ASSERT_TRUE(collect(10.0, "RELOADING=1")) << log();
+    EXPECT_EQ(static_cast<std::size_t>(count("RELOADING=1", 0, now_s())), reloading_before + 1);
+    ASSERT_TRUE(collect(30.0, "READY=1")) << "no READY=1 after the good reload; log:\n" << log();
+    EXPECT_EQ(terminate(), 0) << log();
+}
+
+// Item 2: a service still retrying its start (the framebuffer device is missing) takes SIGHUP
+// (a config that can start is then used) and SIGTERM.
+TEST_F(ServiceTest, WhileRetryingTheStartSighupAndSigtermAreHandled) {
+    std::ofstream(config_) << "[source]\nkind = \"synthetic\"\ntrajectory = \"still\"\nfps = 30\nprerender = 8\n"
+                              "[display]\nkind = \"fbdev\"\ndevice = \"" << (dir_ / "no-fb").string()
+                           << "\"\n[service]\nretry_initial_ms = 50\nretry_max_ms = 200\n";
+    spawn();
+    ASSERT_TRUE(wait_log("cannot start", 30.0)) << log();
+    write_config("");
+    ASSERT_EQ(kill(pid_, SIGHUP), 0);
+    ASSERT_TRUE(collect(60.0, "READY=1")) << "the reloaded config did not start; log:\n" << log();
+    EXPECT_EQ(terminate(), 0) << log();
+
+    std::ofstream(config_) << "[source]\nkind = \"synthetic\"\ntrajectory = \"still\"\nfps = 30\nprerender = 8\n"
+                              "[display]\nkind = \"fbdev\"\ndevice = \"" << (dir_ / "no-fb").string()
+                           << "\"\n[service]\nretry_initial_ms = 50\nretry_max_ms = 200\n";
+    messages_.clear();
+    std::filesystem::remove(dir_ / "run.log");  // the next wait_log() must read the new run's
+    spawn();
+    ASSERT_TRUE(wait_log("cannot start", 30.0)) << log();
+    EXPECT_EQ(terminate(), 0) << "SIGTERM while retrying; log:\n" << log();
+}
+
+// Item 4: a goal saved just before SIGTERM is written (the housekeeping queue is drained after
+// the pipeline stops).
+TEST_F(ServiceTest, AGoalSavedJustBeforeSigtermIsWritten) {
+    const std::string script = (dir_ / "buttons.script").string();
+    std::ofstream(script) << "0 command set_goal_to_object\n0 command save_goal\n";
+    write_config("[buttons]\nkind = \"script\"\nscript = \"" + script + "\"\nscript_realtime = false\n");
+    spawn();
+    ASSERT_TRUE(wait_log("buttons: save_goal", 60.0)) << log();
+    EXPECT_EQ(terminate(), 0) << log();
+    std::ifstream goal(dir_ / "goal.toml");
+    const std::string text((std::istreambuf_iterator<char>(goal)), {});
+    EXPECT_NE(text.find("teleaid_goal = 1"), std::string::npos) << "no goal file written; log:\n" << log();
+    EXPECT_NE(text.find("object-frame"), std::string::npos) << text;
+}
+
+// Item 4: the state cannot be written on the way out: the exit status says so.
+TEST_F(ServiceTest, ExitsNonZeroWhenTheFinalStateSaveFails) {
+    state_file_ = (dir_ / "no-such-dir" / "state.toml").string();
+    write_config("");
+    spawn();
+    ASSERT_TRUE(collect(60.0, "READY=1")) << "no READY=1; log:\n" << log();
+    EXPECT_EQ(terminate(), 1) << log();
+    EXPECT_NE(log().find("no-such-dir"), std::string::npos) << log();
 }
 
 }  // namespace

@@ -1,13 +1,10 @@
 // teleaid check-config FILE: validates a config and the files it names, touching no device.
-#include <sys/stat.h>
-
 #include <cstdio>
 #include <string>
 
 #include "commands.hpp"
+#include "config_check.hpp"
 #include "teleaid/config/config.hpp"
-#include "teleaid/goal/goal_store.hpp"
-#include "teleaid/input/make_command_source.hpp"
 
 namespace teleaid::app {
 namespace {
@@ -15,14 +12,10 @@ namespace {
 const char* kCheckHelp =
     "usage: teleaid check-config FILE\n"
     "Reads FILE as teleaid's config and checks it without opening any device: every key and value,\n"
-    "the button map, the goal file and the state file it names (parsed and matched against the\n"
-    "config's camera and target). Prints 'FILE: ok' and exits 0, or prints each problem\n"
-    "(FILE:LINE: key ...) and exits 1.\n";
-
-bool exists(const std::string& path) {
-    struct stat st {};
-    return stat(path.c_str(), &st) == 0;
-}
+    "the source (a recording's path and frame size), the framebuffer file, the button map, the\n"
+    "goal file, goal directory and state file it names (parsed and matched against the config's\n"
+    "camera and target). `teleaid run` refuses a reload (SIGHUP) that this refuses. Prints\n"
+    "'FILE: ok' and exits 0, or prints each problem (FILE:LINE: key ...) and exits 1.\n";
 
 }  // namespace
 
@@ -42,27 +35,13 @@ int cmd_check_config(int argc, char** argv) {
         return 1;
     }
     int problems = 0;
-    const Config& c = *config;
-    if (c.input.kind == InputParams::Kind::script && !c.input.script.empty()) {
-        // A script is parsed by the source itself; making it reads the file, opens no device.
-        if (auto s = make_command_source(c.input); !s.ok()) {
-            std::fprintf(stderr, "%s: [buttons]: %s\n", path.c_str(), s.message().c_str());
-            ++problems;
-        }
+    for (const std::string& p : check_startable(*config)) {
+        std::fprintf(stderr, "%s: %s\n", path.c_str(), p.c_str());
+        ++problems;
     }
-    const GoalStore store(c.goal, c.camera, c.target);
-    if (!c.goal.file.empty() && exists(c.goal.file)) {
-        if (auto g = store.load_goal(); !g.ok()) {
-            std::fprintf(stderr, "%s\n", g.message().c_str());
-            ++problems;
-        }
-    }
-    if (!c.goal.state_file.empty() && exists(c.goal.state_file)) {
-        OperatorState st = OperatorState::from_config(c);
-        if (Result<void> r = store.load_state(st); !r.ok()) {
-            std::fprintf(stderr, "%s\n", r.message().c_str());
-            ++problems;
-        }
+    for (const std::string& p : check_named_files(*config)) {
+        std::fprintf(stderr, "%s: %s\n", path.c_str(), p.c_str());
+        ++problems;
     }
     if (problems) return 1;
     std::printf("%s: ok\n", path.c_str());

@@ -14,6 +14,10 @@
 namespace teleaid::app {
 namespace {
 
+// Bounds for --frames: a synthetic replay is never endless, and prerendered frames fit in memory.
+constexpr long long kMaxSyntheticFrames = 10'000'000;
+constexpr double kMaxPrerenderGiB = 2.0;
+
 const char* kReplayHelp =
     "usage: teleaid replay --config FILE --log OUT.jsonl [options] SEQUENCE.y4m | PGM_DIR\n"
     "       teleaid replay --config FILE --log OUT.jsonl --source synthetic [--trajectory NAME] [--frames N]\n"
@@ -44,7 +48,7 @@ int cmd_replay(int argc, char** argv) {
     const std::string source_kind = opt.value("--source"), trajectory = opt.value("--trajectory");
     const bool fast = opt.flag("--fast");
     const bool goal_to_approach = opt.flag("--goal-to-approach");
-    auto every = opt.number("--every", 30), frames = opt.number("--frames", 300);
+    auto every = opt.integer("--every", 30, 1, 1'000'000), frames = opt.integer("--frames", 300, 1, kMaxSyntheticFrames);
     if (!every || !frames) {
         std::fprintf(stderr, "teleaid replay: %s\n", (!every ? every : frames).message().c_str());
         return 2;
@@ -68,6 +72,14 @@ int cmd_replay(int argc, char** argv) {
         src.frames = static_cast<int>(*frames);
         src.live = false;  // a replay sees every frame
         src.prerender = fast ? 0 : src.frames;
+        const double prerender_gib = static_cast<double>(src.prerender) * config.camera.width * config.camera.height / (1u << 30);
+        if (prerender_gib > kMaxPrerenderGiB) {
+            std::fprintf(stderr,
+                         "teleaid replay: --frames %lld would prerender %.1f GiB of frames (at most %.0f): use --fast "
+                         "(each frame rendered when grabbed) or fewer frames\n",
+                         *frames, prerender_gib, kMaxPrerenderGiB);
+            return 2;
+        }
     } else {
         struct stat st {};
         if (stat(rest[0].c_str(), &st) != 0) {

@@ -13,12 +13,14 @@
 #include <cstring>
 #include <ctime>
 #include <memory>
+#include <optional>
 #include <thread>
 #include <vector>
 
 #include <spdlog/spdlog.h>
 
 #include "commands.hpp"
+#include "config_check.hpp"
 #include "live_session.hpp"
 #include "options.hpp"
 #include "teleaid/config/config.hpp"
@@ -36,9 +38,12 @@ const char* kRunHelp =
     "button panel ([buttons]), with the goal and the operator's settings kept in [goal]'s files.\n"
     "Under systemd (Type=notify) it sends READY=1 once frames reach the screen, STATUS= with the\n"
     "tracker state and frame rate, WATCHDOG=1 only while frames flow, STOPPING=1 on the way out.\n"
-    "Signals: SIGTERM/SIGINT stop cleanly (stream off, screen restored, state saved); SIGHUP reloads\n"
-    "the config (or keeps the old one and says why); SIGUSR1 stalls the vision thread (testing the\n"
-    "watchdog). A camera or framebuffer missing at start is retried with backoff.\n"
+    "Signals, in every state: SIGTERM/SIGINT stop cleanly (stream off, screen restored, the goal\n"
+    "saves asked for and the state written; exit 1 if the state cannot be written); SIGHUP reloads\n"
+    "the config: one that `check-config` refuses is refused and the running session stays; one that\n"
+    "then cannot start on the devices gives way to the previous config again. SIGUSR1 stalls the\n"
+    "vision thread (testing the watchdog). A camera or framebuffer missing at start is retried with\n"
+    "backoff (SIGHUP then re-reads the config).\n"
     "options: --log FILE   one JSON line per frame shown (as `teleaid replay`)\n"
     "         --snapshot F where the panel's snapshot command writes (default /tmp/teleaid-snapshot.png)\n";
 
@@ -88,7 +93,10 @@ private:
             const Result<WaitStatus> w = source_->wait(500, events);
             for (const CommandEvent& e : events) {
                 spdlog::debug("buttons: {}", to_string(e.command));
-                if (!pipeline_.post_command(e)) spdlog::warn("buttons: command queue full, '{}' dropped", to_string(e.command));
+                // Nothing the operator asked for is dropped: a full queue is waited out (the
+                // vision thread empties it every frame).
+                while (!pipeline_.post_command(e) && !stop_.load())
+                    std::this_thread::sleep_for(std::chrono::milliseconds(2));
             }
             if (!w.ok()) {
                 if (!reported) spdlog::error("buttons: {}", w.message());
@@ -123,76 +131,125 @@ OperatorState load_operator_state(const Config& config, const GoalStore& store) 
     return st;
 }
 
-void handle(const HousekeepingRequest& r, const GoalStore& store, LiveSession& session) {
+// Whether a later request in the batch makes this one's file write needless: the state file
+// holds only the newest state, and a goal saved again under the same name only the newest pose.
+bool superseded(const std::vector<HousekeepingRequest>& batch, std::size_t i) {
+    using K = HousekeepingRequest::Kind;
+    const HousekeepingRequest& r = batch[i];
+    for (std::size_t j = i + 1; j < batch.size(); ++j) {
+        if (r.kind == K::kSaveState && batch[j].kind == K::kSaveState) return true;
+        if (r.kind == K::kSaveGoal && batch[j].kind == K::kSaveGoal && r.state.goal && batch[j].state.goal &&
+            r.state.goal->name == batch[j].state.goal->name)
+            return true;
+    }
+    return false;
+}
+
+// The file work the vision thread hands over. `session` is null once the pipeline has stopped:
+// then saves are still done, loads and snapshots (which need the pipeline) are not.
+// Returns false when a save failed.
+bool handle(const HousekeepingRequest& r, bool write, const GoalStore& store, LiveSession* session) {
     using K = HousekeepingRequest::Kind;
     switch (r.kind) {
         case K::kLog:
             if (!r.message.empty()) spdlog::info("panel: {}", r.message);
-            return;
+            return true;
         case K::kSaveState:
             spdlog::info("panel: {}", r.message);
-            if (!store.params().state_file.empty())
-                if (Result<void> w = store.save_state(r.state); !w.ok()) spdlog::error("state: {}", w.message());
-            return;
+            if (write && !store.params().state_file.empty())
+                if (Result<void> w = store.save_state(r.state); !w.ok()) {
+                    spdlog::error("state: {}", w.message());
+                    return false;
+                }
+            return true;
         case K::kSaveGoal:
             spdlog::info("panel: {}", r.message);
-            if (!r.state.goal) return;
+            if (!r.state.goal || !write) return true;
             if (store.params().file.empty()) {
                 spdlog::warn("goal: no [goal] file configured: '{}' not saved", r.state.goal->name);
-                return;
+                return true;
             }
             if (Result<void> w = store.save_goal(*r.state.goal); !w.ok()) {
                 spdlog::error("goal: {}", w.message());
-            } else {
-                spdlog::info("goal: '{}' saved to {}", r.state.goal->name, store.params().file);
+                return false;
             }
-            return;
+            spdlog::info("goal: '{}' saved to {}", r.state.goal->name, store.params().file);
+            return true;
         case K::kLoadGoal:
         case K::kNextGoal: {
             spdlog::info("panel: {}", r.message);
+            if (!session) {
+                spdlog::info("goal: stopping, not loaded");
+                return true;
+            }
             std::vector<std::string> skipped;
             auto g = r.kind == K::kLoadGoal ? store.load_goal()
                                             : store.next_goal(r.state.goal ? r.state.goal->name : "", &skipped);
             for (const auto& s : skipped) spdlog::warn("goal: skipped {}", s);
             if (!g.ok()) {
                 spdlog::error("goal: {} (the previous goal stays)", g.message());
-                return;
+                return true;
             }
             spdlog::info("goal: '{}' loaded", g->name);
-            if (!session.pipeline().post_goal(std::optional<Goal>(std::move(g).value())))
+            if (!session->pipeline().post_goal(std::optional<Goal>(std::move(g).value())))
                 spdlog::warn("goal: vision queue full, try again");
-            return;
+            return true;
         }
         case K::kSnapshot:
             spdlog::info("panel: {}", r.message);
-            if (DisplaySink* d = session.display()) d->request_snapshot();
-            return;
+            if (!session) return true;
+            if (DisplaySink* d = session->display()) d->request_snapshot();
+            return true;
     }
+    return true;
 }
 
-// Creates and starts the session, retrying with backoff (a camera or screen missing at start).
-// Null when a stop signal came first.
-std::unique_ptr<LiveSession> start_session(const Config& config, const LiveOptions& options, const sigset_t& signals,
-                                           bool& stop) {
-    int backoff_ms = config.service.retry_initial_ms;
-    bool reported = false;
-    for (;;) {
-        auto s = LiveSession::create(config, options);
-        Result<void> started = s.ok() ? (*s)->start() : Result<void>(s.error());
-        if (started.ok()) {
-            if (reported) spdlog::info("started after retrying");
-            return std::move(s).value();
-        }
-        if (!reported) spdlog::error("cannot start: {} (retrying every {}..{} ms)", started.message(), backoff_ms,
-                                     config.service.retry_max_ms);
-        reported = true;
-        const int sig = wait_signal(signals, backoff_ms);
-        if (sig == SIGTERM || sig == SIGINT) {
-            stop = true;
-            return nullptr;
-        }
-        backoff_ms = std::min(backoff_ms * 2, config.service.retry_max_ms);
+// Takes every request waiting in the pipeline's ring and does them in order, writing each file
+// once per batch (superseded()). Returns false when a save failed.
+bool drain_housekeeping(Pipeline& pipeline, const GoalStore& store, LiveSession* session,
+                        std::vector<HousekeepingRequest>& batch) {
+    batch.clear();
+    HousekeepingRequest request;
+    while (pipeline.poll_housekeeping(request)) batch.push_back(std::move(request));
+    bool ok = true;
+    for (std::size_t i = 0; i < batch.size(); ++i) ok = handle(batch[i], !superseded(batch, i), store, session) && ok;
+    return ok;
+}
+
+// Every problem check-config would report for `config`, as one line for the log.
+std::string refusal(const Config& config) {
+    std::string text;
+    for (const auto& list : {check_startable(config), check_named_files(config)})
+        for (const std::string& p : list) text += (text.empty() ? "" : "; ") + p;
+    return text;
+}
+
+enum class Wake { kNone, kStop, kReload, kStall };
+
+// Waits up to `ms` for a signal and says what it asks for.
+Wake wait_wake(const sigset_t& signals, int ms) {
+    const int sig = wait_signal(signals, ms);
+    if (sig == SIGTERM || sig == SIGINT) {
+        spdlog::info("stopping ({})", sig == SIGTERM ? "SIGTERM" : "SIGINT");
+        return Wake::kStop;
     }
+    if (sig == SIGHUP) return Wake::kReload;
+    if (sig == SIGUSR1) return Wake::kStall;
+    return Wake::kNone;
+}
+
+// Reads and checks the config again for a reload; nullopt (and the reason logged) when refused.
+std::optional<Config> reread(const std::string& path) {
+    auto fresh = load_config(path);
+    if (!fresh) {
+        spdlog::error("reload: refused, keeping the running config: {}", fresh.message());
+        return std::nullopt;
+    }
+    if (const std::string why = refusal(*fresh); !why.empty()) {
+        spdlog::error("reload: refused, keeping the running config: {}: {}", path, why);
+        return std::nullopt;
+    }
+    return std::move(fresh).value();
 }
 
 }  // namespace
@@ -218,9 +275,15 @@ int cmd_run(int argc, char** argv) {
     Config config = std::move(loaded).value();
     setup_logging(config.service.log_level);
     spdlog::info("teleaid {} starting with {}", TELEAID_VERSION, config_path);
+    // What cannot work whatever the devices do is refused now, not retried for ever.
+    if (const auto problems = check_startable(config); !problems.empty()) {
+        for (const std::string& p : problems) spdlog::error("{}: {}", config_path, p);
+        return 1;
+    }
+    for (const std::string& p : check_named_files(config)) spdlog::warn("{}: {}", config_path, p);
 
     // Signals are taken synchronously by the main thread; every thread started from here on
-    // inherits the mask.
+    // inherits the mask. Every wait below takes all four, so each is handled in every state.
     sigset_t signals;
     sigemptyset(&signals);
     for (int s : {SIGTERM, SIGINT, SIGHUP, SIGUSR1}) sigaddset(&signals, s);
@@ -234,19 +297,60 @@ int cmd_run(int argc, char** argv) {
     options.mode = Pipeline::Mode::kLive;
     options.display = true;
     options.log_path = log_path;
+    // The config that ran before a reload: if the reloaded one cannot start, it runs again.
+    std::optional<Config> previous;
+    std::vector<HousekeepingRequest> batch;
+    batch.reserve(64);
     bool stop = false;
     int exit_status = 0;
+    int backoff_ms = config.service.retry_initial_ms;
+    bool retrying = false;
     while (!stop) {
         GoalStore store(config.goal, config.camera, config.target);
-        const OperatorState initial = load_operator_state(config, store);
-        std::unique_ptr<LiveSession> session = start_session(config, options, signals, stop);
-        if (!session) break;
-        // The goal and settings were read before the threads started; vision owns them from here.
-        session->vision().set_state(initial);
+        auto created = LiveSession::create(config, options);
+        // The goal and settings go to the vision stage before its thread starts; it owns them from then on.
+        if (created.ok()) (*created)->vision().set_state(load_operator_state(config, store));
+        Result<void> started = created.ok() ? (*created)->start() : Result<void>(created.error());
+        if (!started.ok()) {
+            if (previous) {
+                spdlog::error("reload: the new config cannot start: {}; going back to the previous config",
+                              started.message());
+                config = std::move(*previous);
+                previous.reset();
+                setup_logging(config.service.log_level);
+                continue;
+            }
+            // A camera or screen missing: retried with backoff, every signal still handled.
+            if (!retrying) spdlog::error("cannot start: {} (retrying every {}..{} ms)", started.message(), backoff_ms,
+                                         config.service.retry_max_ms);
+            retrying = true;
+            switch (wait_wake(signals, backoff_ms)) {
+                case Wake::kStop: stop = true; break;
+                case Wake::kReload:
+                    if (auto fresh = reread(config_path)) {
+                        spdlog::info("reload: {} read, starting with it", config_path);
+                        config = std::move(*fresh);
+                        setup_logging(config.service.log_level);
+                        backoff_ms = config.service.retry_initial_ms;
+                        retrying = false;
+                        continue;
+                    }
+                    break;
+                case Wake::kStall: spdlog::warn("SIGUSR1: no pipeline running to stall"); break;
+                case Wake::kNone: break;
+            }
+            backoff_ms = std::min(backoff_ms * 2, config.service.retry_max_ms);
+            continue;
+        }
+        if (retrying) spdlog::info("started after retrying");
+        retrying = false;
+        previous.reset();
+        backoff_ms = config.service.retry_initial_ms;
+        std::unique_ptr<LiveSession> session = std::move(created).value();
         if (DisplaySink* d = session->display()) d->snapshot_path(snapshot);
         auto input = make_command_source(config.input);
         if (!input) spdlog::error("buttons: {} (running without the panel)", input.message());
-        InputThread buttons(input.ok() ? std::move(input).value() : nullptr, session->pipeline());
+        auto buttons = std::make_unique<InputThread>(input.ok() ? std::move(input).value() : nullptr, session->pipeline());
         spdlog::info("running: {} → {}", session->source().describe(),
                      session->framebuffer() ? session->framebuffer()->name() : std::string("no display"));
 
@@ -258,30 +362,25 @@ int cmd_run(int argc, char** argv) {
             notifier.watchdog_usec() ? static_cast<std::int64_t>(notifier.watchdog_usec()) * 1000 : 2'000'000'000;
         const int tick_ms = std::clamp(static_cast<int>(watchdog_ns / 4'000'000), 20, 250);
         while (!stop && !reload) {
-            const int sig = wait_signal(signals, tick_ms);
-            if (sig == SIGTERM || sig == SIGINT) {
-                spdlog::info("stopping ({})", sig == SIGTERM ? "SIGTERM" : "SIGINT");
-                stop = true;
-                break;
+            switch (wait_wake(signals, tick_ms)) {
+                case Wake::kStop: stop = true; continue;
+                case Wake::kReload:
+                    if (auto fresh = reread(config_path)) {
+                        spdlog::info("reload: {} read, restarting the pipeline", config_path);
+                        notifier.reloading();
+                        previous = std::move(config);
+                        config = std::move(*fresh);
+                        setup_logging(config.service.log_level);
+                        reload = true;
+                    }
+                    break;
+                case Wake::kStall:
+                    spdlog::warn("SIGUSR1: stalling the vision thread (watchdog test)");
+                    session->pipeline().set_vision_delay_us(60'000'000);
+                    break;
+                case Wake::kNone: break;
             }
-            if (sig == SIGHUP) {
-                auto fresh = load_config(config_path);
-                if (!fresh) {
-                    spdlog::error("reload: keeping the running config: {}", fresh.message());
-                } else {
-                    spdlog::info("reload: {} read, restarting the pipeline", config_path);
-                    notifier.reloading();
-                    config = std::move(fresh).value();
-                    setup_logging(config.service.log_level);
-                    reload = true;
-                }
-            }
-            if (sig == SIGUSR1) {
-                spdlog::warn("SIGUSR1: stalling the vision thread (watchdog test)");
-                session->pipeline().set_vision_delay_us(60'000'000);
-            }
-            HousekeepingRequest request;
-            while (session->pipeline().poll_housekeeping(request)) handle(request, store, *session);
+            (void)drain_housekeeping(session->pipeline(), store, session.get(), batch);
 
             const PipelineStats st = session->pipeline().stats();
             if (st.finished) {
@@ -316,14 +415,27 @@ int cmd_run(int argc, char** argv) {
             }
         }
         if (stop) notifier.stopping();
+        // The panel first (nothing new comes in), then the pipeline; what the vision thread
+        // handed over before it stopped is done after it, so a save asked for just before the
+        // stop is written.
+        buttons.reset();
         session->stop();
+        bool saved_all = drain_housekeeping(session->pipeline(), store, nullptr, batch);
         // The threads are joined: the vision stage's state can be read.
         const OperatorState saved = session->vision().state();
-        if (!config.goal.state_file.empty())
-            if (Result<void> w = store.save_state(saved); !w.ok()) spdlog::error("state: {}", w.message());
+        // The running session's store: after a reload `config` is already the new one.
+        if (!store.params().state_file.empty())
+            if (Result<void> w = store.save_state(saved); !w.ok()) {
+                spdlog::error("state: {}", w.message());
+                saved_all = false;
+            }
         const PipelineStats st = session->pipeline().stats();
         spdlog::info("stopped: {} frames shown, {} dropped, {} camera errors", st.shown,
                      st.dropped_source + st.dropped_vision + st.dropped_display, st.source_errors);
+        if (stop && !saved_all) {
+            spdlog::error("stopped with the operator's state or a goal not saved");
+            exit_status = 1;
+        }
     }
     return exit_status;
 }

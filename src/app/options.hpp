@@ -1,6 +1,7 @@
 // Tiny command-line option reading shared by the subcommands: "--name value" pairs and flags.
 #pragma once
 
+#include <cerrno>
 #include <cstdlib>
 #include <string>
 #include <vector>
@@ -38,6 +39,18 @@ public:
         char* end = nullptr;
         const double x = std::strtod(v.c_str(), &end);
         if (end == v.c_str() || *end != '\0') return make_error(name + ": not a number: '" + v + "'");
+        return x;
+    }
+    // A whole number in [min, max]; anything else (1.5, 1e12, -1, "x") is refused naming the option.
+    Result<long long> integer(const std::string& name, long long fallback, long long min, long long max) {
+        const std::string v = value(name);
+        if (v.empty()) return fallback;
+        char* end = nullptr;
+        errno = 0;
+        const long long x = std::strtoll(v.c_str(), &end, 10);
+        if (end == v.c_str() || *end != '\0' || errno == ERANGE || x < min || x > max)
+            return make_error(name + ": expected a whole number from " + std::to_string(min) + " to " +
+                              std::to_string(max) + ", got '" + v + "'");
         return x;
     }
     // Comma-separated numbers.
