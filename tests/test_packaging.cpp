@@ -1,5 +1,5 @@
 // What is installed on the box: the systemd unit (systemd-analyze verify clean, security
-// exposure <= 2.0), the udev rule, the sysusers file, the target file, and the Debian package
+// exposure <= 0.6), the udev rule, the sysusers file, the target file, and the Debian package
 // built by CPack with every file where it belongs and the configs as conffiles.
 // Tests needing a tool (systemd-analyze, cpack, dpkg-deb) skip where it is absent.
 #include <fnmatch.h>
@@ -136,7 +136,25 @@ TEST(SystemdUnit, SaysWhatTheServiceNeeds) {
     std::set<std::string> allowed;
     for (const auto& [k, v] : unit_entries(unit))
         if (k == "DeviceAllow") allowed.insert(v);
-    EXPECT_EQ(allowed, (std::set<std::string>{"char-video4linux rw", "char-fb rw", "char-gpiochip rw"}));
+    // The nodes the box's config names, and nothing else (issue 16).
+    EXPECT_EQ(allowed, (std::set<std::string>{"/dev/video0 rw", "/dev/fb0 rw", "/dev/gpiochip0 rw"}));
+    const std::string box = read_text(kSource + "/firmware-config/box.toml");
+    EXPECT_NE(box.find("device = \"/dev/video0\""), std::string::npos) << "box.toml's camera is not the unit's DeviceAllow";
+    EXPECT_NE(box.find("device = \"/dev/fb0\""), std::string::npos) << "box.toml's screen is not the unit's DeviceAllow";
+    EXPECT_NE(box.find("chip = \"gpiochip0\""), std::string::npos) << "box.toml's GPIO chip is not the unit's DeviceAllow";
+    // A start that hangs is ended (not "infinity"), and the service's limits are finite.
+    const std::string start_timeout = unit_value(unit, "TimeoutStartSec");
+    EXPECT_FALSE(start_timeout.empty());
+    EXPECT_NE(start_timeout, "infinity");
+    EXPECT_EQ(unit_value(unit, "UMask"), "0077");
+    EXPECT_FALSE(unit_value(unit, "TasksMax").empty());
+    EXPECT_FALSE(unit_value(unit, "MemoryMax").empty());
+    // Of @resources only what the pipeline's threads call (SCHED_FIFO priorities, CPU pinning).
+    std::vector<std::string> filters;
+    for (const auto& [k, v] : unit_entries(unit))
+        if (k == "SystemCallFilter") filters.push_back(v);
+    EXPECT_EQ(filters, (std::vector<std::string>{"@system-service", "~@privileged @resources",
+                                                 "sched_setscheduler sched_setaffinity"}));
     EXPECT_EQ(unit_value(unit, "StateDirectory"), "teleaid") << "goals and settings in /var/lib/teleaid";
 }
 
@@ -150,7 +168,7 @@ TEST(SystemdUnit, VerifiesClean) {
     EXPECT_EQ(r.output, "") << "verify printed warnings";
 }
 
-TEST(SystemdUnit, SecurityExposureAtMostTwo) {
+TEST(SystemdUnit, SecurityExposureAtMostZeroPointSix) {
     if (!have("systemd-analyze")) GTEST_SKIP() << "systemd-analyze not installed";
     TempDir dir;
     const std::string path = unit_with_built_binary(dir);
@@ -160,7 +178,7 @@ TEST(SystemdUnit, SecurityExposureAtMostTwo) {
         << r.output;
     const double exposure = std::stod(m[1]);
     RecordProperty("exposure", m[1].str());
-    EXPECT_LE(exposure, 2.0) << r.output;
+    EXPECT_LE(exposure, 0.6) << r.output;
 }
 
 // ---------------------------------------------------------------- udev rule and sysusers
