@@ -9,6 +9,7 @@ packages=(
   libv4l-dev libgpiod-dev gpiod libsystemd-dev systemd
   console-setup-linux
   googletest libgtest-dev libbenchmark-dev libapriltag-dev
+  clang libclang-rt-14-dev  # scripts/fuzz.sh: libFuzzer and its sanitizer runtimes
   python3 python3-numpy
 )
 

@@ -260,4 +260,30 @@ TEST_F(ServiceTest, ExitsNonZeroWhenTheFinalStateSaveFails) {
     EXPECT_NE(log().find("no-such-dir"), std::string::npos) << log();
 }
 
+// Item 4: a burst of presses loses none of them. Disabled until the vision thread applies a
+// command only while the housekeeping ring has room (src/pipeline/pipeline.cpp, vision_loop):
+// today it drops what does not fit ("housekeeping queue full") after 16.
+TEST_F(ServiceTest, DISABLED_ABurstOfPressesLosesNoSave) {
+    const std::string script = (dir_ / "buttons.script").string();
+    {
+        std::ofstream out(script);
+        for (int i = 0; i < 40; ++i) out << "0 command toggle_crosshairs\n";
+        out << "0 command set_goal_to_object\n0 command save_goal\n";
+    }
+    write_config("[buttons]\nkind = \"script\"\nscript = \"" + script + "\"\nscript_realtime = false\n");
+    spawn();
+    ASSERT_TRUE(wait_log("saved to", 60.0)) << log();
+    EXPECT_EQ(terminate(), 0) << log();
+    const std::string text = log();
+    int handled = 0;
+    for (std::size_t at = text.find("panel: crosshairs"); at != std::string::npos; at = text.find("panel: crosshairs", at + 1))
+        ++handled;
+    EXPECT_EQ(handled, 40) << text;
+    EXPECT_EQ(text.find("queue full"), std::string::npos) << text;
+    // 40 toggles: back where they started.
+    std::ifstream state(dir_ / "state.toml");
+    const std::string saved((std::istreambuf_iterator<char>(state)), {});
+    EXPECT_NE(saved.find("crosshairs = true"), std::string::npos) << saved;
+}
+
 }  // namespace
