@@ -1,5 +1,5 @@
 cmake_minimum_required(VERSION 3.25)
-project(teleaid VERSION 0.1.0 LANGUAGES CXX)
+project(teleaid VERSION 0.2.0 LANGUAGES CXX)
 
 set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -106,7 +106,8 @@ if(TELEAID_BUILD_TESTS)
   target_compile_definitions(teleaid_tests PRIVATE
     TELEAID_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}"
     TELEAID_SHARED_DIR="${TELEAID_SHARED_DIR}"
-    TELEAID_BINARY="$<TARGET_FILE:teleaid>")
+    TELEAID_BINARY="$<TARGET_FILE:teleaid>"
+    TELEAID_VERSION="${PROJECT_VERSION}")
   target_include_directories(teleaid_tests PRIVATE tests)
   add_dependencies(teleaid_tests teleaid)
   include(GoogleTest)
