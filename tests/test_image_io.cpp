@@ -137,6 +137,10 @@ TEST(Pgm, OversizedDimensionsRefusedBeforeAllocating) {
     ASSERT_FALSE(img.ok());
     EXPECT_TRUE(contains(img.message(), "huge.pgm")) << img.message();
     EXPECT_TRUE(contains(img.message(), "too large")) << img.message();
+    // Two sides each in range whose product is not (found by fuzz_pgm: signed overflow, UBSan).
+    auto product = parse_pgm(std::string("P5\n99999999999 99999999\n255\n", 28) + std::string(1, '\0'), "product.pgm");
+    ASSERT_FALSE(product.ok());
+    EXPECT_TRUE(contains(product.message(), "too large")) << product.message();
     // Digits beyond any integer type must not overflow.
     auto img2 = parse_pgm("P5 999999999999999999999999 1 255\n", "overflow.pgm");
     ASSERT_FALSE(img2.ok());

@@ -72,7 +72,8 @@ Result<Image> parse_pgm(const std::string& bytes, const std::string& name) {
 
     if (width <= 0 || height <= 0)
         return make_error(name + ": bad PGM size " + std::to_string(width) + "x" + std::to_string(height));
-    if (width * height > kMaxImagePixels)
+    // Each side up to 2^40: the product is compared by division so it cannot overflow.
+    if (width > kMaxImagePixels || height > kMaxImagePixels / width)
         return make_error(name + ": PGM too large: " + std::to_string(width) + "x" + std::to_string(height) +
                           " exceeds " + std::to_string(kMaxImagePixels) + " pixels");
     if (maxval > 255) return make_error(name + ": 16-bit PGM not supported (maxval " + std::to_string(maxval) + ")");
