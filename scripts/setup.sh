@@ -11,7 +11,7 @@ packages=(
   googletest libgtest-dev libbenchmark-dev libapriltag-dev
   clang libclang-rt-14-dev  # scripts/fuzz.sh: libFuzzer and its sanitizer runtimes
   python3 python3-numpy
-  lintian
+  lintian libboost-math-dev
 )
 
 missing=()

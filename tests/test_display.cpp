@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iterator>
+#include <numbers>
 #include <string>
 #include <vector>
 
@@ -17,17 +18,17 @@
 
 #include "support/allocation_counter.hpp"
 #include "teleaid/config/config.hpp"
+#include "teleaid/devices/make_framebuffer.hpp"
 #include "teleaid/display/compositor.hpp"
 #include "teleaid/display/fbdev_framebuffer.hpp"
 #include "teleaid/display/file_framebuffer.hpp"
-#include "teleaid/display/make_framebuffer.hpp"
 #include "teleaid/display/screen_recorder.hpp"
 #include "teleaid/image/y4m.hpp"
 
 namespace teleaid {
 namespace {
 
-constexpr double kDeg = 3.14159265358979323846 / 180.0;
+constexpr double kDeg = std::numbers::pi / 180.0;
 
 std::string temp_path(const std::string& name) {
     return ::testing::TempDir() + "teleaid_display_" + std::to_string(::getpid()) + "_" + name;

@@ -35,6 +35,7 @@ int cmd_check_config(int argc, char** argv) {
         return 1;
     }
     int problems = 0;
+    for (const std::string& w : config->warnings) std::fprintf(stderr, "warning: %s\n", w.c_str());
     for (const std::string& p : check_startable(*config)) {
         std::fprintf(stderr, "%s: %s\n", path.c_str(), p.c_str());
         ++problems;

@@ -5,10 +5,12 @@
 #include <cstdio>
 #include <ctime>
 #include <filesystem>
+#include <numbers>
 #include <string>
 #include <vector>
 
 #include "commands.hpp"
+#include "config_option.hpp"
 #include "live_session.hpp"
 #include "options.hpp"
 #include "teleaid/capture/trajectory.hpp"
@@ -18,7 +20,7 @@ namespace teleaid::app {
 namespace {
 
 const char* kDemoHelp =
-    "usage: teleaid demo [--config FILE] [--out DIR] [--frames N] [--every K] [--video]\n"
+    "usage: teleaid demo [--config FILE] [--out-dir DIR] [--frames N] [--every K] [--video]\n"
     "Runs the live pipeline (capture, vision, display threads, as the service does) on the synthetic\n"
     "camera flying the tour trajectory (approach to the goal, fast sweeps, exit and re-entry, an\n"
     "occluder) at the config's frame rate, composing the operator's screen into a file-backed\n"
@@ -50,7 +52,7 @@ public:
             if (truth) {
                 const double t = (aid.track.T_camera_target.translation() - truth->T_camera_target.translation()).norm();
                 const double r = rotation_angle_between(aid.track.T_camera_target.linear(), truth->T_camera_target.linear()) *
-                                 180.0 / M_PI;
+                                 180.0 / std::numbers::pi;
                 if (t > 5.0 || r > 1.0) ++wrong;
                 if (translation_mm.size() < translation_mm.capacity()) {
                     translation_mm.push_back(t);
@@ -84,10 +86,14 @@ int cmd_demo(int argc, char** argv) {
         return 0;
     }
     const std::string config_path = opt.value("--config");
-    const std::string out = opt.value("--out", "out/demo");
+    const std::string out = opt.out_dir("demo", "out/demo");
     const bool video = opt.flag("--video");
-    auto frames = opt.number("--frames", 900), every = opt.number("--every", 60);
-    if (!frames || !every || *frames < 1) {
+    auto frames = opt.integer("--frames", 900), every = opt.integer("--every", 60);
+    if (!frames || !every) {
+        std::fprintf(stderr, "teleaid demo: %s\n%s", (!frames ? frames : every).message().c_str(), kDemoHelp);
+        return 2;
+    }
+    if (*frames < 1) {
         std::fputs(kDemoHelp, stderr);
         return 2;
     }
@@ -95,17 +101,12 @@ int cmd_demo(int argc, char** argv) {
         std::fprintf(stderr, "teleaid demo: unexpected argument '%s'\n%s", rest[0].c_str(), kDemoHelp);
         return 2;
     }
-    Config config;
-    if (config_path.empty()) {
-        config = default_config();
-    } else {
-        auto loaded = load_config(config_path);
-        if (!loaded) {
-            std::fprintf(stderr, "teleaid demo: %s\n", loaded.message().c_str());
-            return 1;
-        }
-        config = std::move(loaded).value();
+    auto loaded = config_or_default(config_path);
+    if (!loaded) {
+        std::fprintf(stderr, "teleaid demo: %s\n", loaded.message().c_str());
+        return 1;
     }
+    Config config = std::move(loaded).value();
     std::error_code ec;
     std::filesystem::create_directories(out, ec);
     if (ec) {

@@ -5,10 +5,12 @@
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <numbers>
 #include <string>
 #include <vector>
 
 #include "commands.hpp"
+#include "config_option.hpp"
 #include "json.hpp"
 #include "options.hpp"
 #include "teleaid/config/config.hpp"
@@ -74,15 +76,12 @@ int cmd_evaluate(int argc, char** argv) {
         std::fputs(kEvaluateHelp, stderr);
         return 2;
     }
-    Config config = default_config();
-    if (!config_path.empty()) {
-        auto c = load_config(config_path);
-        if (!c) {
-            std::fprintf(stderr, "teleaid evaluate: %s\n", c.message().c_str());
-            return 1;
-        }
-        config = *c;
+    auto loaded = config_or_default(config_path);
+    if (!loaded) {
+        std::fprintf(stderr, "teleaid evaluate: %s\n", loaded.message().c_str());
+        return 1;
     }
+    Config config = std::move(loaded).value();
     SceneEnvelope envelope;
     envelope.noise_max = *noise_max;
     envelope.blur_max_px = *blur_max;
@@ -122,7 +121,7 @@ int cmd_evaluate(int argc, char** argv) {
                 const Transform& T = d.pose.T_camera_target;
                 trans.add((T.translation() - truth.T_camera_target.translation()).norm());
                 depth.add(std::abs(T.translation().z() - truth.T_camera_target.translation().z()));
-                rot.add(rotation_angle_between(T.linear(), truth.T_camera_target.linear()) * 180.0 / 3.14159265358979323846);
+                rot.add(rotation_angle_between(T.linear(), truth.T_camera_target.linear()) * 180.0 / std::numbers::pi);
                 rms.add(d.pose.rms_px);
             }
         } else {

@@ -1,4 +1,4 @@
-// teleaid run: the service on the wrist-camera box (DESIGN.md data flow). The main thread does
+// teleaid run: the service on the wrist-camera box (docs/DESIGN.md "Threads"). The main thread does
 // the housekeeping: signals, sd_notify (READY, STATUS, WATCHDOG, STOPPING), goal and state
 // files; the input thread turns button presses into commands; the pipeline's three threads do
 // the rest.
@@ -23,9 +23,12 @@
 #include "config_check.hpp"
 #include "live_session.hpp"
 #include "options.hpp"
+#include "teleaid/capture/backoff.hpp"
 #include "teleaid/config/config.hpp"
+#include "teleaid/config/from_config.hpp"
+#include "teleaid/devices/make_command_source.hpp"
 #include "teleaid/goal/goal_store.hpp"
-#include "teleaid/input/make_command_source.hpp"
+#include "teleaid/pipeline/state_file.hpp"
 #include "teleaid/service/logging.hpp"
 #include "teleaid/service/notifier.hpp"
 
@@ -116,9 +119,10 @@ private:
 
 // The operator's settings and goal from [goal]'s files (warnings for what is refused).
 OperatorState load_operator_state(const Config& config, const GoalStore& store) {
-    OperatorState st = OperatorState::from_config(config);
+    OperatorState st = initial_operator_state(config);
     if (!config.goal.state_file.empty()) {
-        if (Result<void> r = store.load_state(st); !r.ok()) spdlog::warn("state: {} (the config's settings are used)", r.message());
+        if (Result<void> r = load_state_file(config.goal.state_file, st); !r.ok())
+            spdlog::warn("state: {} (the config's settings are used)", r.message());
     }
     if (!config.goal.file.empty()) {
         if (auto g = store.load_goal(); g.ok()) {
@@ -157,7 +161,7 @@ bool handle(const HousekeepingRequest& r, bool write, const GoalStore& store, Li
         case K::kSaveState:
             spdlog::info("panel: {}", r.message);
             if (write && !store.params().state_file.empty())
-                if (Result<void> w = store.save_state(r.state); !w.ok()) {
+                if (Result<void> w = save_state_file(store.params().state_file, r.state); !w.ok()) {
                     spdlog::error("state: {}", w.message());
                     return false;
                 }
@@ -274,6 +278,7 @@ int cmd_run(int argc, char** argv) {
     }
     Config config = std::move(loaded).value();
     setup_logging(config.service.log_level);
+    for (const std::string& w : config.warnings) spdlog::warn("{}", w);
     spdlog::info("teleaid {} starting with {}", TELEAID_VERSION, config_path);
     // What cannot work whatever the devices do is refused now, not retried for ever.
     if (const auto problems = check_startable(config); !problems.empty()) {
@@ -303,7 +308,7 @@ int cmd_run(int argc, char** argv) {
     batch.reserve(64);
     bool stop = false;
     int exit_status = 0;
-    int backoff_ms = config.service.retry_initial_ms;
+    Backoff backoff(config.source.reopen_min_ms, config.source.reopen_max_ms);
     bool retrying = false;
     while (!stop) {
         GoalStore store(config.goal, config.camera, config.target);
@@ -321,17 +326,18 @@ int cmd_run(int argc, char** argv) {
                 continue;
             }
             // A camera or screen missing: retried with backoff, every signal still handled.
-            if (!retrying) spdlog::error("cannot start: {} (retrying every {}..{} ms)", started.message(), backoff_ms,
-                                         config.service.retry_max_ms);
+            if (!retrying)
+                spdlog::error("cannot start: {} (retrying every {}..{} ms)", started.message(), backoff.min_ms(),
+                              backoff.max_ms());
             retrying = true;
-            switch (wait_wake(signals, backoff_ms)) {
+            switch (wait_wake(signals, backoff.next_wait_ms())) {
                 case Wake::kStop: stop = true; break;
                 case Wake::kReload:
                     if (auto fresh = reread(config_path)) {
                         spdlog::info("reload: {} read, starting with it", config_path);
                         config = std::move(*fresh);
                         setup_logging(config.service.log_level);
-                        backoff_ms = config.service.retry_initial_ms;
+                        backoff = Backoff(config.source.reopen_min_ms, config.source.reopen_max_ms);
                         retrying = false;
                         continue;
                     }
@@ -339,13 +345,12 @@ int cmd_run(int argc, char** argv) {
                 case Wake::kStall: spdlog::warn("SIGUSR1: no pipeline running to stall"); break;
                 case Wake::kNone: break;
             }
-            backoff_ms = std::min(backoff_ms * 2, config.service.retry_max_ms);
             continue;
         }
         if (retrying) spdlog::info("started after retrying");
         retrying = false;
         previous.reset();
-        backoff_ms = config.service.retry_initial_ms;
+        backoff.reset();
         std::unique_ptr<LiveSession> session = std::move(created).value();
         if (DisplaySink* d = session->display()) d->snapshot_path(snapshot);
         auto input = make_command_source(config.input);
@@ -425,7 +430,7 @@ int cmd_run(int argc, char** argv) {
         const OperatorState saved = session->vision().state();
         // The running session's store: after a reload `config` is already the new one.
         if (!store.params().state_file.empty())
-            if (Result<void> w = store.save_state(saved); !w.ok()) {
+            if (Result<void> w = save_state_file(store.params().state_file, saved); !w.ok()) {
                 spdlog::error("state: {}", w.message());
                 saved_all = false;
             }

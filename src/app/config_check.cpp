@@ -8,10 +8,12 @@
 #include <cstring>
 
 #include "teleaid/capture/trajectory.hpp"
+#include "teleaid/config/from_config.hpp"
+#include "teleaid/devices/make_command_source.hpp"
 #include "teleaid/display/file_framebuffer.hpp"
 #include "teleaid/goal/goal_store.hpp"
 #include "teleaid/image/y4m.hpp"
-#include "teleaid/input/make_command_source.hpp"
+#include "teleaid/pipeline/state_file.hpp"
 
 namespace teleaid::app {
 namespace {
@@ -135,8 +137,8 @@ std::vector<std::string> check_named_files(const Config& c) {
     if (!c.goal.directory.empty() && stat_path(c.goal.directory, st) && !S_ISDIR(st.st_mode))
         out.push_back("goal.directory: " + c.goal.directory + ": not a directory");
     if (!c.goal.state_file.empty() && stat_path(c.goal.state_file, st)) {
-        OperatorState state = OperatorState::from_config(c);
-        if (Result<void> r = store.load_state(state); !r.ok()) out.push_back(r.message());
+        OperatorState state = initial_operator_state(c);
+        if (Result<void> r = load_state_file(c.goal.state_file, state); !r.ok()) out.push_back(r.message());
     }
     return out;
 }

@@ -9,27 +9,11 @@
 #include <sstream>
 #include <vector>
 
-#include <fcntl.h>
-#include <unistd.h>
-
 #include "teleaid/image/input_file.hpp"
 
 namespace teleaid {
 
 namespace {
-
-std::string num(double v) {
-    // The shortest text that reads back as the same double.
-    char buf[40];
-    for (int digits = 12; digits <= 17; ++digits) {
-        std::snprintf(buf, sizeof buf, "%.*g", digits, v);
-        if (std::strtod(buf, nullptr) == v) break;
-    }
-    std::string s = buf;
-    // TOML wants a float to look like one.
-    if (s.find_first_of(".eEn") == std::string::npos) s += ".0";
-    return s;
-}
 
 std::string trim(const std::string& s) {
     const std::size_t a = s.find_first_not_of(" \t\r");
@@ -54,6 +38,19 @@ struct Matrix {
 
 }  // namespace
 
+std::string toml_number(double v) {
+    // The shortest text that reads back as the same double.
+    char buf[40];
+    for (int digits = 12; digits <= 17; ++digits) {
+        std::snprintf(buf, sizeof buf, "%.*g", digits, v);
+        if (std::strtod(buf, nullptr) == v) break;
+    }
+    std::string s = buf;
+    // TOML wants a float to look like one.
+    if (s.find_first_of(".eEn") == std::string::npos) s += ".0";
+    return s;
+}
+
 std::string camera_toml(const CameraModel& c, const std::string& comment) {
     std::ostringstream o;
     std::istringstream lines(comment);
@@ -62,12 +59,12 @@ std::string camera_toml(const CameraModel& c, const std::string& comment) {
     o << "[camera]\n"
       << "width = " << c.width << "\n"
       << "height = " << c.height << "\n"
-      << "fx = " << num(c.fx) << "\n"
-      << "fy = " << num(c.fy) << "\n"
-      << "cx = " << num(c.cx) << "\n"
-      << "cy = " << num(c.cy) << "\n"
-      << "distortion = [" << num(c.distortion[0]) << ", " << num(c.distortion[1]) << ", " << num(c.distortion[2]) << ", "
-      << num(c.distortion[3]) << ", " << num(c.distortion[4]) << "]  # k1, k2, p1, p2, k3 (plumb_bob)\n";
+      << "fx = " << toml_number(c.fx) << "\n"
+      << "fy = " << toml_number(c.fy) << "\n"
+      << "cx = " << toml_number(c.cx) << "\n"
+      << "cy = " << toml_number(c.cy) << "\n"
+      << "distortion = [" << toml_number(c.distortion[0]) << ", " << toml_number(c.distortion[1]) << ", " << toml_number(c.distortion[2]) << ", "
+      << toml_number(c.distortion[3]) << ", " << toml_number(c.distortion[4]) << "]  # k1, k2, p1, p2, k3 (plumb_bob)\n";
     return o.str();
 }
 
@@ -76,14 +73,14 @@ std::string camera_yaml(const CameraModel& c, const std::string& name) {
     o << "image_width: " << c.width << "\n"
       << "image_height: " << c.height << "\n"
       << "camera_name: " << name << "\n"
-      << "camera_matrix:\n  rows: 3\n  cols: 3\n  data: [" << num(c.fx) << ", 0, " << num(c.cx) << ", 0, " << num(c.fy)
-      << ", " << num(c.cy) << ", 0, 0, 1]\n"
+      << "camera_matrix:\n  rows: 3\n  cols: 3\n  data: [" << toml_number(c.fx) << ", 0, " << toml_number(c.cx) << ", 0, " << toml_number(c.fy)
+      << ", " << toml_number(c.cy) << ", 0, 0, 1]\n"
       << "distortion_model: plumb_bob\n"
-      << "distortion_coefficients:\n  rows: 1\n  cols: 5\n  data: [" << num(c.distortion[0]) << ", " << num(c.distortion[1])
-      << ", " << num(c.distortion[2]) << ", " << num(c.distortion[3]) << ", " << num(c.distortion[4]) << "]\n"
+      << "distortion_coefficients:\n  rows: 1\n  cols: 5\n  data: [" << toml_number(c.distortion[0]) << ", " << toml_number(c.distortion[1])
+      << ", " << toml_number(c.distortion[2]) << ", " << toml_number(c.distortion[3]) << ", " << toml_number(c.distortion[4]) << "]\n"
       << "rectification_matrix:\n  rows: 3\n  cols: 3\n  data: [1, 0, 0, 0, 1, 0, 0, 0, 1]\n"
-      << "projection_matrix:\n  rows: 3\n  cols: 4\n  data: [" << num(c.fx) << ", 0, " << num(c.cx) << ", 0, 0, " << num(c.fy)
-      << ", " << num(c.cy) << ", 0, 0, 0, 1, 0]\n";
+      << "projection_matrix:\n  rows: 3\n  cols: 4\n  data: [" << toml_number(c.fx) << ", 0, " << toml_number(c.cx) << ", 0, 0, " << toml_number(c.fy)
+      << ", " << toml_number(c.cy) << ", 0, 0, 0, 1, 0]\n";
     return o.str();
 }
 
@@ -198,51 +195,6 @@ Result<CameraModel> load_camera_yaml(const std::string& path, int fallback_width
     auto text = read_input_file(path, 1u << 20, "camera file");
     if (!text) return text.error();
     return parse_camera_yaml(*text, path, fallback_width, fallback_height);
-}
-
-Result<void> write_file_atomic(const std::string& path, const std::string& text) {
-    const std::string tmp = path + ".tmp." + std::to_string(::getpid());
-    const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
-    if (fd < 0) return make_error(path + ": cannot create " + tmp + ": " + std::strerror(errno));
-    std::size_t done = 0;
-    while (done < text.size()) {
-        const ssize_t n = ::write(fd, text.data() + done, text.size() - done);
-        if (n < 0 && errno == EINTR) continue;
-        if (n <= 0) {
-            const std::string why = std::strerror(errno);
-            ::close(fd);
-            ::unlink(tmp.c_str());
-            return make_error(path + ": write failed: " + why);
-        }
-        done += static_cast<std::size_t>(n);
-    }
-    // The data must be on disk before the rename makes it visible under the real name.
-    if (::fsync(fd) != 0) {
-        const std::string why = std::strerror(errno);
-        ::close(fd);
-        ::unlink(tmp.c_str());
-        return make_error(path + ": fsync failed: " + why);
-    }
-    if (::close(fd) != 0) {
-        const std::string why = std::strerror(errno);
-        ::unlink(tmp.c_str());
-        return make_error(path + ": close failed: " + why);
-    }
-    if (std::rename(tmp.c_str(), path.c_str()) != 0) {
-        const std::string why = std::strerror(errno);
-        ::unlink(tmp.c_str());
-        return make_error(path + ": rename from " + tmp + " failed: " + why);
-    }
-    // And the rename itself must survive a power cut: sync the directory.
-    const std::size_t slash = path.rfind('/');
-    const std::string dir = slash == std::string::npos ? "." : slash == 0 ? "/" : path.substr(0, slash);
-    const int dfd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
-    if (dfd < 0) return make_error(dir + ": cannot open the directory to sync it: " + std::strerror(errno));
-    const int rc = ::fsync(dfd);
-    const std::string why = rc != 0 ? std::strerror(errno) : "";
-    ::close(dfd);
-    if (rc != 0) return make_error(dir + ": fsync of the directory failed: " + why);
-    return {};
 }
 
 }  // namespace teleaid

@@ -1,5 +1,6 @@
 // What the vision stage says about one frame: the tracker's state and, when the target is
-// found, its five points and pose. Plain data, copied into rings and logs.
+// found, its five points and pose. Plain data, copied into rings and logs; here, below the
+// tracker that fills it and the display that draws it (docs/DESIGN.md "Layering").
 #pragma once
 
 #include <array>
@@ -9,15 +10,16 @@
 
 #include "teleaid/geometry/target_model.hpp"
 #include "teleaid/geometry/transform.hpp"
-#include "teleaid/vision/detector.hpp"
+#include "teleaid/vision/stage_times.hpp"
 
 namespace teleaid {
 
 // Paper §4.6. kNotTracking: video passes through, nothing searched. kAcquire: the whole image
-// is searched. kTrack: each CCC is searched in a small window around its prediction.
+// is searched. kTrack: each CCC is refined from its last ray profile at its predicted position,
+// or searched in a small window around the prediction where that fails.
 enum class TrackerState : std::uint8_t { kNotTracking, kAcquire, kTrack };
 
-const char* to_string(TrackerState s);  // "not_tracking", "acquire", "track" (DESIGN.md)
+const char* to_string(TrackerState s);  // "not_tracking", "acquire", "track" (docs/DESIGN.md "teleaid replay")
 
 struct TrackResult {
     TrackerState state = TrackerState::kNotTracking;  // the state this frame was processed in
