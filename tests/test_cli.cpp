@@ -889,7 +889,7 @@ TEST_F(Cli, ReplayRefusesFrameCountsOutOfRange) {
                                           "synthetic", "--frames", bad},
                                          std::chrono::seconds(30));
         EXPECT_EQ(r.status, 2) << bad << ": " << r;
-        EXPECT_TRUE(contains(r.err, "--frames: expected a whole number")) << bad << ": " << r;
+        EXPECT_TRUE(contains(r.err, "--frames: ") && contains(r.err, "whole number")) << bad << ": " << r;
     }
     const ProcResult r = run_teleaid({"replay", "--config", config_path(), "--log", path("log.jsonl"), "--source",
                                       "synthetic", "--frames", "9000000"},

@@ -75,12 +75,13 @@ public:
                      v.c_str(), name.c_str(), v.c_str(), why, v.c_str());
         return v;
     }
-    // A whole number in [min, max]; anything else (1.5, 1e12, -1, "x") is refused naming the option.
+    // A whole number in [min, max]: "2.5", "1e12" are not whole numbers, -1 is out of range.
     Result<long long> integer(const std::string& name, long long fallback, long long min, long long max) {
         const std::string v = value(name);
         if (v.empty()) return fallback;
         auto x = whole_number(name, v);
-        if (!x || *x < min || *x > max)
+        if (!x) return x.error();
+        if (*x < min || *x > max)
             return make_error(name + ": expected a whole number from " + std::to_string(min) + " to " +
                               std::to_string(max) + ", got '" + v + "'");
         return x;

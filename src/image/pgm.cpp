@@ -45,8 +45,6 @@ bool read_header_number(std::string_view bytes, std::size_t& pos, long long& out
     return true;
 }
 
-std::string errno_text() { return std::strerror(errno); }
-
 }  // namespace
 
 Result<Image> parse_pgm(const std::string& bytes, const std::string& name) {
