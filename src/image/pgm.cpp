@@ -1,5 +1,7 @@
 #include "teleaid/image/pgm.hpp"
 
+#include "teleaid/image/input_file.hpp"
+
 #include <algorithm>
 #include <cerrno>
 #include <cstdio>
@@ -43,8 +45,6 @@ bool read_header_number(std::string_view bytes, std::size_t& pos, long long& out
     return true;
 }
 
-std::string errno_text() { return std::strerror(errno); }
-
 }  // namespace
 
 Result<Image> parse_pgm(const std::string& bytes, const std::string& name) {
@@ -70,7 +70,8 @@ Result<Image> parse_pgm(const std::string& bytes, const std::string& name) {
 
     if (width <= 0 || height <= 0)
         return make_error(name + ": bad PGM size " + std::to_string(width) + "x" + std::to_string(height));
-    if (width * height > kMaxImagePixels)
+    // Each side up to 2^40: the product is compared by division so it cannot overflow.
+    if (width > kMaxImagePixels || height > kMaxImagePixels / width)
         return make_error(name + ": PGM too large: " + std::to_string(width) + "x" + std::to_string(height) +
                           " exceeds " + std::to_string(kMaxImagePixels) + " pixels");
     if (maxval > 255) return make_error(name + ": 16-bit PGM not supported (maxval " + std::to_string(maxval) + ")");
@@ -88,8 +89,9 @@ Result<Image> parse_pgm(const std::string& bytes, const std::string& name) {
 }
 
 Result<Image> read_pgm(const std::string& path) {
-    std::FILE* f = std::fopen(path.c_str(), "rb");
-    if (!f) return make_error(path + ": cannot open: " + errno_text());
+    Result<std::FILE*> opened = fopen_input_file(path, "PGM image");
+    if (!opened) return opened.error();
+    std::FILE* f = *opened;
     // Read no more than the largest acceptable file: trailing bytes are ignored anyway, and a
     // huge file must not become a huge allocation.
     constexpr std::size_t kMaxHeader = 64 * 1024;

@@ -242,11 +242,11 @@ void Pipeline::vision_loop() {
             vision_.set_goal(*goal);
             goals_.pop();
         }
+        // A command is applied only while its request has room: a burst of presses waits in the
+        // commands ring (and the panel thread waits for room there) instead of being dropped.
         CommandEvent cmd;
-        while (commands_.try_pop(cmd)) {
-            if (const auto request = vision_.apply(cmd)) {
-                if (!housekeeping_.try_push(*request)) spdlog::warn("vision: housekeeping queue full, request dropped");
-            }
+        while (housekeeping_.size() < housekeeping_.capacity() && commands_.try_pop(cmd)) {
+            if (const auto request = vision_.apply(cmd)) (void)housekeeping_.try_push(*request);
         }
         CapturedFrame* next = to_vision_.front();
         if (!next) {
