@@ -49,8 +49,8 @@ int cmd_check_config(int argc, char** argv) {
         std::fprintf(stderr, "%s: %s\n", path.c_str(), p.c_str());
         ++problems;
     }
-    if (c.telemetry.enabled) {
-        if (auto resolved = telemetry::resolve_destinations(c.telemetry); !resolved.ok()) {
+    if (config->telemetry.enabled) {
+        if (auto resolved = telemetry::resolve_destinations(config->telemetry); !resolved.ok()) {
             std::fprintf(stderr, "%s\n", resolved.message().c_str());
             ++problems;
         }
