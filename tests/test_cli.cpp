@@ -653,6 +653,9 @@ TEST_F(Cli, WarningsGoToStderrAndStdoutStaysJsonLines) {
     const std::string key = "font = \"/usr/share/consolefonts/Lat15-Terminus32x16.psf.gz\"";
     ASSERT_NE(config.find(key), std::string::npos);
     config.replace(config.find(key), key.size(), "font = \"" + path("no-such-font.psf") + "\"");
+    const std::string fb_key = "file = \"out/framebuffer.raw\"";
+    ASSERT_NE(config.find(fb_key), std::string::npos);
+    config.replace(config.find(fb_key), fb_key.size(), "file = \"" + path("fb.raw") + "\"");
     {
         std::ofstream out(path("nofont.toml"));
         out << config;
