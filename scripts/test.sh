@@ -21,6 +21,10 @@ export ASAN_OPTIONS=detect_leaks=1:abort_on_error=1
 export UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
 ctest --test-dir "$build" --output-on-failure --parallel "$jobs" --timeout 900 --label-exclude vm
 
+# Every file reader under libFuzzer (clang, ASan+UBSan): the whole corpus with issue 16's
+# regression inputs, then 20 s of fuzzing per target.
+FUZZ_SECONDS="${FUZZ_SECONDS:-20}" ./scripts/fuzz.sh
+
 # The device paths on a real kernel (tests/vm): qemu runs the optimised build, whose timings the
 # VM test's waits were measured with (under emulation an ASan binary is several times slower).
 release=build/vm-release
