@@ -1,11 +1,13 @@
-// Goal and state files (goal/goal_file.hpp, goal/goal_store.hpp): any text gives a goal (or
+// Goal and state files (goal/goal_file.hpp, pipeline/state_file.hpp): any text gives a goal (or
 // state) or an error naming the file, never a crash; a parsed goal writes back to the same goal.
 #include <cstdint>
 
 #include "fuzz_support.hpp"
 #include "teleaid/config/config.hpp"
+#include "teleaid/config/from_config.hpp"
 #include "teleaid/goal/goal_file.hpp"
 #include "teleaid/goal/goal_store.hpp"
+#include "teleaid/pipeline/state_file.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
     const std::string text = teleaid::fuzz::text_of(data, size);
@@ -15,7 +17,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
         if (!again.ok() || again->name != goal->name) __builtin_trap();
     }
     (void)teleaid::parse_goal_for(text, "goal.toml", config.camera, config.target);
-    teleaid::OperatorState state = teleaid::OperatorState::from_config(config);
+    teleaid::OperatorState state = teleaid::initial_operator_state(config);
     (void)teleaid::parse_state(text, "state.toml", state);
     return 0;
 }
