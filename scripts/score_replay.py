@@ -1,10 +1,15 @@
 #!/usr/bin/python3
-"""Scores a `teleaid replay` log of the synthetic camera against the truth in it.
+"""Scores a per-frame log of the synthetic camera against the truth in it: a `teleaid replay`
+log, or a `teleaid evaluate --trajectory` log (which adds speed_px, ring_px, depth_mm, t_err_mm,
+r_err_deg per frame, and is then also scored per speed band and ring size).
 
 usage: scripts/score_replay.py LOG.jsonl
-Prints one JSON object: frames, frames with all five rings visible, poses found on them, wrong
-poses (rotation error >= 1 deg or translation error >= 5 mm), re-acquisition delays, and the
-vision time per state and the latency (capture timestamp to end of vision) percentiles.
+Prints one JSON object. Definitions (on frames with all five rings fully visible):
+  correct  a pose with translation error <= max(2 mm, 1% of the depth) and rotation error <= 1 deg
+  wrong    any pose that is not correct (on any frame)
+  gross    a pose off by more than 50 mm or 5 deg
+Also: re-acquisition delays (frames from the first fully visible frame after an absence to the
+first pose), the vision time per state and the latency percentiles.
 """
 import json
 import math
@@ -19,6 +24,8 @@ def pct(values, p):
 
 
 def errors(line):
+    if "t_err_mm" in line:
+        return line["t_err_mm"], line["r_err_deg"]
     T, G = line["T_camera_target"], line["truth_T_camera_target"]
     t = math.dist([T[i][3] for i in range(3)], [G[i][3] for i in range(3)])
     # angle of R_T^T R_G
@@ -27,13 +34,53 @@ def errors(line):
     return t, a
 
 
+def depth_of(line):
+    if "depth_mm" in line:
+        return line["depth_mm"]
+    G = line.get("truth_T_camera_target")
+    return G[2][3] if G else 0.0
+
+
+def is_correct(line):
+    t, a = errors(line)
+    return t <= max(2.0, 0.01 * depth_of(line)) and a <= 1.0
+
+
+def is_gross(line):
+    t, a = errors(line)
+    return t > 50.0 or a > 5.0
+
+
+def has_truth(line):
+    return "t_err_mm" in line or "truth_T_camera_target" in line
+
+
+def summary(lines):
+    visible = [l for l in lines if l.get("truth_rings_visible") == 5]
+    found = [l for l in lines if l["found"] and has_truth(l)]
+    correct = [l for l in visible if l["found"] and has_truth(l) and is_correct(l)]
+    return {
+        "visible": len(visible),
+        "detected": sum(1 for l in visible if l["found"]),
+        "correct": len(correct),
+        "correct_fraction": round(len(correct) / len(visible), 4) if visible else None,
+        "wrong": sum(1 for l in found if not is_correct(l)),
+        "gross": sum(1 for l in found if is_gross(l)),
+    }
+
+
+def banded(lines, key, edges):
+    out = {}
+    for lo, hi in zip(edges, edges[1:]):
+        sel = [l for l in lines if key in l and lo <= l[key] < hi]
+        if sel:
+            out[f"{lo}-{hi}"] = summary(sel)
+    return out
+
+
 def main():
     lines = [json.loads(l) for l in open(sys.argv[1])]
-    visible = [l for l in lines if l.get("truth_rings_visible") == 5]
-    found_visible = [l for l in visible if l["found"]]
-    errs = [errors(l) for l in lines if l["found"] and "truth_T_camera_target" in l]
-    good_visible = [l for l in found_visible if errors(l)[0] < 5.0 and errors(l)[1] < 1.0]
-    wrong = sum(1 for t, a in errs if t >= 5.0 or a >= 1.0)
+    errs = [errors(l) for l in lines if l["found"] and has_truth(l)]
     # Re-acquisition: frames from the first fully visible frame after an absence to the first pose.
     delays, waiting, since = [], False, 0
     for l in lines:
@@ -50,19 +97,26 @@ def main():
     by_state = {}
     for l in lines:
         by_state.setdefault(l["state"], []).append(l["process_us"])
-    out = {
-        "frames": len(lines),
-        "visible_frames": len(visible),
-        "correct_on_visible": len(good_visible),
-        "correct_fraction": round(len(good_visible) / len(visible), 4) if visible else None,
-        "wrong_poses": wrong,
+    out = {"frames": len(lines)}
+    s = summary(lines)
+    out.update({
+        "visible_frames": s["visible"],
+        "correct_on_visible": s["correct"],
+        "correct_fraction": s["correct_fraction"],
+        "wrong_poses": s["wrong"],
+        "gross_poses": s["gross"],
+    })
+    if any("speed_px" in l for l in lines):
+        out["by_speed_px_per_frame"] = banded(lines, "speed_px", [0, 15, 30, 45, 60, 80, 120])
+        out["by_ring_minor_px"] = banded(lines, "ring_px", [0, 7, 10, 12, 20, 40, 80, 1000])
+    out.update({
         "reacquire_delay_frames": {"count": len(delays), "max": max(delays) if delays else None},
         "translation_err_mm": {"p50": pct([e[0] for e in errs], 0.5), "p95": pct([e[0] for e in errs], 0.95)},
         "rotation_err_deg": {"p50": pct([e[1] for e in errs], 0.5), "p95": pct([e[1] for e in errs], 0.95)},
         "process_us": {s: {"n": len(v), "p50": pct(v, 0.5), "p99": pct(v, 0.99)} for s, v in by_state.items()},
         "latency_us": {"p50": pct([l["latency_us"] for l in lines], 0.5),
                        "p99": pct([l["latency_us"] for l in lines], 0.99)},
-    }
+    })
     print(json.dumps(out))
 
 

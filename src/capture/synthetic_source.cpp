@@ -24,6 +24,12 @@ SyntheticSource::SyntheticSource(const CameraModel& camera, const TargetModel& t
     slots_.resize(static_cast<std::size_t>(options_.buffers));
 }
 
+RenderTruth SyntheticSource::render_frame(std::int64_t k, MutableImageView out) {
+    const int n = trajectory_.exposure_parts(k, options_.fps, parts_);
+    return renderer_.render_exposure(trajectory_.scene(k, options_.fps),
+                                     std::span<const SceneParams>(parts_.data(), static_cast<std::size_t>(n)), out);
+}
+
 Result<void> SyntheticSource::prerender(int count) {
     if (count < 1) return make_error("synthetic camera: prerender needs at least one frame");
     if (started_) return make_error("synthetic camera: prerender() after start()");
@@ -33,7 +39,7 @@ Result<void> SyntheticSource::prerender(int count) {
     prerendered_truth_.reserve(static_cast<std::size_t>(count));
     for (int k = 0; k < count; ++k) {
         prerendered_.emplace_back(width(), height());
-        const RenderTruth t = renderer_.render(trajectory_.scene(k, options_.fps), prerendered_.back().mutable_view());
+        const RenderTruth t = render_frame(k, prerendered_.back().mutable_view());
         prerendered_truth_.push_back(frame_truth(t));
     }
     return {};
@@ -106,7 +112,7 @@ Result<GrabStatus> SyntheticSource::grab(CapturedFrame& out, int timeout_ms) {
     Slot& s = slots_[static_cast<std::size_t>(slot)];
     if (prerendered_.empty()) {
         Image& image = pool_.image(slot);
-        s.truth = frame_truth(renderer_.render(trajectory_.scene(k, options_.fps), image.mutable_view()));
+        s.truth = frame_truth(render_frame(k, image.mutable_view()));
         out.luma = image.view();
     } else {
         const auto i = static_cast<std::size_t>(k % static_cast<std::int64_t>(prerendered_.size()));

@@ -17,11 +17,11 @@ void read_source_section(Reader& r, const Section& s, Config& cfg) {
     r.boolean(s, "paced", p.paced);
 
     // Names as in trajectory.hpp (kept here as a list so a typo is refused at FILE:LINE).
-    static constexpr const char* kTrajectories[] = {"approach", "sweep", "exit", "occluder", "tour", "still"};
+    static constexpr const char* kTrajectories[] = {"approach", "sweep", "exit", "occluder", "tour", "still", "fast", "hard"};
     int trajectory = -1;
-    for (int i = 0; i < 6; ++i)
+    for (int i = 0; i < 8; ++i)
         if (p.trajectory == kTrajectories[i]) trajectory = i;
-    r.choice(s, "trajectory", trajectory, {"approach", "sweep", "exit", "occluder", "tour", "still"});
+    r.choice(s, "trajectory", trajectory, {"approach", "sweep", "exit", "occluder", "tour", "still", "fast", "hard"});
     if (trajectory >= 0) p.trajectory = kTrajectories[trajectory];
 
     static constexpr const char* kFormats[] = {"auto", "GREY", "YUYV", "NV12", "YU12"};

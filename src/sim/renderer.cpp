@@ -515,6 +515,31 @@ RenderTruth SyntheticRenderer::render(const SceneParams& scene, MutableImageView
     if (out.data == nullptr || out.width != W || out.height != H || out.stride < W)
         throw std::invalid_argument("SyntheticRenderer::render: output must be camera.width x camera.height");
     RenderTruth result = truth(scene);
+    render_radiance(scene);
+    quantize(radiance_.data(), scene, out);
+    return result;
+}
+
+RenderTruth SyntheticRenderer::render_exposure(const SceneParams& mid, std::span<const SceneParams> parts,
+                                               MutableImageView out) {
+    const int W = camera_.width, H = camera_.height;
+    if (out.data == nullptr || out.width != W || out.height != H || out.stride < W)
+        throw std::invalid_argument("SyntheticRenderer::render_exposure: output must be camera.width x camera.height");
+    if (parts.size() <= 1) return render(parts.empty() ? mid : parts[0], out);
+    RenderTruth result = truth(mid);
+    const std::size_t npix = static_cast<std::size_t>(W) * H;
+    exposure_.assign(npix, 0.0f);
+    const float w = 1.0f / static_cast<float>(parts.size());
+    for (const SceneParams& part : parts) {
+        render_radiance(part);
+        for (std::size_t k = 0; k < npix; ++k) exposure_[k] += w * radiance_[k];
+    }
+    quantize(exposure_.data(), mid, out);
+    return result;
+}
+
+void SyntheticRenderer::render_radiance(const SceneParams& scene) {
+    const int W = camera_.width, H = camera_.height;
 
     const PlaneMap pm(scene.T_camera_target);
     const CardRect card = card_rect(target_, scene.card_margin_mm);
@@ -548,6 +573,8 @@ RenderTruth SyntheticRenderer::render(const SceneParams& scene, MutableImageView
     const double smax = std::abs(sc) * hw + std::abs(ss) * hh;
     const double ramp_scale = smax > 0.0 ? scene.shading / smax : 0.0;
     const double gain = scene.white_level - scene.black_level;
+    const bool local_ramp = scene.shading_half_extent_px > 0.0;
+    const double vignette_scale = std::clamp(scene.vignetting, 0.0, 1.0) / (hw * hw + hh * hh);
 
     float* corner_pts = scratch_.data();  // (kTile + 1) rows × (W + 1) × (X, Y)
     float* centre_pts = corner_pts + 2 * static_cast<std::size_t>(W + 1) * (kTile + 1);  // kTile × W × (X, Y, ρ)
@@ -731,7 +758,14 @@ RenderTruth SyntheticRenderer::render(const SceneParams& scene, MutableImageView
                             }
                         refl = sum * inv_samples;
                     }
-                    const double shade_factor = 1.0 + ramp_scale * ((i - hw) * sc + (j - hh) * ss);
+                    double shade_factor = 1.0 + ramp_scale * ((i - hw) * sc + (j - hh) * ss);
+                    if (local_ramp)
+                        shade_factor = 1.0 + scene.shading * std::clamp(((i - scene.shading_centre_px[0]) * sc +
+                                                                          (j - scene.shading_centre_px[1]) * ss) /
+                                                                             scene.shading_half_extent_px,
+                                                                         -1.0, 1.0);
+                    if (vignette_scale > 0.0)
+                        shade_factor *= 1.0 - vignette_scale * ((i - hw) * (i - hw) + (j - hh) * (j - hh));
                     rad_row[i] = static_cast<float>(scene.black_level + gain * refl * shade_factor);
                 }
             }
@@ -829,9 +863,12 @@ RenderTruth SyntheticRenderer::render(const SceneParams& scene, MutableImageView
                 }
             }
         }
-        std::swap(img, tmp);
+        std::copy(tmp, tmp + npix, img);
     }
+}
 
+void SyntheticRenderer::quantize(const float* img, const SceneParams& scene, MutableImageView out) {
+    const int W = camera_.width, H = camera_.height;
     // Sensor noise, rounding, clamping.
     const bool noisy = scene.noise_sigma > 0.0;
     Rng noise(derive_seed(scene.seed, 2));
@@ -845,7 +882,6 @@ RenderTruth SyntheticRenderer::render(const SceneParams& scene, MutableImageView
             dst[i] = static_cast<std::uint8_t>(std::clamp(v, 0.0, 255.0));
         }
     }
-    return result;
 }
 
 }  // namespace teleaid

@@ -101,8 +101,31 @@ SceneParams sample_scene(const SyntheticRenderer& renderer, const SceneEnvelope&
     scene.decoys = rng.integer(0, std::max(0, envelope.decoys_max));
     scene.seed = rng.next();
 
-    const double dmin = std::max(1.0, std::min(envelope.depth_min_mm, envelope.depth_max_mm));
-    const double dmax = std::max(dmin, std::max(envelope.depth_min_mm, envelope.depth_max_mm));
+    // The extras from a stream of their own, so the plain envelopes' scenes stay as they were.
+    std::uint64_t z2 = seed ^ 0x5EC0DD5A3B1E55EDull;
+    Rng extra(Rng::splitmix64(z2));
+    if (envelope.noise_min > 0.0) scene.noise_sigma = extra.uniform(envelope.noise_min, std::max(envelope.noise_min, envelope.noise_max));
+    if (envelope.blur_min_px > 0.0) scene.blur_sigma_px = extra.uniform(envelope.blur_min_px, std::max(envelope.blur_min_px, envelope.blur_max_px));
+    if (envelope.contrast_max < 1.0)
+        scene.contrast = extra.uniform(envelope.contrast_min, std::max(envelope.contrast_min, envelope.contrast_max));
+    if (envelope.clutter_min > 0) scene.clutter = extra.integer(envelope.clutter_min, std::max(envelope.clutter_min, envelope.clutter_max));
+    if (envelope.decoys_min > 0) scene.decoys = extra.integer(envelope.decoys_min, std::max(envelope.decoys_min, envelope.decoys_max));
+    if (envelope.white_min != 120.0 || envelope.white_max != 240.0) scene.white_level = extra.uniform(envelope.white_min, envelope.white_max);
+    if (envelope.vignetting_max > 0.0) scene.vignetting = extra.uniform(0.0, envelope.vignetting_max);
+    const bool card_ramp = envelope.card_light_ratio_max > 1.0;
+    if (card_ramp) {
+        // ratio = (1 + s) / (1 − s)
+        const double ratio = extra.uniform(std::max(1.0, envelope.card_light_ratio_min), envelope.card_light_ratio_max);
+        scene.shading = (ratio - 1.0) / (ratio + 1.0);
+    }
+
+    double dmin = std::max(1.0, std::min(envelope.depth_min_mm, envelope.depth_max_mm));
+    double dmax = std::max(dmin, std::max(envelope.depth_min_mm, envelope.depth_max_mm));
+    if (envelope.ring_outer_px_min > 0.0 && envelope.ring_outer_px_max >= envelope.ring_outer_px_min) {
+        const double f = 0.5 * (cam.fx + cam.fy);
+        dmin = f * target.ring_outer_diameter_mm / envelope.ring_outer_px_max;
+        dmax = f * target.ring_outer_diameter_mm / envelope.ring_outer_px_min;
+    }
     constexpr double kDeg = kPi / 180.0;
     const double margin = 2.0;
 
@@ -125,7 +148,21 @@ SceneParams sample_scene(const SyntheticRenderer& renderer, const SceneEnvelope&
         Eigen::Vector2d xy;
         if (!cam.normalized_from_pixel(uv, xy)) continue;
         scene.T_camera_target = make_transform(R, depth * Eigen::Vector3d(xy.x(), xy.y(), 1.0));
-        if (acceptable(renderer.truth(scene), envelope.min_ring_minor_px)) return scene;
+        const RenderTruth t = renderer.truth(scene);
+        if (acceptable(t, envelope.min_ring_minor_px)) {
+            if (card_ramp) {
+                // Across the card: from the target's centre over its longest image extent.
+                Eigen::Vector2d lo = t.points_px[0], hi = t.points_px[0];
+                for (const auto& p : t.points_px) {
+                    lo = lo.cwiseMin(p);
+                    hi = hi.cwiseMax(p);
+                }
+                scene.shading_centre_px[0] = 0.5 * (lo.x() + hi.x());
+                scene.shading_centre_px[1] = 0.5 * (lo.y() + hi.y());
+                scene.shading_half_extent_px = std::max(4.0, 0.5 * (hi - lo).norm());
+            }
+            return scene;
+        }
     }
 
     // Give up on the envelope: as near head-on as the envelope allows, centred, shrinking the
@@ -144,6 +181,47 @@ SceneParams sample_scene(const SyntheticRenderer& renderer, const SceneEnvelope&
     }
     scene.T_camera_target = make_transform(R_flat, dmin * Eigen::Vector3d(xy.x(), xy.y(), 1.0));
     return scene;
+}
+
+}  // namespace teleaid
+
+namespace teleaid {
+
+bool envelope_from_name(std::string_view name, const CameraModel& camera, SceneEnvelope& out) {
+    (void)camera;
+    SceneEnvelope e;
+    if (name == "full") {
+    } else if (name == "paper") {
+        e.depth_min_mm = 180.0;
+        e.depth_max_mm = 720.0;
+        e.pitch_min_deg = -32.0;
+        e.pitch_max_deg = 77.0;
+        e.yaw_min_deg = -25.0;
+        e.yaw_max_deg = 40.0;
+    } else if (name == "small") {
+        e.ring_outer_px_min = 6.0;
+        e.ring_outer_px_max = 12.0;
+        e.pitch_min_deg = e.yaw_min_deg = -35.0;
+        e.pitch_max_deg = e.yaw_max_deg = 35.0;
+        e.min_ring_minor_px = 5.0;
+        e.blur_min_px = 1.2;
+        e.blur_max_px = 2.0;
+        e.contrast_min = 0.25;
+        e.contrast_max = 0.45;
+        e.noise_min = 3.0;
+        e.noise_max = 6.0;
+        e.card_light_ratio_min = 2.0;
+        e.card_light_ratio_max = 3.0;
+        e.vignetting_max = 0.4;
+        e.clutter_min = 12;
+        e.clutter_max = 24;
+        e.decoys_min = 4;
+        e.decoys_max = 8;
+    } else {
+        return false;
+    }
+    out = e;
+    return true;
 }
 
 }  // namespace teleaid

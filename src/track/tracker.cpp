@@ -19,12 +19,62 @@ double ring_radius(const Ccc& c) { return std::sqrt(c.outer.semi_major * c.outer
 
 // The frame interval assumed when timestamps are missing or implausible (a 60 fps camera).
 constexpr double kDefaultDt = 1.0 / 60.0;
+// Streaks longer than this (px) go to the point-symmetry measurement first.
+constexpr double kBlurPathStreakPx = 4.0;
+
+// x ᵀ Q x = 1 of an ellipse.
+Eigen::Matrix2d ellipse_form(const EllipseParams& e) {
+    const double c = std::cos(e.angle), s = std::sin(e.angle);
+    Eigen::Matrix2d R;
+    R << c, -s, s, c;
+    const Eigen::Vector2d inv2(1.0 / std::max(0.5, e.semi_major * e.semi_major), 1.0 / std::max(0.5, e.semi_minor * e.semi_minor));
+    return R * inv2.asDiagonal() * R.transpose();
+}
+
+// Ideal-pixel image of a circle of the target plane under pose T: the conic's centre and area.
+bool circle_image(const CameraModel& cam, const Transform& T, const Eigen::Vector3d& P, double radius,
+                  Eigen::Vector2d& centre, double& area) {
+    Eigen::Matrix3d K;
+    K << cam.fx, 0.0, cam.cx, 0.0, cam.fy, cam.cy, 0.0, 0.0, 1.0;
+    Eigen::Matrix3d H;
+    H.col(0) = T.linear().col(0);
+    H.col(1) = T.linear().col(1);
+    H.col(2) = T.translation();
+    H = K * H;
+    Eigen::Matrix3d C;
+    C << 1.0, 0.0, -P.x(), 0.0, 1.0, -P.y(), -P.x(), -P.y(), P.x() * P.x() + P.y() * P.y() - radius * radius;
+    const Eigen::Matrix3d Hi = H.inverse();
+    const Eigen::Matrix3d M = Hi.transpose() * C * Hi;
+    const Eigen::Matrix2d A = M.topLeftCorner<2, 2>();
+    const Eigen::Vector2d b = M.topRightCorner<2, 1>();
+    const double detA = A.determinant();
+    if (!(std::abs(detA) > 1e-300)) return false;
+    centre = -A.inverse() * b;
+    const double k = b.dot(A.inverse() * b) - M(2, 2);
+    area = 3.14159265358979323846 * std::abs(k) / std::sqrt(std::abs(detA));
+    return centre.allFinite() && std::isfinite(area);
+}
+
+// The projected circle centre minus the darkness centroid of the ring's image (ideal px): the
+// point-symmetry centre of a ring seen in perspective sits near that centroid.
+Eigen::Vector2d ring_centre_offset(const CameraModel& cam, const TargetModel& target, const Transform& T, int i) {
+    const Eigen::Vector3d& P = target.points_mm[static_cast<std::size_t>(i)];
+    Eigen::Vector2d eo, ei;
+    double ao = 0.0, ai = 0.0;
+    if (!circle_image(cam, T, P, 0.5 * target.ring_outer_diameter_mm, eo, ao) ||
+        !circle_image(cam, T, P, 0.5 * target.ring_inner_diameter_mm, ei, ai) || !(ao > ai))
+        return Eigen::Vector2d::Zero();
+    const Eigen::Vector3d Pc = T * P;
+    const Eigen::Vector2d projected(cam.fx * Pc.x() / Pc.z() + cam.cx, cam.fy * Pc.y() / Pc.z() + cam.cy);
+    const Eigen::Vector2d offset = projected - (ao * eo - ai * ei) / (ao - ai);
+    return offset.allFinite() && offset.norm() < 5.0 ? offset : Eigen::Vector2d::Zero();
+}
 
 }  // namespace
 
 Tracker::Tracker(const CameraModel& camera, const TargetModel& target, const DetectorParams& detector,
                  const TrackerParams& params)
-    : params_(params), detector_(camera, target, detector) {
+    : params_(params), detector_(camera, target, detector), blur_meter_(200 * 200) {
     DetectorParams tracking = detector;
     tracking.ccc.rays = params.rays;
     tracking.ccc.ray_step_px = 0.5;
@@ -40,6 +90,8 @@ void Tracker::set_enabled(bool on) {
 
 void Tracker::reset() {
     if (enabled_) state_ = TrackerState::kAcquire;
+    // Forgotten: the next acquisition takes no motion from where the target was.
+    for (PointFilter& f : filters_) f.measured = false;
 }
 
 void Tracker::set_threshold_params(const ThresholdParams& p) { detector_.set_threshold_params(p); }
@@ -100,7 +152,22 @@ bool Tracker::acquire(ImageView image, std::int64_t capture_ns) {
         result_.reason = d.reason;
         return false;
     }
+    // Found on the last frame too (TRACK lost it on this one): the motion since is known.
+    const bool continuing = frames_since_found_ == 0 && previous_ns_ > 0;
+    double dt = continuing ? static_cast<double>(capture_ns - previous_ns_) * 1e-9 : 0.0;
+    if (!(dt > 0.0 && dt < 0.5)) dt = 0.0;
+    std::array<Eigen::Vector2d, kTargetPoints> velocity{};
+    for (int i = 0; i < kTargetPoints; ++i)
+        velocity[i] = dt > 0.0 && filters_[i].measured ? Eigen::Vector2d((d.points_px[i] - filters_[i].position) / dt)
+                                                       : Eigen::Vector2d::Zero();
     start_tracking(d, capture_ns);
+    for (int i = 0; i < kTargetPoints; ++i) {
+        PointFilter& f = filters_[i];
+        f.velocity = velocity[i];
+        if (f.streak_px.dot(f.velocity) < 0.0) f.streak_px = -f.streak_px;
+        // A jump since the last frame: the next prediction is no better than that.
+        if (dt > 0.0) f.residual_px = std::max(f.residual_px, 0.25 * (velocity[i] * dt).norm());
+    }
     result_.found = true;
     result_.points_valid = 0x1f;
     result_.points_px = d.points_px;
@@ -124,6 +191,9 @@ void Tracker::start_tracking(const Detection& d, std::int64_t) {
         f.measured = true;
         f.profile = d.cccs[i].profile;
         f.profile_centre_px = d.cccs[i].centre_px;
+        f.outer_form = ellipse_form(d.cccs[i].outer);
+        f.last = d.cccs[i];
+        f.streak_px = d.cccs[i].streak_px;
     }
     previous_pose_ = d.pose.T_camera_target;
 }
@@ -151,7 +221,7 @@ bool Tracker::track(ImageView image, std::int64_t capture_ns) {
         Ccc c;
         // The profile is trusted to the filter's recent prediction error, not the window's margin.
         const double profile_uncertainty = 1.5 * f.residual_px + 1.0;
-        if (!track_point(image, f, predicted[i], profile_uncertainty, radius, c)) continue;
+        if (!track_point(image, f, i, predicted[i], profile_uncertainty, radius, dt, c)) continue;
         // A ring of a very different size is another CCC, not this one.
         const double r = ring_radius(c);
         if (f.radius_px > 0.0 && (r < 0.6 * f.radius_px || r > 1.67 * f.radius_px)) continue;
@@ -175,6 +245,8 @@ bool Tracker::track(ImageView image, std::int64_t capture_ns) {
         return false;
     }
     const auto t1 = Clock::now();
+    symmetric_points_ = false;
+    for (int i = 0; i < kTargetPoints; ++i) symmetric_points_ = symmetric_points_ || ((mask >> i & 1) && found[i].from_symmetry);
     if (!solve_tracked(measured, points, mask)) {
         result_.times.pose_us = us_since(t1);
         return false;
@@ -221,6 +293,11 @@ bool Tracker::track(ImageView image, std::int64_t capture_ns) {
             f.measured = true;
             f.profile = found[i].profile;
             f.profile_centre_px = found[i].centre_px;
+            if (!found[i].from_symmetry) {
+                f.outer_form = ellipse_form(found[i].outer);
+                f.last = found[i];
+                f.streak_px.setZero();
+            }
         } else {
             f.position = cam.project(result_.T_camera_target * target.points_mm[i]);
             f.velocity.setZero();
@@ -241,10 +318,58 @@ bool Tracker::track(ImageView image, std::int64_t capture_ns) {
     return true;
 }
 
-bool Tracker::track_point(ImageView image, PointFilter& f, const Eigen::Vector2d& predicted, double uncertainty_px,
-                          double radius_px, Ccc& out) {
+bool Tracker::measure_blurred(ImageView image, PointFilter& f, int index, const Eigen::Vector2d& predicted,
+                              const Eigen::Vector2d& streak_px, double uncertainty_px, Ccc& out) {
+    if (!params_.symmetry_path) return false;
+    const auto t0 = Clock::now();
     const CameraModel& cam = detector_.camera();
     const TargetModel& target = detector_.target();
+    BlurredRingGuess guess;
+    guess.centre_px = predicted;
+    guess.outer_form = f.outer_form;
+    guess.inner_over_outer = target.ring_inner_diameter_mm / target.ring_outer_diameter_mm;
+    guess.streak_px = streak_px;
+    guess.uncertainty_px = uncertainty_px;
+    BlurredRing ring;
+    const bool ok = blur_meter_.measure(image, guess, BlurredRingLimits{}, ring);
+    counters_.blur_path_us += us_since(t0);
+    if (!ok) return false;
+    // The measured streak must be the motion predicted (direction and length), within the
+    // prediction's uncertainty: a different streak is something else smeared by something else.
+    if ((ring.streak_px - streak_px).norm() > 0.5 * streak_px.norm() + uncertainty_px + 3.0) return false;
+    out = f.last;
+    out.from_symmetry = true;
+    out.streak_px = ring.streak_px;
+    out.profile.rays = 0;
+    // The symmetry centre is the darkness centroid of the ring's perspective image, not the
+    // projected circle centre: move it by their offset under the last pose.
+    const Eigen::Vector2d offset = ring_centre_offset(cam, target, previous_pose_, index);
+    out.centre_px = ring.centre_px + offset;
+    out.centroid_px = ring.centre_px;
+    Eigen::Vector2d xy;
+    if (!cam.normalized_from_pixel(out.centre_px, xy)) return false;
+    out.centre_ideal_px = Eigen::Vector2d(cam.fx * xy.x() + cam.cx, cam.fy * xy.y() + cam.cy);
+    out.outer.centre += out.centre_ideal_px - f.last.centre_ideal_px;
+    out.inner.centre += out.centre_ideal_px - f.last.centre_ideal_px;
+    out.bright_level = ring.background;
+    out.dark_level = ring.background - ring.darkness;
+    f.streak_px = ring.streak_px;
+    ++counters_.points_from_blur;
+    return true;
+}
+
+bool Tracker::track_point(ImageView image, PointFilter& f, int index, const Eigen::Vector2d& predicted,
+                          double uncertainty_px, double radius_px, double dt, Ccc& out) {
+    const CameraModel& cam = detector_.camera();
+    const TargetModel& target = detector_.target();
+    // The motion over the exposure the filter expects.
+    const Eigen::Vector2d streak = f.velocity * (dt * exposure_fraction_);
+    const double blur_uncertainty = 0.5 * (f.velocity * dt).norm() + 2.0 * f.residual_px + 2.0;
+    // The exposure is a guess (half the frame; a camera with a shorter one pays for the
+    // symmetry path where the fast paths would do): smeared rings must not reach the fast
+    // paths, whose edges a smear biases.
+    const bool smeared = std::max(streak.norm(), f.streak_px.norm()) > kBlurPathStreakPx;
+    if (smeared && measure_blurred(image, f, index, predicted, streak, blur_uncertainty, out)) return true;
     if (params_.profile_tracking && f.measured && f.profile.rays > 0 &&
         profile_tracker_.track(image, f.profile, predicted - f.profile_centre_px, uncertainty_px, cam, target, out) &&
         (out.centre_px - predicted).norm() <= radius_px) {
@@ -253,8 +378,10 @@ bool Tracker::track_point(ImageView image, PointFilter& f, const Eigen::Vector2d
     }
     ++counters_.points_from_window;
     const WindowLevels levels{f.dark_level, f.bright_level};
-    return window_.search(image, predicted, radius_px, levels, cam, target, out) ||
-           window_.search(image, predicted, radius_px, WindowLevels{}, cam, target, out);
+    if (window_.search(image, predicted, radius_px, levels, cam, target, out) ||
+        window_.search(image, predicted, radius_px, WindowLevels{}, cam, target, out))
+        return true;
+    return !smeared && measure_blurred(image, f, index, predicted, streak, blur_uncertainty, out);
 }
 
 bool Tracker::solve_tracked(int measured, const std::array<Eigen::Vector2d, kTargetPoints>& points,
@@ -275,7 +402,10 @@ bool Tracker::solve_tracked(int measured, const std::array<Eigen::Vector2d, kTar
         }
     const std::span<const Eigen::Vector3d> m(model.data(), static_cast<std::size_t>(n));
     const std::span<const Eigen::Vector2d> p(image.data(), static_cast<std::size_t>(n));
-    const double max_rms = dp.target.max_reprojection_rms_px + 0.02 * mean_radius;
+    // Smeared rings' centres are good to a few tenths of a px where they are right at all: a
+    // pose from them must fit as well as that (a wrong one from a bad streak fits worse).
+    const double max_rms = symmetric_points_ ? 0.5 * dp.target.max_reprojection_rms_px
+                                             : dp.target.max_reprojection_rms_px + 0.02 * mean_radius;
 
     // Warm start from the previous pose: Levenberg–Marquardt stays in the previous pose's basin,
     // which is what keeps the pose continuous.

@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 
+#include <Eigen/Eigenvalues>
 #include <Eigen/LU>
 
 namespace teleaid {
@@ -53,7 +54,11 @@ bool homography_4pt(const std::array<Eigen::Vector2d, 4>& src, const std::array<
 }  // namespace
 
 Detector::Detector(const CameraModel& camera, const TargetModel& target, const DetectorParams& params)
-    : camera_(camera), target_(target), params_(params) {
+    : camera_(camera), target_(target), params_(params), symmetry_(200 * 200) {
+    symmetric_cccs_.reserve(2 * static_cast<std::size_t>(std::max(0, params.ccc.symmetry_candidates)));
+    symmetric_order_.reserve(4096);
+    blobs_.reserve(8192);
+    integral_.assign(static_cast<std::size_t>(camera.width + 1) * static_cast<std::size_t>(camera.height + 1), 0u);
     threshold_.configure(camera.width, camera.height, params.threshold);
     components_.configure(camera.width, camera.height);
     cccs_.configure(params.ccc);
@@ -83,8 +88,15 @@ const Detection& Detector::detect(ImageView image) {
     out.times.components_us = us_since(t1, t2);
     out.times.ccc_us = us_since(t2, t3);
     out.completed = false;
+    out.symmetric = false;
     if (!solve(last_cccs_, out) && last_cccs_.size() >= 4 && last_cccs_.size() <= kMaxCompletionCccs)
         complete_from_four(image, last_cccs_, out);
+    if (!out.found && params_.ccc.symmetry_candidates > 0) {
+        const char* reason = out.reason;
+        const auto ts = Clock::now();
+        if (!detect_symmetric(image, out)) out.reason = reason;
+        out.times.ccc_us += us_since(ts, Clock::now());
+    }
     out.times.total_us = us_since(t0, Clock::now());
     return out;
 }
@@ -212,6 +224,220 @@ bool Detector::complete_from_four(ImageView image, std::span<const Ccc> cccs, De
                 }
     out.reason = reason;
     return false;
+}
+
+void Detector::blob_candidates(ImageView image) {
+    blobs_.clear();
+    const int W = image.width, H = image.height, S = W + 1;
+    for (int y = 0; y < H; ++y) {
+        const std::uint8_t* row = image.row(y);
+        std::uint32_t run = 0;
+        std::uint32_t* dst = integral_.data() + static_cast<std::size_t>(y + 1) * S + 1;
+        const std::uint32_t* above = dst - S;
+        for (int x = 0; x < W; ++x) {
+            run += row[x];
+            dst[x] = above[x] + run;
+        }
+    }
+    auto box = [&](int x0, int y0, int x1, int y1) {  // inclusive
+        const std::uint32_t* I = integral_.data();
+        return double(I[(y1 + 1) * S + x1 + 1]) - double(I[y0 * S + x1 + 1]) - double(I[(y1 + 1) * S + x0]) +
+               double(I[y0 * S + x0]);
+    };
+    const double sigma = std::max(1.0, threshold_.last_noise_sigma());
+    // Ring scales (outer radius px) below what the threshold's components find reliably.
+    constexpr std::array<double, 3> kRadii{3.0, 4.2, 6.0};
+    for (const double R : kRadii) {
+        const int h1 = std::max(1, static_cast<int>(std::lround(0.75 * R))), h2 = static_cast<int>(std::lround(2.0 * R));
+        const double a1 = double(2 * h1 + 1) * (2 * h1 + 1), a2 = double(2 * h2 + 1) * (2 * h2 + 1);
+        const int step = std::max(1, static_cast<int>(R / 2.0));
+        // A ring's inner box is (1 − k²) dark at best; demand a response well above the noise.
+        const double min_response = std::max(5.0, 5.0 * sigma / std::sqrt(a1));
+        const int gw = (W - 2 * h2 - 2) / step, gh = (H - 2 * h2 - 2) / step;
+        if (gw < 3 || gh < 3) continue;
+        auto response = [&](int gx, int gy) {
+            const int x = h2 + 1 + gx * step, y = h2 + 1 + gy * step;
+            const double inner = box(x - h1, y - h1, x + h1, y + h1);
+            const double outer = box(x - h2, y - h2, x + h2, y + h2);
+            return (outer - inner) / (a2 - a1) - inner / a1;
+        };
+        for (int gy = 1; gy + 1 < gh; ++gy)
+            for (int gx = 1; gx + 1 < gw; ++gx) {
+                const double r = response(gx, gy);
+                if (r < min_response) continue;
+                bool peak = true;
+                for (int dy = -1; dy <= 1 && peak; ++dy)
+                    for (int dx = -1; dx <= 1 && peak; ++dx)
+                        if ((dx || dy) && response(gx + dx, gy + dy) > r) peak = false;
+                if (!peak || blobs_.size() >= blobs_.capacity()) continue;
+                blobs_.push_back({r / (sigma / std::sqrt(a1)),
+                                  Eigen::Vector2d(h2 + 1 + gx * step, h2 + 1 + gy * step), R});
+            }
+    }
+    std::sort(blobs_.begin(), blobs_.end(), [](const BlobCandidate& a, const BlobCandidate& b) { return a.score > b.score; });
+    // One per place: the strongest scale.
+    std::size_t kept = 0;
+    for (std::size_t i = 0; i < blobs_.size(); ++i) {
+        bool near = false;
+        for (std::size_t j = 0; j < kept && !near; ++j)
+            near = (blobs_[j].centre_px - blobs_[i].centre_px).norm() < std::max(blobs_[j].radius_px, blobs_[i].radius_px);
+        if (!near) blobs_[kept++] = blobs_[i];
+    }
+    blobs_.resize(kept);
+}
+
+bool Detector::detect_symmetric(ImageView image, Detection& out) {
+    const auto comps = components_.components();
+    const double k = target_.ring_inner_diameter_mm / target_.ring_outer_diameter_mm;
+    // Candidates: dark components of a ring's size; the smeared ones (a stadium) first.
+    symmetric_order_.clear();
+    for (std::uint32_t i = 0; i < comps.size(); ++i) {
+        const Component& c = comps[i];
+        if (!c.dark || c.area < params_.components.min_ring_area_px) continue;
+        if (c.touches_border(image.width, image.height)) continue;
+        const int w = c.x_max - c.x_min + 1, h = c.y_max - c.y_min + 1;
+        if (w < 4 || h < 4 || w > kMaxWindowPx / 2 || h > kMaxWindowPx / 2) continue;
+        // A ring's band, smeared or not, covers a good part of its box (not a thin curve or a frame).
+        if (double(c.area) < 0.2 * w * h) continue;
+        symmetric_order_.emplace_back(-double(c.area), i);
+    }
+    std::sort(symmetric_order_.begin(), symmetric_order_.end());
+    blob_candidates(image);
+    symmetric_cccs_.clear();
+    // The operator's contrast control holds here too: a threshold pushed below the rings'
+    // grey (a negative offset) asks for rings at least that much darker than their card.
+    BlurredRingLimits limits;
+    limits.min_darkness = std::max(limits.min_darkness, double(-params_.threshold.threshold_offset));
+    // Candidates refused, to measure again with the common streak (below).
+    struct Retry {
+        BlurredRingGuess guess;
+        double radius = 0.0;
+        std::uint32_t component = UINT32_MAX;
+    };
+    std::array<Retry, 16> retries{};
+    int n_retries = 0;
+    const std::size_t limit = static_cast<std::size_t>(params_.ccc.symmetry_candidates);
+    const std::size_t n_components = std::min(symmetric_order_.size(), limit);
+    const std::size_t n_blobs = std::min(blobs_.size(), limit);
+    if (n_components + n_blobs < static_cast<std::size_t>(kTargetPoints)) return false;
+    // Components first (smeared rings), then the blobs (small faint ones), up to `limit` each.
+    for (std::size_t q = 0; q < n_components + n_blobs; ++q) {
+        const bool is_blob = q >= n_components;
+        BlurredRingGuess guess;
+        guess.inner_over_outer = k;
+        double radius = 0.0;
+        std::uint32_t index = UINT32_MAX;
+        if (!is_blob) {
+            index = symmetric_order_[q].second;
+            const Component& c = comps[index];
+            const Eigen::Matrix2d cov = c.covariance();
+            Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> es(cov);
+            const double l_minor = std::max(0.25, es.eigenvalues()(0)), l_major = std::max(l_minor, es.eigenvalues()(1));
+            // Across the streak the band spans the ring: a filled disk of radius R has R²/4, an
+            // annulus (1 + k²) R²/4; between the two for a partly filled hole.
+            radius = 2.0 * std::sqrt(l_minor / (1.0 + 0.5 * k * k));
+            if (radius < 2.5) continue;
+            guess.centre_px = c.centroid();
+            guess.streak_px = std::sqrt(12.0 * std::max(0.0, l_major - l_minor)) * es.eigenvectors().col(1);
+            guess.uncertainty_px = 0.25 * radius + 2.0;
+        } else {
+            const BlobCandidate& b = blobs_[q - n_components];
+            bool known = false;  // already measured from a component
+            for (const Ccc& other : symmetric_cccs_)
+                known = known || (other.centre_px - b.centre_px).norm() < other.outer.semi_major;
+            if (known) continue;
+            radius = b.radius_px;
+            guess.centre_px = b.centre_px;
+            guess.uncertainty_px = 0.5 * radius + 1.0;
+        }
+        guess.outer_form = Eigen::Matrix2d::Identity() / (radius * radius);
+        BlurredRing ring;
+        bool measured = symmetry_.measure(image, guess, limits, ring);
+        // A fragment of a smeared ring (the threshold cuts it into strips) or a blob at the
+        // wrong scale: again at the size the moments measured.
+        for (int pass = 0; pass < 2 && ring.radius_px > 0.0 && std::abs(ring.radius_px / radius - 1.0) > 0.2; ++pass) {
+            radius = std::clamp(ring.radius_px, 0.5 * radius, 3.0 * radius);
+            guess.outer_form = Eigen::Matrix2d::Identity() / (radius * radius);
+            if (ring.centre_px.allFinite() && ring.centre_px.x() > 0.0) guess.centre_px = ring.centre_px;
+            guess.streak_px = ring.streak_px;
+            guess.uncertainty_px = 0.25 * radius + 2.0;
+            measured = symmetry_.measure(image, guess, limits, ring);
+        }
+            if (!measured) {
+            if (n_retries < static_cast<int>(retries.size())) retries[static_cast<std::size_t>(n_retries++)] = {guess, radius, index};
+            continue;
+        }
+        Ccc ccc;
+        ccc.centre_px = ring.centre_px;
+        ccc.centroid_px = ring.centre_px;
+        Eigen::Vector2d xy;
+        if (!camera_.normalized_from_pixel(ring.centre_px, xy)) continue;
+        ccc.centre_ideal_px = Eigen::Vector2d(camera_.fx * xy.x() + camera_.cx, camera_.fy * xy.y() + camera_.cy);
+        ccc.outer.centre = ccc.inner.centre = ccc.centre_ideal_px;
+        const double measured_radius = ring.radius_px > 0.0 ? ring.radius_px : radius;
+        ccc.outer.semi_major = ccc.outer.semi_minor = measured_radius;
+        ccc.inner.semi_major = ccc.inner.semi_minor = k * measured_radius;
+        ccc.dark_level = ring.background - ring.darkness;
+        ccc.bright_level = ring.background;
+        ccc.from_symmetry = true;
+        ccc.streak_px = ring.streak_px;
+        ccc.profile.rays = 0;
+        ccc.ring_component = index;
+        ccc.hole_component = UINT32_MAX;
+        // One ring measured twice (two fragments of a smear) counts once.
+        bool duplicate = false;
+        for (const Ccc& other : symmetric_cccs_)
+            duplicate = duplicate || (other.centre_px - ccc.centre_px).norm() < 0.5 * radius;
+        if (!duplicate) symmetric_cccs_.push_back(ccc);
+    }
+    // The target's rings share one streak: candidates refused on their own streak estimate
+    // (a smeared card corner lengthens it) are measured again with the others' median.
+    if (symmetric_cccs_.size() >= 2 && symmetric_cccs_.size() < static_cast<std::size_t>(kTargetPoints) + 4) {
+        double sx[64], sy[64];
+        int m = 0;
+        const Eigen::Vector2d ref = symmetric_cccs_[0].streak_px;
+        for (const Ccc& c : symmetric_cccs_) {
+            if (m >= 64) break;
+            const Eigen::Vector2d s = c.streak_px.dot(ref) < 0.0 ? Eigen::Vector2d(-c.streak_px) : c.streak_px;
+            sx[m] = s.x();
+            sy[m] = s.y();
+            ++m;
+        }
+        std::nth_element(sx, sx + m / 2, sx + m);
+        std::nth_element(sy, sy + m / 2, sy + m);
+        const Eigen::Vector2d common(sx[m / 2], sy[m / 2]);
+        for (int ri = 0; ri < n_retries; ++ri) {
+            Retry& r = retries[static_cast<std::size_t>(ri)];
+            r.guess.streak_px = common;
+            BlurredRing ring;
+            if (!symmetry_.measure(image, r.guess, limits, ring)) continue;
+            bool duplicate = false;
+            for (const Ccc& other : symmetric_cccs_)
+                duplicate = duplicate || (other.centre_px - ring.centre_px).norm() < 0.5 * r.radius;
+            if (duplicate || symmetric_cccs_.size() >= symmetric_cccs_.capacity()) continue;
+            Ccc ccc;
+            ccc.centre_px = ccc.centroid_px = ring.centre_px;
+            Eigen::Vector2d xy;
+            if (!camera_.normalized_from_pixel(ring.centre_px, xy)) continue;
+            ccc.centre_ideal_px = Eigen::Vector2d(camera_.fx * xy.x() + camera_.cx, camera_.fy * xy.y() + camera_.cy);
+            ccc.outer.centre = ccc.inner.centre = ccc.centre_ideal_px;
+            const double radius = ring.radius_px > 0.0 ? ring.radius_px : r.radius;
+            ccc.outer.semi_major = ccc.outer.semi_minor = radius;
+            ccc.inner.semi_major = ccc.inner.semi_minor = k * radius;
+            ccc.dark_level = ring.background - ring.darkness;
+            ccc.bright_level = ring.background;
+            ccc.from_symmetry = true;
+            ccc.streak_px = common;
+            ccc.ring_component = r.component;
+            ccc.hole_component = UINT32_MAX;
+            symmetric_cccs_.push_back(ccc);
+        }
+    }
+    if (symmetric_cccs_.size() < static_cast<std::size_t>(kTargetPoints)) return false;
+    if (!solve(symmetric_cccs_, out)) return false;
+    last_cccs_ = {symmetric_cccs_.data(), symmetric_cccs_.size()};
+    out.symmetric = true;
+    return true;
 }
 
 bool Detector::solve(std::span<const Ccc> cccs, Detection& out) {

@@ -106,11 +106,26 @@ int find_target_matches(std::span<const Ccc> cccs, const TargetModel& model, con
                         const std::array<int, kTargetPoints> idx{a, b, c, d, m};
                         double size_err = 0.0;
                         bool sizes_ok = true;
-                        for (int k = 0; k < kTargetPoints && sizes_ok; ++k) {
+                        // Rings measured by point symmetry carry their blur in their size: all
+                        // five alike, so they must agree with each other (about their mean),
+                        // not with the model's absolute size (within twice the tolerance).
+                        std::array<double, kTargetPoints> scale{};
+                        bool all_symmetric = true;
+                        for (int k = 0; k < kTargetPoints; ++k) {
                             const Ccc& r = cccs[idx[k]];
                             const double predicted = ring_area_mm2 * area_scale(H, P[k].head<2>());
                             const double measured = 3.14159265358979323846 * r.outer.semi_major * r.outer.semi_minor;
-                            const double e = std::abs(std::sqrt(measured / predicted) - 1.0);
+                            scale[k] = std::sqrt(measured / predicted);
+                            all_symmetric = all_symmetric && r.from_symmetry;
+                        }
+                        double mean_scale = 1.0;
+                        if (all_symmetric) {
+                            mean_scale = 0.0;
+                            for (double v : scale) mean_scale += v / kTargetPoints;
+                            if (std::abs(mean_scale - 1.0) > 2.0 * params.max_size_mismatch) continue;
+                        }
+                        for (int k = 0; k < kTargetPoints && sizes_ok; ++k) {
+                            const double e = std::abs(scale[k] / mean_scale - 1.0);
                             sizes_ok = e <= params.max_size_mismatch;
                             size_err = std::max(size_err, e);
                         }

@@ -68,8 +68,12 @@ private:
         std::uint64_t sequence = 0;
     };
 
+    // Frame k's exposure (its parts when the motion over it is more than a shift).
+    RenderTruth render_frame(std::int64_t k, MutableImageView out);
+
     SyntheticSourceOptions options_;
     SyntheticRenderer renderer_;
+    std::array<SceneParams, Trajectory::kMaxExposureParts> parts_{};
     Trajectory trajectory_;
     FramePool pool_;  // images when rendering per grab; held flags only when prerendered
     std::vector<Slot> slots_;

@@ -5,6 +5,8 @@
 
 #include <array>
 #include <cstdint>
+#include <span>
+#include <string_view>
 #include <vector>
 
 #include "teleaid/geometry/camera_model.hpp"
@@ -39,6 +41,12 @@ struct SceneParams {
     // the image along shading_dir (radians)).
     double shading = 0.0;
     double shading_dir = 0.0;
+    // With shading_half_extent_px > 0 the ramp is local instead: −1..1 over ± that many px about
+    // shading_centre_px along shading_dir, clamped beyond (light falling off across the card).
+    double shading_centre_px[2] = {0.0, 0.0};
+    double shading_half_extent_px = 0.0;
+    // Lens vignetting: light × (1 − vignetting · r² / r_corner²), r from the image centre.
+    double vignetting = 0.0;
     double noise_sigma = 0.0;     // grey levels, Gaussian, added after blur
     double blur_sigma_px = 0.0;   // defocus, Gaussian σ in pixels
     double motion_blur_px[2] = {0.0, 0.0};  // linear motion blur over the exposure (du, dv px)
@@ -71,6 +79,11 @@ public:
     SyntheticRenderer(const CameraModel& camera, const TargetModel& target);
     // Renders into `out` (camera.width × camera.height).
     RenderTruth render(const SceneParams& scene, MutableImageView out);
+    // One exposure made of parts (sub-intervals, each with its own pose and linear motion blur):
+    // the pixels are the mean of the parts' light, the noise and the truth are `mid`'s (the
+    // scene at mid-exposure). Motion that is not a uniform image shift (rotation, approach,
+    // acceleration) is rendered as it happens this way.
+    RenderTruth render_exposure(const SceneParams& mid, std::span<const SceneParams> parts, MutableImageView out);
     // Truth only (no pixels).
     RenderTruth truth(const SceneParams& scene) const;
     const CameraModel& camera() const { return camera_; }
@@ -83,6 +96,10 @@ private:
     std::vector<float> corner_rays_;  // (width+1) × (height+1): the same at the pixel corners
     std::vector<float> radiance_;  // scratch, width × height
     std::vector<float> scratch_;
+    std::vector<float> exposure_;  // render_exposure's sum of parts
+
+    void render_radiance(const SceneParams& scene);  // into radiance_, noise-free
+    void quantize(const float* radiance, const SceneParams& scene, MutableImageView out);
 };
 
 // Random scenes across an envelope, for accuracy evaluation and tests.
@@ -97,7 +114,22 @@ struct SceneEnvelope {
     double min_ring_minor_px = 6.0;
     int clutter_max = 12;
     int decoys_max = 4;
+    // The harsher envelopes' extras (the defaults leave the scenes above unchanged).
+    double noise_min = 0.0, blur_min_px = 0.0, contrast_max = 1.0;
+    int clutter_min = 0, decoys_min = 0;
+    // > 0: the depth range instead follows from the rings' outer diameter in px (on axis).
+    double ring_outer_px_min = 0.0, ring_outer_px_max = 0.0;
+    // > 1: a light ramp of this ratio (brightest / darkest, drawn between min and max) across
+    // the card instead of across the image.
+    double card_light_ratio_min = 0.0, card_light_ratio_max = 0.0;
+    double vignetting_max = 0.0;
+    double white_min = 120.0, white_max = 240.0;
 };
+
+// The named envelopes of `teleaid evaluate`: "full", "paper", "small" (6–12 px rings, defocus
+// σ 1.2–2 px, contrast 0.25–0.45, noise σ 3–6, a 2–3× light ramp across the card, vignetting,
+// heavy clutter and decoys). False for an unknown name.
+bool envelope_from_name(std::string_view name, const CameraModel& camera, SceneEnvelope& out);
 
 // Draws a scene in which all five rings are fully visible with minor axis ≥ min_ring_minor_px
 // (retrying internally), deterministic for a given seed.

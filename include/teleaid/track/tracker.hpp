@@ -23,6 +23,7 @@
 #include <cstdint>
 
 #include "teleaid/track/tracker_params.hpp"
+#include "teleaid/vision/blurred_ccc.hpp"
 #include "teleaid/vision/detector.hpp"
 #include "teleaid/vision/track_result.hpp"
 #include "teleaid/vision/windowed_search.hpp"
@@ -59,6 +60,8 @@ public:
         std::uint64_t losses = 0;          // TRACK → ACQUIRE transitions
         std::uint64_t points_from_profile = 0;  // CCCs refined from their last ray profile
         std::uint64_t points_from_window = 0;   // CCCs searched for in their window
+        std::uint64_t points_from_blur = 0;     // CCCs measured by point symmetry (smeared, blurred)
+        double blur_path_us = 0.0;              // time spent in that path, all frames
     };
     const Counters& counters() const { return counters_; }
 
@@ -73,10 +76,16 @@ private:
         bool measured = false;         // seen on the last frame
         RingProfile profile;           // where its edges were when last measured (rays = 0: none)
         Eigen::Vector2d profile_centre_px = Eigen::Vector2d::Zero();  // its centre then
+        Eigen::Matrix2d outer_form = Eigen::Matrix2d::Identity();  // sharp outer boundary, x ᵀ Q x = 1
+        Ccc last;                      // the last measurement (its ellipses give the size)
+        Eigen::Vector2d streak_px = Eigen::Vector2d::Zero();  // last measured motion over the exposure
     };
+    // A smeared or blurred CCC by point symmetry (vision/blurred_ccc.hpp), near `predicted`.
+    bool measure_blurred(ImageView image, PointFilter& f, int index, const Eigen::Vector2d& predicted,
+                         const Eigen::Vector2d& streak_px, double uncertainty_px, Ccc& out);
     // One CCC of TRACK: from its profile, else by searching its window.
-    bool track_point(ImageView image, PointFilter& f, const Eigen::Vector2d& predicted, double uncertainty_px,
-                     double radius_px, Ccc& out);
+    bool track_point(ImageView image, PointFilter& f, int index, const Eigen::Vector2d& predicted,
+                     double uncertainty_px, double radius_px, double dt, Ccc& out);
 
     bool acquire(ImageView image, std::int64_t capture_ns);
     bool track(ImageView image, std::int64_t capture_ns);
@@ -89,6 +98,11 @@ private:
     Detector detector_;
     WindowedSearch window_;
     CccExtractor profile_tracker_;
+    BlurredRingMeter blur_meter_;
+    // The exposure as a fraction of the frame interval, for the expected streak: half, what a
+    // camera on auto exposure indoors runs at (the point-symmetry mask tolerates the error).
+    double exposure_fraction_ = 0.5;
+    bool symmetric_points_ = false;  // this frame's pose rests on point-symmetry centres
     std::array<PointFilter, kTargetPoints> filters_{};
     Transform previous_pose_ = Transform::Identity();
     std::int64_t previous_ns_ = 0;

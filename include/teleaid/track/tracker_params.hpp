@@ -15,6 +15,9 @@ struct TrackerParams {
     // TRACK first refines each CCC from its last ray profile, moved by the prediction, with no
     // window search (CccExtractor::track); false: always search the window.
     bool profile_tracking = true;
+    // TRACK measures a CCC smeared by motion (or blurred past its threshold) by point symmetry
+    // (vision/blurred_ccc.hpp) where the paths above fail or the streak is long; false: never.
+    bool symmetry_path = true;
 };
 
 }  // namespace teleaid

@@ -45,6 +45,10 @@ struct Ccc {
     // True when the centre comes from both boundaries; false: from the outer ellipse alone (a
     // hole too small to fit), whose perspective bias is negligible at that size.
     bool concentric = false;
+    // Measured by point symmetry (blurred_ccc.hpp), a smeared or blurred ring: the ellipses are
+    // the sharp ring's, moved to the centre.
+    bool from_symmetry = false;
+    Eigen::Vector2d streak_px = Eigen::Vector2d::Zero();  // motion over the exposure, ± (symmetry only)
     std::uint32_t ring_component = 0, hole_component = 0;
     RingProfile profile;
 };

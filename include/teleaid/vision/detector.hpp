@@ -5,11 +5,13 @@
 
 #include <array>
 #include <span>
+#include <vector>
 
 #include "teleaid/geometry/camera_model.hpp"
 #include "teleaid/geometry/target_model.hpp"
 #include "teleaid/geometry/transform.hpp"
 #include "teleaid/image/image.hpp"
+#include "teleaid/vision/blurred_ccc.hpp"
 #include "teleaid/vision/ccc.hpp"
 #include "teleaid/vision/connected_components.hpp"
 #include "teleaid/vision/detector_params.hpp"
@@ -29,6 +31,7 @@ struct Detection {
     PlanarPose pose;                                         // T_camera_target and its quality
     int ccc_count = 0;                                       // CCCs seen in the whole image
     bool completed = false;  // the fifth CCC was found by a window search from the other four
+    bool symmetric = false;  // from rings measured by point symmetry (smeared or blurred)
     StageTimes times;
 };
 
@@ -59,6 +62,12 @@ private:
     // Four CCCs that fit the model with one missing predict where the fifth is; a window
     // search there, thresholded at the four's own grey levels, often finds it.
     bool complete_from_four(ImageView image, std::span<const Ccc> cccs, Detection& out);
+    // The rings smeared by motion or blurred past the CCC gates: dark components measured by
+    // point symmetry; five with one streak and the target's layout make a detection.
+    bool detect_symmetric(ImageView image, Detection& out);
+    // Small, faint rings that no threshold separates: local maxima of a box difference-of-means
+    // (darker inside than around) at ring scales, as guesses for the point-symmetry measurement.
+    void blob_candidates(ImageView image);
 
     CameraModel camera_;
     TargetModel target_;
@@ -69,6 +78,16 @@ private:
     std::span<const Ccc> last_cccs_;
     std::array<TargetMatch, 8> matches_{};
     WindowedSearch window_;
+    BlurredRingMeter symmetry_;
+    std::vector<Ccc> symmetric_cccs_;
+    std::vector<std::pair<double, std::uint32_t>> symmetric_order_;
+    struct BlobCandidate {
+        double score;
+        Eigen::Vector2d centre_px;
+        double radius_px;
+    };
+    std::vector<BlobCandidate> blobs_;
+    std::vector<std::uint32_t> integral_;  // (width + 1) × (height + 1)
     Detection result_;
 };
 

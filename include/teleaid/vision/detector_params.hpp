@@ -65,6 +65,9 @@ struct CccParams {
     double min_inner_fit_px = 3.0;
     // CCCs considered per frame at most (the rest are dropped, largest first kept).
     int max_candidates = 48;
+    // When no target forms from the CCCs above (motion-smeared or blurred rings), this many
+    // dark components at most are measured by point symmetry (blurred_ccc.hpp) instead; 0: off.
+    int symmetry_candidates = 24;
 };
 
 struct TargetParams {

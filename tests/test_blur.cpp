@@ -1,0 +1,178 @@
+// Issue 11: CCCs smeared by motion during the exposure, measured by point symmetry
+// (vision/blurred_ccc.hpp), in TRACK and in ACQUIRE; decoys and dots still refused.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "teleaid/capture/trajectory.hpp"
+#include "teleaid/config/config.hpp"
+#include "teleaid/sim/renderer.hpp"
+#include "teleaid/track/tracker.hpp"
+#include "teleaid/vision/blurred_ccc.hpp"
+#include "teleaid/vision/detector.hpp"
+
+namespace teleaid {
+namespace {
+
+constexpr double kDeg = 3.14159265358979323846 / 180.0;
+constexpr std::int64_t kFrameNs = 33'333'333;  // 30 fps
+
+Transform pose(double x, double y, double z, double pitch_deg, double yaw_deg, double roll_deg) {
+    return make_transform(rotation_from_pitch_yaw_roll({pitch_deg * kDeg, yaw_deg * kDeg, roll_deg * kDeg}),
+                          Eigen::Vector3d(x, y, z));
+}
+
+struct BlurTest : ::testing::Test {
+    Config config = default_config();
+    SyntheticRenderer renderer{config.camera, config.target};
+    Image image{config.camera.width, config.camera.height};
+
+    SceneParams smeared(double du, double dv) {
+        SceneParams s;
+        s.T_camera_target = pose(0, 0, 450, 8, -10, 3);
+        s.motion_blur_px[0] = du;
+        s.motion_blur_px[1] = dv;
+        s.noise_sigma = 2.0;
+        s.blur_sigma_px = 0.6;
+        s.seed = 11;
+        return s;
+    }
+    // The guess a tracker would give for ring i: the true centre moved by `offset`, a circle of
+    // the ring's apparent size, the streak as rendered.
+    BlurredRingGuess guess_for(const RenderTruth& t, int i, const SceneParams& s, const Eigen::Vector2d& offset) {
+        BlurredRingGuess g;
+        g.centre_px = t.points_px[i] + offset;
+        const double r = 0.5 * t.ring_minor_px[i];
+        g.outer_form = Eigen::Matrix2d::Identity() / (r * r);
+        g.streak_px = Eigen::Vector2d(s.motion_blur_px[0], s.motion_blur_px[1]);
+        g.uncertainty_px = 4.0;
+        return g;
+    }
+};
+
+TEST_F(BlurTest, SmearedRingCentreIsFoundToATenthOfAPixel) {
+    // 20 px streak (40 px/frame at half exposure): the hole is filled along the streak.
+    const SceneParams s = smeared(18.0, 8.0);
+    const RenderTruth t = renderer.render(s, image.mutable_view());
+    BlurredRingMeter meter;
+    for (int i = 0; i < kTargetPoints; ++i) {
+        BlurredRing ring;
+        ASSERT_TRUE(meter.measure(image.view(), guess_for(t, i, s, Eigen::Vector2d(2.5, -2.0)), BlurredRingLimits{}, ring))
+            << i << ": " << meter.reason();
+        // The symmetry centre against the projected centre. The corner rings' smear overlaps
+        // the smeared card edge 8 mm beyond them, which pulls them by up to ~0.4 px; P5 (mid
+        // side, card on both sides along the streak) is better.
+        EXPECT_LT((ring.centre_px - t.points_px[i]).norm(), i == 4 ? 0.15 : 0.5) << i;
+        EXPECT_LT(ring.asymmetry, BlurredRingLimits{}.max_asymmetry) << i;
+    }
+}
+
+TEST_F(BlurTest, RingWithOffCentreHoleIsRefused) {
+    // A ring whose hole is 2.8 px off its centre (a decoy), drawn and smeared by hand.
+    Image img(160, 120);
+    const double cx = 80.3, cy = 60.6, ro = 14.0, ri = 7.0, hx = 0.2 * ro;  // the renderer's decoys: 15-40 %
+    for (int y = 0; y < img.height(); ++y)
+        for (int x = 0; x < img.width(); ++x) {
+            double acc = 0.0;
+            for (int k = 0; k < 21; ++k) {  // 16 px horizontal smear
+                const double u = x - 8.0 + 16.0 * k / 20.0;
+                const double ro_d = std::hypot(u - cx, y - cy), ri_d = std::hypot(u - cx - hx, y - cy);
+                acc += ro_d <= ro && ri_d > ri ? 30.0 : 200.0;
+            }
+            img.mutable_view().row(y)[x] = static_cast<std::uint8_t>(acc / 21.0);
+        }
+    BlurredRingMeter meter;
+    BlurredRingGuess g;
+    g.centre_px = Eigen::Vector2d(cx, cy);
+    g.outer_form = Eigen::Matrix2d::Identity() / (ro * ro);
+    g.streak_px = Eigen::Vector2d(16.0, 0.0);
+    BlurredRing ring;
+    // Concentric, the same picture is accepted (so the refusal is the hole's offset).
+    Image good(160, 120);
+    for (int y = 0; y < good.height(); ++y)
+        for (int x = 0; x < good.width(); ++x) {
+            double acc = 0.0;
+            for (int k = 0; k < 21; ++k) {
+                const double u = x - 8.0 + 16.0 * k / 20.0;
+                const double d = std::hypot(u - cx, y - cy);
+                acc += d <= ro && d > ri ? 30.0 : 200.0;
+            }
+            good.mutable_view().row(y)[x] = static_cast<std::uint8_t>(acc / 21.0);
+        }
+    ASSERT_TRUE(meter.measure(good.view(), g, BlurredRingLimits{}, ring)) << meter.reason();
+    EXPECT_LT((ring.centre_px - Eigen::Vector2d(cx, cy)).norm(), 0.05);
+    EXPECT_FALSE(meter.measure(img.view(), g, BlurredRingLimits{}, ring)) << ring.asymmetry;
+}
+
+TEST_F(BlurTest, SmearedDotIsNotARing) {
+    Image img(160, 120);
+    const double cx = 80.0, cy = 60.0, r = 14.0;
+    for (int y = 0; y < img.height(); ++y)
+        for (int x = 0; x < img.width(); ++x) {
+            double acc = 0.0;
+            for (int k = 0; k < 21; ++k) {
+                const double u = x - 8.0 + 16.0 * k / 20.0;
+                acc += std::hypot(u - cx, y - cy) <= r ? 30.0 : 200.0;
+            }
+            img.mutable_view().row(y)[x] = static_cast<std::uint8_t>(acc / 21.0);
+        }
+    BlurredRingMeter meter;
+    BlurredRingGuess g;
+    g.centre_px = Eigen::Vector2d(cx, cy);
+    g.outer_form = Eigen::Matrix2d::Identity() / (r * r);
+    g.streak_px = Eigen::Vector2d(16.0, 0.0);
+    BlurredRing ring;
+    EXPECT_FALSE(meter.measure(img.view(), g, BlurredRingLimits{}, ring));
+    EXPECT_GT(ring.hole_ratio, BlurredRingLimits{}.max_hole_ratio);
+}
+
+TEST_F(BlurTest, DetectorAcquiresASmearedTarget) {
+    const SceneParams s = smeared(16.0, 4.0);
+    const RenderTruth t = renderer.render(s, image.mutable_view());
+    Detector detector(config.camera, config.target, config.detector);
+    const Detection& d = detector.detect(image.view());
+    ASSERT_TRUE(d.found) << d.reason;
+    for (int i = 0; i < kTargetPoints; ++i) EXPECT_LT((d.points_px[i] - t.points_px[i]).norm(), 0.3) << i;
+    EXPECT_LT((d.pose.T_camera_target.translation() - t.T_camera_target.translation()).norm(), 5.0);
+
+    // Without the symmetry path it is not found (the test exercises the new path).
+    DetectorParams off = config.detector;
+    off.ccc.symmetry_candidates = 0;
+    Detector plain(config.camera, config.target, off);
+    EXPECT_FALSE(plain.detect(image.view()).found);
+}
+
+TEST_F(BlurTest, TrackerFollowsTheFastSequenceAtHalfExposure) {
+    TrajectoryOptions o;
+    o.exposure_ms = -1.0;  // half the frame interval
+    o.noise_sigma = 2.0;
+    const Trajectory traj(TrajectoryKind::fast, config.camera, config.target, o);
+    Tracker tracker(config.camera, config.target, config.detector, config.tracker);
+    std::array<SceneParams, Trajectory::kMaxExposureParts> parts{};
+    int correct = 0, wrong = 0, frames = 0;
+    double peak_streak = 0.0;
+    // The sequence's speed rises through 30-45 px/frame over frames 110..138 (15-22 px
+    // streaks); above 45 px/frame a few poses are still off by 2-6 mm (issue 11, left open).
+    for (std::int64_t k = 100; k < 139; ++k) {
+        const SceneParams mid = traj.scene(k, 30.0);
+        peak_streak = std::max(peak_streak, std::hypot(mid.motion_blur_px[0], mid.motion_blur_px[1]));
+        const int n = traj.exposure_parts(k, 30.0, parts);
+        const RenderTruth t = renderer.render_exposure(mid, std::span<const SceneParams>(parts.data(), n), image.mutable_view());
+        const TrackResult& r = tracker.process(image.view(), (k + 1) * kFrameNs);
+        if (k < 110) continue;  // settle
+        ++frames;
+        if (!r.found) continue;
+        const double te = (r.T_camera_target.translation() - t.T_camera_target.translation()).norm();
+        const double re = rotation_angle_between(r.T_camera_target.linear(), t.T_camera_target.linear()) / kDeg;
+        (te <= 4.5 && re <= 1.0 ? correct : wrong) += 1;
+    }
+    EXPECT_GT(peak_streak, 20.0);  // really smeared
+    // Started cold at frame 100 (a 37 px/frame ACQUIRE); the whole sequence scores better
+    // (teleaid evaluate --trajectory fast, README).
+    EXPECT_EQ(wrong, 0);
+    EXPECT_GE(correct, frames * 80 / 100);
+    EXPECT_GT(tracker.counters().points_from_blur, 0u);
+}
+
+}  // namespace
+}  // namespace teleaid
