@@ -235,7 +235,7 @@ Transform piece_pose(Piece piece, double f, double frames, double fps, const Cam
             // with a slow rock of the card (pitch, yaw a few degrees) on top.
             static const SweepShape shape(150.0, 50.0, 57.0, kFastFrames);
             const double phi = shape.phase(f);
-            const double g = 2.0 * kPi * f / static_cast<double>(kFastFrames);
+            const double g = 2.0 * std::numbers::pi * f / static_cast<double>(kFastFrames);
             Transform T = shifted_px(home, cam, shape.amp_u_px * std::sin(phi), shape.amp_v_px * std::sin(0.5 * phi));
             T.linear() = T.linear() * rotation_from_pitch_yaw_roll({4.0 * kDeg * std::sin(g), 5.0 * kDeg * std::sin(2.0 * g), 3.0 * kDeg * std::sin(g)});
             return T;
@@ -265,7 +265,7 @@ Transform piece_pose(Piece piece, double f, double frames, double fps, const Cam
             // Partial exits: 300 px right (the right-hand rings leave the image), back, 300 px
             // left, back; about 12.6 px/frame at most.
             const double u = f / static_cast<double>(kEdgeFrames);
-            const double du = u < 0.5 ? 300.0 * std::sin(2.0 * kPi * u) : -300.0 * std::sin(2.0 * kPi * (u - 0.5));
+            const double du = u < 0.5 ? 300.0 * std::sin(2.0 * std::numbers::pi * u) : -300.0 * std::sin(2.0 * std::numbers::pi * (u - 0.5));
             return shifted_px(home, cam, du, 0.0);
         }
         case Piece::long_approach: {
