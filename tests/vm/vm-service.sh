@@ -47,7 +47,11 @@ switch_pose() {
 }
 alive() { kill -0 "$TPID" 2>/dev/null; }
 fb_dump() {  # fb_dump NAME: the screen shown (the half panned to), retried if a flip came between
-  local k=0 pan1 pan2 yres=${fb_size#*,}
+  local k=0 pan1 pan2 yres=${fb_size#*,} stopped=0
+  # teleaid pans only to a finished picture and then draws into the other half: frozen, the half
+  # panned to is whole. Unfrozen, an even number of flips during the slow dd (TCG) would pass the
+  # pan check below with a half-drawn picture read.
+  if [ -n "${TPID:-}" ] && kill -STOP "$TPID" 2>/dev/null; then stopped=1; fi
   while [ $k -lt 5 ]; do
     pan1=$(cat $FB/pan)
     dd if=/dev/fb0 of=/out/fb-$1.raw bs="$fb_stride" skip="${pan1#*,}" count="$yres" 2>/dev/null
@@ -55,6 +59,7 @@ fb_dump() {  # fb_dump NAME: the screen shown (the half panned to), retried if a
     [ "$pan1" = "$pan2" ] && break
     k=$((k + 1))
   done
+  [ $stopped -eq 1 ] && kill -CONT "$TPID" 2>/dev/null
   echo "$pan1 $(cat $FB/virtual_size) $(cat $FB/bits_per_pixel) $fb_stride" >/out/fb-$1.info
 }
 press() {  # press LINE clean|bouncy: a press (line pulled low: active low) and its release
