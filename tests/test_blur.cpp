@@ -4,6 +4,8 @@
 
 #include <cmath>
 
+#include "teleaid/calib/grid_renderer.hpp"
+#include "teleaid/calib/grid_target.hpp"
 #include "teleaid/capture/trajectory.hpp"
 #include "teleaid/config/config.hpp"
 #include "teleaid/sim/renderer.hpp"
@@ -172,6 +174,33 @@ TEST_F(BlurTest, TrackerFollowsTheFastSequenceAtHalfExposure) {
     EXPECT_EQ(wrong, 0);
     EXPECT_GE(correct, frames * 80 / 100);
     EXPECT_GT(tracker.counters().points_from_blur, 0u);
+}
+
+// The product's own calibration grid holds the target's five-point layout many times over (three
+// rings in a row and two below the ends). Point symmetry measures its rings as well as the
+// target's, so only the blank card of the real target tells them apart: no view of the grid,
+// sharp or defocused, may give a pose.
+TEST_F(BlurTest, CalibrationGridNeverGivesAPose) {
+    const Result<GridTarget> grid = make_grid_target(7, 9, 20.0);
+    ASSERT_TRUE(grid.ok()) << grid.error().message;
+    CameraModel camera = config.camera;
+    GridRenderer grid_renderer(camera, grid.value());
+    Detector detector(camera, config.target, config.detector);
+    const std::vector<Transform> poses = sample_calibration_poses(camera, grid.value(), 16, 5);
+    int views_with_five_rings = 0;  // where the layout could be matched at all
+    for (std::size_t k = 0; k < poses.size(); ++k)
+        for (const double blur : {0.8, 2.2}) {
+            GridScene scene;
+            scene.T_camera_target = poses[k];
+            scene.blur_sigma_px = blur;
+            scene.seed = 100 + k;
+            scene.decoys = k % 4 == 0 ? 6 : 0;
+            grid_renderer.render(scene, image.mutable_view());
+            const Detection& d = detector.detect(image.view());
+            EXPECT_FALSE(d.found) << "view " << k << " blur " << blur << ": a pose from the calibration grid";
+            views_with_five_rings += d.ccc_count >= 5;
+        }
+    EXPECT_GE(views_with_five_rings, 16);
 }
 
 }  // namespace

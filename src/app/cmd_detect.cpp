@@ -44,7 +44,7 @@ std::string detection_json(const std::string& image, const Detection& d) {
     } else {
         o.add_string("reason", d.reason);
     }
-    o.add("ccc_count", std::to_string(d.ccc_count));
+    o.add_bool("symmetric", d.symmetric).add_bool("completed", d.completed).add("ccc_count", std::to_string(d.ccc_count));
     return o.str();
 }
 

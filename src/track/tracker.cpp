@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 
+#include "teleaid/geometry/circle_projection.hpp"
 #include "teleaid/vision/planar_pose.hpp"
 
 namespace teleaid {
@@ -31,42 +32,18 @@ Eigen::Matrix2d ellipse_form(const EllipseParams& e) {
     return R * inv2.asDiagonal() * R.transpose();
 }
 
-// Ideal-pixel image of a circle of the target plane under pose T: the conic's centre and area.
-bool circle_image(const CameraModel& cam, const Transform& T, const Eigen::Vector3d& P, double radius,
-                  Eigen::Vector2d& centre, double& area) {
-    Eigen::Matrix3d K;
-    K << cam.fx, 0.0, cam.cx, 0.0, cam.fy, cam.cy, 0.0, 0.0, 1.0;
-    Eigen::Matrix3d H;
-    H.col(0) = T.linear().col(0);
-    H.col(1) = T.linear().col(1);
-    H.col(2) = T.translation();
-    H = K * H;
-    Eigen::Matrix3d C;
-    C << 1.0, 0.0, -P.x(), 0.0, 1.0, -P.y(), -P.x(), -P.y(), P.x() * P.x() + P.y() * P.y() - radius * radius;
-    const Eigen::Matrix3d Hi = H.inverse();
-    const Eigen::Matrix3d M = Hi.transpose() * C * Hi;
-    const Eigen::Matrix2d A = M.topLeftCorner<2, 2>();
-    const Eigen::Vector2d b = M.topRightCorner<2, 1>();
-    const double detA = A.determinant();
-    if (!(std::abs(detA) > 1e-300)) return false;
-    centre = -A.inverse() * b;
-    const double k = b.dot(A.inverse() * b) - M(2, 2);
-    area = 3.14159265358979323846 * std::abs(k) / std::sqrt(std::abs(detA));
-    return centre.allFinite() && std::isfinite(area);
-}
-
 // The projected circle centre minus the darkness centroid of the ring's image (ideal px): the
 // point-symmetry centre of a ring seen in perspective sits near that centroid.
 Eigen::Vector2d ring_centre_offset(const CameraModel& cam, const TargetModel& target, const Transform& T, int i) {
     const Eigen::Vector3d& P = target.points_mm[static_cast<std::size_t>(i)];
-    Eigen::Vector2d eo, ei;
-    double ao = 0.0, ai = 0.0;
-    if (!circle_image(cam, T, P, 0.5 * target.ring_outer_diameter_mm, eo, ao) ||
-        !circle_image(cam, T, P, 0.5 * target.ring_inner_diameter_mm, ei, ai) || !(ao > ai))
+    ProjectedCircle outer, inner;
+    if (!project_circle(cam, T, P, 0.5 * target.ring_outer_diameter_mm, outer) ||
+        !project_circle(cam, T, P, 0.5 * target.ring_inner_diameter_mm, inner) || !(outer.area_px2 > inner.area_px2))
         return Eigen::Vector2d::Zero();
     const Eigen::Vector3d Pc = T * P;
     const Eigen::Vector2d projected(cam.fx * Pc.x() / Pc.z() + cam.cx, cam.fy * Pc.y() / Pc.z() + cam.cy);
-    const Eigen::Vector2d offset = projected - (ao * eo - ai * ei) / (ao - ai);
+    const Eigen::Vector2d offset = projected - (outer.area_px2 * outer.centre_ideal_px - inner.area_px2 * inner.centre_ideal_px) /
+                                                   (outer.area_px2 - inner.area_px2);
     return offset.allFinite() && offset.norm() < 5.0 ? offset : Eigen::Vector2d::Zero();
 }
 

@@ -215,7 +215,7 @@ bool Detector::complete_from_four(ImageView image, std::span<const Ccc> cccs, De
                                 continue;
                             std::array<Ccc, kTargetPoints> five;
                             for (int m = 0; m < kTargetPoints; ++m) five[m] = m == missing ? found : cccs[ccc_of[m]];
-                            if (solve(five, out)) {
+                            if (solve(five, out, cccs)) {
                                 out.completed = true;
                                 return true;
                             }
@@ -434,13 +434,49 @@ bool Detector::detect_symmetric(ImageView image, Detection& out) {
         }
     }
     if (symmetric_cccs_.size() < static_cast<std::size_t>(kTargetPoints)) return false;
-    if (!solve(symmetric_cccs_, out)) return false;
+    // The threshold path's CCCs (still in last_cccs_) are evidence too: a sharp ring on the card.
+    if (!solve(symmetric_cccs_, out, last_cccs_)) return false;
     last_cccs_ = {symmetric_cccs_.data(), symmetric_cccs_.size()};
     out.symmetric = true;
     return true;
 }
 
-bool Detector::solve(std::span<const Ccc> cccs, Detection& out) {
+bool Detector::card_is_clear(std::span<const Ccc> cccs, std::span<const Ccc> five, const Transform& T_camera_target) const {
+    // The rings' rectangle on the target plane, grown by one ring diameter.
+    const double margin = target_.ring_outer_diameter_mm;
+    Eigen::Vector2d lo = target_.points_mm[0].head<2>(), hi = lo;
+    for (const Eigen::Vector3d& p : target_.points_mm) {
+        lo = lo.cwiseMin(p.head<2>());
+        hi = hi.cwiseMax(p.head<2>());
+    }
+    lo.array() -= margin;
+    hi.array() += margin;
+    const Eigen::Matrix3d R_target_camera = T_camera_target.linear().transpose();
+    const Eigen::Vector3d origin = -(R_target_camera * T_camera_target.translation());  // camera centre, target frame
+    double mean_radius = 0.0;
+    for (const Ccc& f : five) mean_radius += std::sqrt(f.outer.semi_major * f.outer.semi_minor) / kTargetPoints;
+    for (const Ccc& c : cccs) {
+        // Only rings of the five's size count (not, say, the card's own outline around its face).
+        const double radius = std::sqrt(c.outer.semi_major * c.outer.semi_minor);
+        if (radius < 0.5 * mean_radius || radius > 2.0 * mean_radius) continue;
+        bool one_of_five = false;  // the same ring, measured by the other path
+        for (const Ccc& f : five)  // a smear's fragments lie along its streak
+            one_of_five = one_of_five || (c.centre_px - f.centre_px).norm() <
+                                             std::sqrt(f.outer.semi_major * f.outer.semi_minor) + 0.5 * f.streak_px.norm();
+        if (one_of_five) continue;
+        Eigen::Vector2d xy;
+        if (!camera_.normalized_from_pixel(c.centre_px, xy)) continue;
+        const Eigen::Vector3d ray = R_target_camera * Eigen::Vector3d(xy.x(), xy.y(), 1.0);
+        if (!(std::abs(ray.z()) > 1e-12)) continue;
+        const double s = -origin.z() / ray.z();
+        if (!(s > 0.0)) continue;
+        const Eigen::Vector2d on_plane = (origin + s * ray).head<2>();
+        if ((on_plane.array() >= lo.array()).all() && (on_plane.array() <= hi.array()).all()) return false;
+    }
+    return true;
+}
+
+bool Detector::solve(std::span<const Ccc> cccs, Detection& out, std::span<const Ccc> others) {
     const auto t0 = Clock::now();
     out.found = false;
     if (static_cast<int>(cccs.size()) < kTargetPoints) {
@@ -472,10 +508,14 @@ bool Detector::solve(std::span<const Ccc> cccs, Detection& out) {
         if (pose.rms_px > params_.target.max_reprojection_rms_px + 0.02 * mean_radius) continue;
         // The target's printed face must look at the camera: its z axis points away.
         if (pose.T_camera_target.linear()(2, 2) <= 0.0) continue;
+        std::array<Ccc, kTargetPoints> five;
+        for (int i = 0; i < kTargetPoints; ++i) five[i] = cccs[matches_[k].ccc[i]];
+        if (!card_is_clear(cccs, five, pose.T_camera_target) || !card_is_clear(others, five, pose.T_camera_target))
+            continue;
         out.found = true;
         out.reason = "";
         out.points_px = pts;
-        for (int i = 0; i < kTargetPoints; ++i) out.cccs[i] = cccs[matches_[k].ccc[i]];
+        out.cccs = five;
         out.pose = pose;
         break;
     }

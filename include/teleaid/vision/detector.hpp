@@ -56,7 +56,11 @@ public:
     std::span<const Ccc> last_cccs() const { return last_cccs_; }
 
     // Matches CCCs to the model and estimates the pose; shared with the tracker's windowed search.
-    bool solve(std::span<const Ccc> cccs, Detection& out);
+    // A match is refused where another of `cccs` or `others` (another path's measurements of
+    // the same image) lies on the card between or beside its rings: a grid of rings holds the
+    // target's layout many times over, and the target's card is blank there.
+    bool solve(std::span<const Ccc> cccs, Detection& out, std::span<const Ccc> others = {});
+    bool card_is_clear(std::span<const Ccc> cccs, std::span<const Ccc> five, const Transform& T_camera_target) const;
 
 private:
     // Four CCCs that fit the model with one missing predict where the fifth is; a window
