@@ -4,6 +4,7 @@
 
 #include <cmath>
 
+#include "support/test_config.hpp"
 #include "teleaid/calib/grid_renderer.hpp"
 #include "teleaid/calib/grid_target.hpp"
 #include "teleaid/capture/trajectory.hpp"
@@ -25,7 +26,7 @@ Transform pose(double x, double y, double z, double pitch_deg, double yaw_deg, d
 }
 
 struct BlurTest : ::testing::Test {
-    Config config = default_config();
+    Config config = test::config_without_time_budget();
     SyntheticRenderer renderer{config.camera, config.target};
     Image image{config.camera.width, config.camera.height};
 
@@ -201,6 +202,39 @@ TEST_F(BlurTest, CalibrationGridNeverGivesAPose) {
             views_with_five_rings += d.ccc_count >= 5;
         }
     EXPECT_GE(views_with_five_rings, 16);
+}
+
+}  // namespace
+}  // namespace teleaid
+
+namespace teleaid {
+namespace {
+
+// Issue 16 item 5: a frame full of rings (192 of the calibration grid's) took the detector over
+// half a second. With a budget the search stops and says so; without one it runs to the end.
+TEST_F(BlurTest, TimeBudgetStopsTheSearchOnAFrameFullOfRings) {
+    const Result<GridTarget> grid = make_grid_target(12, 16, 16.0);
+    ASSERT_TRUE(grid.ok()) << grid.error().message;
+    GridRenderer grid_renderer(config.camera, grid.value());
+    GridScene scene;
+    scene.T_camera_target = pose(-120, -88, 420, 5, -4, 2);
+    scene.blur_sigma_px = 0.8;
+    const GridTruth truth = grid_renderer.render(scene, image.mutable_view());
+    ASSERT_GE(truth.visible_count, 150);
+
+    DetectorParams budget = config.detector;
+    budget.ccc.time_budget_ms = 1.0;
+    Detector limited(config.camera, config.target, budget);
+    const Detection& cut = limited.detect(image.view());
+    EXPECT_FALSE(cut.found);
+    EXPECT_TRUE(cut.out_of_time);
+    EXPECT_STREQ(cut.reason, "the frame's time budget ran out");
+
+    Detector unlimited(config.camera, config.target, config.detector);  // this fixture: no budget
+    const Detection& whole = unlimited.detect(image.view());
+    EXPECT_FALSE(whole.found) << "a pose from the calibration grid";
+    EXPECT_FALSE(whole.out_of_time);
+    EXPECT_GT(whole.times.total_us, cut.times.total_us);
 }
 
 }  // namespace

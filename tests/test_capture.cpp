@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include "support/allocation_counter.hpp"
+#include "support/test_config.hpp"
 
 #include <sys/stat.h>
 #include <unistd.h>
@@ -255,7 +256,7 @@ TEST(PgmDirectorySourceTest, EmptyOrMissingDirectoryIsAnError) {
 // ---- Trajectories ----
 
 struct TrajectoryFixture : ::testing::Test {
-    Config config = default_config();
+    Config config = test::config_without_time_budget();
     SyntheticRenderer renderer{config.camera, config.target};
     static constexpr double kFps = 60.0;
 
@@ -438,7 +439,7 @@ TEST_F(TrajectoryTest, TruthMatchesTheRenderedImage) {
 // ---- Synthetic source ----
 
 struct SyntheticFixture : ::testing::Test {
-    Config config = default_config();
+    Config config = test::config_without_time_budget();
     SyntheticFixture() {
         // A small camera keeps the per-grab render quick.
         config.camera.width = 160;
@@ -732,7 +733,7 @@ TEST(V4l2SourceTest, GrabsTenFramesFromARealCameraWhereThereIsOne) {
 // ---- Factory and config ----
 
 TEST(MakeSourceTest, PicksTheSourceTheConfigNames) {
-    Config c = default_config();
+    Config c = test::config_without_time_budget();
     c.source.kind = SourceParams::Kind::synthetic;
     c.source.trajectory = "still";
     auto s = make_source(c);

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include "support/allocation_counter.hpp"
+#include "support/test_config.hpp"
 
 #include <algorithm>
 #include <atomic>
@@ -36,7 +37,7 @@ double max_point_error(const Detection& d, const RenderTruth& t) {
 }
 
 struct Fixture : ::testing::Test {
-    Config config = default_config();
+    Config config = test::config_without_time_budget();
     SyntheticRenderer renderer{config.camera, config.target};
     Detector detector{config.camera, config.target, config.detector};
     Image image{config.camera.width, config.camera.height};

@@ -15,6 +15,7 @@
 #include <thread>
 #include <vector>
 
+#include "support/test_config.hpp"
 #include "teleaid/capture/y4m_source.hpp"
 #include "teleaid/image/y4m.hpp"
 
@@ -198,7 +199,7 @@ struct RecordingSink : FrameSink {
 };
 
 struct PipelineTest : ::testing::Test {
-    Config config = default_config();
+    Config config = test::config_without_time_budget();
     Image image{config.camera.width, config.camera.height};
     void SetUp() override {
         SceneParams s;

@@ -5,6 +5,7 @@
 #include <numbers>
 
 #include "support/allocation_counter.hpp"
+#include "support/test_config.hpp"
 #include "teleaid/config/config.hpp"
 #include "teleaid/sim/renderer.hpp"
 #include "teleaid/track/tracker.hpp"
@@ -22,7 +23,7 @@ Transform pose(double x, double y, double z, double pitch_deg, double yaw_deg, d
 }
 
 struct TrackerTest : ::testing::Test {
-    Config config = default_config();
+    Config config = test::config_without_time_budget();
     SyntheticRenderer renderer{config.camera, config.target};
     Tracker tracker{config.camera, config.target, config.detector, config.tracker};
     Image image{config.camera.width, config.camera.height};
@@ -170,7 +171,7 @@ TEST_F(TrackerTest, ProfileTrackingIsUsedOnSmoothMotionAndIsAsAccurateAsTheWindo
 }
 
 TEST(CccExtractorTrack, FollowsAShiftAndRefusesAProfileThatIsNotThere) {
-    const Config config = default_config();
+    const Config config = test::config_without_time_budget();
     SyntheticRenderer renderer(config.camera, config.target);
     Image image(config.camera.width, config.camera.height);
     SceneParams s;

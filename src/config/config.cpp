@@ -100,7 +100,7 @@ void read_components(Reader& r, const Section& s, ComponentParams& p) {
 void read_ccc(Reader& r, const Section& s, CccParams& p) {
     r.only_keys(s, {"min_hole_area_px", "max_blob_area_px", "min_blob_bump", "centroid_tolerance_px", "centroid_tolerance_rel", "min_area_ratio",
                     "max_area_ratio", "ellipse_fill_tolerance", "rays", "max_ratio_deviation", "max_degeneracy", "min_inner_fit_px",
-                    "max_candidates"});
+                    "max_candidates", "symmetry_candidates", "time_budget_ms"});
     r.integer(s, "min_hole_area_px", p.min_hole_area_px, 1, 1 << 26);
     r.integer(s, "max_blob_area_px", p.max_blob_area_px, 0, 1 << 26);
     r.number(s, "min_blob_bump", p.min_blob_bump, Range{0.0, 1.0, true});
@@ -113,7 +113,11 @@ void read_ccc(Reader& r, const Section& s, CccParams& p) {
     r.number(s, "max_ratio_deviation", p.max_ratio_deviation, kPositive);
     r.number(s, "max_degeneracy", p.max_degeneracy, kPositive);
     r.number(s, "min_inner_fit_px", p.min_inner_fit_px, kNonNegative);
-    r.integer(s, "max_candidates", p.max_candidates, 1, 1024);
+    // Ranges that keep a frame's worst case within 2x of the 10 ms design bound (README, "A frame's
+    // worst case"): the budget is the bound; the candidate counts bound the work inside it.
+    r.integer(s, "max_candidates", p.max_candidates, 1, 128);
+    r.integer(s, "symmetry_candidates", p.symmetry_candidates, 0, 48);
+    r.number(s, "time_budget_ms", p.time_budget_ms, Range{1.0, 20.0, false});
     if (!r.failed() && p.min_area_ratio >= p.max_area_ratio)
         r.fail_key(r.line_of(s, s.get("max_area_ratio") ? "max_area_ratio" : "min_area_ratio"), s, "max_area_ratio",
                    "must be greater than min_area_ratio (" + format_number(p.min_area_ratio) + "), got " +

@@ -167,7 +167,7 @@ void CccExtractor::configure(const CccParams& params, int max_candidates_hint) {
 
 std::span<const Ccc> CccExtractor::extract(ImageView image, const ConnectedComponents& cc, Eigen::Vector2i origin,
                                            const CameraModel& camera, const TargetModel& target,
-                                           const ComponentParams& cparams) {
+                                           const ComponentParams& cparams, const Deadline& deadline) {
     stats_ = Stats{};
     cccs_.clear();
     candidates_.clear();
@@ -239,7 +239,7 @@ std::span<const Ccc> CccExtractor::extract(ImageView image, const ConnectedCompo
     std::sort(candidates_.begin(), candidates_.end(),
               [&](const auto& a, const auto& b) { return comps[a.first].area > comps[b.first].area; });
     const std::size_t limit = std::min(candidates_.size(), static_cast<std::size_t>(params_.max_candidates));
-    for (std::size_t k = 0; k < limit; ++k) {
+    for (std::size_t k = 0; k < limit && !deadline.passed(); ++k) {
         const bool has_hole = candidates_[k].second != UINT32_MAX;
         Component ring = comps[candidates_[k].first], hole = has_hole ? comps[candidates_[k].second] : Component{};
         // Move the moments into full-image coordinates.

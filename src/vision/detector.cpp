@@ -77,11 +77,12 @@ const Detection& Detector::detect(ImageView image) {
         return out;
     }
     const auto t0 = Clock::now();
+    deadline_ = Deadline(params_.ccc.time_budget_ms);
     const TileThresholds thresholds = threshold_.compute(image);
     const auto t1 = Clock::now();
     components_.label(image, thresholds);
     const auto t2 = Clock::now();
-    last_cccs_ = cccs_.extract(image, components_, Eigen::Vector2i::Zero(), camera_, target_, params_.components);
+    last_cccs_ = cccs_.extract(image, components_, Eigen::Vector2i::Zero(), camera_, target_, params_.components, deadline_);
     const auto t3 = Clock::now();
     out.ccc_count = static_cast<int>(last_cccs_.size());
     out.times.threshold_us = us_since(t0, t1);
@@ -97,6 +98,8 @@ const Detection& Detector::detect(ImageView image) {
         if (!detect_symmetric(image, out)) out.reason = reason;
         out.times.ccc_us += us_since(ts, Clock::now());
     }
+    out.out_of_time = !out.found && deadline_.expired();
+    if (out.out_of_time) out.reason = "the frame's time budget ran out";
     out.times.total_us = us_since(t0, Clock::now());
     return out;
 }
@@ -115,6 +118,7 @@ bool Detector::complete_from_four(ImageView image, std::span<const Ccc> cccs, De
         for (int b = a + 1; b < n; ++b)
             for (int c = b + 1; c < n; ++c)
                 for (int d = c + 1; d < n; ++d) {
+                    if (deadline_.passed_every(16)) return false;
                     std::array<int, 4> sub{a, b, c, d};
                     // Similar sizes only (perspective changes them by a few times at most).
                     double rmin = INFINITY, rmax = 0.0;
@@ -321,7 +325,7 @@ bool Detector::detect_symmetric(ImageView image, Detection& out) {
     const std::size_t n_blobs = std::min(blobs_.size(), limit);
     if (n_components + n_blobs < static_cast<std::size_t>(kTargetPoints)) return false;
     // Components first (smeared rings), then the blobs (small faint ones), up to `limit` each.
-    for (std::size_t q = 0; q < n_components + n_blobs; ++q) {
+    for (std::size_t q = 0; q < n_components + n_blobs && !deadline_.passed(); ++q) {
         const bool is_blob = q >= n_components;
         BlurredRingGuess guess;
         guess.inner_over_outer = k;
@@ -388,7 +392,16 @@ bool Detector::detect_symmetric(ImageView image, Detection& out) {
         bool duplicate = false;
         for (const Ccc& other : symmetric_cccs_)
             duplicate = duplicate || (other.centre_px - ccc.centre_px).norm() < 0.5 * radius;
-        if (!duplicate) symmetric_cccs_.push_back(ccc);
+        if (duplicate) continue;
+        symmetric_cccs_.push_back(ccc);
+        // Done as soon as five of them make the target (the largest components come first, and
+        // the target's rings are usually among them); a long list is solved once, at the end.
+        const std::size_t n = symmetric_cccs_.size();
+        if (n >= static_cast<std::size_t>(kTargetPoints) && n <= kEarlySolveCccs && solve(symmetric_cccs_, out, last_cccs_)) {
+            last_cccs_ = {symmetric_cccs_.data(), symmetric_cccs_.size()};
+            out.symmetric = true;
+            return true;
+        }
     }
     // The target's rings share one streak: candidates refused on their own streak estimate
     // (a smeared card corner lengthens it) are measured again with the others' median.
@@ -406,7 +419,7 @@ bool Detector::detect_symmetric(ImageView image, Detection& out) {
         std::nth_element(sx, sx + m / 2, sx + m);
         std::nth_element(sy, sy + m / 2, sy + m);
         const Eigen::Vector2d common(sx[m / 2], sy[m / 2]);
-        for (int ri = 0; ri < n_retries; ++ri) {
+        for (int ri = 0; ri < n_retries && !deadline_.passed(); ++ri) {
             Retry& r = retries[static_cast<std::size_t>(ri)];
             r.guess.streak_px = common;
             BlurredRing ring;
@@ -456,7 +469,10 @@ bool Detector::card_is_clear(std::span<const Ccc> cccs, std::span<const Ccc> fiv
     double mean_radius = 0.0;
     for (const Ccc& f : five) mean_radius += std::sqrt(f.outer.semi_major * f.outer.semi_minor) / kTargetPoints;
     for (const Ccc& c : cccs) {
-        // Only rings of the five's size count (not, say, the card's own outline around its face).
+        // Only rings of the five's size count (not, say, the card's own outline around its face),
+        // and only rings with a hole or a measured symmetry: the threshold path's hole-less
+        // blobs include stray ones on a blank card.
+        if (!c.from_symmetry && c.hole_component == UINT32_MAX) continue;
         const double radius = std::sqrt(c.outer.semi_major * c.outer.semi_minor);
         if (radius < 0.5 * mean_radius || radius > 2.0 * mean_radius) continue;
         bool one_of_five = false;  // the same ring, measured by the other path
@@ -484,7 +500,7 @@ bool Detector::solve(std::span<const Ccc> cccs, Detection& out, std::span<const 
         out.times.target_us = us_since(t0, Clock::now());
         return false;
     }
-    const int matches = find_target_matches(cccs, target_, params_.target, matches_);
+    const int matches = find_target_matches(cccs, target_, params_.target, matches_, deadline_);
     const auto t1 = Clock::now();
     out.times.target_us = us_since(t0, t1);
     if (matches == 0) {

@@ -61,7 +61,7 @@ void insert_sorted(std::span<TargetMatch> out, int& count, const TargetMatch& m)
 }  // namespace
 
 int find_target_matches(std::span<const Ccc> cccs, const TargetModel& model, const TargetParams& params,
-                        std::span<TargetMatch> out) {
+                        std::span<TargetMatch> out, const Deadline& deadline) {
     const int n = static_cast<int>(cccs.size());
     if (n < kTargetPoints || out.empty()) return 0;
     const auto& P = model.points_mm;
@@ -88,6 +88,7 @@ int find_target_matches(std::span<const Ccc> cccs, const TargetModel& model, con
                 if (std::abs(cross2(dir, am)) > params.p5_tolerance_rel * radius(m) + 1.0) continue;
                 for (int c = 0; c < n; ++c) {
                     if (c == a || c == b || c == m) continue;
+                    if (deadline.passed_every(64)) return count;
                     if (cross2(ab, centre(c) - centre(a)) <= 0.0) continue;  // P3 below the P1–P2 side
                     for (int d = 0; d < n; ++d) {
                         if (d == a || d == b || d == m || d == c) continue;

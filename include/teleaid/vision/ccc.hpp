@@ -17,6 +17,7 @@
 #include "teleaid/geometry/target_model.hpp"
 #include "teleaid/image/image.hpp"
 #include "teleaid/vision/connected_components.hpp"
+#include "teleaid/vision/deadline.hpp"
 #include "teleaid/vision/detector_params.hpp"
 #include "teleaid/vision/ellipse_fit.hpp"
 
@@ -62,9 +63,11 @@ public:
 
     // Finds the CCCs among `components` (labelled over `image` cropped at `origin`: component
     // coordinates + origin = `image` coordinates). `image` is the full frame, used for sub-pixel
-    // refinement. Returns the CCCs found, largest first; valid until the next extract().
+    // refinement. Returns the CCCs found, largest first; valid until the next extract(). Stops
+    // refining once `deadline` has passed (the largest are refined first).
     std::span<const Ccc> extract(ImageView image, const ConnectedComponents& components, Eigen::Vector2i origin,
-                                 const CameraModel& camera, const TargetModel& target, const ComponentParams& cparams);
+                                 const CameraModel& camera, const TargetModel& target, const ComponentParams& cparams,
+                                 const Deadline& deadline = {});
 
     // TRACK (paper §4.6): refines the CCC last seen with `previous`, moved by `shift_px` (the
     // predicted image motion, trusted to within `uncertainty_px`), from the grey levels along

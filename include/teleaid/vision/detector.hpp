@@ -32,6 +32,7 @@ struct Detection {
     int ccc_count = 0;                                       // CCCs seen in the whole image
     bool completed = false;  // the fifth CCC was found by a window search from the other four
     bool symmetric = false;  // from rings measured by point symmetry (smeared or blurred)
+    bool out_of_time = false;  // not found because the frame's time budget ran out
     StageTimes times;
 };
 
@@ -39,6 +40,7 @@ class Detector {
 public:
     static constexpr int kMaxWindowPx = 320;            // largest window searched for one CCC
     static constexpr std::size_t kMaxCompletionCccs = 12;  // above this, no four-point completion
+    static constexpr std::size_t kEarlySolveCccs = 10;     // the symmetry path solves after each new CCC up to this many
     static constexpr int kMaxCompletionSearches = 16;   // window searches per frame at most
 
     Detector(const CameraModel& camera, const TargetModel& target, const DetectorParams& params);
@@ -92,6 +94,7 @@ private:
     };
     std::vector<BlobCandidate> blobs_;
     std::vector<std::uint32_t> integral_;  // (width + 1) × (height + 1)
+    Deadline deadline_;  // this frame's (CccParams::time_budget_ms)
     Detection result_;
 };
 

@@ -11,6 +11,7 @@
 
 #include "teleaid/geometry/target_model.hpp"
 #include "teleaid/vision/ccc.hpp"
+#include "teleaid/vision/deadline.hpp"
 #include "teleaid/vision/detector_params.hpp"
 
 namespace teleaid {
@@ -21,8 +22,9 @@ struct TargetMatch {
 };
 
 // Fills up to `out.size()` matches, best first; returns how many. Works on the CCCs' ideal
-// (undistorted) centres, where straight lines stay straight.
+// (undistorted) centres, where straight lines stay straight. Stops searching once `deadline`
+// has passed (the matches found by then are returned).
 int find_target_matches(std::span<const Ccc> cccs, const TargetModel& model, const TargetParams& params,
-                        std::span<TargetMatch> out);
+                        std::span<TargetMatch> out, const Deadline& deadline = {});
 
 }  // namespace teleaid
