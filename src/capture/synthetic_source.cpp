@@ -127,6 +127,7 @@ Result<GrabStatus> SyntheticSource::grab(CapturedFrame& out, int timeout_ms) {
     next_index_ = k + 1;
     dropped_total_ += dropped;
     out.sequence = static_cast<std::uint64_t>(k);
+    out.exposure_ms = exposure_ms();
     out.buffer_index = slot;
     out.dropped_before = dropped;
     out.times = FrameTimestamps{};

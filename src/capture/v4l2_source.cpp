@@ -12,7 +12,9 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
+#include <cmath>
 #include <cstring>
 
 #include <libv4l2.h>
@@ -73,6 +75,7 @@ Result<void> V4l2Source::open_and_configure() {
     if (!want) return want.error();
     if (Result<void> r = set_format(*want); !r) return r;
     request_frame_rate();
+    apply_controls();
     if (Result<void> r = map_buffers(); !r) return r;
     return start_streaming();
 }
@@ -226,6 +229,47 @@ void V4l2Source::request_frame_rate() {
                 spdlog::warn("camera {}: asked for {} fps, the driver gives {}/{} fps", dev, options_.fps,
                              tpf.denominator, tpf.numerator);
         }
+    }
+}
+
+// The operator's first remedy for motion blur is a shorter exposure (issue 11): set from the
+// config, read back (the driver rounds to what the sensor can do) and logged. A camera without
+// the control keeps its own, with a warning; the tracker then estimates the streak.
+void V4l2Source::apply_controls() {
+    const std::string& dev = options_.device;
+    exposure_read_ms_ = -1.0;
+    auto set = [&](std::uint32_t id, std::int32_t value, const char* name) {
+        v4l2_control c{};
+        c.id = id;
+        c.value = value;
+        if (xioctl(fd_, VIDIOC_S_CTRL, &c) < 0) {
+            spdlog::warn("camera {}: cannot set {} to {} (VIDIOC_S_CTRL: {})", dev, name, value, std::strerror(errno));
+            return false;
+        }
+        return true;
+    };
+    auto get = [&](std::uint32_t id, std::int32_t& value) {
+        v4l2_control c{};
+        c.id = id;
+        if (xioctl(fd_, VIDIOC_G_CTRL, &c) < 0) return false;
+        value = c.value;
+        return true;
+    };
+    if (options_.exposure_ms >= 0.0) {
+        // V4L2_CID_EXPOSURE_ABSOLUTE counts 100 µs.
+        const auto units = static_cast<std::int32_t>(std::lround(options_.exposure_ms * 10.0));
+        if (set(V4L2_CID_EXPOSURE_AUTO, V4L2_EXPOSURE_MANUAL, "exposure_auto (manual)") &&
+            set(V4L2_CID_EXPOSURE_ABSOLUTE, std::max<std::int32_t>(1, units), "exposure_absolute")) {
+            std::int32_t read = 0;
+            if (get(V4L2_CID_EXPOSURE_ABSOLUTE, read)) {
+                exposure_read_ms_ = 0.1 * read;
+                spdlog::info("camera {}: exposure {} ms (asked for {} ms)", dev, exposure_read_ms_, options_.exposure_ms);
+            }
+        }
+    }
+    if (options_.gain >= 0.0 && set(V4L2_CID_GAIN, static_cast<std::int32_t>(std::lround(options_.gain)), "gain")) {
+        std::int32_t read = 0;
+        if (get(V4L2_CID_GAIN, read)) spdlog::info("camera {}: gain {} (asked for {})", dev, read, options_.gain);
     }
 }
 
@@ -393,6 +437,7 @@ Result<GrabStatus> V4l2Source::grab(CapturedFrame& out, int timeout_ms) {
     b.held = true;
     ++held_count_;
     out.sequence = buf.sequence;
+    out.exposure_ms = exposure_read_ms_;
     out.buffer_index = static_cast<int>(buf.index);
     out.dropped_before = dropped;
     out.times = FrameTimestamps{};

@@ -5,7 +5,7 @@ namespace teleaid::config_detail {
 void read_source_section(Reader& r, const Section& s, Config& cfg) {
     SourceParams& p = cfg.source;
     r.only_keys(s, {"kind", "device", "path", "fps", "buffers", "paced", "trajectory", "pixel_format",
-                    "reopen_min_ms", "reopen_max_ms", "stall_ms", "live", "frames", "prerender", "exposure_ms",
+                    "reopen_min_ms", "reopen_max_ms", "stall_ms", "live", "frames", "prerender", "exposure_ms", "gain",
                     "noise_sigma", "seed"});
     int kind = static_cast<int>(p.kind);
     r.choice(s, "kind", kind, {"synthetic", "v4l2", "y4m", "pgm_dir"});
@@ -40,6 +40,7 @@ void read_source_section(Reader& r, const Section& s, Config& cfg) {
     r.integer(s, "frames", p.frames, 0, 100000000);
     r.integer(s, "prerender", p.prerender, 0, 1200);
     r.number(s, "exposure_ms", p.exposure_ms, Range{0.0, 1000.0});
+    r.number(s, "gain", p.gain, Range{0.0, 1e6});
     r.number(s, "noise_sigma", p.noise_sigma, Range{0.0, 64.0});
     int seed = static_cast<int>(p.seed);
     r.integer(s, "seed", seed, 0, 2147483647);

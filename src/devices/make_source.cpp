@@ -41,6 +41,8 @@ Result<std::unique_ptr<Source>> make_source(const Config& config) {
             o.fps = p.fps;
             o.buffers = p.buffers;
             o.pixel_format = p.pixel_format;
+            o.exposure_ms = p.exposure_ms;
+            o.gain = p.gain;
             ReopenOptions r;
             r.backoff_min_ms = p.reopen_min_ms;
             r.backoff_max_ms = p.reopen_max_ms;

@@ -52,6 +52,7 @@ std::optional<HousekeepingRequest> VisionStage::apply(const CommandEvent& event)
 
 void VisionStage::process(CapturedFrame& frame, AidFrame& out) {
     if (force_acquire_) tracker_.reset();
+    tracker_.set_exposure_ms(frame.exposure_ms);
     const TrackResult& r = tracker_.process(frame.luma, frame.times.capture_ns);
     out.track = r;
     if (r.found) last_pose_ = r.T_camera_target;

@@ -152,6 +152,17 @@ bool Tracker::acquire(ImageView image, std::int64_t capture_ns) {
     result_.T_camera_target = d.pose.T_camera_target;
     result_.reprojection_rms_px = d.pose.rms_px;
     result_.ambiguity_ratio = d.pose.ambiguity_ratio();
+    if (too_smeared(d.cccs, 0x1f)) result_.found = false;  // tracking starts, the pose is not shown
+    return true;
+}
+
+bool Tracker::too_smeared(const std::array<Ccc, kTargetPoints>& cccs, unsigned mask) {
+    double streak_px = 0.0;
+    for (int i = 0; i < kTargetPoints; ++i)
+        if ((mask >> i & 1) && cccs[i].from_symmetry) streak_px = std::max(streak_px, cccs[i].streak_px.norm());
+    if (streak_px <= params_.max_trusted_streak_px) return false;
+    result_.reason = "moving too fast to measure (the rings are smeared too long)";
+    ++counters_.too_fast;
     return true;
 }
 
@@ -287,6 +298,7 @@ bool Tracker::track(ImageView image, std::int64_t capture_ns) {
     }
     previous_pose_ = result_.T_camera_target;
     result_.found = true;
+    if (too_smeared(found, mask)) result_.found = false;  // the track goes on, the pose is not shown
     result_.degraded = measured < kTargetPoints;
     result_.points_valid = mask;
     for (int i = 0; i < kTargetPoints; ++i)
@@ -331,6 +343,14 @@ bool Tracker::measure_blurred(ImageView image, PointFilter& f, int index, const 
     out.bright_level = ring.background;
     out.dark_level = ring.background - ring.darkness;
     f.streak_px = ring.streak_px;
+    // Where the camera does not say, its exposure follows from the streaks: their length along
+    // the motion over the motion in one frame interval (an exponential mean, fast motion only,
+    // where the length is well measured).
+    const double motion_px = streak_px.norm() / std::max(1e-6, exposure_fraction_);
+    if (exposure_ms_ < 0.0 && motion_px > 12.0) {
+        const double along = std::abs(ring.streak_px.dot(streak_px.normalized()));
+        exposure_fraction_ = std::clamp(0.8 * exposure_fraction_ + 0.2 * (along / motion_px), 0.05, 1.0);
+    }
     ++counters_.points_from_blur;
     return true;
 }
@@ -340,6 +360,7 @@ bool Tracker::track_point(ImageView image, PointFilter& f, int index, const Eige
     const CameraModel& cam = detector_.camera();
     const TargetModel& target = detector_.target();
     // The motion over the exposure the filter expects.
+    if (exposure_ms_ >= 0.0 && dt > 0.0) exposure_fraction_ = std::clamp(1e-3 * exposure_ms_ / dt, 0.0, 1.0);
     const Eigen::Vector2d streak = f.velocity * (dt * exposure_fraction_);
     const double blur_uncertainty = 0.5 * (f.velocity * dt).norm() + 2.0 * f.residual_px + 2.0;
     // The exposure is a guess (half the frame; a camera with a shorter one pays for the

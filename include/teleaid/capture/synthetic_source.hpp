@@ -56,6 +56,8 @@ public:
     int height() const override { return renderer_.camera().height; }
     bool live() const override { return options_.live; }
     std::string describe() const override;
+    // The exposure its frames are rendered with (CapturedFrame::exposure_ms).
+    double exposure_ms() const { return 1000.0 * trajectory_.exposure_frames(options_.fps) / options_.fps; }
     std::optional<FrameTruth> truth(const CapturedFrame& frame) const override;
 
     const Trajectory& trajectory() const { return trajectory_; }

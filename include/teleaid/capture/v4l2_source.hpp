@@ -25,6 +25,11 @@ struct V4l2SourceOptions {
     int buffers = 4;   // driver buffers requested (the driver may give more or fewer, >= 2)
     // "auto", "GREY", "YUYV", "NV12" (native only) or "YU12" (libv4l2 converts if needed).
     std::string pixel_format = "auto";
+    // >= 0: manual exposure of this time, ms (V4L2_CID_EXPOSURE_AUTO = manual, then
+    // V4L2_CID_EXPOSURE_ABSOLUTE in its 100 µs units), read back; a camera without the
+    // controls is a warning. < 0: the camera's own exposure, left alone.
+    double exposure_ms = -1.0;
+    double gain = -1.0;  // >= 0: V4L2_CID_GAIN, in the driver's units; < 0: left alone
 };
 
 // Threading: every method from one thread (the capture thread). The pixels of a held frame may
@@ -32,6 +37,9 @@ struct V4l2SourceOptions {
 // release every frame first.
 class V4l2Source final : public Source {
 public:
+    // The exposure read back after setting it (manual), also in each CapturedFrame; < 0 on auto
+    // exposure or without the control.
+    double exposure_ms() const { return exposure_read_ms_; }
     explicit V4l2Source(V4l2SourceOptions options);
     ~V4l2Source() override;
 
@@ -74,6 +82,7 @@ private:
     Result<std::uint32_t> choose_format();
     Result<void> set_format(std::uint32_t fourcc);
     void request_frame_rate();
+    void apply_controls();  // exposure and gain; a refusal is a warning
     Result<void> map_buffers();
     Result<void> start_streaming();
     void close_device();
@@ -95,6 +104,7 @@ private:
     std::uint64_t dropped_total_ = 0;
     bool warned_timestamp_ = false;
     bool warned_short_ = false;
+    double exposure_read_ms_ = -1.0;
 };
 
 }  // namespace teleaid

@@ -31,6 +31,10 @@ struct CapturedFrame {
     std::uint64_t sequence = 0;     // the source's frame counter (the driver's, for V4L2)
     int buffer_index = -1;          // the source's own handle for release()
     std::uint32_t dropped_before = 0;  // frames the source lost just before this one (sequence gaps)
+    // Its exposure time where the source knows it (a camera set to manual exposure, the
+    // synthetic camera); < 0: unknown (auto exposure, files). The tracker expects the motion
+    // streak from it, or estimates the exposure where it is unknown.
+    double exposure_ms = -1.0;
     FrameTimestamps times;
 };
 

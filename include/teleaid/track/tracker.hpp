@@ -47,6 +47,11 @@ public:
     // The operator's contrast controls.
     void set_threshold_params(const ThresholdParams& p);
     const DetectorParams& detector_params() const { return detector_.params(); }
+    // The camera's exposure time, ms, where it is known (Source::exposure_ms()); < 0: unknown,
+    // estimated from the streaks of the rings measured while they move.
+    void set_exposure_ms(double ms) { exposure_ms_ = ms; }
+    // The exposure as a fraction of the frame interval, as used for the last frame.
+    double exposure_fraction() const { return exposure_fraction_; }
 
     TrackerState state() const { return state_; }
     const CameraModel& camera() const { return detector_.camera(); }
@@ -62,6 +67,7 @@ public:
         std::uint64_t points_from_window = 0;   // CCCs searched for in their window
         std::uint64_t points_from_blur = 0;     // CCCs measured by point symmetry (smeared, blurred)
         double blur_path_us = 0.0;              // time spent in that path, all frames
+        std::uint64_t too_fast = 0;             // TRACK frames whose pose was not shown (max_trusted_streak_px)
     };
     const Counters& counters() const { return counters_; }
 
@@ -88,6 +94,8 @@ private:
                      double uncertainty_px, double radius_px, double dt, Ccc& out);
 
     bool acquire(ImageView image, std::int64_t capture_ns);
+    // The pose rests on rings smeared past max_trusted_streak_px (counted, reason set).
+    bool too_smeared(const std::array<Ccc, kTargetPoints>& cccs, unsigned mask);
     bool track(ImageView image, std::int64_t capture_ns);
     void start_tracking(const Detection& d, std::int64_t capture_ns);
     // Solves the pose from the points measured this frame; keeps the minimum nearest the previous pose.
@@ -99,8 +107,10 @@ private:
     WindowedSearch window_;
     CccExtractor profile_tracker_;
     BlurredRingMeter blur_meter_;
-    // The exposure as a fraction of the frame interval, for the expected streak: half, what a
-    // camera on auto exposure indoors runs at (the point-symmetry mask tolerates the error).
+    // The exposure, for the expected streak: known (exposure_ms_ >= 0, from the camera), or
+    // as a fraction of the frame interval estimated from the streaks measured (starting at
+    // half, what a camera on auto exposure indoors runs at; the symmetry mask tolerates the error).
+    double exposure_ms_ = -1.0;
     double exposure_fraction_ = 0.5;
     bool symmetric_points_ = false;  // this frame's pose rests on point-symmetry centres
     std::array<PointFilter, kTargetPoints> filters_{};
