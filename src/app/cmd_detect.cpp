@@ -21,7 +21,8 @@ const char* kDetectHelp =
     "Prints one JSON object per image, one per line: image, found, points_px (model order, distorted\n"
     "image), T_camera_target (4x4 row-major, mm), reprojection_rms_px, pose_ambiguity, ... ;\n"
     "found:false carries reason. --repeat N runs each detection N times and adds time_us, the\n"
-    "median of the whole detection (threshold to pose), file reading excluded.\n"
+    "median of the whole detection (threshold to pose), file reading excluded. Each image is\n"
+    "searched to the end: the live pipeline's [ccc] time_budget_ms does not apply here.\n"
     "Exit status: 0 when every image was read (found or not), 1 if an image or the config could\n"
     "not be read, 2 on bad usage.\n";
 
@@ -81,7 +82,10 @@ int cmd_detect(int argc, char** argv) {
         std::fprintf(stderr, "teleaid detect: %s\n", config.message().c_str());
         return 1;
     }
-    Detector detector(config->camera, config->target, config->detector);
+    // A file's answer must not depend on how fast this machine is (or an emulator in a test VM).
+    DetectorParams params = config->detector;
+    params.ccc.time_budget_ms = 0.0;
+    Detector detector(config->camera, config->target, params);
     int status = 0;
     std::vector<double> times;
     for (const std::string& path : images) {
