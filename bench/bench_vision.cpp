@@ -7,6 +7,8 @@
 
 #include <vector>
 
+#include "teleaid/calib/grid_renderer.hpp"
+#include "teleaid/calib/grid_target.hpp"
 #include "teleaid/capture/trajectory.hpp"
 #include "teleaid/config/config.hpp"
 #include "teleaid/sim/renderer.hpp"
@@ -171,7 +173,35 @@ BENCHMARK_CAPTURE(BM_TrackStep, approach, TrajectoryKind::approach)->ArgNames({"
 BENCHMARK_CAPTURE(BM_TrackStep, sweep, TrajectoryKind::sweep)->ArgNames({"rays", "profile"})->Args({16, 1})->Args({16, 0})->Args({32, 1})->Unit(benchmark::kMicrosecond);
 
 #define SIZES ->Args({640, 480})->Args({1280, 720})->Args({1920, 1080})->Unit(benchmark::kMicrosecond)
+// The worst case of ACQUIRE (issue 16 item 5): a frame full of rings (192 of a calibration grid,
+// none of them the target), which took 0.2-0.6 s before the time budget. Argument: [ccc]
+// time_budget_ms (0: none); wall time per frame, one thread.
+void BM_DetectCalibrationGrid(benchmark::State& state) {
+    Config c = default_config();
+    c.detector.ccc.time_budget_ms = static_cast<double>(state.range(0));
+    const Result<GridTarget> grid = make_grid_target(12, 16, 16.0);
+    if (!grid.ok()) {
+        state.SkipWithError(grid.error().message.c_str());
+        return;
+    }
+    GridRenderer renderer(c.camera, grid.value());
+    GridScene scene;
+    scene.T_camera_target = make_transform(rotation_from_pitch_yaw_roll({0.087, -0.07, 0.035}), Eigen::Vector3d(-120, -88, 420));
+    Image image(c.camera.width, c.camera.height);
+    renderer.render(scene, image.mutable_view());
+    Detector detector(c.camera, c.target, c.detector);
+    int cut = 0, n = 0;
+    for (auto _ : state) {
+        const Detection& d = detector.detect(image.view());
+        cut += d.out_of_time;
+        ++n;
+        benchmark::DoNotOptimize(d.found);
+    }
+    state.counters["out_of_time"] = double(cut) / double(n);
+}
+
 BENCHMARK(BM_Detect) SIZES;
+BENCHMARK(BM_DetectCalibrationGrid)->ArgName("budget_ms")->Arg(8)->Arg(20)->Arg(0)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_Threshold) SIZES;
 BENCHMARK(BM_Components) SIZES;
 BENCHMARK(BM_Ccc) SIZES;

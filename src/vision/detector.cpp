@@ -265,7 +265,7 @@ void Detector::blob_candidates(ImageView image) {
             const double outer = box(x - h2, y - h2, x + h2, y + h2);
             return (outer - inner) / (a2 - a1) - inner / a1;
         };
-        for (int gy = 1; gy + 1 < gh; ++gy)
+        for (int gy = 1; gy + 1 < gh && !deadline_.passed_every(4); ++gy)
             for (int gx = 1; gx + 1 < gw; ++gx) {
                 const double r = response(gx, gy);
                 if (r < min_response) continue;
@@ -306,6 +306,7 @@ bool Detector::detect_symmetric(ImageView image, Detection& out) {
         symmetric_order_.emplace_back(-double(c.area), i);
     }
     std::sort(symmetric_order_.begin(), symmetric_order_.end());
+    if (deadline_.passed()) return false;
     blob_candidates(image);
     symmetric_cccs_.clear();
     // The operator's contrast control holds here too: a threshold pushed below the rings'
