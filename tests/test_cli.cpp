@@ -729,6 +729,46 @@ TEST_F(Cli, RecordWritesTheCamerasFramesThatReplayReadsBack) {
     EXPECT_EQ(run_teleaid({"record", "--out", path("x.y4m")}).status, 2) << "--frames or --seconds is needed";
 }
 
+// Issue 14: `replay --panel` runs the panel through the service's own housekeeping
+// (pipeline/housekeeper.hpp): the goal and the settings are saved as `run` saves them, and read
+// back at the next start.
+TEST_F(Cli, ReplayPanelSavesAndRestoresTheOperatorsGoalAndSettingsAsTheServiceDoes) {
+    const std::string config = path("panel.toml"), script = path("buttons.script");
+    write_file(config, "[buttons]\nkind = \"script\"\nscript = \"" + script +
+                           "\"\nscript_realtime = false\n[goal]\nfile = \"" + path("goal.toml") +
+                           "\"\nstate_file = \"" + path("state.toml") + "\"\n");
+    write_file(script, "0 command toggle_crosshairs\n0 command set_goal_to_object\n0 command save_goal\n");
+    const std::vector<std::string> args = {"replay", "--config", config, "--log", path("log.jsonl"), "--panel",
+                                           "--source", "synthetic", "--trajectory", "still", "--frames", "40"};
+    ProcResult r = run_teleaid(args);
+    ASSERT_EQ(r.status, 0) << r;
+    EXPECT_TRUE(contains(r.err, "panel: crosshairs off")) << r;
+    EXPECT_TRUE(contains(r.err, "goal: 'object-frame' saved to " + path("goal.toml"))) << r;
+    EXPECT_TRUE(contains(read_file(path("goal.toml")), "object-frame"));
+    EXPECT_TRUE(contains(read_file(path("state.toml")), "crosshairs = false")) << read_file(path("state.toml"));
+    std::vector<std::string> lines = lines_of(read_file(path("log.jsonl")));
+    ASSERT_EQ(lines.size(), 40u);
+    EXPECT_TRUE(has_member(lines.back(), "error")) << "the goal set from the panel is in use: " << lines.back();
+
+    // The next start reads both back: the goal from its first frame, no command needed.
+    write_file(script, "# nothing pressed\n");
+    r = run_teleaid(args);
+    ASSERT_EQ(r.status, 0) << r;
+    EXPECT_TRUE(contains(r.err, "goal: 'object-frame' loaded from " + path("goal.toml"))) << r;
+    lines = lines_of(read_file(path("log.jsonl")));
+    ASSERT_FALSE(lines.empty());
+    EXPECT_TRUE(has_member(lines.front(), "error")) << lines.front();
+    EXPECT_TRUE(contains(read_file(path("state.toml")), "crosshairs = false")) << "the final save keeps the settings";
+
+    // A save that fails is the replay's failure, as it is the service's.
+    write_file(config, "[buttons]\nkind = \"script\"\nscript = \"" + script +
+                           "\"\nscript_realtime = false\n[goal]\nstate_file = \"" + path("no-such-dir/state.toml") +
+                           "\"\n");
+    r = run_teleaid(args);
+    EXPECT_EQ(r.status, 1) << r;
+    EXPECT_TRUE(contains(r.err, "no-such-dir")) << r;
+}
+
 TEST_F(Cli, ConfigWithUnknownKeyNamesFileLineAndKey) {
     ASSERT_NO_FATAL_FAILURE(write_file(path("unknown.toml"), "# a comment first\n[camera]\nfxx = 3\n"));
     const ProcResult r = run_teleaid({"detect", "--config", path("unknown.toml"), path("a.pgm")});

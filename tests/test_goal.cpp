@@ -23,9 +23,11 @@
 #include "teleaid/goal/goal_file.hpp"
 #include "teleaid/goal/goal_store.hpp"
 #include "teleaid/image/atomic_file.hpp"
-#include "teleaid/pipeline/operator_controller.hpp"
+#include "teleaid/pipeline/housekeeper.hpp"
 #include "teleaid/pipeline/operator_state.hpp"
 #include "teleaid/pipeline/state_file.hpp"
+#include "teleaid/pipeline/vision_stage.hpp"
+#include "support/log_capture.hpp"
 
 namespace teleaid {
 namespace {
@@ -366,29 +368,50 @@ TEST(CommandHandler, TrackingContrastAndGoalCommands) {
     EXPECT_TRUE(h.apply(s, Command::kClearGoal, std::nullopt, 0).refused);
 }
 
-TEST(OperatorController, SettingsAndTheSavedGoalSurviveARestart) {
+// The panel as the service runs it: the vision thread applies the command (CommandHandler, and
+// housekeeping_request() as VisionStage::apply does), the housekeeping thread does its file work
+// (Housekeeper), and a goal it loads goes back to the vision thread's state.
+struct Panel {
+    explicit Panel(const Config& c) : handler(command_handler(c)), housekeeper(goal_store(c)), state(initial_operator_state(c)) {}
+    HousekeepingDone press(Command command, const std::optional<Transform>& pose = std::nullopt, std::time_t when = 0) {
+        const CommandOutcome o = handler.apply(state, command, pose, when);
+        HousekeepingDone done = housekeeper.handle(housekeeping_request(o, state), true, true);
+        if (done.loaded) state.goal = done.loaded;
+        return done;
+    }
+    void start() { state = housekeeper.load_at_start(state); }
+    CommandHandler handler;
+    Housekeeper housekeeper;
+    OperatorState state;
+};
+
+TEST(Housekeeper, SettingsAndTheSavedGoalSurviveARestart) {
     TempDir dir;
     const Config c = config_in(dir);
     {
-        OperatorController first = operator_controller(c);
-        EXPECT_TRUE(first.load_at_start().empty()) << "first start: no files yet, no complaints";
-        first.handle(Command::kToggleWireframe, std::nullopt, 0);
-        first.handle(Command::kContrastUp, std::nullopt, 0);
-        first.handle(Command::kToggleTracking, std::nullopt, 0);
-        auto o = first.handle(Command::kSetGoalToCurrent, some_pose(4), 1714566896);
-        EXPECT_EQ(o.changed, kChangedGoal);
-        o = first.handle(Command::kSaveGoal, std::nullopt, 0);
-        EXPECT_FALSE(o.refused) << o.message;
-        EXPECT_EQ(o.io, CommandOutcome::Io::kNone) << "the controller did the file work";
+        test::LogCapture log;
+        Panel first(c);
+        first.start();
+        EXPECT_FALSE(contains(log.text(), "[warning]")) << "first start: no files yet, no complaints\n" << log.text();
+        EXPECT_TRUE(contains(log.text(), "goal: none saved yet")) << log.text();
+        first.press(Command::kToggleWireframe);
+        first.press(Command::kContrastUp);
+        first.press(Command::kToggleTracking);
+        first.press(Command::kSetGoalToCurrent, some_pose(4), 1714566896);
+        ASSERT_TRUE(first.state.goal.has_value());
+        const HousekeepingDone saved = first.press(Command::kSaveGoal);
+        EXPECT_TRUE(saved.saved) << log.text();
+        EXPECT_TRUE(contains(log.text(), "goal: 'goal-20240501-123456' saved to " + c.goal.file)) << log.text();
         EXPECT_TRUE(std::filesystem::exists(c.goal.file));
         EXPECT_TRUE(std::filesystem::exists(c.goal.directory + "/goal-20240501-123456.toml"));
         // Set a different goal without saving: a restart goes back to the saved one.
-        first.handle(Command::kSetGoalToCurrent, some_pose(5), 1714566999);
+        first.press(Command::kSetGoalToCurrent, some_pose(5), 1714566999);
     }
-    OperatorController second = operator_controller(c);
-    const auto problems = second.load_at_start();
-    EXPECT_TRUE(problems.empty()) << problems.front();
-    const OperatorState& s = second.state();
+    test::LogCapture log;
+    Panel second(c);
+    second.start();
+    EXPECT_FALSE(contains(log.text(), "[warning]")) << log.text();
+    const OperatorState& s = second.state;
     EXPECT_FALSE(s.aid.wireframe);
     EXPECT_TRUE(s.aid.crosshairs);
     EXPECT_EQ(s.threshold_offset, c.detector.threshold.threshold_offset + c.input.threshold_offset_step);
@@ -398,48 +421,57 @@ TEST(OperatorController, SettingsAndTheSavedGoalSurviveARestart) {
     EXPECT_EQ(s.goal->T_camera_target.matrix(), some_pose(4).matrix());
 }
 
-TEST(OperatorController, LoadGoalRereadsTheFileAndARefusedFileKeepsThePreviousGoal) {
+TEST(Housekeeper, LoadGoalRereadsTheFileAndARefusedFileKeepsThePreviousGoal) {
     TempDir dir;
     const Config c = config_in(dir);
-    OperatorController ctl = operator_controller(c);
-    ctl.load_at_start();
-    ctl.handle(Command::kSetGoalToCurrent, some_pose(6), 1714566896);
-    ASSERT_FALSE(ctl.handle(Command::kSaveGoal, std::nullopt, 0).refused);
-    ctl.handle(Command::kSetGoalToObject, std::nullopt, 0);
-    auto o = ctl.handle(Command::kLoadGoal, std::nullopt, 0);
-    EXPECT_FALSE(o.refused) << o.message;
-    EXPECT_EQ(o.changed, kChangedGoal);
-    EXPECT_EQ(ctl.state().goal->T_camera_target.matrix(), some_pose(6).matrix());
+    test::LogCapture log;
+    Panel panel(c);
+    panel.start();
+    panel.press(Command::kSetGoalToCurrent, some_pose(6), 1714566896);
+    ASSERT_TRUE(panel.press(Command::kSaveGoal).saved);
+    panel.press(Command::kSetGoalToObject);
+    HousekeepingDone done = panel.press(Command::kLoadGoal);
+    ASSERT_TRUE(done.loaded.has_value()) << log.text();
+    EXPECT_EQ(panel.state.goal->T_camera_target.matrix(), some_pose(6).matrix());
 
     // Damaged on disk by someone else: refused, the goal in use stays.
     const std::string good = read_text(c.goal.file);
     write_text(c.goal.file, good.substr(0, good.size() / 3));
-    o = ctl.handle(Command::kLoadGoal, std::nullopt, 0);
-    EXPECT_TRUE(o.refused);
-    EXPECT_EQ(o.changed, 0u);
-    EXPECT_TRUE(contains(o.message, c.goal.file + ":")) << o.message;
-    EXPECT_TRUE(contains(o.message, "keeping goal-20240501-123456")) << o.message;
-    EXPECT_EQ(ctl.state().goal->T_camera_target.matrix(), some_pose(6).matrix());
+    log.clear();
+    done = panel.press(Command::kLoadGoal);
+    EXPECT_FALSE(done.loaded.has_value());
+    EXPECT_TRUE(done.saved) << "a refused load is no failed save";
+    EXPECT_TRUE(contains(log.text(), "[error] goal: " + c.goal.file + ":")) << log.text();
+    EXPECT_TRUE(contains(log.text(), "(the previous goal stays)")) << log.text();
+    EXPECT_EQ(panel.state.goal->T_camera_target.matrix(), some_pose(6).matrix());
 
     // Taken with another camera: refused with what differs.
     Goal other = some_goal(7);
     other.camera.cx = 300.0;
     ASSERT_TRUE(write_goal_file(c.goal.file, other).ok());
-    o = ctl.handle(Command::kLoadGoal, std::nullopt, 0);
-    EXPECT_TRUE(o.refused);
-    EXPECT_TRUE(contains(o.message, "camera.cx = 300 in the goal, 319.5 in the config")) << o.message;
-    EXPECT_EQ(ctl.state().goal->T_camera_target.matrix(), some_pose(6).matrix());
+    log.clear();
+    done = panel.press(Command::kLoadGoal);
+    EXPECT_FALSE(done.loaded.has_value());
+    EXPECT_TRUE(contains(log.text(), "camera.cx = 300 in the goal, 319.5 in the config")) << log.text();
+    EXPECT_EQ(panel.state.goal->T_camera_target.matrix(), some_pose(6).matrix());
+
+    // Once the pipeline has stopped a load is not done (nothing would take the goal).
+    log.clear();
+    const CommandOutcome o = panel.handler.apply(panel.state, Command::kLoadGoal, std::nullopt, 0);
+    done = panel.housekeeper.handle(housekeeping_request(o, panel.state), true, false);
+    EXPECT_FALSE(done.loaded.has_value());
+    EXPECT_TRUE(contains(log.text(), "goal: stopping, not loaded")) << log.text();
 
     // At start, a refused goal file is a warning and no goal.
-    OperatorController restarted = operator_controller(c);
-    const auto problems = restarted.load_at_start();
-    ASSERT_EQ(problems.size(), 1u);
-    EXPECT_TRUE(contains(problems[0], "camera.cx = 300")) << problems[0];
-    EXPECT_TRUE(contains(problems[0], "starting without a goal")) << problems[0];
-    EXPECT_FALSE(restarted.state().goal.has_value());
+    log.clear();
+    Panel restarted(c);
+    restarted.start();
+    EXPECT_TRUE(contains(log.text(), "[warning] goal: ")) << log.text();
+    EXPECT_TRUE(contains(log.text(), "camera.cx = 300")) << log.text();
+    EXPECT_FALSE(restarted.state.goal.has_value());
 }
 
-TEST(OperatorController, NextGoalCyclesTheStoredGoalsSkippingBadOnes) {
+TEST(Housekeeper, NextGoalCyclesTheStoredGoalsSkippingBadOnes) {
     TempDir dir;
     const Config c = config_in(dir);
     std::filesystem::create_directory(c.goal.directory);
@@ -451,17 +483,20 @@ TEST(OperatorController, NextGoalCyclesTheStoredGoalsSkippingBadOnes) {
     write_text(c.goal.directory + "/stored-2b.toml", "not a goal");
     write_text(c.goal.directory + "/.stored-0.toml.tmp", "a temporary");
     write_text(c.goal.directory + "/notes.txt", "not a goal either");
-    OperatorController ctl = operator_controller(c);
-    ctl.load_at_start();
+    test::LogCapture log;
+    Panel panel(c);
+    panel.start();
     std::vector<std::string> seen;
     for (int i = 0; i < 4; ++i) {
-        const auto o = ctl.handle(Command::kNextGoal, std::nullopt, 0);
-        ASSERT_FALSE(o.refused) << o.message;
-        seen.push_back(ctl.state().goal->name);
+        const HousekeepingDone done = panel.press(Command::kNextGoal);
+        ASSERT_TRUE(done.loaded.has_value()) << log.text();
+        seen.push_back(panel.state.goal->name);
     }
     EXPECT_EQ(seen, (std::vector<std::string>{"stored-1", "stored-2", "stored-3", "stored-1"}));
+    EXPECT_TRUE(contains(log.text(), "[warning] goal: skipped ")) << log.text();
+    EXPECT_TRUE(contains(log.text(), "stored-2b.toml")) << log.text();
     std::vector<std::string> skipped;
-    auto g = ctl.store().next_goal("stored-2", &skipped);
+    auto g = panel.housekeeper.store().next_goal("stored-2", &skipped);
     ASSERT_TRUE(g.ok());
     EXPECT_EQ(g->name, "stored-3");
     ASSERT_EQ(skipped.size(), 1u);
@@ -469,37 +504,80 @@ TEST(OperatorController, NextGoalCyclesTheStoredGoalsSkippingBadOnes) {
 
     Config no_dir = c;
     no_dir.goal.directory.clear();
-    OperatorController without = operator_controller(no_dir);
-    const auto o = without.handle(Command::kNextGoal, std::nullopt, 0);
-    EXPECT_TRUE(o.refused);
-    EXPECT_TRUE(contains(o.message, "no [goal] directory configured")) << o.message;
+    Panel without(no_dir);
+    log.clear();
+    const HousekeepingDone done = without.press(Command::kNextGoal);
+    EXPECT_FALSE(done.loaded.has_value());
+    EXPECT_TRUE(contains(log.text(), "no [goal] directory configured")) << log.text();
 }
 
-TEST(OperatorController, ACorruptStateFileKeepsTheConfigsSettings) {
+TEST(Housekeeper, ACorruptStateFileKeepsTheConfigsSettings) {
     TempDir dir;
     const Config c = config_in(dir);
     write_text(c.goal.state_file, "[aid]\ncrosshairs = \"maybe\"\n");
-    OperatorController ctl = operator_controller(c);
-    const auto problems = ctl.load_at_start();
-    ASSERT_EQ(problems.size(), 1u);
-    EXPECT_TRUE(contains(problems[0], "state.toml:2: key 'aid.crosshairs': expected true or false")) << problems[0];
-    EXPECT_TRUE(ctl.state().aid.crosshairs);
+    test::LogCapture log;
+    Panel panel(c);
+    panel.start();
+    EXPECT_TRUE(contains(log.text(), "state.toml:2: key 'aid.crosshairs': expected true or false")) << log.text();
+    EXPECT_TRUE(contains(log.text(), "(the config's settings are used)")) << log.text();
+    EXPECT_TRUE(panel.state.aid.crosshairs);
     // The next change writes a good file again.
-    ctl.handle(Command::kToggleCrosshairs, std::nullopt, 0);
+    EXPECT_TRUE(panel.press(Command::kToggleCrosshairs).saved);
     OperatorState back = initial_operator_state(c);
     ASSERT_TRUE(parse_state(read_text(c.goal.state_file), "state.toml", back).ok());
     EXPECT_FALSE(back.aid.crosshairs);
 }
 
-TEST(OperatorController, SavingWithoutAGoalFileIsRefusedNotLost) {
+TEST(Housekeeper, SavingWithoutAGoalFileIsRefusedNotLost) {
     Config c = default_config();
     c.goal = GoalParams{};
-    OperatorController ctl = operator_controller(c);
-    ctl.handle(Command::kSetGoalToCurrent, some_pose(1), 0);
-    const auto o = ctl.handle(Command::kSaveGoal, std::nullopt, 0);
-    EXPECT_TRUE(o.refused);
-    EXPECT_TRUE(contains(o.message, "nowhere to save")) << o.message;
-    EXPECT_TRUE(ctl.state().goal.has_value()) << "the goal in use stays";
+    test::LogCapture log;
+    Panel panel(c);
+    panel.press(Command::kSetGoalToCurrent, some_pose(1), 0);
+    const HousekeepingDone done = panel.press(Command::kSaveGoal);
+    EXPECT_TRUE(done.saved) << "nowhere configured is the config's choice, not a failed save";
+    EXPECT_TRUE(contains(log.text(), "[warning] goal: no [goal] file or directory configured")) << log.text();
+    EXPECT_TRUE(contains(log.text(), "not saved")) << log.text();
+    EXPECT_TRUE(panel.state.goal.has_value()) << "the goal in use stays";
+}
+
+TEST(Housekeeper, AFailedSaveIsReportedAndTheFinalStateIsWritten) {
+    TempDir dir;
+    Config c = config_in(dir);
+    c.goal.file = dir.file("no-such-dir/goal.toml");
+    c.goal.directory.clear();
+    test::LogCapture log;
+    Panel panel(c);
+    panel.press(Command::kSetGoalToObject);
+    EXPECT_FALSE(panel.press(Command::kSaveGoal).saved);
+    EXPECT_TRUE(contains(log.text(), "[error] goal: " + dir.file("no-such-dir/"))) << log.text();
+    panel.state.aid.crosshairs = false;
+    EXPECT_TRUE(panel.housekeeper.save_final(panel.state));
+    OperatorState back = initial_operator_state(c);
+    ASSERT_TRUE(parse_state(read_text(c.goal.state_file), "state.toml", back).ok());
+    EXPECT_FALSE(back.aid.crosshairs);
+    Config unwritable = c;
+    unwritable.goal.state_file = dir.file("no-such-dir/state.toml");
+    EXPECT_FALSE(Housekeeper(goal_store(unwritable)).save_final(panel.state));
+}
+
+TEST(Housekeeper, ABatchWritesEachFileOnceWithTheNewestContent) {
+    using K = HousekeepingRequest::Kind;
+    auto request = [](K kind, const char* goal) {
+        HousekeepingRequest r;
+        r.kind = kind;
+        if (goal) {
+            r.state.goal = some_goal(1);
+            r.state.goal->name = goal;
+        }
+        return r;
+    };
+    const std::vector<HousekeepingRequest> batch = {request(K::kSaveState, nullptr), request(K::kSaveGoal, "a"),
+                                                    request(K::kSaveGoal, "b"),      request(K::kSaveState, nullptr),
+                                                    request(K::kSaveGoal, "a"),      request(K::kLog, nullptr)};
+    std::vector<bool> skipped;
+    for (std::size_t i = 0; i < batch.size(); ++i) skipped.push_back(superseded(batch, i));
+    EXPECT_EQ(skipped, (std::vector<bool>{true, true, false, false, false, false}));
 }
 
 }  // namespace

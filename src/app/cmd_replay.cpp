@@ -1,16 +1,24 @@
 // teleaid replay --config FILE --log OUT.jsonl SOURCE  (docs/DESIGN.md "teleaid replay")
 #include <sys/stat.h>
 
+#include <chrono>
 #include <cstdio>
 #include <ctime>
+#include <memory>
+#include <optional>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "commands.hpp"
+#include "input_thread.hpp"
 #include "live_session.hpp"
 #include "options.hpp"
 #include "teleaid/capture/trajectory.hpp"
 #include "teleaid/config/config.hpp"
+#include "teleaid/config/from_config.hpp"
+#include "teleaid/devices/make_command_source.hpp"
+#include "teleaid/pipeline/housekeeper.hpp"
 
 namespace teleaid::app {
 namespace {
@@ -35,6 +43,9 @@ const char* kReplayHelp =
     "  --source synthetic the synthetic camera ([source] trajectory, or --trajectory NAME:\n"
     "                     approach, sweep, exit, occluder, tour, still), --frames N (default 300)\n"
     "  --goal-to-approach the goal is the approach trajectory's goal pose (pose error in the log)\n"
+    "  --panel            the config's [buttons] (a script, say) drive the replay as they drive the\n"
+    "                     service, with [goal]'s files: state and goal read at start, saves written,\n"
+    "                     the state written at the end (exit 1 when a save fails)\n"
     "  --telemetry HOST:PORT  a UDP datagram per frame to HOST:PORT as well (repeatable; README\n"
     "                     \"Telemetry\"), beside the config's [telemetry] destinations\n";
 
@@ -51,6 +62,7 @@ int cmd_replay(int argc, char** argv) {
     const std::string source_kind = opt.value("--source"), trajectory = opt.value("--trajectory");
     const bool fast = opt.flag("--fast");
     const bool goal_to_approach = opt.flag("--goal-to-approach");
+    const bool panel = opt.flag("--panel");
     const std::vector<std::string> telemetry = opt.values("--telemetry");
     auto every = opt.integer("--every", 30, 1, 1'000'000), frames = opt.integer("--frames", 300, 1, kMaxSyntheticFrames);
     if (!every || !frames) {
@@ -109,6 +121,13 @@ int cmd_replay(int argc, char** argv) {
         return 1;
     }
     LiveSession& s = **session;
+    // --panel: the service's housekeeping (pipeline/housekeeper.hpp) and button thread.
+    std::optional<Housekeeper> housekeeper;
+    if (panel) {
+        housekeeper.emplace(goal_store(config));
+        s.vision().set_state(housekeeper->load_at_start(initial_operator_state(config)));
+        if (DisplaySink* d = s.display()) housekeeper->on_snapshot([d] { d->request_snapshot(); });
+    }
     if (goal_to_approach) {
         Goal g = make_goal(Trajectory::goal_pose(), config.camera, config.target, std::time(nullptr));
         g.name = "approach-goal";
@@ -118,8 +137,26 @@ int cmd_replay(int argc, char** argv) {
         std::fprintf(stderr, "teleaid replay: %s\n", r.message().c_str());
         return 1;
     }
-    s.wait_finished();
-    s.stop();
+    bool saved_all = true;
+    if (housekeeper) {
+        auto input = make_command_source(config.input);
+        if (!input) {
+            std::fprintf(stderr, "teleaid replay: --panel: %s\n", input.message().c_str());
+            return 1;
+        }
+        auto buttons = std::make_unique<InputThread>(std::move(input).value(), s.pipeline());
+        while (!s.pipeline().stats().finished) {
+            saved_all = housekeeper->drain(s.pipeline(), true) && saved_all;
+            std::this_thread::sleep_for(std::chrono::milliseconds(20));
+        }
+        buttons.reset();
+        s.stop();
+        saved_all = housekeeper->drain(s.pipeline(), false) && saved_all;
+        saved_all = housekeeper->save_final(s.vision().state()) && saved_all;
+    } else {
+        s.wait_finished();
+        s.stop();
+    }
     const PipelineStats st = s.pipeline().stats();
     std::fprintf(stderr, "teleaid replay: %llu frames, %llu shown, %llu source errors\n",
                  static_cast<unsigned long long>(st.captured), static_cast<unsigned long long>(st.shown),
@@ -128,6 +165,10 @@ int cmd_replay(int argc, char** argv) {
     // A damaged recording ends the replay: what came before it was shown and logged.
     if (s.pipeline().source_failed()) {
         std::fprintf(stderr, "teleaid replay: %s\n", s.pipeline().source_error().c_str());
+        return 1;
+    }
+    if (!saved_all) {
+        std::fprintf(stderr, "teleaid replay: the operator's state or a goal was not saved\n");
         return 1;
     }
     return 0;

@@ -21,14 +21,14 @@
 
 #include "commands.hpp"
 #include "config_check.hpp"
+#include "input_thread.hpp"
 #include "live_session.hpp"
 #include "options.hpp"
 #include "teleaid/capture/backoff.hpp"
 #include "teleaid/config/config.hpp"
 #include "teleaid/config/from_config.hpp"
 #include "teleaid/devices/make_command_source.hpp"
-#include "teleaid/goal/goal_store.hpp"
-#include "teleaid/pipeline/state_file.hpp"
+#include "teleaid/pipeline/housekeeper.hpp"
 #include "teleaid/service/logging.hpp"
 #include "teleaid/service/notifier.hpp"
 
@@ -68,157 +68,6 @@ std::string status_text(const PipelineStats& st, double fps) {
                   static_cast<unsigned long long>(st.dropped_source + st.dropped_vision + st.dropped_display),
                   static_cast<unsigned long long>(st.source_errors));
     return buf;
-}
-
-// The button panel on its own thread: presses become commands in the pipeline's ring.
-class InputThread {
-public:
-    InputThread(std::unique_ptr<CommandSource> source, Pipeline& pipeline)
-        : source_(std::move(source)), pipeline_(pipeline) {
-        if (!source_) return;
-        if (Result<void> r = source_->start(); !r.ok()) spdlog::warn("buttons: {}", r.message());
-        thread_ = std::thread([this] { loop(); });
-    }
-    ~InputThread() {
-        if (!source_) return;
-        stop_.store(true);
-        source_->wake();
-        thread_.join();
-        source_->stop();
-    }
-
-private:
-    void loop() {
-        std::vector<CommandEvent> events;
-        events.reserve(64);
-        bool reported = false;
-        while (!stop_.load()) {
-            events.clear();
-            const Result<WaitStatus> w = source_->wait(500, events);
-            for (const CommandEvent& e : events) {
-                spdlog::debug("buttons: {}", to_string(e.command));
-                // Nothing the operator asked for is dropped: a full queue is waited out (the
-                // vision thread empties it every frame).
-                while (!pipeline_.post_command(e) && !stop_.load())
-                    std::this_thread::sleep_for(std::chrono::milliseconds(2));
-            }
-            if (!w.ok()) {
-                if (!reported) spdlog::error("buttons: {}", w.message());
-                reported = true;
-                std::this_thread::sleep_for(std::chrono::milliseconds(200));
-                continue;
-            }
-            reported = false;
-            if (*w == WaitStatus::kEnd) return;
-        }
-    }
-    std::unique_ptr<CommandSource> source_;
-    Pipeline& pipeline_;
-    std::atomic<bool> stop_{false};
-    std::thread thread_;
-};
-
-// The operator's settings and goal from [goal]'s files (warnings for what is refused).
-OperatorState load_operator_state(const Config& config, const GoalStore& store) {
-    OperatorState st = initial_operator_state(config);
-    if (!config.goal.state_file.empty()) {
-        if (Result<void> r = load_state_file(config.goal.state_file, st); !r.ok())
-            spdlog::warn("state: {} (the config's settings are used)", r.message());
-    }
-    if (!config.goal.file.empty()) {
-        if (auto g = store.load_goal(); g.ok()) {
-            spdlog::info("goal: '{}' loaded from {}", g->name, config.goal.file);
-            st.goal = std::move(g).value();
-        } else {
-            spdlog::warn("goal: {}", g.message());
-        }
-    }
-    return st;
-}
-
-// Whether a later request in the batch makes this one's file write needless: the state file
-// holds only the newest state, and a goal saved again under the same name only the newest pose.
-bool superseded(const std::vector<HousekeepingRequest>& batch, std::size_t i) {
-    using K = HousekeepingRequest::Kind;
-    const HousekeepingRequest& r = batch[i];
-    for (std::size_t j = i + 1; j < batch.size(); ++j) {
-        if (r.kind == K::kSaveState && batch[j].kind == K::kSaveState) return true;
-        if (r.kind == K::kSaveGoal && batch[j].kind == K::kSaveGoal && r.state.goal && batch[j].state.goal &&
-            r.state.goal->name == batch[j].state.goal->name)
-            return true;
-    }
-    return false;
-}
-
-// The file work the vision thread hands over. `session` is null once the pipeline has stopped:
-// then saves are still done, loads and snapshots (which need the pipeline) are not.
-// Returns false when a save failed.
-bool handle(const HousekeepingRequest& r, bool write, const GoalStore& store, LiveSession* session) {
-    using K = HousekeepingRequest::Kind;
-    switch (r.kind) {
-        case K::kLog:
-            if (!r.message.empty()) spdlog::info("panel: {}", r.message);
-            return true;
-        case K::kSaveState:
-            spdlog::info("panel: {}", r.message);
-            if (write && !store.params().state_file.empty())
-                if (Result<void> w = save_state_file(store.params().state_file, r.state); !w.ok()) {
-                    spdlog::error("state: {}", w.message());
-                    return false;
-                }
-            return true;
-        case K::kSaveGoal:
-            spdlog::info("panel: {}", r.message);
-            if (!r.state.goal || !write) return true;
-            if (store.params().file.empty()) {
-                spdlog::warn("goal: no [goal] file configured: '{}' not saved", r.state.goal->name);
-                return true;
-            }
-            if (Result<void> w = store.save_goal(*r.state.goal); !w.ok()) {
-                spdlog::error("goal: {}", w.message());
-                return false;
-            }
-            spdlog::info("goal: '{}' saved to {}", r.state.goal->name, store.params().file);
-            return true;
-        case K::kLoadGoal:
-        case K::kNextGoal: {
-            spdlog::info("panel: {}", r.message);
-            if (!session) {
-                spdlog::info("goal: stopping, not loaded");
-                return true;
-            }
-            std::vector<std::string> skipped;
-            auto g = r.kind == K::kLoadGoal ? store.load_goal()
-                                            : store.next_goal(r.state.goal ? r.state.goal->name : "", &skipped);
-            for (const auto& s : skipped) spdlog::warn("goal: skipped {}", s);
-            if (!g.ok()) {
-                spdlog::error("goal: {} (the previous goal stays)", g.message());
-                return true;
-            }
-            spdlog::info("goal: '{}' loaded", g->name);
-            if (!session->pipeline().post_goal(std::optional<Goal>(std::move(g).value())))
-                spdlog::warn("goal: vision queue full, try again");
-            return true;
-        }
-        case K::kSnapshot:
-            spdlog::info("panel: {}", r.message);
-            if (!session) return true;
-            if (DisplaySink* d = session->display()) d->request_snapshot();
-            return true;
-    }
-    return true;
-}
-
-// Takes every request waiting in the pipeline's ring and does them in order, writing each file
-// once per batch (superseded()). Returns false when a save failed.
-bool drain_housekeeping(Pipeline& pipeline, const GoalStore& store, LiveSession* session,
-                        std::vector<HousekeepingRequest>& batch) {
-    batch.clear();
-    HousekeepingRequest request;
-    while (pipeline.poll_housekeeping(request)) batch.push_back(std::move(request));
-    bool ok = true;
-    for (std::size_t i = 0; i < batch.size(); ++i) ok = handle(batch[i], !superseded(batch, i), store, session) && ok;
-    return ok;
 }
 
 // Every problem check-config would report for `config`, as one line for the log.
@@ -317,17 +166,15 @@ int cmd_run(int argc, char** argv) {
     options.telemetry_destinations = telemetry;
     // The config that ran before a reload: if the reloaded one cannot start, it runs again.
     std::optional<Config> previous;
-    std::vector<HousekeepingRequest> batch;
-    batch.reserve(64);
     bool stop = false;
     int exit_status = 0;
     Backoff backoff(config.source.reopen_min_ms, config.source.reopen_max_ms);
     bool retrying = false;
     while (!stop) {
-        GoalStore store(config.goal, config.camera, config.target);
+        Housekeeper housekeeper(goal_store(config));
         auto created = LiveSession::create(config, options);
         // The goal and settings go to the vision stage before its thread starts; it owns them from then on.
-        if (created.ok()) (*created)->vision().set_state(load_operator_state(config, store));
+        if (created.ok()) (*created)->vision().set_state(housekeeper.load_at_start(initial_operator_state(config)));
         Result<void> started = created.ok() ? (*created)->start() : Result<void>(created.error());
         if (!started.ok()) {
             if (previous) {
@@ -365,7 +212,10 @@ int cmd_run(int argc, char** argv) {
         previous.reset();
         backoff.reset();
         std::unique_ptr<LiveSession> session = std::move(created).value();
-        if (DisplaySink* d = session->display()) d->snapshot_path(snapshot);
+        if (DisplaySink* d = session->display()) {
+            d->snapshot_path(snapshot);
+            housekeeper.on_snapshot([d] { d->request_snapshot(); });
+        }
         auto input = make_command_source(config.input);
         if (!input) spdlog::error("buttons: {} (running without the panel)", input.message());
         auto buttons = std::make_unique<InputThread>(input.ok() ? std::move(input).value() : nullptr, session->pipeline());
@@ -398,7 +248,7 @@ int cmd_run(int argc, char** argv) {
                     break;
                 case Wake::kNone: break;
             }
-            (void)drain_housekeeping(session->pipeline(), store, session.get(), batch);
+            (void)housekeeper.drain(session->pipeline(), true);
 
             const PipelineStats st = session->pipeline().stats();
             if (st.finished) {
@@ -438,15 +288,10 @@ int cmd_run(int argc, char** argv) {
         // stop is written.
         buttons.reset();
         session->stop();
-        bool saved_all = drain_housekeeping(session->pipeline(), store, nullptr, batch);
-        // The threads are joined: the vision stage's state can be read.
-        const OperatorState saved = session->vision().state();
-        // The running session's store: after a reload `config` is already the new one.
-        if (!store.params().state_file.empty())
-            if (Result<void> w = save_state_file(store.params().state_file, saved); !w.ok()) {
-                spdlog::error("state: {}", w.message());
-                saved_all = false;
-            }
+        bool saved_all = housekeeper.drain(session->pipeline(), false);
+        // The threads are joined: the vision stage's state can be read. The running session's
+        // housekeeper: after a reload `config` is already the new one.
+        saved_all = housekeeper.save_final(session->vision().state()) && saved_all;
         const PipelineStats st = session->pipeline().stats();
         spdlog::info("stopped: {} frames shown, {} dropped, {} camera errors", st.shown,
                      st.dropped_source + st.dropped_vision + st.dropped_display, st.source_errors);

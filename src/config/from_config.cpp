@@ -27,8 +27,4 @@ CommandHandler command_handler(const Config& config) {
 
 GoalStore goal_store(const Config& config) { return GoalStore(config.goal, config.camera, config.target); }
 
-OperatorController operator_controller(const Config& config) {
-    return OperatorController(command_handler(config), goal_store(config), initial_operator_state(config));
-}
-
 }  // namespace teleaid

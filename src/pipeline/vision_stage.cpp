@@ -13,6 +13,22 @@ constexpr double kRadToDeg = 180.0 / std::numbers::pi;
 
 }  // namespace
 
+HousekeepingRequest housekeeping_request(const CommandOutcome& o, const OperatorState& state) {
+    HousekeepingRequest r;
+    r.message = o.message;
+    switch (o.io) {
+        case CommandOutcome::Io::kSaveGoal: r.kind = HousekeepingRequest::Kind::kSaveGoal; break;
+        case CommandOutcome::Io::kLoadGoal: r.kind = HousekeepingRequest::Kind::kLoadGoal; break;
+        case CommandOutcome::Io::kNextGoal: r.kind = HousekeepingRequest::Kind::kNextGoal; break;
+        case CommandOutcome::Io::kSnapshot: r.kind = HousekeepingRequest::Kind::kSnapshot; break;
+        case CommandOutcome::Io::kNone:
+            r.kind = o.state_to_save ? HousekeepingRequest::Kind::kSaveState : HousekeepingRequest::Kind::kLog;
+            break;
+    }
+    r.state = state;
+    return r;
+}
+
 VisionStage::VisionStage(const VisionStageParams& params)
     : params_(params),
       tracker_(params.camera, params.target, params.detector, params.tracker),
@@ -35,19 +51,7 @@ std::optional<HousekeepingRequest> VisionStage::apply(const CommandEvent& event)
         tracker_.set_threshold_params(p);
     }
     if (o.changed & kChangedTracking) tracker_.set_enabled(state_.tracking);
-    HousekeepingRequest r;
-    r.message = o.message;
-    switch (o.io) {
-        case CommandOutcome::Io::kSaveGoal: r.kind = HousekeepingRequest::Kind::kSaveGoal; break;
-        case CommandOutcome::Io::kLoadGoal: r.kind = HousekeepingRequest::Kind::kLoadGoal; break;
-        case CommandOutcome::Io::kNextGoal: r.kind = HousekeepingRequest::Kind::kNextGoal; break;
-        case CommandOutcome::Io::kSnapshot: r.kind = HousekeepingRequest::Kind::kSnapshot; break;
-        case CommandOutcome::Io::kNone:
-            r.kind = o.state_to_save ? HousekeepingRequest::Kind::kSaveState : HousekeepingRequest::Kind::kLog;
-            break;
-    }
-    r.state = state_;
-    return r;
+    return housekeeping_request(o, state_);
 }
 
 void VisionStage::process(CapturedFrame& frame, AidFrame& out) {

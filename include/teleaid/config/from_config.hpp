@@ -4,7 +4,6 @@
 
 #include "teleaid/config/config.hpp"
 #include "teleaid/goal/goal_store.hpp"
-#include "teleaid/pipeline/operator_controller.hpp"
 #include "teleaid/pipeline/operator_state.hpp"
 #include "teleaid/pipeline/vision_stage.hpp"
 
@@ -17,6 +16,5 @@ OperatorState initial_operator_state(const Config& config);
 CommandHandler command_handler(const Config& config);
 // [goal], checked against [camera] and [target].
 GoalStore goal_store(const Config& config);
-OperatorController operator_controller(const Config& config);
 
 }  // namespace teleaid

@@ -1,6 +1,6 @@
 // Where goals live on disk ([goal] of the config). The operator's settings (goal.state_file)
-// are pipeline/state_file.hpp's, the controller that runs panel commands against both
-// pipeline/operator_controller.hpp's.
+// are pipeline/state_file.hpp's; the file work of the panel's commands against both is
+// pipeline/housekeeper.hpp's.
 //
 //   goal.file       the current goal: loaded at start, written by "save goal", read by "load goal"
 //   goal.directory  stored goals (*.toml, in file-name order) cycled by "next goal"; "save goal"

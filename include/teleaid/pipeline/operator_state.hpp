@@ -3,8 +3,8 @@
 //
 // CommandHandler is pure (no files, no clock): it applies a command to an OperatorState and
 // says what changed, so the pipeline can apply that within one frame. The file side of the
-// goal commands (save, load, next) is GoalStore's (goal/goal_store.hpp); OperatorController
-// (operator_controller.hpp) ties the two together. Here in pipeline because it joins display's
+// goal commands (save, load, next) is GoalStore's (goal/goal_store.hpp), done off the vision
+// thread by the Housekeeper (housekeeper.hpp). Here in pipeline because it joins display's
 // toggles, input's commands and goal's files (docs/DESIGN.md "Layering").
 #pragma once
 
@@ -47,13 +47,13 @@ enum StateChange : std::uint32_t {
 };
 
 struct CommandOutcome {
-    // File work a command asks for; CommandHandler leaves it to the caller (GoalStore), the
-    // controller does it and sets it back to kNone. kSnapshot is the display's to do.
+    // File work a command asks for; CommandHandler leaves it to the caller: VisionStage hands
+    // it over as a HousekeepingRequest, the Housekeeper does it. kSnapshot is the display's.
     enum class Io : std::uint8_t { kNone, kSaveGoal, kLoadGoal, kNextGoal, kSnapshot };
 
     Command command = Command::kCount;
     std::uint32_t changed = 0;   // StateChange bits
-    bool refused = false;        // no effect (no pose to take a goal from, no goal to save, file refused)
+    bool refused = false;        // no effect (no pose to take a goal from, no goal to save)
     bool state_to_save = false;  // the persisted settings changed: write the state file
     Io io = Io::kNone;
     std::string message;         // one line for the log and the screen ("crosshairs off", …)

@@ -31,6 +31,10 @@ struct HousekeepingRequest {
     std::string message;   // what the command did, for the log
 };
 
+// What a command's outcome leaves for the housekeeping thread (VisionStage::apply): its file
+// work, or only its message for the log, with the state after it.
+HousekeepingRequest housekeeping_request(const CommandOutcome& outcome, const OperatorState& state);
+
 // What the vision stage is made of (config/from_config.hpp assembles it from a Config).
 struct VisionStageParams {
     CameraModel camera;
