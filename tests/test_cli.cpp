@@ -769,6 +769,48 @@ TEST_F(Cli, ReplayPanelSavesAndRestoresTheOperatorsGoalAndSettingsAsTheServiceDo
     EXPECT_TRUE(contains(r.err, "no-such-dir")) << r;
 }
 
+// Issue 13: check-config lists every problem of a file, each as FILE:LINE: key, in line order,
+// not only the first; a key that fails keeps its default, so one mistake hides no other.
+TEST_F(Cli, CheckConfigListsEveryProblemWithFileLineAndKey) {
+    const std::string file = path("three.toml");
+    write_file(file,
+               "[camera]\n"
+               "fx = -5\n"                       // 2: out of range
+               "width = \"wide\"\n"               // 3: wrong type, same section
+               "[tracker]\n"
+               "min_window_px = 40\n"
+               "[display]\n"
+               "video_scal = 3\n"                // 7: unknown key
+               "[aid]\n"
+               "crosshairs = true\n");
+    const ProcResult r = run_teleaid({"check-config", file});
+    EXPECT_EQ(r.status, 1) << r;
+    EXPECT_TRUE(r.out.empty()) << r;
+    const std::vector<std::string> lines = lines_of(r.err);
+    ASSERT_EQ(lines.size(), 3u) << r;
+    EXPECT_EQ(lines[0].rfind(file + ":2: key 'camera.fx': ", 0), 0u) << lines[0];
+    EXPECT_EQ(lines[1].rfind(file + ":3: key 'camera.width': expected an integer", 0), 0u) << lines[1];
+    EXPECT_EQ(lines[2].rfind(file + ":7: unknown key 'display.video_scal'", 0), 0u) << lines[2];
+
+    // An unknown section does not stop the reading either.
+    write_file(file, "[camra]\nfx = 1\n[pose]\nmax_iterations = 0\n");
+    const ProcResult two = run_teleaid({"check-config", file});
+    EXPECT_EQ(two.status, 1) << two;
+    ASSERT_EQ(lines_of(two.err).size(), 2u) << two;
+    EXPECT_TRUE(contains(two.err, file + ":1: unknown section '[camra]'")) << two;
+    EXPECT_TRUE(contains(two.err, file + ":4: key 'pose.max_iterations': must be in 1..1000, got 0")) << two;
+}
+
+// Issue 13: `run` without --config takes the installed /etc/teleaid/teleaid.toml, and says so;
+// where there is none it refuses with what to do, rather than start the embedded default.
+TEST_F(Cli, RunWithoutConfigNeedsTheInstalledOne) {
+    if (std::filesystem::exists("/etc/teleaid/teleaid.toml")) GTEST_SKIP() << "an installed config exists here";
+    const ProcResult r = run_teleaid({"run"}, std::chrono::seconds(30));
+    EXPECT_EQ(r.status, 1) << r;
+    EXPECT_TRUE(contains(r.err, "no --config given and no /etc/teleaid/teleaid.toml installed")) << r;
+    EXPECT_TRUE(contains(r.err, "--config FILE")) << r;
+}
+
 TEST_F(Cli, ConfigWithUnknownKeyNamesFileLineAndKey) {
     ASSERT_NO_FATAL_FAILURE(write_file(path("unknown.toml"), "# a comment first\n[camera]\nfxx = 3\n"));
     const ProcResult r = run_teleaid({"detect", "--config", path("unknown.toml"), path("a.pgm")});

@@ -21,6 +21,7 @@
 
 #include "commands.hpp"
 #include "config_check.hpp"
+#include "config_option.hpp"
 #include "input_thread.hpp"
 #include "live_session.hpp"
 #include "options.hpp"
@@ -36,7 +37,7 @@ namespace teleaid::app {
 namespace {
 
 const char* kRunHelp =
-    "usage: teleaid run --config FILE [--log OUT.jsonl] [--snapshot FILE.png] [--telemetry HOST:PORT]...\n"
+    "usage: teleaid run [--config FILE] [--log OUT.jsonl] [--snapshot FILE.png] [--telemetry HOST:PORT]...\n"
     "The service: the camera ([source]), the tracker, the operator's screen ([display]) and the\n"
     "button panel ([buttons]), with the goal and the operator's settings kept in [goal]'s files.\n"
     "Under systemd (Type=notify) it sends READY=1 once frames reach the screen, STATUS= with the\n"
@@ -47,7 +48,8 @@ const char* kRunHelp =
     "then cannot start on the devices gives way to the previous config again. SIGUSR1 stalls the\n"
     "vision thread (testing the watchdog). A camera or framebuffer missing at start is retried with\n"
     "backoff (SIGHUP then re-reads the config).\n"
-    "options: --log FILE   one JSON line per frame shown (as `teleaid replay`)\n"
+    "options: --config F   the config (default /etc/teleaid/teleaid.toml, which must then exist)\n"
+    "         --log FILE   one JSON line per frame shown (as `teleaid replay`)\n"
     "         --snapshot F where the panel's snapshot command writes (default /tmp/teleaid-snapshot.png)\n"
     "         --telemetry HOST:PORT  a UDP datagram per frame to HOST:PORT, beside [telemetry]'s (repeatable)\n";
 
@@ -118,14 +120,20 @@ int cmd_run(int argc, char** argv) {
         std::fputs(kRunHelp, stdout);
         return 0;
     }
-    const std::string config_path = opt.value("--config");
+    const std::string given_config = opt.value("--config");
     const std::string log_path = opt.value("--log");
     const std::string snapshot = opt.value("--snapshot", "/tmp/teleaid-snapshot.png");
     const std::vector<std::string> telemetry = opt.values("--telemetry");
-    if (config_path.empty() || !opt.rest().empty()) {
+    if (!opt.rest().empty()) {
         std::fputs(kRunHelp, stderr);
         return 2;
     }
+    const auto resolved = config_path_or_installed(given_config);
+    if (!resolved) {
+        std::fprintf(stderr, "teleaid run: %s\n", resolved.message().c_str());
+        return 1;
+    }
+    const std::string config_path = *resolved;
     auto loaded = load_config(config_path);
     if (!loaded) {
         std::fprintf(stderr, "teleaid run: %s\n", loaded.message().c_str());

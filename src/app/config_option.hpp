@@ -33,4 +33,16 @@ inline Result<Config> config_or_installed(const std::string& path) {
     return default_config();
 }
 
+// --config FILE of `run`: the file; without one the installed config, which must exist (the
+// service does not start the embedded default's synthetic camera by accident). The log says which.
+inline Result<std::string> config_path_or_installed(const std::string& path) {
+    if (!path.empty()) return path;
+    std::error_code ec;
+    if (!std::filesystem::is_regular_file(kInstalledConfig, ec))
+        return make_error(std::string("no --config given and no ") + kInstalledConfig +
+                          " installed: give the config with --config FILE (teleaid check-config FILE checks it)");
+    spdlog::info("config: {} (no --config given)", kInstalledConfig);
+    return std::string(kInstalledConfig);
+}
+
 }  // namespace teleaid::app

@@ -182,12 +182,12 @@ Result<Config> parse_config(const std::string& toml_text, const std::string& nam
         if (!found) {
             r.fail(line, node.is_table() ? "unknown section '[" + std::string(key.str()) + "]'"
                                          : "unknown key '" + std::string(key.str()) + "'");
-            break;
+            continue;
         }
         if (!node.is_table()) {
             r.fail(line, "key '" + found->name + "': expected a table [" + found->name + "], got " +
                              std::string(type_name(node.type())));
-            break;
+            continue;
         }
         found->table = node.as_table();
         found->line = line;
@@ -201,25 +201,35 @@ Result<Config> parse_config(const std::string& toml_text, const std::string& nam
         assert(false && "section list and readers disagree");
         return sections[0];
     };
-    read_camera(r, section("camera"), cfg.camera);
-    read_target(r, section("target"), cfg.target);
-    read_threshold(r, section("threshold"), cfg.detector.threshold);
-    read_components(r, section("components"), cfg.detector.components);
-    read_ccc(r, section("ccc"), cfg.detector.ccc);
-    read_target_match(r, section("target_match"), cfg.detector.target);
-    read_pose(r, section("pose"), cfg.detector.pose);
-    read_pose_error(r, section("pose_error"), cfg);
-    read_source_section(r, section("source"), cfg);
-    read_pipeline_section(r, section("pipeline"), cfg);
-    read_tracker_section(r, section("tracker"), cfg);
-    read_display_section(r, section("display"), cfg);
-    read_aid_section(r, section("aid"), cfg);
-    read_buttons_section(r, section("buttons"), cfg);
-    read_goal_section(r, section("goal"), cfg);
-    read_service_section(r, section("service"), cfg);
-    read_telemetry_section(r, section("telemetry"), cfg);
+    // Each section read on its own: within a reader failed() speaks of its section alone, so one
+    // bad key does not hide the next section's problems.
+    using Read = void (*)(Reader&, const Section&, Config&);
+    const std::pair<std::string_view, Read> readers[] = {
+        {"camera", [](Reader& rd, const Section& s, Config& c) { read_camera(rd, s, c.camera); }},
+        {"target", [](Reader& rd, const Section& s, Config& c) { read_target(rd, s, c.target); }},
+        {"threshold", [](Reader& rd, const Section& s, Config& c) { read_threshold(rd, s, c.detector.threshold); }},
+        {"components", [](Reader& rd, const Section& s, Config& c) { read_components(rd, s, c.detector.components); }},
+        {"ccc", [](Reader& rd, const Section& s, Config& c) { read_ccc(rd, s, c.detector.ccc); }},
+        {"target_match", [](Reader& rd, const Section& s, Config& c) { read_target_match(rd, s, c.detector.target); }},
+        {"pose", [](Reader& rd, const Section& s, Config& c) { read_pose(rd, s, c.detector.pose); }},
+        {"pose_error", read_pose_error},
+        {"source", read_source_section},
+        {"pipeline", read_pipeline_section},
+        {"tracker", read_tracker_section},
+        {"display", read_display_section},
+        {"aid", read_aid_section},
+        {"buttons", read_buttons_section},
+        {"goal", read_goal_section},
+        {"service", read_service_section},
+        {"telemetry", read_telemetry_section},
+    };
+    for (const auto& [name, read] : readers) {
+        r.begin_section();
+        read(r, section(name), cfg);
+    }
+    r.begin_section();
     read_deprecated_retry_keys(r, section("source"), section("service"), cfg);
-    if (r.failed()) return r.error();
+    if (r.any_failed()) return r.error();
     cfg.warnings = r.take_warnings();
     return cfg;
 }

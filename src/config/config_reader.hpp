@@ -1,8 +1,11 @@
-// The config reader shared by every section parser (private to src/config). A Reader keeps the
-// first error, "FILE:LINE: key 'section.key': what is wrong"; after it every call is a no-op, so
-// a section parser is a straight list of keys. Each module's section lives in section_<name>.cpp.
+// The config reader shared by every section parser (private to src/config). A Reader collects
+// every error, "FILE:LINE: key 'section.key': what is wrong", so that check-config lists them
+// all; a key that fails keeps its default, and a section's checks across keys (max >= min …) run
+// only where the section's keys read cleanly (failed()). A section parser stays a straight list
+// of keys.
 #pragma once
 
+#include <algorithm>
 #include <cassert>
 #include <cmath>
 #include <cstdio>
@@ -12,6 +15,7 @@
 #include <optional>
 #include <string>
 #include <string_view>
+#include <utility>
 #include <vector>
 
 #include <toml++/toml.h>
@@ -71,19 +75,40 @@ struct Section {
     const toml::node* get(std::string_view key) const { return table ? table->get(key) : nullptr; }
 };
 
-// Reads values into a Config, keeping the first error: after one, every call is a no-op, so
-// the reading code stays a straight list of keys.
+// Reads values into a Config, collecting every error (one line each, in file order of the
+// sections as read).
 class Reader {
 public:
+    // More than this many problems in one file are not listed one by one.
+    static constexpr std::size_t kMaxErrors = 100;
+
     explicit Reader(std::string file) : file_(std::move(file)) {}
 
-    bool failed() const { return error_.has_value(); }
+    // The section read from now on: failed() speaks of it alone.
+    void begin_section() { section_errors_ = 0; }
+    // An error in the current section (its checks across keys are then skipped).
+    bool failed() const { return section_errors_ > 0; }
+    // An error anywhere in the file.
+    bool any_failed() const { return !errors_.empty(); }
+    std::size_t error_count() const { return errors_.size(); }
     const std::string& file() const { return file_; }
-    const Error& error() const { return *error_; }
+    // Every problem, one "FILE:LINE: ..." line each, in line order.
+    Error error() const {
+        std::vector<std::pair<int, std::string>> sorted = errors_;
+        std::stable_sort(sorted.begin(), sorted.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+        std::string text;
+        for (const auto& e : sorted) text += (text.empty() ? "" : "\n") + e.second;
+        if (dropped_ > 0) text += "\n" + file_ + ": " + std::to_string(dropped_) + " more problems not listed";
+        return make_error(std::move(text));
+    }
 
     void fail(int line, std::string what) {
-        if (error_) return;
-        error_ = make_error(file_ + ":" + std::to_string(line) + ": " + std::move(what));
+        ++section_errors_;
+        if (errors_.size() >= kMaxErrors) {
+            ++dropped_;
+            return;
+        }
+        errors_.emplace_back(line, file_ + ":" + std::to_string(line) + ": " + std::move(what));
     }
     void fail_key(int line, const Section& s, std::string_view key, std::string what) {
         fail(line, "key '" + s.name + "." + std::string(key) + "': " + std::move(what));
@@ -133,7 +158,7 @@ public:
 
     void number(const Section& s, std::string_view key, double& out, Range range) {
         const toml::node* n = s.get(key);
-        if (failed() || !n) return;
+        if (!n) return;
         double v = 0.0;
         if (!to_number(*n, s, key, v)) return;
         if (!range.contains(v)) {
@@ -145,7 +170,7 @@ public:
 
     void integer(const Section& s, std::string_view key, int& out, long long lo, long long hi) {
         const toml::node* n = s.get(key);
-        if (failed() || !n) return;
+        if (!n) return;
         const auto* i = n->as_integer();
         if (!i) {
             fail_key(line_of(*n), s, key, "expected an integer, got " + std::string(type_name(n->type())));
@@ -163,13 +188,13 @@ public:
     // An array of exactly `count` numbers, each in `range`.
     void numbers(const Section& s, std::string_view key, double* out, std::size_t count, Range range) {
         const toml::node* n = s.get(key);
-        if (failed() || !n) return;
+        if (!n) return;
         read_numbers(*n, s, key, out, count, range, "");
     }
 
     void string(const Section& s, std::string_view key, std::string& out) {
         const toml::node* n = s.get(key);
-        if (failed() || !n) return;
+        if (!n) return;
         const auto* str = n->as_string();
         if (!str) {
             fail_key(line_of(*n), s, key, "expected a string, got " + std::string(type_name(n->type())));
@@ -216,7 +241,7 @@ public:
 
     void boolean(const Section& s, std::string_view key, bool& out) {
         const toml::node* n = s.get(key);
-        if (failed() || !n) return;
+        if (!n) return;
         const auto* b = n->as_boolean();
         if (!b) {
             fail_key(line_of(*n), s, key, "expected true or false, got " + std::string(type_name(n->type())));
@@ -228,10 +253,11 @@ public:
     // A string that must be one of `choices`; its index goes to `out`.
     void choice(const Section& s, std::string_view key, int& out, std::initializer_list<std::string_view> choices) {
         const toml::node* n = s.get(key);
-        if (failed() || !n) return;
+        if (!n) return;
         std::string v;
+        const std::size_t before = error_count();
         string(s, key, v);
-        if (failed()) return;
+        if (error_count() != before) return;
         int i = 0;
         std::string list;
         for (const auto c : choices) {
@@ -247,7 +273,9 @@ public:
 
 private:
     std::string file_;
-    std::optional<Error> error_;
+    std::vector<std::pair<int, std::string>> errors_;  // line, message
+    std::size_t dropped_ = 0;
+    int section_errors_ = 0;
     std::vector<std::string> warnings_;
 };
 
