@@ -14,7 +14,10 @@
 #include <filesystem>
 #include <fstream>
 #include <string>
+#include <utility>
 #include <vector>
+
+#include "support/prometheus_text.hpp"
 
 namespace {
 
@@ -64,6 +67,7 @@ protected:
             setenv("NOTIFY_SOCKET", socket_path_.c_str(), 1);
             setenv("WATCHDOG_USEC", "1000000", 1);
             setenv("WATCHDOG_PID", std::to_string(getpid()).c_str(), 1);
+            for (const auto& [name, value] : env_) setenv(name.c_str(), value.c_str(), 1);
             const std::string log = (dir_ / "run.log").string();
             freopen(log.c_str(), "w", stderr);
             execl(TELEAID_BINARY, TELEAID_BINARY, "run", "--config", config_.c_str(), static_cast<char*>(nullptr));
@@ -96,15 +100,16 @@ protected:
         std::ifstream in(dir_ / "run.log");
         return std::string(std::istreambuf_iterator<char>(in), {});
     }
-    // The config of SetUp() with `extra` appended (more sections, or keys of [service]).
-    void write_config(const std::string& extra) {
+    // The config of SetUp() with `extra` appended (more sections) and `service_keys` in [service].
+    void write_config(const std::string& extra, const std::string& service_keys = "") {
         std::ofstream(config_) << "[source]\nkind = \"synthetic\"\ntrajectory = \"still\"\nfps = 30\nprerender = 8\n"
                                   "[display]\nkind = \"file\"\nfile = \""
                                << (dir_ / "fb.raw").string()
                                << "\"\nfile_width = 800\nfile_height = 600\n"
                                   "[goal]\nfile = \""
                                << (dir_ / "goal.toml").string() << "\"\nstate_file = \"" << state_file_
-                               << "\"\n" << extra << "[service]\nstatus_interval_ms = 200\nlog_level = \"debug\"\n";
+                               << "\"\n" << extra << "[service]\nstatus_interval_ms = 200\nlog_level = \"debug\"\n"
+                               << service_keys;
     }
     // Waits until the log holds `text` (true) or `seconds` pass.
     bool wait_log(const std::string& text, double seconds) {
@@ -129,6 +134,7 @@ protected:
 
     std::filesystem::path dir_;
     std::string config_, socket_path_;
+    std::vector<std::pair<std::string, std::string>> env_;  // more environment for the service
     std::string state_file_;  // [goal] state_file of write_config()
     int fd_ = -1;
     pid_t pid_ = -1;
@@ -284,6 +290,65 @@ TEST_F(ServiceTest, ABurstOfPressesLosesNoSave) {
     std::ifstream state(dir_ / "state.toml");
     const std::string saved((std::istreambuf_iterator<char>(state)), {});
     EXPECT_NE(saved.find("crosshairs = true"), std::string::npos) << saved;
+}
+
+// Issue 13: the running service writes its counters as a Prometheus text file, atomically, every
+// [service] metrics_interval_ms, and the panel's snapshot lands in the unit's state directory.
+TEST_F(ServiceTest, WritesAPrometheusTextFileAndSnapshotsIntoTheStateDirectory) {
+    const std::string metrics = (dir_ / "teleaid.prom").string();
+    const std::string script = (dir_ / "buttons.script").string();
+    std::ofstream(script) << "500 command snapshot\n";
+    std::filesystem::create_directories(dir_ / "state");
+    env_ = {{"STATE_DIRECTORY", (dir_ / "state").string()}};
+    write_config("[buttons]\nkind = \"script\"\nscript = \"" + script + "\"\nscript_realtime = true\n",
+                 "metrics_file = \"" + metrics + "\"\nmetrics_interval_ms = 200\n");
+    spawn();
+    ASSERT_TRUE(collect(60.0, "READY=1")) << "no READY=1; log:\n" << log();
+    // Two writes at least, the second after more frames were shown.
+    const std::string shown = "teleaid_frames_total{stage=\"shown\"}";
+    teleaid::test::PrometheusText first, later;
+    const double end = now_s() + 30.0;
+    while (now_s() < end && later.samples.empty()) {
+        collect(0.25);
+        std::ifstream in(metrics);
+        const std::string text((std::istreambuf_iterator<char>(in)), {});
+        if (text.empty()) continue;
+        const teleaid::test::PrometheusText p = teleaid::test::parse_prometheus_text(text);
+        ASSERT_EQ(p.error, "") << text;
+        if (first.samples.empty())
+            first = p;
+        else if (p.at(shown) > first.at(shown))
+            later = p;
+    }
+    ASSERT_FALSE(later.samples.empty()) << "the metrics file was not rewritten with more frames; log:\n" << log();
+    EXPECT_EQ(later.at("teleaid_up"), 1.0);
+    EXPECT_GE(later.at("teleaid_frames_total{stage=\"captured\"}"), later.at(shown));
+    EXPECT_GT(later.at("teleaid_frames_found_total"), 0.0) << "the still target is found";
+    EXPECT_EQ(later.at("teleaid_tracker_state{state=\"track\"}"), 1.0);
+    EXPECT_EQ(later.at("teleaid_target_found"), 1.0);
+    EXPECT_GT(later.at("teleaid_fps"), 0.0);
+    const double p50 = later.at("teleaid_latency_window_seconds{quantile=\"0.5\"}");
+    EXPECT_GT(p50, 0.0);
+    EXPECT_LE(p50, later.at("teleaid_latency_window_seconds{quantile=\"0.99\"}"));
+    EXPECT_EQ(later.at("teleaid_latency_seconds_bucket{le=\"+Inf\"}"), later.at("teleaid_latency_seconds_count"));
+    EXPECT_GE(later.at("teleaid_latency_seconds_count"), first.at(shown));
+
+    ASSERT_TRUE(wait_log("panel: snapshot", 30.0)) << log();
+    const std::filesystem::path snapshot = dir_ / "state" / "snapshot.png";
+    const double snap_end = now_s() + 10.0;
+    while (now_s() < snap_end && !std::filesystem::exists(snapshot)) collect(0.1);
+    EXPECT_TRUE(std::filesystem::exists(snapshot)) << log();
+    EXPECT_NE(log().find("snapshots: " + snapshot.string()), std::string::npos) << log();
+    EXPECT_EQ(terminate(), 0) << log();
+    // The last write on the way out: the pipeline stopped, every frame counted.
+    std::ifstream in(metrics);
+    const std::string text((std::istreambuf_iterator<char>(in)), {});
+    const teleaid::test::PrometheusText last = teleaid::test::parse_prometheus_text(text);
+    ASSERT_EQ(last.error, "") << text;
+    EXPECT_EQ(last.at("teleaid_up"), 0.0);
+    EXPECT_GE(last.at(shown), later.at(shown));
+    EXPECT_EQ(last.at("teleaid_latency_seconds_count"), last.at(shown));
+    EXPECT_FALSE(std::filesystem::exists(dir_ / ".teleaid.prom.tmp")) << "no temporary left beside it";
 }
 
 }  // namespace

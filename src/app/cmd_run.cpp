@@ -25,6 +25,7 @@
 #include "input_thread.hpp"
 #include "live_session.hpp"
 #include "options.hpp"
+#include "service_metrics.hpp"
 #include "teleaid/capture/backoff.hpp"
 #include "teleaid/config/config.hpp"
 #include "teleaid/config/from_config.hpp"
@@ -32,6 +33,7 @@
 #include "teleaid/pipeline/housekeeper.hpp"
 #include "teleaid/service/logging.hpp"
 #include "teleaid/service/notifier.hpp"
+#include "teleaid/service/unit_directories.hpp"
 
 namespace teleaid::app {
 namespace {
@@ -50,7 +52,8 @@ const char* kRunHelp =
     "backoff (SIGHUP then re-reads the config).\n"
     "options: --config F   the config (default /etc/teleaid/teleaid.toml, which must then exist)\n"
     "         --log FILE   one JSON line per frame shown (as `teleaid replay`)\n"
-    "         --snapshot F where the panel's snapshot command writes (default /tmp/teleaid-snapshot.png)\n"
+    "         --snapshot F where the panel's snapshot command writes (default [service] snapshot_file, or\n"
+    "                      snapshot.png in $STATE_DIRECTORY, else $RUNTIME_DIRECTORY, else /tmp/teleaid-snapshot.png)\n"
     "         --telemetry HOST:PORT  a UDP datagram per frame to HOST:PORT, beside [telemetry]'s (repeatable)\n";
 
 // Waits for one of the blocked signals for up to `ms`; 0 when none came.
@@ -122,7 +125,7 @@ int cmd_run(int argc, char** argv) {
     }
     const std::string given_config = opt.value("--config");
     const std::string log_path = opt.value("--log");
-    const std::string snapshot = opt.value("--snapshot", "/tmp/teleaid-snapshot.png");
+    const std::string snapshot = opt.value("--snapshot");
     const std::vector<std::string> telemetry = opt.values("--telemetry");
     if (!opt.rest().empty()) {
         std::fputs(kRunHelp, stderr);
@@ -178,11 +181,20 @@ int cmd_run(int argc, char** argv) {
     int exit_status = 0;
     Backoff backoff(config.source.reopen_min_ms, config.source.reopen_max_ms);
     bool retrying = false;
+    // [service] metrics_file: the process's totals, across reloads (service/metrics.hpp).
+    FrameMeter meter;
+    MetricsSink metrics_sink(meter);
+    MetricsFile metrics;
+    metrics.configure(config.service);
+    ServiceCounters ended;  // the frame counters of the sessions that have stopped
     while (!stop) {
         Housekeeper housekeeper(goal_store(config));
         auto created = LiveSession::create(config, options);
         // The goal and settings go to the vision stage before its thread starts; it owns them from then on.
-        if (created.ok()) (*created)->vision().set_state(housekeeper.load_at_start(initial_operator_state(config)));
+        if (created.ok()) {
+            (*created)->vision().set_state(housekeeper.load_at_start(initial_operator_state(config)));
+            LiveSession::add_sink(**created, &metrics_sink);
+        }
         Result<void> started = created.ok() ? (*created)->start() : Result<void>(created.error());
         if (!started.ok()) {
             if (previous) {
@@ -191,6 +203,7 @@ int cmd_run(int argc, char** argv) {
                 config = std::move(*previous);
                 previous.reset();
                 setup_logging(config.service.log_level);
+                metrics.configure(config.service);
                 continue;
             }
             // A camera or screen missing: retried with backoff, every signal still handled.
@@ -198,6 +211,7 @@ int cmd_run(int argc, char** argv) {
                 spdlog::error("cannot start: {} (retrying every {}..{} ms)", started.message(), backoff.min_ms(),
                               backoff.max_ms());
             retrying = true;
+            metrics.update(monotonic_ns(), ended, meter);
             switch (wait_wake(signals, backoff.next_wait_ms())) {
                 case Wake::kStop: stop = true; break;
                 case Wake::kReload:
@@ -205,6 +219,8 @@ int cmd_run(int argc, char** argv) {
                         spdlog::info("reload: {} read, starting with it", config_path);
                         config = std::move(*fresh);
                         setup_logging(config.service.log_level);
+                        metrics.configure(config.service);
+                        ++ended.reloads;
                         backoff = Backoff(config.source.reopen_min_ms, config.source.reopen_max_ms);
                         retrying = false;
                         continue;
@@ -221,7 +237,9 @@ int cmd_run(int argc, char** argv) {
         backoff.reset();
         std::unique_ptr<LiveSession> session = std::move(created).value();
         if (DisplaySink* d = session->display()) {
-            d->snapshot_path(snapshot);
+            const std::string snapshot_path = snapshot.empty() ? snapshot_file(config.service) : snapshot;
+            spdlog::info("snapshots: {}", snapshot_path);
+            d->snapshot_path(snapshot_path);
             housekeeper.on_snapshot([d] { d->request_snapshot(); });
         }
         auto input = make_command_source(config.input);
@@ -247,6 +265,8 @@ int cmd_run(int argc, char** argv) {
                         previous = std::move(config);
                         config = std::move(*fresh);
                         setup_logging(config.service.log_level);
+                        metrics.configure(config.service);
+                        ++ended.reloads;
                         reload = true;
                     }
                     break;
@@ -272,6 +292,10 @@ int cmd_run(int argc, char** argv) {
                 break;
             }
             const std::int64_t now = monotonic_ns();
+            ServiceCounters counters = ended;
+            add_session(counters, st, session->source());
+            counters.running = true;
+            metrics.update(now, counters, meter);
             if (!ready && st.shown > 0) {
                 ready = true;
                 notifier.ready();
@@ -301,6 +325,8 @@ int cmd_run(int argc, char** argv) {
         // housekeeper: after a reload `config` is already the new one.
         saved_all = housekeeper.save_final(session->vision().state()) && saved_all;
         const PipelineStats st = session->pipeline().stats();
+        add_session(ended, st, session->source());
+        if (stop) metrics.update(monotonic_ns(), ended, meter, true);
         spdlog::info("stopped: {} frames shown, {} dropped, {} camera errors", st.shown,
                      st.dropped_source + st.dropped_vision + st.dropped_display, st.source_errors);
         if (const TelemetrySink* t = session->telemetry()) spdlog::info("telemetry: {}", t->summary());

@@ -15,7 +15,8 @@ void read_pipeline_section(Reader& r, const Section& s, Config& cfg) {
 
 void read_service_section(Reader& r, const Section& s, Config& cfg) {
     ServiceParams& p = cfg.service;
-    r.only_keys(s, {"log_level", "status_interval_ms", "retry_initial_ms", "retry_max_ms"});
+    r.only_keys(s, {"log_level", "status_interval_ms", "snapshot_file", "metrics_file", "metrics_interval_ms",
+                    "retry_initial_ms", "retry_max_ms"});
     int level = 2;
     static constexpr std::string_view kLevels[] = {"trace", "debug", "info", "warn", "error"};
     for (int i = 0; i < 5; ++i)
@@ -23,6 +24,9 @@ void read_service_section(Reader& r, const Section& s, Config& cfg) {
     r.choice(s, "log_level", level, {"trace", "debug", "info", "warn", "error"});
     p.log_level = std::string(kLevels[level]);
     r.integer(s, "status_interval_ms", p.status_interval_ms, 50, 60000);
+    r.string(s, "snapshot_file", p.snapshot_file);
+    r.string(s, "metrics_file", p.metrics_file);
+    r.integer(s, "metrics_interval_ms", p.metrics_interval_ms, 100, 600000);
 }
 
 void read_deprecated_retry_keys(Reader& r, const Section& source, const Section& service, Config& cfg) {

@@ -31,7 +31,7 @@ bool write_all(int fd, std::string_view data) {
 
 }  // namespace
 
-Result<void> write_file_atomically(const std::string& path, std::string_view contents) {
+Result<void> write_file_atomically(const std::string& path, std::string_view contents, unsigned permissions) {
     const auto slash = path.rfind('/');
     const std::string dir = slash == std::string::npos ? "." : (slash == 0 ? "/" : path.substr(0, slash));
     const std::string base = slash == std::string::npos ? path : path.substr(slash + 1);
@@ -40,6 +40,12 @@ Result<void> write_file_atomically(const std::string& path, std::string_view con
 
     const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC | O_NOFOLLOW, 0644);
     if (fd < 0) return make_error(failure(tmp, "cannot create", errno));
+    if (permissions != 0 && ::fchmod(fd, static_cast<mode_t>(permissions)) != 0) {
+        const int err = errno;
+        ::close(fd);
+        ::unlink(tmp.c_str());
+        return make_error(failure(tmp, "cannot set its permissions", err));
+    }
     if (!write_all(fd, contents)) {
         const int err = errno;
         ::close(fd);

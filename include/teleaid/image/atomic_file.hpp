@@ -17,8 +17,9 @@ namespace teleaid {
 // filesystem that refuses fsync on directories, EINVAL, is not an error). One writer per path at
 // a time (the temporary name is fixed, so a writer killed midway leaves at most one stale
 // temporary, which the next write replaces). Errors name the file and the step that failed,
-// with strerror.
-Result<void> write_file_atomically(const std::string& path, std::string_view contents);
+// with strerror. `permissions`: 0 for 0644 less the umask; else exactly these bits (fchmod), for
+// a file another user must read whatever the writer's umask (the metrics file).
+Result<void> write_file_atomically(const std::string& path, std::string_view contents, unsigned permissions = 0);
 
 // The whole file; errors name it.
 Result<std::string> read_whole_file(const std::string& path);
