@@ -156,6 +156,10 @@ TEST(SystemdUnit, SaysWhatTheServiceNeeds) {
     EXPECT_EQ(filters, (std::vector<std::string>{"@system-service", "~@privileged @resources",
                                                  "sched_setscheduler sched_setaffinity"}));
     EXPECT_EQ(unit_value(unit, "StateDirectory"), "teleaid") << "goals and settings in /var/lib/teleaid";
+    // The box's metrics file lives in the runtime directory the unit makes, open to node-exporter.
+    EXPECT_EQ(unit_value(unit, "RuntimeDirectory"), "teleaid");
+    EXPECT_EQ(unit_value(unit, "RuntimeDirectoryMode"), "0755");
+    EXPECT_NE(box.find("metrics_file = \"/run/teleaid/teleaid.prom\""), std::string::npos);
 }
 
 TEST(SystemdUnit, VerifiesClean) {
