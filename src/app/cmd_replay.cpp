@@ -19,6 +19,7 @@
 #include "teleaid/config/from_config.hpp"
 #include "teleaid/devices/make_command_source.hpp"
 #include "teleaid/pipeline/housekeeper.hpp"
+#include "teleaid/service/unit_directories.hpp"
 
 namespace teleaid::app {
 namespace {
@@ -45,7 +46,8 @@ const char* kReplayHelp =
     "  --goal-to-approach the goal is the approach trajectory's goal pose (pose error in the log)\n"
     "  --panel            the config's [buttons] (a script, say) drive the replay as they drive the\n"
     "                     service, with [goal]'s files: state and goal read at start, saves written,\n"
-    "                     the state written at the end (exit 1 when a save fails)\n"
+    "                     the state written at the end (exit 1 when a save fails); a snapshot goes\n"
+    "                     where `run` puts it ([service] snapshot_file), with --out or --snapshots\n"
     "  --telemetry HOST:PORT  a UDP datagram per frame to HOST:PORT as well (repeatable; README\n"
     "                     \"Telemetry\"), beside the config's [telemetry] destinations\n";
 
@@ -126,7 +128,10 @@ int cmd_replay(int argc, char** argv) {
     if (panel) {
         housekeeper.emplace(goal_store(config));
         s.vision().set_state(housekeeper->load_at_start(initial_operator_state(config)));
-        if (DisplaySink* d = s.display()) housekeeper->on_snapshot([d] { d->request_snapshot(); });
+        if (DisplaySink* d = s.display()) {
+            d->snapshot_path(snapshot_file(config.service));
+            housekeeper->on_snapshot([d] { d->request_snapshot(); });
+        }
     }
     if (goal_to_approach) {
         Goal g = make_goal(Trajectory::goal_pose(), config.camera, config.target, std::time(nullptr));
