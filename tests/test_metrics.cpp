@@ -102,13 +102,13 @@ TEST(PrometheusFile, IsValidTextFormatWithEveryCounterAndAnAtomicReadableFile) {
     // The histogram: cumulative buckets, +Inf equal to the count, the sum of the latencies.
     double previous = 0.0;
     for (double le : FrameMeter::kBucketUpperS) {
-        char key[80];
-        std::snprintf(key, sizeof key, "teleaid_latency_seconds_bucket{le=\"%.17g\"}", le);
+        const std::string key = "teleaid_latency_seconds_bucket{le=\"" + prometheus_number(le) + "\"}";
         ASSERT_FALSE(std::isnan(p.at(key))) << key;
         EXPECT_GE(p.at(key), previous) << key;
         previous = p.at(key);
     }
     EXPECT_EQ(p.at("teleaid_latency_seconds_bucket{le=\"0.001\"}"), 8.0) << "the 1 ms frames";
+    EXPECT_EQ(p.at("teleaid_latency_seconds_bucket{le=\"0.0005\"}"), 0.0) << "bounds written as short as they read";
     EXPECT_EQ(p.at("teleaid_latency_seconds_bucket{le=\"+Inf\"}"), 30.0);
     EXPECT_EQ(p.at("teleaid_latency_seconds_count"), 30.0);
     EXPECT_NEAR(p.at("teleaid_latency_seconds_sum"), (8 * 1 + 8 * 2 + 7 * 3 + 7 * 4) * 1e-3, 1e-12);

@@ -10,6 +10,7 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <cmath>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -304,7 +305,9 @@ TEST_F(ServiceTest, WritesAPrometheusTextFileAndSnapshotsIntoTheStateDirectory) 
                  "metrics_file = \"" + metrics + "\"\nmetrics_interval_ms = 200\n");
     spawn();
     ASSERT_TRUE(collect(60.0, "READY=1")) << "no READY=1; log:\n" << log();
-    // Two writes at least, the second after more frames were shown.
+    // Two writes at least, the second after more frames were shown and with frames in its
+    // interval (on a loaded machine an interval may pass without one: its fps is then 0 and its
+    // quantiles NaN, which the loop checks too).
     const std::string shown = "teleaid_frames_total{stage=\"shown\"}";
     teleaid::test::PrometheusText first, later;
     const double end = now_s() + 30.0;
@@ -315,9 +318,14 @@ TEST_F(ServiceTest, WritesAPrometheusTextFileAndSnapshotsIntoTheStateDirectory) 
         if (text.empty()) continue;
         const teleaid::test::PrometheusText p = teleaid::test::parse_prometheus_text(text);
         ASSERT_EQ(p.error, "") << text;
+        const double fps = p.at("teleaid_fps");
+        // The first write has no interval yet (NaN); after it, no frames means no quantile.
+        if (!std::isnan(fps)) {
+            EXPECT_EQ(fps == 0.0, std::isnan(p.at("teleaid_latency_window_seconds{quantile=\"0.5\"}"))) << text;
+        }
         if (first.samples.empty())
             first = p;
-        else if (p.at(shown) > first.at(shown))
+        else if (p.at(shown) > first.at(shown) && fps > 0.0)
             later = p;
     }
     ASSERT_FALSE(later.samples.empty()) << "the metrics file was not rewritten with more frames; log:\n" << log();
@@ -326,7 +334,6 @@ TEST_F(ServiceTest, WritesAPrometheusTextFileAndSnapshotsIntoTheStateDirectory) 
     EXPECT_GT(later.at("teleaid_frames_found_total"), 0.0) << "the still target is found";
     EXPECT_EQ(later.at("teleaid_tracker_state{state=\"track\"}"), 1.0);
     EXPECT_EQ(later.at("teleaid_target_found"), 1.0);
-    EXPECT_GT(later.at("teleaid_fps"), 0.0);
     const double p50 = later.at("teleaid_latency_window_seconds{quantile=\"0.5\"}");
     EXPECT_GT(p50, 0.0);
     EXPECT_LE(p50, later.at("teleaid_latency_window_seconds{quantile=\"0.99\"}"));

@@ -1,5 +1,7 @@
 #include "service_metrics.hpp"
 
+#include <cmath>
+
 #include <spdlog/spdlog.h>
 
 #include "teleaid/capture/reopening_source.hpp"
@@ -39,10 +41,14 @@ void MetricsFile::configure(const ServiceParams& params) {
 void MetricsFile::update(std::int64_t now_ns, ServiceCounters counters, const FrameMeter& meter, bool force) {
     if (path_.empty() || (!force && last_ns_ > 0 && now_ns - last_ns_ < interval_ns_)) return;
     counters.frames = meter.counts();
-    counters.latency_p50_s = latency_quantile_s(last_counts_, counters.frames, 0.5);
-    counters.latency_p99_s = latency_quantile_s(last_counts_, counters.frames, 0.99);
-    if (last_ns_ > 0 && now_ns > last_ns_ && counters.shown >= last_shown_)
-        counters.fps = static_cast<double>(counters.shown - last_shown_) * 1e9 / static_cast<double>(now_ns - last_ns_);
+    // The interval's figures need a previous write: the first one has none (NaN).
+    const bool have_interval = last_ns_ > 0 && now_ns > last_ns_ && counters.shown >= last_shown_;
+    const FrameMeter::Counts& since = have_interval ? last_counts_ : counters.frames;
+    counters.latency_p50_s = latency_quantile_s(since, counters.frames, 0.5);
+    counters.latency_p99_s = latency_quantile_s(since, counters.frames, 0.99);
+    counters.fps = have_interval ? static_cast<double>(counters.shown - last_shown_) * 1e9 /
+                                       static_cast<double>(now_ns - last_ns_)
+                                 : std::nan("");
     if (Result<void> w = write_prometheus_file(path_, counters); !w.ok()) {
         if (!failing_) spdlog::error("metrics: {}", w.message());
         failing_ = true;

@@ -1,7 +1,7 @@
 #include "teleaid/service/metrics.hpp"
 
+#include <charconv>
 #include <cmath>
-#include <cstdio>
 #include <limits>
 
 #include "teleaid/image/atomic_file.hpp"
@@ -16,15 +16,23 @@ std::size_t bucket_of(std::int64_t latency_ns) {
     return FrameMeter::kBuckets - 1;
 }
 
-// Prometheus' number text: integers as they are, others shortest round-trip, NaN and infinities
-// by its names.
-std::string number(double v) {
+}  // namespace
+
+std::string prometheus_number(double v) {
     if (std::isnan(v)) return "NaN";
     if (std::isinf(v)) return v > 0 ? "+Inf" : "-Inf";
     char buf[40];
-    std::snprintf(buf, sizeof buf, "%.17g", v);
-    return buf;
+    // Plain decimals where they stay short (bucket bounds read "0.0005", not "5e-04").
+    const double a = std::abs(v);
+    const bool plain = a == 0.0 || (a >= 1e-4 && a < 1e15);
+    const auto r = plain ? std::to_chars(buf, buf + sizeof buf, v, std::chars_format::fixed)
+                         : std::to_chars(buf, buf + sizeof buf, v);
+    return std::string(buf, r.ptr);
 }
+
+namespace {
+
+std::string number(double v) { return prometheus_number(v); }
 
 std::string number(std::uint64_t v) { return std::to_string(v); }
 
@@ -125,7 +133,7 @@ std::string prometheus_text(const ServiceCounters& c) {
         t.sample("teleaid_tracker_state", std::string("state=\"") + to_string(s) + "\"", c.state == s ? "1" : "0");
     t.family("teleaid_target_found", "gauge", "1 when the last frame shown had a pose.");
     t.sample("teleaid_target_found", "", c.found ? "1" : "0");
-    t.family("teleaid_fps", "gauge", "Frames shown per second over the last interval.");
+    t.family("teleaid_fps", "gauge", "Frames shown per second since the previous write (NaN on the first).");
     t.sample("teleaid_fps", "", number(c.fps));
     t.family("teleaid_latency_seconds", "histogram", "Capture timestamp to screen, per frame shown.");
     std::uint64_t cumulative = 0;

@@ -55,12 +55,17 @@ struct ServiceCounters {
     std::uint64_t camera_reopens = 0;  // a vanished live camera opened again (ReopeningSource)
     std::uint64_t reloads = 0;         // configs taken by SIGHUP
     FrameMeter::Counts frames;         // found, degraded, losses, latency histogram
-    double latency_p50_s = 0.0, latency_p99_s = 0.0;  // over the last interval (NaN: no frame)
-    double fps = 0.0;                  // frames shown per second over the last interval
+    // Over the last interval (since the previous write): NaN on the first write, and the
+    // quantiles NaN where no frame was shown in it.
+    double latency_p50_s = 0.0, latency_p99_s = 0.0;
+    double fps = 0.0;                  // frames shown per second
     TrackerState state = TrackerState::kNotTracking;
     bool found = false;                // a pose on the last frame shown
     bool running = false;              // a pipeline runs (false while a start is retried)
 };
+
+// A sample's value as the file writes it: the shortest text that reads back as `v`, NaN, +Inf.
+std::string prometheus_number(double v);
 
 // The text file: # HELP and # TYPE for each family, then its samples.
 std::string prometheus_text(const ServiceCounters& counters);
