@@ -6,15 +6,11 @@
 #include <sys/mman.h>
 
 #include <algorithm>
-#include <atomic>
 #include <cerrno>
-#include <chrono>
 #include <cstdio>
 #include <cstring>
-#include <ctime>
 #include <memory>
 #include <optional>
-#include <thread>
 #include <vector>
 
 #include <spdlog/spdlog.h>
