@@ -130,6 +130,25 @@ TEST(PrometheusFile, IsValidTextFormatWithEveryCounterAndAnAtomicReadableFile) {
     std::filesystem::remove_all(dir);
 }
 
+// The reader the file is checked with must itself refuse what node-exporter refuses.
+TEST(PrometheusTextReader, RefusesMalformedText) {
+    const std::string ok = "# HELP a_total A.\n# TYPE a_total counter\na_total{x=\"1\",y=\"two\"} 3\n";
+    EXPECT_EQ(test::parse_prometheus_text(ok).error, "");
+    EXPECT_EQ(test::parse_prometheus_text(ok).at("a_total{x=\"1\",y=\"two\"}"), 3.0);
+    const std::string bad[] = {
+        "a_total 3\n",                                              // no TYPE
+        "# TYPE a counter\na 3",                                     // no final newline
+        "# TYPE a counter\na{x=1} 3\n",                               // unquoted label value
+        "# TYPE a counter\na{x=\"1\"} 3\na{x=\"1\"} 4\n",                  // the same sample twice
+        "# TYPE a counter\na -1\n",                                  // a counter below 0
+        "# TYPE a gauge\na three\n",                                 // not a number
+        "# TYPE a gauge\na 1\n# HELP a late\n",                       // HELP after the samples
+        "# TYPE 1a gauge\n",                                         // not a name
+        "# TYPE a gauge\na  1\n",                                     // two spaces
+    };
+    for (const std::string& text : bad) EXPECT_NE(test::parse_prometheus_text(text).error, "") << text;
+}
+
 TEST(UnitDirectories, SnapshotsFollowTheUnitsStateThenRuntimeDirectory) {
     ServiceParams p;
     ::unsetenv("STATE_DIRECTORY");

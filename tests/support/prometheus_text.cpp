@@ -1,17 +1,66 @@
 #include "support/prometheus_text.hpp"
 
+#include <cctype>
 #include <cmath>
 #include <cstdlib>
 #include <limits>
-#include <regex>
 #include <set>
 #include <sstream>
 
 namespace teleaid::test {
 namespace {
 
-const std::regex kSample(R"(^([a-zA-Z_:][a-zA-Z0-9_:]*)(\{([a-zA-Z_][a-zA-Z0-9_]*="[^"\\]*"(,[a-zA-Z_][a-zA-Z0-9_]*="[^"\\]*")*)\})? (\S+)$)");
-const std::regex kMeta(R"(^# (HELP|TYPE) ([a-zA-Z_:][a-zA-Z0-9_:]*) (.+)$)");
+bool name_start(char c) { return std::isalpha(static_cast<unsigned char>(c)) || c == '_' || c == ':'; }
+bool name_char(char c) { return name_start(c) || std::isdigit(static_cast<unsigned char>(c)); }
+
+// A metric name at `i` (moved past it); "" when there is none.
+std::string read_name(const std::string& s, std::size_t& i, bool colons = true) {
+    const std::size_t start = i;
+    if (i >= s.size() || !name_start(s[i]) || (!colons && s[i] == ':')) return {};
+    ++i;
+    while (i < s.size() && name_char(s[i]) && (colons || s[i] != ':')) ++i;
+    return s.substr(start, i - start);
+}
+
+// "name[{label="value",...}] value": the name, the "{...}" part as written, the value text.
+bool split_sample(const std::string& s, std::string& name, std::string& labels, std::string& value) {
+    std::size_t i = 0;
+    name = read_name(s, i);
+    if (name.empty()) return false;
+    const std::size_t labels_start = i;
+    if (i < s.size() && s[i] == '{') {
+        ++i;
+        for (;;) {
+            if (read_name(s, i, false).empty() || i + 1 >= s.size() || s[i] != '=' || s[i + 1] != '"') return false;
+            i += 2;
+            while (i < s.size() && s[i] != '"' && s[i] != '\\' && s[i] != '\n') ++i;
+            if (i >= s.size() || s[i] != '"') return false;
+            ++i;
+            if (i < s.size() && s[i] == ',') {
+                ++i;
+                continue;
+            }
+            if (i < s.size() && s[i] == '}') break;
+            return false;
+        }
+        ++i;
+    }
+    labels = s.substr(labels_start, i - labels_start);
+    if (i >= s.size() || s[i] != ' ') return false;
+    value = s.substr(i + 1);
+    return !value.empty() && value.find(' ') == std::string::npos;
+}
+
+// "# HELP family text" or "# TYPE family type".
+bool split_meta(const std::string& s, std::string& what, std::string& family, std::string& rest) {
+    if (s.rfind("# HELP ", 0) != 0 && s.rfind("# TYPE ", 0) != 0) return false;
+    what = s.substr(2, 4);
+    std::size_t i = 7;
+    family = read_name(s, i);
+    if (family.empty() || i >= s.size() || s[i] != ' ') return false;
+    rest = s.substr(i + 1);
+    return !rest.empty();
+}
 
 bool parse_number(const std::string& s, double& out) {
     constexpr double kInf = std::numeric_limits<double>::infinity();
@@ -60,31 +109,30 @@ PrometheusText parse_prometheus_text(const std::string& text) {
     }
     while (std::getline(in, line)) {
         ++n;
-        std::smatch m;
         if (line.rfind("#", 0) == 0) {
-            if (!std::regex_match(line, m, kMeta)) {
+            std::string what, family, rest;
+            if (!split_meta(line, what, family, rest)) {
                 fail("not a HELP or TYPE line");
                 continue;
             }
-            const std::string family = m[2];
             if (sampled.count(family)) fail("HELP/TYPE after the family's samples");
-            if (m[1] == "HELP") {
+            if (what == "HELP") {
                 if (!helped.insert(family).second) fail("a second HELP");
             } else {
                 static const std::set<std::string> kTypes = {"counter", "gauge", "histogram", "summary", "untyped"};
-                if (!kTypes.count(m[3])) fail("unknown type");
-                if (!out.types.emplace(family, m[3]).second) fail("a second TYPE");
+                if (!kTypes.count(rest)) fail("unknown type");
+                if (!out.types.emplace(family, rest).second) fail("a second TYPE");
             }
             continue;
         }
-        if (!std::regex_match(line, m, kSample)) {
+        std::string name, labels, value;
+        if (!split_sample(line, name, labels, value)) {
             fail("not a sample line");
             continue;
         }
-        const std::string name = m[1];
-        const std::string key = name + (m[2].matched ? std::string(m[2]) : std::string());
+        const std::string key = name + labels;
         double v = 0.0;
-        if (!parse_number(m[5], v)) fail("not a number");
+        if (!parse_number(value, v)) fail("not a number");
         const std::string family = family_of(name, out.types);
         if (!out.types.count(family)) fail("a sample without a TYPE");
         if (out.types.count(family) && out.types.at(family) == "counter" && (std::isnan(v) || v < 0))
