@@ -235,19 +235,27 @@ void Pipeline::capture_loop() {
 void Pipeline::vision_loop() {
     configure_thread(params_.vision_cpu, "teleaid-vision");
     Shown out;
-    for (;;) {
-        const std::uint32_t bell = vision_bell_.value.load(std::memory_order_acquire);
-        if (stop_.load(std::memory_order_acquire)) return;
-        while (std::optional<Goal>* goal = goals_.front()) {
-            vision_.set_goal(*goal);
-            goals_.pop();
-        }
-        // A command is applied only while its request has room: a burst of presses waits in the
-        // commands ring (and the panel thread waits for room there) instead of being dropped.
+    // A command is applied only while its request has room: a burst of presses waits in the
+    // commands ring (and the panel thread waits for room there) instead of being dropped.
+    const auto apply_commands = [this] {
         CommandEvent cmd;
         while (housekeeping_.size() < housekeeping_.capacity() && commands_.try_pop(cmd)) {
             if (const auto request = vision_.apply(cmd)) (void)housekeeping_.try_push(*request);
         }
+    };
+    for (;;) {
+        const std::uint32_t bell = vision_bell_.value.load(std::memory_order_acquire);
+        if (stop_.load(std::memory_order_acquire)) {
+            // What the panel asked for before the stop is still applied, so that its saves reach
+            // the housekeeping ring (the owner drains it after stop()), even with no frame yet.
+            apply_commands();
+            return;
+        }
+        while (std::optional<Goal>* goal = goals_.front()) {
+            vision_.set_goal(*goal);
+            goals_.pop();
+        }
+        apply_commands();
         CapturedFrame* next = to_vision_.front();
         if (!next) {
             if (source_ended_.load(std::memory_order_acquire) && !to_vision_.front()) {
