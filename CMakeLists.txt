@@ -109,15 +109,33 @@ if(TELEAID_BUILD_TESTS)
   file(GLOB TELEAID_TEST_SOURCES CONFIGURE_DEPENDS tests/test_*.cpp tests/support/*.cpp)
   add_executable(teleaid_tests ${TELEAID_TEST_SOURCES})
   target_link_libraries(teleaid_tests PRIVATE teleaid_devices teleaid_core PNG::PNG GTest::gtest GTest::gtest_main)
+  # The tests run the teleaid executable themselves (execv, popen). Cross-compiled, they run under
+  # CMAKE_CROSSCOMPILING_EMULATOR (qemu-user), whose guest cannot execve another arm64 binary
+  # without binfmt_misc: they run a host shell script beside it that starts it under the emulator.
+  set(TELEAID_TEST_BINARY "$<TARGET_FILE:teleaid>")
+  if(CMAKE_CROSSCOMPILING AND CMAKE_CROSSCOMPILING_EMULATOR)
+    list(JOIN CMAKE_CROSSCOMPILING_EMULATOR "' '" emulator_words)
+    set(TELEAID_TEST_BINARY "$<TARGET_FILE_DIR:teleaid>/teleaid-emulated")
+    file(GENERATE OUTPUT "${TELEAID_TEST_BINARY}"
+         CONTENT "#!/bin/sh\nexec '${emulator_words}' '$<TARGET_FILE:teleaid>' \"$@\"\n"
+         FILE_PERMISSIONS OWNER_READ OWNER_WRITE OWNER_EXECUTE GROUP_READ GROUP_EXECUTE WORLD_READ WORLD_EXECUTE)
+  endif()
   target_compile_definitions(teleaid_tests PRIVATE
     TELEAID_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}"
     TELEAID_SHARED_DIR="${TELEAID_SHARED_DIR}"
-    TELEAID_BINARY="$<TARGET_FILE:teleaid>"
+    TELEAID_BINARY="${TELEAID_TEST_BINARY}"
+    TELEAID_DEB_ARCH="${TELEAID_DEB_ARCH}"
     TELEAID_VERSION="${PROJECT_VERSION}")
   target_include_directories(teleaid_tests PRIVATE tests)
   add_dependencies(teleaid_tests teleaid)
   include(GoogleTest)
-  gtest_discover_tests(teleaid_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+  # Cross-compiled, the test list is read when ctest runs (under the emulator), never at build
+  # time, so building needs no emulator.
+  set(discovery_mode POST_BUILD)
+  if(CMAKE_CROSSCOMPILING)
+    set(discovery_mode PRE_TEST)
+  endif()
+  gtest_discover_tests(teleaid_tests DISCOVERY_MODE ${discovery_mode} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
   # The module layering of docs/DESIGN.md "Layering", from the #include lines.
   find_program(TELEAID_PYTHON3 python3 REQUIRED)
   add_test(NAME Layering.IncludesPointDownward

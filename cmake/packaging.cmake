@@ -74,6 +74,19 @@ set(CPACK_PACKAGE_CONTACT "teleaid maintainers <teleaid-maintainers@example.org>
 set(CPACK_PACKAGING_INSTALL_PREFIX /usr)
 set(CPACK_STRIP_FILES ON)
 set(CPACK_DEBIAN_FILE_NAME DEB-DEFAULT)  # teleaid_<version>_<arch>.deb
+# CPack takes the architecture from `dpkg --print-architecture`, the build machine's; a cross
+# build (cmake/toolchain-aarch64-linux-gnu.cmake) packages for its target's Debian architecture.
+set(TELEAID_DEB_ARCH "")
+if(CMAKE_CROSSCOMPILING)
+  find_program(TELEAID_DPKG_ARCHITECTURE dpkg-architecture REQUIRED)
+  execute_process(COMMAND ${TELEAID_DPKG_ARCHITECTURE} -t${CMAKE_LIBRARY_ARCHITECTURE} -qDEB_HOST_ARCH
+                  OUTPUT_VARIABLE TELEAID_DEB_ARCH OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET
+                  RESULT_VARIABLE arch_status)
+  if(NOT arch_status EQUAL 0 OR TELEAID_DEB_ARCH STREQUAL "")
+    message(FATAL_ERROR "dpkg-architecture knows no Debian architecture for '${CMAKE_LIBRARY_ARCHITECTURE}'")
+  endif()
+  set(CPACK_DEBIAN_PACKAGE_ARCHITECTURE "${TELEAID_DEB_ARCH}")
+endif()
 set(CPACK_DEBIAN_PACKAGE_SECTION misc)
 set(CPACK_DEBIAN_PACKAGE_PRIORITY optional)
 # Library dependencies from dpkg-shlibdeps (dpkg-dev, pulled in by build-essential), plus

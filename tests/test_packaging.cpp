@@ -306,7 +306,10 @@ TEST(DebianPackage, InstallsEveryFileWhereItBelongsWithConffiles) {
     const RunResult pack = run("cd " + quote(build) + " && cpack -G DEB --config CPackConfig.cmake -B " + quote(scratch.path()));
     ASSERT_EQ(pack.status, 0) << pack.output;
 
+    // A cross build packages for its target (TELEAID_DEB_ARCH, e.g. arm64); a native one for
+    // the machine's own architecture.
     const std::string arch = [] {
+        if (std::string cross = TELEAID_DEB_ARCH; !cross.empty()) return cross;
         std::string a = run("dpkg --print-architecture").output;
         while (!a.empty() && (a.back() == '\n' || a.back() == ' ')) a.pop_back();
         return a;
@@ -351,6 +354,7 @@ TEST(DebianPackage, InstallsEveryFileWhereItBelongsWithConffiles) {
     EXPECT_FALSE(contains(conffiles.output, "target.toml")) << conffiles.output;
     const RunResult info = run("dpkg-deb -I " + quote(deb));
     EXPECT_TRUE(contains(info.output, "Package: teleaid")) << info.output;
+    EXPECT_TRUE(contains(info.output, "Architecture: " + arch + "\n")) << info.output;
     // dpkg-shlibdeps turned the binary's libraries into dependencies, systemd added by hand.
     EXPECT_TRUE(std::regex_search(info.output, std::regex("Depends:.*libc6"))) << info.output;
     EXPECT_TRUE(std::regex_search(info.output, std::regex("Depends:.*systemd"))) << info.output;

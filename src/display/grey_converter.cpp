@@ -9,9 +9,11 @@
 
 namespace teleaid {
 
+#if defined(__SSE2__)
 namespace {
 std::uint32_t field_mask(ColourField f) { return f.length > 0 ? ((1u << f.length) - 1u) << f.offset : 0u; }
 }  // namespace
+#endif
 
 GreyConverter::GreyConverter(const PixelFormat& format) : format_(format) {
     for (int g = 0; g < 256; ++g) {

@@ -1,0 +1,134 @@
+#!/usr/bin/env bash
+# Cross-builds teleaid for the wrist-camera box (arm64) on a Debian 12 amd64 machine, runs the unit
+# tests under qemu-user and writes the box's package, build/arm64/teleaid_<version>_arm64.deb.
+#
+#   scripts/build-arm64.sh [--tests all|quick|none] [--build-dir DIR]
+#
+#   --tests all    the whole unit suite under qemu-user (ctest, every test but the VM test), default
+#   --tests quick  the suite without its slowest tests (QUICK_EXCLUDE below), for CI
+#   --tests none   build and package only
+#
+# Everything comes from Debian's archive: the host's build and test tools (scripts/setup.sh), the
+# cross toolchain (crossbuild-essential-arm64), the :arm64 development packages through multiarch
+# (dpkg --add-architecture arm64) and qemu-user-static. As root it calls apt-get directly,
+# otherwise through sudo. The toolchain file is cmake/toolchain-aarch64-linux-gnu.cmake.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+tests=all
+build=build/arm64
+while [ $# -gt 0 ]; do
+  case "$1" in
+    --tests) tests="${2:?--tests needs all, quick or none}"; shift 2 ;;
+    --tests=*) tests="${1#--tests=}"; shift ;;
+    --build-dir) build="${2:?--build-dir needs a directory}"; shift 2 ;;
+    --build-dir=*) build="${1#--build-dir=}"; shift ;;
+    -h|--help) sed -n '2,14p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    *) echo "build-arm64: unknown argument '$1' (see --help)" >&2; exit 2 ;;
+  esac
+done
+case "$tests" in all|quick|none) ;; *) echo "build-arm64: --tests takes all, quick or none, not '$tests'" >&2; exit 2 ;; esac
+
+# The slowest tests under qemu-user, left out by --tests quick (measured in the README's "Building
+# for the box"): the whole-envelope and tracking runs and the service's timed waits. They run
+# natively in every CI run and under qemu with --tests all.
+QUICK_EXCLUDE='^(DetectorTest\.RandomScenesAcrossTheEnvelopeAreFoundAndAccurate|BlurTest\..*|TrackerTest\..*|GridDetection\..*|Calibration\.SyntheticViewsMeetTheIssuesAccuracy|Cli\.EvaluateSmallRunMeetsTargets)$'
+
+phase_start=$SECONDS
+phase() {
+  echo "build-arm64: $1 took $((SECONDS - phase_start)) s"
+  phase_start=$SECONDS
+}
+
+# ---------------------------------------------------------------- packages
+./scripts/setup.sh
+
+triplet=aarch64-linux-gnu
+arm64_packages=(
+  libtomlplusplus-dev libpng-dev zlib1g-dev libspdlog-dev libv4l-dev libgpiod-dev libsystemd-dev
+  libgtest-dev libboost-dev
+)
+host_packages=(crossbuild-essential-arm64 qemu-user-static)
+
+sudo=()
+if [ "$(id -u)" -ne 0 ]; then
+  command -v sudo >/dev/null || { echo "build-arm64: need root or sudo to install packages" >&2; exit 1; }
+  sudo=(sudo)
+fi
+export DEBIAN_FRONTEND=noninteractive
+
+installed() { dpkg-query -W -f='${Status}' "$1" 2>/dev/null | grep -q "install ok installed"; }
+
+need_update=0
+if ! dpkg --print-foreign-architectures | grep -qx arm64; then
+  echo "build-arm64: adding the arm64 architecture to dpkg"
+  "${sudo[@]}" dpkg --add-architecture arm64
+  need_update=1
+fi
+missing=()
+for p in "${host_packages[@]}"; do installed "$p" || missing+=("$p"); done
+for p in "${arm64_packages[@]}"; do installed "$p:arm64" || missing+=("$p:arm64"); done
+if [ ${#missing[@]} -gt 0 ]; then
+  need_update=1
+fi
+if [ "$need_update" -eq 1 ]; then
+  "${sudo[@]}" apt-get update -q
+fi
+if [ ${#missing[@]} -gt 0 ]; then
+  # The archive's sources (one-line sources.list or deb822 .sources) carry arm64 unless an entry
+  # limits itself to other architectures ("[arch=amd64]", "Architectures: amd64").
+  if ! apt-cache show libc6:arm64 >/dev/null 2>&1; then
+    echo "build-arm64: apt has no arm64 packages after 'apt-get update'. Entries limited to other" >&2
+    echo "architectures (add arm64 to them, or drop the limit, for Debian's own archive):" >&2
+    grep -rnE '^[[:space:]]*Architectures:|\[[^]]*arch=' /etc/apt/sources.list /etc/apt/sources.list.d/ 2>/dev/null >&2 || true
+    exit 1
+  fi
+  echo "build-arm64: installing ${missing[*]}"
+  "${sudo[@]}" apt-get install -y -q --no-install-recommends "${missing[@]}"
+fi
+qemu="$(command -v qemu-aarch64-static)"
+phase "packages"
+
+# ---------------------------------------------------------------- cross-build
+# The accuracy tests read the eval-sample where it is given (as scripts/test.sh does).
+if [ -z "${TELEAID_SHARED_DIR:-}" ] && [ -d ../shared/eval-sample ]; then
+  TELEAID_SHARED_DIR="$(cd ../shared && pwd)"
+  export TELEAID_SHARED_DIR
+fi
+launcher=()
+if command -v ccache >/dev/null; then
+  launcher=(-DCMAKE_CXX_COMPILER_LAUNCHER=ccache)
+fi
+jobs="$(nproc)"
+cmake -S . -B "$build" -G Ninja -DCMAKE_TOOLCHAIN_FILE=cmake/toolchain-aarch64-linux-gnu.cmake \
+  -DCMAKE_BUILD_TYPE=Release -DTELEAID_BUILD_TESTS=ON -DTELEAID_BUILD_BENCH=OFF "${launcher[@]}"
+cmake --build "$build" --parallel "$jobs"
+file "$build/teleaid" | grep -q 'ARM aarch64' || { echo "build-arm64: $build/teleaid is not an aarch64 executable: $(file "$build/teleaid")" >&2; exit 1; }
+"$qemu" -L "/usr/$triplet" "$build/teleaid" --version
+phase "cross-build"
+
+# ---------------------------------------------------------------- tests under qemu-user
+# ctest runs each test as "qemu-aarch64-static -L /usr/aarch64-linux-gnu teleaid_tests
+# --gtest_filter=…" (CMAKE_CROSSCOMPILING_EMULATOR); the threaded tests run there too, on
+# qemu's emulation of ARM's memory model. The VM test (label vm) boots an amd64 kernel: not here.
+case "$tests" in
+  all) ctest --test-dir "$build" --output-on-failure --parallel "$jobs" --timeout 900 --label-exclude vm ;;
+  quick) ctest --test-dir "$build" --output-on-failure --parallel "$jobs" --timeout 900 --label-exclude vm \
+           --exclude-regex "$QUICK_EXCLUDE" ;;
+  none) echo "build-arm64: tests not run (--tests none)" ;;
+esac
+phase "tests ($tests)"
+
+# ---------------------------------------------------------------- the package
+(cd "$build" && cpack -G DEB --config CPackConfig.cmake)
+version="$(sed -n 's/^project(teleaid VERSION \([0-9.]*\) .*/\1/p' CMakeLists.txt)"
+deb="$build/teleaid_${version}_arm64.deb"
+[ -f "$deb" ] || { echo "build-arm64: cpack did not write $deb" >&2; exit 1; }
+arch="$(dpkg-deb -f "$deb" Architecture)"
+[ "$arch" = arm64 ] || { echo "build-arm64: $deb says Architecture: $arch" >&2; exit 1; }
+packaged="$(dpkg-deb --fsys-tarfile "$deb" | tar -xO ./usr/bin/teleaid | file -)"
+echo "build-arm64: /usr/bin/teleaid in the package: ${packaged#*: }"
+case "$packaged" in *"ARM aarch64"*) ;; *) echo "build-arm64: the packaged teleaid is not aarch64" >&2; exit 1 ;; esac
+lintian --fail-on error,warning "$deb"
+phase "package"
+echo "build-arm64: wrote $deb (Architecture: $arch)"
