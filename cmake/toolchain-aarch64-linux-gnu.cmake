@@ -28,10 +28,12 @@ set(CMAKE_FIND_ROOT_PATH_MODE_PACKAGE BOTH)
 set(ENV{PKG_CONFIG_LIBDIR} "/usr/lib/${TELEAID_CROSS_TRIPLET}/pkgconfig:/usr/share/pkgconfig")
 set(ENV{PKG_CONFIG_PATH} "")
 
-# Test discovery (gtest_discover_tests) and ctest run the arm64 binaries under qemu-user. The
-# prefix -L makes the emulated loader find the cross libc first; the :arm64 libraries are found
-# through the multiarch directories.
+# Test discovery (gtest_discover_tests) and ctest run the arm64 binaries under qemu-user, with
+# the loader and libc of libc6:arm64 (/lib/ld-linux-aarch64.so.1, multiarch), which the :arm64
+# libraries come with. Not "-L /usr/aarch64-linux-gnu": that loader is the cross toolchain's
+# libc6-arm64-cross, a different build of glibc from the multiarch libc.so.6 it then loads
+# (bookworm: 2.36-8cross1 against 2.36-9+deb12u*), and with the two mixed fork() hangs in the child.
 find_program(TELEAID_QEMU_AARCH64 NAMES qemu-aarch64-static qemu-aarch64)
 if(TELEAID_QEMU_AARCH64)
-  set(CMAKE_CROSSCOMPILING_EMULATOR "${TELEAID_QEMU_AARCH64};-L;/usr/${TELEAID_CROSS_TRIPLET}")
+  set(CMAKE_CROSSCOMPILING_EMULATOR "${TELEAID_QEMU_AARCH64}")
 endif()

@@ -43,8 +43,9 @@ phase() {
 # ---------------------------------------------------------------- packages
 ./scripts/setup.sh
 
-triplet=aarch64-linux-gnu
+# libc6:arm64 is also the loader and libc qemu-user runs the binaries with.
 arm64_packages=(
+  libc6
   libtomlplusplus-dev libpng-dev zlib1g-dev libspdlog-dev libv4l-dev libgpiod-dev libsystemd-dev
   libgtest-dev libboost-dev
 )
@@ -104,13 +105,13 @@ cmake -S . -B "$build" -G Ninja -DCMAKE_TOOLCHAIN_FILE=cmake/toolchain-aarch64-l
   -DCMAKE_BUILD_TYPE=Release -DTELEAID_BUILD_TESTS=ON -DTELEAID_BUILD_BENCH=OFF "${launcher[@]}"
 cmake --build "$build" --parallel "$jobs"
 file "$build/teleaid" | grep -q 'ARM aarch64' || { echo "build-arm64: $build/teleaid is not an aarch64 executable: $(file "$build/teleaid")" >&2; exit 1; }
-"$qemu" -L "/usr/$triplet" "$build/teleaid" --version
+"$qemu" "$build/teleaid" --version
 phase "cross-build"
 
 # ---------------------------------------------------------------- tests under qemu-user
-# ctest runs each test as "qemu-aarch64-static -L /usr/aarch64-linux-gnu teleaid_tests
-# --gtest_filter=…" (CMAKE_CROSSCOMPILING_EMULATOR); the threaded tests run there too, on
-# qemu's emulation of ARM's memory model. The VM test (label vm) boots an amd64 kernel: not here.
+# ctest runs each test as "qemu-aarch64-static teleaid_tests --gtest_filter=…"
+# (CMAKE_CROSSCOMPILING_EMULATOR; the toolchain file says why without -L); the threaded tests
+# run there too. The VM test (label vm) boots an amd64 kernel: not here.
 case "$tests" in
   all) ctest --test-dir "$build" --output-on-failure --parallel "$jobs" --timeout 900 --label-exclude vm ;;
   quick) ctest --test-dir "$build" --output-on-failure --parallel "$jobs" --timeout 900 --label-exclude vm \
