@@ -4,8 +4,9 @@
 #
 #   scripts/build-arm64.sh [--tests all|quick|none] [--build-dir DIR]
 #
-#   --tests all    the whole unit suite under qemu-user (ctest, every test but the VM test), default
-#   --tests quick  the suite without its slowest tests (QUICK_EXCLUDE below), for CI
+#   --tests all    the whole unit suite under qemu-user (ctest; not the VM test, nor the two
+#                  tests of EMULATOR_EXCLUDE below that qemu-user cannot run), default
+#   --tests quick  the suite without its long end-to-end runs (QUICK_EXCLUDE below), for CI
 #   --tests none   build and package only
 #
 # Everything comes from Debian's archive: the host's build and test tools (scripts/setup.sh), the
@@ -23,16 +24,24 @@ while [ $# -gt 0 ]; do
     --tests=*) tests="${1#--tests=}"; shift ;;
     --build-dir) build="${2:?--build-dir needs a directory}"; shift 2 ;;
     --build-dir=*) build="${1#--build-dir=}"; shift ;;
-    -h|--help) sed -n '2,14p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    -h|--help) sed -n '2,15p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
     *) echo "build-arm64: unknown argument '$1' (see --help)" >&2; exit 2 ;;
   esac
 done
 case "$tests" in all|quick|none) ;; *) echo "build-arm64: --tests takes all, quick or none, not '$tests'" >&2; exit 2 ;; esac
 
-# The slowest tests under qemu-user, left out by --tests quick (measured in the README's "Building
-# for the box"): the whole-envelope and tracking runs and the service's timed waits. They run
-# natively in every CI run and under qemu with --tests all.
-QUICK_EXCLUDE='^(DetectorTest\.RandomScenesAcrossTheEnvelopeAreFoundAndAccurate|BlurTest\..*|TrackerTest\..*|GridDetection\..*|Calibration\.SyntheticViewsMeetTheIssuesAccuracy|Cli\.EvaluateSmallRunMeetsTargets)$'
+# Left out under qemu-user in every mode, because the emulator cannot give what they check:
+# - V4l2SourceTest.ARegularFileOrANonVideoDeviceIsAClearError: qemu-user passes on only the
+#   ioctls it translates; VIDIOC_QUERYCAP on /dev/null gets ENOSYS from qemu instead of the
+#   kernel's ENOTTY, so the message cannot say "not a V4L2 device".
+# - PipelineTest.SlowVisionShowsOnlyNewestFramesAndCountsTheSkipped: a camera clock of 2 ms that
+#   the emulated capture thread itself cannot keep up with (137 of 150 frames lost at the source).
+EMULATOR_EXCLUDE='V4l2SourceTest\.ARegularFileOrANonVideoDeviceIsAClearError|PipelineTest\.SlowVisionShowsOnlyNewestFramesAndCountsTheSkipped'
+# --tests quick also leaves out the long end-to-end runs, each 60–180 s under qemu-user on the
+# 2-core CI machine (README "Building for the box"): the detector over the whole envelope, the
+# tracker's rendered sequences, the calibration sweeps, evaluate, the 300-frame telemetry replay
+# and the service's start-retry and reload waits. They run natively in every CI run.
+QUICK_EXCLUDE='DetectorTest\.(RandomScenesAcrossTheEnvelopeAreFoundAndAccurate|IncompleteTargetsAndDecoysAreNeverFound)|TrackerTest\.(FollowsFastBlurredMotionWithoutReacquiring|LosesTheTargetLeavingTheImageAndReacquiresOnTheFirstWholeFrame|ProfileTrackingIsUsedOnSmoothMotionAndIsAsAccurateAsTheWindowSearch)|Calibration\.SyntheticViewsMeetTheIssuesAccuracy|GridDetection\.(NumbersEveryCircleCorrectlyInPartialViewsAndAmongDecoys|AViewWithoutTheGridIsRefused)|Cli\.EvaluateSmallRunMeetsTargets|TelemetryCli\.EveryFrameOfAReplayArrivesOnceInOrderWithTheLogsNumbers|ServiceTest\.(WhileRetryingTheStartSighupAndSigtermAreHandled|AReloadThatCannotStartKeepsTheRunningSessionAndTheNextReloadIsTaken)'
 
 phase_start=$SECONDS
 phase() {
@@ -96,13 +105,16 @@ if [ -z "${TELEAID_SHARED_DIR:-}" ] && [ -d ../shared/eval-sample ]; then
   TELEAID_SHARED_DIR="$(cd ../shared && pwd)"
   export TELEAID_SHARED_DIR
 fi
-launcher=()
+options=()
 if command -v ccache >/dev/null; then
-  launcher=(-DCMAKE_CXX_COMPILER_LAUNCHER=ccache)
+  options+=(-DCMAKE_CXX_COMPILER_LAUNCHER=ccache)
+fi
+if [ -n "${TELEAID_SHARED_DIR:-}" ]; then
+  options+=("-DTELEAID_SHARED_DIR=$TELEAID_SHARED_DIR")
 fi
 jobs="$(nproc)"
 cmake -S . -B "$build" -G Ninja -DCMAKE_TOOLCHAIN_FILE=cmake/toolchain-aarch64-linux-gnu.cmake \
-  -DCMAKE_BUILD_TYPE=Release -DTELEAID_BUILD_TESTS=ON -DTELEAID_BUILD_BENCH=OFF "${launcher[@]}"
+  -DCMAKE_BUILD_TYPE=Release -DTELEAID_BUILD_TESTS=ON -DTELEAID_BUILD_BENCH=OFF "${options[@]}"
 cmake --build "$build" --parallel "$jobs"
 file "$build/teleaid" | grep -q 'ARM aarch64' || { echo "build-arm64: $build/teleaid is not an aarch64 executable: $(file "$build/teleaid")" >&2; exit 1; }
 "$qemu" "$build/teleaid" --version
@@ -113,11 +125,15 @@ phase "cross-build"
 # (CMAKE_CROSSCOMPILING_EMULATOR; the toolchain file says why without -L); the threaded tests
 # run there too. The VM test (label vm) boots an amd64 kernel: not here.
 case "$tests" in
-  all) ctest --test-dir "$build" --output-on-failure --parallel "$jobs" --timeout 900 --label-exclude vm ;;
-  quick) ctest --test-dir "$build" --output-on-failure --parallel "$jobs" --timeout 900 --label-exclude vm \
-           --exclude-regex "$QUICK_EXCLUDE" ;;
-  none) echo "build-arm64: tests not run (--tests none)" ;;
+  all) exclude="^($EMULATOR_EXCLUDE)\$" ;;
+  quick) exclude="^($EMULATOR_EXCLUDE|$QUICK_EXCLUDE)\$" ;;
 esac
+if [ "$tests" != none ]; then
+  ctest --test-dir "$build" --output-on-failure --parallel "$jobs" --timeout 900 --label-exclude vm \
+    --exclude-regex "$exclude"
+else
+  echo "build-arm64: tests not run (--tests none)"
+fi
 phase "tests ($tests)"
 
 # ---------------------------------------------------------------- the package
