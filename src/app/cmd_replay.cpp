@@ -1,16 +1,22 @@
 // teleaid replay --config FILE --log OUT.jsonl SOURCE  (docs/DESIGN.md "teleaid replay")
 #include <sys/stat.h>
 
+#include <chrono>
 #include <cstdio>
 #include <ctime>
 #include <string>
+#include <thread>
 #include <vector>
 
+#include "cmd_run_trials.hpp"
 #include "commands.hpp"
 #include "live_session.hpp"
 #include "options.hpp"
 #include "teleaid/capture/trajectory.hpp"
 #include "teleaid/config/config.hpp"
+#include "teleaid/capture/frame_pool.hpp"
+#include "teleaid/image/y4m.hpp"
+#include "teleaid/input/scripted_input.hpp"
 
 namespace teleaid::app {
 namespace {
@@ -35,6 +41,10 @@ const char* kReplayHelp =
     "  --source synthetic the synthetic camera ([source] trajectory, or --trajectory NAME:\n"
     "                     approach, sweep, exit, occluder, tour, still), --frames N (default 300)\n"
     "  --goal-to-approach the goal is the approach trajectory's goal pose (pose error in the log)\n"
+    "  --buttons SCRIPT   panel presses from a script (input/scripted_input.hpp's format) on the\n"
+    "                     recording's clock: time 0 is frame 0, frame k is at k/fps. trial_start and\n"
+    "                     trial_done take effect at their time exactly ([trials]: the results CSV);\n"
+    "                     other commands as soon as they are read\n"
     "  --telemetry HOST:PORT  a UDP datagram per frame to HOST:PORT as well (repeatable; README\n"
     "                     \"Telemetry\"), beside the config's [telemetry] destinations\n";
 
@@ -52,6 +62,7 @@ int cmd_replay(int argc, char** argv) {
     const bool fast = opt.flag("--fast");
     const bool goal_to_approach = opt.flag("--goal-to-approach");
     const std::vector<std::string> telemetry = opt.values("--telemetry");
+    const std::string buttons_script = opt.value("--buttons");
     auto every = opt.integer("--every", 30, 1, 1'000'000), frames = opt.integer("--frames", 300, 1, kMaxSyntheticFrames);
     if (!every || !frames) {
         std::fprintf(stderr, "teleaid replay: %s\n", (!every ? every : frames).message().c_str());
@@ -95,6 +106,24 @@ int cmd_replay(int argc, char** argv) {
     }
     src.paced = !fast;
 
+    std::unique_ptr<ScriptedInput> script;
+    if (!buttons_script.empty()) {
+        auto map = ButtonMap::from_bindings(config.input.bindings);
+        if (!map) {
+            std::fprintf(stderr, "teleaid replay: %s\n", map.message().c_str());
+            return 1;
+        }
+        ScriptedInput::Options so;
+        so.realtime = false;
+        so.start_ns = 0;  // script time = recording time
+        auto loaded_script = ScriptedInput::from_file(buttons_script, std::move(map).value(),
+                                                      DebounceParams{config.input.debounce_ms, config.input.long_press_ms}, so);
+        if (!loaded_script) {
+            std::fprintf(stderr, "teleaid replay: %s\n", loaded_script.message().c_str());
+            return 1;
+        }
+        script = std::move(loaded_script).value();
+    }
     LiveOptions options;
     options.mode = Pipeline::Mode::kLossless;
     options.display = !out_y4m.empty() || !snapshots.empty();
@@ -103,23 +132,67 @@ int cmd_replay(int argc, char** argv) {
     options.snapshot_dir = snapshots;
     options.snapshot_every = static_cast<int>(*every);
     options.telemetry_destinations = telemetry;
+    std::unique_ptr<TrialSession> trial_session;  // before the session, which borrows its recorder
     auto session = LiveSession::create(config, options);
     if (!session) {
         std::fprintf(stderr, "teleaid replay: %s\n", session.message().c_str());
         return 1;
     }
     LiveSession& s = **session;
+    // The recording's frame rate: the clock of scripted presses and of trial times (the file is
+    // known to be a regular Y4M file once the session has been made).
+    double fps = src.fps;
+    if (src.kind == SourceParams::Kind::y4m) {
+        if (auto reader = Y4mReader::open(src.path); reader.ok() && (*reader)->header().fps_num > 0)
+            fps = static_cast<double>((*reader)->header().fps_num) / (*reader)->header().fps_den;
+    }
+    auto trials = TrialSession::create(config, TrialRecorderParams::Clock::kRecording, period_ns_of(fps));
+    if (!trials) {
+        std::fprintf(stderr, "teleaid replay: %s\n", trials.message().c_str());
+        return 1;
+    }
+    trial_session = std::move(trials).value();
+
     if (goal_to_approach) {
         Goal g = make_goal(Trajectory::goal_pose(), config.camera, config.target, std::time(nullptr));
         g.name = "approach-goal";
         s.vision().set_goal(g);
     }
+    if (trial_session) s.vision().set_trial_recorder(&trial_session->recorder());
     if (Result<void> r = s.start(); !r.ok()) {
         std::fprintf(stderr, "teleaid replay: %s\n", r.message().c_str());
         return 1;
     }
+    if (script) {
+        // Not in real time: every press is read at once, stamped with its script time.
+        if (Result<void> r = script->start(); !r.ok()) {
+            std::fprintf(stderr, "teleaid replay: %s\n", r.message().c_str());
+            return 1;
+        }
+        std::vector<CommandEvent> events;
+        for (;;) {
+            events.clear();
+            const Result<WaitStatus> w = script->wait(0, events);
+            for (const CommandEvent& e : events)
+                while (!s.pipeline().post_command(e) && !s.pipeline().stats().finished)
+                    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+            if (!w.ok()) {
+                std::fprintf(stderr, "teleaid replay: %s\n", w.message().c_str());
+                break;
+            }
+            if (*w == WaitStatus::kEnd) break;
+        }
+    }
     s.wait_finished();
     s.stop();
+    bool trials_written = true;
+    if (trial_session) {
+        // The threads are joined: presses after the last frame are applied to what was seen.
+        trial_session->recorder().finish();
+        trials_written = trial_session->drain();
+        std::fprintf(stderr, "teleaid replay: %d trials recorded to %s\n", trial_session->recorded(),
+                     trial_session->results_path().c_str());
+    }
     const PipelineStats st = s.pipeline().stats();
     std::fprintf(stderr, "teleaid replay: %llu frames, %llu shown, %llu source errors\n",
                  static_cast<unsigned long long>(st.captured), static_cast<unsigned long long>(st.shown),
@@ -130,7 +203,7 @@ int cmd_replay(int argc, char** argv) {
         std::fprintf(stderr, "teleaid replay: %s\n", s.pipeline().source_error().c_str());
         return 1;
     }
-    return 0;
+    return trials_written ? 0 : 1;
 }
 
 }  // namespace teleaid::app

@@ -19,6 +19,7 @@
 
 #include <spdlog/spdlog.h>
 
+#include "cmd_run_trials.hpp"
 #include "commands.hpp"
 #include "config_check.hpp"
 #include "live_session.hpp"
@@ -325,9 +326,15 @@ int cmd_run(int argc, char** argv) {
     bool retrying = false;
     while (!stop) {
         GoalStore store(config.goal, config.camera, config.target);
+        // Trial mode ([trials]); declared before the session, which borrows its recorder.
+        auto trials = TrialSession::create(config, TrialRecorderParams::Clock::kCapture);
+        if (!trials) spdlog::error("trials: {} (running without trial mode)", trials.message());
+        const std::unique_ptr<TrialSession> trial_session = trials.ok() ? std::move(trials).value() : nullptr;
+        if (trial_session && !retrying) spdlog::info("trials: {}", trial_session->describe());
         auto created = LiveSession::create(config, options);
         // The goal and settings go to the vision stage before its thread starts; it owns them from then on.
         if (created.ok()) (*created)->vision().set_state(load_operator_state(config, store));
+        if (created.ok() && trial_session) (*created)->vision().set_trial_recorder(&trial_session->recorder());
         Result<void> started = created.ok() ? (*created)->start() : Result<void>(created.error());
         if (!started.ok()) {
             if (previous) {
@@ -399,6 +406,7 @@ int cmd_run(int argc, char** argv) {
                 case Wake::kNone: break;
             }
             (void)drain_housekeeping(session->pipeline(), store, session.get(), batch);
+            if (trial_session) (void)trial_session->drain();
 
             const PipelineStats st = session->pipeline().stats();
             if (st.finished) {
@@ -439,6 +447,11 @@ int cmd_run(int argc, char** argv) {
         buttons.reset();
         session->stop();
         bool saved_all = drain_housekeeping(session->pipeline(), store, nullptr, batch);
+        if (trial_session) {
+            // A "done" pressed just before the stop is recorded with the frames that came before it.
+            trial_session->recorder().finish();
+            saved_all = trial_session->drain() && saved_all;
+        }
         // The threads are joined: the vision stage's state can be read.
         const OperatorState saved = session->vision().state();
         // The running session's store: after a reload `config` is already the new one.

@@ -31,8 +31,10 @@ const char* kScreenshotsHelp =
     "usage: teleaid screenshots --out-dir DIR [--config FILE] [--width W --height H] [--scale S] [--format F]\n"
     "Writes PNGs of the operator display on a synthetic frame: each aid element alone (01..06),\n"
     "all together (07), the zero-error view of the paper's Figure 3.2-2 (08), the goal behind the\n"
-    "camera (09) and a lost target (10). The screen is [display] file_width x file_height at\n"
-    "video_scale unless given; F is rgb565, rgb888, bgr888, xrgb8888 or xbgr8888.\n";
+    "camera (09), a lost target (10); then the full-screen wrist layout ([display] layout = \"wrist\")\n"
+    "with every element (11) and a trial without the aid there, the video only (12). The screen is\n"
+    "[display] file_width x file_height at video_scale unless given; F is rgb565, rgb888, bgr888,\n"
+    "xrgb8888 or xbgr8888.\n";
 
 constexpr double kDeg = std::numbers::pi / 180.0;
 
@@ -221,6 +223,27 @@ int cmd_screenshots(int argc, char** argv) {
     lost.lost_since_ns = now - 2'400'000'000;
     AidFrame lost_aid = aid_for(lost, goal);
     shoot({"10-lost.png", "target lost: live video, the aid says so"}, lost_image.view(), lost_aid);
+
+    // The wrist view full-screen: the largest integer scale, the aid at screen resolution.
+    DisplayParams wrist_display = display;
+    wrist_display.layout = DisplayParams::Layout::wrist;
+    Compositor wrist(wrist_display, config.camera, config.target);
+    auto shoot_wrist = [&](const Shot& shot, const AidFrame& a) {
+        (void)wrist.draw(image.view(), a, screen);
+        wrist.invalidate();
+        const std::string path = out_dir + "/" + shot.file;
+        if (auto w = write_screen_png(path, screen); !w) {
+            std::fprintf(stderr, "teleaid screenshots: %s\n", w.message().c_str());
+            ++failures;
+            return;
+        }
+        std::printf("%s  %s\n", path.c_str(), shot.what);
+    };
+    aid.aid = all;
+    shoot_wrist({"11-wrist.png", "layout \"wrist\": the camera view at the largest integer scale, every element"}, aid);
+    AidFrame hidden = aid;
+    hidden.video_only = true;
+    shoot_wrist({"12-trial-without-aid.png", "a trial without the aid (paper §6.3): the video only"}, hidden);
     return failures ? 1 : 0;
 }
 

@@ -7,6 +7,7 @@
 #include <cerrno>
 #include <cstring>
 
+#include "cmd_run_trials.hpp"
 #include "teleaid/capture/trajectory.hpp"
 #include "teleaid/config/from_config.hpp"
 #include "teleaid/devices/make_command_source.hpp"
@@ -140,6 +141,8 @@ std::vector<std::string> check_named_files(const Config& c) {
         OperatorState state = initial_operator_state(c);
         if (Result<void> r = load_state_file(c.goal.state_file, state); !r.ok()) out.push_back(r.message());
     }
+    // The schedule read for the subject and the results so far (nothing is written).
+    if (auto t = TrialSession::create(c, TrialRecorderParams::Clock::kCapture); !t.ok()) out.push_back("[trials]: " + t.message());
     return out;
 }
 

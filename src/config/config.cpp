@@ -170,7 +170,7 @@ Result<Config> parse_config(const std::string& toml_text, const std::string& nam
     static constexpr std::string_view kSections[] = {"camera", "threshold", "components", "ccc",
                                                       "target", "target_match", "pose", "pose_error",
                                                       "source", "pipeline", "tracker", "display", "aid",
-                                                      "buttons", "goal", "service", "telemetry"};
+                                                      "buttons", "goal", "service", "telemetry", "trials"};
     std::array<Section, std::size(kSections)> sections;
     for (std::size_t i = 0; i < sections.size(); ++i) sections[i].name = std::string(kSections[i]);
 
@@ -218,6 +218,7 @@ Result<Config> parse_config(const std::string& toml_text, const std::string& nam
     read_goal_section(r, section("goal"), cfg);
     read_service_section(r, section("service"), cfg);
     read_telemetry_section(r, section("telemetry"), cfg);
+    read_trials_section(r, section("trials"), cfg);
     read_deprecated_retry_keys(r, section("source"), section("service"), cfg);
     if (r.failed()) return r.error();
     cfg.warnings = r.take_warnings();

@@ -15,6 +15,8 @@ void read_buttons_section(Reader& r, const Section& s, Config& cfg);
 void read_goal_section(Reader& r, const Section& s, Config& cfg);
 void read_service_section(Reader& r, const Section& s, Config& cfg);
 void read_telemetry_section(Reader& r, const Section& s, Config& cfg);
+// After [goal] (the results default to its state directory).
+void read_trials_section(Reader& r, const Section& s, Config& cfg);
 // After [source] and [service]: the deprecated [service] retry_* names of [source] reopen_*.
 void read_deprecated_retry_keys(Reader& r, const Section& source, const Section& service, Config& cfg);
 

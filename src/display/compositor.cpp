@@ -64,15 +64,31 @@ OverlayLayout Compositor::layout_for(int screen_width, int screen_height, int vi
     const int band = std::min(screen_height / 2, 2 * tf.height());
     l.text = Rect{0, screen_height - band, screen_width, band};
     l.aid_area = Rect{0, 0, screen_width, screen_height - band};
-    l.scale = std::max(1, display_.video_scale);
+    const bool wrist = display_.layout == DisplayParams::Layout::wrist;
+    l.scale = wrist && video_width > 0 && video_height > 0
+                  ? std::max(1, std::min(l.aid_area.w / video_width, l.aid_area.h / video_height))
+                  : std::max(1, display_.video_scale);
     const int w = video_width * l.scale, h = video_height * l.scale;
     l.video.w = w;
     l.video.h = h;
-    l.video.x = display_.video_x >= 0 ? display_.video_x : (screen_width - w) / 2;
-    l.video.y = display_.video_y >= 0 ? display_.video_y : std::max(0, (l.aid_area.h - h) / 2);
-    // Reticles beside the video when the margins are wide enough, else over it (as in 1990).
+    l.video.x = display_.video_x >= 0 && !wrist ? display_.video_x : (screen_width - w) / 2;
+    l.video.y = display_.video_y >= 0 && !wrist ? display_.video_y : std::max(0, (l.aid_area.h - h) / 2);
     const TShape& t = l.t_shape;
     const double max_px = 100.0;  // a nominal reach for placement (AidParams may differ)
+    if (wrist) {
+        // Over the picture's lower corners, each reticle's whole reach inside it: the target the
+        // operator steers to sits near the middle at the goal.
+        const Rect vis = intersect(l.video, l.aid_area);
+        const double margin = 16.0;
+        const double t_half_w = max_px + 0.5 * t.bar_length + t.gap + t.outline + 1.0;
+        const double t_below = max_px + 0.5 * t.bar_thickness + t.gap + t.outline + 1.0;
+        const double cross_reach = max_px + l.crosshair_arm_px + 4.0;
+        l.orientation_anchor = Point2{std::round(vis.x + margin + t_half_w) - 0.5, std::round(vis.bottom() - margin - t_below) - 0.5};
+        l.translation_centre = Point2{std::round(vis.right() - margin - cross_reach), std::round(vis.bottom() - margin - cross_reach)};
+        l.reticles_beside_video = false;
+        return l;
+    }
+    // Reticles beside the video when the margins are wide enough, else over it (as in 1990).
     const double need = 2.0 * max_px + t.bar_length + 2.0 * (t.gap + t.outline + 1.0) + 16.0;
     const Rect vis = intersect(l.video, l.aid_area);
     const double cy = vis.empty() ? 0.5 * l.aid_area.h : vis.y + 0.5 * vis.h;
@@ -128,15 +144,16 @@ void Compositor::format_fields(const AidFrame& aid) {
         ft.colour = colour;
         ft.hash = fnv1a(ft.text.data(), colour);
     };
-    const bool pose = aid.has_error;
+    // Without the aid the error is not shown in any form (its colour says "within tolerance" too).
+    const bool pose = aid.has_error && !aid.video_only;
     const Rgb value_colour = pose && aid.within_tolerance ? aid_colour::kWithin : aid_colour::kText;
-    if (!aid.aid.translation_text) set(kTranslation, aid_colour::kText, "%s", "");
+    if (!aid.aid.translation_text || aid.video_only) set(kTranslation, aid_colour::kText, "%s", "");
     else if (pose) {
         const Eigen::Vector3d cm = aid.error.translation_mm / 10.0;
         set(kTranslation, value_colour, "X %+7.2f cm  Y %+7.2f cm  Z %+7.2f cm", shown(cm.x(), 2), shown(cm.y(), 2),
             shown(cm.z(), 2));
     } else set(kTranslation, aid_colour::kTextDim, "%s", "X    --- cm  Y    --- cm  Z    --- cm");
-    if (!aid.aid.orientation_text) set(kOrientation, aid_colour::kText, "%s", "");
+    if (!aid.aid.orientation_text || aid.video_only) set(kOrientation, aid_colour::kText, "%s", "");
     else if (pose) {
         const PitchYawRoll& r = aid.error.rotation;
         set(kOrientation, value_colour, "Pitch %+6.1f\u00b0  Yaw %+6.1f\u00b0  Roll %+6.1f\u00b0", shown(r.pitch * kRadToDeg, 1),
@@ -276,7 +293,7 @@ RowSpan Compositor::draw(ImageView video, const AidFrame& aid, const PixelView& 
     canvas.reset_touched();
     const AidParams& p = aid.aid;
     const TrackResult& track = aid.track;
-    const bool aiding = aid.camera_ok && track.state != TrackerState::kNotTracking;
+    const bool aiding = aid.camera_ok && track.state != TrackerState::kNotTracking && !aid.video_only;
     if (aiding) {
         canvas.set_clip(vis);
         if (p.wireframe && aid.has_goal)
@@ -297,7 +314,7 @@ RowSpan Compositor::draw(ImageView video, const AidFrame& aid, const PixelView& 
         }
     }
     canvas.set_clip(layout_.aid_area);
-    draw_signs(canvas, aid);
+    if (!aid.video_only) draw_signs(canvas, aid);
     record();
 
     // The text region, field by field, where the text changed since this buffer showed it.

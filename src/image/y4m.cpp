@@ -176,8 +176,10 @@ Result<std::unique_ptr<Y4mReader>> Y4mReader::open(const std::string& path) {
     return std::unique_ptr<Y4mReader>(new Y4mReader(f, path, std::move(header.value()), data_start));
 }
 
-Result<bool> Y4mReader::read_frame(MutableImageView luma) {
+Result<bool> Y4mReader::read_frame(MutableImageView luma, std::uint8_t* chroma) {
     const std::string where = path_ + ": frame " + std::to_string(frames_read_);
+    if (chroma && !is_420_or_mono())
+        return make_error(path_ + ": colour space '" + header_.colorspace + "': only 4:2:0 and mono are shown in colour");
     if (luma.data == nullptr || luma.width != header_.width || luma.height != header_.height ||
         luma.stride < luma.width)
         return make_error(where + ": luma buffer " + std::to_string(luma.width) + "x" +
@@ -213,7 +215,10 @@ Result<bool> Y4mReader::read_frame(MutableImageView luma) {
     }
     // Chroma is read rather than seeked over, so a frame cut short inside chroma is caught
     // and pipes work.
-    if (got == w * static_cast<std::size_t>(header_.height)) {
+    if (chroma && got == w * static_cast<std::size_t>(header_.height)) {
+        if (header_.chroma_bytes == 0) std::memset(chroma, 128, chroma_420_bytes());
+        else got += std::fread(chroma, 1, header_.chroma_bytes, file_);
+    } else if (got == w * static_cast<std::size_t>(header_.height)) {
         std::size_t left = header_.chroma_bytes;
         while (left > 0) {
             const std::size_t want = std::min(left, chroma_scratch_.size());
@@ -231,6 +236,13 @@ Result<bool> Y4mReader::read_frame(MutableImageView luma) {
     ++frames_read_;
     return true;
 }
+
+bool Y4mReader::is_420_or_mono() const {
+    const std::string& cs = header_.colorspace;
+    return cs == "mono" || cs == "420jpeg" || cs == "420paldv" || cs == "420mpeg2" || cs == "420";
+}
+
+Result<bool> Y4mReader::read_frame(MutableImageView luma) { return read_frame(luma, nullptr); }
 
 Result<void> Y4mReader::rewind() {
     if (data_start_ < 0 || std::fseek(file_, data_start_, SEEK_SET) != 0)

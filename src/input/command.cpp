@@ -10,7 +10,7 @@ constexpr std::array<std::string_view, static_cast<std::size_t>(Command::kCount)
     "toggle_translation_reticle", "toggle_translation_text", "toggle_tracking", "set_goal_to_current",
     "save_goal",           "load_goal",             "set_goal_to_object",        "next_goal",
     "clear_goal",          "contrast_up",           "contrast_down",             "min_contrast_up",
-    "min_contrast_down",   "snapshot",
+    "min_contrast_down",   "snapshot",              "trial_start",               "trial_done",
 };
 
 }  // namespace

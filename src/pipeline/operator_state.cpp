@@ -125,6 +125,12 @@ CommandOutcome CommandHandler::apply(OperatorState& s, Command c, const std::opt
             o.io = CommandOutcome::Io::kSnapshot;
             o.message = "snapshot";
             return o;
+        case Command::kTrialStart:
+        case Command::kTrialDone:
+            // The trial recorder's (pipeline/trial_recorder.hpp); reaching here means trial mode is off.
+            o.refused = true;
+            o.message = "trial mode is off (no [trials] schedule)";
+            return o;
         case Command::kCount: break;
     }
     o.refused = true;

@@ -28,6 +28,10 @@ void VisionStage::set_state(const OperatorState& state) {
 }
 
 std::optional<HousekeepingRequest> VisionStage::apply(const CommandEvent& event) {
+    if (trials_ && (event.command == Command::kTrialStart || event.command == Command::kTrialDone)) {
+        trials_->command(event);  // what it did comes out of the recorder's poll()
+        return std::nullopt;
+    }
     const CommandOutcome o = handler_.apply(state_, event.command, last_pose_, std::time(nullptr));
     if (o.changed & kChangedThreshold) {
         ThresholdParams p = params_.detector.threshold;
@@ -76,6 +80,8 @@ void VisionStage::process(CapturedFrame& frame, AidFrame& out) {
     }
     out.threshold_offset = state_.threshold_offset;
     out.min_contrast = state_.min_contrast;
+    out.video_only = false;
+    if (trials_) trials_->observe(frame, out);
 }
 
 }  // namespace teleaid

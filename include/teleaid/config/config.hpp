@@ -17,6 +17,7 @@
 #include "teleaid/service/service_params.hpp"
 #include "teleaid/telemetry/telemetry_params.hpp"
 #include "teleaid/track/tracker_params.hpp"
+#include "teleaid/trials/trial_params.hpp"
 #include "teleaid/vision/detector_params.hpp"
 
 namespace teleaid {
@@ -38,6 +39,7 @@ struct Config {
     GoalParams goal;
     ServiceParams service;
     TelemetryParams telemetry;
+    TrialParams trials;
 };
 
 // Reads and validates a config file. Unknown sections or keys, wrong types and out-of-range

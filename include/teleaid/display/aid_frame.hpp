@@ -31,6 +31,8 @@ struct AidFrame {
     double latency_ms = 0.0;        // capture to shown, recent average
     std::uint64_t dropped = 0;      // frames dropped so far
     bool camera_ok = true;          // false while the camera is missing (the last picture is kept, marked stale)
+    bool video_only = false;        // a trial without the aid (paper §6.3): the video alone, no aid element, sign
+                                    // or error text (vision still measures)
 };
 
 }  // namespace teleaid

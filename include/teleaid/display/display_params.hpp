@@ -7,7 +7,12 @@ namespace teleaid {
 
 struct DisplayParams {
     enum class Kind { fbdev, file };
+    // centre: the camera view at video_scale, centred (or at video_x, video_y) above the text region;
+    // wrist:  the camera view alone at the largest integer scale that fits above the text region,
+    //         the reticles over its lower corners, clear of a target near the middle (issue 12).
+    enum class Layout { centre, wrist };
     Kind kind = Kind::file;
+    Layout layout = Layout::centre;
     std::string device = "/dev/fb0";          // fbdev
     std::string file = "out/framebuffer.raw"; // file-backed framebuffer
     int file_width = 1280;                    // geometry and format of the file-backed framebuffer
@@ -18,7 +23,7 @@ struct DisplayParams {
     bool vsync = true;                        // fbdev: wait for vertical blank after each present
     int video_x = -1;                          // top-left of the camera view on screen; -1 centres it
     int video_y = -1;                          // (vertically: in the space above the text region)
-    int video_scale = 1;                       // integer scale of the camera view
+    int video_scale = 1;                       // integer scale of the camera view (layout centre)
     std::string font = "/usr/share/consolefonts/Lat15-Terminus32x16.psf.gz";        // the text region
     std::string label_font = "/usr/share/consolefonts/Lat15-Terminus16.psf.gz";     // small readouts
 };

@@ -40,6 +40,14 @@ public:
     // Returns true on a frame, false at a clean end of file, or an error for a truncated or
     // malformed frame (naming the file and frame index).
     Result<bool> read_frame(MutableImageView luma);
+    // The same, and for a 4:2:0 stream its Cb and Cr planes into `chroma` (chroma_bytes() of
+    // them: Cb then Cr, each ceil(w/2) × ceil(h/2)); a mono stream's are set to 128. An error for
+    // 4:2:2 and 4:4:4 streams.
+    Result<bool> read_frame(MutableImageView luma, std::uint8_t* chroma);
+    bool is_420_or_mono() const;
+    std::size_t chroma_420_bytes() const {
+        return 2 * static_cast<std::size_t>((header_.width + 1) / 2) * static_cast<std::size_t>((header_.height + 1) / 2);
+    }
     int frames_read() const { return frames_read_; }
     // Seeks back to the first frame.
     Result<void> rewind();

@@ -27,6 +27,8 @@ enum class Command : std::uint8_t {
     kMinContrastUp,       // and the minimum edge contrast
     kMinContrastDown,
     kSnapshot,            // a PNG of the composed screen
+    kTrialStart,          // trial mode (paper §6.3): the start signal of the next scheduled trial
+    kTrialDone,           // the subject's "done": the trial's time and final error are recorded
     kCount
 };
 

@@ -17,6 +17,7 @@
 #include "teleaid/image/frame.hpp"
 #include "teleaid/input/command.hpp"
 #include "teleaid/pipeline/operator_state.hpp"
+#include "teleaid/pipeline/trial_recorder.hpp"
 #include "teleaid/track/tracker.hpp"
 #include "teleaid/track/tracker_params.hpp"
 #include "teleaid/vision/detector_params.hpp"
@@ -60,6 +61,11 @@ public:
     const OperatorState& state() const { return state_; }
     void set_goal(const std::optional<Goal>& goal) { state_.goal = goal; }
 
+    // Trial mode (borrowed, outliving the stage; null: off): trial_start and trial_done go to it,
+    // and it sees every processed frame.
+    void set_trial_recorder(TrialRecorder* recorder) { trials_ = recorder; }
+    TrialRecorder* trial_recorder() const { return trials_; }
+
     // Benchmarking: search the whole image on every frame (the worst case), never TRACK.
     void set_force_acquire(bool on) { force_acquire_ = on; }
     const Tracker& tracker() const { return tracker_; }
@@ -71,6 +77,7 @@ private:
     OperatorState state_;
     std::optional<Transform> last_pose_;  // the newest pose, for "set goal to current"
     bool force_acquire_ = false;
+    TrialRecorder* trials_ = nullptr;
 };
 
 }  // namespace teleaid
