@@ -41,6 +41,8 @@ const char* kReplayHelp =
     "  --source synthetic the synthetic camera ([source] trajectory, or --trajectory NAME:\n"
     "                     approach, sweep, exit, occluder, tour, still), --frames N (default 300)\n"
     "  --goal-to-approach the goal is the approach trajectory's goal pose (pose error in the log)\n"
+    "  --scene SCENE.y4m  the scene camera's recording (4:2:0 colour or mono), played frame for frame\n"
+    "                     beside the wrist one, composed as [display] layout \"paper\" (--out, --snapshots)\n"
     "  --buttons SCRIPT   panel presses from a script (input/scripted_input.hpp's format) on the\n"
     "                     recording's clock: time 0 is frame 0, frame k is at k/fps. trial_start and\n"
     "                     trial_done take effect at their time exactly ([trials]: the results CSV);\n"
@@ -63,6 +65,7 @@ int cmd_replay(int argc, char** argv) {
     const bool goal_to_approach = opt.flag("--goal-to-approach");
     const std::vector<std::string> telemetry = opt.values("--telemetry");
     const std::string buttons_script = opt.value("--buttons");
+    const std::string scene_y4m = opt.value("--scene");
     auto every = opt.integer("--every", 30, 1, 1'000'000), frames = opt.integer("--frames", 300, 1, kMaxSyntheticFrames);
     if (!every || !frames) {
         std::fprintf(stderr, "teleaid replay: %s\n", (!every ? every : frames).message().c_str());
@@ -131,6 +134,7 @@ int cmd_replay(int argc, char** argv) {
     options.record_y4m = out_y4m;
     options.snapshot_dir = snapshots;
     options.snapshot_every = static_cast<int>(*every);
+    options.scene_y4m = scene_y4m;
     options.telemetry_destinations = telemetry;
     std::unique_ptr<TrialSession> trial_session;  // before the session, which borrows its recorder
     auto session = LiveSession::create(config, options);

@@ -20,6 +20,7 @@
 #include "teleaid/display/compositor.hpp"
 #include "teleaid/display/screen_recorder.hpp"
 #include "teleaid/image/frame.hpp"
+#include "teleaid/image/yuv.hpp"
 #include "teleaid/sim/renderer.hpp"
 #include "teleaid/vision/detector.hpp"
 
@@ -32,7 +33,8 @@ const char* kScreenshotsHelp =
     "Writes PNGs of the operator display on a synthetic frame: each aid element alone (01..06),\n"
     "all together (07), the zero-error view of the paper's Figure 3.2-2 (08), the goal behind the\n"
     "camera (09), a lost target (10); then the full-screen wrist layout ([display] layout = \"wrist\")\n"
-    "with every element (11) and a trial without the aid there, the video only (12). The screen is\n"
+    "with every element (11) and a trial without the aid there, the video only (12); the paper's\n"
+    "layout (13: a synthetic colour scene camera full-screen, the wrist view 1:1 upper right). The screen is\n"
     "[display] file_width x file_height at video_scale unless given; F is rgb565, rgb888, bgr888,\n"
     "xrgb8888 or xbgr8888.\n";
 
@@ -244,6 +246,43 @@ int cmd_screenshots(int argc, char** argv) {
     AidFrame hidden = aid;
     hidden.video_only = true;
     shoot_wrist({"12-trial-without-aid.png", "a trial without the aid (paper §6.3): the video only"}, hidden);
+
+    // Figure 6.2-2: a fixed colour scene camera 1.5 m off to the right and behind, seeing the card
+    // obliquely and a block standing for the tool; the wrist view 1:1 upper right with the aid.
+    SceneParams fixed = scene;
+    fixed.T_camera_target = pose(-120.0, 60.0, 1300.0, -35.0, 40.0, 0.0);
+    fixed.clutter = 0;
+    fixed.shading = 0.3;
+    Image fixed_luma(config.camera.width, config.camera.height);
+    renderer.render(fixed, fixed_luma.mutable_view());
+    Yuv420Image colour(config.camera.width, config.camera.height);
+    const int cw = (colour.width() + 1) / 2, ch = (colour.height() + 1) / 2;
+    std::uint8_t* cb = colour.chroma();
+    std::uint8_t* cr = cb + Yuv420Image::chroma_size(colour.width(), colour.height());
+    for (int y = 0; y < colour.height(); ++y)
+        std::memcpy(colour.luma().row(y), fixed_luma.view().row(y), static_cast<std::size_t>(colour.width()));
+    for (int y = 0; y < ch; ++y)
+        for (int x = 0; x < cw; ++x) {
+            // A blue-grey panel behind a neutral card; the tool a red-orange block.
+            const bool tool = x > cw * 5 / 16 && x < cw * 6 / 16 && y > ch * 6 / 16 && y < ch * 8 / 16;
+            cb[y * cw + x] = tool ? 90 : 140;
+            cr[y * cw + x] = tool ? 180 : 118;
+            if (tool)
+                for (int dy = 0; dy < 2; ++dy)
+                    for (int dx = 0; dx < 2; ++dx) colour.luma().row(2 * y + dy)[2 * x + dx] = 110;
+        }
+    DisplayParams paper_display = display;
+    paper_display.layout = DisplayParams::Layout::paper;
+    Compositor paper(paper_display, config.camera, config.target);
+    paper.set_scene(colour.view());
+    (void)paper.draw(image.view(), aid, screen);
+    if (auto w = write_screen_png(out_dir + "/13-paper.png", screen); !w) {
+        std::fprintf(stderr, "teleaid screenshots: %s\n", w.message().c_str());
+        ++failures;
+    } else {
+        std::printf("%s  %s\n", (out_dir + "/13-paper.png").c_str(),
+                    "layout \"paper\" (Figure 6.2-2): the scene camera at 2x, the wrist view 1:1 upper right");
+    }
     return failures ? 1 : 0;
 }
 

@@ -44,8 +44,15 @@ Result<std::unique_ptr<LiveSession>> LiveSession::create(const Config& config, c
         auto fb = make_framebuffer(config.display);
         if (!fb.ok()) return fb.error();
         s->framebuffer_ = std::move(fb).value();
-        s->compositor_ = std::make_unique<Compositor>(config.display, config.camera, config.target);
+        DisplayParams display = config.display;
+        if (!options.scene_y4m.empty()) display.layout = DisplayParams::Layout::paper;
+        s->compositor_ = std::make_unique<Compositor>(display, config.camera, config.target);
         s->display_sink_ = std::make_unique<DisplaySink>(*s->compositor_, *s->framebuffer_);
+        if (!options.scene_y4m.empty()) {
+            auto scene = SceneFile::open(options.scene_y4m);
+            if (!scene) return scene.error();
+            s->display_sink_->scene_from(std::move(scene).value());
+        }
         if (!options.record_y4m.empty()) {
             const PixelView screen = s->framebuffer_->back_buffer();
             const int fps = config.source.fps > 0 ? config.source.fps : 30;

@@ -65,7 +65,36 @@ telemetry::FrameReport frame_report(std::uint64_t index, const CapturedFrame& fr
     return r;
 }
 
+Result<std::unique_ptr<SceneFile>> SceneFile::open(const std::string& path) {
+    auto reader = Y4mReader::open(path);
+    if (!reader) return reader.error();
+    if (!(*reader)->is_420_or_mono())
+        return make_error(path + ": colour space '" + (*reader)->header().colorspace +
+                          "': the scene camera's recording must be 4:2:0 or mono");
+    std::unique_ptr<SceneFile> s(new SceneFile());
+    s->image_ = Yuv420Image((*reader)->header().width, (*reader)->header().height);
+    s->reader_ = std::move(reader).value();
+    return s;
+}
+
+Yuv420View SceneFile::frame(std::uint64_t index) {
+    while (!ended_ && next_ <= index) {
+        const Result<bool> got = reader_->read_frame(image_.luma(), image_.chroma());
+        if (!got || !*got) {
+            ended_ = true;
+            if (!got) std::fprintf(stderr, "teleaid: scene: %s (the last scene frame stays)\n", got.message().c_str());
+            else std::fprintf(stderr, "teleaid: scene: ended after %llu frames (the last one stays)\n",
+                              static_cast<unsigned long long>(next_));
+            break;
+        }
+        have_ = true;
+        ++next_;
+    }
+    return have_ ? image_.view() : Yuv420View{};
+}
+
 Result<void> DisplaySink::consume(CapturedFrame& frame, const AidFrame& aid) {
+    if (scene_) compositor_.set_scene(scene_->frame(frame.sequence));
     const Result<ComposeTimes> t = compositor_.compose(frame.luma, aid, fb_);
     if (!t.ok()) return t.error();
     frame.times.compose_start_ns = t->start_ns;

@@ -13,11 +13,29 @@
 #include "teleaid/display/compositor.hpp"
 #include "teleaid/display/framebuffer.hpp"
 #include "teleaid/display/screen_recorder.hpp"
+#include "teleaid/image/y4m.hpp"
+#include "teleaid/image/yuv.hpp"
 #include "teleaid/pipeline/frame_sink.hpp"
 #include "teleaid/telemetry/datagram.hpp"
 #include "teleaid/telemetry/udp_sender.hpp"
 
 namespace teleaid::app {
+
+// `replay --scene`: a scene recording (Y4M, 4:2:0 or mono) played frame for frame beside the wrist
+// one: frame(k) is the scene file's frame k, read forward; past its end, or after a damaged frame,
+// the last good one stays (said once on stderr).
+class SceneFile {
+public:
+    static Result<std::unique_ptr<SceneFile>> open(const std::string& path);
+    Yuv420View frame(std::uint64_t index);
+
+private:
+    std::unique_ptr<Y4mReader> reader_;
+    Yuv420Image image_;
+    std::uint64_t next_ = 0;  // index of the next frame in the file
+    bool have_ = false;
+    bool ended_ = false;
+};
 
 // Composes each frame into the framebuffer; optionally records the screen (Y4M) and writes a
 // PNG every `snapshot_every` frames into `snapshot_dir`.
@@ -31,6 +49,8 @@ public:
     }
     // Where the snapshot command writes (set before the pipeline starts).
     void snapshot_path(std::string path) { snapshot_path_ = std::move(path); }
+    // Layout paper: the scene picture shown beside each wrist frame (set before the pipeline starts).
+    void scene_from(std::unique_ptr<SceneFile> scene) { scene_ = std::move(scene); }
     // Any thread: the next frame's screen is also written to the snapshot path.
     void request_snapshot() { snapshot_requested_.store(true, std::memory_order_release); }
     Result<void> consume(CapturedFrame& frame, const AidFrame& aid) override;
@@ -42,6 +62,7 @@ private:
     Compositor& compositor_;
     Framebuffer& fb_;
     std::unique_ptr<ScreenRecorder> recorder_;
+    std::unique_ptr<SceneFile> scene_;
     std::string snapshot_dir_;
     int snapshot_every_ = 0;
     std::string snapshot_path_ = "teleaid-snapshot.png";

@@ -5,14 +5,17 @@ namespace teleaid::config_detail {
 
 void read_display_section(Reader& r, const Section& s, Config& cfg) {
     DisplayParams& p = cfg.display;
-    r.only_keys(s, {"kind", "layout", "device", "file", "file_width", "file_height", "file_format", "file_line_length",
+    r.only_keys(s, {"kind", "layout", "wrist_corner", "device", "file", "file_width", "file_height", "file_format", "file_line_length",
                     "double_buffer", "vsync", "video_x", "video_y", "video_scale", "font", "label_font"});
     int kind = static_cast<int>(p.kind);
     r.choice(s, "kind", kind, {"fbdev", "file"});
     p.kind = static_cast<DisplayParams::Kind>(kind);
     int layout = static_cast<int>(p.layout);
-    r.choice(s, "layout", layout, {"centre", "wrist"});
+    r.choice(s, "layout", layout, {"centre", "wrist", "paper"});
     p.layout = static_cast<DisplayParams::Layout>(layout);
+    int corner = static_cast<int>(p.wrist_corner);
+    r.choice(s, "wrist_corner", corner, {"upper_right", "upper_left", "lower_right", "lower_left"});
+    p.wrist_corner = static_cast<DisplayParams::Corner>(corner);
     r.string(s, "device", p.device);
     r.string(s, "file", p.file);
     r.integer(s, "file_width", p.file_width, 16, 8192);

@@ -64,18 +64,38 @@ OverlayLayout Compositor::layout_for(int screen_width, int screen_height, int vi
     const int band = std::min(screen_height / 2, 2 * tf.height());
     l.text = Rect{0, screen_height - band, screen_width, band};
     l.aid_area = Rect{0, 0, screen_width, screen_height - band};
+    if (display_.layout == DisplayParams::Layout::paper) {
+        // Figure 6.2-2: the scene full-screen at an integer scale, the wrist view 1:1 in a corner.
+        const int scene_w = scene_width_ > 0 ? scene_width_ : video_width;
+        const int scene_h = scene_height_ > 0 ? scene_height_ : video_height;
+        l.scene_scale = scene_w > 0 && scene_h > 0 ? std::max(1, std::min(l.aid_area.w / scene_w, l.aid_area.h / scene_h)) : 1;
+        l.scene = Rect{(screen_width - scene_w * l.scene_scale) / 2,
+                       std::max(0, (l.aid_area.h - scene_h * l.scene_scale) / 2), scene_w * l.scene_scale,
+                       scene_h * l.scene_scale};
+        l.scale = 1;
+        const bool right = display_.wrist_corner == DisplayParams::Corner::upper_right ||
+                           display_.wrist_corner == DisplayParams::Corner::lower_right;
+        const bool lower = display_.wrist_corner == DisplayParams::Corner::lower_right ||
+                           display_.wrist_corner == DisplayParams::Corner::lower_left;
+        const Rect area = intersect(l.scene, l.aid_area);
+        l.video = Rect{right ? area.right() - video_width : area.x, lower ? area.bottom() - video_height : area.y,
+                       video_width, video_height};
+    }
+    const bool paper = display_.layout == DisplayParams::Layout::paper;
     const bool wrist = display_.layout == DisplayParams::Layout::wrist;
-    l.scale = wrist && video_width > 0 && video_height > 0
-                  ? std::max(1, std::min(l.aid_area.w / video_width, l.aid_area.h / video_height))
-                  : std::max(1, display_.video_scale);
-    const int w = video_width * l.scale, h = video_height * l.scale;
-    l.video.w = w;
-    l.video.h = h;
-    l.video.x = display_.video_x >= 0 && !wrist ? display_.video_x : (screen_width - w) / 2;
-    l.video.y = display_.video_y >= 0 && !wrist ? display_.video_y : std::max(0, (l.aid_area.h - h) / 2);
+    if (!paper) {
+        l.scale = wrist && video_width > 0 && video_height > 0
+                      ? std::max(1, std::min(l.aid_area.w / video_width, l.aid_area.h / video_height))
+                      : std::max(1, display_.video_scale);
+        const int w = video_width * l.scale, h = video_height * l.scale;
+        l.video.w = w;
+        l.video.h = h;
+        l.video.x = display_.video_x >= 0 && !wrist ? display_.video_x : (screen_width - w) / 2;
+        l.video.y = display_.video_y >= 0 && !wrist ? display_.video_y : std::max(0, (l.aid_area.h - h) / 2);
+    }
     const TShape& t = l.t_shape;
     const double max_px = 100.0;  // a nominal reach for placement (AidParams may differ)
-    if (wrist) {
+    if (wrist || paper) {
         // Over the picture's lower corners, each reticle's whole reach inside it: the target the
         // operator steers to sits near the middle at the goal.
         const Rect vis = intersect(l.video, l.aid_area);
@@ -110,6 +130,8 @@ void Compositor::relayout(int sw, int sh, int vw, int vh, const PixelFormat& for
     layout_key_[1] = sh;
     layout_key_[2] = vw;
     layout_key_[3] = vh;
+    layout_key_[4] = scene_width_;
+    layout_key_[5] = scene_height_;
     invalidate();
     if (layout_.video.bottom() > layout_.aid_area.bottom() || layout_.video.right() > sw || layout_.video.x < 0)
         spdlog::warn("display: the {}x{} camera view at scale {} does not fit the {}x{} screen above the text region; "
@@ -243,10 +265,62 @@ void Compositor::draw_signs(Canvas& canvas, const AidFrame& aid) {
     }
 }
 
+void Compositor::set_scene(const Yuv420View& scene) {
+    scene_ = scene;
+    if (scene.empty()) return;  // the last size stays: the layout does not jump when the camera drops out
+    scene_width_ = scene.width;
+    scene_height_ = scene.height;
+    if (scene_row_.size() < static_cast<std::size_t>(scene.width)) scene_row_.resize(static_cast<std::size_t>(scene.width));
+}
+
+// The scene's pixels (image/yuv.hpp's rgb_from_ycbcr), each a scene_scale × scene_scale block
+// (nearest neighbour).
+void Compositor::draw_scene(Canvas& canvas, const PixelView& screen) {
+    const Rect area = intersect(layout_.scene, layout_.aid_area);
+    if (area.empty()) return;
+    if (scene_.empty()) {
+        canvas.fill_rect(area, canvas.pack(Rgb{40, 40, 40}));
+        TextStyle style;
+        style.foreground = canvas.pack(aid_colour::kWarn);
+        const char* text = "NO SCENE CAMERA";
+        // In the corner across from the wrist view.
+        const DisplayParams::Corner k = display_.wrist_corner;
+        const bool wrist_right = k == DisplayParams::Corner::upper_right || k == DisplayParams::Corner::lower_right;
+        const bool wrist_lower = k == DisplayParams::Corner::lower_right || k == DisplayParams::Corner::lower_left;
+        const int x = wrist_right ? area.x + font_.width() : area.right() - font_.text_width(text) - font_.width();
+        const int y = wrist_lower ? area.y + font_.height() : area.bottom() - 2 * font_.height();
+        draw_text(canvas, font_, x, y, text, style);
+        return;
+    }
+    const int s = layout_.scene_scale, bpp = screen.format.bytes_per_pixel;
+    const int first_sx = (area.x - layout_.scene.x) / s, last_sx = (area.right() - 1 - layout_.scene.x) / s;
+    int converted_row = -1;
+    for (int y = area.y; y < area.bottom(); ++y) {
+        const int sy = std::min((y - layout_.scene.y) / s, scene_.height - 1);
+        std::uint8_t* out = screen.at(area.x, y);
+        if (sy == converted_row) {
+            std::memcpy(out, screen.at(area.x, y - 1), static_cast<std::size_t>(area.w) * bpp);
+            continue;
+        }
+        const std::uint8_t* yr = scene_.y + static_cast<std::ptrdiff_t>(sy) * scene_.y_stride;
+        const std::uint8_t* cbr = scene_.cb + static_cast<std::ptrdiff_t>(sy / 2) * scene_.c_stride;
+        const std::uint8_t* crr = scene_.cr + static_cast<std::ptrdiff_t>(sy / 2) * scene_.c_stride;
+        for (int sx = first_sx; sx <= last_sx && sx < scene_.width; ++sx) {
+            scene_row_[static_cast<std::size_t>(sx)] = pack_colour(screen.format, rgb_from_ycbcr(yr[sx], cbr[sx / 2], crr[sx / 2]));
+        }
+        for (int x = area.x; x < area.right(); ++x) {
+            const int sx = std::min((x - layout_.scene.x) / s, scene_.width - 1);
+            store_pixel(out + static_cast<std::ptrdiff_t>(x - area.x) * bpp, bpp, scene_row_[static_cast<std::size_t>(sx)]);
+        }
+        converted_row = sy;
+    }
+}
+
 RowSpan Compositor::draw(ImageView video, const AidFrame& aid, const PixelView& screen, int buffer) {
     const int vw = video.empty() ? camera_.width : video.width, vh = video.empty() ? camera_.height : video.height;
     if (layout_key_[0] != screen.width || layout_key_[1] != screen.height || layout_key_[2] != vw ||
-        layout_key_[3] != vh || !(converter_.format() == screen.format))
+        layout_key_[3] != vh || layout_key_[4] != scene_width_ || layout_key_[5] != scene_height_ ||
+        !(converter_.format() == screen.format))
         relayout(screen.width, screen.height, vw, vh, screen.format);
     BufferRecord& rec = buffers_[static_cast<std::size_t>(std::clamp(buffer, 0, kBuffers - 1))];
     RowSpan changed{screen.height, 0};
@@ -277,6 +351,10 @@ RowSpan Compositor::draw(ImageView video, const AidFrame& aid, const PixelView& 
     }
     rec.dirty_count = 0;
 
+    if (display_.layout == DisplayParams::Layout::paper) {
+        draw_scene(canvas, screen);
+        grow(changed, intersect(layout_.scene, layout_.aid_area));
+    }
     draw_video(video, screen);
     const Rect vis = intersect(layout_.video, layout_.aid_area);
     grow(changed, vis);

@@ -20,6 +20,7 @@
 
 #include <array>
 #include <cstdint>
+#include <vector>
 
 #include "teleaid/display/aid_frame.hpp"
 #include "teleaid/display/display_params.hpp"
@@ -27,6 +28,7 @@
 #include "teleaid/display/framebuffer.hpp"
 #include "teleaid/display/overlay.hpp"
 #include "teleaid/image/image.hpp"
+#include "teleaid/image/yuv.hpp"
 
 namespace teleaid {
 
@@ -75,6 +77,9 @@ public:
     RowSpan draw(ImageView video, const AidFrame& aid, const PixelView& screen, int buffer = 0);
     // Forget what every buffer holds (the next draw repaints everything).
     void invalidate();
+    // Layout paper: the scene camera's picture the next draws show (borrowed until the next call;
+    // empty: no scene picture, the scene area says so). Allocates only when the size grows.
+    void set_scene(const Yuv420View& scene);
 
     // The layout of the last draw (valid after the first one).
     const OverlayLayout& layout() const { return layout_; }
@@ -104,6 +109,7 @@ private:
     Rect field_rect(Field f) const;
     void draw_video(ImageView video, const PixelView& screen) const;
     void draw_signs(Canvas& canvas, const AidFrame& aid);
+    void draw_scene(Canvas& canvas, const PixelView& screen);
 
     DisplayParams display_;
     CameraModel camera_;
@@ -113,7 +119,10 @@ private:
     const Font* text_font_ = &font_;  // font_ where 80 columns fit, label_font_ on narrow screens
     GreyConverter converter_;
     OverlayLayout layout_;
-    int layout_key_[4] = {-1, -1, -1, -1};
+    int layout_key_[6] = {-1, -1, -1, -1, -1, -1};
+    Yuv420View scene_;
+    int scene_width_ = 0, scene_height_ = 0;  // of the last scene picture (0: none yet, the camera's size)
+    std::vector<std::uint32_t> scene_row_;    // one scene row converted, before scaling
     std::array<BufferRecord, kBuffers> buffers_{};
     std::array<FieldText, kFieldCount> fields_{};
     // Contrast controls: shown for a few seconds after they change.

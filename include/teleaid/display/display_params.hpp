@@ -9,10 +9,14 @@ struct DisplayParams {
     enum class Kind { fbdev, file };
     // centre: the camera view at video_scale, centred (or at video_x, video_y) above the text region;
     // wrist:  the camera view alone at the largest integer scale that fits above the text region,
-    //         the reticles over its lower corners, clear of a target near the middle (issue 12).
-    enum class Layout { centre, wrist };
+    //         the reticles over its lower corners, clear of a target near the middle (issue 12);
+    // paper:  the paper's Figure 6.2-2: the scene camera full-screen at the largest integer scale
+    //         (640x480 on 1280x1024: 2x), the wrist view 1:1 with the whole aid in a corner.
+    enum class Layout { centre, wrist, paper };
+    enum class Corner { upper_right, upper_left, lower_right, lower_left };
     Kind kind = Kind::file;
     Layout layout = Layout::centre;
+    Corner wrist_corner = Corner::upper_right;  // layout paper
     std::string device = "/dev/fb0";          // fbdev
     std::string file = "out/framebuffer.raw"; // file-backed framebuffer
     int file_width = 1280;                    // geometry and format of the file-backed framebuffer

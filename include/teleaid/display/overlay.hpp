@@ -64,6 +64,8 @@ struct OverlayLayout {
     Point2 translation_centre;  // centre of the reference crosshair
     int crosshair_arm_px = 24;  // reference crosshair half size
     bool reticles_beside_video = false;  // in the margins (captioned), not over the picture
+    Rect scene;             // layout paper: the scene camera's view (empty otherwise)
+    int scene_scale = 1;
     TShape t_shape;
 };
 
