@@ -6,6 +6,7 @@
 //   build/release/bench_display --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
 #include <benchmark/benchmark.h>
 
+#include <algorithm>
 #include <cmath>
 #include <vector>
 
@@ -47,11 +48,19 @@ struct Bench {
     }
 };
 
-void run(benchmark::State& state, int width, int height, PixelFormat format, int scale) {
+void run(benchmark::State& state, int width, int height, PixelFormat format, int scale,
+         DisplayParams::Layout layout = DisplayParams::Layout::centre) {
     Bench b(width, height, format);
     DisplayParams display = b.config.display;
     display.video_scale = scale;
+    display.layout = layout;
     Compositor compositor(display, b.config.camera, b.config.target);
+    // Layout paper: a 640x480 colour scene picture (its content does not change the cost).
+    Yuv420Image scene(640, 480);
+    for (int y = 0; y < 480; ++y)
+        for (int x = 0; x < 640; ++x) scene.luma().row(y)[x] = static_cast<std::uint8_t>((x + y) & 0xff);
+    std::fill(scene.chroma(), scene.chroma() + 2 * Yuv420Image::chroma_size(640, 480), std::uint8_t{100});
+    if (layout == DisplayParams::Layout::paper) compositor.set_scene(scene.view());
     int i = 0;
     for (auto _ : state) {
         b.aid.error.rotation.yaw = 0.05 * std::sin(0.1 * i);
@@ -74,6 +83,14 @@ void BM_Compose_640x480_Rgb888_Screen1280x1024(benchmark::State& s) { run(s, 128
 void BM_Compose_640x480_Scale2_Xrgb8888_Screen1280x1024(benchmark::State& s) {
     run(s, 1280, 1024, pixel_format_xrgb8888(), 2);
 }
+// Issue 12's layouts at 1280x1024: the wrist view alone at 2x, and the paper's (scene at 2x,
+// wrist 1:1 upper right).
+void BM_Compose_LayoutWrist_Xrgb8888_Screen1280x1024(benchmark::State& s) {
+    run(s, 1280, 1024, pixel_format_xrgb8888(), 1, DisplayParams::Layout::wrist);
+}
+void BM_Compose_LayoutPaper_Xrgb8888_Screen1280x1024(benchmark::State& s) {
+    run(s, 1280, 1024, pixel_format_xrgb8888(), 1, DisplayParams::Layout::paper);
+}
 
 // The video conversion alone, 640×480 grey → XRGB8888.
 void BM_GreyToXrgb8888_640x480(benchmark::State& state) {
@@ -91,6 +108,8 @@ BENCHMARK(BM_Compose_640x480_Xrgb8888_Screen640x480)->Unit(benchmark::kMicroseco
 BENCHMARK(BM_Compose_640x480_Rgb565_Screen1280x1024)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_Compose_640x480_Rgb888_Screen1280x1024)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_Compose_640x480_Scale2_Xrgb8888_Screen1280x1024)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_Compose_LayoutWrist_Xrgb8888_Screen1280x1024)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_Compose_LayoutPaper_Xrgb8888_Screen1280x1024)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_GreyToXrgb8888_640x480)->Unit(benchmark::kMicrosecond);
 
 }  // namespace

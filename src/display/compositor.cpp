@@ -293,7 +293,13 @@ void Compositor::draw_scene(Canvas& canvas, const PixelView& screen) {
         return;
     }
     const int s = layout_.scene_scale, bpp = screen.format.bytes_per_pixel;
+    const PixelFormat& f = screen.format;
+    // 32-bit pixels with 8-bit channels (XRGB8888 and the like): packed by shifts, stored whole.
+    const bool fast32 = bpp == 4 && f.red.length == 8 && f.green.length == 8 && f.blue.length == 8;
+    const std::uint32_t opaque = f.transp.length > 0 ? ((1u << f.transp.length) - 1u) << f.transp.offset : 0u;
     const int first_sx = (area.x - layout_.scene.x) / s, last_sx = (area.right() - 1 - layout_.scene.x) / s;
+    // The wrist view covers part of the scene: those pixels are not drawn twice.
+    const Rect wrist = intersect(layout_.video, area);
     int converted_row = -1;
     for (int y = area.y; y < area.bottom(); ++y) {
         const int sy = std::min((y - layout_.scene.y) / s, scene_.height - 1);
@@ -306,11 +312,22 @@ void Compositor::draw_scene(Canvas& canvas, const PixelView& screen) {
         const std::uint8_t* cbr = scene_.cb + static_cast<std::ptrdiff_t>(sy / 2) * scene_.c_stride;
         const std::uint8_t* crr = scene_.cr + static_cast<std::ptrdiff_t>(sy / 2) * scene_.c_stride;
         for (int sx = first_sx; sx <= last_sx && sx < scene_.width; ++sx) {
-            scene_row_[static_cast<std::size_t>(sx)] = pack_colour(screen.format, rgb_from_ycbcr(yr[sx], cbr[sx / 2], crr[sx / 2]));
+            const Rgb c = rgb_from_ycbcr(yr[sx], cbr[sx / 2], crr[sx / 2]);
+            scene_row_[static_cast<std::size_t>(sx)] =
+                fast32 ? (std::uint32_t{c.r} << f.red.offset) | (std::uint32_t{c.g} << f.green.offset) |
+                             (std::uint32_t{c.b} << f.blue.offset) | opaque
+                       : pack_colour(f, c);
         }
+        const bool under_wrist = y >= wrist.y && y < wrist.bottom();
         for (int x = area.x; x < area.right(); ++x) {
-            const int sx = std::min((x - layout_.scene.x) / s, scene_.width - 1);
-            store_pixel(out + static_cast<std::ptrdiff_t>(x - area.x) * bpp, bpp, scene_row_[static_cast<std::size_t>(sx)]);
+            if (under_wrist && x == wrist.x) {
+                x = wrist.right() - 1;
+                continue;
+            }
+            const auto sx = static_cast<std::size_t>(std::min((x - layout_.scene.x) / s, scene_.width - 1));
+            std::uint8_t* p = out + static_cast<std::ptrdiff_t>(x - area.x) * bpp;
+            if (fast32) std::memcpy(p, &scene_row_[sx], 4);
+            else store_pixel(p, bpp, scene_row_[sx]);
         }
         converted_row = sy;
     }
