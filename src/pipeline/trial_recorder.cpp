@@ -118,9 +118,10 @@ void TrialRecorder::apply(const CommandEvent& event) {
         ++frames;
     }
     if (frames == 0) {
+        char window[32];
+        std::snprintf(window, sizeof window, "%g", params_.average_s);
         emit(TrialEvent::Kind::kRefused, "trial_done: " + trial_name(scheduled) +
-                                             " not recorded: no pose error measured in the last " +
-                                             std::to_string(params_.average_s) +
+                                             " not recorded: no pose error measured in the last " + window +
                                              " s (target not tracked, or no goal); trial_start runs it again");
         running_ = false;
         return;
