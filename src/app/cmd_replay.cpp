@@ -10,14 +10,18 @@
 #include <thread>
 #include <vector>
 
+#include "cmd_run_trials.hpp"
 #include "commands.hpp"
 #include "input_thread.hpp"
 #include "live_session.hpp"
 #include "options.hpp"
 #include "teleaid/capture/trajectory.hpp"
 #include "teleaid/config/config.hpp"
+#include "teleaid/capture/frame_pool.hpp"
 #include "teleaid/config/from_config.hpp"
 #include "teleaid/devices/make_command_source.hpp"
+#include "teleaid/image/y4m.hpp"
+#include "teleaid/input/scripted_input.hpp"
 #include "teleaid/pipeline/housekeeper.hpp"
 #include "teleaid/service/unit_directories.hpp"
 
@@ -48,6 +52,12 @@ const char* kReplayHelp =
     "                     service, with [goal]'s files: state and goal read at start, saves written,\n"
     "                     the state written at the end (exit 1 when a save fails); a snapshot goes\n"
     "                     where `run` puts it ([service] snapshot_file), with --out or --snapshots\n"
+    "  --scene SCENE.y4m  the scene camera's recording (4:2:0 colour or mono), played frame for frame\n"
+    "                     beside the wrist one, composed as [display] layout \"paper\" (--out, --snapshots)\n"
+    "  --buttons SCRIPT   panel presses from a script (input/scripted_input.hpp's format) on the\n"
+    "                     recording's clock: time 0 is frame 0, frame k is at k/fps. trial_start and\n"
+    "                     trial_done take effect at their time exactly ([trials]: the results CSV);\n"
+    "                     other commands as soon as they are read\n"
     "  --telemetry HOST:PORT  a UDP datagram per frame to HOST:PORT as well (repeatable; README\n"
     "                     \"Telemetry\"), beside the config's [telemetry] destinations\n";
 
@@ -66,6 +76,8 @@ int cmd_replay(int argc, char** argv) {
     const bool goal_to_approach = opt.flag("--goal-to-approach");
     const bool panel = opt.flag("--panel");
     const std::vector<std::string> telemetry = opt.values("--telemetry");
+    const std::string buttons_script = opt.value("--buttons");
+    const std::string scene_y4m = opt.value("--scene");
     auto every = opt.integer("--every", 30, 1, 1'000'000), frames = opt.integer("--frames", 300, 1, kMaxSyntheticFrames);
     if (!every || !frames) {
         std::fprintf(stderr, "teleaid replay: %s\n", (!every ? every : frames).message().c_str());
@@ -109,6 +121,24 @@ int cmd_replay(int argc, char** argv) {
     }
     src.paced = !fast;
 
+    std::unique_ptr<ScriptedInput> script;
+    if (!buttons_script.empty()) {
+        auto map = ButtonMap::from_bindings(config.input.bindings);
+        if (!map) {
+            std::fprintf(stderr, "teleaid replay: %s\n", map.message().c_str());
+            return 1;
+        }
+        ScriptedInput::Options so;
+        so.realtime = false;
+        so.start_ns = 0;  // script time = recording time
+        auto loaded_script = ScriptedInput::from_file(buttons_script, std::move(map).value(),
+                                                      DebounceParams{config.input.debounce_ms, config.input.long_press_ms}, so);
+        if (!loaded_script) {
+            std::fprintf(stderr, "teleaid replay: %s\n", loaded_script.message().c_str());
+            return 1;
+        }
+        script = std::move(loaded_script).value();
+    }
     LiveOptions options;
     options.mode = Pipeline::Mode::kLossless;
     options.display = !out_y4m.empty() || !snapshots.empty();
@@ -116,7 +146,9 @@ int cmd_replay(int argc, char** argv) {
     options.record_y4m = out_y4m;
     options.snapshot_dir = snapshots;
     options.snapshot_every = static_cast<int>(*every);
+    options.scene_y4m = scene_y4m;
     options.telemetry_destinations = telemetry;
+    std::unique_ptr<TrialSession> trial_session;  // before the session, which borrows its recorder
     auto session = LiveSession::create(config, options);
     if (!session) {
         std::fprintf(stderr, "teleaid replay: %s\n", session.message().c_str());
@@ -133,14 +165,49 @@ int cmd_replay(int argc, char** argv) {
             housekeeper->on_snapshot([d] { d->request_snapshot(); });
         }
     }
+    // The recording's frame rate: the clock of scripted presses and of trial times (the file is
+    // known to be a regular Y4M file once the session has been made).
+    double fps = src.fps;
+    if (src.kind == SourceParams::Kind::y4m) {
+        if (auto reader = Y4mReader::open(src.path); reader.ok() && (*reader)->header().fps_num > 0)
+            fps = static_cast<double>((*reader)->header().fps_num) / (*reader)->header().fps_den;
+    }
+    auto trials = TrialSession::create(config, TrialRecorderParams::Clock::kRecording, period_ns_of(fps));
+    if (!trials) {
+        std::fprintf(stderr, "teleaid replay: %s\n", trials.message().c_str());
+        return 1;
+    }
+    trial_session = std::move(trials).value();
+
     if (goal_to_approach) {
         Goal g = make_goal(Trajectory::goal_pose(), config.camera, config.target, std::time(nullptr));
         g.name = "approach-goal";
         s.vision().set_goal(g);
     }
+    if (trial_session) s.vision().set_trial_recorder(&trial_session->recorder());
     if (Result<void> r = s.start(); !r.ok()) {
         std::fprintf(stderr, "teleaid replay: %s\n", r.message().c_str());
         return 1;
+    }
+    if (script) {
+        // Not in real time: every press is read at once, stamped with its script time.
+        if (Result<void> r = script->start(); !r.ok()) {
+            std::fprintf(stderr, "teleaid replay: %s\n", r.message().c_str());
+            return 1;
+        }
+        std::vector<CommandEvent> events;
+        for (;;) {
+            events.clear();
+            const Result<WaitStatus> w = script->wait(0, events);
+            for (const CommandEvent& e : events)
+                while (!s.pipeline().post_command(e) && !s.pipeline().stats().finished)
+                    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+            if (!w.ok()) {
+                std::fprintf(stderr, "teleaid replay: %s\n", w.message().c_str());
+                break;
+            }
+            if (*w == WaitStatus::kEnd) break;
+        }
     }
     bool saved_all = true;
     if (housekeeper) {
@@ -162,6 +229,14 @@ int cmd_replay(int argc, char** argv) {
         s.wait_finished();
         s.stop();
     }
+    bool trials_written = true;
+    if (trial_session) {
+        // The threads are joined: presses after the last frame are applied to what was seen.
+        trial_session->recorder().finish();
+        trials_written = trial_session->drain();
+        std::fprintf(stderr, "teleaid replay: %d trials recorded to %s\n", trial_session->recorded(),
+                     trial_session->results_path().c_str());
+    }
     const PipelineStats st = s.pipeline().stats();
     std::fprintf(stderr, "teleaid replay: %llu frames, %llu shown, %llu source errors\n",
                  static_cast<unsigned long long>(st.captured), static_cast<unsigned long long>(st.shown),
@@ -176,7 +251,7 @@ int cmd_replay(int argc, char** argv) {
         std::fprintf(stderr, "teleaid replay: the operator's state or a goal was not saved\n");
         return 1;
     }
-    return 0;
+    return trials_written ? 0 : 1;
 }
 
 }  // namespace teleaid::app

@@ -15,6 +15,7 @@
 
 #include <spdlog/spdlog.h>
 
+#include "cmd_run_trials.hpp"
 #include "commands.hpp"
 #include "config_check.hpp"
 #include "config_option.hpp"
@@ -186,11 +187,17 @@ int cmd_run(int argc, char** argv) {
     ServiceCounters ended;  // the frame counters of the sessions that have stopped
     while (!stop) {
         Housekeeper housekeeper(goal_store(config));
+        // Trial mode ([trials]); declared before the session, which borrows its recorder.
+        auto trials = TrialSession::create(config, TrialRecorderParams::Clock::kCapture);
+        if (!trials) spdlog::error("trials: {} (running without trial mode)", trials.message());
+        const std::unique_ptr<TrialSession> trial_session = trials.ok() ? std::move(trials).value() : nullptr;
+        if (trial_session && !retrying) spdlog::info("trials: {}", trial_session->describe());
         auto created = LiveSession::create(config, options);
         // The goal and settings go to the vision stage before its thread starts; it owns them from then on.
         if (created.ok()) {
             (*created)->vision().set_state(housekeeper.load_at_start(initial_operator_state(config)));
             LiveSession::add_sink(**created, &metrics_sink);
+            if (trial_session) (*created)->vision().set_trial_recorder(&trial_session->recorder());
         }
         Result<void> started = created.ok() ? (*created)->start() : Result<void>(created.error());
         if (!started.ok()) {
@@ -274,6 +281,7 @@ int cmd_run(int argc, char** argv) {
                 case Wake::kNone: break;
             }
             (void)housekeeper.drain(session->pipeline(), true);
+            if (trial_session) (void)trial_session->drain();
 
             const PipelineStats st = session->pipeline().stats();
             if (st.finished) {
@@ -318,6 +326,11 @@ int cmd_run(int argc, char** argv) {
         buttons.reset();
         session->stop();
         bool saved_all = housekeeper.drain(session->pipeline(), false);
+        if (trial_session) {
+            // A "done" pressed just before the stop is recorded with the frames that came before it.
+            trial_session->recorder().finish();
+            saved_all = trial_session->drain() && saved_all;
+        }
         // The threads are joined: the vision stage's state can be read. The running session's
         // housekeeper: after a reload `config` is already the new one.
         saved_all = housekeeper.save_final(session->vision().state()) && saved_all;

@@ -174,7 +174,7 @@ Result<Config> parse_config(const std::string& toml_text, const std::string& nam
     static constexpr std::string_view kSections[] = {"camera", "threshold", "components", "ccc",
                                                       "target", "target_match", "pose", "pose_error",
                                                       "source", "pipeline", "tracker", "display", "aid",
-                                                      "buttons", "goal", "service", "telemetry"};
+                                                      "buttons", "goal", "service", "telemetry", "trials"};
     std::array<Section, std::size(kSections)> sections;
     for (std::size_t i = 0; i < sections.size(); ++i) sections[i].name = std::string(kSections[i]);
 
@@ -226,6 +226,7 @@ Result<Config> parse_config(const std::string& toml_text, const std::string& nam
         {"goal", read_goal_section},
         {"service", read_service_section},
         {"telemetry", read_telemetry_section},
+        {"trials", read_trials_section},
     };
     for (const auto& [name, read] : readers) {
         r.begin_section();

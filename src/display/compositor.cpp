@@ -64,15 +64,51 @@ OverlayLayout Compositor::layout_for(int screen_width, int screen_height, int vi
     const int band = std::min(screen_height / 2, 2 * tf.height());
     l.text = Rect{0, screen_height - band, screen_width, band};
     l.aid_area = Rect{0, 0, screen_width, screen_height - band};
-    l.scale = std::max(1, display_.video_scale);
-    const int w = video_width * l.scale, h = video_height * l.scale;
-    l.video.w = w;
-    l.video.h = h;
-    l.video.x = display_.video_x >= 0 ? display_.video_x : (screen_width - w) / 2;
-    l.video.y = display_.video_y >= 0 ? display_.video_y : std::max(0, (l.aid_area.h - h) / 2);
-    // Reticles beside the video when the margins are wide enough, else over it (as in 1990).
+    if (display_.layout == DisplayParams::Layout::paper) {
+        // Figure 6.2-2: the scene full-screen at an integer scale, the wrist view 1:1 in a corner.
+        const int scene_w = scene_width_ > 0 ? scene_width_ : video_width;
+        const int scene_h = scene_height_ > 0 ? scene_height_ : video_height;
+        l.scene_scale = scene_w > 0 && scene_h > 0 ? std::max(1, std::min(l.aid_area.w / scene_w, l.aid_area.h / scene_h)) : 1;
+        l.scene = Rect{(screen_width - scene_w * l.scene_scale) / 2,
+                       std::max(0, (l.aid_area.h - scene_h * l.scene_scale) / 2), scene_w * l.scene_scale,
+                       scene_h * l.scene_scale};
+        l.scale = 1;
+        const bool right = display_.wrist_corner == DisplayParams::Corner::upper_right ||
+                           display_.wrist_corner == DisplayParams::Corner::lower_right;
+        const bool lower = display_.wrist_corner == DisplayParams::Corner::lower_right ||
+                           display_.wrist_corner == DisplayParams::Corner::lower_left;
+        const Rect area = intersect(l.scene, l.aid_area);
+        l.video = Rect{right ? area.right() - video_width : area.x, lower ? area.bottom() - video_height : area.y,
+                       video_width, video_height};
+    }
+    const bool paper = display_.layout == DisplayParams::Layout::paper;
+    const bool wrist = display_.layout == DisplayParams::Layout::wrist;
+    if (!paper) {
+        l.scale = wrist && video_width > 0 && video_height > 0
+                      ? std::max(1, std::min(l.aid_area.w / video_width, l.aid_area.h / video_height))
+                      : std::max(1, display_.video_scale);
+        const int w = video_width * l.scale, h = video_height * l.scale;
+        l.video.w = w;
+        l.video.h = h;
+        l.video.x = display_.video_x >= 0 && !wrist ? display_.video_x : (screen_width - w) / 2;
+        l.video.y = display_.video_y >= 0 && !wrist ? display_.video_y : std::max(0, (l.aid_area.h - h) / 2);
+    }
     const TShape& t = l.t_shape;
     const double max_px = 100.0;  // a nominal reach for placement (AidParams may differ)
+    if (wrist || paper) {
+        // Over the picture's lower corners, each reticle's whole reach inside it: the target the
+        // operator steers to sits near the middle at the goal.
+        const Rect vis = intersect(l.video, l.aid_area);
+        const double margin = 16.0;
+        const double t_half_w = max_px + 0.5 * t.bar_length + t.gap + t.outline + 1.0;
+        const double t_below = max_px + 0.5 * t.bar_thickness + t.gap + t.outline + 1.0;
+        const double cross_reach = max_px + l.crosshair_arm_px + 4.0;
+        l.orientation_anchor = Point2{std::round(vis.x + margin + t_half_w) - 0.5, std::round(vis.bottom() - margin - t_below) - 0.5};
+        l.translation_centre = Point2{std::round(vis.right() - margin - cross_reach), std::round(vis.bottom() - margin - cross_reach)};
+        l.reticles_beside_video = false;
+        return l;
+    }
+    // Reticles beside the video when the margins are wide enough, else over it (as in 1990).
     const double need = 2.0 * max_px + t.bar_length + 2.0 * (t.gap + t.outline + 1.0) + 16.0;
     const Rect vis = intersect(l.video, l.aid_area);
     const double cy = vis.empty() ? 0.5 * l.aid_area.h : vis.y + 0.5 * vis.h;
@@ -94,6 +130,8 @@ void Compositor::relayout(int sw, int sh, int vw, int vh, const PixelFormat& for
     layout_key_[1] = sh;
     layout_key_[2] = vw;
     layout_key_[3] = vh;
+    layout_key_[4] = scene_width_;
+    layout_key_[5] = scene_height_;
     invalidate();
     if (layout_.video.bottom() > layout_.aid_area.bottom() || layout_.video.right() > sw || layout_.video.x < 0)
         spdlog::warn("display: the {}x{} camera view at scale {} does not fit the {}x{} screen above the text region; "
@@ -128,15 +166,16 @@ void Compositor::format_fields(const AidFrame& aid) {
         ft.colour = colour;
         ft.hash = fnv1a(ft.text.data(), colour);
     };
-    const bool pose = aid.has_error;
+    // Without the aid the error is not shown in any form (its colour says "within tolerance" too).
+    const bool pose = aid.has_error && !aid.video_only;
     const Rgb value_colour = pose && aid.within_tolerance ? aid_colour::kWithin : aid_colour::kText;
-    if (!aid.aid.translation_text) set(kTranslation, aid_colour::kText, "%s", "");
+    if (!aid.aid.translation_text || aid.video_only) set(kTranslation, aid_colour::kText, "%s", "");
     else if (pose) {
         const Eigen::Vector3d cm = aid.error.translation_mm / 10.0;
         set(kTranslation, value_colour, "X %+7.2f cm  Y %+7.2f cm  Z %+7.2f cm", shown(cm.x(), 2), shown(cm.y(), 2),
             shown(cm.z(), 2));
     } else set(kTranslation, aid_colour::kTextDim, "%s", "X    --- cm  Y    --- cm  Z    --- cm");
-    if (!aid.aid.orientation_text) set(kOrientation, aid_colour::kText, "%s", "");
+    if (!aid.aid.orientation_text || aid.video_only) set(kOrientation, aid_colour::kText, "%s", "");
     else if (pose) {
         const PitchYawRoll& r = aid.error.rotation;
         set(kOrientation, value_colour, "Pitch %+6.1f\u00b0  Yaw %+6.1f\u00b0  Roll %+6.1f\u00b0", shown(r.pitch * kRadToDeg, 1),
@@ -226,10 +265,79 @@ void Compositor::draw_signs(Canvas& canvas, const AidFrame& aid) {
     }
 }
 
+void Compositor::set_scene(const Yuv420View& scene) {
+    scene_ = scene;
+    if (scene.empty()) return;  // the last size stays: the layout does not jump when the camera drops out
+    scene_width_ = scene.width;
+    scene_height_ = scene.height;
+    if (scene_row_.size() < static_cast<std::size_t>(scene.width)) scene_row_.resize(static_cast<std::size_t>(scene.width));
+}
+
+// The scene's pixels (image/yuv.hpp's rgb_from_ycbcr), each a scene_scale × scene_scale block
+// (nearest neighbour).
+void Compositor::draw_scene(Canvas& canvas, const PixelView& screen) {
+    const Rect area = intersect(layout_.scene, layout_.aid_area);
+    if (area.empty()) return;
+    if (scene_.empty()) {
+        canvas.fill_rect(area, canvas.pack(Rgb{40, 40, 40}));
+        TextStyle style;
+        style.foreground = canvas.pack(aid_colour::kWarn);
+        const char* text = "NO SCENE CAMERA";
+        // In the corner across from the wrist view.
+        const DisplayParams::Corner k = display_.wrist_corner;
+        const bool wrist_right = k == DisplayParams::Corner::upper_right || k == DisplayParams::Corner::lower_right;
+        const bool wrist_lower = k == DisplayParams::Corner::lower_right || k == DisplayParams::Corner::lower_left;
+        const int x = wrist_right ? area.x + font_.width() : area.right() - font_.text_width(text) - font_.width();
+        const int y = wrist_lower ? area.y + font_.height() : area.bottom() - 2 * font_.height();
+        draw_text(canvas, font_, x, y, text, style);
+        return;
+    }
+    const int s = layout_.scene_scale, bpp = screen.format.bytes_per_pixel;
+    const PixelFormat& f = screen.format;
+    // 32-bit pixels with 8-bit channels (XRGB8888 and the like): packed by shifts, stored whole.
+    const bool fast32 = bpp == 4 && f.red.length == 8 && f.green.length == 8 && f.blue.length == 8;
+    const std::uint32_t opaque = f.transp.length > 0 ? ((1u << f.transp.length) - 1u) << f.transp.offset : 0u;
+    const int first_sx = (area.x - layout_.scene.x) / s, last_sx = (area.right() - 1 - layout_.scene.x) / s;
+    // The wrist view covers part of the scene: those pixels are not drawn twice.
+    const Rect wrist = intersect(layout_.video, area);
+    int converted_row = -1;
+    for (int y = area.y; y < area.bottom(); ++y) {
+        const int sy = std::min((y - layout_.scene.y) / s, scene_.height - 1);
+        std::uint8_t* out = screen.at(area.x, y);
+        if (sy == converted_row) {
+            std::memcpy(out, screen.at(area.x, y - 1), static_cast<std::size_t>(area.w) * bpp);
+            continue;
+        }
+        const std::uint8_t* yr = scene_.y + static_cast<std::ptrdiff_t>(sy) * scene_.y_stride;
+        const std::uint8_t* cbr = scene_.cb + static_cast<std::ptrdiff_t>(sy / 2) * scene_.c_stride;
+        const std::uint8_t* crr = scene_.cr + static_cast<std::ptrdiff_t>(sy / 2) * scene_.c_stride;
+        for (int sx = first_sx; sx <= last_sx && sx < scene_.width; ++sx) {
+            const Rgb c = rgb_from_ycbcr(yr[sx], cbr[sx / 2], crr[sx / 2]);
+            scene_row_[static_cast<std::size_t>(sx)] =
+                fast32 ? (std::uint32_t{c.r} << f.red.offset) | (std::uint32_t{c.g} << f.green.offset) |
+                             (std::uint32_t{c.b} << f.blue.offset) | opaque
+                       : pack_colour(f, c);
+        }
+        const bool under_wrist = y >= wrist.y && y < wrist.bottom();
+        for (int x = area.x; x < area.right(); ++x) {
+            if (under_wrist && x == wrist.x) {
+                x = wrist.right() - 1;
+                continue;
+            }
+            const auto sx = static_cast<std::size_t>(std::min((x - layout_.scene.x) / s, scene_.width - 1));
+            std::uint8_t* p = out + static_cast<std::ptrdiff_t>(x - area.x) * bpp;
+            if (fast32) std::memcpy(p, &scene_row_[sx], 4);
+            else store_pixel(p, bpp, scene_row_[sx]);
+        }
+        converted_row = sy;
+    }
+}
+
 RowSpan Compositor::draw(ImageView video, const AidFrame& aid, const PixelView& screen, int buffer) {
     const int vw = video.empty() ? camera_.width : video.width, vh = video.empty() ? camera_.height : video.height;
     if (layout_key_[0] != screen.width || layout_key_[1] != screen.height || layout_key_[2] != vw ||
-        layout_key_[3] != vh || !(converter_.format() == screen.format))
+        layout_key_[3] != vh || layout_key_[4] != scene_width_ || layout_key_[5] != scene_height_ ||
+        !(converter_.format() == screen.format))
         relayout(screen.width, screen.height, vw, vh, screen.format);
     BufferRecord& rec = buffers_[static_cast<std::size_t>(std::clamp(buffer, 0, kBuffers - 1))];
     RowSpan changed{screen.height, 0};
@@ -260,6 +368,10 @@ RowSpan Compositor::draw(ImageView video, const AidFrame& aid, const PixelView& 
     }
     rec.dirty_count = 0;
 
+    if (display_.layout == DisplayParams::Layout::paper) {
+        draw_scene(canvas, screen);
+        grow(changed, intersect(layout_.scene, layout_.aid_area));
+    }
     draw_video(video, screen);
     const Rect vis = intersect(layout_.video, layout_.aid_area);
     grow(changed, vis);
@@ -276,7 +388,7 @@ RowSpan Compositor::draw(ImageView video, const AidFrame& aid, const PixelView& 
     canvas.reset_touched();
     const AidParams& p = aid.aid;
     const TrackResult& track = aid.track;
-    const bool aiding = aid.camera_ok && track.state != TrackerState::kNotTracking;
+    const bool aiding = aid.camera_ok && track.state != TrackerState::kNotTracking && !aid.video_only;
     if (aiding) {
         canvas.set_clip(vis);
         if (p.wireframe && aid.has_goal)
@@ -297,7 +409,7 @@ RowSpan Compositor::draw(ImageView video, const AidFrame& aid, const PixelView& 
         }
     }
     canvas.set_clip(layout_.aid_area);
-    draw_signs(canvas, aid);
+    if (!aid.video_only) draw_signs(canvas, aid);
     record();
 
     // The text region, field by field, where the text changed since this buffer showed it.
