@@ -2,11 +2,15 @@
 # Cross-builds teleaid for the wrist-camera box (arm64) on a Debian 12 amd64 machine, runs the unit
 # tests under qemu-user and writes the box's package, build/arm64/teleaid_<version>_arm64.deb.
 #
-#   scripts/build-arm64.sh [--tests all|quick|none] [--build-dir DIR]
+#   scripts/build-arm64.sh [--tests all|quick|smoke|none] [--build-dir DIR]
 #
 #   --tests all    the whole unit suite under qemu-user (ctest; not the VM test, nor the three
 #                  tests of EMULATOR_EXCLUDE below that qemu-user cannot run), default
-#   --tests quick  the suite without its long end-to-end runs (QUICK_EXCLUDE below), for CI
+#   --tests quick  the suite without its long end-to-end runs (QUICK_EXCLUDE below)
+#   --tests smoke  teleaid alone (no test binary), then under qemu-user: evaluate on 40 synthetic
+#                  scenes and 10 negatives (0 wrong, 0 false targets) and, where the eval-sample is
+#                  given, detect on it scored by its own score.py; for CI, whose budget the quick
+#                  suite's 11 min under qemu and the test binary's cross-build would break
 #   --tests none   build and package only
 #
 # Everything comes from Debian's archive: the host's build and test tools (scripts/setup.sh), the
@@ -28,7 +32,7 @@ while [ $# -gt 0 ]; do
     *) echo "build-arm64: unknown argument '$1' (see --help)" >&2; exit 2 ;;
   esac
 done
-case "$tests" in all|quick|none) ;; *) echo "build-arm64: --tests takes all, quick or none, not '$tests'" >&2; exit 2 ;; esac
+case "$tests" in all|quick|smoke|none) ;; *) echo "build-arm64: --tests takes all, quick, smoke or none, not '$tests'" >&2; exit 2 ;; esac
 
 # Left out under qemu-user in every mode, because the emulator cannot give what they check:
 # - V4l2SourceTest.ARegularFileOrANonVideoDeviceIsAClearError: qemu-user passes on only the
@@ -119,7 +123,11 @@ fi
 jobs="$(nproc)"
 cmake -S . -B "$build" -G Ninja -DCMAKE_TOOLCHAIN_FILE=cmake/toolchain-aarch64-linux-gnu.cmake \
   -DCMAKE_BUILD_TYPE=Release -DTELEAID_BUILD_TESTS=ON -DTELEAID_BUILD_BENCH=OFF "${options[@]}"
-cmake --build "$build" --parallel "$jobs"
+if [ "$tests" = smoke ]; then
+  cmake --build "$build" --parallel "$jobs" --target teleaid
+else
+  cmake --build "$build" --parallel "$jobs"
+fi
 file "$build/teleaid" | grep -q 'ARM aarch64' || { echo "build-arm64: $build/teleaid is not an aarch64 executable: $(file "$build/teleaid")" >&2; exit 1; }
 "$qemu" "$build/teleaid" --version
 phase "cross-build"
@@ -132,7 +140,17 @@ case "$tests" in
   all) exclude="^($EMULATOR_EXCLUDE)\$" ;;
   quick) exclude="^($EMULATOR_EXCLUDE|$QUICK_EXCLUDE)\$" ;;
 esac
-if [ "$tests" != none ]; then
+if [ "$tests" = smoke ]; then
+  # Exit status 3 is a wrong pose or a false target (teleaid evaluate --help).
+  "$qemu" "$build/teleaid" evaluate --config firmware-config/teleaid.toml --count 40 --negatives 10 --seed 11 \
+    | tee "$build/smoke-evaluate.json"
+  if [ -n "${TELEAID_SHARED_DIR:-}" ] && [ -d "$TELEAID_SHARED_DIR/eval-sample" ]; then
+    sample="$TELEAID_SHARED_DIR/eval-sample"
+    "$qemu" "$build/teleaid" detect --config "$sample/config.toml" "$sample"/img_*.pgm >"$build/smoke-detect.jsonl"
+    /usr/bin/python3 "$sample/score.py" "$sample" "$build/smoke-detect.jsonl" >"$build/smoke-score.txt"
+    sed -n 1,12p "$build/smoke-score.txt"
+  fi
+elif [ "$tests" != none ]; then
   ctest --test-dir "$build" --output-on-failure --parallel "$jobs" --timeout 900 --label-exclude vm \
     --exclude-regex "$exclude"
 else
