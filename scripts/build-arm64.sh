@@ -121,8 +121,11 @@ if [ -n "${TELEAID_SHARED_DIR:-}" ]; then
   options+=("-DTELEAID_SHARED_DIR=$TELEAID_SHARED_DIR")
 fi
 jobs="$(nproc)"
+# smoke: no test binary at all (cpack's install step would otherwise build it too).
+build_tests=ON
+[ "$tests" = smoke ] && build_tests=OFF
 cmake -S . -B "$build" -G Ninja -DCMAKE_TOOLCHAIN_FILE=cmake/toolchain-aarch64-linux-gnu.cmake \
-  -DCMAKE_BUILD_TYPE=Release -DTELEAID_BUILD_TESTS=ON -DTELEAID_BUILD_BENCH=OFF "${options[@]}"
+  -DCMAKE_BUILD_TYPE=Release -DTELEAID_BUILD_TESTS=$build_tests -DTELEAID_BUILD_BENCH=OFF "${options[@]}"
 if [ "$tests" = smoke ]; then
   cmake --build "$build" --parallel "$jobs" --target teleaid
 else
