@@ -121,16 +121,14 @@ if [ -n "${TELEAID_SHARED_DIR:-}" ]; then
   options+=("-DTELEAID_SHARED_DIR=$TELEAID_SHARED_DIR")
 fi
 jobs="$(nproc)"
-# smoke: no test binary at all (cpack's install step would otherwise build it too).
+# smoke: no test binary at all (cpack's install step would otherwise build it too). The whole
+# default target is built in every mode: the package also needs its generated man page and
+# changelog (teleaid_package_docs), which a build of the teleaid target alone does not write.
 build_tests=ON
 [ "$tests" = smoke ] && build_tests=OFF
 cmake -S . -B "$build" -G Ninja -DCMAKE_TOOLCHAIN_FILE=cmake/toolchain-aarch64-linux-gnu.cmake \
   -DCMAKE_BUILD_TYPE=Release -DTELEAID_BUILD_TESTS=$build_tests -DTELEAID_BUILD_BENCH=OFF "${options[@]}"
-if [ "$tests" = smoke ]; then
-  cmake --build "$build" --parallel "$jobs" --target teleaid
-else
-  cmake --build "$build" --parallel "$jobs"
-fi
+cmake --build "$build" --parallel "$jobs"
 file "$build/teleaid" | grep -q 'ARM aarch64' || { echo "build-arm64: $build/teleaid is not an aarch64 executable: $(file "$build/teleaid")" >&2; exit 1; }
 "$qemu" "$build/teleaid" --version
 phase "cross-build"
@@ -144,8 +142,13 @@ case "$tests" in
   quick) exclude="^($EMULATOR_EXCLUDE|$QUICK_EXCLUDE)\$" ;;
 esac
 if [ "$tests" = smoke ]; then
-  # Exit status 3 is a wrong pose or a false target (teleaid evaluate --help).
-  "$qemu" "$build/teleaid" evaluate --config firmware-config/teleaid.toml --count 40 --negatives 10 --seed 11 \
+  # Exit status 3 is a wrong pose or a false target (teleaid evaluate --help). The per-frame
+  # time budget is thread CPU time, and emulation is several times slower than the box: at the
+  # shipped 8 ms a third of the scenes run out of time under qemu. The budget's maximum, 20 ms,
+  # lets the smoke run measure the arm64 detector rather than the emulator.
+  sed 's/^time_budget_ms = .*/time_budget_ms = 20.0/' firmware-config/teleaid.toml >"$build/smoke.toml"
+  grep -q '^time_budget_ms = 20.0' "$build/smoke.toml" || { echo "build-arm64: no time_budget_ms in firmware-config/teleaid.toml" >&2; exit 1; }
+  "$qemu" "$build/teleaid" evaluate --config "$build/smoke.toml" --count 40 --negatives 10 --seed 11 \
     | tee "$build/smoke-evaluate.json"
   if [ -n "${TELEAID_SHARED_DIR:-}" ] && [ -d "$TELEAID_SHARED_DIR/eval-sample" ]; then
     sample="$TELEAID_SHARED_DIR/eval-sample"
