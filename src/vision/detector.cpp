@@ -1,4 +1,5 @@
 #include "teleaid/vision/detector.hpp"
+#include "teleaid/vision/ring_model_fit.hpp"
 
 #include <algorithm>
 #include <chrono>
@@ -58,6 +59,20 @@ Detector::Detector(const CameraModel& camera, const TargetModel& target, const D
     symmetric_cccs_.reserve(2 * static_cast<std::size_t>(std::max(0, params.ccc.symmetry_candidates)));
     symmetric_order_.reserve(4096);
     blobs_.reserve(8192);
+    ring_blobs_.reserve(8192);
+    const double k = target.ring_inner_diameter_mm / target.ring_outer_diameter_mm;
+    for (std::size_t t = 0; t < kRadii.size(); ++t) {
+        template_half_[t] = static_cast<int>(std::lround(kRadii[t] + 2.0));
+        ring_template(kRadii[t], k, 1.2, template_half_[t], ring_templates_[t]);
+        double sum = 0.0, sum2 = 0.0;
+        for (float v : ring_templates_[t]) {
+            sum += v;
+            sum2 += double(v) * v;
+        }
+        const double N = double(ring_templates_[t].size());
+        template_mean_[t] = sum / N;
+        template_var_[t] = sum2 - sum * sum / N;
+    }
     integral_.assign(static_cast<std::size_t>(camera.width + 1) * static_cast<std::size_t>(camera.height + 1), 0u);
     threshold_.configure(camera.width, camera.height, params.threshold);
     components_.configure(camera.width, camera.height);
@@ -249,10 +264,10 @@ void Detector::blob_candidates(ImageView image) {
                double(I[y0 * S + x0]);
     };
     const double sigma = std::max(1.0, threshold_.last_noise_sigma());
-    // Ring scales (outer radius px) below what the threshold's components find reliably.
-    constexpr std::array<double, 3> kRadii{3.0, 4.2, 6.0};
     for (const double R : kRadii) {
         const int h1 = std::max(1, static_cast<int>(std::lround(0.75 * R))), h2 = static_cast<int>(std::lround(2.0 * R));
+        const int h0 = std::max(0, static_cast<int>(std::lround(0.3 * R)));
+        const double a0 = double(2 * h0 + 1) * (2 * h0 + 1);
         const double a1 = double(2 * h1 + 1) * (2 * h1 + 1), a2 = double(2 * h2 + 1) * (2 * h2 + 1);
         const int step = std::max(1, static_cast<int>(R / 2.0));
         // A ring's inner box is (1 − k²) dark at best; demand a response well above the noise.
@@ -274,20 +289,123 @@ void Detector::blob_candidates(ImageView image) {
                     for (int dx = -1; dx <= 1 && peak; ++dx)
                         if ((dx || dy) && response(gx + dx, gy + dy) > r) peak = false;
                 if (!peak || blobs_.size() >= blobs_.capacity()) continue;
-                blobs_.push_back({r / (sigma / std::sqrt(a1)),
-                                  Eigen::Vector2d(h2 + 1 + gx * step, h2 + 1 + gy * step), R});
+                // A CCC's hole is lighter than its band even where blur has half filled it; a
+                // dark dot or the corner of a dark shape is darkest there (ring_blobs_ below).
+                const int x = h2 + 1 + gx * step, y = h2 + 1 + gy * step;
+                const double hole = box(x - h0, y - h0, x + h0, y + h0);
+                const double band = box(x - h1, y - h1, x + h1, y + h1) - hole;
+                const double hole_contrast = hole / a0 - band / (a1 - a0);
+                blobs_.push_back({r / (sigma / std::sqrt(a1)), Eigen::Vector2d(x, y), R, hole_contrast / (sigma / std::sqrt(a1))});
             }
     }
+    ring_blobs_.assign(blobs_.begin(), blobs_.end());  // ranked later, if the frame gets that far
     std::sort(blobs_.begin(), blobs_.end(), [](const BlobCandidate& a, const BlobCandidate& b) { return a.score > b.score; });
+    keep_strongest_per_place(blobs_);
+}
+
+void Detector::rank_ring_blobs(ImageView image) {
+    const int W = image.width, H = image.height;
+    // The ring-shaped ones, for the ring model: the box filter finds dark things; a ring's shape
+    // ranks them. The strongest by response and hole together are each moved to where a
+    // blurred ring of its scale correlates best (normalised, so a faint ring ranks with a dark
+    // one), and scored by that correlation.
+    std::sort(ring_blobs_.begin(), ring_blobs_.end(),
+              [](const BlobCandidate& a, const BlobCandidate& b) { return a.score + 2.0 * a.hole_score > b.score + 2.0 * b.hole_score; });
+    if (ring_blobs_.size() > kMaxRankedBlobs) ring_blobs_.resize(kMaxRankedBlobs);
+    for (BlobCandidate& b : ring_blobs_) {
+        const std::size_t t = static_cast<std::size_t>(std::find(kRadii.begin(), kRadii.end(), b.radius_px) - kRadii.begin());
+        const std::vector<float>& tpl = ring_templates_[t];
+        const int half = template_half_[t], n = 2 * half + 1;
+        const int bx = static_cast<int>(b.centre_px.x()), by = static_cast<int>(b.centre_px.y());
+        double best = -1.0;
+        Eigen::Vector2d best_at = b.centre_px;
+        for (int dy = -2; dy <= 2; ++dy)
+            for (int dx = -2; dx <= 2; ++dx) {
+                const int x0 = bx + dx - half, y0 = by + dy - half;
+                if (x0 < 0 || y0 < 0 || x0 + n > W || y0 + n > H) continue;
+                double sw = 0.0, sww = 0.0, swt = 0.0;
+                for (int j = 0; j < n; ++j) {
+                    const std::uint8_t* row = image.row(y0 + j) + x0;
+                    const float* trow = tpl.data() + static_cast<std::size_t>(j) * n;
+                    for (int i = 0; i < n; ++i) {
+                        const double w = row[i];
+                        sw += w;
+                        sww += w * w;
+                        swt += w * trow[i];
+                    }
+                }
+                const double var_w = sww - sw * sw / (double(n) * n);
+                if (var_w <= 0.0) continue;
+                // The template is dark where P is 1: correlate with −P.
+                const double ncc = -(swt - sw * template_mean_[t]) / std::sqrt(var_w * template_var_[t]);
+                if (ncc > best) {
+                    best = ncc;
+                    best_at = Eigen::Vector2d(bx + dx, by + dy);
+                }
+            }
+        b.score = best;
+        b.centre_px = best_at;
+    }
+    std::sort(ring_blobs_.begin(), ring_blobs_.end(), [](const BlobCandidate& a, const BlobCandidate& b) { return a.score > b.score; });
+    while (!ring_blobs_.empty() && ring_blobs_.back().score < kMinRingCorrelation) ring_blobs_.pop_back();
+    keep_strongest_per_place(ring_blobs_);
+}
+
+void Detector::keep_strongest_per_place(std::vector<BlobCandidate>& blobs) {
     // One per place: the strongest scale.
     std::size_t kept = 0;
-    for (std::size_t i = 0; i < blobs_.size(); ++i) {
+    for (std::size_t i = 0; i < blobs.size(); ++i) {
         bool near = false;
         for (std::size_t j = 0; j < kept && !near; ++j)
-            near = (blobs_[j].centre_px - blobs_[i].centre_px).norm() < std::max(blobs_[j].radius_px, blobs_[i].radius_px);
-        if (!near) blobs_[kept++] = blobs_[i];
+            near = (blobs[j].centre_px - blobs[i].centre_px).norm() < std::max(blobs[j].radius_px, blobs[i].radius_px);
+        if (!near) blobs[kept++] = blobs[i];
     }
-    blobs_.resize(kept);
+    blobs.resize(kept);
+}
+
+bool Detector::fit_small_rings(ImageView image, std::size_t n_blobs, Detection& out) {
+    const double k = target_.ring_inner_diameter_mm / target_.ring_outer_diameter_mm;
+    RingModelLimits limits;
+    limits.min_darkness = std::max(limits.min_darkness, double(-params_.threshold.threshold_offset));
+    for (std::size_t q = 0; q < n_blobs && !deadline_.passed(); ++q) {
+        const BlobCandidate& b = ring_blobs_[q];
+        bool known = false;  // a second blob on a ring already fitted
+        for (const Ccc& other : symmetric_cccs_) known = known || (other.centre_px - b.centre_px).norm() < other.outer.semi_major;
+        if (known) continue;
+        RingModelGuess guess;
+        guess.centre_px = b.centre_px;
+        guess.radius_px = b.radius_px;
+        guess.inner_over_outer = k;
+        guess.uncertainty_px = 0.5 * b.radius_px + 1.0;
+        guess.noise_sigma = threshold_.last_noise_sigma();
+        RingModel ring;
+        if (!ring_fit_.fit(image, guess, limits, ring)) continue;
+        Ccc ccc;
+        ccc.centre_px = ccc.centroid_px = ring.centre_px;
+        Eigen::Vector2d xy;
+        if (!camera_.normalized_from_pixel(ring.centre_px, xy)) continue;
+        ccc.centre_ideal_px = Eigen::Vector2d(camera_.fx * xy.x() + camera_.cx, camera_.fy * xy.y() + camera_.cy);
+        // A ring this small spans a few pixels: its shape is the same in ideal coordinates.
+        ccc.outer = ring.outer;
+        ccc.outer.centre = ccc.centre_ideal_px;
+        ccc.inner = ccc.outer;
+        ccc.inner.semi_major *= k;
+        ccc.inner.semi_minor *= k;
+        ccc.dark_level = ring.background - ring.darkness;
+        ccc.bright_level = ring.background;
+        ccc.from_symmetry = true;  // measured without a threshold; no streak
+        ccc.profile.rays = 0;
+        ccc.ring_component = ccc.hole_component = UINT32_MAX;
+        if (symmetric_cccs_.size() >= symmetric_cccs_.capacity()) break;
+        symmetric_cccs_.push_back(ccc);
+        const std::size_t n = symmetric_cccs_.size();
+        if (n >= static_cast<std::size_t>(kTargetPoints) && n <= kEarlySolveCccs && solve(symmetric_cccs_, out, last_cccs_)) {
+            last_cccs_ = {symmetric_cccs_.data(), symmetric_cccs_.size()};
+            out.symmetric = true;
+            return true;
+        }
+    }
+    return false;
 }
 
 bool Detector::detect_symmetric(ImageView image, Detection& out) {
@@ -403,6 +521,12 @@ bool Detector::detect_symmetric(ImageView image, Detection& out) {
             out.symmetric = true;
             return true;
         }
+    }
+    // Last, where time is left, the ring-shaped blobs measured by the ring model: a target too
+    // small and dim for the symmetry measurement.
+    if (!deadline_.passed()) {
+        rank_ring_blobs(image);
+        if (fit_small_rings(image, std::min(ring_blobs_.size(), limit), out)) return true;
     }
     // The target's rings share one streak: candidates refused on their own streak estimate
     // (a smeared card corner lengthens it) are measured again with the others' median.

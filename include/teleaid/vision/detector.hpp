@@ -16,6 +16,7 @@
 #include "teleaid/vision/connected_components.hpp"
 #include "teleaid/vision/detector_params.hpp"
 #include "teleaid/vision/planar_pose.hpp"
+#include "teleaid/vision/ring_model_fit.hpp"
 #include "teleaid/vision/stage_times.hpp"
 #include "teleaid/vision/target.hpp"
 #include "teleaid/vision/threshold.hpp"
@@ -74,6 +75,11 @@ private:
     // Small, faint rings that no threshold separates: local maxima of a box difference-of-means
     // (darker inside than around) at ring scales, as guesses for the point-symmetry measurement.
     void blob_candidates(ImageView image);
+    // The first `n_blobs` of ring_blobs_ measured by a photometric ring model (ring_model_fit.hpp); true
+    // when five of them make the target.
+    bool fit_small_rings(ImageView image, std::size_t n_blobs, Detection& out);
+    // Ranks the blobs by their correlation with a blurred ring of their scale (ring_blobs_).
+    void rank_ring_blobs(ImageView image);
 
     CameraModel camera_;
     TargetModel target_;
@@ -85,14 +91,26 @@ private:
     std::array<TargetMatch, 8> matches_{};
     WindowedSearch window_;
     BlurredRingMeter symmetry_;
+    RingModelFitter ring_fit_;
     std::vector<Ccc> symmetric_cccs_;
     std::vector<std::pair<double, std::uint32_t>> symmetric_order_;
     struct BlobCandidate {
         double score;
         Eigen::Vector2d centre_px;
         double radius_px;
+        double hole_score = 0.0;  // the hole's lightness against the band, in the same units
     };
-    std::vector<BlobCandidate> blobs_;
+    static void keep_strongest_per_place(std::vector<BlobCandidate>& blobs);
+    std::vector<BlobCandidate> blobs_;       // by box-filter response, for the symmetry measurement
+    std::vector<BlobCandidate> ring_blobs_;  // by correlation with a blurred ring, for the ring model
+    // Ring scales (outer radius px) below what the threshold's components find reliably, and a
+    // blurred ring's image at each for ranking the blobs.
+    static constexpr std::array<double, 3> kRadii{3.0, 4.2, 6.0};
+    static constexpr std::size_t kMaxRankedBlobs = 192;
+    static constexpr double kMinRingCorrelation = 0.45;
+    std::array<std::vector<float>, 3> ring_templates_;
+    std::array<int, 3> template_half_{};
+    std::array<double, 3> template_mean_{}, template_var_{};
     std::vector<std::uint32_t> integral_;  // (width + 1) × (height + 1)
     Deadline deadline_;  // this frame's (CccParams::time_budget_ms)
     Detection result_;

@@ -1,0 +1,439 @@
+#include "teleaid/vision/ring_model_fit.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
+
+namespace teleaid {
+
+namespace {
+
+constexpr int kParams = 11;
+constexpr int kMaxIterations = 12;  // from a guess within a pixel and a few tenths in size
+constexpr int kMaxRefineIterations = 8;
+using Vector = Eigen::Matrix<double, kParams, 1>;
+using Matrix = Eigen::Matrix<double, kParams, kParams>;
+// θ: centre (2), outer form Q = [[qa, qb], [qb, qc]] (3), k, σ, B, D, slope (2).
+enum Index { kCx, kCy, kQa, kQb, kQc, kK, kSigma, kB, kD, kGx, kGy };
+
+constexpr double kInvSqrt2 = 0.70710678118654752440;
+constexpr double kInvSqrt2Pi = 0.39894228040143267794;
+
+// A unit-σ Gaussian's mass inside a disk of radius A at distance v from its centre: the image of
+// a blurred disk. The edge function Φ(A − v) is this only for large disks; a hole 2 px across
+// under 1.3 px of blur is half as bright at its centre as Φ says. Tabulated once, bilinear.
+class BlurredDiskTable {
+public:
+    static constexpr double kStep = 0.1, kMaxA = 16.0, kMaxV = 20.0;
+    static constexpr int kNa = 161, kNv = 201;
+
+    BlurredDiskTable() : table_(static_cast<std::size_t>(kNa) * kNv) {
+        // y = A sin θ removes the square root's singularity; Gauss–Legendre in θ.
+        constexpr int kNodes = 48;
+        double node[kNodes], weight[kNodes];
+        gauss_legendre(kNodes, node, weight);
+        for (int ia = 0; ia < kNa; ++ia) {
+            const double A = ia * kStep;
+            for (int iv = 0; iv < kNv; ++iv) {
+                const double v = iv * kStep;
+                double sum = 0.0;
+                for (int q = 0; q < kNodes && A > 0.0; ++q) {
+                    const double th = 0.5 * M_PI * node[q];
+                    const double y = A * std::sin(th), half_chord = A * std::cos(th);
+                    const double across = 0.5 * std::erfc(-(half_chord - v) * kInvSqrt2) - 0.5 * std::erfc(-(-half_chord - v) * kInvSqrt2);
+                    sum += weight[q] * kInvSqrt2Pi * std::exp(-0.5 * y * y) * across * half_chord;
+                }
+                table_[static_cast<std::size_t>(ia) * kNv + iv] = 0.5 * M_PI * sum;
+            }
+        }
+    }
+
+    // The mass and its derivatives in A and v.
+    void lookup(double A, double v, double& value, double& dA, double& dv) const {
+        if (A >= kMaxA || v >= kMaxV) {  // a large disk, or far outside a small one: the edge function
+            value = 0.5 * std::erfc(-(A - v) * kInvSqrt2);
+            dA = kInvSqrt2Pi * std::exp(-0.5 * (A - v) * (A - v));
+            dv = -dA;
+            return;
+        }
+        const double fa = std::max(0.0, A) / kStep, fv = std::max(0.0, v) / kStep;
+        const int ia = std::min(kNa - 2, static_cast<int>(fa)), iv = std::min(kNv - 2, static_cast<int>(fv));
+        const double ta = fa - ia, tv = fv - iv;
+        const double* r0 = table_.data() + static_cast<std::size_t>(ia) * kNv + iv;
+        const double* r1 = r0 + kNv;
+        const double c00 = r0[0], c01 = r0[1], c10 = r1[0], c11 = r1[1];
+        value = (1 - ta) * ((1 - tv) * c00 + tv * c01) + ta * ((1 - tv) * c10 + tv * c11);
+        dA = ((1 - tv) * (c10 - c00) + tv * (c11 - c01)) / kStep;
+        dv = ((1 - ta) * (c01 - c00) + ta * (c11 - c10)) / kStep;
+    }
+
+private:
+    static void gauss_legendre(int n, double* x, double* w) {
+        for (int i = 0; i < n; ++i) {
+            double z = std::cos(M_PI * (i + 0.75) / (n + 0.5)), pp = 0.0;
+            for (int it = 0; it < 100; ++it) {
+                double p1 = 1.0, p2 = 0.0;
+                for (int j = 1; j <= n; ++j) {
+                    const double p3 = p2;
+                    p2 = p1;
+                    p1 = ((2.0 * j - 1.0) * z * p2 - (j - 1.0) * p3) / j;
+                }
+                pp = n * (z * p1 - p2) / (z * z - 1.0);
+                const double dz = p1 / pp;
+                z -= dz;
+                if (std::abs(dz) < 1e-15) break;
+            }
+            x[i] = z;
+            w[i] = 2.0 / ((1.0 - z * z) * pp * pp);
+        }
+    }
+    std::vector<double> table_;
+};
+
+const BlurredDiskTable& blurred_disk() {
+    static const BlurredDiskTable table;
+    return table;
+}
+
+struct Pixel {
+    double model = 0.0;
+    double P = 0.0;                 // the ring's coverage: outer disk − hole
+    double dP[7]{};                 // ∂P/∂(cx, cy, qa, qb, qc, k, σ)
+};
+
+// The model at one pixel, with ∂P when `with_jacobian`. The ellipse is treated, along each
+// direction from the centre, as the circle through its boundary there (radius h), which is
+// exact for a circle and close for the target's ellipses at these sizes.
+void evaluate(const Vector& t, double px, double py, bool with_jacobian, Pixel& out) {
+    const double x = px - t[kCx], y = py - t[kCy];
+    const double qx = t[kQa] * x + t[kQb] * y, qy = t[kQb] * x + t[kQc] * y;
+    const double rho2 = x * qx + y * qy;
+    const double rho = std::sqrt(std::max(rho2, 0.0));
+    const double n = std::sqrt(qx * qx + qy * qy);
+    const bool at_centre = rho < 1e-9 || n < 1e-12;
+    const double h = at_centre ? 1.0 / std::sqrt(0.5 * (t[kQa] + t[kQc])) : rho / n;
+    const double s = t[kSigma], k = t[kK];
+    const double v = rho * h / s, Ao = h / s, Ai = k * h / s;
+    double Co, dCo_dA, dCo_dv, Ci, dCi_dA, dCi_dv;
+    const BlurredDiskTable& table = blurred_disk();
+    table.lookup(Ao, v, Co, dCo_dA, dCo_dv);
+    table.lookup(Ai, v, Ci, dCi_dA, dCi_dv);
+    out.P = Co - Ci;
+    out.model = t[kB] + t[kGx] * x + t[kGy] * y - t[kD] * out.P;
+    if (!with_jacobian) return;
+    const double dP_dh = (dCo_dA - k * dCi_dA) / s + (dCo_dv - dCi_dv) * rho / s;
+    const double dP_drho = (dCo_dv - dCi_dv) * h / s;
+    out.dP[5] = -dCi_dA * h / s;
+    out.dP[6] = -(dCo_dA * Ao - dCi_dA * Ai + (dCo_dv - dCi_dv) * v) / s;
+    if (at_centre) {
+        for (int j = 0; j < 5; ++j) out.dP[j] = 0.0;
+        return;
+    }
+    // ∂(Qx)/∂θ for θ = cx, cy, qa, qb, qc (x = p − c), and ∂ρ/∂θ from ρ² = xᵀQx.
+    const double dqx[5] = {-t[kQa], -t[kQb], x, y, 0.0};
+    const double dqy[5] = {-t[kQb], -t[kQc], 0.0, x, y};
+    const double drho[5] = {-qx / rho, -qy / rho, 0.5 * x * x / rho, x * y / rho, 0.5 * y * y / rho};
+    for (int j = 0; j < 5; ++j) {
+        const double dn = (qx * dqx[j] + qy * dqy[j]) / n;
+        const double dh = drho[j] / n - rho * dn / (n * n);
+        out.dP[j] = dP_dh * dh + dP_drho * drho[j];
+    }
+}
+
+double huber_weight(double r, double c) { return std::abs(r) <= c ? 1.0 : c / std::abs(r); }
+double huber_loss(double r, double c) { return std::abs(r) <= c ? r * r : 2.0 * c * std::abs(r) - c * c; }
+
+// Keeps θ where the model means something: a positive-definite ellipse near the guessed size,
+// k and σ in range.
+void project(Vector& t, double r0) {
+    Eigen::Matrix2d Q;
+    Q << t[kQa], t[kQb], t[kQb], t[kQc];
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> es(Q);
+    Eigen::Vector2d l = es.eigenvalues();
+    const double lo = 1.0 / (3.0 * r0 * 3.0 * r0), hi = 1.0 / (0.35 * r0 * 0.35 * r0);
+    l = l.cwiseMax(lo).cwiseMin(hi);
+    Q = es.eigenvectors() * l.asDiagonal() * es.eigenvectors().transpose();
+    t[kQa] = Q(0, 0);
+    t[kQb] = Q(0, 1);
+    t[kQc] = Q(1, 1);
+    t[kK] = std::clamp(t[kK], 0.0, 0.95);
+    t[kSigma] = std::clamp(t[kSigma], 0.3, 2.5 * r0);
+    t[kD] = std::clamp(t[kD], 0.5, 255.0);
+}
+
+struct LmResult {
+    double cost = 0.0;
+    Matrix H = Matrix::Identity();  // JᵀWJ at the last linearisation
+    int iterations = 0;
+    bool converged = false;
+};
+
+// Levenberg–Marquardt from `t` over the window's pixels (Huber cost), k held where !k_free.
+LmResult minimise(const std::vector<float>& xs, const std::vector<float>& ys, const std::vector<float>& values, Vector& t,
+                  bool k_free, double r0, double huber_c, int max_iterations) {
+    const int N = static_cast<int>(values.size());
+    auto cost_at = [&](const Vector& th) {
+        double c = 0.0;
+        Pixel px;
+        for (int i = 0; i < N; ++i) {
+            evaluate(th, xs[i], ys[i], false, px);
+            c += huber_loss(px.model - values[i], huber_c);
+        }
+        return c;
+    };
+    LmResult res;
+    Matrix& H = res.H;
+    Vector g;
+    double lambda = 1e-3;
+    res.cost = cost_at(t);
+    for (; res.iterations < max_iterations && !res.converged; ++res.iterations) {
+        H.setZero();
+        g.setZero();
+        Pixel px;
+        Vector J;
+        for (int i = 0; i < N; ++i) {
+            evaluate(t, xs[i], ys[i], true, px);
+            const double r = px.model - values[i];
+            const double w = huber_weight(r, huber_c);
+            for (int j = 0; j < 7; ++j) J[j] = -t[kD] * px.dP[j];
+            J[kCx] -= t[kGx];  // the slope is about the centre
+            J[kCy] -= t[kGy];
+            if (!k_free) J[kK] = 0.0;
+            J[kB] = 1.0;
+            J[kD] = -px.P;
+            J[kGx] = xs[i] - t[kCx];
+            J[kGy] = ys[i] - t[kCy];
+            for (int a = 0; a < kParams; ++a) {
+                const double wa = w * J[a];
+                g[a] += wa * r;
+                for (int b = 0; b <= a; ++b) H(a, b) += wa * J[b];
+            }
+        }
+        for (int a = 0; a < kParams; ++a)
+            for (int b = 0; b < a; ++b) H(b, a) = H(a, b);
+        if (!k_free) H(kK, kK) = 1.0;
+        bool stepped = false;
+        while (lambda < 1e8) {
+            Matrix A = H;
+            A.diagonal() += lambda * (H.diagonal().array() + 1e-9).matrix();
+            const Vector step = A.ldlt().solve(-g);
+            if (!step.allFinite()) {
+                lambda *= 10.0;
+                continue;
+            }
+            // A trust region: the model is far from linear beyond a pixel or a quarter of the size.
+            const double q_change = std::max({std::abs(step[kQa]) / t[kQa], std::abs(step[kQc]) / t[kQc],
+                                              std::abs(step[kQb]) / std::sqrt(t[kQa] * t[kQc])});
+            if (step[kCx] * step[kCx] + step[kCy] * step[kCy] > 1.0 || q_change > 0.25 || std::abs(step[kSigma]) > 0.5 * t[kSigma] + 0.2 ||
+                std::abs(step[kK]) > 0.15) {
+                lambda *= 4.0;
+                continue;
+            }
+            Vector next = t + step;
+            project(next, r0);
+            const double next_cost = cost_at(next);
+            if (next_cost < res.cost) {
+                // Converged at a thousandth of the noise in cost, or a hundredth of a pixel.
+                const double centre_move2 = (next[kCx] - t[kCx]) * (next[kCx] - t[kCx]) + (next[kCy] - t[kCy]) * (next[kCy] - t[kCy]);
+                res.converged = res.cost - next_cost < 1e-3 * res.cost / N || (centre_move2 < 1e-4 && res.cost - next_cost < 1e-4 * res.cost);
+                t = next;
+                res.cost = next_cost;
+                lambda = std::max(1e-7, lambda / 3.0);
+                stepped = true;
+                break;
+            }
+            lambda *= 4.0;
+        }
+        if (!stepped) res.converged = true;  // no step lowers the cost: at the minimum
+    }
+    return res;
+}
+
+}  // namespace
+
+void ring_template(double radius_px, double k, double blur_px, int half, std::vector<float>& out) {
+    const int n = 2 * half + 1;
+    out.assign(static_cast<std::size_t>(n) * n, 0.0f);
+    const double s = std::max(0.3, blur_px);
+    const BlurredDiskTable& table = blurred_disk();
+    for (int y = -half; y <= half; ++y)
+        for (int x = -half; x <= half; ++x) {
+            const double v = std::sqrt(double(x * x + y * y)) / s;
+            double co, ci, da, dv;
+            table.lookup(radius_px / s, v, co, da, dv);
+            table.lookup(k * radius_px / s, v, ci, da, dv);
+            out[static_cast<std::size_t>(y + half) * n + (x + half)] = static_cast<float>(co - ci);
+        }
+}
+
+RingModelFitter::RingModelFitter(int max_pixels) {
+    x_.reserve(static_cast<std::size_t>(max_pixels));
+    y_.reserve(static_cast<std::size_t>(max_pixels));
+    value_.reserve(static_cast<std::size_t>(max_pixels));
+    (void)blurred_disk();  // built here, not in the first frame's time budget
+}
+
+bool RingModelFitter::fit(ImageView image, const RingModelGuess& guess, const RingModelLimits& limits, RingModel& out) {
+    out = RingModel{};
+    reason_ = "";
+    const double r0 = std::max(1.5, guess.radius_px);
+    const int cu = static_cast<int>(std::lround(guess.centre_px.x())), cv = static_cast<int>(std::lround(guess.centre_px.y()));
+    // The ring, its blur and a little card around it: a disk, since the card's own edge may
+    // pass a ring diameter away (the target's margins are narrow).
+    double window_radius = 1.35 * r0 + 2.5;
+    int half = static_cast<int>(std::ceil(window_radius));
+    while ((2 * half + 1) * (2 * half + 1) > static_cast<int>(x_.capacity())) window_radius = --half;
+    if (half < 4) {
+        reason_ = "ring model window too small";
+        return false;
+    }
+    if (cu - half < 0 || cv - half < 0 || cu + half >= image.width || cv + half >= image.height) {
+        reason_ = "ring model window leaves the image";
+        return false;
+    }
+    x_.clear();
+    y_.clear();
+    value_.clear();
+    double border_sum = 0.0, band_sum = 0.0;
+    int border_n = 0, band_n = 0;
+    for (int v = cv - half; v <= cv + half; ++v) {
+        const std::uint8_t* row = image.row(v);
+        for (int u = cu - half; u <= cu + half; ++u) {
+            const double x = u - guess.centre_px.x(), y = v - guess.centre_px.y();
+            const double r = std::hypot(x, y);
+            if (r > window_radius) continue;
+            x_.push_back(static_cast<float>(x));
+            y_.push_back(static_cast<float>(y));
+            value_.push_back(row[u]);
+            if (r > window_radius - 1.5) {
+                border_sum += row[u];
+                ++border_n;
+            } else if (r > 0.55 * r0 && r < 0.95 * r0) {
+                band_sum += row[u];
+                ++band_n;
+            }
+        }
+    }
+    Vector t = Vector::Zero();
+    t[kQa] = t[kQc] = 1.0 / (r0 * r0);
+    t[kK] = guess.inner_over_outer;
+    t[kSigma] = 1.0;
+    t[kB] = border_sum / std::max(1, border_n);
+    t[kD] = std::max(3.0, t[kB] - band_sum / std::max(1, band_n));
+    const double noise = std::max(1.0, guess.noise_sigma);
+    const double huber_c = 2.5 * noise;
+
+    LmResult ring = minimise(x_, y_, value_, t, /*k_free=*/false, r0, huber_c, kMaxIterations);
+    // The card's own edge or clutter at the window's rim, blurred in: pixels outside the ring
+    // that the model misses by more than the noise allows leave, and the fit runs again.
+    {
+        Pixel px;
+        std::size_t kept = 0;
+        const double reach = 1.0 + 2.0 * t[kSigma] * std::sqrt(std::max(t[kQa], t[kQc]));
+        for (std::size_t i = 0; i < value_.size(); ++i) {
+            evaluate(t, x_[i], y_[i], false, px);
+            const double x = x_[i] - t[kCx], y = y_[i] - t[kCy];
+            const double rho = std::sqrt(std::max(0.0, t[kQa] * x * x + 2.0 * t[kQb] * x * y + t[kQc] * y * y));
+            if (rho > reach && std::abs(px.model - value_[i]) > 2.5 * noise) continue;
+            x_[kept] = x_[i];
+            y_[kept] = y_[i];
+            value_[kept] = value_[i];
+            ++kept;
+        }
+        if (kept + value_.size() / 50 < value_.size()) {
+            x_.resize(kept);
+            y_.resize(kept);
+            value_.resize(kept);
+            ring = minimise(x_, y_, value_, t, /*k_free=*/false, r0, huber_c, kMaxRefineIterations);
+        }
+    }
+    out.iterations = ring.iterations;
+    const int N = static_cast<int>(value_.size());
+    out.pixels = N;
+    if (!t.allFinite()) {
+        reason_ = "ring model fit diverged";
+        return false;
+    }
+    out.centre_px = guess.centre_px + Eigen::Vector2d(t[kCx], t[kCy]);
+    if (std::hypot(t[kCx], t[kCy]) > guess.uncertainty_px) {
+        reason_ = "ring model centre far from the guess";
+        return false;
+    }
+    if (!ring.converged) {
+        reason_ = "ring model fit did not converge";
+        return false;
+    }
+
+    // Quality and uncertainty at the solution (H is from the last linearisation, close enough).
+    double sse = 0.0, energy = 0.0;
+    int inliers = 0;
+    {
+        Pixel px;
+        for (int i = 0; i < N; ++i) {
+            evaluate(t, x_[i], y_[i], false, px);
+            const double r = px.model - value_[i];
+            energy += px.P * px.P;
+            if (std::abs(r) <= huber_c) {
+                sse += r * r;
+                ++inliers;
+            }
+        }
+    }
+    out.rms_residual = std::sqrt(sse / std::max(1, inliers));
+    out.background = t[kB];
+    out.darkness = t[kD];
+    out.inner_over_outer = t[kK];
+    out.blur_sigma_px = t[kSigma];
+    out.darkness_snr = t[kD] * std::sqrt(energy) / noise;
+    const double dof = std::max(1, N - kParams);
+    const double s2 = std::max(noise * noise, sse / dof);
+    const Matrix cov = ring.H.ldlt().solve(Matrix::Identity()) * s2;
+    if (!cov.allFinite()) {
+        reason_ = "ring model fit is degenerate";
+        return false;
+    }
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> ce(cov.block<2, 2>(0, 0));
+    out.centre_sigma_px = std::sqrt(std::max(0.0, ce.eigenvalues()(1)));
+    Eigen::Matrix2d Q;
+    Q << t[kQa], t[kQb], t[kQb], t[kQc];
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> qe(Q);
+    out.outer.centre = out.centre_px;
+    out.outer.semi_major = 1.0 / std::sqrt(qe.eigenvalues()(0));
+    out.outer.semi_minor = 1.0 / std::sqrt(qe.eigenvalues()(1));
+    out.outer.angle = std::atan2(qe.eigenvectors()(1, 0), qe.eigenvectors()(0, 0));
+
+    if (out.darkness < limits.min_darkness || out.darkness_snr < limits.min_darkness_snr) {
+        reason_ = "ring model too faint";
+        return false;
+    }
+    if (out.rms_residual > limits.max_residual_over_noise * noise) {
+        reason_ = "ring model does not fit the pixels";
+        return false;
+    }
+    if (out.centre_sigma_px > limits.max_centre_sigma_px) {
+        reason_ = "ring model centre uncertain";
+        return false;
+    }
+    if (out.outer.semi_minor < limits.min_axis_ratio * out.outer.semi_major) {
+        reason_ = "ring model too oblique";
+        return false;
+    }
+    if (out.blur_sigma_px > limits.max_blur_over_radius * out.outer.semi_major) {
+        reason_ = "ring model blurred past its hole";
+        return false;
+    }
+    // The CCC's signature is its hole: how much worse a dark disk explains the window.
+    Vector disk = t;
+    disk[kK] = 0.0;
+    const LmResult dot = minimise(x_, y_, value_, disk, /*k_free=*/false, r0, huber_c, kMaxRefineIterations);
+    out.hole_snr = std::sqrt(std::max(0.0, dot.cost - ring.cost)) / noise;
+    if (out.hole_snr < limits.min_hole_snr) {
+        reason_ = "ring model's hole is not seen";
+        return false;
+    }
+    return true;
+}
+
+}  // namespace teleaid

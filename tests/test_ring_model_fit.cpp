@@ -1,0 +1,152 @@
+// The ring model fit (vision/ring_model_fit.hpp) on small, blurred, noisy rings rendered here by
+// brute force (supersampled coverage, then a sampled Gaussian), not by the model's own table.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdint>
+#include <random>
+#include <vector>
+
+#include "teleaid/vision/ring_model_fit.hpp"
+
+namespace teleaid {
+namespace {
+
+struct Scene {
+    double cx = 32.0, cy = 32.0;
+    double outer_px = 4.5, hole_px = 2.25;   // radii; hole_px = 0 draws a dark disk
+    double hole_dx_px = 0.0;                 // the hole's offset (a decoy's)
+    double squash = 1.0;                     // y scale of the ellipse
+    double blur_px = 1.3, noise = 3.0;
+    double card = 190.0, ink = 120.0;
+    unsigned seed = 1;
+};
+
+std::vector<std::uint8_t> render(const Scene& s, int size = 64) {
+    std::vector<double> coverage(static_cast<std::size_t>(size) * size);
+    constexpr int kSub = 8;
+    for (int v = 0; v < size; ++v)
+        for (int u = 0; u < size; ++u) {
+            double acc = 0.0;
+            for (int a = 0; a < kSub; ++a)
+                for (int b = 0; b < kSub; ++b) {
+                    const double x = u - 0.5 + (a + 0.5) / kSub - s.cx, y = (v - 0.5 + (b + 0.5) / kSub - s.cy) * s.squash;
+                    const bool in_ring = std::hypot(x, y) < s.outer_px;
+                    const bool in_hole = std::hypot(x - s.hole_dx_px, y) < s.hole_px;
+                    acc += in_ring && !in_hole ? s.ink : s.card;
+                }
+            coverage[static_cast<std::size_t>(v) * size + u] = acc / (kSub * kSub);
+        }
+    std::mt19937 rng(s.seed);
+    std::normal_distribution<double> gauss(0.0, 1.0);
+    std::vector<std::uint8_t> image(coverage.size());
+    const int K = static_cast<int>(std::ceil(3.5 * s.blur_px));
+    for (int v = 0; v < size; ++v)
+        for (int u = 0; u < size; ++u) {
+            double acc = 0.0, wsum = 0.0;
+            for (int dv = -K; dv <= K; ++dv)
+                for (int du = -K; du <= K; ++du) {
+                    const int uu = std::clamp(u + du, 0, size - 1), vv = std::clamp(v + dv, 0, size - 1);
+                    const double w = std::exp(-0.5 * (du * du + dv * dv) / (s.blur_px * s.blur_px));
+                    acc += w * coverage[static_cast<std::size_t>(vv) * size + uu];
+                    wsum += w;
+                }
+            const double value = acc / wsum + s.noise * gauss(rng);
+            image[static_cast<std::size_t>(v) * size + u] = static_cast<std::uint8_t>(std::clamp(std::floor(value + 0.5), 0.0, 255.0));
+        }
+    return image;
+}
+
+RingModelGuess guess_near(const Scene& s, double dx, double dy) {
+    RingModelGuess g;
+    g.centre_px = Eigen::Vector2d(s.cx + dx, s.cy + dy);
+    g.radius_px = 4.2;  // the detector's nearest scale, not the truth
+    g.inner_over_outer = 0.5;
+    g.uncertainty_px = 3.0;
+    g.noise_sigma = s.noise;
+    return g;
+}
+
+TEST(RingModelFit, SmallBlurredNoisyRingsAreCentredToAFewHundredthsOfAPixel) {
+    RingModelFitter fitter;
+    std::mt19937 rng(7);
+    std::uniform_real_distribution<double> offset(-0.5, 0.5), guess_error(-1.0, 1.0);
+    double worst = 0.0;
+    for (unsigned i = 0; i < 20; ++i) {
+        Scene s;
+        s.cx = 32.0 + offset(rng);
+        s.cy = 32.0 + offset(rng);
+        s.outer_px = 4.0 + 0.1 * (i % 8);  // 8–9.4 px across
+        s.hole_px = 0.5 * s.outer_px;
+        s.squash = 1.0 + 0.02 * (i % 5);
+        s.seed = i + 1;
+        const auto pixels = render(s);
+        const ImageView image{pixels.data(), 64, 64, 64};
+        RingModel ring;
+        ASSERT_TRUE(fitter.fit(image, guess_near(s, guess_error(rng), guess_error(rng)), RingModelLimits{}, ring))
+            << "ring " << i << ": " << fitter.reason();
+        const double error = std::hypot(ring.centre_px.x() - s.cx, ring.centre_px.y() - s.cy);
+        worst = std::max(worst, error);
+        EXPECT_LT(error, 0.12) << "ring " << i;
+        EXPECT_NEAR(ring.outer.semi_major, s.outer_px, 0.5) << "ring " << i;
+        EXPECT_NEAR(ring.blur_sigma_px, s.blur_px, 0.35) << "ring " << i;
+        EXPECT_NEAR(ring.darkness, s.card - s.ink, 12.0) << "ring " << i;
+        EXPECT_GT(ring.hole_snr, RingModelLimits{}.min_hole_snr);
+    }
+    RecordProperty("worst_centre_error_px", std::to_string(worst));
+}
+
+TEST(RingModelFit, ADarkDiskOfTheSameSizeIsRefusedForWantOfAHole) {
+    RingModelFitter fitter;
+    for (unsigned seed = 1; seed <= 5; ++seed) {
+        Scene s;
+        s.hole_px = 0.0;
+        s.seed = seed;
+        const auto pixels = render(s);
+        RingModel ring;
+        EXPECT_FALSE(fitter.fit(ImageView{pixels.data(), 64, 64, 64}, guess_near(s, 0.3, -0.2), RingModelLimits{}, ring));
+        EXPECT_STREQ(fitter.reason(), "ring model's hole is not seen") << "seed " << seed;
+    }
+}
+
+TEST(RingModelFit, AWasherWithAnOffCentreHoleIsRefused) {
+    // The detector's decoys: a hole moved by a third of the radius.
+    RingModelFitter fitter;
+    int refused = 0;
+    for (unsigned seed = 1; seed <= 5; ++seed) {
+        Scene s;
+        s.outer_px = 5.5;
+        s.hole_px = 2.75;
+        s.hole_dx_px = 0.33 * s.outer_px;
+        s.blur_px = 0.8;
+        s.seed = seed;
+        const auto pixels = render(s);
+        RingModel ring;
+        refused += fitter.fit(ImageView{pixels.data(), 64, 64, 64}, guess_near(s, 0.0, 0.0), RingModelLimits{}, ring) ? 0 : 1;
+    }
+    EXPECT_EQ(refused, 5);
+}
+
+TEST(RingModelFit, AWindowLeavingTheImageIsAClearRefusal) {
+    Scene s;
+    s.cx = 3.0;
+    const auto pixels = render(s);
+    RingModelFitter fitter;
+    RingModel ring;
+    EXPECT_FALSE(fitter.fit(ImageView{pixels.data(), 64, 64, 64}, guess_near(s, 0.0, 0.0), RingModelLimits{}, ring));
+    EXPECT_STREQ(fitter.reason(), "ring model window leaves the image");
+}
+
+TEST(RingModelFit, TheTemplateIsTheBlurredRingsCoverage) {
+    std::vector<float> tpl;
+    ring_template(4.0, 0.5, 0.3, 8, tpl);
+    ASSERT_EQ(tpl.size(), 17u * 17u);
+    const auto at = [&](int x, int y) { return tpl[static_cast<std::size_t>(y + 8) * 17 + (x + 8)]; };
+    EXPECT_LT(at(0, 0), 0.05f);        // the hole
+    EXPECT_GT(at(3, 0), 0.95f);        // the band
+    EXPECT_LT(at(8, 0), 0.01f);        // the card
+    EXPECT_NEAR(at(0, 3), at(3, 0), 1e-6f);  // round
+}
+
+}  // namespace
+}  // namespace teleaid
