@@ -4,9 +4,9 @@
 // (x, y, 1), which meets the target plane z = 0 through the inverse of H = [r1 r2 t]. A pixel is
 // the mean of N×N samples over its square when a shape boundary passes within its footprint on
 // the plane (a disk around the centre's plane point, from the corners' plane points with a margin
-// for the map's curvature); elsewhere every sample has the centre's value exactly. Sub-sample
-// rays: a step with the inverse distortion Jacobian from the pixel centre's ray and one
-// chord-Newton correction against the exact forward model (far below 1e-4 px at k1 = −0.25).
+// for the map's curvature); elsewhere every sample has the centre's value exactly. The plane map,
+// the ray tables, the sub-sample rays and the finishing (defocus, noise, quantization) are the
+// synthetic cameras' shared kernel (sim/render_kernel.hpp).
 #include "teleaid/calib/grid_renderer.hpp"
 
 #include <algorithm>
@@ -17,6 +17,8 @@
 
 #include <Eigen/LU>
 
+#include "teleaid/sim/rng.hpp"
+
 namespace teleaid {
 namespace {
 
@@ -24,89 +26,8 @@ constexpr double kPi = 3.14159265358979323846;
 constexpr int kMaxSupersample = 16;
 constexpr int kMaxBlurRadius = 24;
 constexpr int kOutlinePoints = 48;
-constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
 
 inline double norm2(double x, double y) { return std::sqrt(x * x + y * y); }  // std::hypot is slow
-
-// splitmix64-seeded xoshiro256**, deterministic on every platform.
-class Rng {
-public:
-    explicit Rng(std::uint64_t seed) {
-        for (auto& v : s_) v = splitmix64(seed);
-    }
-    static std::uint64_t splitmix64(std::uint64_t& x) {
-        x += 0x9E3779B97F4A7C15ull;
-        std::uint64_t z = x;
-        z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-        z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-        return z ^ (z >> 31);
-    }
-    std::uint64_t next() {
-        const std::uint64_t result = rotl(s_[1] * 5, 7) * 9;
-        const std::uint64_t t = s_[1] << 17;
-        s_[2] ^= s_[0];
-        s_[3] ^= s_[1];
-        s_[1] ^= s_[2];
-        s_[0] ^= s_[3];
-        s_[2] ^= t;
-        s_[3] = rotl(s_[3], 45);
-        return result;
-    }
-    double uniform() { return static_cast<double>(next() >> 11) * 0x1.0p-53; }
-    double uniform(double a, double b) { return a + (b - a) * uniform(); }
-    double gaussian() {
-        if (has_spare_) {
-            has_spare_ = false;
-            return spare_;
-        }
-        double a, b, q;
-        do {
-            a = 2.0 * uniform() - 1.0;
-            b = 2.0 * uniform() - 1.0;
-            q = a * a + b * b;
-        } while (q >= 1.0 || q == 0.0);
-        const double f = std::sqrt(-2.0 * std::log(q) / q);
-        spare_ = b * f;
-        has_spare_ = true;
-        return a * f;
-    }
-
-private:
-    static std::uint64_t rotl(std::uint64_t x, int k) { return (x << k) | (x >> (64 - k)); }
-    std::uint64_t s_[4];
-    double spare_ = 0.0;
-    bool has_spare_ = false;
-};
-
-std::uint64_t stream_seed(std::uint64_t seed, std::uint64_t stream) {
-    std::uint64_t z = seed ^ (0xD1B54A32D192ED03ull * (stream + 1));
-    return Rng::splitmix64(z);
-}
-
-// Normalized undistorted ray → target-plane point (X, Y), through H⁻¹, H = [r1 r2 t].
-struct PlaneMap {
-    double h[9] = {};
-    bool ok = false;
-    explicit PlaneMap(const Transform& T) {
-        const Eigen::Matrix3d R = T.linear();
-        Eigen::Matrix3d H;
-        H.col(0) = R.col(0);
-        H.col(1) = R.col(1);
-        H.col(2) = T.translation();
-        if (!(std::abs(R.col(2).dot(T.translation())) > 1e-9)) return;
-        const Eigen::Matrix3d Hi = H.inverse();
-        for (int r = 0; r < 3; ++r)
-            for (int c = 0; c < 3; ++c) h[3 * r + c] = Hi(r, c);
-        ok = Hi.allFinite();
-    }
-    bool map(double x, double y, double& X, double& Y) const {
-        const double c = h[6] * x + h[7] * y + h[8];
-        if (!ok || !(c > 0.0)) return false;  // behind the camera or beyond the horizon
-        X = (h[0] * x + h[1] * y + h[2]) / c;
-        Y = (h[3] * x + h[4] * y + h[5]) / c;
-        return std::isfinite(X) && std::isfinite(Y);
-    }
-};
 
 // A CCC on the panel: a white square (half size `half`, rotated) with a ring at its centre.
 struct Decoy {
@@ -220,7 +141,7 @@ double card_margin(const GridScene& s, const GridTarget& t) { return s.card_marg
 // Decoys at the plane points of random pixels, clear of the card and of each other.
 void place_decoys(const GridScene& scene, const GridTarget& t, const CameraModel& cam, const std::vector<float>& rays,
                   const PlaneMap& pm, Plane& plane) {
-    Rng rng(stream_seed(scene.seed, 1));
+    Rng rng(derive_seed(scene.seed, 1));
     const double gap = 0.25 * t.pitch_mm;
     for (int n = 0; n < std::clamp(scene.decoys, 0, 32); ++n) {
         Decoy d;
@@ -250,27 +171,11 @@ void place_decoys(const GridScene& scene, const GridTarget& t, const CameraModel
 
 }  // namespace
 
-GridRenderer::GridRenderer(const CameraModel& camera, const GridTarget& target) : camera_(camera), target_(target) {
+GridRenderer::GridRenderer(const CameraModel& camera, const GridTarget& target)
+    : camera_(camera), target_(target), rays_(camera) {
     const int W = camera_.width, H = camera_.height;
     if (W <= 0 || H <= 0) throw std::invalid_argument("GridRenderer: empty camera");
     if (target_.kind_ratio_sq.empty()) throw std::invalid_argument("GridRenderer: target not finished (finish_grid_target)");
-    rays_.assign(2 * static_cast<std::size_t>(W) * H, kNaN);
-    corner_rays_.assign(2 * static_cast<std::size_t>(W + 1) * (H + 1), kNaN);
-    Eigen::Vector2d xy;
-    for (int j = 0; j < H; ++j)
-        for (int i = 0; i < W; ++i)
-            if (camera_.normalized_from_pixel(Eigen::Vector2d(i, j), xy) && xy.allFinite()) {
-                const std::size_t k = 2 * (static_cast<std::size_t>(j) * W + i);
-                rays_[k] = static_cast<float>(xy.x());
-                rays_[k + 1] = static_cast<float>(xy.y());
-            }
-    for (int j = 0; j <= H; ++j)
-        for (int i = 0; i <= W; ++i)
-            if (camera_.normalized_from_pixel(Eigen::Vector2d(i - 0.5, j - 0.5), xy) && xy.allFinite()) {
-                const std::size_t k = 2 * (static_cast<std::size_t>(j) * (W + 1) + i);
-                corner_rays_[k] = static_cast<float>(xy.x());
-                corner_rays_[k + 1] = static_cast<float>(xy.y());
-            }
     radiance_.assign(static_cast<std::size_t>(W) * H, 0.0f);
     scratch_.assign(static_cast<std::size_t>(W) * H + static_cast<std::size_t>(std::max(W, H)) + 2 * kMaxBlurRadius + 2, 0.0f);
 }
@@ -319,7 +224,7 @@ GridTruth GridRenderer::render(const GridScene& scene, MutableImageView out) {
     const PlaneMap pm(scene.T_camera_target);
     const double ink = std::clamp(1.0 - scene.contrast, 0.0, 1.0);
     Plane plane(target_, card_margin(scene, target_), scene.grid_present, ink, scene.panel_level);
-    place_decoys(scene, target_, camera_, rays_, pm, plane);
+    place_decoys(scene, target_, camera_, rays_.centres, pm, plane);
     for (const Decoy& d : plane.decoys) {
         const Eigen::Vector3d Pc = scene.T_camera_target * Eigen::Vector3d(d.x, d.y, 0.0);
         if (Pc.z() > 0.0) result.decoys_px.push_back(camera_.project(Pc));
@@ -334,14 +239,12 @@ GridTruth GridRenderer::render(const GridScene& scene, MutableImageView out) {
     const double smax = std::abs(sc) * hw + std::abs(ss) * hh;
     const double ramp = smax > 0.0 ? scene.shading / smax : 0.0;
     const double gain = scene.white_level - scene.black_level;
-    const bool distorted = camera_.has_distortion();
-    const auto& dist = camera_.distortion;
 
     // Plane points of the pixel corners, two rows at a time (NaN: the corner misses the plane).
     std::vector<double>& corners = corner_plane_;
     corners.assign(4 * static_cast<std::size_t>(W + 1), 0.0);
     const auto map_corner_row = [&](int row, double* dst) {
-        const float* c = &corner_rays_[2 * static_cast<std::size_t>(row) * (W + 1)];
+        const float* c = &rays_.corners[2 * static_cast<std::size_t>(row) * (W + 1)];
         for (int i = 0; i <= W; ++i) {
             double X, Y;
             if (!std::isnan(c[2 * i]) && pm.map(c[2 * i], c[2 * i + 1], X, Y)) {
@@ -360,7 +263,7 @@ GridTruth GridRenderer::render(const GridScene& scene, MutableImageView out) {
         map_corner_row(j + 1, c1);
         for (int i = 0; i < W; ++i) {
             const std::size_t k = 2 * (static_cast<std::size_t>(j) * W + i);
-            const double xc = rays_[k], yc = rays_[k + 1];
+            const double xc = rays_.centres[k], yc = rays_.centres[k + 1];
             double X = 0.0, Y = 0.0, rho = std::numeric_limits<double>::infinity();
             const bool centre_ok = !std::isnan(xc) && pm.map(xc, yc, X, Y);
             if (centre_ok) {
@@ -387,34 +290,15 @@ GridTruth GridRenderer::render(const GridScene& scene, MutableImageView out) {
             if (centre_ok && std::isfinite(rho) && plane.boundary_distance(X, Y) > rho) {
                 refl = plane.reflectance(X, Y);
             } else if (centre_ok && std::isfinite(rho)) {
-                // Supersampled from the centre's ray: linear step + one chord-Newton correction.
-                double xdc = xc, ydc = yc;
-                Eigen::Matrix2d Ji = Eigen::Matrix2d::Identity();
-                if (distorted) {
-                    Eigen::Matrix2d J;
-                    const Eigen::Vector2d d = camera_.distort_normalized(Eigen::Vector2d(xc, yc), J);
-                    xdc = d.x();
-                    ydc = d.y();
-                    Ji = J.inverse();
-                }
+                // Supersampled from the centre's ray (LocalUndistortion).
+                const LocalUndistortion local(camera_, xc, yc);
                 double sum = 0.0;
                 for (int sy = 0; sy < S; ++sy) {
                     const double vd = (j + offs[static_cast<std::size_t>(sy)] - camera_.cy) / camera_.fy;
                     for (int sx = 0; sx < S; ++sx) {
                         const double ud = (i + offs[static_cast<std::size_t>(sx)] - camera_.cx) / camera_.fx;
-                        double x = ud, y = vd;
-                        if (distorted) {
-                            x = xc + Ji(0, 0) * (ud - xdc) + Ji(0, 1) * (vd - ydc);
-                            y = yc + Ji(1, 0) * (ud - xdc) + Ji(1, 1) * (vd - ydc);
-                            for (int it = 0; it < 1; ++it) {
-                                const double r2 = x * x + y * y;
-                                const double radial = 1.0 + r2 * (dist[0] + r2 * (dist[1] + r2 * dist[4]));
-                                const double fx = x * radial + 2.0 * dist[2] * x * y + dist[3] * (r2 + 2.0 * x * x) - ud;
-                                const double fy = y * radial + dist[2] * (r2 + 2.0 * y * y) + 2.0 * dist[3] * x * y - vd;
-                                x -= Ji(0, 0) * fx + Ji(0, 1) * fy;
-                                y -= Ji(1, 0) * fx + Ji(1, 1) * fy;
-                            }
-                        }
+                        double x, y;
+                        local.ray(ud, vd, x, y);
                         double PX, PY;
                         sum += pm.map(x, y, PX, PY) ? plane.reflectance(PX, PY) : scene.panel_level;
                     }
@@ -438,51 +322,9 @@ GridTruth GridRenderer::render(const GridScene& scene, MutableImageView out) {
         }
     }
 
-    // Defocus: separable Gaussian, border clamp.
-    float* img = radiance_.data();
-    float* tmp = scratch_.data();
     float* line = scratch_.data() + static_cast<std::size_t>(W) * H;
-    const double sigma = std::min(scene.blur_sigma_px, kMaxBlurRadius / 3.0);
-    if (sigma >= 0.05) {
-        int rad = static_cast<int>(std::ceil(3.0 * sigma));
-        std::array<float, 2 * kMaxBlurRadius + 1> w{};
-        double wsum = 0.0;
-        for (int k = -rad; k <= rad; ++k) wsum += std::exp(-0.5 * k * k / (sigma * sigma));
-        for (int k = -rad; k <= rad; ++k)
-            w[static_cast<std::size_t>(k + rad)] = static_cast<float>(std::exp(-0.5 * k * k / (sigma * sigma)) / wsum);
-        for (int j = 0; j < H; ++j) {
-            const float* src = img + static_cast<std::size_t>(j) * W;
-            for (int k = 0; k < rad; ++k) line[k] = src[0];
-            std::copy(src, src + W, line + rad);
-            for (int k = 0; k < rad; ++k) line[rad + W + k] = src[W - 1];
-            float* dst = tmp + static_cast<std::size_t>(j) * W;
-            for (int i = 0; i < W; ++i) {
-                float acc = 0.0f;
-                for (int k = 0; k <= 2 * rad; ++k) acc += w[static_cast<std::size_t>(k)] * line[i + k];
-                dst[i] = acc;
-            }
-        }
-        for (int j = 0; j < H; ++j) {
-            float* dst = img + static_cast<std::size_t>(j) * W;
-            std::fill(dst, dst + W, 0.0f);
-            for (int k = -rad; k <= rad; ++k) {
-                const float* src = tmp + static_cast<std::size_t>(std::clamp(j + k, 0, H - 1)) * W;
-                const float wk = w[static_cast<std::size_t>(k + rad)];
-                for (int i = 0; i < W; ++i) dst[i] += wk * src[i];
-            }
-        }
-    }
-
-    Rng noise(stream_seed(scene.seed, 2));
-    for (int j = 0; j < H; ++j) {
-        const float* src = img + static_cast<std::size_t>(j) * W;
-        std::uint8_t* dst = out.row(j);
-        for (int i = 0; i < W; ++i) {
-            double v = src[i];
-            if (scene.noise_sigma > 0.0) v += scene.noise_sigma * noise.gaussian();
-            dst[i] = static_cast<std::uint8_t>(std::clamp(std::floor(v + 0.5), 0.0, 255.0));
-        }
-    }
+    defocus_gaussian(radiance_.data(), W, H, scene.blur_sigma_px, kMaxBlurRadius, scratch_.data(), line);
+    quantize_with_noise(radiance_.data(), scene.noise_sigma, scene.seed, out);
     return result;
 }
 
@@ -514,7 +356,7 @@ std::vector<Transform> sample_calibration_poses(const CameraModel& camera, const
     // Where the grid's centre goes, as fractions of the image: the middle, the corners, the edges.
     static constexpr double kAnchors[9][2] = {{0.5, 0.5}, {0.2, 0.2}, {0.8, 0.8}, {0.8, 0.2}, {0.2, 0.8},
                                               {0.5, 0.15}, {0.85, 0.5}, {0.5, 0.85}, {0.15, 0.5}};
-    Rng rng(stream_seed(seed, 3));
+    Rng rng(derive_seed(seed, 3));
     std::vector<Transform> out;
     for (int k = 0; k < count; ++k) {
         const double fu = kAnchors[k % 9][0] + rng.uniform(-0.05, 0.05), fv = kAnchors[k % 9][1] + rng.uniform(-0.05, 0.05);

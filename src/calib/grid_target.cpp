@@ -10,6 +10,7 @@
 #include <toml++/toml.h>
 
 #include "teleaid/calib/camera_file.hpp"
+#include "teleaid/sim/rng.hpp"
 
 namespace teleaid {
 
@@ -24,13 +25,7 @@ constexpr double kMinKindSeparation = 1.5;
 // splitmix64: a small deterministic generator for the layout search.
 struct SplitMix {
     std::uint64_t x;
-    std::uint64_t next() {
-        x += 0x9E3779B97F4A7C15ull;
-        std::uint64_t z = x;
-        z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-        z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-        return z ^ (z >> 31);
-    }
+    std::uint64_t next() { return splitmix64(x); }
     int below(int n) { return static_cast<int>(next() % static_cast<std::uint64_t>(n)); }
 };
 

@@ -14,15 +14,16 @@
 // passes within that disk every sample has the centre's value, exactly. The per-pixel work runs
 // in 16×16 tiles, each with the short list of shapes whose bounding circle meets the tile.
 //
-// Sub-sample rays: from the pixel centre's undistorted ray, a linear step with the inverse
-// distortion Jacobian and one chord-Newton correction against the exact forward model (error
-// below 4e-6 px even for k1 = −0.4 in the image corners).
+// Sub-sample rays (LocalUndistortion), the plane map, the ray tables and the finishing (defocus,
+// noise, quantization) are the kernel both synthetic cameras share (render_kernel.hpp).
 #include "teleaid/sim/renderer.hpp"
 
 #include <algorithm>
 #include <cmath>
 #include <limits>
 #include <stdexcept>
+
+#include "teleaid/sim/rng.hpp"
 
 namespace teleaid {
 namespace {
@@ -31,68 +32,9 @@ constexpr double kPi = 3.14159265358979323846;
 constexpr int kTile = 16;
 constexpr int kMaxShapes = 256;
 constexpr int kMaxSupersample = 32;
-constexpr int kMaxBlurRadius = 64;
 constexpr int kMaxMotionSamples = 4096;
 constexpr int kCirclePoints = 64;
 constexpr float kInf = std::numeric_limits<float>::infinity();
-
-// splitmix64-seeded xoshiro256**: fast, portable, deterministic.
-class Rng {
-public:
-    explicit Rng(std::uint64_t seed) {
-        std::uint64_t z = seed;
-        for (auto& v : s_) v = splitmix64(z);
-    }
-    static std::uint64_t splitmix64(std::uint64_t& x) {
-        x += 0x9E3779B97F4A7C15ull;
-        std::uint64_t z = x;
-        z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-        z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-        return z ^ (z >> 31);
-    }
-    std::uint64_t next() {
-        const std::uint64_t result = rotl(s_[1] * 5, 7) * 9;
-        const std::uint64_t t = s_[1] << 17;
-        s_[2] ^= s_[0];
-        s_[3] ^= s_[1];
-        s_[1] ^= s_[2];
-        s_[0] ^= s_[3];
-        s_[2] ^= t;
-        s_[3] = rotl(s_[3], 45);
-        return result;
-    }
-    double uniform() { return static_cast<double>(next() >> 11) * 0x1.0p-53; }  // [0, 1)
-    double uniform(double a, double b) { return a + (b - a) * uniform(); }
-    int below(int n) { return static_cast<int>(uniform() * n); }
-    // Standard normal, Marsaglia's polar method (pairs).
-    double gaussian() {
-        if (has_spare_) {
-            has_spare_ = false;
-            return spare_;
-        }
-        double a, b, q;
-        do {
-            a = 2.0 * uniform() - 1.0;
-            b = 2.0 * uniform() - 1.0;
-            q = a * a + b * b;
-        } while (q >= 1.0 || q == 0.0);
-        const double f = std::sqrt(-2.0 * std::log(q) / q);
-        spare_ = b * f;
-        has_spare_ = true;
-        return a * f;
-    }
-
-private:
-    static std::uint64_t rotl(std::uint64_t x, int k) { return (x << k) | (x >> (64 - k)); }
-    std::uint64_t s_[4];
-    double spare_ = 0.0;
-    bool has_spare_ = false;
-};
-
-std::uint64_t derive_seed(std::uint64_t seed, std::uint64_t stream) {
-    std::uint64_t z = seed ^ (0xD1B54A32D192ED03ull * (stream + 1));
-    return Rng::splitmix64(z);
-}
 
 inline double norm2d(double x, double y) { return std::sqrt(x * x + y * y); }
 
@@ -169,47 +111,6 @@ struct ShapeList {
         if (n >= kMaxShapes) return false;
         items[static_cast<std::size_t>(n++)] = s;
         return true;
-    }
-};
-
-// Normalized undistorted ray (x, y, 1) → target-plane point.
-struct PlaneMap {
-    double h[9] = {};
-    bool ok = false;
-    explicit PlaneMap(const Transform& T) {
-        const Eigen::Matrix3d R = T.linear();
-        const Eigen::Vector3d t = T.translation();
-        // det [r1 r2 t] = t · (r1 × r2) = t · r3: zero when the plane passes through the camera.
-        if (!(std::abs(R.col(2).dot(t)) > 1e-9) || !R.allFinite() || !t.allFinite()) return;
-        Eigen::Matrix3d H;
-        H.col(0) = R.col(0);
-        H.col(1) = R.col(1);
-        H.col(2) = t;
-        const Eigen::Matrix3d Hi = H.inverse();
-        for (int r = 0; r < 3; ++r)
-            for (int c = 0; c < 3; ++c) h[3 * r + c] = Hi(r, c);
-        ok = Hi.allFinite();
-    }
-    bool map(double x, double y, double& X, double& Y) const {
-        const double c = h[6] * x + h[7] * y + h[8];
-        if (!ok || !(c > 0.0)) return false;  // parallel or behind the camera
-        const double ic = 1.0 / c;
-        X = (h[0] * x + h[1] * y + h[2]) * ic;
-        Y = (h[3] * x + h[4] * y + h[5]) * ic;
-        return std::isfinite(X) && std::isfinite(Y);
-    }
-};
-
-struct Lens {
-    double k1, k2, p1, p2, k3;
-    explicit Lens(const CameraModel& c)
-        : k1(c.distortion[0]), k2(c.distortion[1]), p1(c.distortion[2]), p2(c.distortion[3]),
-          k3(c.distortion[4]) {}
-    void distort(double x, double y, double& xd, double& yd) const {
-        const double r2 = x * x + y * y;
-        const double radial = 1.0 + r2 * (k1 + r2 * (k2 + r2 * k3));
-        xd = x * radial + 2.0 * p1 * x * y + p2 * (r2 + 2.0 * x * x);
-        yd = y * radial + p1 * (r2 + 2.0 * y * y) + 2.0 * p2 * x * y;
     }
 };
 
@@ -395,30 +296,12 @@ double ImageOccluder::signed_distance_px(double u, double v) const {
 }
 
 SyntheticRenderer::SyntheticRenderer(const CameraModel& camera, const TargetModel& target)
-    : camera_(camera), target_(target) {
+    : camera_(camera), target_(target), rays_(camera) {
     const int W = camera_.width, H = camera_.height;
     if (W <= 0 || H <= 0) throw std::invalid_argument("SyntheticRenderer: empty camera");
-    const float nan = std::numeric_limits<float>::quiet_NaN();
-    rays_.assign(2 * static_cast<std::size_t>(W) * H, nan);
-    corner_rays_.assign(2 * static_cast<std::size_t>(W + 1) * (H + 1), nan);
-    Eigen::Vector2d xy;
-    for (int j = 0; j < H; ++j)
-        for (int i = 0; i < W; ++i)
-            if (camera_.normalized_from_pixel(Eigen::Vector2d(i, j), xy) && xy.allFinite()) {
-                const std::size_t k = 2 * (static_cast<std::size_t>(j) * W + i);
-                rays_[k] = static_cast<float>(xy.x());
-                rays_[k + 1] = static_cast<float>(xy.y());
-            }
-    for (int j = 0; j <= H; ++j)
-        for (int i = 0; i <= W; ++i)
-            if (camera_.normalized_from_pixel(Eigen::Vector2d(i - 0.5, j - 0.5), xy) && xy.allFinite()) {
-                const std::size_t k = 2 * (static_cast<std::size_t>(j) * (W + 1) + i);
-                corner_rays_[k] = static_cast<float>(xy.x());
-                corner_rays_[k + 1] = static_cast<float>(xy.y());
-            }
     radiance_.assign(static_cast<std::size_t>(W) * H, 0.0f);
     const std::size_t band = 2 * static_cast<std::size_t>(W + 1) * (kTile + 1) + 3 * static_cast<std::size_t>(W) * kTile;
-    const std::size_t line = static_cast<std::size_t>(std::max(W, H)) + 2 * kMaxBlurRadius + 2;
+    const std::size_t line = static_cast<std::size_t>(std::max(W, H)) + 2 * kMaxDefocusRadiusPx + 2;
     scratch_.assign(std::max(band, static_cast<std::size_t>(W) * H) + line, 0.0f);
 }
 
@@ -516,7 +399,7 @@ RenderTruth SyntheticRenderer::render(const SceneParams& scene, MutableImageView
         throw std::invalid_argument("SyntheticRenderer::render: output must be camera.width x camera.height");
     RenderTruth result = truth(scene);
     render_radiance(scene);
-    quantize(radiance_.data(), scene, out);
+    quantize_with_noise(radiance_.data(), scene.noise_sigma, scene.seed, out);
     return result;
 }
 
@@ -534,7 +417,7 @@ RenderTruth SyntheticRenderer::render_exposure(const SceneParams& mid, std::span
         render_radiance(part);
         for (std::size_t k = 0; k < npix; ++k) exposure_[k] += w * radiance_[k];
     }
-    quantize(exposure_.data(), mid, out);
+    quantize_with_noise(exposure_.data(), mid.noise_sigma, mid.seed, out);
     return result;
 }
 
@@ -544,12 +427,10 @@ void SyntheticRenderer::render_radiance(const SceneParams& scene) {
     const PlaneMap pm(scene.T_camera_target);
     const CardRect card = card_rect(target_, scene.card_margin_mm);
     const double panel = scene.panel_level;
-    const bool distorted = camera_.has_distortion();
-    const Lens lens(camera_);
 
     // The painter's list: panel shapes, the card, the rings.
     ShapeList shapes;
-    build_panel_shapes(scene, camera_, target_, rays_, pm, card, shapes);
+    build_panel_shapes(scene, camera_, target_, rays_.centres, pm, card, shapes);
     shapes.push(make_box(0.5 * (card.x0 + card.x1), 0.5 * (card.y0 + card.y1), 0.0, 0.5 * (card.x1 - card.x0),
                          0.5 * (card.y1 - card.y0), 1.0));
     {
@@ -585,7 +466,7 @@ void SyntheticRenderer::render_radiance(const SceneParams& scene) {
         const int rows = std::min(kTile, H - j0);
         // Plane points of the band's pixel corners.
         for (int r = 0; r <= rows; ++r) {
-            const float* ray = &corner_rays_[2 * static_cast<std::size_t>(j0 + r) * (W + 1)];
+            const float* ray = &rays_.corners[2 * static_cast<std::size_t>(j0 + r) * (W + 1)];
             float* dst = corner_pts + 2 * static_cast<std::size_t>(r) * (W + 1);
             for (int i = 0; i <= W; ++i) {
                 double X, Y;
@@ -601,7 +482,7 @@ void SyntheticRenderer::render_radiance(const SceneParams& scene) {
         }
         // Pixel centres and footprint radii ρ (∞: the pixel needs the careful path).
         for (int r = 0; r < rows; ++r) {
-            const float* ray = &rays_[2 * static_cast<std::size_t>(j0 + r) * W];
+            const float* ray = &rays_.centres[2 * static_cast<std::size_t>(j0 + r) * W];
             const float* c0 = corner_pts + 2 * static_cast<std::size_t>(r) * (W + 1);
             const float* c1 = c0 + 2 * (W + 1);
             float* dst = centre_pts + 3 * static_cast<std::size_t>(r) * W;
@@ -704,37 +585,14 @@ void SyntheticRenderer::render_radiance(const SceneParams& scene) {
                         refl = eval_radiance(shapes, rel.data(), nrel, X, Y, panel);
                     } else if (valid) {
                         const std::size_t idx = 2 * (static_cast<std::size_t>(j) * W + i);
-                        const double xc = rays_[idx], yc = rays_[idx + 1];
-                        double xdc = xc, ydc = yc, j00 = 1, j01 = 0, j10 = 0, j11 = 1;
-                        if (distorted) {
-                            Eigen::Matrix2d J;
-                            const Eigen::Vector2d d = camera_.distort_normalized(Eigen::Vector2d(xc, yc), J);
-                            xdc = d.x();
-                            ydc = d.y();
-                            const Eigen::Matrix2d Ji = J.inverse();
-                            j00 = Ji(0, 0);
-                            j01 = Ji(0, 1);
-                            j10 = Ji(1, 0);
-                            j11 = Ji(1, 1);
-                        }
+                        const LocalUndistortion local(camera_, rays_.centres[idx], rays_.centres[idx + 1]);
                         double sum = 0.0;
                         for (int sy = 0; sy < S; ++sy) {
                             const double vd = (j + offs[static_cast<std::size_t>(sy)] - camera_.cy) / camera_.fy;
                             for (int sx = 0; sx < S; ++sx) {
                                 const double ud = (i + offs[static_cast<std::size_t>(sx)] - camera_.cx) / camera_.fx;
-                                double x = ud, y = vd;
-                                if (distorted) {
-                                    const double ex = ud - xdc, ey = vd - ydc;
-                                    x = xc + j00 * ex + j01 * ey;
-                                    y = yc + j10 * ex + j11 * ey;
-                                    // One chord-Newton correction: < 4e-6 px even at strong
-                                    // distortion (k1 = −0.4) in the image corners.
-                                    double fxd, fyd;
-                                    lens.distort(x, y, fxd, fyd);
-                                    const double rx = fxd - ud, ry = fyd - vd;
-                                    x -= j00 * rx + j01 * ry;
-                                    y -= j10 * rx + j11 * ry;
-                                }
+                                double x, y;
+                                local.ray(ud, vd, x, y);
                                 double PX, PY;
                                 sum += pm.map(x, y, PX, PY) ? eval_radiance(shapes, rel.data(), nrel, PX, PY, panel)
                                                             : panel;
@@ -797,45 +655,7 @@ void SyntheticRenderer::render_radiance(const SceneParams& scene) {
     float* line = scratch_.data() + std::max(npix, 2 * static_cast<std::size_t>(W + 1) * (kTile + 1) +
                                                        3 * static_cast<std::size_t>(W) * kTile);
 
-    // Defocus: separable Gaussian, border clamp.
-    const double sigma = std::min(scene.blur_sigma_px, kMaxBlurRadius / 3.0);
-    int rad = 0;
-    if (sigma >= 0.05) {
-        rad = std::min(kMaxBlurRadius, static_cast<int>(std::ceil(3.0 * sigma)));
-        // Drop taps below 1e-9 (σ ≈ 0.1 gives e^−50 at k = 1: denormal floats, and slow).
-        while (rad > 0 && std::exp(-0.5 * rad * rad / (sigma * sigma)) < 1e-9) --rad;
-        std::array<float, 2 * kMaxBlurRadius + 1> w{};
-        double wsum = 0.0;
-        for (int k = -rad; k <= rad; ++k) wsum += std::exp(-0.5 * k * k / (sigma * sigma));
-        for (int k = -rad; k <= rad; ++k)
-            w[static_cast<std::size_t>(k + rad)] = static_cast<float>(std::exp(-0.5 * k * k / (sigma * sigma)) / wsum);
-        if (rad > 0) {
-            // Horizontal: img → tmp, through a clamped, padded line.
-            for (int j = 0; j < H; ++j) {
-                const float* src = img + static_cast<std::size_t>(j) * W;
-                for (int k = 0; k < rad; ++k) line[k] = src[0];
-                std::copy(src, src + W, line + rad);
-                for (int k = 0; k < rad; ++k) line[rad + W + k] = src[W - 1];
-                float* dst = tmp + static_cast<std::size_t>(j) * W;
-                for (int i = 0; i < W; ++i) {
-                    float acc = 0.0f;
-                    for (int k = 0; k <= 2 * rad; ++k) acc += w[static_cast<std::size_t>(k)] * line[i + k];
-                    dst[i] = acc;
-                }
-            }
-            // Vertical: tmp → img.
-            for (int j = 0; j < H; ++j) {
-                float* dst = img + static_cast<std::size_t>(j) * W;
-                std::fill(dst, dst + W, 0.0f);
-                for (int k = -rad; k <= rad; ++k) {
-                    const int jj = std::clamp(j + k, 0, H - 1);
-                    const float* src = tmp + static_cast<std::size_t>(jj) * W;
-                    const float wk = w[static_cast<std::size_t>(k + rad)];
-                    for (int i = 0; i < W; ++i) dst[i] += wk * src[i];
-                }
-            }
-        }
-    }
+    defocus_gaussian(img, W, H, scene.blur_sigma_px, kMaxDefocusRadiusPx, tmp, line);
 
     // Motion blur: the mean of the image shifted along the segment −m/2 … +m/2 (samples ≤ ¼ px
     // apart, bilinear, border clamp).
@@ -864,23 +684,6 @@ void SyntheticRenderer::render_radiance(const SceneParams& scene) {
             }
         }
         std::copy(tmp, tmp + npix, img);
-    }
-}
-
-void SyntheticRenderer::quantize(const float* img, const SceneParams& scene, MutableImageView out) {
-    const int W = camera_.width, H = camera_.height;
-    // Sensor noise, rounding, clamping.
-    const bool noisy = scene.noise_sigma > 0.0;
-    Rng noise(derive_seed(scene.seed, 2));
-    for (int j = 0; j < H; ++j) {
-        const float* src = img + static_cast<std::size_t>(j) * W;
-        std::uint8_t* dst = out.row(j);
-        for (int i = 0; i < W; ++i) {
-            double v = src[i];
-            if (noisy) v += scene.noise_sigma * noise.gaussian();
-            v = std::isnan(v) ? 0.0 : std::floor(v + 0.5);
-            dst[i] = static_cast<std::uint8_t>(std::clamp(v, 0.0, 255.0));
-        }
     }
 }
 

@@ -5,47 +5,12 @@
 #include <cstdint>
 
 #include "teleaid/sim/renderer.hpp"
+#include "teleaid/sim/rng.hpp"
 
 namespace teleaid {
 namespace {
 
 constexpr double kPi = 3.14159265358979323846;
-
-// splitmix64-seeded xoshiro256** (the same generator as the renderer's).
-class Rng {
-public:
-    explicit Rng(std::uint64_t seed) {
-        std::uint64_t z = seed;
-        for (auto& v : s_) v = splitmix64(z);
-    }
-    static std::uint64_t splitmix64(std::uint64_t& x) {
-        x += 0x9E3779B97F4A7C15ull;
-        std::uint64_t z = x;
-        z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-        z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-        return z ^ (z >> 31);
-    }
-    std::uint64_t next() {
-        const std::uint64_t result = rotl(s_[1] * 5, 7) * 9;
-        const std::uint64_t t = s_[1] << 17;
-        s_[2] ^= s_[0];
-        s_[3] ^= s_[1];
-        s_[1] ^= s_[2];
-        s_[0] ^= s_[3];
-        s_[2] ^= t;
-        s_[3] = rotl(s_[3], 45);
-        return result;
-    }
-    double uniform() { return static_cast<double>(next() >> 11) * 0x1.0p-53; }
-    double uniform(double a, double b) { return a + (b - a) * uniform(); }
-    int integer(int lo, int hi) {  // inclusive
-        return lo + static_cast<int>(uniform() * (hi - lo + 1));
-    }
-
-private:
-    static std::uint64_t rotl(std::uint64_t x, int k) { return (x << k) | (x >> (64 - k)); }
-    std::uint64_t s_[4];
-};
 
 bool acceptable(const RenderTruth& t, double min_minor) {
     if (!t.target_present) return false;
@@ -83,7 +48,7 @@ void extent_estimate(const CameraModel& cam, const TargetModel& target, const Ei
 
 SceneParams sample_scene(const SyntheticRenderer& renderer, const SceneEnvelope& envelope, std::uint64_t seed) {
     std::uint64_t z = seed ^ 0x7E1EA1D5CE9E5EEDull;
-    Rng rng(Rng::splitmix64(z));
+    Rng rng(splitmix64(z));
     const CameraModel& cam = renderer.camera();
     const TargetModel& target = renderer.target();
 
@@ -103,7 +68,7 @@ SceneParams sample_scene(const SyntheticRenderer& renderer, const SceneEnvelope&
 
     // The extras from a stream of their own, so the plain envelopes' scenes stay as they were.
     std::uint64_t z2 = seed ^ 0x5EC0DD5A3B1E55EDull;
-    Rng extra(Rng::splitmix64(z2));
+    Rng extra(splitmix64(z2));
     if (envelope.noise_min > 0.0) scene.noise_sigma = extra.uniform(envelope.noise_min, std::max(envelope.noise_min, envelope.noise_max));
     if (envelope.blur_min_px > 0.0) scene.blur_sigma_px = extra.uniform(envelope.blur_min_px, std::max(envelope.blur_min_px, envelope.blur_max_px));
     if (envelope.contrast_max < 1.0)

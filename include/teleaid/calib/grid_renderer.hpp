@@ -13,6 +13,7 @@
 #include "teleaid/geometry/camera_model.hpp"
 #include "teleaid/geometry/transform.hpp"
 #include "teleaid/image/image.hpp"
+#include "teleaid/sim/render_kernel.hpp"
 
 namespace teleaid {
 
@@ -57,8 +58,7 @@ public:
 private:
     CameraModel camera_;
     GridTarget target_;
-    std::vector<float> rays_;         // per pixel centre: undistorted normalized (x, y); NaN: none
-    std::vector<float> corner_rays_;  // (width + 1) × (height + 1), at the pixel corners
+    PixelRays rays_;
     std::vector<float> radiance_, scratch_;
     std::vector<double> corner_plane_;  // two rows of pixel-corner plane points
 };

@@ -13,6 +13,7 @@
 #include "teleaid/geometry/target_model.hpp"
 #include "teleaid/geometry/transform.hpp"
 #include "teleaid/image/image.hpp"
+#include "teleaid/sim/render_kernel.hpp"
 
 namespace teleaid {
 
@@ -92,14 +93,12 @@ public:
 private:
     CameraModel camera_;
     TargetModel target_;
-    std::vector<float> rays_;     // per pixel: undistorted normalized (x, y) of the pixel centre
-    std::vector<float> corner_rays_;  // (width+1) × (height+1): the same at the pixel corners
+    PixelRays rays_;
     std::vector<float> radiance_;  // scratch, width × height
     std::vector<float> scratch_;
     std::vector<float> exposure_;  // render_exposure's sum of parts
 
     void render_radiance(const SceneParams& scene);  // into radiance_, noise-free
-    void quantize(const float* radiance, const SceneParams& scene, MutableImageView out);
 };
 
 // Random scenes across an envelope, for accuracy evaluation and tests.
