@@ -12,6 +12,7 @@
 #include <gtest/gtest.h>
 
 #include "teleaid/geometry/camera_model.hpp"
+#include "teleaid/geometry/homography.hpp"
 #include "teleaid/geometry/pose_error.hpp"
 #include "teleaid/geometry/transform.hpp"
 
@@ -548,6 +549,38 @@ TEST(PoseError, PaperTranslationCoincidesWithoutRotationAndIdentityMount) {
     EXPECT_GT((paper_r.translation_mm - exact_r.translation_mm).norm(), 10.0);
     // ...while its rotation is right in this configuration (paper §3.1: "we were able to compute R").
     EXPECT_LT((paper_r.T_tool_goaltool.linear() - exact_r.T_tool_goaltool.linear()).cwiseAbs().maxCoeff(), 1e-9);
+}
+
+TEST(Homography, FourPointsGiveTheProjectiveMapThroughThemAndBeyond) {
+    Eigen::Matrix3d truth;
+    truth << 1.7, 0.2, 320.0, -0.15, 1.6, 240.0, 4e-4, -3e-4, 1.0;
+    const std::array<Eigen::Vector2d, 4> src{Eigen::Vector2d(-82.5, -31.5), Eigen::Vector2d(82.5, -31.5),
+                                             Eigen::Vector2d(82.5, 31.5), Eigen::Vector2d(-82.5, 31.5)};
+    std::array<Eigen::Vector2d, 4> dst;
+    for (int i = 0; i < 4; ++i) dst[i] = apply_homography(truth, src[i]);
+    Eigen::Matrix3d H;
+    ASSERT_TRUE(homography_4pt(src, dst, H));
+    EXPECT_NEAR((H - truth).norm(), 0.0, 1e-9 * truth.norm());
+    for (int i = 0; i < 4; ++i) EXPECT_NEAR((apply_homography(H, src[i]) - dst[i]).norm(), 0.0, 1e-9);
+    // A fifth point (the target's P5) goes where the true map takes it.
+    const Eigen::Vector2d p5(0.0, -31.5);
+    EXPECT_NEAR((apply_homography(H, p5) - apply_homography(truth, p5)).norm(), 0.0, 1e-9);
+}
+
+TEST(Homography, FourPointsThatDetermineNoMapAreRefused) {
+    const std::array<Eigen::Vector2d, 4> square{Eigen::Vector2d(0, 0), Eigen::Vector2d(1, 0), Eigen::Vector2d(1, 1),
+                                                Eigen::Vector2d(0, 1)};
+    Eigen::Matrix3d H;
+    // Three model points on one line.
+    const std::array<Eigen::Vector2d, 4> collinear{Eigen::Vector2d(0, 0), Eigen::Vector2d(1, 0), Eigen::Vector2d(2, 0),
+                                                   Eigen::Vector2d(0, 1)};
+    EXPECT_FALSE(homography_4pt(collinear, square, H));
+    // A repeated model point.
+    const std::array<Eigen::Vector2d, 4> repeated{Eigen::Vector2d(0, 0), Eigen::Vector2d(0, 0), Eigen::Vector2d(1, 1),
+                                                  Eigen::Vector2d(0, 1)};
+    EXPECT_FALSE(homography_4pt(repeated, square, H));
+    EXPECT_TRUE(homography_4pt(square, square, H));
+    EXPECT_NEAR((H - Eigen::Matrix3d::Identity()).norm(), 0.0, 1e-12);
 }
 
 }  // namespace

@@ -33,24 +33,6 @@ double homography_area_scale(const Eigen::Matrix3d& H, const Eigen::Vector2d& p)
 
 double ring_radius(const Ccc& c) { return std::sqrt(c.outer.semi_major * c.outer.semi_minor); }
 
-bool homography_4pt(const std::array<Eigen::Vector2d, 4>& src, const std::array<Eigen::Vector2d, 4>& dst,
-                    Eigen::Matrix3d& H) {
-    Eigen::Matrix<double, 8, 8> A;
-    Eigen::Matrix<double, 8, 1> b;
-    for (int i = 0; i < 4; ++i) {
-        const double X = src[i].x(), Y = src[i].y(), u = dst[i].x(), v = dst[i].y();
-        A.row(2 * i) << X, Y, 1, 0, 0, 0, -u * X, -u * Y;
-        A.row(2 * i + 1) << 0, 0, 0, X, Y, 1, -v * X, -v * Y;
-        b(2 * i) = u;
-        b(2 * i + 1) = v;
-    }
-    Eigen::FullPivLU<Eigen::Matrix<double, 8, 8>> lu(A);
-    if (!lu.isInvertible()) return false;
-    const Eigen::Matrix<double, 8, 1> h = lu.solve(b);
-    H << h(0), h(1), h(2), h(3), h(4), h(5), h(6), h(7), 1.0;
-    return std::isfinite(H.sum());
-}
-
 }  // namespace
 
 Detector::Detector(const CameraModel& camera, const TargetModel& target, const DetectorParams& params)

@@ -5,35 +5,13 @@
 
 #include <Eigen/LU>
 
+#include "teleaid/geometry/homography.hpp"
+
 namespace teleaid {
 
 namespace {
 
 double cross2(const Eigen::Vector2d& a, const Eigen::Vector2d& b) { return a.x() * b.y() - a.y() * b.x(); }
-
-// Exact homography from four correspondences (model (X, Y) → image).
-bool homography_4pt(const std::array<Eigen::Vector2d, 4>& src, const std::array<Eigen::Vector2d, 4>& dst,
-                    Eigen::Matrix3d& H) {
-    Eigen::Matrix<double, 8, 8> A;
-    Eigen::Matrix<double, 8, 1> b;
-    for (int i = 0; i < 4; ++i) {
-        const double X = src[i].x(), Y = src[i].y(), u = dst[i].x(), v = dst[i].y();
-        A.row(2 * i) << X, Y, 1, 0, 0, 0, -u * X, -u * Y;
-        A.row(2 * i + 1) << 0, 0, 0, X, Y, 1, -v * X, -v * Y;
-        b(2 * i) = u;
-        b(2 * i + 1) = v;
-    }
-    Eigen::FullPivLU<Eigen::Matrix<double, 8, 8>> lu(A);
-    if (!lu.isInvertible()) return false;
-    const Eigen::Matrix<double, 8, 1> h = lu.solve(b);
-    H << h(0), h(1), h(2), h(3), h(4), h(5), h(6), h(7), 1.0;
-    return std::isfinite(H.sum());
-}
-
-Eigen::Vector2d apply_h(const Eigen::Matrix3d& H, const Eigen::Vector2d& p) {
-    const Eigen::Vector3d q = H * Eigen::Vector3d(p.x(), p.y(), 1.0);
-    return q.head<2>() / q.z();
-}
 
 // |det| of the homography's Jacobian at p: the local area magnification.
 double area_scale(const Eigen::Matrix3d& H, const Eigen::Vector2d& p) {
@@ -100,7 +78,7 @@ int find_target_matches(std::span<const Ccc> cccs, const TargetModel& model, con
                         if (!convex) continue;
                         Eigen::Matrix3d H;
                         if (!homography_4pt(corners_model, q, H)) continue;
-                        const Eigen::Vector2d p5 = apply_h(H, P[4].head<2>());
+                        const Eigen::Vector2d p5 = apply_homography(H, P[4].head<2>());
                         const double p5_err = (p5 - centre(m)).norm() / std::max(1.0, radius(m));
                         if (p5_err > params.p5_tolerance_rel) continue;
                         // Every ring's measured area against the homography's prediction.

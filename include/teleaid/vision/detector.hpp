@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "teleaid/geometry/camera_model.hpp"
+#include "teleaid/geometry/homography.hpp"
 #include "teleaid/geometry/target_model.hpp"
 #include "teleaid/geometry/transform.hpp"
 #include "teleaid/image/image.hpp"
