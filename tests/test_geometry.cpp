@@ -14,6 +14,7 @@
 #include "teleaid/geometry/camera_model.hpp"
 #include "teleaid/geometry/homography.hpp"
 #include "teleaid/geometry/pose_error.hpp"
+#include "teleaid/geometry/target_model.hpp"
 #include "teleaid/geometry/transform.hpp"
 
 namespace teleaid {
@@ -581,6 +582,21 @@ TEST(Homography, FourPointsThatDetermineNoMapAreRefused) {
     EXPECT_FALSE(homography_4pt(repeated, square, H));
     EXPECT_TRUE(homography_4pt(square, square, H));
     EXPECT_NEAR((H - Eigen::Matrix3d::Identity()).norm(), 0.0, 1e-12);
+}
+
+TEST(TargetModelRings, RadiiRatiosAndAreaFollowTheDiameters) {
+    TargetModel t;  // the paper's rings: 20 mm outer, 10 mm inner
+    EXPECT_DOUBLE_EQ(t.ring_outer_radius_mm(), 10.0);
+    EXPECT_DOUBLE_EQ(t.ring_inner_radius_mm(), 5.0);
+    EXPECT_DOUBLE_EQ(t.ring_inner_over_outer(), 0.5);
+    EXPECT_DOUBLE_EQ(t.ring_ratio_sq(), 4.0);
+    EXPECT_DOUBLE_EQ(t.ring_outer_area_mm2(), 100.0 * std::numbers::pi);
+    t.ring_outer_diameter_mm = 30.0;
+    t.ring_inner_diameter_mm = 12.0;
+    EXPECT_DOUBLE_EQ(t.ring_outer_radius_mm(), 15.0);
+    EXPECT_DOUBLE_EQ(t.ring_inner_over_outer(), 0.4);
+    EXPECT_NEAR(t.ring_ratio_sq(), 6.25, 1e-12);
+    EXPECT_NEAR(t.ring_outer_area_mm2(), 225.0 * std::numbers::pi, 1e-9);
 }
 
 }  // namespace

@@ -1241,5 +1241,16 @@ TEST(SampleBilinear, ReproducesALinearRamp) {
     }
 }
 
+TEST(CccSize, RadiusAndAreaAreTheOuterEllipsesEqualAreaCircle) {
+    Ccc c;
+    c.outer.semi_major = 8.0;
+    c.outer.semi_minor = 2.0;
+    EXPECT_DOUBLE_EQ(ring_radius_px(c), 4.0);
+    EXPECT_DOUBLE_EQ(ring_area_px2(c), 16.0 * std::numbers::pi);
+    c.outer.semi_major = c.outer.semi_minor = 6.5;  // a circle: its own radius
+    EXPECT_DOUBLE_EQ(ring_radius_px(c), 6.5);
+    EXPECT_NEAR(ring_area_px2(c), std::numbers::pi * std::pow(ring_radius_px(c), 2.0), 1e-12);
+}
+
 }  // namespace
 }  // namespace teleaid

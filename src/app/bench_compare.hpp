@@ -173,7 +173,7 @@ inline std::string compare_json(const Config& config, int frames, const std::str
     const double rect_h = std::abs(tm.points_mm[3].y() - tm.points_mm[0].y());
     const double side_mm = 0.8 * rect_h;
     const double cell_mm = side_mm / tag->width;
-    const Eigen::Vector2d centre(0.0, tm.points_mm[3].y() + 0.5 * tm.ring_outer_diameter_mm + 18.0 * rect_h / 63.0 +
+    const Eigen::Vector2d centre(0.0, tm.points_mm[3].y() + tm.ring_outer_radius_mm() + 18.0 * rect_h / 63.0 +
                                           0.5 * side_mm + cell_mm);
     std::vector<Image> images;
     for (int k = 0; k < frames; ++k) {

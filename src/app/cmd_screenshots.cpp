@@ -54,7 +54,7 @@ TrackResult track_from(const Detection& d, TrackerState state) {
     t.points_valid = 0x1F;
     t.points_px = d.points_px;
     for (int i = 0; i < kTargetPoints; ++i)
-        t.ring_radius_px[i] = std::sqrt(d.cccs[i].outer.semi_major * d.cccs[i].outer.semi_minor);
+        t.ring_radius_px[i] = ring_radius_px(d.cccs[i]);
     t.T_camera_target = d.pose.T_camera_target;
     t.reprojection_rms_px = d.pose.rms_px;
     t.ambiguity_ratio = d.pose.ambiguity_ratio();

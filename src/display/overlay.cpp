@@ -148,7 +148,7 @@ void draw_wireframe(Canvas& canvas, const OverlayLayout& layout, const CameraMod
         polyline([&](double t) { return Eigen::Vector3d(a + t * (b - a)); }, 16);
     }
     // Each CCC's outer ring.
-    const double r = 0.5 * target.ring_outer_diameter_mm;
+    const double r = target.ring_outer_radius_mm();
     for (const Eigen::Vector3d& centre : target.points_mm) {
         polyline(
             [&](double t) {

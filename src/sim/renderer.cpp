@@ -188,8 +188,8 @@ void build_panel_shapes(const SceneParams& scene, const CameraModel& cam, const 
     Rng rng(derive_seed(scene.seed, 1));
     const int W = cam.width, H = cam.height;
     constexpr double kGap = 2.0;  // mm between panel shapes and the card
-    const double ro_model = 0.5 * target.ring_outer_diameter_mm;
-    const double ri_model = 0.5 * target.ring_inner_diameter_mm;
+    const double ro_model = target.ring_outer_radius_mm();
+    const double ri_model = target.ring_inner_radius_mm();
     const double ink = std::clamp(1.0 - scene.contrast, 0.0, 1.0);
 
     auto plane_point = [&](double& X, double& Y) {
@@ -309,7 +309,7 @@ RenderTruth SyntheticRenderer::truth(const SceneParams& scene) const {
     RenderTruth out;
     out.T_camera_target = scene.T_camera_target;
     const int W = camera_.width, H = camera_.height;
-    const double ro = 0.5 * target_.ring_outer_diameter_mm;
+    const double ro = target_.ring_outer_radius_mm();
     const bool distorted = camera_.has_distortion();
     // Second moments of a regular 64-gon inscribed in an ellipse are (2 + cos(2π/64))/3 of the
     // ellipse's (exactly under affine maps): correct for it.
@@ -434,7 +434,7 @@ void SyntheticRenderer::render_radiance(const SceneParams& scene) {
     shapes.push(make_box(0.5 * (card.x0 + card.x1), 0.5 * (card.y0 + card.y1), 0.0, 0.5 * (card.x1 - card.x0),
                          0.5 * (card.y1 - card.y0), 1.0));
     {
-        const double ro = 0.5 * target_.ring_outer_diameter_mm, ri = 0.5 * target_.ring_inner_diameter_mm;
+        const double ro = target_.ring_outer_radius_mm(), ri = target_.ring_inner_radius_mm();
         const double ink = std::clamp(1.0 - scene.contrast, 0.0, 1.0);
         for (int i = 0; i < kTargetPoints; ++i) {
             if (!scene.ring_present[static_cast<std::size_t>(i)]) continue;

@@ -23,7 +23,7 @@ bool acceptable(const RenderTruth& t, double min_minor) {
 // target at depth `depth` on the optical axis (pinhole, an estimate used to place the centre).
 void extent_estimate(const CameraModel& cam, const TargetModel& target, const Eigen::Matrix3d& R, double depth,
                      double& left, double& right, double& top, double& bottom, bool& ok) {
-    const double ro = 0.5 * target.ring_outer_diameter_mm;
+    const double ro = target.ring_outer_radius_mm();
     left = top = 0.0;
     right = bottom = 0.0;
     ok = true;

@@ -16,7 +16,6 @@ double us_since(Clock::time_point t0) {
     return std::chrono::duration<double, std::micro>(Clock::now() - t0).count();
 }
 
-double ring_radius(const Ccc& c) { return std::sqrt(c.outer.semi_major * c.outer.semi_minor); }
 
 // The frame interval assumed when timestamps are missing or implausible (a 60 fps camera).
 constexpr double kDefaultDt = 1.0 / 60.0;
@@ -37,8 +36,8 @@ Eigen::Matrix2d ellipse_form(const EllipseParams& e) {
 Eigen::Vector2d ring_centre_offset(const CameraModel& cam, const TargetModel& target, const Transform& T, int i) {
     const Eigen::Vector3d& P = target.points_mm[static_cast<std::size_t>(i)];
     ProjectedCircle outer, inner;
-    if (!project_circle(cam, T, P, 0.5 * target.ring_outer_diameter_mm, outer) ||
-        !project_circle(cam, T, P, 0.5 * target.ring_inner_diameter_mm, inner) || !(outer.area_px2 > inner.area_px2))
+    if (!project_circle(cam, T, P, target.ring_outer_radius_mm(), outer) ||
+        !project_circle(cam, T, P, target.ring_inner_radius_mm(), inner) || !(outer.area_px2 > inner.area_px2))
         return Eigen::Vector2d::Zero();
     const Eigen::Vector3d Pc = T * P;
     const Eigen::Vector2d projected(cam.fx * Pc.x() / Pc.z() + cam.cx, cam.fy * Pc.y() / Pc.z() + cam.cy);
@@ -148,7 +147,7 @@ bool Tracker::acquire(ImageView image, std::int64_t capture_ns) {
     result_.found = true;
     result_.points_valid = 0x1f;
     result_.points_px = d.points_px;
-    for (int i = 0; i < kTargetPoints; ++i) result_.ring_radius_px[i] = ring_radius(d.cccs[i]);
+    for (int i = 0; i < kTargetPoints; ++i) result_.ring_radius_px[i] = ring_radius_px(d.cccs[i]);
     result_.T_camera_target = d.pose.T_camera_target;
     result_.reprojection_rms_px = d.pose.rms_px;
     result_.ambiguity_ratio = d.pose.ambiguity_ratio();
@@ -173,7 +172,7 @@ void Tracker::start_tracking(const Detection& d, std::int64_t) {
         f.velocity.setZero();
         f.acceleration.setZero();
         f.residual_px = 2.0;  // unknown motion: start with a generous window
-        f.radius_px = ring_radius(d.cccs[i]);
+        f.radius_px = ring_radius_px(d.cccs[i]);
         f.dark_level = d.cccs[i].dark_level;
         f.bright_level = d.cccs[i].bright_level;
         f.measured = true;
@@ -211,7 +210,7 @@ bool Tracker::track(ImageView image, std::int64_t capture_ns) {
         const double profile_uncertainty = 1.5 * f.residual_px + 1.0;
         if (!track_point(image, f, i, predicted[i], profile_uncertainty, radius, dt, c)) continue;
         // A ring of a very different size is another CCC, not this one.
-        const double r = ring_radius(c);
+        const double r = ring_radius_px(c);
         if (f.radius_px > 0.0 && (r < 0.6 * f.radius_px || r > 1.67 * f.radius_px)) continue;
         found[i] = c;
         points[i] = c.centre_px;
@@ -275,7 +274,7 @@ bool Tracker::track(ImageView image, std::int64_t capture_ns) {
             f.velocity += (params_.beta / dt) * innovation + f.acceleration * dt;
             f.acceleration += (2.0 * params_.gamma / (dt * dt)) * innovation;
             f.residual_px = 0.7 * f.residual_px + 0.3 * innovation.norm();
-            f.radius_px = ring_radius(found[i]);
+            f.radius_px = ring_radius_px(found[i]);
             f.dark_level = found[i].dark_level;
             f.bright_level = found[i].bright_level;
             f.measured = true;
@@ -316,7 +315,7 @@ bool Tracker::measure_blurred(ImageView image, PointFilter& f, int index, const 
     BlurredRingGuess guess;
     guess.centre_px = predicted;
     guess.outer_form = f.outer_form;
-    guess.inner_over_outer = target.ring_inner_diameter_mm / target.ring_outer_diameter_mm;
+    guess.inner_over_outer = target.ring_inner_over_outer();
     guess.streak_px = streak_px;
     guess.uncertainty_px = uncertainty_px;
     BlurredRing ring;

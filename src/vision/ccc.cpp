@@ -281,7 +281,7 @@ bool CccExtractor::refine_impl(ImageView image, const Component& ring, const Com
     const Eigen::Vector2d m_o = filled.centroid();
     const Eigen::Matrix2d Q_o = boundary_form(filled.covariance());
     // Without a hole, expect the inner boundary at the model's diameter ratio.
-    const double k_sq = std::pow(target.ring_outer_diameter_mm / target.ring_inner_diameter_mm, 2.0);
+    const double k_sq = target.ring_ratio_sq();
     const Eigen::Vector2d m_i = has_hole ? hole.centroid() : m_o;
     const Eigen::Matrix2d Q_i = has_hole ? boundary_form(hole.covariance()) : Eigen::Matrix2d(Q_o * k_sq);
     const Eigen::Vector2d& c0 = m_i;
@@ -299,7 +299,7 @@ bool CccExtractor::track(ImageView image, const RingProfile& previous, const Eig
     if (previous.rays < 8 || previous.rays > RingProfile::kMaxRays) return false;
     if (directions_.size() != static_cast<std::size_t>(std::clamp(params_.rays, 16, 256))) configure(params_);
     const int rays = static_cast<int>(directions_.size());
-    const double inner_over_outer = target.ring_inner_diameter_mm / target.ring_outer_diameter_mm;
+    const double inner_over_outer = target.ring_inner_over_outer();
     // The previous distances at this extractor's ray angles (the profile may have other rays).
     const auto at = [&](const std::array<float, RingProfile::kMaxRays>& r, int k) {
         const double pos = double(k) * previous.rays / rays;
@@ -492,7 +492,7 @@ bool CccExtractor::refine_rays(ImageView image, const Eigen::Vector2d& c0, const
     if (!robust_fit(outer_points_, n_out, origin, scale, outer_conic, scratch)) return reject = &stats_.rejected_fit, false;
     if (!ellipse_in_pixels(outer_conic, origin, scale, out.outer)) return reject = &stats_.rejected_fit, false;
 
-    const double model_ratio_sq = std::pow(target.ring_outer_diameter_mm / target.ring_inner_diameter_mm, 2.0);
+    const double model_ratio_sq = target.ring_ratio_sq();
     const double mean_r_in = n_in ? sum_r_in / n_in : 0.0;
     out.concentric = false;
     if (n_in >= std::max(8, rays / 2) && mean_r_in >= 1.6 &&

@@ -31,8 +31,6 @@ double homography_area_scale(const Eigen::Matrix3d& H, const Eigen::Vector2d& p)
     return std::abs(J.determinant());
 }
 
-double ring_radius(const Ccc& c) { return std::sqrt(c.outer.semi_major * c.outer.semi_minor); }
-
 }  // namespace
 
 Detector::Detector(const CameraModel& camera, const TargetModel& target, const DetectorParams& params)
@@ -93,7 +91,7 @@ bool Detector::complete_from_four(ImageView image, std::span<const Ccc> cccs, De
     const Eigen::Vector2d p12 = (P[1] - P[0]).head<2>();
     const double t5 = (P[4] - P[0]).head<2>().dot(p12) / p12.squaredNorm();
     const int n = static_cast<int>(cccs.size());
-    const double ring_area_mm2 = kPi * std::pow(0.5 * target_.ring_outer_diameter_mm, 2.0);
+    const double ring_area_mm2 = target_.ring_outer_area_mm2();
     int searches = 0;
     const char* reason = out.reason;
     for (int a = 0; a < n; ++a)
@@ -106,8 +104,8 @@ bool Detector::complete_from_four(ImageView image, std::span<const Ccc> cccs, De
                     double rmin = INFINITY, rmax = 0.0;
                     Eigen::Vector2d centroid = Eigen::Vector2d::Zero();
                     for (int i : sub) {
-                        rmin = std::min(rmin, ring_radius(cccs[i]));
-                        rmax = std::max(rmax, ring_radius(cccs[i]));
+                        rmin = std::min(rmin, ring_radius_px(cccs[i]));
+                        rmax = std::max(rmax, ring_radius_px(cccs[i]));
                         centroid += cccs[i].centre_ideal_px / 4.0;
                     }
                     if (rmax > 4.0 * rmin) continue;
@@ -135,8 +133,8 @@ bool Detector::complete_from_four(ImageView image, std::span<const Ccc> cccs, De
                                 const double s5 = (at(4) - at(0)).dot(u);
                                 if (std::abs(cross2(u, at(4) - at(0))) > params_.target.p5_tolerance_rel * rmax + 1.0) continue;
                                 if (std::abs(s5 / len - t5) > 0.35) continue;
-                                const double r0 = ring_radius(cccs[ccc_of[0]]), r1 = ring_radius(cccs[ccc_of[1]]),
-                                             r4 = ring_radius(cccs[ccc_of[4]]);
+                                const double r0 = ring_radius_px(cccs[ccc_of[0]]), r1 = ring_radius_px(cccs[ccc_of[1]]),
+                                             r4 = ring_radius_px(cccs[ccc_of[4]]);
                                 // Along the line the size changes monotonically: P5's between its ends'.
                                 if (r4 < 0.75 * std::min(r0, r1) || r4 > 1.33 * std::max(r0, r1)) continue;
                                 const int corner = missing == 2 ? 3 : 2;  // the remaining lower corner
@@ -175,7 +173,7 @@ bool Detector::complete_from_four(ImageView image, std::span<const Ccc> cccs, De
                                 for (int k = 0; k < 4 && sizes_ok; ++k) {
                                     const Ccc& r = cccs[ccc_of[model_of[k]]];
                                     const double predicted_area = ring_area_mm2 * homography_area_scale(H, src[k]);
-                                    const double measured = kPi * r.outer.semi_major * r.outer.semi_minor;
+                                    const double measured = ring_area_px2(r);
                                     sizes_ok = std::abs(std::sqrt(measured / predicted_area) - 1.0) <= params_.target.max_size_mismatch;
                                 }
                                 if (!sizes_ok) continue;
@@ -274,7 +272,7 @@ void Detector::blob_candidates(ImageView image) {
 
 bool Detector::detect_symmetric(ImageView image, Detection& out) {
     const auto comps = components_.components();
-    const double k = target_.ring_inner_diameter_mm / target_.ring_outer_diameter_mm;
+    const double k = target_.ring_inner_over_outer();
     // Candidates: dark components of a ring's size; the smeared ones (a stadium) first.
     symmetric_order_.clear();
     for (std::uint32_t i = 0; i < comps.size(); ++i) {
@@ -450,18 +448,18 @@ bool Detector::card_is_clear(std::span<const Ccc> cccs, std::span<const Ccc> fiv
     const Eigen::Matrix3d R_target_camera = T_camera_target.linear().transpose();
     const Eigen::Vector3d origin = -(R_target_camera * T_camera_target.translation());  // camera centre, target frame
     double mean_radius = 0.0;
-    for (const Ccc& f : five) mean_radius += std::sqrt(f.outer.semi_major * f.outer.semi_minor) / kTargetPoints;
+    for (const Ccc& f : five) mean_radius += ring_radius_px(f) / kTargetPoints;
     for (const Ccc& c : cccs) {
         // Only rings of the five's size count (not, say, the card's own outline around its face),
         // and only rings with a hole or a measured symmetry: the threshold path's hole-less
         // blobs include stray ones on a blank card.
         if (!c.from_symmetry && c.hole_component == UINT32_MAX) continue;
-        const double radius = std::sqrt(c.outer.semi_major * c.outer.semi_minor);
+        const double radius = ring_radius_px(c);
         if (radius < 0.5 * mean_radius || radius > 2.0 * mean_radius) continue;
         bool one_of_five = false;  // the same ring, measured by the other path
         for (const Ccc& f : five)  // a smear's fragments lie along its streak
             one_of_five = one_of_five || (c.centre_px - f.centre_px).norm() <
-                                             std::sqrt(f.outer.semi_major * f.outer.semi_minor) + 0.5 * f.streak_px.norm();
+                                             ring_radius_px(f) + 0.5 * f.streak_px.norm();
         if (one_of_five) continue;
         Eigen::Vector2d xy;
         if (!camera_.normalized_from_pixel(c.centre_px, xy)) continue;
@@ -502,7 +500,7 @@ bool Detector::solve(std::span<const Ccc> cccs, Detection& out, std::span<const 
         double mean_radius = 0.0;
         for (int i = 0; i < kTargetPoints; ++i) {
             const Ccc& c = cccs[matches_[k].ccc[i]];
-            mean_radius += std::sqrt(c.outer.semi_major * c.outer.semi_minor) / kTargetPoints;
+            mean_radius += ring_radius_px(c) / kTargetPoints;
         }
         if (pose.rms_px > params_.target.max_reprojection_rms_px + 0.02 * mean_radius) continue;
         // The target's printed face must look at the camera: its z axis points away.

@@ -46,10 +46,10 @@ int find_target_matches(std::span<const Ccc> cccs, const TargetModel& model, con
     const std::array<Eigen::Vector2d, 4> corners_model{P[0].head<2>(), P[1].head<2>(), P[2].head<2>(), P[3].head<2>()};
     // Where P5 sits between P1 and P2 in the model (0.5 for the default target).
     const double p5_t_model = (P[4] - P[0]).head<2>().dot((P[1] - P[0]).head<2>()) / (P[1] - P[0]).head<2>().squaredNorm();
-    const double ring_area_mm2 = 3.14159265358979323846 * std::pow(model.ring_outer_diameter_mm / 2.0, 2.0);
+    const double ring_area_mm2 = model.ring_outer_area_mm2();
     int count = 0;
     auto centre = [&](int i) -> const Eigen::Vector2d& { return cccs[i].centre_ideal_px; };
-    auto radius = [&](int i) { return std::sqrt(cccs[i].outer.semi_major * cccs[i].outer.semi_minor); };
+    auto radius = [&](int i) { return ring_radius_px(cccs[i]); };
 
     for (int a = 0; a < n; ++a) {
         for (int b = 0; b < n; ++b) {
@@ -93,7 +93,7 @@ int find_target_matches(std::span<const Ccc> cccs, const TargetModel& model, con
                         for (int k = 0; k < kTargetPoints; ++k) {
                             const Ccc& r = cccs[idx[k]];
                             const double predicted = ring_area_mm2 * area_scale(H, P[k].head<2>());
-                            const double measured = 3.14159265358979323846 * r.outer.semi_major * r.outer.semi_minor;
+                            const double measured = ring_area_px2(r);
                             scale[k] = std::sqrt(measured / predicted);
                             all_symmetric = all_symmetric && r.from_symmetry;
                         }

@@ -7,7 +7,9 @@
 #pragma once
 
 #include <array>
+#include <cmath>
 #include <cstdint>
+#include <numbers>
 #include <span>
 #include <vector>
 
@@ -53,6 +55,11 @@ struct Ccc {
     std::uint32_t ring_component = 0, hole_component = 0;
     RingProfile profile;
 };
+
+// The CCC's apparent size, from its outer ellipse (ideal pixels): the radius of the circle of the
+// same area, √(a·b), and that area, π·a·b.
+inline double ring_radius_px(const Ccc& c) { return std::sqrt(c.outer.semi_major * c.outer.semi_minor); }
+inline double ring_area_px2(const Ccc& c) { return std::numbers::pi * c.outer.semi_major * c.outer.semi_minor; }
 
 // Owns the scratch for candidate search and refinement; configure once, extract per frame with no
 // allocation. Not thread-safe.
