@@ -170,6 +170,33 @@ TEST_F(TrackerTest, ProfileTrackingIsUsedOnSmoothMotionAndIsAsAccurateAsTheWindo
     EXPECT_LT(worst_profile, worst_window + 0.05) << "window search worst " << worst_window;
 }
 
+TEST_F(TrackerTest, WarmStartedFramesCarryTheAmbiguityOfThePoseTheyDescendFrom) {
+    SceneParams s;
+    s.T_camera_target = pose(10, -5, 480, 25, -20, 10);
+    s.noise_sigma = 1.0;
+    auto [t1, r1] = step(s);
+    ASSERT_TRUE(r1->found) << r1->reason;
+    ASSERT_EQ(r1->state, TrackerState::kAcquire);
+    const double acquired = r1->ambiguity_ratio;
+    EXPECT_GT(acquired, 1.0);
+    // The acquisition's value is the detector's on that frame.
+    Detector detector(config.camera, config.target, config.detector);
+    renderer.render(s, image.mutable_view());
+    const Detection& d = detector.detect(image.view());
+    ASSERT_TRUE(d.found);
+    EXPECT_DOUBLE_EQ(acquired, d.pose.ambiguity_ratio());
+    // Small steady motion: every frame is warm-started (no second minimum computed); each carries
+    // the acquisition's ratio instead of 0 ("most ambiguous").
+    for (int k = 1; k <= 5; ++k) {
+        s.T_camera_target = pose(10 + 0.4 * k, -5, 480 - 0.5 * k, 25, -20, 10);
+        s.seed = static_cast<std::uint64_t>(k + 1);
+        auto [t, r] = step(s);
+        ASSERT_TRUE(r->found) << r->reason;
+        ASSERT_EQ(r->state, TrackerState::kTrack);
+        EXPECT_DOUBLE_EQ(r->ambiguity_ratio, acquired) << "frame " << k;
+    }
+}
+
 TEST(CccExtractorTrack, FollowsAShiftAndRefusesAProfileThatIsNotThere) {
     const Config config = test::config_without_time_budget();
     SyntheticRenderer renderer(config.camera, config.target);

@@ -19,7 +19,7 @@ namespace {
 const char* kDetectHelp =
     "usage: teleaid detect --config FILE [--repeat N] IMAGE.pgm...\n"
     "Prints one JSON object per image, one per line: image, found, points_px (model order, distorted\n"
-    "image), T_camera_target (4x4 row-major, mm), reprojection_rms_px, pose_ambiguity, ... ;\n"
+    "image), T_camera_target (4x4 row-major, mm), reprojection_rms_px, ambiguity_ratio, ... ;\n"
     "found:false carries reason. --repeat N runs each detection N times and adds time_us, the\n"
     "median of the whole detection (threshold to pose), file reading excluded. Each image is\n"
     "searched to the end: the live pipeline's [ccc] time_budget_ms does not apply here.\n"
@@ -36,7 +36,7 @@ std::string detection_json(const std::string& image, const Detection& d) {
         o.add("points_px", json::points(d.points_px, 8));
         o.add("T_camera_target", json::matrix4(d.pose.T_camera_target));
         o.add("reprojection_rms_px", json::number(d.pose.rms_px, 6));
-        o.add("pose_ambiguity", json::number(d.pose.ambiguity_ratio(), 6));
+        o.add("ambiguity_ratio", json::number(d.pose.ambiguity_ratio(), 6));
         o.add("alternative_rms_px", json::number(d.pose.alternative_rms_px, 6));
         o.add_bool("distinct_minima", d.pose.distinct_minima);
         std::string conc = "[";

@@ -408,7 +408,7 @@ bool Tracker::solve_tracked(int measured, const std::array<Eigen::Vector2d, kTar
     // which is what keeps the pose continuous.
     Transform T = previous_pose_;
     double rms = refine_pose(cam, m, p, T, dp.pose.max_iterations);
-    double ambiguity = 0.0;
+    double ambiguity = result_.ambiguity_ratio;  // carried: the pose this one descends from
     if (!(rms <= max_rms) || !(T.translation().z() > 0.0)) {
         // Lost the basin (fast motion): both minima from scratch, the one nearer the previous pose.
         PlanarPose pose;
@@ -418,13 +418,14 @@ bool Tracker::solve_tracked(int measured, const std::array<Eigen::Vector2d, kTar
         }
         T = pose.T_camera_target;
         rms = pose.rms_px;
+        ambiguity = pose.ambiguity_ratio();
         if (pose.distinct_minima && pose.alternative_rms_px <= max_rms &&
             rotation_angle_between(pose.alternative.linear(), previous_pose_.linear()) <
                 rotation_angle_between(T.linear(), previous_pose_.linear())) {
             T = pose.alternative;
             rms = pose.alternative_rms_px;
+            ambiguity = pose.alternative_rms_px > 0.0 ? pose.rms_px / pose.alternative_rms_px : 1e9;
         }
-        ambiguity = pose.ambiguity_ratio();
     }
     if (!(rms <= max_rms)) {
         result_.reason = "tracked points do not fit the target";

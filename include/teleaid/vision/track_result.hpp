@@ -30,7 +30,12 @@ struct TrackResult {
     std::array<double, kTargetPoints> ring_radius_px{};     // apparent outer radius of each CCC
     Transform T_camera_target = Transform::Identity();
     double reprojection_rms_px = 0.0;
-    double ambiguity_ratio = 0.0;   // second pose minimum's cost / first's (large: unambiguous)
+    // The planar pose's other minimum's reprojection RMS over the chosen pose's (as
+    // PlanarPose::ambiguity_ratio; large: unambiguous; below 1 where TRACK keeps the worse-fitting
+    // minimum because it is nearer the previous pose). A pose warm-started from the previous frame's (TRACK) has no
+    // second minimum computed: it carries the ratio of the pose it descends from, the last one
+    // solved from scratch (ACQUIRE, or TRACK where the warm start lost its basin). 0 until found.
+    double ambiguity_ratio = 0.0;
     const char* reason = "";        // why not found (a static string)
     std::int64_t lost_since_ns = 0; // when the target was last lost (0: never found or tracking)
     std::int64_t frames_since_found = 0;
