@@ -174,9 +174,10 @@ int cmd_screenshots(int argc, char** argv) {
     const PixelView screen{pixels.data(), display.file_width, display.file_height, display.file_width * bpp, *format};
     Compositor compositor(display, config.camera, config.target);
     int failures = 0;
-    auto shoot = [&](const Shot& shot, ImageView video, const AidFrame& aid) {
-        compositor.invalidate();
-        (void)compositor.draw(video, aid, screen);
+    // One screenshot: the whole screen drawn afresh by `layout`, written as shot.file.
+    auto shoot = [&](Compositor& layout, const Shot& shot, ImageView video, const AidFrame& aid) {
+        layout.invalidate();
+        (void)layout.draw(video, aid, screen);
         const std::string path = out_dir + "/" + shot.file;
         if (auto w = write_screen_png(path, screen); !w) {
             std::fprintf(stderr, "teleaid screenshots: %s\n", w.message().c_str());
@@ -200,19 +201,21 @@ int cmd_screenshots(int argc, char** argv) {
     };
     for (const auto& [shot, keep] : singles) {
         aid.aid = only(all, keep);
-        shoot(shot, image.view(), aid);
+        shoot(compositor, shot, image.view(), aid);
     }
     aid.aid = all;
-    shoot({"07-all.png", "every aid element"}, image.view(), aid);
+    shoot(compositor, {"07-all.png", "every aid element"}, image.view(), aid);
 
     // Figure 3.2-2: the goal is where the tool is now.
     AidFrame zero = aid_for(track, track.T_camera_target);
-    shoot({"08-zero-error.png", "zero error: the T fills the reference, within tolerance"}, image.view(), zero);
+    shoot(compositor, {"08-zero-error.png", "zero error: the T fills the reference, within tolerance"}, image.view(),
+          zero);
 
     // The goal behind the camera (Z < 0): the reference crosshair changes colour.
     const Transform E_back = pose(30.0, -20.0, -45.0, -3.0, 10.0, -12.0);
     AidFrame back = aid_for(track, A.inverse() * E_back.inverse() * A * track.T_camera_target);
-    shoot({"09-goal-behind.png", "goal behind (Z < 0): crosshair colour flips; bars right and up"}, image.view(), back);
+    shoot(compositor, {"09-goal-behind.png", "goal behind (Z < 0): crosshair colour flips; bars right and up"},
+          image.view(), back);
 
     // A lost target: two rings covered, the tracker searching; the video stays live.
     SceneParams covered = scene;
@@ -224,28 +227,19 @@ int cmd_screenshots(int argc, char** argv) {
     TrackResult lost = track_from(miss, TrackerState::kAcquire);
     lost.lost_since_ns = now - 2'400'000'000;
     AidFrame lost_aid = aid_for(lost, goal);
-    shoot({"10-lost.png", "target lost: live video, the aid says so"}, lost_image.view(), lost_aid);
+    shoot(compositor, {"10-lost.png", "target lost: live video, the aid says so"}, lost_image.view(), lost_aid);
 
     // The wrist view full-screen: the largest integer scale, the aid at screen resolution.
     DisplayParams wrist_display = display;
     wrist_display.layout = DisplayParams::Layout::wrist;
     Compositor wrist(wrist_display, config.camera, config.target);
-    auto shoot_wrist = [&](const Shot& shot, const AidFrame& a) {
-        (void)wrist.draw(image.view(), a, screen);
-        wrist.invalidate();
-        const std::string path = out_dir + "/" + shot.file;
-        if (auto w = write_screen_png(path, screen); !w) {
-            std::fprintf(stderr, "teleaid screenshots: %s\n", w.message().c_str());
-            ++failures;
-            return;
-        }
-        std::printf("%s  %s\n", path.c_str(), shot.what);
-    };
     aid.aid = all;
-    shoot_wrist({"11-wrist.png", "layout \"wrist\": the camera view at the largest integer scale, every element"}, aid);
+    shoot(wrist, {"11-wrist.png", "layout \"wrist\": the camera view at the largest integer scale, every element"},
+          image.view(), aid);
     AidFrame hidden = aid;
     hidden.video_only = true;
-    shoot_wrist({"12-trial-without-aid.png", "a trial without the aid (paper §6.3): the video only"}, hidden);
+    shoot(wrist, {"12-trial-without-aid.png", "a trial without the aid (paper §6.3): the video only"}, image.view(),
+          hidden);
 
     // Figure 6.2-2: a fixed colour scene camera 1.5 m off to the right and behind, seeing the card
     // obliquely and a block standing for the tool; the wrist view 1:1 upper right with the aid.
