@@ -122,6 +122,32 @@ TEST(RenderKernel, DefocusBelowATenthOfAPixelIsNone) {
     EXPECT_EQ(a, b);
 }
 
+TEST(RenderKernel, PixelSamplesAreAnEvenGridInsideThePixel) {
+    const PixelSamples four(4, 16);
+    ASSERT_EQ(four.n, 4);
+    EXPECT_DOUBLE_EQ(four.offsets[0], -0.375);
+    EXPECT_DOUBLE_EQ(four.offsets[3], 0.375);
+    EXPECT_DOUBLE_EQ(four.offsets[2] - four.offsets[1], 0.25);
+    EXPECT_DOUBLE_EQ(four.inv_count, 1.0 / 16.0);
+    EXPECT_EQ(PixelSamples(40, 16).n, 16);   // the renderer's cap
+    EXPECT_EQ(PixelSamples(0, 16).n, 1);     // at least the centre
+    EXPECT_DOUBLE_EQ(PixelSamples(0, 16).offsets[0], 0.0);
+    EXPECT_EQ(PixelSamples(99, 99).n, kMaxSamplesPerAxis);
+}
+
+TEST(RenderKernel, ImageRampRunsFromMinusOneToOneAcrossTheImage) {
+    const ImageRamp along_u(101, 51, 0.2, 0.0);
+    EXPECT_DOUBLE_EQ(along_u.factor(0, 7), 0.8);
+    EXPECT_DOUBLE_EQ(along_u.factor(50, 40), 1.0);
+    EXPECT_DOUBLE_EQ(along_u.factor(100, 0), 1.2);
+    // Diagonal: the extreme corners reach ±shading, the centre none.
+    const ImageRamp diagonal(101, 51, 0.3, 0.7);
+    EXPECT_NEAR(diagonal.factor(0, 0), 0.7, 1e-12);
+    EXPECT_NEAR(diagonal.factor(100, 50), 1.3, 1e-12);
+    EXPECT_NEAR(diagonal.factor(50, 25), 1.0, 1e-12);
+    EXPECT_DOUBLE_EQ(ImageRamp(1, 1, 0.5, 0.0).factor(0, 0), 1.0);  // a single pixel: no ramp
+}
+
 TEST(RenderKernel, QuantizeRoundsClampsMapsNanToZeroAndNoiseIsSeeded) {
     const float nan = std::numeric_limits<float>::quiet_NaN();
     const std::vector<float> radiance{-4.0f, 0.49f, 0.5f, 127.4f, 254.6f, 300.0f, nan, 12.0f};

@@ -8,9 +8,11 @@
 #include <fstream>
 #include <numbers>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "commands.hpp"
+#include "config_option.hpp"
 #include "json.hpp"
 #include "options.hpp"
 #include "teleaid/config/config.hpp"
@@ -89,15 +91,12 @@ int evaluate_trajectory(Options& opt, const std::string& name) {
         std::fputs(kEvaluateHelp, stderr);
         return 2;
     }
-    Config config = default_config();
-    if (!config_path.empty()) {
-        auto c = load_config(config_path);
-        if (!c) {
-            std::fprintf(stderr, "teleaid evaluate: %s\n", c.message().c_str());
-            return 1;
-        }
-        config = *c;
+    auto loaded = config_or_default(config_path);
+    if (!loaded) {
+        std::fprintf(stderr, "teleaid evaluate: %s\n", loaded.message().c_str());
+        return 1;
     }
+    Config config = std::move(loaded).value();
     // Comparison: the detector and tracker as they were before issue 11's blur measurement.
     if (without_symmetry) {
         config.tracker.symmetry_path = false;
@@ -256,15 +255,12 @@ int cmd_evaluate(int argc, char** argv) {
         std::fputs(kEvaluateHelp, stderr);
         return 2;
     }
-    Config config = default_config();
-    if (!config_path.empty()) {
-        auto c = load_config(config_path);
-        if (!c) {
-            std::fprintf(stderr, "teleaid evaluate: %s\n", c.message().c_str());
-            return 1;
-        }
-        config = *c;
+    auto loaded = config_or_default(config_path);
+    if (!loaded) {
+        std::fprintf(stderr, "teleaid evaluate: %s\n", loaded.message().c_str());
+        return 1;
     }
+    Config config = std::move(loaded).value();
     SceneEnvelope envelope = defaults;
     envelope.noise_max = *noise_max;
     envelope.blur_max_px = *blur_max;

@@ -230,14 +230,11 @@ GridTruth GridRenderer::render(const GridScene& scene, MutableImageView out) {
         if (Pc.z() > 0.0) result.decoys_px.push_back(camera_.project(Pc));
     }
 
-    const int S = std::clamp(scene.supersample, 1, kMaxSupersample);
-    std::array<double, kMaxSupersample> offs{};
-    for (int k = 0; k < S; ++k) offs[static_cast<std::size_t>(k)] = (k + 0.5) / S - 0.5;
-    const double inv_samples = 1.0 / (S * S);
-    const double sc = std::cos(scene.shading_dir), ss = std::sin(scene.shading_dir);
-    const double hw = 0.5 * (W - 1), hh = 0.5 * (H - 1);
-    const double smax = std::abs(sc) * hw + std::abs(ss) * hh;
-    const double ramp = smax > 0.0 ? scene.shading / smax : 0.0;
+    const PixelSamples samples(scene.supersample, kMaxSupersample);
+    const int S = samples.n;
+    const auto& offs = samples.offsets;
+    const double inv_samples = samples.inv_count;
+    const ImageRamp ramp(W, H, scene.shading, scene.shading_dir);
     const double gain = scene.white_level - scene.black_level;
 
     // Plane points of the pixel corners, two rows at a time (NaN: the corner misses the plane).
@@ -317,7 +314,7 @@ GridTruth GridRenderer::render(const GridScene& scene, MutableImageView out) {
                     }
                 refl = sum * inv_samples;
             }
-            const double shade = 1.0 + ramp * ((i - hw) * sc + (j - hh) * ss);
+            const double shade = ramp.factor(i, j);
             rad_row[i] = static_cast<float>(scene.black_level + gain * refl * shade);
         }
     }

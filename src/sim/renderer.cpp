@@ -443,16 +443,13 @@ void SyntheticRenderer::render_radiance(const SceneParams& scene) {
         }
     }
 
-    const int S = std::clamp(scene.supersample, 1, kMaxSupersample);
-    std::array<double, kMaxSupersample> offs{};
-    for (int k = 0; k < S; ++k) offs[static_cast<std::size_t>(k)] = (k + 0.5) / S - 0.5;
-    const double inv_samples = 1.0 / (S * S);
+    const PixelSamples samples(scene.supersample, kMaxSupersample);
+    const int S = samples.n;
+    const auto& offs = samples.offsets;
+    const double inv_samples = samples.inv_count;
 
-    // Shading ramp −1..1 across the image along shading_dir.
-    const double sc = std::cos(scene.shading_dir), ss = std::sin(scene.shading_dir);
-    const double hw = 0.5 * (W - 1), hh = 0.5 * (H - 1);
-    const double smax = std::abs(sc) * hw + std::abs(ss) * hh;
-    const double ramp_scale = smax > 0.0 ? scene.shading / smax : 0.0;
+    const ImageRamp ramp(W, H, scene.shading, scene.shading_dir);
+    const double sc = ramp.cs, ss = ramp.sn, hw = ramp.half_w, hh = ramp.half_h;
     const double gain = scene.white_level - scene.black_level;
     const bool local_ramp = scene.shading_half_extent_px > 0.0;
     const double vignette_scale = std::clamp(scene.vignetting, 0.0, 1.0) / (hw * hw + hh * hh);
@@ -616,7 +613,7 @@ void SyntheticRenderer::render_radiance(const SceneParams& scene) {
                             }
                         refl = sum * inv_samples;
                     }
-                    double shade_factor = 1.0 + ramp_scale * ((i - hw) * sc + (j - hh) * ss);
+                    double shade_factor = ramp.factor(i, j);
                     if (local_ramp)
                         shade_factor = 1.0 + scene.shading * std::clamp(((i - scene.shading_centre_px[0]) * sc +
                                                                           (j - scene.shading_centre_px[1]) * ss) /

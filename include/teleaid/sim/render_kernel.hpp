@@ -4,6 +4,8 @@
 // radiance (defocus, sensor noise, quantization). Scene content is each renderer's own.
 #pragma once
 
+#include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdint>
 #include <vector>
@@ -98,6 +100,34 @@ private:
     double xc_, yc_, xdc_ = 0.0, ydc_ = 0.0;
     double j00_ = 1.0, j01_ = 0.0, j10_ = 0.0, j11_ = 1.0;
     bool distorted_ = false;
+};
+
+// The N×N sample positions of a supersampled pixel: offsets (k + ½)/N − ½ from its centre on
+// each axis, N = requested clamped to 1..max_n (max_n ≤ kMaxSamplesPerAxis).
+inline constexpr int kMaxSamplesPerAxis = 32;
+struct PixelSamples {
+    int n = 1;
+    std::array<double, kMaxSamplesPerAxis> offsets{};
+    double inv_count = 1.0;  // 1 / N²
+    PixelSamples(int requested, int max_n) {
+        n = std::clamp(requested, 1, std::clamp(max_n, 1, kMaxSamplesPerAxis));
+        for (int k = 0; k < n; ++k) offsets[static_cast<std::size_t>(k)] = (k + 0.5) / n - 0.5;
+        inv_count = 1.0 / (n * n);
+    }
+};
+
+// Uneven light across the image: a linear ramp from −1 to 1 along `direction` (radians, from u
+// towards v) over the image; light × (1 + shading · ramp).
+struct ImageRamp {
+    double cs, sn;          // the direction
+    double half_w, half_h;  // the image centre, px
+    double scale;           // shading / the ramp's half extent
+    ImageRamp(int width, int height, double shading, double direction)
+        : cs(std::cos(direction)), sn(std::sin(direction)), half_w(0.5 * (width - 1)), half_h(0.5 * (height - 1)) {
+        const double extent = std::abs(cs) * half_w + std::abs(sn) * half_h;
+        scale = extent > 0.0 ? shading / extent : 0.0;
+    }
+    double factor(int i, int j) const { return 1.0 + scale * ((i - half_w) * cs + (j - half_h) * sn); }
 };
 
 // The largest defocus kernel radius (px) either renderer allows.
