@@ -40,7 +40,7 @@ Detector::Detector(const CameraModel& camera, const TargetModel& target, const D
     symmetric_order_.reserve(4096);
     blobs_.reserve(8192);
     ring_blobs_.reserve(8192);
-    const double k = target.ring_inner_diameter_mm / target.ring_outer_diameter_mm;
+    const double k = target.ring_inner_over_outer();
     for (std::size_t t = 0; t < kRadii.size(); ++t) {
         template_half_[t] = static_cast<int>(std::lround(kRadii[t] + 2.0));
         ring_template(kRadii[t], k, 1.2, template_half_[t], ring_templates_[t]);
@@ -344,7 +344,7 @@ void Detector::keep_strongest_per_place(std::vector<BlobCandidate>& blobs) {
 }
 
 bool Detector::fit_small_rings(ImageView image, std::size_t n_blobs, Detection& out) {
-    const double k = target_.ring_inner_diameter_mm / target_.ring_outer_diameter_mm;
+    const double k = target_.ring_inner_over_outer();
     RingModelLimits limits;
     limits.min_darkness = std::max(limits.min_darkness, double(-params_.threshold.threshold_offset));
     for (std::size_t q = 0; q < n_blobs && !deadline_.passed(); ++q) {
