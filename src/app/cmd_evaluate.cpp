@@ -33,7 +33,7 @@ const char* kEvaluateHelp =
     "usage: teleaid evaluate [--config FILE] [--count N] [--negatives N] [--seed S]\n"
     "                        [--envelope full|paper|small] [--log OUT.jsonl] [--save-failures DIR]\n"
     "                        [--noise-max S] [--blur-max PX] [--contrast-min C] [--clutter-max N]\n"
-    "                        [--decoys-max N]\n"
+    "                        [--decoys-max N] [--no-time-budget]\n"
     "Renders N random scenes with all five rings fully visible (minor axis >= 6 px) across the\n"
     "envelope — full: depth 150-1500 mm, pitch and yaw +-70 deg, any roll, noise sigma <= 4,\n"
     "defocus <= 1.2 px, contrast >= 40%, clutter and decoys; paper: the paper's 180-720 mm,\n"
@@ -41,7 +41,9 @@ const char* kEvaluateHelp =
     "N negatives (3 or 4 of the 5 rings, or none, with decoys and stray CCCs) that must give\n"
     "found:false. small: rings 6-12 px across, defocus 1.2-2 px, contrast 0.25-0.45, noise\n"
     "sigma 3-6, a 2-3x light ramp across the card, vignetting, 12-24 clutter shapes, 4-8 decoys.\n"
-    "Prints one JSON summary line. Deterministic for a given seed.\n"
+    "--no-time-budget searches each scene to the end, as teleaid detect does, instead of within\n"
+    "the config's [ccc] time_budget_ms. Prints one JSON summary line. Deterministic for a given\n"
+    "seed.\n"
     "\n"
     "       teleaid evaluate --trajectory NAME [--config FILE] [--fps F] [--frames N]\n"
     "                        [--exposure-fraction X | --exposure-ms MS] [--log OUT.jsonl]\n"
@@ -207,7 +209,10 @@ int evaluate_trajectory(Options& opt, const std::string& name) {
         if (!frames_dir.empty()) {
             char file[64];
             std::snprintf(file, sizeof file, "/frame_%05lld.pgm", static_cast<long long>(k));
-            (void)write_pgm(frames_dir + file, image.view());
+            if (auto w = write_pgm(frames_dir + file, image.view()); !w) {
+                std::fprintf(stderr, "teleaid evaluate: --save-frames: %s\n", w.message().c_str());
+                return 1;
+            }
         }
     }
     json::Object o;
@@ -236,6 +241,7 @@ int cmd_evaluate(int argc, char** argv) {
         return evaluate_trajectory(opt, trajectory);
     const std::string config_path = opt.value("--config"), envelope_name = opt.value("--envelope", "full");
     const std::string log_path = opt.value("--log"), failures_dir = opt.value("--save-failures");
+    const bool no_time_budget = opt.flag("--no-time-budget");
     auto count = opt.number("--count", 200), negatives = opt.number("--negatives", 50), seed = opt.number("--seed", 1);
     SceneEnvelope defaults;
     Config camera_config = default_config();
@@ -261,6 +267,7 @@ int cmd_evaluate(int argc, char** argv) {
         return 1;
     }
     Config config = std::move(loaded).value();
+    if (no_time_budget) config.detector.ccc.time_budget_ms = 0.0;
     SceneEnvelope envelope = defaults;
     envelope.noise_max = *noise_max;
     envelope.blur_max_px = *blur_max;
@@ -300,7 +307,11 @@ int cmd_evaluate(int argc, char** argv) {
         }
         const std::string name = "scene_" + std::to_string(i) + ".pgm";
         if (log) log << "{\"truth\": " << truth_json(name, truth, scene) << ", \"result\": " << detection_json(name, d) << "}\n";
-        if (!failures_dir.empty() && (!d.found || worst > 5.0)) (void)write_pgm(failures_dir + "/" + name, image.view());
+        if (!failures_dir.empty() && (!d.found || worst > 5.0))
+            if (auto w = write_pgm(failures_dir + "/" + name, image.view()); !w) {
+                std::fprintf(stderr, "teleaid evaluate: --save-failures: %s\n", w.message().c_str());
+                return 1;
+            }
     }
     // Negatives: the target incomplete or absent, decoys and stray CCCs around.
     int false_found = 0;
@@ -320,7 +331,11 @@ int cmd_evaluate(int argc, char** argv) {
         const Detection& d = detector.detect(image.view());
         if (d.found) {
             ++false_found;
-            if (!failures_dir.empty()) (void)write_pgm(failures_dir + "/negative_" + std::to_string(i) + ".pgm", image.view());
+            if (!failures_dir.empty())
+                if (auto w = write_pgm(failures_dir + "/negative_" + std::to_string(i) + ".pgm", image.view()); !w) {
+                    std::fprintf(stderr, "teleaid evaluate: --save-failures: %s\n", w.message().c_str());
+                    return 1;
+                }
         }
     }
     json::Object o;
