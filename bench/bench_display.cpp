@@ -11,7 +11,9 @@
 #include <vector>
 
 #include "teleaid/config/config.hpp"
+#include "teleaid/capture/trajectory.hpp"
 #include "teleaid/display/compositor.hpp"
+#include "teleaid/sim/scene_view.hpp"
 
 namespace teleaid {
 namespace {
@@ -48,8 +50,10 @@ struct Bench {
     }
 };
 
+enum class SceneLayout { kI420, kYuyv, kNv12, kSynthetic };
+
 void run(benchmark::State& state, int width, int height, PixelFormat format, int scale,
-         DisplayParams::Layout layout = DisplayParams::Layout::centre) {
+         DisplayParams::Layout layout = DisplayParams::Layout::centre, SceneLayout scene_layout = SceneLayout::kI420) {
     Bench b(width, height, format);
     DisplayParams display = b.config.display;
     display.video_scale = scale;
@@ -60,9 +64,24 @@ void run(benchmark::State& state, int width, int height, PixelFormat format, int
     for (int y = 0; y < 480; ++y)
         for (int x = 0; x < 640; ++x) scene.luma().row(y)[x] = static_cast<std::uint8_t>((x + y) & 0xff);
     std::fill(scene.chroma(), scene.chroma() + 2 * Yuv420Image::chroma_size(640, 480), std::uint8_t{100});
-    if (layout == DisplayParams::Layout::paper) compositor.set_scene(scene.view());
+    // The same picture as a camera's YUYV or NV12 buffer (issue 12: converted where it lies).
+    std::vector<std::uint8_t> yuyv(640 * 480 * 2, 100), nv12(640 * 480 * 3 / 2, 100);
+    for (int y = 0; y < 480; ++y)
+        for (int x = 0; x < 640; ++x) yuyv[static_cast<std::size_t>(y * 1280 + 2 * x)] = nv12[static_cast<std::size_t>(y * 640 + x)] = scene.luma().row(y)[x];
+    // The synthetic scene camera renders a picture per frame: its cost here too.
+    SceneViewRenderer scene_camera(b.config.target, SceneViewOptions{}, Trajectory::home_pose());
+    std::uint8_t* cb = scene.chroma();
+    std::uint8_t* cr = cb + Yuv420Image::chroma_size(640, 480);
+    if (layout == DisplayParams::Layout::paper) {
+        switch (scene_layout) {
+            case SceneLayout::kI420: case SceneLayout::kSynthetic: compositor.set_scene(scene.view()); break;
+            case SceneLayout::kYuyv: compositor.set_scene(YCbCrView::yuyv(yuyv.data(), 640, 480, 1280)); break;
+            case SceneLayout::kNv12: compositor.set_scene(YCbCrView::nv12(nv12.data(), nv12.data() + 640 * 480, 640, 480, 640)); break;
+        }
+    }
     int i = 0;
     for (auto _ : state) {
+        if (scene_layout == SceneLayout::kSynthetic) scene_camera.render(Trajectory::home_pose(), scene.luma().data, cb, cr);
         b.aid.error.rotation.yaw = 0.05 * std::sin(0.1 * i);
         b.aid.error.translation_mm.x() = 20.0 * std::cos(0.07 * i);
         b.aid.fps = 30.0 + 0.1 * (i % 10);
@@ -92,6 +111,30 @@ void BM_Compose_LayoutPaper_Xrgb8888_Screen1280x1024(benchmark::State& s) {
     run(s, 1280, 1024, pixel_format_xrgb8888(), 1, DisplayParams::Layout::paper);
 }
 
+void BM_Compose_LayoutPaper_SceneYuyv_Xrgb8888_Screen1280x1024(benchmark::State& s) {
+    run(s, 1280, 1024, pixel_format_xrgb8888(), 1, DisplayParams::Layout::paper, SceneLayout::kYuyv);
+}
+void BM_Compose_LayoutPaper_SceneNv12_Xrgb8888_Screen1280x1024(benchmark::State& s) {
+    run(s, 1280, 1024, pixel_format_xrgb8888(), 1, DisplayParams::Layout::paper, SceneLayout::kNv12);
+}
+// The synthetic scene camera's render (on the scene thread in the product) plus the compose.
+void BM_Compose_LayoutPaper_SyntheticSceneRender_Xrgb8888_Screen1280x1024(benchmark::State& s) {
+    run(s, 1280, 1024, pixel_format_xrgb8888(), 1, DisplayParams::Layout::paper, SceneLayout::kSynthetic);
+}
+void BM_SyntheticSceneRender_640x480(benchmark::State& state) {
+    const Config config = default_config();
+    SceneViewRenderer r(config.target, SceneViewOptions{}, Trajectory::home_pose());
+    Yuv420Image image(640, 480);
+    std::uint8_t* cb = image.chroma();
+    int i = 0;
+    for (auto _ : state) {
+        Transform T = Trajectory::home_pose();
+        T.translation().x() += 30.0 * std::sin(0.1 * i++);
+        r.render(T, image.luma().data, cb, cb + Yuv420Image::chroma_size(640, 480));
+        benchmark::ClobberMemory();
+    }
+}
+
 // The video conversion alone, 640×480 grey → XRGB8888.
 void BM_GreyToXrgb8888_640x480(benchmark::State& state) {
     Image video(640, 480, 100);
@@ -110,6 +153,10 @@ BENCHMARK(BM_Compose_640x480_Rgb888_Screen1280x1024)->Unit(benchmark::kMicroseco
 BENCHMARK(BM_Compose_640x480_Scale2_Xrgb8888_Screen1280x1024)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_Compose_LayoutWrist_Xrgb8888_Screen1280x1024)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_Compose_LayoutPaper_Xrgb8888_Screen1280x1024)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_Compose_LayoutPaper_SceneYuyv_Xrgb8888_Screen1280x1024)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_Compose_LayoutPaper_SceneNv12_Xrgb8888_Screen1280x1024)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_Compose_LayoutPaper_SyntheticSceneRender_Xrgb8888_Screen1280x1024)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_SyntheticSceneRender_640x480)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_GreyToXrgb8888_640x480)->Unit(benchmark::kMicrosecond);
 
 }  // namespace

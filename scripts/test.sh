@@ -37,4 +37,4 @@ cmake -S . -B "$tsan" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DTELEAID_TSAN=
 cmake --build "$tsan" --parallel "$jobs" --target teleaid_tests
 # TSan needs a fixed address layout on kernels with high mmap randomisation (setarch -R).
 TSAN_OPTIONS=halt_on_error=1:second_deadlock_stack=1 setarch "$(uname -m)" -R \
-  "$tsan/teleaid_tests" --gtest_filter='SpscRing*:Pipeline*:Capture*:Synthetic*:Y4mSource*:Input*:Scripted*:TrialRecorder*:FrameMeter*'
+  "$tsan/teleaid_tests" --gtest_filter='SpscRing*:Pipeline*:Capture*:Synthetic*:Y4mSource*:Input*:Scripted*:TrialRecorder*:FrameMeter*:SceneCapture*:SyntheticScene*'

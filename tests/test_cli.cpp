@@ -801,6 +801,31 @@ TEST_F(Cli, CheckConfigListsEveryProblemWithFileLineAndKey) {
     EXPECT_TRUE(contains(two.err, file + ":4: key 'pose.max_iterations': must be in 1..1000, got 0")) << two;
 }
 
+// Issue 12: check-config covers [scene_source] like [source]: a malformed key is FILE:LINE: key,
+// and what cannot start (a recording that is not there, a layout that does not show it) is listed.
+TEST_F(Cli, CheckConfigCoversTheSceneSource) {
+    const std::string file = path("scene.toml");
+    write_file(file, "[display]\nlayout = \"paper\"\n[scene_source]\nkind = \"y4m\"\nwidth = \"wide\"\n");
+    ProcResult r = run_teleaid({"check-config", file});
+    EXPECT_EQ(r.status, 1) << r;
+    EXPECT_TRUE(contains(r.err, file + ":5: key 'scene_source.width': expected an integer")) << r;
+
+    write_file(file, "[display]\nlayout = \"paper\"\n[scene_source]\nkind = \"y4m\"\npath = \"" + path("none.y4m") + "\"\n");
+    r = run_teleaid({"check-config", file});
+    EXPECT_EQ(r.status, 1) << r;
+    EXPECT_TRUE(contains(r.err, "scene_source.path: ")) << r;
+    EXPECT_TRUE(contains(r.err, "none.y4m")) << r;
+
+    write_file(file, "[scene_source]\nkind = \"synthetic\"\n");  // layout "centre" shows no scene
+    r = run_teleaid({"check-config", file});
+    EXPECT_EQ(r.status, 1) << r;
+    EXPECT_TRUE(contains(r.err, "scene_source: the scene camera is shown only with display.layout = \"paper\"")) << r;
+
+    write_file(file, "[display]\nlayout = \"paper\"\n[scene_source]\nkind = \"synthetic\"\nfps = 30\n");
+    r = run_teleaid({"check-config", file});
+    EXPECT_EQ(r.status, 0) << r;
+}
+
 // Issue 13: `run` without --config takes the installed /etc/teleaid/teleaid.toml, and says so;
 // where there is none it refuses with what to do, rather than start the embedded default.
 TEST_F(Cli, RunWithoutConfigNeedsTheInstalledOne) {

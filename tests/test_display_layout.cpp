@@ -161,7 +161,7 @@ TEST(PaperLayout, SceneAtTwiceTheSizeAndTheWristViewOneToOneInTheUpperRightQuadr
         ASSERT_EQ(l.scene_scale, 2);
         EXPECT_EQ((std::vector<int>{l.scene.x, l.scene.y, l.scene.w, l.scene.h}), (std::vector<int>{0, 0, 1280, 960}));
         EXPECT_EQ((std::vector<int>{l.video.x, l.video.y, l.video.w, l.video.h}), (std::vector<int>{640, 0, 640, 480}));
-        const Yuv420View v = scene.view();
+        const YCbCrView v = scene.view();
         int scene_wrong = 0, wrist_wrong = 0;
         for (int y = 0; y < 960; ++y)
             for (int x = 0; x < 1280; ++x) {
@@ -272,7 +272,7 @@ TEST(SceneReplay, ComposesTheSceneAndWristRecordingsFrameForFrame) {
         SCOPED_TRACE("frame " + std::to_string(k));
         const Result<bool> got = (*out)->read_frame(frame.luma(), frame.chroma());
         ASSERT_TRUE(got.ok() && *got);
-        const Yuv420View o = frame.view(), s = scene[static_cast<std::size_t>(k)].view();
+        const YCbCrView o = frame.view(), s = scene[static_cast<std::size_t>(k)].view();
         int luma_off = 0, chroma_off = 0;
         for (int y = 0; y < 960; ++y)
             for (int x = 0; x < 1280; ++x) {

@@ -45,6 +45,10 @@ int cmd_check_config(int argc, char** argv) {
         std::fprintf(stderr, "%s: %s\n", path.c_str(), p.c_str());
         ++problems;
     }
+    for (const std::string& p : check_scene_source(*config)) {
+        std::fprintf(stderr, "%s: %s\n", path.c_str(), p.c_str());
+        ++problems;
+    }
     for (const std::string& p : check_named_files(*config)) {
         std::fprintf(stderr, "%s: %s\n", path.c_str(), p.c_str());
         ++problems;

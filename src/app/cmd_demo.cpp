@@ -20,7 +20,8 @@ namespace teleaid::app {
 namespace {
 
 const char* kDemoHelp =
-    "usage: teleaid demo [--config FILE] [--out-dir DIR] [--frames N] [--every K] [--video] [--telemetry HOST:PORT]\n"
+    "usage: teleaid demo [--config FILE] [--layout centre|wrist|paper] [--out-dir DIR] [--frames N] [--every K]\n"
+    "                    [--video] [--telemetry HOST:PORT]\n"
     "Runs the live pipeline (capture, vision, display threads, as the service does) on the synthetic\n"
     "camera flying the tour trajectory (approach to the goal, fast sweeps, exit and re-entry, an\n"
     "occluder) at the config's frame rate, composing the operator's screen into a file-backed\n"
@@ -28,7 +29,10 @@ const char* kDemoHelp =
     "replay.jsonl (one line per frame), summary.json, and with --video screen.y4m (the composed\n"
     "screen; writing it costs the display thread a few ms per frame), and\n"
     "prints the summary: frames, poses found, error against the synthetic truth, latency.\n"
-    "Without --config the embedded default (firmware-config/teleaid.toml) is used. --telemetry sends a\n"
+    "Without --config the embedded default (firmware-config/teleaid.toml) is used, in the paper's layout\n"
+    "(§6.2): the synthetic colour scene camera full-screen watching the tool, the wrist view 1:1 upper\n"
+    "right; --layout chooses another (with --config the config's [display] layout is the default). In\n"
+    "layout paper the demo's scene camera is the synthetic one. --telemetry sends a\n"
     "UDP datagram per frame to HOST:PORT (repeatable; README \"Telemetry\").\n";
 
 double percentile(std::vector<double> v, double p) {
@@ -87,6 +91,8 @@ int cmd_demo(int argc, char** argv) {
         return 0;
     }
     const std::string config_path = opt.value("--config");
+    // The paper's layout by default with the embedded config; a config's own layout otherwise.
+    const std::string layout_name = opt.value("--layout", config_path.empty() ? "paper" : "");
     const std::string out = opt.out_dir("demo", "out/demo");
     const bool video = opt.flag("--video");
     const std::vector<std::string> telemetry = opt.values("--telemetry");
@@ -119,6 +125,24 @@ int cmd_demo(int argc, char** argv) {
     // clock starts so rendering does not compete with the pipeline for the CPU.
     config.source.kind = SourceParams::Kind::synthetic;
     config.source.trajectory = config.source.trajectory.empty() ? "tour" : config.source.trajectory;
+    if (!layout_name.empty()) {
+        if (layout_name == "paper") config.display.layout = DisplayParams::Layout::paper;
+        else if (layout_name == "wrist") config.display.layout = DisplayParams::Layout::wrist;
+        else if (layout_name == "centre") config.display.layout = DisplayParams::Layout::centre;
+        else {
+            std::fprintf(stderr, "teleaid demo: --layout: \"%s\" is not one of centre, wrist, paper\n%s", layout_name.c_str(), kDemoHelp);
+            return 2;
+        }
+    }
+    if (config.display.layout == DisplayParams::Layout::paper) {
+        // The paper's operator screen (§6.2): the synthetic scene camera watching the same tour.
+        SceneSourceParams& sc = config.scene_source;
+        sc.enabled = true;
+        sc.source.kind = SourceParams::Kind::synthetic;
+        sc.source.trajectory = config.source.trajectory;
+        sc.source.paced = true;
+        sc.source.frames = 0;
+    }
     config.source.frames = static_cast<int>(*frames);
     config.source.prerender = static_cast<int>(*frames);
     config.source.live = true;

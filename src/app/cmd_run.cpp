@@ -156,6 +156,7 @@ int cmd_run(int argc, char** argv) {
         return 1;
     }
     for (const std::string& p : check_named_files(config)) spdlog::warn("{}: {}", config_path, p);
+    for (const std::string& p : check_scene_source(config)) spdlog::warn("{}: {}", config_path, p);
 
     // Signals are taken synchronously by the main thread; every thread started from here on
     // inherits the mask. Every wait below takes all four, so each is handled in every state.

@@ -16,12 +16,14 @@
 #include "commands.hpp"
 #include "config_option.hpp"
 #include "options.hpp"
+#include "teleaid/capture/trajectory.hpp"
 #include "teleaid/config/config.hpp"
 #include "teleaid/display/compositor.hpp"
 #include "teleaid/display/screen_recorder.hpp"
 #include "teleaid/image/frame.hpp"
 #include "teleaid/image/yuv.hpp"
 #include "teleaid/sim/renderer.hpp"
+#include "teleaid/sim/scene_view.hpp"
 #include "teleaid/vision/detector.hpp"
 
 namespace teleaid::app {
@@ -34,7 +36,7 @@ const char* kScreenshotsHelp =
     "all together (07), the zero-error view of the paper's Figure 3.2-2 (08), the goal behind the\n"
     "camera (09), a lost target (10); then the full-screen wrist layout ([display] layout = \"wrist\")\n"
     "with every element (11) and a trial without the aid there, the video only (12); the paper's\n"
-    "layout (13: a synthetic colour scene camera full-screen, the wrist view 1:1 upper right). The screen is\n"
+    "layout (13: the synthetic colour scene camera full-screen, the wrist view 1:1 upper right). The screen is\n"
     "[display] file_width x file_height at video_scale unless given; F is rgb565, rgb888, bgr888,\n"
     "xrgb8888 or xbgr8888.\n";
 
@@ -247,30 +249,20 @@ int cmd_screenshots(int argc, char** argv) {
     hidden.video_only = true;
     shoot_wrist({"12-trial-without-aid.png", "a trial without the aid (paper §6.3): the video only"}, hidden);
 
-    // Figure 6.2-2: a fixed colour scene camera 1.5 m off to the right and behind, seeing the card
-    // obliquely and a block standing for the tool; the wrist view 1:1 upper right with the aid.
-    SceneParams fixed = scene;
-    fixed.T_camera_target = pose(-120.0, 60.0, 1300.0, -35.0, 40.0, 0.0);
-    fixed.clutter = 0;
-    fixed.shading = 0.3;
-    Image fixed_luma(config.camera.width, config.camera.height);
-    renderer.render(fixed, fixed_luma.mutable_view());
-    Yuv420Image colour(config.camera.width, config.camera.height);
-    const int cw = (colour.width() + 1) / 2, ch = (colour.height() + 1) / 2;
+    // Figure 6.2-2: the synthetic scene camera ([scene_source] kind "synthetic": about 1.2 m behind
+    // and 1.1 m to the right of the task) seeing the card and the tool where the wrist camera is;
+    // the wrist view 1:1 upper right with the aid.
+    SceneViewOptions scene_view;
+    scene_view.width = config.scene_source.width;
+    scene_view.height = config.scene_source.height;
+    scene_view.focal_px = config.scene_source.focal_px;
+    scene_view.behind_mm = config.scene_source.behind_mm;
+    scene_view.right_mm = config.scene_source.right_mm;
+    scene_view.above_mm = config.scene_source.above_mm;
+    SceneViewRenderer scene_camera(config.target, scene_view, Trajectory::home_pose());
+    Yuv420Image colour(scene_view.width, scene_view.height);
     std::uint8_t* cb = colour.chroma();
-    std::uint8_t* cr = cb + Yuv420Image::chroma_size(colour.width(), colour.height());
-    for (int y = 0; y < colour.height(); ++y)
-        std::memcpy(colour.luma().row(y), fixed_luma.view().row(y), static_cast<std::size_t>(colour.width()));
-    for (int y = 0; y < ch; ++y)
-        for (int x = 0; x < cw; ++x) {
-            // A blue-grey panel behind a neutral card; the tool a red-orange block.
-            const bool tool = x > cw * 5 / 16 && x < cw * 6 / 16 && y > ch * 6 / 16 && y < ch * 8 / 16;
-            cb[y * cw + x] = tool ? 90 : 140;
-            cr[y * cw + x] = tool ? 180 : 118;
-            if (tool)
-                for (int dy = 0; dy < 2; ++dy)
-                    for (int dx = 0; dx < 2; ++dx) colour.luma().row(2 * y + dy)[2 * x + dx] = 110;
-        }
+    scene_camera.render(scene.T_camera_target, colour.luma().data, cb, cb + Yuv420Image::chroma_size(colour.width(), colour.height()));
     DisplayParams paper_display = display;
     paper_display.layout = DisplayParams::Layout::paper;
     Compositor paper(paper_display, config.camera, config.target);

@@ -41,38 +41,43 @@ void check_device(const std::string& key, const std::string& path, std::vector<s
     if (stat_path(path, st) && !S_ISCHR(st.st_mode)) out.push_back(key + ": " + path + ": not a character device");
 }
 
-void check_source(const Config& c, std::vector<std::string>& out) {
-    const SourceParams& s = c.source;
+// [source] or [scene_source] (`section`), whose frames must be `width` × `height`.
+void check_source(const SourceParams& s, const std::string& section, int width, int height, bool colour,
+                  std::vector<std::string>& out) {
     switch (s.kind) {
         case SourceParams::Kind::synthetic:
-            if (!trajectory_from_name(s.trajectory)) out.push_back("source.trajectory: unknown trajectory \"" + s.trajectory + "\"");
+            if (!trajectory_from_name(s.trajectory))
+                out.push_back(section + ".trajectory: unknown trajectory \"" + s.trajectory + "\"");
             return;
-        case SourceParams::Kind::v4l2: check_device("source.device", s.device, out); return;
+        case SourceParams::Kind::v4l2: check_device(section + ".device", s.device, out); return;
         case SourceParams::Kind::y4m: {
             if (s.path.empty()) {
-                out.push_back("source.path: kind = \"y4m\" needs source.path (the recording)");
+                out.push_back(section + ".path: kind = \"y4m\" needs " + section + ".path (the recording)");
                 return;
             }
             auto reader = Y4mReader::open(s.path);
             if (!reader) {
-                out.push_back("source.path: " + reader.message());
+                out.push_back(section + ".path: " + reader.message());
                 return;
             }
             const Y4mHeader& h = (*reader)->header();
-            if (h.width != c.camera.width || h.height != c.camera.height)
-                out.push_back("source.path: " + s.path + ": frames are " + std::to_string(h.width) + "x" +
-                              std::to_string(h.height) + ", the camera in the config is " +
-                              std::to_string(c.camera.width) + "x" + std::to_string(c.camera.height));
+            if (h.width != width || h.height != height)
+                out.push_back(section + ".path: " + s.path + ": frames are " + std::to_string(h.width) + "x" +
+                              std::to_string(h.height) + ", the camera in the config is " + std::to_string(width) +
+                              "x" + std::to_string(height));
+            if (colour && !(*reader)->is_420_or_mono())
+                out.push_back(section + ".path: " + s.path + ": colour space '" + h.colorspace +
+                              "': the scene camera's recording must be 4:2:0 or mono");
             return;
         }
         case SourceParams::Kind::pgm_dir: {
             struct stat st {};
             if (s.path.empty())
-                out.push_back("source.path: kind = \"pgm_dir\" needs source.path (the directory)");
+                out.push_back(section + ".path: kind = \"pgm_dir\" needs " + section + ".path (the directory)");
             else if (!stat_path(s.path, st))
-                out.push_back("source.path: " + s.path + ": " + std::strerror(errno));
+                out.push_back(section + ".path: " + s.path + ": " + std::strerror(errno));
             else if (!S_ISDIR(st.st_mode))
-                out.push_back("source.path: " + s.path + ": not a directory (kind = \"pgm_dir\")");
+                out.push_back(section + ".path: " + s.path + ": not a directory (kind = \"pgm_dir\")");
             return;
         }
     }
@@ -119,8 +124,18 @@ void check_display(const Config& c, std::vector<std::string>& out) {
 
 std::vector<std::string> check_startable(const Config& config) {
     std::vector<std::string> out;
-    check_source(config, out);
+    check_source(config.source, "source", config.camera.width, config.camera.height, false, out);
     check_display(config, out);
+    return out;
+}
+
+std::vector<std::string> check_scene_source(const Config& config) {
+    std::vector<std::string> out;
+    const SceneSourceParams& p = config.scene_source;
+    if (!p.enabled) return out;
+    check_source(p.source, "scene_source", p.width, p.height, true, out);
+    if (config.display.layout != DisplayParams::Layout::paper)
+        out.push_back("scene_source: the scene camera is shown only with display.layout = \"paper\" (it is not started)");
     return out;
 }
 

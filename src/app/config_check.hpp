@@ -15,6 +15,11 @@ namespace teleaid::app {
 // other kind of file). One message per problem, naming the file or key.
 std::vector<std::string> check_startable(const Config& config);
 
+// [scene_source], where present: the same checks as [source] (its own size; a recording 4:2:0 or
+// mono), and a layout that shows it. check-config lists them; `run` only warns (the scene camera
+// is optional: its absence never stops the wrist view or the aid).
+std::vector<std::string> check_scene_source(const Config& config);
+
 // The files the config names that the service reads: the button script, the goal file, the
 // goal directory and the state file (parsed and matched against the camera and target).
 std::vector<std::string> check_named_files(const Config& config);

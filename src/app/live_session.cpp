@@ -4,6 +4,8 @@
 #include <cstring>
 #include <filesystem>
 
+#include <spdlog/spdlog.h>
+
 #include "teleaid/config/from_config.hpp"
 #include "teleaid/devices/make_framebuffer.hpp"
 #include "teleaid/devices/make_source.hpp"
@@ -53,6 +55,19 @@ Result<std::unique_ptr<LiveSession>> LiveSession::create(const Config& config, c
             if (!scene) return scene.error();
             s->display_sink_->scene_from(std::move(scene).value());
         }
+        if (options.scene_y4m.empty() && config.scene_source.enabled && display.layout == DisplayParams::Layout::paper) {
+            if (auto scene = make_scene_source(config); scene.ok()) {
+                const SourceParams& sp = config.scene_source.source;
+                SceneCaptureOptions so;
+                so.stall_ms = sp.stall_ms;
+                so.backoff_min_ms = sp.reopen_min_ms;
+                so.backoff_max_ms = sp.reopen_max_ms;
+                s->scene_camera_ = std::make_unique<SceneCapture>(std::move(scene).value(), so);
+                s->display_sink_->scene_camera(s->scene_camera_.get());
+            } else {
+                spdlog::warn("scene camera: {} (the scene area says so; the wrist view and the aid go on)", scene.message());
+            }
+        }
         if (!options.record_y4m.empty()) {
             const PixelView screen = s->framebuffer_->back_buffer();
             const int fps = config.source.fps > 0 ? config.source.fps : 30;
@@ -99,7 +114,9 @@ Result<void> LiveSession::start() {
     if (!pipeline_)
         pipeline_ = std::make_unique<Pipeline>(*source_, *vision_, sinks_, config_.pipeline, mode_, telemetry_sink_.get());
     if (Result<void> r = source_->start(); !r.ok()) return r;
+    if (scene_camera_) scene_camera_->start();
     if (Result<void> r = pipeline_->start(); !r.ok()) {
+        if (scene_camera_) scene_camera_->stop();
         source_->stop();
         return r;
     }
@@ -110,6 +127,9 @@ Result<void> LiveSession::start() {
 void LiveSession::stop() {
     if (!started_) return;
     pipeline_->stop();
+    // The display thread is done: its scene picture is let go before the scene camera stops.
+    if (display_sink_) display_sink_->detach_scene();
+    if (scene_camera_) scene_camera_->stop();
     source_->stop();
     if (display_sink_) (void)display_sink_->finish();
     if (log_file_) std::fflush(log_file_);

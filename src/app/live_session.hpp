@@ -37,7 +37,8 @@ Result<void> check_telemetry(const TelemetryParams& params);
 
 class LiveSession {
 public:
-    // Opens nothing but files; start() starts the source and the threads.
+    // Opens nothing but files; start() starts the source and the threads. A [scene_source] that
+    // cannot be made is logged and left out: the scene camera never stops the wrist view.
     static Result<std::unique_ptr<LiveSession>> create(const Config& config, const LiveOptions& options);
     ~LiveSession();
 
@@ -51,6 +52,7 @@ public:
     Framebuffer* framebuffer() { return framebuffer_.get(); }
     DisplaySink* display() { return display_sink_.get(); }
     TelemetrySink* telemetry() { return telemetry_sink_.get(); }  // null when telemetry is off
+    SceneCapture* scene_camera() { return scene_camera_.get(); }  // null without [scene_source] (or layout not paper)
     const Config& config() const { return config_; }
     // Adds a sink before start() (borrowed; it must outlive the session).
     static void add_sink(LiveSession& s, FrameSink* sink) { s.extra_sinks_.push_back(sink); }
@@ -63,6 +65,7 @@ private:
     std::unique_ptr<Framebuffer> framebuffer_;
     std::unique_ptr<Compositor> compositor_;
     std::unique_ptr<DisplaySink> display_sink_;
+    std::unique_ptr<SceneCapture> scene_camera_;
     std::unique_ptr<LogSink> log_sink_;
     std::unique_ptr<telemetry::UdpSender> telemetry_sender_;
     std::unique_ptr<TelemetrySink> telemetry_sink_;

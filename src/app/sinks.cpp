@@ -77,7 +77,7 @@ Result<std::unique_ptr<SceneFile>> SceneFile::open(const std::string& path) {
     return s;
 }
 
-Yuv420View SceneFile::frame(std::uint64_t index) {
+YCbCrView SceneFile::frame(std::uint64_t index) {
     while (!ended_ && next_ <= index) {
         const Result<bool> got = reader_->read_frame(image_.luma(), image_.chroma());
         if (!got || !*got) {
@@ -90,11 +90,15 @@ Yuv420View SceneFile::frame(std::uint64_t index) {
         have_ = true;
         ++next_;
     }
-    return have_ ? image_.view() : Yuv420View{};
+    return have_ ? image_.view() : YCbCrView{};
 }
 
 Result<void> DisplaySink::consume(CapturedFrame& frame, const AidFrame& aid) {
     if (scene_) compositor_.set_scene(scene_->frame(frame.sequence));
+    if (scene_camera_) {
+        const SceneShown shown = scene_camera_->newest(monotonic_ns());
+        compositor_.set_scene(shown.picture, shown.sign);
+    }
     const Result<ComposeTimes> t = compositor_.compose(frame.luma, aid, fb_);
     if (!t.ok()) return t.error();
     frame.times.compose_start_ns = t->start_ns;
@@ -117,6 +121,10 @@ Result<void> DisplaySink::consume(CapturedFrame& frame, const AidFrame& aid) {
 
 void DisplaySink::idle(const AidFrame& aid) {
     // No new picture: the aid is redrawn over a grey field so the operator sees the camera is gone.
+    if (scene_camera_) {
+        const SceneShown shown = scene_camera_->newest(monotonic_ns());
+        compositor_.set_scene(shown.picture, shown.sign);
+    }
     (void)compositor_.compose(ImageView{}, aid, fb_);
 }
 

@@ -16,6 +16,7 @@
 #include "teleaid/image/y4m.hpp"
 #include "teleaid/image/yuv.hpp"
 #include "teleaid/pipeline/frame_sink.hpp"
+#include "teleaid/pipeline/scene_capture.hpp"
 #include "teleaid/telemetry/datagram.hpp"
 #include "teleaid/telemetry/udp_sender.hpp"
 
@@ -27,7 +28,7 @@ namespace teleaid::app {
 class SceneFile {
 public:
     static Result<std::unique_ptr<SceneFile>> open(const std::string& path);
-    Yuv420View frame(std::uint64_t index);
+    YCbCrView frame(std::uint64_t index);
 
 private:
     std::unique_ptr<Y4mReader> reader_;
@@ -51,6 +52,11 @@ public:
     void snapshot_path(std::string path) { snapshot_path_ = std::move(path); }
     // Layout paper: the scene picture shown beside each wrist frame (set before the pipeline starts).
     void scene_from(std::unique_ptr<SceneFile> scene) { scene_ = std::move(scene); }
+    // Layout paper: the live scene camera's newest picture (or its sign) beside each wrist frame
+    // (borrowed; set before the pipeline starts).
+    void scene_camera(SceneCapture* camera) { scene_camera_ = camera; }
+    // After the pipeline stopped, before the scene camera stops: the compositor forgets its picture.
+    void detach_scene() { compositor_.set_scene(YCbCrView{}); }
     // Any thread: the next frame's screen is also written to the snapshot path.
     void request_snapshot() { snapshot_requested_.store(true, std::memory_order_release); }
     Result<void> consume(CapturedFrame& frame, const AidFrame& aid) override;
@@ -63,6 +69,7 @@ private:
     Framebuffer& fb_;
     std::unique_ptr<ScreenRecorder> recorder_;
     std::unique_ptr<SceneFile> scene_;
+    SceneCapture* scene_camera_ = nullptr;
     std::string snapshot_dir_;
     int snapshot_every_ = 0;
     std::string snapshot_path_ = "teleaid-snapshot.png";

@@ -164,7 +164,10 @@ Result<std::uint32_t> V4l2Source::choose_format() {
     };
     std::uint32_t want = 0;
     if (options_.pixel_format == "auto") {
-        for (const std::uint32_t f : {V4L2_PIX_FMT_GREY, V4L2_PIX_FMT_NV12, V4L2_PIX_FMT_YUYV})
+        // The scene camera is shown in colour: its colour formats first.
+        const std::uint32_t luma_first[] = {V4L2_PIX_FMT_GREY, V4L2_PIX_FMT_NV12, V4L2_PIX_FMT_YUYV};
+        const std::uint32_t colour_first[] = {V4L2_PIX_FMT_NV12, V4L2_PIX_FMT_YUYV, V4L2_PIX_FMT_GREY};
+        for (const std::uint32_t f : options_.prefer_colour ? colour_first : luma_first)
             if (!want && offered(f, true)) want = f;
         if (!want && offered(V4L2_PIX_FMT_YUV420, false)) want = V4L2_PIX_FMT_YUV420;
         if (!want)
@@ -271,6 +274,30 @@ void V4l2Source::apply_controls() {
         std::int32_t read = 0;
         if (get(V4L2_CID_GAIN, read)) spdlog::info("camera {}: gain {} (asked for {})", dev, read, options_.gain);
     }
+}
+
+// The colour picture in a buffer of `length` bytes, in place (yuv.hpp's layouts): YUYV, NV12 and
+// YU12 (single-planar: the chroma follows the luma at the same bytesperline, YU12's planes at half
+// of it); GREY, or a buffer too short for its chroma, is grey.
+YCbCrView V4l2Source::colour_view(const std::uint8_t* pixels, std::size_t length) const {
+    const int w = options_.width, h = options_.height, bpl = bytes_per_line_;
+    const std::size_t luma_bytes = static_cast<std::size_t>(bpl) * static_cast<std::size_t>(h);
+    switch (fourcc_) {
+        case V4L2_PIX_FMT_YUYV: return YCbCrView::yuyv(pixels, w, h, bpl);
+        case V4L2_PIX_FMT_NV12:
+            if (length >= luma_bytes + static_cast<std::size_t>(bpl) * static_cast<std::size_t>((h + 1) / 2))
+                return YCbCrView::nv12(pixels, pixels + luma_bytes, w, h, bpl);
+            break;
+        case V4L2_PIX_FMT_YUV420: {
+            const int c_bpl = bpl / 2;
+            const std::size_t c_bytes = static_cast<std::size_t>(c_bpl) * static_cast<std::size_t>((h + 1) / 2);
+            if (length >= luma_bytes + 2 * c_bytes)
+                return YCbCrView::i420(pixels, pixels + luma_bytes, pixels + luma_bytes + c_bytes, w, h, bpl, c_bpl);
+            break;
+        }
+        default: break;
+    }
+    return YCbCrView::mono(pixels, w, h, bpl);
 }
 
 // The driver's mmap buffers, each mapped (and a luma plane for YUYV) and queued.
@@ -434,6 +461,7 @@ Result<GrabStatus> V4l2Source::grab(CapturedFrame& out, int timeout_ms) {
         // GREY, NV12 and YU12 start with the full-resolution luma plane.
         out.luma = ImageView{pixels, options_.width, options_.height, bytes_per_line_};
     }
+    out.colour = colour_view(pixels, b.length);
     b.held = true;
     ++held_count_;
     out.sequence = buf.sequence;

@@ -35,6 +35,10 @@ Result<void> Y4mSource::start() {
         return make_error(options_.path + ": frames are " + std::to_string(h.width) + "x" + std::to_string(h.height) +
                           ", the camera in the config is " + std::to_string(options_.expected_width) + "x" +
                           std::to_string(options_.expected_height));
+    const std::size_t chroma_420 = 2 * Yuv420Image::chroma_size(h.width, h.height);
+    if (options_.colour && h.chroma_bytes != 0 && h.chroma_bytes != chroma_420)
+        return make_error(options_.path + ": colour space '" + h.colorspace +
+                          "': the scene camera's recording must be 4:2:0 or mono");
     std::FILE* f = std::fopen(options_.path.c_str(), "rb");
     if (!f) return make_error(options_.path + ": cannot open: " + std::strerror(errno));
     int c;
@@ -50,7 +54,8 @@ Result<void> Y4mSource::start() {
     chroma_bytes_ = h.chroma_bytes;
     chroma_scratch_.resize(std::min(chroma_bytes_, kChromaChunk));
     fps_ = h.fps_num > 0 && h.fps_den > 0 ? static_cast<double>(h.fps_num) / h.fps_den : options_.fps;
-    pool_.configure(options_.buffers, width_, height_);
+    keep_chroma_ = options_.colour && chroma_bytes_ == chroma_420;
+    pool_.configure(options_.buffers, width_, height_, keep_chroma_ ? chroma_bytes_ : 0);
     pacer_.start(period_ns_of(fps_));
     next_sequence_ = 0;
     ended_ = false;
@@ -66,7 +71,7 @@ void Y4mSource::stop() {
                       pool_.held_count());
 }
 
-Result<bool> Y4mSource::read_frame(Image& luma) {
+Result<bool> Y4mSource::read_frame(Image& luma, std::uint8_t* chroma) {
     auto fail = [&](const char* what) {
         return make_error(options_.path + ": frame " + std::to_string(next_sequence_) + ": " + what);
     };
@@ -86,6 +91,11 @@ Result<bool> Y4mSource::read_frame(Image& luma) {
     const std::size_t luma_bytes = static_cast<std::size_t>(width_) * static_cast<std::size_t>(height_);
     if (std::fread(luma.data(), 1, luma_bytes, file_) != luma_bytes)
         return fail(std::ferror(file_) ? "read error" : "truncated luma");
+    if (chroma) {
+        if (std::fread(chroma, 1, chroma_bytes_, file_) != chroma_bytes_)
+            return fail(std::ferror(file_) ? "read error" : "truncated chroma");
+        return true;
+    }
     // Chroma is read rather than seeked over, so a cut inside it is caught and pipes work.
     for (std::size_t left = chroma_bytes_; left > 0;) {
         const std::size_t want = std::min(left, chroma_scratch_.size());
@@ -108,7 +118,7 @@ Result<GrabStatus> Y4mSource::grab(CapturedFrame& out, int timeout_ms) {
         return GrabStatus::kTimeout;
     }
     Image& image = pool_.image(slot);
-    const Result<bool> got = read_frame(image);
+    const Result<bool> got = read_frame(image, keep_chroma_ ? pool_.chroma(slot) : nullptr);
     if (!got || !got.value()) {
         pool_.unacquire(slot);
         ended_ = true;  // after a damaged frame nothing more is read either
@@ -118,6 +128,12 @@ Result<GrabStatus> Y4mSource::grab(CapturedFrame& out, int timeout_ms) {
     const std::int64_t now = monotonic_ns();
     if (paced) pacer_.advance();
     out.luma = image.view();
+    if (keep_chroma_) {
+        const std::uint8_t* cb = pool_.chroma(slot);
+        out.colour = YCbCrView::i420(image.data(), cb, cb + chroma_bytes_ / 2, width_, height_, width_, (width_ + 1) / 2);
+    } else {
+        out.colour = options_.colour ? YCbCrView::mono(image.data(), width_, height_, width_) : YCbCrView{};
+    }
     out.sequence = next_sequence_++;
     out.buffer_index = slot;
     out.dropped_before = 0;

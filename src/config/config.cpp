@@ -173,7 +173,7 @@ Result<Config> parse_config(const std::string& toml_text, const std::string& nam
     Reader r(name);
     static constexpr std::string_view kSections[] = {"camera", "threshold", "components", "ccc",
                                                       "target", "target_match", "pose", "pose_error",
-                                                      "source", "pipeline", "tracker", "display", "aid",
+                                                      "source", "scene_source", "pipeline", "tracker", "display", "aid",
                                                       "buttons", "goal", "service", "telemetry", "trials"};
     std::array<Section, std::size(kSections)> sections;
     for (std::size_t i = 0; i < sections.size(); ++i) sections[i].name = std::string(kSections[i]);
@@ -218,6 +218,7 @@ Result<Config> parse_config(const std::string& toml_text, const std::string& nam
         {"pose", [](Reader& rd, const Section& s, Config& c) { read_pose(rd, s, c.detector.pose); }},
         {"pose_error", read_pose_error},
         {"source", read_source_section},
+        {"scene_source", read_scene_source_section},
         {"pipeline", read_pipeline_section},
         {"tracker", read_tracker_section},
         {"display", read_display_section},

@@ -2,11 +2,10 @@
 
 namespace teleaid::config_detail {
 
-void read_source_section(Reader& r, const Section& s, Config& cfg) {
-    SourceParams& p = cfg.source;
-    r.only_keys(s, {"kind", "device", "path", "fps", "buffers", "paced", "trajectory", "pixel_format",
-                    "reopen_min_ms", "reopen_max_ms", "stall_ms", "live", "frames", "prerender", "exposure_ms", "gain",
-                    "noise_sigma", "seed"});
+namespace {
+
+// The keys [source] and [scene_source] share (the caller checks for unknown ones).
+void read_source_keys(Reader& r, const Section& s, SourceParams& p) {
     int kind = static_cast<int>(p.kind);
     r.choice(s, "kind", kind, {"synthetic", "v4l2", "y4m", "pgm_dir"});
     p.kind = static_cast<SourceParams::Kind>(kind);
@@ -34,7 +33,7 @@ void read_source_section(Reader& r, const Section& s, Config& cfg) {
     r.integer(s, "reopen_min_ms", p.reopen_min_ms, 1, 600000);
     r.integer(s, "reopen_max_ms", p.reopen_max_ms, 1, 600000);
     if (!r.failed() && p.reopen_max_ms < p.reopen_min_ms)
-        r.fail_key(r.line_of(s, "reopen_max_ms"), s, "reopen_max_ms", "must be >= source.reopen_min_ms");
+        r.fail_key(r.line_of(s, "reopen_max_ms"), s, "reopen_max_ms", "must be >= " + s.name + ".reopen_min_ms");
     r.integer(s, "stall_ms", p.stall_ms, 0, 600000);
     r.boolean(s, "live", p.live);
     r.integer(s, "frames", p.frames, 0, 100000000);
@@ -45,6 +44,37 @@ void read_source_section(Reader& r, const Section& s, Config& cfg) {
     int seed = static_cast<int>(p.seed);
     r.integer(s, "seed", seed, 0, 2147483647);
     p.seed = static_cast<std::uint64_t>(seed);
+}
+
+}  // namespace
+
+void read_source_section(Reader& r, const Section& s, Config& cfg) {
+    r.only_keys(s, {"kind", "device", "path", "fps", "buffers", "paced", "trajectory", "pixel_format",
+                    "reopen_min_ms", "reopen_max_ms", "stall_ms", "live", "frames", "prerender", "exposure_ms", "gain",
+                    "noise_sigma", "seed"});
+    read_source_keys(r, s, cfg.source);
+}
+
+void read_scene_source_section(Reader& r, const Section& s, Config& cfg) {
+    SceneSourceParams& p = cfg.scene_source;
+    p.enabled = s.table != nullptr;
+    r.only_keys(s, {"kind", "device", "path", "fps", "buffers", "paced", "trajectory", "pixel_format",
+                    "reopen_min_ms", "reopen_max_ms", "stall_ms", "live", "frames", "exposure_ms", "gain",
+                    "noise_sigma", "seed", "width", "height", "behind_mm", "right_mm", "above_mm", "focal_px"});
+    // The synthetic scene camera renders every frame (no prerender key), with no sensor noise by
+    // default, and shows the tool on [source]'s trajectory unless told otherwise.
+    p.source.noise_sigma = 0.0;
+    p.source.trajectory = cfg.source.trajectory;
+    read_source_keys(r, s, p.source);
+    // The display thread holds one frame and the ring a few more: fewer than 3 would starve it.
+    if (!r.failed() && p.source.buffers < 3)
+        r.fail_key(r.line_of(s, "buffers"), s, "buffers", "must be >= 3 for the scene camera (one shown, one arriving, one spare)");
+    r.integer(s, "width", p.width, 16, 8192);
+    r.integer(s, "height", p.height, 16, 8192);
+    r.number(s, "behind_mm", p.behind_mm, kAny);
+    r.number(s, "right_mm", p.right_mm, kAny);
+    r.number(s, "above_mm", p.above_mm, kAny);
+    r.number(s, "focal_px", p.focal_px, Range{1.0, 1e5});
 }
 
 }  // namespace teleaid::config_detail

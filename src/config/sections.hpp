@@ -7,6 +7,8 @@
 namespace teleaid::config_detail {
 
 void read_source_section(Reader& r, const Section& s, Config& cfg);
+// [scene_source]: [source]'s keys plus the scene camera's size and place.
+void read_scene_source_section(Reader& r, const Section& s, Config& cfg);
 void read_pipeline_section(Reader& r, const Section& s, Config& cfg);
 void read_tracker_section(Reader& r, const Section& s, Config& cfg);
 void read_display_section(Reader& r, const Section& s, Config& cfg);

@@ -265,8 +265,9 @@ void Compositor::draw_signs(Canvas& canvas, const AidFrame& aid) {
     }
 }
 
-void Compositor::set_scene(const Yuv420View& scene) {
+void Compositor::set_scene(const YCbCrView& scene, const char* sign) {
     scene_ = scene;
+    scene_sign_ = sign != nullptr ? sign : "NO SCENE CAMERA";
     if (scene.empty()) return;  // the last size stays: the layout does not jump when the camera drops out
     scene_width_ = scene.width;
     scene_height_ = scene.height;
@@ -282,7 +283,7 @@ void Compositor::draw_scene(Canvas& canvas, const PixelView& screen) {
         canvas.fill_rect(area, canvas.pack(Rgb{40, 40, 40}));
         TextStyle style;
         style.foreground = canvas.pack(aid_colour::kWarn);
-        const char* text = "NO SCENE CAMERA";
+        const char* text = scene_sign_;
         // In the corner across from the wrist view.
         const DisplayParams::Corner k = display_.wrist_corner;
         const bool wrist_right = k == DisplayParams::Corner::upper_right || k == DisplayParams::Corner::lower_right;
@@ -308,11 +309,17 @@ void Compositor::draw_scene(Canvas& canvas, const PixelView& screen) {
             std::memcpy(out, screen.at(area.x, y - 1), static_cast<std::size_t>(area.w) * bpp);
             continue;
         }
-        const std::uint8_t* yr = scene_.y + static_cast<std::ptrdiff_t>(sy) * scene_.y_stride;
-        const std::uint8_t* cbr = scene_.cb + static_cast<std::ptrdiff_t>(sy / 2) * scene_.c_stride;
-        const std::uint8_t* crr = scene_.cr + static_cast<std::ptrdiff_t>(sy / 2) * scene_.c_stride;
-        for (int sx = first_sx; sx <= last_sx && sx < scene_.width; ++sx) {
-            const Rgb c = rgb_from_ycbcr(yr[sx], cbr[sx / 2], crr[sx / 2]);
+        // Any layout (image/yuv.hpp): luma y_step apart, chroma shared by two columns, c_step apart.
+        const YCbCrView& v = scene_;
+        const std::uint8_t* yr = v.y + static_cast<std::ptrdiff_t>(sy) * v.y_stride;
+        const std::ptrdiff_t c_row = static_cast<std::ptrdiff_t>(sy >> v.c_row_shift) * v.c_stride;
+        const std::uint8_t* cbr = v.grey() ? nullptr : v.cb + c_row;
+        const std::uint8_t* crr = v.grey() ? nullptr : v.cr + c_row;
+        for (int sx = first_sx; sx <= last_sx && sx < v.width; ++sx) {
+            const int luma = yr[static_cast<std::ptrdiff_t>(sx) * v.y_step];
+            const std::ptrdiff_t ci = static_cast<std::ptrdiff_t>(sx / 2) * v.c_step;
+            const Rgb c = cbr ? rgb_from_ycbcr(luma, cbr[ci], crr[ci])
+                              : Rgb{static_cast<std::uint8_t>(luma), static_cast<std::uint8_t>(luma), static_cast<std::uint8_t>(luma)};
             scene_row_[static_cast<std::size_t>(sx)] =
                 fast32 ? (std::uint32_t{c.r} << f.red.offset) | (std::uint32_t{c.g} << f.green.offset) |
                              (std::uint32_t{c.b} << f.blue.offset) | opaque

@@ -33,12 +33,14 @@ inline std::int64_t ms_to_ns(int ms) { return static_cast<std::int64_t>(ms) * 1'
 // source: an error, a reload, a reopen).
 class FramePool {
 public:
-    // False (and nothing changed) while frames are held.
-    bool configure(int count, int width, int height) {
+    // False (and nothing changed) while frames are held. `chroma_bytes` > 0: each frame also has
+    // that much chroma storage (a colour scene camera's Cb and Cr planes).
+    bool configure(int count, int width, int height, std::size_t chroma_bytes = 0) {
         if (held_count_ > 0) return false;
         images_.clear();
         images_.reserve(static_cast<std::size_t>(count));
         for (int i = 0; i < count; ++i) images_.emplace_back(width, height);
+        chroma_.assign(chroma_bytes > 0 ? static_cast<std::size_t>(count) : 0, std::vector<std::uint8_t>(chroma_bytes));
         held_.assign(static_cast<std::size_t>(count), false);
         return true;
     }
@@ -68,9 +70,14 @@ public:
     int size() const { return static_cast<int>(images_.size()); }
     int held_count() const { return held_count_; }
     Image& image(int index) { return images_[static_cast<std::size_t>(index)]; }
+    // The frame's chroma storage (configure()'s chroma_bytes; null without).
+    std::uint8_t* chroma(int index) {
+        return chroma_.empty() ? nullptr : chroma_[static_cast<std::size_t>(index)].data();
+    }
 
 private:
     std::vector<Image> images_;
+    std::vector<std::vector<std::uint8_t>> chroma_;
     std::vector<bool> held_;
     int held_count_ = 0;
 };

@@ -43,4 +43,21 @@ struct SourceParams {
     std::uint64_t seed = 1;   // synthetic: noise seed
 };
 
+// [scene_source]: the paper's second camera (§6.2), a fixed colour camera looking at the task,
+// shown full-screen in layout "paper". Its frames are never searched. Absent: no scene camera.
+// The keys of [source] (each its own value, the same defaults), plus its own picture size (the
+// scene camera has no [camera] section) and where the synthetic one stands.
+struct SceneSourceParams {
+    bool enabled = false;  // the section is present
+    SourceParams source;
+    int width = 640;
+    int height = 480;
+    // synthetic: the camera's place in the target's frame, mm (paper §6.2: about 1.2 m behind the
+    // task and 1.1 m to its right), looking at the card's centre; and its focal length, px.
+    double behind_mm = 1200.0;
+    double right_mm = 1100.0;
+    double above_mm = 250.0;
+    double focal_px = 560.0;
+};
+
 }  // namespace teleaid

@@ -1,7 +1,8 @@
 // A V4L2 camera through libv4l2: mmap streaming over a small pool of driver buffers handed
 // along without copying. GREY and NV12 luma is a view straight into the driver buffer (stride
 // = bytesperline); YUYV luma is extracted into a preallocated plane per buffer; anything else
-// is converted by libv4l2 to YU12, whose first plane is the luma. Each frame keeps the
+// is converted by libv4l2 to YU12, whose first plane is the luma. Each frame's `colour` views
+// the same buffer in colour (YUYV, NV12, YU12; grey for GREY), for the scene camera. Each frame keeps the
 // driver's timestamp (CLOCK_MONOTONIC) and sequence number; gaps in the sequence are counted
 // in dropped_before.
 //
@@ -14,6 +15,7 @@
 
 #include "teleaid/capture/source.hpp"
 #include "teleaid/image/image.hpp"
+#include "teleaid/image/yuv.hpp"
 
 namespace teleaid {
 
@@ -25,6 +27,7 @@ struct V4l2SourceOptions {
     int buffers = 4;   // driver buffers requested (the driver may give more or fewer, >= 2)
     // "auto", "GREY", "YUYV", "NV12" (native only) or "YU12" (libv4l2 converts if needed).
     std::string pixel_format = "auto";
+    bool prefer_colour = false;  // "auto" tries NV12 and YUYV before GREY (the scene camera)
     // >= 0: manual exposure of this time, ms (V4L2_CID_EXPOSURE_AUTO = manual, then
     // V4L2_CID_EXPOSURE_ABSOLUTE in its 100 µs units), read back; a camera without the
     // controls is a warning. < 0: the camera's own exposure, left alone.
@@ -76,6 +79,7 @@ private:
         Image luma;  // YUYV only: the extracted luma plane
     };
 
+    YCbCrView colour_view(const std::uint8_t* pixels, std::size_t length) const;
     Result<void> open_and_configure();
     // The steps of open_and_configure(), in order.
     Result<void> open_device();

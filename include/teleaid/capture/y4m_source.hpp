@@ -1,4 +1,4 @@
-// A YUV4MPEG2 file as a frame source (luma only): every frame in order, then kEnd. Never live:
+// A YUV4MPEG2 file as a frame source (luma, and 4:2:0 colour where asked): every frame in order, then kEnd. Never live:
 // it waits for the pipeline, so a replay sees every frame. Frames are read into a pool of
 // preallocated images; grab() allocates nothing once started. The header is parsed and
 // checked by image/y4m.hpp; frames are read here (Y4mReader::read_frame builds its error
@@ -21,6 +21,9 @@ struct FileSourceOptions {
     double fps = 60.0;         // pacing rate when the file does not say (Y4M) or always (PGM)
     int expected_width = 0;    // start() refuses a file of another size (0: any)
     int expected_height = 0;
+    // Y4M: keep a 4:2:0 file's chroma in each frame's `colour` (the scene camera); a mono file's
+    // frames are grey, and other chroma layouts are refused by start().
+    bool colour = false;
 };
 
 // Threading: every method from one thread (the capture thread). The pixels of a held frame
@@ -48,10 +51,11 @@ public:
 
 private:
     FileSourceOptions options_;
-    Result<bool> read_frame(Image& luma);
+    Result<bool> read_frame(Image& luma, std::uint8_t* chroma);
 
     std::FILE* file_ = nullptr;
     std::size_t chroma_bytes_ = 0;
+    bool keep_chroma_ = false;  // options_.colour and a 4:2:0 file
     std::vector<std::uint8_t> chroma_scratch_;
     FramePool pool_;
     ReplayPacer pacer_;

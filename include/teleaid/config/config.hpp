@@ -31,6 +31,7 @@ struct Config {
     Transform T_tool_camera = Transform::Identity();
     PoseErrorMode pose_error_mode = PoseErrorMode::exact;
     SourceParams source;
+    SceneSourceParams scene_source;  // [scene_source]; enabled only where the section is present
     PipelineParams pipeline;
     TrackerParams tracker;
     DisplayParams display;

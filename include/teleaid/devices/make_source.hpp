@@ -18,4 +18,9 @@ namespace teleaid {
 
 Result<std::unique_ptr<Source>> make_source(const Config& config);
 
+// The scene camera of [scene_source] (enabled): the same kinds at its own width × height, in
+// colour (V4L2 "auto" prefers NV12/YUYV; a Y4M keeps its 4:2:0 chroma; synthetic →
+// SyntheticSceneSource on [source]'s clock). Nothing is opened here.
+Result<std::unique_ptr<Source>> make_scene_source(const Config& config);
+
 }  // namespace teleaid

@@ -77,9 +77,10 @@ public:
     RowSpan draw(ImageView video, const AidFrame& aid, const PixelView& screen, int buffer = 0);
     // Forget what every buffer holds (the next draw repaints everything).
     void invalidate();
-    // Layout paper: the scene camera's picture the next draws show (borrowed until the next call;
-    // empty: no scene picture, the scene area says so). Allocates only when the size grows.
-    void set_scene(const Yuv420View& scene);
+    // Layout paper: the scene camera's picture the next draws show, in any Y'CbCr layout
+    // (borrowed until the next call; empty: no scene picture, the scene area shows `sign`, by
+    // default "NO SCENE CAMERA"; a string literal, kept). Allocates only when the size grows.
+    void set_scene(const YCbCrView& scene, const char* sign = nullptr);
 
     // The layout of the last draw (valid after the first one).
     const OverlayLayout& layout() const { return layout_; }
@@ -120,7 +121,8 @@ private:
     GreyConverter converter_;
     OverlayLayout layout_;
     int layout_key_[6] = {-1, -1, -1, -1, -1, -1};
-    Yuv420View scene_;
+    YCbCrView scene_;
+    const char* scene_sign_ = "NO SCENE CAMERA";
     int scene_width_ = 0, scene_height_ = 0;  // of the last scene picture (0: none yet, the camera's size)
     std::vector<std::uint32_t> scene_row_;    // one scene row converted, before scaling
     std::array<BufferRecord, kBuffers> buffers_{};

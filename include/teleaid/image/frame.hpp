@@ -9,6 +9,7 @@
 #include <cstdint>
 
 #include "teleaid/image/image.hpp"
+#include "teleaid/image/yuv.hpp"
 
 namespace teleaid {
 
@@ -28,6 +29,10 @@ struct FrameTimestamps {
 
 struct CapturedFrame {
     ImageView luma;                 // 8-bit luma; valid until released
+    // The same picture in colour where the source has it (V4L2 YUYV, NV12, YU12; a colour Y4M
+    // with FileSourceOptions::colour; the synthetic scene camera); empty otherwise. Borrowed
+    // like `luma`. Only the scene camera's path reads it (the wrist view stays luma).
+    YCbCrView colour;
     std::uint64_t sequence = 0;     // the source's frame counter (the driver's, for V4L2)
     int buffer_index = -1;          // the source's own handle for release()
     std::uint32_t dropped_before = 0;  // frames the source lost just before this one (sequence gaps)
