@@ -201,6 +201,32 @@ TEST(SceneColour, YuyvNv12AndI420AreDrawnInTheirColoursAtTwiceTheSize) {
     expect_bands_at_twice_the_size(YCbCrView::yuyv(yuyv.data(), kW, kH, 2 * kPadded), "YUYV");
 }
 
+// The general path (pixels other than 32-bit): RGB565 and RGB888 get the same colours, packed.
+TEST(SceneColour, NarrowerPixelFormatsGetTheSameColoursPacked) {
+    const auto nv12 = make_nv12();
+    const YCbCrView view = YCbCrView::nv12(nv12.data(), nv12.data() + kPadded * kH, kW, kH, kPadded);
+    const Config config = default_config();
+    DisplayParams d = config.display;
+    d.layout = DisplayParams::Layout::paper;
+    for (const PixelFormat format : {pixel_format_rgb565(), pixel_format_rgb888()}) {
+        SCOPED_TRACE(format.bytes_per_pixel);
+        std::vector<std::uint8_t> pixels(static_cast<std::size_t>(1280) * 1024 * format.bytes_per_pixel);
+        PixelView screen{pixels.data(), 1280, 1024, 1280 * format.bytes_per_pixel, format};
+        Compositor c(d, config.camera, config.target);
+        c.set_scene(view);
+        AidFrame aid;
+        c.draw(ImageView{}, aid, screen);
+        int wrong = 0;
+        for (int y = 480; y < 960; y += 3)
+            for (int x = 0; x < 1280; ++x) {
+                const Band& k = kBands[band_of(x / 2)];
+                wrong += load_pixel(screen.at(x, y), format.bytes_per_pixel) !=
+                         pack_colour(format, rgb_from_ycbcr(k.y, k.cb, k.cr));
+            }
+        EXPECT_EQ(wrong, 0);
+    }
+}
+
 TEST(SceneColour, SamplesOfEachLayoutReadBackTheirKnownColours) {
     const auto nv12 = make_nv12();
     const auto yuyv = make_yuyv();

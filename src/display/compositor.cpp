@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <cstring>
 #include <numbers>
+#include <type_traits>
 
 #include <spdlog/spdlog.h>
 
@@ -309,32 +310,64 @@ void Compositor::draw_scene(Canvas& canvas, const PixelView& screen) {
             std::memcpy(out, screen.at(area.x, y - 1), static_cast<std::size_t>(area.w) * bpp);
             continue;
         }
-        // Any layout (image/yuv.hpp): luma y_step apart, chroma shared by two columns, c_step apart.
+        // Any layout (image/yuv.hpp): luma y_step apart, chroma shared by two columns, c_step apart;
+        // the camera layouts with their steps as constants (the compiler then vectorises less
+        // than it could, but drops the multiplies).
         const YCbCrView& v = scene_;
         const std::uint8_t* yr = v.y + static_cast<std::ptrdiff_t>(sy) * v.y_stride;
         const std::ptrdiff_t c_row = static_cast<std::ptrdiff_t>(sy >> v.c_row_shift) * v.c_stride;
         const std::uint8_t* cbr = v.grey() ? nullptr : v.cb + c_row;
         const std::uint8_t* crr = v.grey() ? nullptr : v.cr + c_row;
-        for (int sx = first_sx; sx <= last_sx && sx < v.width; ++sx) {
-            const int luma = yr[static_cast<std::ptrdiff_t>(sx) * v.y_step];
-            const std::ptrdiff_t ci = static_cast<std::ptrdiff_t>(sx / 2) * v.c_step;
-            const Rgb c = cbr ? rgb_from_ycbcr(luma, cbr[ci], crr[ci])
-                              : Rgb{static_cast<std::uint8_t>(luma), static_cast<std::uint8_t>(luma), static_cast<std::uint8_t>(luma)};
-            scene_row_[static_cast<std::size_t>(sx)] =
-                fast32 ? (std::uint32_t{c.r} << f.red.offset) | (std::uint32_t{c.g} << f.green.offset) |
-                             (std::uint32_t{c.b} << f.blue.offset) | opaque
-                       : pack_colour(f, c);
-        }
-        const bool under_wrist = y >= wrist.y && y < wrist.bottom();
-        for (int x = area.x; x < area.right(); ++x) {
-            if (under_wrist && x == wrist.x) {
-                x = wrist.right() - 1;
-                continue;
+        const int sx_end = std::min(last_sx + 1, v.width);
+        const auto pack = [&](Rgb c) {
+            return fast32 ? (std::uint32_t{c.r} << f.red.offset) | (std::uint32_t{c.g} << f.green.offset) |
+                                (std::uint32_t{c.b} << f.blue.offset) | opaque
+                          : pack_colour(f, c);
+        };
+        const auto convert = [&](auto y_step, auto c_step) {
+            for (int sx = first_sx; sx < sx_end; ++sx) {
+                const int luma = yr[static_cast<std::ptrdiff_t>(sx) * y_step];
+                const std::ptrdiff_t ci = static_cast<std::ptrdiff_t>(sx / 2) * c_step;
+                scene_row_[static_cast<std::size_t>(sx)] = pack(rgb_from_ycbcr(luma, cbr[ci], crr[ci]));
             }
-            const auto sx = static_cast<std::size_t>(std::min((x - layout_.scene.x) / s, scene_.width - 1));
-            std::uint8_t* p = out + static_cast<std::ptrdiff_t>(x - area.x) * bpp;
-            if (fast32) std::memcpy(p, &scene_row_[sx], 4);
-            else store_pixel(p, bpp, scene_row_[sx]);
+        };
+        if (!cbr) {
+            for (int sx = first_sx; sx < sx_end; ++sx) {
+                const auto luma = yr[static_cast<std::ptrdiff_t>(sx) * v.y_step];
+                scene_row_[static_cast<std::size_t>(sx)] = pack(Rgb{luma, luma, luma});
+            }
+        } else if (v.y_step == 1 && v.c_step == 1) {
+            convert(std::integral_constant<int, 1>{}, std::integral_constant<int, 1>{});  // I420
+        } else if (v.y_step == 1 && v.c_step == 2) {
+            convert(std::integral_constant<int, 1>{}, std::integral_constant<int, 2>{});  // NV12
+        } else if (v.y_step == 2 && v.c_step == 4) {
+            convert(std::integral_constant<int, 2>{}, std::integral_constant<int, 4>{});  // YUYV
+        } else {
+            convert(v.y_step, v.c_step);
+        }
+        // Each scene pixel as a run of s screen pixels, around the wrist view. Everything the
+        // loop reads is a local copy: its byte stores could alias any member.
+        const auto put = [row = scene_row_.data(), out, scene_x = layout_.scene.x, last = v.width - 1, s, bpp, fast32,
+                          area_x = area.x](int x_begin, int x_end) {
+            if (x_begin >= x_end) return;
+            int sx = std::min((x_begin - scene_x) / s, last);
+            std::uint8_t* p = out + static_cast<std::ptrdiff_t>(x_begin - area_x) * bpp;
+            for (int x = x_begin; x < x_end; ++sx) {
+                // Past the scene's last column (an area wider than the scene) that column repeats.
+                const int run_end = sx >= last ? x_end : std::min(x_end, scene_x + (sx + 1) * s);
+                const std::uint32_t px = row[std::min(sx, last)];
+                if (fast32) {
+                    for (; x < run_end; ++x, p += 4) std::memcpy(p, &px, 4);
+                } else {
+                    for (; x < run_end; ++x, p += bpp) store_pixel(p, bpp, px);
+                }
+            }
+        };
+        if (y >= wrist.y && y < wrist.bottom()) {
+            put(area.x, wrist.x);
+            put(wrist.right(), area.right());
+        } else {
+            put(area.x, area.right());
         }
         converted_row = sy;
     }
