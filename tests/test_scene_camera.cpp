@@ -18,6 +18,7 @@
 #include "support/log_capture.hpp"
 #include "support/test_config.hpp"
 #include "teleaid/capture/frame_pool.hpp"
+#include "teleaid/capture/reopening_source.hpp"
 #include "teleaid/capture/synthetic_scene_source.hpp"
 #include "teleaid/capture/trajectory.hpp"
 #include "teleaid/capture/y4m_source.hpp"
@@ -319,18 +320,19 @@ TEST(SceneColour, AColourY4mSourceKeepsItsChromaInEachFrame) {
 // whose memory is poisoned (filled) at stop(): a frame read after its pool stopped shows up.
 class ScriptedSceneSource final : public Source {
 public:
-    enum class Then { kFail, kBlock, kFailStart };
+    enum class Then { kFail, kBlock, kFailStart, kFailOnce };
     ScriptedSceneSource(int good_frames, Then then) : good_frames_(good_frames), then_(then) {}
     Result<void> start() override {
         ++starts;
         if (then_ == Then::kFailStart) return make_error("scripted: no such camera");
-        pool_.configure(4, 64, 48, 2 * Yuv420Image::chroma_size(64, 48));
+        std::lock_guard lock(mutex_);
+        if (!pool_.configure(4, 64, 48, 2 * Yuv420Image::chroma_size(64, 48))) return make_error("scripted: frames still held");
         running_ = true;
         return {};
     }
     void stop() override {
         std::lock_guard lock(mutex_);
-        held_at_stop = pool_.held_count();
+        held_at_stop = std::max(held_at_stop, pool_.held_count());
         running_ = false;
         ++stops;
     }
@@ -338,6 +340,10 @@ public:
         std::this_thread::sleep_for(2ms);
         if (sent_ >= good_frames_ && !resumed_) {
             if (then_ == Then::kFail) return make_error("scripted: camera gone");
+            if (then_ == Then::kFailOnce) {
+                resumed_ = true;
+                return make_error("scripted: camera gone");
+            }
             std::unique_lock lock(mutex_);
             blocked_ = true;
             cv_.notify_all();
@@ -345,6 +351,7 @@ public:
             resumed_ = true;
         }
         std::lock_guard lock(mutex_);
+        if (!running_) return make_error("scripted: grab() while stopped");
         const int slot = pool_.acquire();
         if (slot < 0) return GrabStatus::kStarved;
         Image& img = pool_.image(slot);
@@ -545,6 +552,32 @@ TEST(SceneCapture, ALiveCameraMissingAtStartIsRetriedWithTheBackoffAndSaidOnce) 
     scene.stop();
     EXPECT_EQ(count_of(log.text(), "scripted: no such camera (retrying"), 1) << log.text();
     EXPECT_EQ(source->stops, 0) << "a source that never started is not stopped";
+}
+
+// A live scene camera that vanishes is reopened by ReopeningSource with the backoff, which
+// waits until every frame is back: the display gives its picture back while the sign shows.
+TEST(SceneCapture, AVanishedLiveCameraIsReopenedOnceTheDisplayHasGivenItsFrameBack) {
+    test::LogCapture log;
+    auto owned = std::make_unique<ScriptedSceneSource>(10, ScriptedSceneSource::Then::kFailOnce);
+    ScriptedSceneSource* source = owned.get();
+    ReopenOptions ro;
+    ro.backoff_min_ms = 5;
+    ro.backoff_max_ms = 20;
+    ro.stall_ms = 0;
+    SceneCaptureOptions o;
+    o.stall_ms = 100;
+    SceneCapture scene(std::make_unique<ReopeningSource>(std::move(owned), ro), o);
+    SceneWatchingSink sink(scene);
+    WristPipeline wp(&sink);
+    scene.start();
+    ASSERT_TRUE(wp.pipeline->start().ok());
+    ASSERT_TRUE(eventually([&] { return sink.pictures_after_sign.load() > 5; })) << "never reopened";
+    wp.pipeline->stop();
+    scene.stop();
+    EXPECT_EQ(source->starts.load(), 2);
+    EXPECT_EQ(source->stops, 2);
+    EXPECT_EQ(source->held_at_stop, 0);
+    EXPECT_EQ(count_of(log.text(), "scene camera scripted: back after"), 1) << log.text();
 }
 
 // Pool lifetime: the display holds the newest picture and reads its pixels on every wrist

@@ -15,7 +15,11 @@ constexpr int kGrabTimeoutMs = 50;  // how often the scene thread looks at stop_
 constexpr const char* kLostSign = "SCENE CAMERA LOST";
 constexpr const char* kWaitingSign = "WAITING FOR SCENE CAMERA";
 
-std::size_t ring_capacity(const Source& s) { return static_cast<std::size_t>(std::max(s.buffer_count(), 1) + 2); }
+// Every frame a source can have at once fits in either ring, so no push can fail: a V4L2
+// source knows its buffer count only once started, and a driver may give more than asked
+// (VIDEO_MAX_FRAME is 64).
+constexpr int kMaxSourceBuffers = 64;
+std::size_t ring_capacity(const Source& s) { return static_cast<std::size_t>(std::max(s.buffer_count(), kMaxSourceBuffers) + 2); }
 
 }  // namespace
 
@@ -153,7 +157,11 @@ SceneShown SceneCapture::newest(std::int64_t now_ns) {
         lost_ = lost;
         lost_shown_.store(lost, std::memory_order_relaxed);
     }
-    if (lost) return SceneShown{YCbCrView{}, kLostSign};
+    if (lost) {
+        // Not shown, so given back: a ReopeningSource reopens only once every frame is back.
+        hand_back();
+        return SceneShown{YCbCrView{}, kLostSign};
+    }
     if (!have_shown_) return SceneShown{YCbCrView{}, kWaitingSign};
     return SceneShown{shown_.colour, nullptr};
 }

@@ -6,7 +6,8 @@
 // Ownership (as the wrist path's, image/frame.hpp): the Source owns every frame's pixels and
 // only the scene thread calls it (start, grab, release, stop) while it runs. A grabbed frame
 // goes through `to_display_` to the display thread, which holds at most one (the one shown)
-// and hands every older one back through `returns_`; the scene thread releases those. stop()
+// and hands every older one back through `returns_` (and the one shown too while the camera is
+// lost, so a reopen is not held up); the scene thread releases those. stop()
 // joins the thread, then itself releases every frame still in a ring or shown and only then
 // stops the source, so no frame outlives its pool (FramePool refuses to free held frames too).
 //
