@@ -3,9 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
-#if defined(__SSE2__)
-#include <emmintrin.h>
-#endif
+#include "teleaid/image/simd.hpp"
 
 namespace teleaid {
 
@@ -139,13 +137,50 @@ void threshold_level(const std::uint8_t* mn, const std::uint8_t* mx, const std::
 
 }  // namespace
 
-// Min and max of each tile in one band of rows. With SSE2 and 8-pixel tiles (the default), 16
-// columns at a time stay in registers down the band, and each 8-byte half is then reduced by
-// shifts; otherwise column extrema go through the row buffers first.
-void AdaptiveThreshold::tile_extrema(ImageView image, int y0, int rows, int t, int tx, std::uint8_t* out_min,
-                                     std::uint8_t* out_max) {
+namespace detail {
+
+namespace {
+
+// Tiles bx.. of the band, through the row buffers: column extrema first, then each tile's.
+void tile_extrema_from(int bx, ImageView image, int y0, int rows, int t, int tx, std::uint8_t* row_min,
+                       std::uint8_t* row_max, std::uint8_t* out_min, std::uint8_t* out_max) {
+    if (bx >= tx) return;
+    const int x_start = bx * t;
+    std::copy(image.row(y0) + x_start, image.row(y0) + image.width, row_min + x_start);
+    std::copy(image.row(y0) + x_start, image.row(y0) + image.width, row_max + x_start);
+    for (int r = 1; r < rows; ++r) {
+        const std::uint8_t* p = image.row(y0 + r);
+        for (int x = x_start; x < image.width; ++x) {
+            row_min[x] = std::min(row_min[x], p[x]);
+            row_max[x] = std::max(row_max[x], p[x]);
+        }
+    }
+    for (; bx < tx; ++bx) {
+        const int x0 = bx * t, x1 = std::min(image.width, x0 + t);
+        std::uint8_t lo = 255, hi = 0;
+        for (int x = x0; x < x1; ++x) {
+            lo = std::min(lo, row_min[x]);
+            hi = std::max(hi, row_max[x]);
+        }
+        out_min[bx] = lo;
+        out_max[bx] = hi;
+    }
+}
+
+}  // namespace
+
+void tile_extrema_scalar(ImageView image, int y0, int rows, int t, int tx, std::uint8_t* row_min,
+                         std::uint8_t* row_max, std::uint8_t* out_min, std::uint8_t* out_max) {
+    tile_extrema_from(0, image, y0, rows, t, tx, row_min, row_max, out_min, out_max);
+}
+
+// With SSE2 or NEON and 8-pixel tiles (the default), 16 columns at a time stay in registers down
+// the band, and each 8-byte half is then reduced (SSE2: by shifts; NEON: across the lanes); the
+// rest of the row, and other tile sizes, go through the row buffers.
+void tile_extrema(ImageView image, int y0, int rows, int t, int tx, std::uint8_t* row_min, std::uint8_t* row_max,
+                  std::uint8_t* out_min, std::uint8_t* out_max) {
     int bx = 0;
-#if defined(__SSE2__)
+#if defined(TELEAID_SIMD_SSE2)
     if (t == 8) {
         for (; 8 * bx + 16 <= image.width; bx += 2) {
             const int x = 8 * bx;
@@ -165,32 +200,27 @@ void AdaptiveThreshold::tile_extrema(ImageView image, int y0, int rows, int t, i
             out_max[bx + 1] = static_cast<std::uint8_t>(_mm_extract_epi16(hi, 4) & 0xff);
         }
     }
+#elif defined(TELEAID_SIMD_NEON)
+    if (t == 8) {
+        for (; 8 * bx + 16 <= image.width; bx += 2) {
+            const int x = 8 * bx;
+            uint8x16_t lo = vld1q_u8(image.row(y0) + x), hi = lo;
+            for (int r = 1; r < rows; ++r) {
+                const uint8x16_t p = vld1q_u8(image.row(y0 + r) + x);
+                lo = vminq_u8(lo, p);
+                hi = vmaxq_u8(hi, p);
+            }
+            out_min[bx] = vminv_u8(vget_low_u8(lo));
+            out_max[bx] = vmaxv_u8(vget_low_u8(hi));
+            out_min[bx + 1] = vminv_u8(vget_high_u8(lo));
+            out_max[bx + 1] = vmaxv_u8(vget_high_u8(hi));
+        }
+    }
 #endif
-    if (bx >= tx) return;
-    // The rest (or everything, without SSE2 or with other tile sizes).
-    const int x_start = bx * t;
-    std::uint8_t* rmin = row_min_.data();
-    std::uint8_t* rmax = row_max_.data();
-    std::copy(image.row(y0) + x_start, image.row(y0) + image.width, rmin + x_start);
-    std::copy(image.row(y0) + x_start, image.row(y0) + image.width, rmax + x_start);
-    for (int r = 1; r < rows; ++r) {
-        const std::uint8_t* p = image.row(y0 + r);
-        for (int x = x_start; x < image.width; ++x) {
-            rmin[x] = std::min(rmin[x], p[x]);
-            rmax[x] = std::max(rmax[x], p[x]);
-        }
-    }
-    for (; bx < tx; ++bx) {
-        const int x0 = bx * t, x1 = std::min(image.width, x0 + t);
-        std::uint8_t lo = 255, hi = 0;
-        for (int x = x0; x < x1; ++x) {
-            lo = std::min(lo, rmin[x]);
-            hi = std::max(hi, rmax[x]);
-        }
-        out_min[bx] = lo;
-        out_max[bx] = hi;
-    }
+    tile_extrema_from(bx, image, y0, rows, t, tx, row_min, row_max, out_min, out_max);
 }
+
+}  // namespace detail
 
 TileThresholds AdaptiveThreshold::compute(ImageView image) {
     const int t = std::max(1, params_.tile_px);
@@ -204,7 +234,8 @@ TileThresholds AdaptiveThreshold::compute(ImageView image) {
     // Level 0 extrema.
     for (int by = 0; by < ty; ++by) {
         const int y0 = by * t, rows = std::min(image.height, y0 + t) - y0;
-        tile_extrema(image, y0, rows, t, tx, min_[0].data() + by * tx, max_[0].data() + by * tx);
+        detail::tile_extrema(image, y0, rows, t, tx, row_min_.data(), row_max_.data(), min_[0].data() + by * tx,
+                             max_[0].data() + by * tx);
     }
     // Coarser levels from the finer ones.
     int ltx[kLevels], lty[kLevels];

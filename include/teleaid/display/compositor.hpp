@@ -45,8 +45,10 @@ public:
     const PixelFormat& format() const { return format_; }
     // n grey pixels → n packed pixels.
     void convert(const std::uint8_t* grey, std::uint8_t* out, int n) const;
-    // The table-only path (the reference the SSE2 path is tested against).
+    // The table-only path (the reference the SSE2 and NEON paths are tested against).
     void convert_scalar(const std::uint8_t* grey, std::uint8_t* out, int n) const;
+    // Whether convert() takes a vector path for this format (32 bpp with byte channels, or 16 bpp).
+    bool vectorised() const { return vector_32_ || vector_16_; }
     // Each grey pixel repeated `scale` times; the output starts `skip` output pixels into the
     // repeated row and is n pixels long.
     void convert_scaled(const std::uint8_t* grey, std::uint8_t* out, int skip, int n, int scale) const;
@@ -55,8 +57,8 @@ public:
 private:
     PixelFormat format_;
     std::array<std::uint32_t, 256> lut_{};
-    bool sse2_32_ = false;  // 32 bpp, 8-bit channels on byte boundaries
-    bool sse2_16_ = false;  // 16 bpp
+    bool vector_32_ = false;  // 32 bpp, 8-bit channels on byte boundaries
+    bool vector_16_ = false;  // 16 bpp
 };
 
 class Compositor {

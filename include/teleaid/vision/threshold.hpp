@@ -68,7 +68,6 @@ public:
     double last_noise_sigma() const { return noise_sigma_; }
 
 private:
-    void tile_extrema(ImageView image, int y0, int rows, int t, int tx, std::uint8_t* out_min, std::uint8_t* out_max);
     static constexpr int kLevels = 4;
     ThresholdParams params_;
     int max_tiles_x_ = 0, max_tiles_y_ = 0;
@@ -82,5 +81,18 @@ private:
     int effective_min_contrast_ = 0;
     double noise_sigma_ = 0.0;
 };
+
+namespace detail {
+
+// Min and max of each t-pixel tile in the rows [y0, y0 + rows) of `image`: tx tiles, the last one
+// narrower where the width is not a multiple of t. row_min and row_max are scratch of image.width
+// bytes. tile_extrema takes the vector path where there is one; tile_extrema_scalar is the reference
+// the tests compare it with.
+void tile_extrema(ImageView image, int y0, int rows, int t, int tx, std::uint8_t* row_min, std::uint8_t* row_max,
+                  std::uint8_t* out_min, std::uint8_t* out_max);
+void tile_extrema_scalar(ImageView image, int y0, int rows, int t, int tx, std::uint8_t* row_min,
+                         std::uint8_t* row_max, std::uint8_t* out_min, std::uint8_t* out_max);
+
+}  // namespace detail
 
 }  // namespace teleaid

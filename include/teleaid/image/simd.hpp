@@ -1,0 +1,28 @@
+// Which vector instructions the pixel loops use: SSE2 on x86-64, NEON on aarch64, else scalar.
+//
+// Intrinsics per architecture, not one source in GCC vector extensions: the loops rest on two
+// operations that vector extensions cannot say — 64 byte compares to a 64-bit mask (movemask, the
+// row runs) and the min/max across the bytes of a tile (the threshold's extrema) — and GCC lowers
+// them lane by lane. The SSE2 loops stay as they were measured; each NEON loop is its
+// instruction-for-instruction counterpart, and the tests compare both with the scalar path.
+#pragma once
+
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#define TELEAID_SIMD_SSE2 1
+#elif defined(__aarch64__) && defined(__ARM_NEON)
+#include <arm_neon.h>
+#define TELEAID_SIMD_NEON 1
+#endif
+
+namespace teleaid {
+
+#if defined(TELEAID_SIMD_SSE2)
+inline constexpr const char* kSimdInstructions = "sse2";
+#elif defined(TELEAID_SIMD_NEON)
+inline constexpr const char* kSimdInstructions = "neon";
+#else
+inline constexpr const char* kSimdInstructions = "none";
+#endif
+
+}  // namespace teleaid
