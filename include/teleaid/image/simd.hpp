@@ -1,10 +1,11 @@
 // Which vector instructions the pixel loops use: SSE2 on x86-64, NEON on aarch64, else scalar.
 //
-// Intrinsics per architecture, not one source in GCC vector extensions: the loops rest on two
-// operations that vector extensions cannot say — 64 byte compares to a 64-bit mask (movemask, the
-// row runs) and the min/max across the bytes of a tile (the threshold's extrema) — and GCC lowers
-// them lane by lane. The SSE2 loops stay as they were measured; each NEON loop is its
-// instruction-for-instruction counterpart, and the tests compare both with the scalar path.
+// Intrinsics per architecture, not one source in GCC vector extensions: the row runs rest on
+// turning 64 byte compares into a 64-bit mask, one instruction on SSE2 (movemask) and a sequence
+// of its own on NEON (bit weights and pairwise adds), for which vector extensions have no
+// operation; one portable source would emulate it on both. The SSE2 loops stay as they were
+// measured; each NEON loop takes the same steps with NEON's own instructions, and the tests
+// compare both with the scalar path.
 #pragma once
 
 #if defined(__SSE2__)
