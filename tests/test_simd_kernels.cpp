@@ -49,8 +49,9 @@ TEST(SimdKernels, GreyConversionMatchesTheTableForEveryLengthAndAlignment) {
     rgb555.blue = {0, 5};
     PixelFormat bgr565 = pixel_format_rgb565();
     std::swap(bgr565.red, bgr565.blue);
-    const std::vector<PixelFormat> formats = {pixel_format_rgb565(),   rgb555, bgr565, pixel_format_xrgb8888(),
-                                              pixel_format_xbgr8888(), argb,   pixel_format_rgb888()};
+    const std::vector<PixelFormat> formats = {
+        pixel_format_rgb565(), rgb555, bgr565, pixel_format_xrgb8888(), pixel_format_xbgr8888(), argb,
+        pixel_format_rgb888()};
     std::mt19937 rng(1301);
     std::vector<int> lengths;
     for (int n = 0; n <= 70; ++n) lengths.push_back(n);  // every tail of the 16-pixel loop, several times
@@ -111,8 +112,8 @@ TEST(SimdKernels, TileExtremaMatchTheScalarPathOnOddWidthsStridesAndBands) {
     for (int k = 0; k < 600; ++k) {
         const int t = k % 5 == 0 ? std::uniform_int_distribution<int>(1, 20)(rng) : 8;
         cases.push_back({std::uniform_int_distribution<int>(1, 300)(rng), std::uniform_int_distribution<int>(1, t)(rng),
-                         t, std::uniform_int_distribution<int>(0, 17)(rng), std::uniform_int_distribution<int>(0, 15)(rng),
-                         k % 4});
+                         t, std::uniform_int_distribution<int>(0, 17)(rng),
+                         std::uniform_int_distribution<int>(0, 15)(rng), k % 4});
     }
     for (const Case& c : cases) {
         const int stride = c.width + c.extra_stride;
@@ -129,7 +130,8 @@ TEST(SimdKernels, TileExtremaMatchTheScalarPathOnOddWidthsStridesAndBands) {
         std::vector<std::uint8_t> scratch_min(c.width), scratch_max(c.width);
         std::vector<std::uint8_t> vmin(tx + 4, 0x5A), vmax(tx + 4, 0x5A), smin(tx + 4, 0x5A), smax(tx + 4, 0x5A);
         std::vector<std::uint8_t> bmin(tx + 4, 0x5A), bmax(tx + 4, 0x5A);
-        detail::tile_extrema(image, 0, c.rows, c.t, tx, scratch_min.data(), scratch_max.data(), vmin.data(), vmax.data());
+        detail::tile_extrema(image, 0, c.rows, c.t, tx, scratch_min.data(), scratch_max.data(), vmin.data(),
+                             vmax.data());
         detail::tile_extrema_scalar(image, 0, c.rows, c.t, tx, scratch_min.data(), scratch_max.data(), smin.data(),
                                     smax.data());
         brute_tile_extrema(image, 0, c.rows, c.t, tx, bmin.data(), bmax.data());
@@ -225,7 +227,8 @@ TEST(SimdKernels, RowRunsFlipOnEveryPixelOfA64PixelBlock) {
         std::vector<std::uint8_t> row(width), lo(width, 128), hi(width, 128);
         for (int x = 0; x < width; ++x) row[x] = x % 2 ? 255 : 0;
         std::vector<teleaid::Run> runs(width + 1);
-        ASSERT_EQ(runs_of_row(row.data(), lo.data(), hi.data(), width, 0, runs.data()), static_cast<std::size_t>(width));
+        ASSERT_EQ(runs_of_row(row.data(), lo.data(), hi.data(), width, 0, runs.data()),
+                  static_cast<std::size_t>(width));
         for (int x = 0; x < width; ++x) {
             EXPECT_EQ(runs[x].x0, x);
             EXPECT_EQ(runs[x].dark, x % 2 ? 0 : 1);

@@ -101,7 +101,9 @@ void GreyConverter::convert(const std::uint8_t* grey, std::uint8_t* out, int n) 
         const std::uint32_t mask = field_mask(format_.red) | field_mask(format_.green) | field_mask(format_.blue);
         const uint32x4_t m = vdupq_n_u32(mask);
         const uint32x4_t a = vdupq_n_u32(pack_colour(format_, Rgb{0, 0, 0}));
-        auto pixels = [&](uint16x8_t g4) { return vreinterpretq_u8_u32(vorrq_u32(vandq_u32(vreinterpretq_u32_u16(g4), m), a)); };
+        auto pixels = [&](uint16x8_t g4) {
+            return vreinterpretq_u8_u32(vorrq_u32(vandq_u32(vreinterpretq_u32_u16(g4), m), a));
+        };
         for (; i + 16 <= n; i += 16) {
             const uint8x16_t g = vld1q_u8(grey + i);
             const uint16x8_t lo = vreinterpretq_u16_u8(vzip1q_u8(g, g)), hi = vreinterpretq_u16_u8(vzip2q_u8(g, g));

@@ -117,7 +117,7 @@ void classify_64(const std::uint8_t* row, const std::uint8_t* lo, const std::uin
         d[k] = vandq_u8(vcltq_u8(p, vld1q_u8(lo + 16 * k)), bits);
         b[k] = vandq_u8(vcgeq_u8(p, vld1q_u8(hi + 16 * k)), bits);
     }
-    auto mask = [](const uint8x16_t (&v)[4]) {
+    auto mask = [](const uint8x16_t(&v)[4]) {
         const uint8x16_t s = vpaddq_u8(vpaddq_u8(v[0], v[1]), vpaddq_u8(v[2], v[3]));
         return vgetq_lane_u64(vreinterpretq_u64_u8(vpaddq_u8(s, s)), 0);
     };

@@ -169,8 +169,8 @@ void tile_extrema_from(int bx, ImageView image, int y0, int rows, int t, int tx,
 
 }  // namespace
 
-void tile_extrema_scalar(ImageView image, int y0, int rows, int t, int tx, std::uint8_t* row_min,
-                         std::uint8_t* row_max, std::uint8_t* out_min, std::uint8_t* out_max) {
+void tile_extrema_scalar(ImageView image, int y0, int rows, int t, int tx, std::uint8_t* row_min, std::uint8_t* row_max,
+                         std::uint8_t* out_min, std::uint8_t* out_max) {
     tile_extrema_from(0, image, y0, rows, t, tx, row_min, row_max, out_min, out_max);
 }
 
