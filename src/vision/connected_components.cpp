@@ -86,49 +86,6 @@ std::size_t runs_of_row_scalar(const std::uint8_t* row, const std::uint8_t* lo, 
     return n;
 }
 
-#if defined(TELEAID_SIMD_SSE2) || defined(TELEAID_SIMD_NEON)
-namespace {
-
-// Bit i of `dark`: row[i] < lo[i]; of `bright`: row[i] ≥ hi[i]; for i in [0, 64).
-void classify_64(const std::uint8_t* row, const std::uint8_t* lo, const std::uint8_t* hi, std::uint64_t& dark,
-                 std::uint64_t& bright) {
-#if defined(TELEAID_SIMD_SSE2)
-    dark = bright = 0;
-    const __m128i bias = _mm_set1_epi8(static_cast<char>(0x80));
-    for (int k = 0; k < 4; ++k) {
-        const int o = 16 * k;
-        // Unsigned compares via signed ones on values shifted by 0x80.
-        const __m128i p = _mm_xor_si128(_mm_loadu_si128(reinterpret_cast<const __m128i*>(row + o)), bias);
-        const __m128i l = _mm_xor_si128(_mm_loadu_si128(reinterpret_cast<const __m128i*>(lo + o)), bias);
-        const __m128i h = _mm_xor_si128(_mm_loadu_si128(reinterpret_cast<const __m128i*>(hi + o)), bias);
-        const int below = _mm_movemask_epi8(_mm_cmplt_epi8(p, l));
-        const int not_above = _mm_movemask_epi8(_mm_cmplt_epi8(p, h));
-        dark |= std::uint64_t(static_cast<std::uint16_t>(below)) << (16 * k);
-        bright |= std::uint64_t(static_cast<std::uint16_t>(~not_above)) << (16 * k);
-    }
-#else
-    // NEON has no movemask: each compare's 0xFF lanes keep their bit of the byte (lane i: 1 << i % 8),
-    // and three pairwise adds sum every 8 lanes into one byte of the 64-bit mask.
-    static constexpr std::uint8_t kBits[16] = {1, 2, 4, 8, 16, 32, 64, 128, 1, 2, 4, 8, 16, 32, 64, 128};
-    const uint8x16_t bits = vld1q_u8(kBits);
-    uint8x16_t d[4], b[4];
-    for (int k = 0; k < 4; ++k) {
-        const uint8x16_t p = vld1q_u8(row + 16 * k);
-        d[k] = vandq_u8(vcltq_u8(p, vld1q_u8(lo + 16 * k)), bits);
-        b[k] = vandq_u8(vcgeq_u8(p, vld1q_u8(hi + 16 * k)), bits);
-    }
-    auto mask = [](const uint8x16_t(&v)[4]) {
-        const uint8x16_t s = vpaddq_u8(vpaddq_u8(v[0], v[1]), vpaddq_u8(v[2], v[3]));
-        return vgetq_lane_u64(vreinterpretq_u64_u8(vpaddq_u8(s, s)), 0);
-    };
-    dark = mask(d);
-    bright = mask(b);
-#endif
-}
-
-}  // namespace
-#endif
-
 std::size_t runs_of_row(const std::uint8_t* row, const std::uint8_t* lo, const std::uint8_t* hi, int width, int y,
                         Run* out) {
 #if defined(TELEAID_SIMD_SSE2) || defined(TELEAID_SIMD_NEON)
@@ -138,11 +95,45 @@ std::size_t runs_of_row(const std::uint8_t* row, const std::uint8_t* lo, const s
     std::size_t n = 0;
     int start = 0;
     bool dark = starts_dark(row, lo, hi);
+#if defined(TELEAID_SIMD_SSE2)
+    const __m128i bias = _mm_set1_epi8(static_cast<char>(0x80));
+#else
+    // NEON has no movemask: each compare's 0xFF lanes keep their bit of the byte (lane i: 1 << i % 8),
+    // and three pairwise adds sum every 8 lanes into one byte of the 64-bit mask.
+    static constexpr std::uint8_t kBits[16] = {1, 2, 4, 8, 16, 32, 64, 128, 1, 2, 4, 8, 16, 32, 64, 128};
+    const uint8x16_t bits = vld1q_u8(kBits);
+    auto mask_of = [](const uint8x16_t(&v)[4]) {
+        const uint8x16_t s = vpaddq_u8(vpaddq_u8(v[0], v[1]), vpaddq_u8(v[2], v[3]));
+        return vgetq_lane_u64(vreinterpretq_u64_u8(vpaddq_u8(s, s)), 0);
+    };
+#endif
     for (int base = 0; base < width; base += 64) {
         const int count = std::min(64, width - base);
         std::uint64_t dark_bits = 0, bright_bits = 0;
         if (count == 64) {
-            classify_64(row + base, lo + base, hi + base, dark_bits, bright_bits);
+#if defined(TELEAID_SIMD_SSE2)
+            for (int k = 0; k < 4; ++k) {
+                const int o = base + 16 * k;
+                // Unsigned compares via signed ones on values shifted by 0x80.
+                const __m128i p = _mm_xor_si128(_mm_loadu_si128(reinterpret_cast<const __m128i*>(row + o)), bias);
+                const __m128i l = _mm_xor_si128(_mm_loadu_si128(reinterpret_cast<const __m128i*>(lo + o)), bias);
+                const __m128i h = _mm_xor_si128(_mm_loadu_si128(reinterpret_cast<const __m128i*>(hi + o)), bias);
+                const int below = _mm_movemask_epi8(_mm_cmplt_epi8(p, l));
+                const int not_above = _mm_movemask_epi8(_mm_cmplt_epi8(p, h));
+                dark_bits |= std::uint64_t(static_cast<std::uint16_t>(below)) << (16 * k);
+                bright_bits |= std::uint64_t(static_cast<std::uint16_t>(~not_above)) << (16 * k);
+            }
+#else
+            uint8x16_t d[4], b[4];
+            for (int k = 0; k < 4; ++k) {
+                const int o = base + 16 * k;
+                const uint8x16_t p = vld1q_u8(row + o);
+                d[k] = vandq_u8(vcltq_u8(p, vld1q_u8(lo + o)), bits);
+                b[k] = vandq_u8(vcgeq_u8(p, vld1q_u8(hi + o)), bits);
+            }
+            dark_bits = mask_of(d);
+            bright_bits = mask_of(b);
+#endif
         } else {
             for (int i = 0; i < count; ++i) {
                 const int x = base + i;
