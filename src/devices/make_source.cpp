@@ -11,6 +11,49 @@
 
 namespace teleaid {
 
+namespace {
+
+// A live camera, reopened with the section's backoff when it vanishes or stalls.
+std::unique_ptr<Source> make_v4l2_source(const SourceParams& p, int width, int height, bool prefer_colour) {
+    V4l2SourceOptions o;
+    o.device = p.device;
+    o.width = width;
+    o.height = height;
+    o.fps = p.fps;
+    o.buffers = p.buffers;
+    o.pixel_format = p.pixel_format;
+    o.prefer_colour = prefer_colour;
+    o.exposure_ms = p.exposure_ms;
+    o.gain = p.gain;
+    ReopenOptions r;
+    r.backoff_min_ms = p.reopen_min_ms;
+    r.backoff_max_ms = p.reopen_max_ms;
+    r.stall_ms = p.stall_ms;
+    return std::make_unique<ReopeningSource>(std::make_unique<V4l2Source>(o), r);
+}
+
+// A recording: a file's error ends its stream, it is not reopened.
+Result<std::unique_ptr<Source>> make_file_source(const SourceParams& p, const std::string& section, int width, int height,
+                                                 double default_fps, bool colour) {
+    const bool y4m = p.kind == SourceParams::Kind::y4m;
+    if (p.path.empty())
+        return make_error("[" + section + "] kind = \"" + (y4m ? "y4m" : "pgm_dir") + "\" needs " + section +
+                          ".path (the " + (y4m ? "file" : "directory") + ")");
+    FileSourceOptions o;
+    o.path = p.path;
+    o.buffers = p.buffers;
+    // A Y4M file paces at its own rate, fps only when it has none.
+    o.paced = p.paced && (y4m || p.fps > 0);
+    o.fps = p.fps > 0 ? p.fps : default_fps;
+    o.expected_width = width;
+    o.expected_height = height;
+    o.colour = colour;
+    if (y4m) return std::unique_ptr<Source>(std::make_unique<Y4mSource>(o));
+    return std::unique_ptr<Source>(std::make_unique<PgmDirectorySource>(o));
+}
+
+}  // namespace
+
 Result<std::unique_ptr<Source>> make_source(const Config& config) {
     const SourceParams& p = config.source;
     switch (p.kind) {
@@ -34,39 +77,11 @@ Result<std::unique_ptr<Source>> make_source(const Config& config) {
             }
             return std::unique_ptr<Source>(std::move(source));
         }
-        case SourceParams::Kind::v4l2: {
-            V4l2SourceOptions o;
-            o.device = p.device;
-            o.width = config.camera.width;
-            o.height = config.camera.height;
-            o.fps = p.fps;
-            o.buffers = p.buffers;
-            o.pixel_format = p.pixel_format;
-            o.exposure_ms = p.exposure_ms;
-            o.gain = p.gain;
-            ReopenOptions r;
-            r.backoff_min_ms = p.reopen_min_ms;
-            r.backoff_max_ms = p.reopen_max_ms;
-            r.stall_ms = p.stall_ms;
-            return std::unique_ptr<Source>(std::make_unique<ReopeningSource>(std::make_unique<V4l2Source>(o), r));
-        }
+        case SourceParams::Kind::v4l2:
+            return make_v4l2_source(p, config.camera.width, config.camera.height, /*prefer_colour=*/false);
         case SourceParams::Kind::y4m:
-        case SourceParams::Kind::pgm_dir: {
-            const bool y4m = p.kind == SourceParams::Kind::y4m;
-            if (p.path.empty())
-                return make_error(std::string("[source] kind = \"") + (y4m ? "y4m" : "pgm_dir") +
-                                  "\" needs source.path (the " + (y4m ? "file" : "directory") + ")");
-            FileSourceOptions o;
-            o.path = p.path;
-            o.buffers = p.buffers;
-            // A Y4M file paces at its own rate, fps only when it has none.
-            o.paced = p.paced && (y4m || p.fps > 0);
-            o.fps = p.fps > 0 ? p.fps : 60.0;
-            o.expected_width = config.camera.width;
-            o.expected_height = config.camera.height;
-            if (y4m) return std::unique_ptr<Source>(std::make_unique<Y4mSource>(o));
-            return std::unique_ptr<Source>(std::make_unique<PgmDirectorySource>(o));
-        }
+        case SourceParams::Kind::pgm_dir:
+            return make_file_source(p, "source", config.camera.width, config.camera.height, 60.0, /*colour=*/false);
     }
     return make_error("[source] kind: unknown");
 }
@@ -94,40 +109,11 @@ Result<std::unique_ptr<Source>> make_scene_source(const Config& config) {
             o.frames = p.frames;
             return std::unique_ptr<Source>(std::make_unique<SyntheticSceneSource>(config.camera, config.target, o));
         }
-        case SourceParams::Kind::v4l2: {
-            V4l2SourceOptions o;
-            o.device = p.device;
-            o.width = scene.width;
-            o.height = scene.height;
-            o.fps = p.fps;
-            o.buffers = p.buffers;
-            o.pixel_format = p.pixel_format;
-            o.prefer_colour = true;
-            o.exposure_ms = p.exposure_ms;
-            o.gain = p.gain;
-            ReopenOptions r;
-            r.backoff_min_ms = p.reopen_min_ms;
-            r.backoff_max_ms = p.reopen_max_ms;
-            r.stall_ms = p.stall_ms;
-            return std::unique_ptr<Source>(std::make_unique<ReopeningSource>(std::make_unique<V4l2Source>(o), r));
-        }
+        case SourceParams::Kind::v4l2:
+            return make_v4l2_source(p, scene.width, scene.height, /*prefer_colour=*/true);
         case SourceParams::Kind::y4m:
-        case SourceParams::Kind::pgm_dir: {
-            const bool y4m = p.kind == SourceParams::Kind::y4m;
-            if (p.path.empty())
-                return make_error(std::string("[scene_source] kind = \"") + (y4m ? "y4m" : "pgm_dir") +
-                                  "\" needs scene_source.path (the " + (y4m ? "file" : "directory") + ")");
-            FileSourceOptions o;
-            o.path = p.path;
-            o.buffers = p.buffers;
-            o.paced = p.paced && (y4m || p.fps > 0);
-            o.fps = p.fps > 0 ? p.fps : 30.0;
-            o.expected_width = scene.width;
-            o.expected_height = scene.height;
-            o.colour = true;
-            if (y4m) return std::unique_ptr<Source>(std::make_unique<Y4mSource>(o));
-            return std::unique_ptr<Source>(std::make_unique<PgmDirectorySource>(o));
-        }
+        case SourceParams::Kind::pgm_dir:
+            return make_file_source(p, "scene_source", scene.width, scene.height, 30.0, /*colour=*/true);
     }
     return make_error("[scene_source] kind: unknown");
 }
