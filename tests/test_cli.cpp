@@ -821,7 +821,10 @@ TEST_F(Cli, CheckConfigCoversTheSceneSource) {
     EXPECT_EQ(r.status, 1) << r;
     EXPECT_TRUE(contains(r.err, "scene_source: the scene camera is shown only with display.layout = \"paper\"")) << r;
 
-    write_file(file, "[display]\nlayout = \"paper\"\n[scene_source]\nkind = \"synthetic\"\nfps = 30\n");
+    // The framebuffer file in the test's own directory: the default (out/framebuffer.raw, relative
+    // to the working directory) may hold another run's file, which check-config rightly refuses.
+    write_file(file, "[display]\nlayout = \"paper\"\nfile = \"" + path("fb.raw") +
+                         "\"\n[scene_source]\nkind = \"synthetic\"\nfps = 30\n");
     r = run_teleaid({"check-config", file});
     EXPECT_EQ(r.status, 0) << r;
 }
