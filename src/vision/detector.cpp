@@ -20,8 +20,6 @@ double us_since(Clock::time_point t0, Clock::time_point t1) {
 
 double cross2(const Eigen::Vector2d& a, const Eigen::Vector2d& b) { return a.x() * b.y() - a.y() * b.x(); }
 
-constexpr double kPi = 3.14159265358979323846;
-
 // |det| of the homography's Jacobian at p: the local area magnification.
 double homography_area_scale(const Eigen::Matrix3d& H, const Eigen::Vector2d& p) {
     const Eigen::Vector3d q = H * Eigen::Vector3d(p.x(), p.y(), 1.0);
