@@ -11,6 +11,8 @@
 
 #include <gtest/gtest.h>
 
+#include "support/screen.hpp"
+
 #include "teleaid/capture/trajectory.hpp"
 #include "teleaid/config/config.hpp"
 #include "teleaid/display/compositor.hpp"
@@ -22,17 +24,7 @@
 namespace teleaid {
 namespace {
 
-struct Screen {
-    std::vector<std::uint32_t> pixels;
-    PixelView view;
-    Screen(int w, int h) : pixels(static_cast<std::size_t>(w) * h) {
-        view.data = reinterpret_cast<std::uint8_t*>(pixels.data());
-        view.width = w;
-        view.height = h;
-        view.line_length = w * 4;
-    }
-    std::uint32_t at(int x, int y) const { return pixels[static_cast<std::size_t>(y) * view.width + x]; }
-};
+using test::Screen;
 
 TEST(WristLayout, LargestIntegerScaleThatFitsAboveTheText) {
     const Config config = default_config();

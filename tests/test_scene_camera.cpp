@@ -16,6 +16,7 @@
 #include <gtest/gtest.h>
 
 #include "support/log_capture.hpp"
+#include "support/screen.hpp"
 #include "support/test_config.hpp"
 #include "teleaid/capture/frame_pool.hpp"
 #include "teleaid/capture/reopening_source.hpp"
@@ -101,17 +102,7 @@ TEST(SceneConfig, EveryMalformedKeyNamesFileLineAndKey) {
 
 // ---------------------------------------------------------------- colour layouts
 
-struct Screen {
-    std::vector<std::uint32_t> pixels;
-    PixelView view;
-    Screen(int w, int h) : pixels(static_cast<std::size_t>(w) * h) {
-        view.data = reinterpret_cast<std::uint8_t*>(pixels.data());
-        view.width = w;
-        view.height = h;
-        view.line_length = w * 4;
-    }
-    std::uint32_t at(int x, int y) const { return pixels[static_cast<std::size_t>(y) * view.width + x]; }
-};
+using test::Screen;
 
 // A 640x480 scene of four colour bands of 2x2-constant chroma, in the three camera layouts.
 // Known colours (full-range BT.601): pure red Y 76 Cb 85 Cr 255, green Y 150 Cb 44 Cr 21, blue

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <numbers>
 
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
@@ -40,12 +41,12 @@ public:
                 const double v = iv * kStep;
                 double sum = 0.0;
                 for (int q = 0; q < kNodes && A > 0.0; ++q) {
-                    const double th = 0.5 * M_PI * node[q];
+                    const double th = 0.5 * std::numbers::pi * node[q];
                     const double y = A * std::sin(th), half_chord = A * std::cos(th);
                     const double across = 0.5 * std::erfc(-(half_chord - v) * kInvSqrt2) - 0.5 * std::erfc(-(-half_chord - v) * kInvSqrt2);
                     sum += weight[q] * kInvSqrt2Pi * std::exp(-0.5 * y * y) * across * half_chord;
                 }
-                table_[static_cast<std::size_t>(ia) * kNv + iv] = 0.5 * M_PI * sum;
+                table_[static_cast<std::size_t>(ia) * kNv + iv] = 0.5 * std::numbers::pi * sum;
             }
         }
     }
@@ -72,7 +73,7 @@ public:
 private:
     static void gauss_legendre(int n, double* x, double* w) {
         for (int i = 0; i < n; ++i) {
-            double z = std::cos(M_PI * (i + 0.75) / (n + 0.5)), pp = 0.0;
+            double z = std::cos(std::numbers::pi * (i + 0.75) / (n + 0.5)), pp = 0.0;
             for (int it = 0; it < 100; ++it) {
                 double p1 = 1.0, p2 = 0.0;
                 for (int j = 1; j <= n; ++j) {
@@ -384,7 +385,6 @@ bool RingModelFitter::fit(ImageView image, const RingModelGuess& guess, const Ri
     out.rms_residual = std::sqrt(sse / std::max(1, inliers));
     out.background = t[kB];
     out.darkness = t[kD];
-    out.inner_over_outer = t[kK];
     out.blur_sigma_px = t[kSigma];
     out.darkness_snr = t[kD] * std::sqrt(energy) / noise;
     const double dof = std::max(1, N - kParams);

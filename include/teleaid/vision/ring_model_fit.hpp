@@ -34,7 +34,6 @@ struct RingModelGuess {
 struct RingModel {
     Eigen::Vector2d centre_px = Eigen::Vector2d::Zero();  // the ellipses' common centre, distorted image
     EllipseParams outer;                                   // sharp outer boundary (distorted image)
-    double inner_over_outer = 0.0;                         // the model's k (held in the fit)
     double blur_sigma_px = 0.0;                            // defocus and pixel together
     double background = 0.0, darkness = 0.0;               // grey levels
     double rms_residual = 0.0;                             // grey levels, inliers
