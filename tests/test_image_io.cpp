@@ -250,6 +250,10 @@ TEST(Y4mHeader, RefusesBadOrAbsurdHeaders) {
     ASSERT_FALSE(huge.ok());
     EXPECT_TRUE(contains(huge.message(), "too large")) << huge.message();
     EXPECT_FALSE(parse_y4m_header("YUV4MPEG2 W99999999999999999999 H4", "a").ok());
+    // Two 12-digit sides: their product overflows 64 bits (found by fuzz_y4m; UBSan aborts on it).
+    auto overflow = parse_y4m_header("YUV4MPEG2 W846444414040 H464464444444", "wide.y4m");
+    ASSERT_FALSE(overflow.ok());
+    EXPECT_TRUE(contains(overflow.message(), "too large")) << overflow.message();
 }
 
 // A stream of `frames` frames of w×h; frame i's luma is pattern_image(w, h, i) and its

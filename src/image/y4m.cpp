@@ -130,7 +130,8 @@ Result<Y4mHeader> parse_y4m_header(const std::string& line, const std::string& n
         }
     }
     if (w == 0 || hgt == 0) return make_error(name + ": Y4M header lacks W or H");
-    if (w * hgt > kMaxImagePixels)
+    // Each side first: two 12-digit sides would overflow the product.
+    if (w > kMaxImagePixels || hgt > kMaxImagePixels || w * hgt > kMaxImagePixels)
         return make_error(name + ": Y4M frame too large: " + std::to_string(w) + "x" + std::to_string(hgt) +
                           " exceeds " + std::to_string(kMaxImagePixels) + " pixels");
     h.width = static_cast<int>(w);
