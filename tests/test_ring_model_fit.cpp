@@ -2,11 +2,15 @@
 // brute force (supersampled coverage, then a sampled Gaussian), not by the model's own table.
 #include <gtest/gtest.h>
 
+#include <array>
 #include <cmath>
 #include <cstdint>
 #include <random>
 #include <vector>
 
+#include "teleaid/config/config.hpp"
+#include "teleaid/sim/renderer.hpp"
+#include "teleaid/vision/planar_pose.hpp"
 #include "teleaid/vision/ring_model_fit.hpp"
 
 namespace teleaid {
@@ -150,3 +154,83 @@ TEST(RingModelFit, TheTemplateIsTheBlurredRingsCoverage) {
 
 }  // namespace
 }  // namespace teleaid
+
+namespace {
+
+// A small, dim, blurred target from the synthetic camera's "small" envelope, and a rough pose
+// from its centres moved by up to `offset_px` (what the blob detector gives).
+struct SmallScene {
+    teleaid::Image image{640, 480};
+    teleaid::RenderTruth truth;
+    teleaid::SceneParams scene;
+};
+
+bool rough_pose(const teleaid::Config& config, const teleaid::RenderTruth& truth, double offset_px, std::uint32_t seed,
+                teleaid::Transform& T) {
+    std::mt19937 rng(seed);
+    std::uniform_real_distribution<double> angle(0.0, 6.283185307179586);
+    std::array<Eigen::Vector2d, teleaid::kTargetPoints> pts;
+    for (int k = 0; k < teleaid::kTargetPoints; ++k) {
+        const double a = angle(rng);
+        pts[k] = truth.points_px[k] + offset_px * Eigen::Vector2d(std::cos(a), std::sin(a));
+    }
+    teleaid::PlanarPose pose;
+    if (!teleaid::estimate_planar_pose(config.camera, config.target.points_mm, pts, teleaid::PoseParams{}, pose)) return false;
+    T = pose.T_camera_target;
+    return true;
+}
+
+}  // namespace
+
+TEST(TargetRingsFit, FiveSmallDimRingsFittedTogetherFromARoughPose) {
+    using namespace teleaid;
+    const Config config = default_config();
+    SceneEnvelope envelope;
+    ASSERT_TRUE(envelope_from_name("small", config.camera, envelope));
+    SyntheticRenderer renderer(config.camera, config.target);
+    TargetRingsFitter fitter(config.camera, config.target);
+    Image image(config.camera.width, config.camera.height);
+    int fitted = 0, tried = 0;
+    for (int i = 0; i < 12; ++i) {
+        const SceneParams scene = sample_scene(renderer, envelope, 4242u + static_cast<std::uint64_t>(i));
+        const RenderTruth truth = renderer.render(scene, image.mutable_view());
+        Transform guess;
+        if (!truth.target_present || !rough_pose(config, truth, 0.7, 17u + static_cast<std::uint32_t>(i), guess)) continue;
+        ++tried;
+        TargetRingsFit fit;
+        if (!fitter.fit(image.view(), guess, scene.noise_sigma, TargetRingsLimits{}, fit)) continue;
+        ++fitted;
+        // Whatever it accepts is right: every centre within a quarter of a ring radius (1 px).
+        for (int k = 0; k < kTargetPoints; ++k)
+            EXPECT_LT((fit.centre_px[k] - truth.points_px[k]).norm(), 1.0) << "scene " << i << " ring " << k;
+        EXPECT_NEAR(fit.blur_sigma_px, scene.blur_sigma_px, 0.6) << "scene " << i;
+        EXPECT_GE(fit.hole_snr_total, TargetRingsLimits{}.min_hole_snr_total);
+    }
+    EXPECT_GE(tried, 10);
+    EXPECT_GE(fitted, tried / 3) << "fitted " << fitted << " of " << tried;  // a third at least; 6–8 px rings are hard
+}
+
+TEST(TargetRingsFit, DarkDotsInTheTargetsLayoutAreRefusedForWantOfHoles) {
+    using namespace teleaid;
+    const Config config = default_config();
+    TargetModel dots = config.target;
+    dots.ring_inner_diameter_mm = 0.0;  // the card printed with dark disks in the rings' places
+    SceneEnvelope envelope;
+    ASSERT_TRUE(envelope_from_name("small", config.camera, envelope));
+    envelope.ring_outer_px_min = 9.0;  // large enough that real rings would show their holes
+    SyntheticRenderer renderer(config.camera, dots);
+    TargetRingsFitter fitter(config.camera, config.target);
+    Image image(config.camera.width, config.camera.height);
+    int tried = 0;
+    for (int i = 0; i < 8; ++i) {
+        const SceneParams scene = sample_scene(renderer, envelope, 777u + static_cast<std::uint64_t>(i));
+        const RenderTruth truth = renderer.render(scene, image.mutable_view());
+        Transform guess;
+        if (!truth.target_present || !rough_pose(config, truth, 0.3, 5u + static_cast<std::uint32_t>(i), guess)) continue;
+        ++tried;
+        TargetRingsFit fit;
+        EXPECT_FALSE(fitter.fit(image.view(), guess, scene.noise_sigma, TargetRingsLimits{}, fit))
+            << "scene " << i << ": holes " << fit.hole_snr_total;
+    }
+    EXPECT_GE(tried, 6);
+}

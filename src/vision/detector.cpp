@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <numbers>
 
 #include <Eigen/Eigenvalues>
 #include <Eigen/LU>
@@ -33,11 +34,12 @@ double homography_area_scale(const Eigen::Matrix3d& H, const Eigen::Vector2d& p)
 }  // namespace
 
 Detector::Detector(const CameraModel& camera, const TargetModel& target, const DetectorParams& params)
-    : camera_(camera), target_(target), params_(params), symmetry_(200 * 200) {
+    : camera_(camera), target_(target), params_(params), symmetry_(200 * 200), rings_fit_(camera, target) {
     symmetric_cccs_.reserve(2 * static_cast<std::size_t>(std::max(0, params.ccc.symmetry_candidates)));
     symmetric_order_.reserve(4096);
     blobs_.reserve(8192);
     ring_blobs_.reserve(8192);
+    blob_cccs_.reserve(kMaxRankedBlobs);
     const double k = target.ring_inner_over_outer();
     for (std::size_t t = 0; t < kRadii.size(); ++t) {
         template_half_[t] = static_cast<int>(std::lround(kRadii[t] + 2.0));
@@ -341,44 +343,61 @@ void Detector::keep_strongest_per_place(std::vector<BlobCandidate>& blobs) {
     blobs.resize(kept);
 }
 
-bool Detector::fit_small_rings(ImageView image, std::size_t n_blobs, Detection& out) {
+bool Detector::fit_small_target(ImageView image, std::size_t n_blobs, int max_layouts, Detection& out) {
     const double k = target_.ring_inner_over_outer();
-    RingModelLimits limits;
-    limits.min_darkness = std::max(limits.min_darkness, double(-params_.threshold.threshold_offset));
-    for (std::size_t q = 0; q < n_blobs && !deadline_.passed(); ++q) {
+    blob_cccs_.clear();
+    for (std::size_t q = 0; q < n_blobs; ++q) {
         const BlobCandidate& b = ring_blobs_[q];
-        bool known = false;  // a second blob on a ring already fitted
-        for (const Ccc& other : symmetric_cccs_) known = known || (other.centre_px - b.centre_px).norm() < other.outer.semi_major;
-        if (known) continue;
-        RingModelGuess guess;
-        guess.centre_px = b.centre_px;
-        guess.radius_px = b.radius_px;
-        guess.inner_over_outer = k;
-        guess.uncertainty_px = 0.5 * b.radius_px + 1.0;
-        guess.noise_sigma = threshold_.last_noise_sigma();
-        RingModel ring;
-        if (!ring_fit_.fit(image, guess, limits, ring)) continue;
-        Ccc ccc;
-        ccc.centre_px = ccc.centroid_px = ring.centre_px;
+        Ccc c;
+        c.centre_px = c.centroid_px = b.centre_px;
         Eigen::Vector2d xy;
-        if (!camera_.normalized_from_pixel(ring.centre_px, xy)) continue;
-        ccc.centre_ideal_px = Eigen::Vector2d(camera_.fx * xy.x() + camera_.cx, camera_.fy * xy.y() + camera_.cy);
-        // A ring this small spans a few pixels: its shape is the same in ideal coordinates.
-        ccc.outer = ring.outer;
-        ccc.outer.centre = ccc.centre_ideal_px;
-        ccc.inner = ccc.outer;
-        ccc.inner.semi_major *= k;
-        ccc.inner.semi_minor *= k;
-        ccc.dark_level = ring.background - ring.darkness;
-        ccc.bright_level = ring.background;
-        ccc.from_symmetry = true;  // measured without a threshold; no streak
-        ccc.profile.rays = 0;
-        ccc.ring_component = ccc.hole_component = UINT32_MAX;
-        if (symmetric_cccs_.size() >= symmetric_cccs_.capacity()) break;
-        symmetric_cccs_.push_back(ccc);
-        const std::size_t n = symmetric_cccs_.size();
-        if (n >= static_cast<std::size_t>(kTargetPoints) && n <= kEarlySolveCccs && solve(symmetric_cccs_, out, last_cccs_)) {
-            last_cccs_ = {symmetric_cccs_.data(), symmetric_cccs_.size()};
+        if (!camera_.normalized_from_pixel(b.centre_px, xy)) continue;
+        c.centre_ideal_px = Eigen::Vector2d(camera_.fx * xy.x() + camera_.cx, camera_.fy * xy.y() + camera_.cy);
+        c.outer.centre = c.inner.centre = c.centre_ideal_px;
+        c.outer.semi_major = c.outer.semi_minor = b.radius_px;
+        c.inner.semi_major = c.inner.semi_minor = k * b.radius_px;
+        c.from_symmetry = true;  // sizes only roughly known: the five must agree with each other
+        c.profile.rays = 0;
+        c.ring_component = c.hole_component = UINT32_MAX;
+        blob_cccs_.push_back(c);
+    }
+    if (blob_cccs_.size() < static_cast<std::size_t>(kTargetPoints)) return false;
+    // The layout at the blobs' centres, which are a pixel off at worst: looser than solve()'s.
+    TargetParams loose = params_.target;
+    loose.p5_tolerance_rel = std::max(loose.p5_tolerance_rel, 0.7);
+    loose.max_size_mismatch = std::max(loose.max_size_mismatch, 0.4);
+    std::array<TargetMatch, 8> layouts{};
+    const int n_layouts = std::min(max_layouts, find_target_matches(blob_cccs_, target_, loose, layouts, deadline_));
+    const double noise = threshold_.last_noise_sigma();
+    for (int m = 0; m < n_layouts && !deadline_.passed(); ++m) {
+        std::array<Eigen::Vector2d, kTargetPoints> rough;
+        for (int i = 0; i < kTargetPoints; ++i) rough[i] = blob_cccs_[static_cast<std::size_t>(layouts[m].ccc[i])].centre_px;
+        PlanarPose guess;
+        if (!estimate_planar_pose(camera_, target_.points_mm, rough, params_.pose, guess)) continue;
+        if (guess.rms_px > 1.5 || guess.T_camera_target.linear()(2, 2) <= 0.0) continue;
+        TargetRingsFit fit;
+        if (!rings_fit_.fit(image, guess.T_camera_target, noise, TargetRingsLimits{}, fit)) continue;
+        std::array<Ccc, kTargetPoints> five;
+        for (int i = 0; i < kTargetPoints; ++i) {
+            Ccc& c = five[i];
+            c.centre_px = c.centroid_px = fit.centre_px[i];
+            Eigen::Vector2d xy;
+            if (!camera_.normalized_from_pixel(fit.centre_px[i], xy)) return false;
+            c.centre_ideal_px = Eigen::Vector2d(camera_.fx * xy.x() + camera_.cx, camera_.fy * xy.y() + camera_.cy);
+            c.outer = fit.outer[i];  // a ring this small has the same shape in ideal coordinates
+            c.outer.centre = c.centre_ideal_px;
+            c.inner = c.outer;
+            c.inner.semi_major *= k;
+            c.inner.semi_minor *= k;
+            c.dark_level = fit.background[i] - fit.darkness[i];
+            c.bright_level = fit.background[i];
+            c.from_symmetry = true;  // measured without a threshold; no streak
+            c.profile.rays = 0;
+            c.ring_component = c.hole_component = UINT32_MAX;
+        }
+        // The same checks as every other path: layout, pose fit, the card clear of other rings.
+        if (solve(five, out, symmetric_cccs_)) {
+            last_cccs_ = {out.cccs.data(), out.cccs.size()};
             out.symmetric = true;
             return true;
         }
@@ -500,12 +519,6 @@ bool Detector::detect_symmetric(ImageView image, Detection& out) {
             return true;
         }
     }
-    // Last, where time is left, the ring-shaped blobs measured by the ring model: a target too
-    // small and dim for the symmetry measurement.
-    if (!deadline_.passed()) {
-        rank_ring_blobs(image);
-        if (fit_small_rings(image, std::min(ring_blobs_.size(), limit), out)) return true;
-    }
     // The target's rings share one streak: candidates refused on their own streak estimate
     // (a smeared card corner lengthens it) are measured again with the others' median.
     if (symmetric_cccs_.size() >= 2 && symmetric_cccs_.size() < static_cast<std::size_t>(kTargetPoints) + 4) {
@@ -549,12 +562,18 @@ bool Detector::detect_symmetric(ImageView image, Detection& out) {
             symmetric_cccs_.push_back(ccc);
         }
     }
-    if (symmetric_cccs_.size() < static_cast<std::size_t>(kTargetPoints)) return false;
     // The threshold path's CCCs (still in last_cccs_) are evidence too: a sharp ring on the card.
-    if (!solve(symmetric_cccs_, out, last_cccs_)) return false;
-    last_cccs_ = {symmetric_cccs_.data(), symmetric_cccs_.size()};
-    out.symmetric = true;
-    return true;
+    if (symmetric_cccs_.size() >= static_cast<std::size_t>(kTargetPoints) && solve(symmetric_cccs_, out, last_cccs_)) {
+        last_cccs_ = {symmetric_cccs_.data(), symmetric_cccs_.size()};
+        out.symmetric = true;
+        return true;
+    }
+    // Last, where time is left, a target too small and dim for the measurement above: its
+    // five rings fitted together (issue 11). Last, because the smeared rings above need the
+    // budget first (run first, it cost the fast trajectory 36 of 300 frames).
+    if (deadline_.passed()) return false;
+    rank_ring_blobs(image);
+    return fit_small_target(image, std::min(ring_blobs_.size(), kMaxLayoutBlobs), static_cast<int>(matches_.size()), out);
 }
 
 bool Detector::card_is_clear(std::span<const Ccc> cccs, std::span<const Ccc> five, const Transform& T_camera_target) const {

@@ -2,10 +2,12 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <numbers>
 
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
+#include <Eigen/Geometry>
 
 namespace teleaid {
 
@@ -431,6 +433,375 @@ bool RingModelFitter::fit(ImageView image, const RingModelGuess& guess, const Ri
     out.hole_snr = std::sqrt(std::max(0.0, dot.cost - ring.cost)) / noise;
     if (out.hole_snr < limits.min_hole_snr) {
         reason_ = "ring model's hole is not seen";
+        return false;
+    }
+    return true;
+}
+
+
+// ---- TargetRingsFitter ----
+
+namespace {
+
+constexpr int kPoseParams = 6;               // rotation vector (applied on the left), translation mm
+constexpr int kRingParams = 4;               // B, D, gx, gy
+constexpr int kJointParams = kPoseParams + 1 + kRingParams * kTargetPoints;
+constexpr int kSigmaIndex = kPoseParams;
+using JointVector = Eigen::Matrix<double, kJointParams, 1>;
+using JointMatrix = Eigen::Matrix<double, kJointParams, kJointParams>;
+constexpr int kMaxJointIterations = 20;
+
+struct RingGeometry {
+    Eigen::Vector2d centre = Eigen::Vector2d::Zero();  // distorted image, px
+    Eigen::Matrix2d Q = Eigen::Matrix2d::Identity();    // outer form: xᵀQx = 1 on the outer edge
+};
+
+Transform apply_pose_step(const Transform& T, const double* d) {
+    Transform out = T;
+    const Eigen::Vector3d w(d[0], d[1], d[2]);
+    const double angle = w.norm();
+    if (angle > 0.0) out.linear() = Eigen::AngleAxisd(angle, w / angle).toRotationMatrix() * T.linear();
+    out.translation() += Eigen::Vector3d(d[3], d[4], d[5]);
+    return out;
+}
+
+// The ring's image under T: its centre through the lens, its shape from the local affine
+// map of the target plane (exact enough for rings a few pixels across).
+bool ring_geometry(const CameraModel& camera, const Transform& T, const Eigen::Vector3d& P, double radius_mm, RingGeometry& out) {
+    const double h = 0.25 * radius_mm;
+    const Eigen::Vector3d pc = T * P;
+    if (!(pc.z() > 1.0)) return false;
+    out.centre = camera.project(pc);
+    const Eigen::Vector2d du = (camera.project(T * (P + Eigen::Vector3d(h, 0, 0))) - camera.project(T * (P - Eigen::Vector3d(h, 0, 0)))) / (2 * h);
+    const Eigen::Vector2d dv = (camera.project(T * (P + Eigen::Vector3d(0, h, 0))) - camera.project(T * (P - Eigen::Vector3d(0, h, 0)))) / (2 * h);
+    Eigen::Matrix2d J;
+    J.col(0) = du;
+    J.col(1) = dv;
+    const double det = J.determinant();
+    if (!(std::abs(det) > 1e-12)) return false;
+    out.Q = (J * J.transpose()).inverse() / (radius_mm * radius_mm);
+    return out.centre.allFinite() && out.Q.allFinite();
+}
+
+}  // namespace
+
+TargetRingsFitter::TargetRingsFitter(const CameraModel& camera, const TargetModel& target) : camera_(camera), target_(target) {
+    constexpr std::size_t kMaxPixels = kTargetPoints * 41 * 41;
+    x_.reserve(kMaxPixels);
+    y_.reserve(kMaxPixels);
+    value_.reserve(kMaxPixels);
+    ring_.reserve(kMaxPixels);
+    (void)blurred_disk();
+}
+
+bool TargetRingsFitter::fit(ImageView image, const Transform& T_guess, double noise_sigma, const TargetRingsLimits& limits,
+                            TargetRingsFit& out) {
+    out = TargetRingsFit{};
+    reason_ = "";
+    const double R_mm = target_.ring_outer_radius_mm(), k = target_.ring_inner_over_outer();
+    std::array<RingGeometry, kTargetPoints> g0;
+    std::array<Eigen::Vector2i, kTargetPoints> window_centre;
+    for (int i = 0; i < kTargetPoints; ++i)
+        if (!ring_geometry(camera_, T_guess, target_.points_mm[i], R_mm, g0[i])) {
+            reason_ = "target rings: a ring is not imaged by the guess pose";
+            return false;
+        }
+    x_.clear();
+    y_.clear();
+    value_.clear();
+    ring_.clear();
+    JointVector theta = JointVector::Zero();
+    theta[kSigmaIndex] = 1.2;
+    Eigen::Vector2d rect_lo = target_.points_mm[0].head<2>(), rect_hi = rect_lo;
+    for (const Eigen::Vector3d& p : target_.points_mm) {
+        rect_lo = rect_lo.cwiseMin(p.head<2>());
+        rect_hi = rect_hi.cwiseMax(p.head<2>());
+    }
+    rect_lo.array() -= R_mm;
+    rect_hi.array() += R_mm;
+    std::array<double, kTargetPoints> ring_radius{};
+    for (int i = 0; i < kTargetPoints; ++i) {
+        Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> es(g0[i].Q);
+        const double r_major = 1.0 / std::sqrt(std::max(1e-12, es.eigenvalues()(0)));
+        ring_radius[i] = r_major;
+        const double window_radius = std::min(20.0, 1.2 * r_major + 3.5);
+        const int half = static_cast<int>(std::ceil(window_radius));
+        const int cu = static_cast<int>(std::lround(g0[i].centre.x())), cv = static_cast<int>(std::lround(g0[i].centre.y()));
+        if (cu - half < 0 || cv - half < 0 || cu + half >= image.width || cv + half >= image.height) {
+            reason_ = "target rings: a ring's window leaves the image";
+            return false;
+        }
+        window_centre[i] = Eigen::Vector2i(cu, cv);
+        // The card's edge may pass just beyond a ring (its margin is not known, only that the
+        // ring is on the card): pixels whose plane point lies outside the rings' rectangle,
+        // grown by a ring radius, are not the ring's and not its background.
+        Eigen::Matrix2d J_plane;  // px → mm about the ring, from its outer form's affine map
+        {
+            const Eigen::Vector3d pc = T_guess * target_.points_mm[i];
+            const double h = 0.25 * R_mm;
+            J_plane.col(0) = (camera_.project(T_guess * (target_.points_mm[i] + Eigen::Vector3d(h, 0, 0))) - g0[i].centre) / h;
+            J_plane.col(1) = (camera_.project(T_guess * (target_.points_mm[i] + Eigen::Vector3d(0, h, 0))) - g0[i].centre) / h;
+            (void)pc;
+            J_plane = J_plane.inverse().eval();
+        }
+        double border_sum = 0.0, band_sum = 0.0;
+        int border_n = 0, band_n = 0;
+        for (int v = cv - half; v <= cv + half; ++v) {
+            const std::uint8_t* row = image.row(v);
+            for (int u = cu - half; u <= cu + half; ++u) {
+                const double x = u - g0[i].centre.x(), y = v - g0[i].centre.y();
+                const double r = std::hypot(x, y);
+                if (r > window_radius) continue;
+                const Eigen::Vector2d plane = target_.points_mm[i].head<2>() + J_plane * Eigen::Vector2d(x, y);
+                if (plane.x() < rect_lo.x() || plane.y() < rect_lo.y() || plane.x() > rect_hi.x() || plane.y() > rect_hi.y()) continue;
+                x_.push_back(static_cast<float>(u - cu));
+                y_.push_back(static_cast<float>(v - cv));
+                value_.push_back(row[u]);
+                ring_.push_back(static_cast<std::uint8_t>(i));
+                if (r > window_radius - 1.5) {
+                    border_sum += row[u];
+                    ++border_n;
+                } else if (r > 0.55 * r_major && r < 0.95 * r_major) {
+                    band_sum += row[u];
+                    ++band_n;
+                }
+            }
+        }
+        const double B = border_sum / std::max(1, border_n);
+        theta[kPoseParams + 1 + kRingParams * i + 0] = B;
+        theta[kPoseParams + 1 + kRingParams * i + 1] = std::max(3.0, B - band_sum / std::max(1, band_n));
+    }
+    const double noise = std::max(1.0, noise_sigma);
+    const double huber_c = 2.5 * noise;
+    const int N = static_cast<int>(value_.size());
+
+    // Pose of θ: T_guess moved by θ's first six; per-ring model vectors for evaluate().
+    auto geometry_at = [&](const JointVector& th, std::array<RingGeometry, kTargetPoints>& g) {
+        const Transform T = apply_pose_step(T_guess, th.data());
+        for (int i = 0; i < kTargetPoints; ++i)
+            if (!ring_geometry(camera_, T, target_.points_mm[i], R_mm, g[i])) return false;
+        return true;
+    };
+    auto ring_vector = [&](const JointVector& th, const RingGeometry& g, int i, double kk) {
+        Vector t;
+        t[kCx] = g.centre.x() - window_centre[i].x();
+        t[kCy] = g.centre.y() - window_centre[i].y();
+        t[kQa] = g.Q(0, 0);
+        t[kQb] = g.Q(0, 1);
+        t[kQc] = g.Q(1, 1);
+        t[kK] = kk;
+        t[kSigma] = th[kSigmaIndex];
+        for (int j = 0; j < kRingParams; ++j) t[kB + j] = th[kPoseParams + 1 + kRingParams * i + j];
+        return t;
+    };
+    auto cost_at = [&](const JointVector& th, double kk, std::array<double, kTargetPoints>* per_ring) {
+        std::array<RingGeometry, kTargetPoints> g;
+        if (!geometry_at(th, g)) return std::numeric_limits<double>::infinity();
+        std::array<Vector, kTargetPoints> t;
+        for (int i = 0; i < kTargetPoints; ++i) t[i] = ring_vector(th, g[i], i, kk);
+        double c = 0.0;
+        if (per_ring) per_ring->fill(0.0);
+        Pixel px;
+        for (int n = 0; n < N; ++n) {
+            evaluate(t[ring_[n]], x_[n], y_[n], false, px);
+            const double l = huber_loss(px.model - value_[n], huber_c);
+            c += l;
+            if (per_ring) (*per_ring)[ring_[n]] += l;
+        }
+        return c;
+    };
+    auto minimise_joint = [&](JointVector& th, double kk, int max_iterations, bool pose_free, int& iterations) {
+        double cost = cost_at(th, kk, nullptr);
+        double lambda = 1e-3;
+        bool converged = false;
+        for (iterations = 0; iterations < max_iterations && !converged; ++iterations) {
+            std::array<RingGeometry, kTargetPoints> g;
+            if (!geometry_at(th, g)) break;
+            // ∂(cx, cy, qa, qb, qc)/∂pose per ring, by central differences.
+            std::array<Eigen::Matrix<double, 5, kPoseParams>, kTargetPoints> F;
+            for (int m = 0; m < kPoseParams; ++m) {
+                const double eps = m < 3 ? 1e-5 : 1e-3;
+                JointVector a = th, b = th;
+                a[m] += eps;
+                b[m] -= eps;
+                std::array<RingGeometry, kTargetPoints> ga, gb;
+                if (!geometry_at(a, ga) || !geometry_at(b, gb)) return cost;
+                for (int i = 0; i < kTargetPoints; ++i) {
+                    const Eigen::Vector2d dc = (ga[i].centre - gb[i].centre) / (2 * eps);
+                    const Eigen::Matrix2d dQ = (ga[i].Q - gb[i].Q) / (2 * eps);
+                    F[i].col(m) << dc.x(), dc.y(), dQ(0, 0), dQ(0, 1), dQ(1, 1);
+                }
+            }
+            std::array<Vector, kTargetPoints> t;
+            for (int i = 0; i < kTargetPoints; ++i) t[i] = ring_vector(th, g[i], i, kk);
+            JointMatrix H = JointMatrix::Zero();
+            JointVector grad = JointVector::Zero();
+            Pixel px;
+            std::array<int, 11> idx{};
+            std::array<double, 11> J{};
+            for (int n = 0; n < N; ++n) {
+                const int i = ring_[n];
+                const Vector& ti = t[i];
+                evaluate(ti, x_[n], y_[n], true, px);
+                const double r = px.model - value_[n];
+                const double w = huber_weight(r, huber_c);
+                double dgeom[5];
+                for (int j = 0; j < 5; ++j) dgeom[j] = -ti[kD] * px.dP[j];
+                dgeom[0] -= ti[kGx];
+                dgeom[1] -= ti[kGy];
+                for (int m = 0; m < kPoseParams; ++m) {
+                    double s = 0.0;
+                    for (int j = 0; j < 5; ++j) s += dgeom[j] * F[i](j, m);
+                    idx[m] = m;
+                    J[m] = s;
+                }
+                idx[6] = kSigmaIndex;
+                J[6] = -ti[kD] * px.dP[6];
+                const int base = kPoseParams + 1 + kRingParams * i;
+                idx[7] = base;
+                J[7] = 1.0;
+                idx[8] = base + 1;
+                J[8] = -px.P;
+                idx[9] = base + 2;
+                J[9] = x_[n] - ti[kCx];
+                idx[10] = base + 3;
+                J[10] = y_[n] - ti[kCy];
+                for (int a = 0; a < 11; ++a) {
+                    const double wa = w * J[a];
+                    grad[idx[a]] += wa * r;
+                    for (int b = 0; b < 11; ++b) H(idx[a], idx[b]) += wa * J[b];
+                }
+            }
+            if (!pose_free)
+                for (int m = 0; m < kPoseParams; ++m) {
+                    H.row(m).setZero();
+                    H.col(m).setZero();
+                    H(m, m) = 1.0;
+                    grad[m] = 0.0;
+                }
+            bool stepped = false;
+            while (lambda < 1e8) {
+                JointMatrix A = H;
+                A.diagonal() += lambda * (H.diagonal().array() + 1e-9).matrix();
+                const JointVector step = A.ldlt().solve(-grad);
+                if (!step.allFinite()) {
+                    lambda *= 10.0;
+                    continue;
+                }
+                JointVector next = th + step;
+                next[kSigmaIndex] = std::clamp(next[kSigmaIndex], 0.3, limits.max_blur_px + 1.0);
+                for (int i = 0; i < kTargetPoints; ++i) {
+                    double& D = next[kPoseParams + 1 + kRingParams * i + 1];
+                    D = std::clamp(D, 0.5, 255.0);
+                }
+                std::array<RingGeometry, kTargetPoints> gn;
+                if (!geometry_at(next, gn)) {
+                    lambda *= 4.0;
+                    continue;
+                }
+                // A trust region: no centre moves more than a pixel, no size more than a quarter.
+                double move = 0.0, size_change = 0.0;
+                for (int i = 0; i < kTargetPoints; ++i) {
+                    move = std::max(move, (gn[i].centre - g[i].centre).norm());
+                    size_change = std::max(size_change, std::abs(gn[i].Q.trace() / g[i].Q.trace() - 1.0));
+                }
+                if (move > 1.0 || size_change > 0.5 || std::abs(step[kSigmaIndex]) > 0.5 * th[kSigmaIndex] + 0.2) {
+                    lambda *= 4.0;
+                    continue;
+                }
+                const double next_cost = cost_at(next, kk, nullptr);
+                if (next_cost < cost) {
+                    converged = cost - next_cost < 1e-4 * cost || move < 1e-3;
+                    th = next;
+                    cost = next_cost;
+                    lambda = std::max(1e-7, lambda / 3.0);
+                    stepped = true;
+                    break;
+                }
+                lambda *= 4.0;
+            }
+            if (!stepped) converged = true;
+        }
+        return cost;
+    };
+
+    // The light first, at the guess's geometry; then the pose with it.
+    int iterations = 0, light_iterations = 0;
+    minimise_joint(theta, k, 6, /*pose_free=*/false, light_iterations);
+    minimise_joint(theta, k, kMaxJointIterations, /*pose_free=*/true, iterations);
+    out.iterations = iterations;
+    std::array<double, kTargetPoints> ring_cost{}, disk_cost{};
+    const double cost = cost_at(theta, k, &ring_cost);
+    if (!std::isfinite(cost) || !theta.allFinite()) {
+        reason_ = "target rings: the fit diverged";
+        return false;
+    }
+    std::array<RingGeometry, kTargetPoints> g;
+    geometry_at(theta, g);
+    out.T_camera_target = apply_pose_step(T_guess, theta.data());
+    out.blur_sigma_px = theta[kSigmaIndex];
+    double sse = 0.0;
+    int inliers = 0;
+    {
+        std::array<Vector, kTargetPoints> t;
+        for (int i = 0; i < kTargetPoints; ++i) t[i] = ring_vector(theta, g[i], i, k);
+        Pixel px;
+        for (int n = 0; n < N; ++n) {
+            evaluate(t[ring_[n]], x_[n], y_[n], false, px);
+            const double r = px.model - value_[n];
+            if (std::abs(r) <= huber_c) {
+                sse += r * r;
+                ++inliers;
+            }
+        }
+    }
+    out.rms_residual = std::sqrt(sse / std::max(1, inliers));
+    for (int i = 0; i < kTargetPoints; ++i) {
+        out.centre_px[i] = g[i].centre;
+        out.centre_shift_px = std::max(out.centre_shift_px, (g[i].centre - g0[i].centre).norm());
+        Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> qe(g[i].Q);
+        out.outer[i].centre = g[i].centre;
+        out.outer[i].semi_major = 1.0 / std::sqrt(qe.eigenvalues()(0));
+        out.outer[i].semi_minor = 1.0 / std::sqrt(qe.eigenvalues()(1));
+        out.outer[i].angle = std::atan2(qe.eigenvectors()(1, 0), qe.eigenvectors()(0, 0));
+        out.background[i] = theta[kPoseParams + 1 + kRingParams * i];
+        out.darkness[i] = theta[kPoseParams + 1 + kRingParams * i + 1];
+    }
+    if (out.centre_shift_px > limits.max_centre_shift_px) {
+        reason_ = "target rings: the fit moved far from the guess";
+        return false;
+    }
+    if (out.rms_residual > limits.max_residual_over_noise * noise) {
+        reason_ = "target rings: the model does not fit the pixels";
+        return false;
+    }
+    if (out.blur_sigma_px > limits.max_blur_px) {
+        reason_ = "target rings: blurred past their holes";
+        return false;
+    }
+    for (int i = 0; i < kTargetPoints; ++i)
+        if (out.darkness[i] < limits.min_darkness) {
+            reason_ = "target rings: a ring too faint";
+            return false;
+        }
+    // The holes: the same five as dark disks, fitted again from here.
+    JointVector disk = theta;
+    int disk_iterations = 0;
+    const double dcost = minimise_joint(disk, 0.0, kMaxJointIterations / 2, /*pose_free=*/true, disk_iterations);
+    cost_at(disk, 0.0, &disk_cost);
+    out.hole_snr_total = std::sqrt(std::max(0.0, dcost - cost)) / noise;
+    double weakest = 1e9;
+    for (int i = 0; i < kTargetPoints; ++i) {
+        const double d = disk_cost[i] - ring_cost[i];
+        out.hole_snr[i] = (d > 0.0 ? 1.0 : -1.0) * std::sqrt(std::abs(d)) / noise;
+        weakest = std::min(weakest, out.hole_snr[i]);
+    }
+    if (out.hole_snr_total < limits.min_hole_snr_total) {
+        reason_ = "target rings: their holes are not seen";
+        return false;
+    }
+    if (weakest < limits.min_ring_hole_snr) {
+        reason_ = "target rings: a ring's hole is not seen";
         return false;
     }
     return true;

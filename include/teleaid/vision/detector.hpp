@@ -76,9 +76,10 @@ private:
     // Small, faint rings that no threshold separates: local maxima of a box difference-of-means
     // (darker inside than around) at ring scales, as guesses for the point-symmetry measurement.
     void blob_candidates(ImageView image);
-    // The first `n_blobs` of ring_blobs_ measured by a photometric ring model (ring_model_fit.hpp); true
-    // when five of them make the target.
-    bool fit_small_rings(ImageView image, std::size_t n_blobs, Detection& out);
+    // The first `n_blobs` of ring_blobs_ (up to `max_layouts` of their layouts), too small to be measured one by one: five in the
+    // target's layout (loosely, at the blobs' rough centres) give a pose, and the five rings
+    // fitted together from it (TargetRingsFitter) must show their holes; true on a detection.
+    bool fit_small_target(ImageView image, std::size_t n_blobs, int max_layouts, Detection& out);
     // Ranks the blobs by their correlation with a blurred ring of their scale (ring_blobs_).
     void rank_ring_blobs(ImageView image);
 
@@ -92,7 +93,8 @@ private:
     std::array<TargetMatch, 8> matches_{};
     WindowedSearch window_;
     BlurredRingMeter symmetry_;
-    RingModelFitter ring_fit_;
+    TargetRingsFitter rings_fit_;
+    std::vector<Ccc> blob_cccs_;  // ring_blobs_ as rough CCCs, for the layout search
     std::vector<Ccc> symmetric_cccs_;
     std::vector<std::pair<double, std::uint32_t>> symmetric_order_;
     struct BlobCandidate {
@@ -108,6 +110,7 @@ private:
     // blurred ring's image at each for ranking the blobs.
     static constexpr std::array<double, 3> kRadii{3.0, 4.2, 6.0};
     static constexpr std::size_t kMaxRankedBlobs = 192;
+    static constexpr std::size_t kMaxLayoutBlobs = 40;  // the best-ranked, for the small target's layout search
     static constexpr double kMinRingCorrelation = 0.45;
     std::array<std::vector<float>, 3> ring_templates_;
     std::array<int, 3> template_half_{};

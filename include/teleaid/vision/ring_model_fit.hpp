@@ -4,9 +4,10 @@
 // sharp ring (an ellipse and its concentric copy scaled by k), blurred by a Gaussian of σ px,
 // over a background that may slope across the window:
 //
-//   I(p) = B + g·(p − c) − D·(Φ(d_outer(p)/σ) − Φ(d_inner(p)/σ))
+//   I(p) = B + g·(p − c) − D·(G_σ ∗ 1_outer − G_σ ∗ 1_inner)(p)
 //
-// with d the signed distance (px, positive inside) to each boundary. Levenberg–Marquardt over
+// with 1 the disk inside each boundary and G_σ ∗ its blurred image (tabulated: the edge
+// function Φ of the distance is wrong for holes this small). Levenberg–Marquardt over
 // (c, the ellipse, σ, B, D, g) with k the model's, Huber-weighted against clutter at the
 // window's edge. Fitted centres are a few hundredths of a pixel from the truth where
 // thresholded ones are tenths. The checks a non-CCC fails: the hole (a dark disk fitted to the
@@ -14,10 +15,15 @@
 // noise, the centre's uncertainty.
 #pragma once
 
+#include <array>
+#include <cstdint>
 #include <vector>
 
 #include <Eigen/Core>
 
+#include "teleaid/geometry/camera_model.hpp"
+#include "teleaid/geometry/target_model.hpp"
+#include "teleaid/geometry/transform.hpp"
 #include "teleaid/image/image.hpp"
 #include "teleaid/vision/ellipse_fit.hpp"
 
@@ -69,6 +75,53 @@ public:
 
 private:
     std::vector<float> x_, y_, value_;  // window pixels relative to the guess
+    const char* reason_ = "";
+};
+
+}  // namespace teleaid
+
+namespace teleaid {
+
+// The five rings of one target fitted together (issue 11): where each ring alone is too small
+// for its hole to be told from a dark dot (6–8 px across under 1.5–2 px of blur), the five
+// share one pose and one blur, so their holes are weighed together. The model is the one
+// above for each ring, its centre and ellipse given by the pose through the camera, with its
+// own background, slope and darkness. Levenberg–Marquardt over (pose, σ, and per ring B, D, g).
+struct TargetRingsFit {
+    Transform T_camera_target = Transform::Identity();
+    std::array<Eigen::Vector2d, kTargetPoints> centre_px{};  // distorted image
+    std::array<EllipseParams, kTargetPoints> outer{};        // distorted image, local affine
+    std::array<double, kTargetPoints> darkness{}, background{};
+    std::array<double, kTargetPoints> hole_snr{};  // each ring's share of the hole evidence
+    double hole_snr_total = 0.0;                   // √(Σ ΔSSE) / noise over the five
+    double blur_sigma_px = 0.0;
+    double rms_residual = 0.0;  // grey levels, inliers
+    double centre_shift_px = 0.0;  // largest move of a centre from the guess pose's
+    int iterations = 0;
+};
+
+struct TargetRingsLimits {
+    double min_hole_snr_total = 6.0;  // the five holes together
+    double min_ring_hole_snr = 1.0;   // and each one: a dark dot among four rings fails here
+    double min_darkness = 6.0;        // grey levels, each ring
+    double max_residual_over_noise = 1.5;
+    double max_centre_shift_px = 2.5;
+    double max_blur_px = 3.0;
+};
+
+// Owns scratch for the five windows; fit() allocates nothing. Not thread-safe.
+class TargetRingsFitter {
+public:
+    TargetRingsFitter(const CameraModel& camera, const TargetModel& target);
+    bool fit(ImageView image, const Transform& T_camera_target_guess, double noise_sigma, const TargetRingsLimits& limits,
+             TargetRingsFit& out);
+    const char* reason() const { return reason_; }
+
+private:
+    CameraModel camera_;
+    TargetModel target_;
+    std::vector<float> x_, y_, value_;  // window pixels relative to each ring's window centre
+    std::vector<std::uint8_t> ring_;    // which ring a pixel belongs to
     const char* reason_ = "";
 };
 
