@@ -91,6 +91,18 @@ TEST(GoalFile, RoundTripsExactly) {
     EXPECT_EQ(goal_to_toml(back.value()), text);
 }
 
+TEST(GoalFile, ATimeWithQuotesBackslashesOrControlCharactersRoundTrips) {
+    // A goal file edited by hand (or damaged) may hold any time string; writing it back must
+    // not make a file that no longer parses (found by fuzz_goal: a time full of backslashes).
+    // The name is checked (letters, digits, '-', '_', '.'); the time is only shown.
+    Goal g = some_goal();
+    g.time = "2026-12-18T0\\\\9:00:00Z \"noon\"\tlocal\x01";
+    auto back = parse_goal(goal_to_toml(g), "goal.toml");
+    ASSERT_TRUE(back.ok()) << back.message() << "\n" << goal_to_toml(g);
+    EXPECT_EQ(back->name, g.name);
+    EXPECT_EQ(back->time, g.time);
+}
+
 TEST(GoalFile, WrittenAndReadBackThroughTheDisk) {
     TempDir dir;
     ASSERT_FALSE(dir.path().empty());

@@ -21,6 +21,26 @@ std::string num(double v) {
     return s;
 }
 
+// A TOML basic string: the name and time come back from a file, so they may hold quotes,
+// backslashes or control characters (the parser has already checked the UTF-8).
+std::string toml_string(const std::string& v) {
+    std::string s = "\"";
+    for (const char c : v) {
+        const auto u = static_cast<unsigned char>(c);
+        if (c == '"' || c == '\\') {
+            s += '\\';
+            s += c;
+        } else if (u < 0x20 || u == 0x7f) {
+            char buf[8];
+            std::snprintf(buf, sizeof buf, "\\u%04X", static_cast<unsigned>(u));
+            s += buf;
+        } else {
+            s += c;
+        }
+    }
+    return s + "\"";
+}
+
 std::string short_num(double v) {
     char buf[40];
     std::snprintf(buf, sizeof buf, "%.10g", v);
@@ -189,8 +209,8 @@ std::string goal_to_toml(const Goal& g) {
     s += "# teleaid goal: the pose of the target in the camera frame at the goal position, and the\n"
          "# camera and target it was taken with (it is refused with any other).\n";
     s += "teleaid_goal = 1\n";
-    s += "name = \"" + g.name + "\"\n";
-    s += "time = \"" + g.time + "\"\n";
+    s += "name = " + toml_string(g.name) + "\n";
+    s += "time = " + toml_string(g.time) + "\n";
     s += "# 4x4, row-major, mm: maps target coordinates into camera coordinates.\n";
     s += "T_camera_target = [\n";
     const Eigen::Matrix4d m = g.T_camera_target.matrix();
