@@ -251,7 +251,7 @@ void Detector::blob_candidates(ImageView image) {
         const double a1 = double(2 * h1 + 1) * (2 * h1 + 1), a2 = double(2 * h2 + 1) * (2 * h2 + 1);
         const int step = std::max(1, static_cast<int>(R / 2.0));
         // A ring's inner box is (1 − k²) dark at best; demand a response well above the noise.
-        const double min_response = std::max(5.0, 5.0 * sigma / std::sqrt(a1));
+        const double min_response = std::max(4.0, 3.5 * sigma / std::sqrt(a1));
         const int gw = (W - 2 * h2 - 2) / step, gh = (H - 2 * h2 - 2) / step;
         if (gw < 3 || gh < 3) continue;
         auto response = [&](int gx, int gy) {
@@ -289,8 +289,9 @@ void Detector::rank_ring_blobs(ImageView image) {
     // ranks them. The strongest by response and hole together are each moved to where a
     // blurred ring of its scale correlates best (normalised, so a faint ring ranks with a dark
     // one), and scored by that correlation.
-    std::sort(ring_blobs_.begin(), ring_blobs_.end(),
-              [](const BlobCandidate& a, const BlobCandidate& b) { return a.score + 2.0 * a.hole_score > b.score + 2.0 * b.hole_score; });
+    // By response alone: under 1.5–2 px of blur a 6 px ring's hole box is darker than its band,
+    // so the hole score would rank the true rings last.
+    std::sort(ring_blobs_.begin(), ring_blobs_.end(), [](const BlobCandidate& a, const BlobCandidate& b) { return a.score > b.score; });
     if (ring_blobs_.size() > kMaxRankedBlobs) ring_blobs_.resize(kMaxRankedBlobs);
     for (BlobCandidate& b : ring_blobs_) {
         const std::size_t t = static_cast<std::size_t>(std::find(kRadii.begin(), kRadii.end(), b.radius_px) - kRadii.begin());
@@ -366,7 +367,7 @@ bool Detector::fit_small_target(ImageView image, std::size_t n_blobs, int max_la
     TargetParams loose = params_.target;
     loose.p5_tolerance_rel = std::max(loose.p5_tolerance_rel, 0.7);
     loose.max_size_mismatch = std::max(loose.max_size_mismatch, 0.4);
-    std::array<TargetMatch, 8> layouts{};
+    std::array<TargetMatch, 16> layouts{};
     const int n_layouts = std::min(max_layouts, find_target_matches(blob_cccs_, target_, loose, layouts, deadline_));
     const double noise = threshold_.last_noise_sigma();
     for (int m = 0; m < n_layouts && !deadline_.passed(); ++m) {
@@ -573,7 +574,7 @@ bool Detector::detect_symmetric(ImageView image, Detection& out) {
     // budget first (run first, it cost the fast trajectory 36 of 300 frames).
     if (deadline_.passed()) return false;
     rank_ring_blobs(image);
-    return fit_small_target(image, std::min(ring_blobs_.size(), kMaxLayoutBlobs), static_cast<int>(matches_.size()), out);
+    return fit_small_target(image, std::min(ring_blobs_.size(), kMaxLayoutBlobs), 16, out);
 }
 
 bool Detector::card_is_clear(std::span<const Ccc> cccs, std::span<const Ccc> five, const Transform& T_camera_target) const {

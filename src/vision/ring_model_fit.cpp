@@ -445,7 +445,9 @@ namespace {
 
 constexpr int kPoseParams = 6;               // rotation vector (applied on the left), translation mm
 constexpr int kRingParams = 4;               // B, D, gx, gy
-constexpr int kJointParams = kPoseParams + 1 + kRingParams * kTargetPoints;
+// Last, each ring's own centre offset from where the pose puts it (the check, not the model).
+constexpr int kOffsetBase = kPoseParams + 1 + kRingParams * kTargetPoints;
+constexpr int kJointParams = kOffsetBase + 2 * kTargetPoints;
 constexpr int kSigmaIndex = kPoseParams;
 using JointVector = Eigen::Matrix<double, kJointParams, 1>;
 using JointMatrix = Eigen::Matrix<double, kJointParams, kJointParams>;
@@ -584,8 +586,8 @@ bool TargetRingsFitter::fit(ImageView image, const Transform& T_guess, double no
     };
     auto ring_vector = [&](const JointVector& th, const RingGeometry& g, int i, double kk) {
         Vector t;
-        t[kCx] = g.centre.x() - window_centre[i].x();
-        t[kCy] = g.centre.y() - window_centre[i].y();
+        t[kCx] = g.centre.x() + th[kOffsetBase + 2 * i] - window_centre[i].x();
+        t[kCy] = g.centre.y() + th[kOffsetBase + 2 * i + 1] - window_centre[i].y();
         t[kQa] = g.Q(0, 0);
         t[kQb] = g.Q(0, 1);
         t[kQc] = g.Q(1, 1);
@@ -610,7 +612,8 @@ bool TargetRingsFitter::fit(ImageView image, const Transform& T_guess, double no
         }
         return c;
     };
-    auto minimise_joint = [&](JointVector& th, double kk, int max_iterations, bool pose_free, int& iterations) {
+    JointMatrix last_H = JointMatrix::Identity();  // JᵀWJ at minimise_joint's last linearisation
+    auto minimise_joint = [&](JointVector& th, double kk, int max_iterations, bool pose_free, bool offsets_free, int& iterations) {
         double cost = cost_at(th, kk, nullptr);
         double lambda = 1e-3;
         bool converged = false;
@@ -637,8 +640,8 @@ bool TargetRingsFitter::fit(ImageView image, const Transform& T_guess, double no
             JointMatrix H = JointMatrix::Zero();
             JointVector grad = JointVector::Zero();
             Pixel px;
-            std::array<int, 11> idx{};
-            std::array<double, 11> J{};
+            std::array<int, 13> idx{};
+            std::array<double, 13> J{};
             for (int n = 0; n < N; ++n) {
                 const int i = ring_[n];
                 const Vector& ti = t[i];
@@ -666,19 +669,27 @@ bool TargetRingsFitter::fit(ImageView image, const Transform& T_guess, double no
                 J[9] = x_[n] - ti[kCx];
                 idx[10] = base + 3;
                 J[10] = y_[n] - ti[kCy];
-                for (int a = 0; a < 11; ++a) {
+                idx[11] = kOffsetBase + 2 * i;
+                J[11] = dgeom[0];
+                idx[12] = kOffsetBase + 2 * i + 1;
+                J[12] = dgeom[1];
+                for (int a = 0; a < 13; ++a) {
                     const double wa = w * J[a];
                     grad[idx[a]] += wa * r;
-                    for (int b = 0; b < 11; ++b) H(idx[a], idx[b]) += wa * J[b];
+                    for (int b = 0; b < 13; ++b) H(idx[a], idx[b]) += wa * J[b];
                 }
             }
+            auto hold = [&](int m) {
+                H.row(m).setZero();
+                H.col(m).setZero();
+                H(m, m) = 1.0;
+                grad[m] = 0.0;
+            };
             if (!pose_free)
-                for (int m = 0; m < kPoseParams; ++m) {
-                    H.row(m).setZero();
-                    H.col(m).setZero();
-                    H(m, m) = 1.0;
-                    grad[m] = 0.0;
-                }
+                for (int m = 0; m < kPoseParams; ++m) hold(m);
+            if (!offsets_free)
+                for (int m = kOffsetBase; m < kJointParams; ++m) hold(m);
+            last_H = H;
             bool stepped = false;
             while (lambda < 1e8) {
                 JointMatrix A = H;
@@ -702,7 +713,8 @@ bool TargetRingsFitter::fit(ImageView image, const Transform& T_guess, double no
                 // A trust region: no centre moves more than a pixel, no size more than a quarter.
                 double move = 0.0, size_change = 0.0;
                 for (int i = 0; i < kTargetPoints; ++i) {
-                    move = std::max(move, (gn[i].centre - g[i].centre).norm());
+                    const Eigen::Vector2d offset_step(step[kOffsetBase + 2 * i], step[kOffsetBase + 2 * i + 1]);
+                    move = std::max(move, (gn[i].centre - g[i].centre + offset_step).norm());
                     size_change = std::max(size_change, std::abs(gn[i].Q.trace() / g[i].Q.trace() - 1.0));
                 }
                 if (move > 1.0 || size_change > 0.5 || std::abs(step[kSigmaIndex]) > 0.5 * th[kSigmaIndex] + 0.2) {
@@ -727,8 +739,8 @@ bool TargetRingsFitter::fit(ImageView image, const Transform& T_guess, double no
 
     // The light first, at the guess's geometry; then the pose with it.
     int iterations = 0, light_iterations = 0;
-    minimise_joint(theta, k, 6, /*pose_free=*/false, light_iterations);
-    minimise_joint(theta, k, kMaxJointIterations, /*pose_free=*/true, iterations);
+    minimise_joint(theta, k, 6, /*pose_free=*/false, /*offsets_free=*/false, light_iterations);
+    minimise_joint(theta, k, kMaxJointIterations, /*pose_free=*/true, /*offsets_free=*/false, iterations);
     out.iterations = iterations;
     std::array<double, kTargetPoints> ring_cost{}, disk_cost{};
     const double cost = cost_at(theta, k, &ring_cost);
@@ -779,15 +791,26 @@ bool TargetRingsFitter::fit(ImageView image, const Transform& T_guess, double no
         reason_ = "target rings: blurred past their holes";
         return false;
     }
-    for (int i = 0; i < kTargetPoints; ++i)
+    // One print under one light: each ring's contrast D/B is the same whatever the light's
+    // ramp (it scales B and D alike), and a blob of clutter taken for a ring has its own.
+    double contrast_lo = 1e9, contrast_hi = 0.0;
+    for (int i = 0; i < kTargetPoints; ++i) {
         if (out.darkness[i] < limits.min_darkness) {
             reason_ = "target rings: a ring too faint";
             return false;
         }
+        const double contrast = out.darkness[i] / std::max(1.0, out.background[i]);
+        contrast_lo = std::min(contrast_lo, contrast);
+        contrast_hi = std::max(contrast_hi, contrast);
+    }
+    if (contrast_hi > limits.max_contrast_ratio * contrast_lo) {
+        reason_ = "target rings: the rings' contrasts differ";
+        return false;
+    }
     // The holes: the same five as dark disks, fitted again from here.
     JointVector disk = theta;
     int disk_iterations = 0;
-    const double dcost = minimise_joint(disk, 0.0, kMaxJointIterations / 2, /*pose_free=*/true, disk_iterations);
+    const double dcost = minimise_joint(disk, 0.0, kMaxJointIterations / 2, /*pose_free=*/true, /*offsets_free=*/false, disk_iterations);
     cost_at(disk, 0.0, &disk_cost);
     out.hole_snr_total = std::sqrt(std::max(0.0, dcost - cost)) / noise;
     double weakest = 1e9;
@@ -803,6 +826,26 @@ bool TargetRingsFitter::fit(ImageView image, const Transform& T_guess, double no
     if (weakest < limits.min_ring_hole_snr) {
         reason_ = "target rings: a ring's hole is not seen";
         return false;
+    }
+    // Each ring where it lies by itself: its centre let go of the pose (pose held, light free)
+    // must stay where the pose puts it. A ring near, but not at, the layout's place (a stray
+    // CCC beside an incomplete target) passes the joint fit and fails here.
+    JointVector free = theta;
+    int free_iterations = 0;
+    minimise_joint(free, k, 8, /*pose_free=*/false, /*offsets_free=*/true, free_iterations);
+    const double dof = std::max(1, N - kJointParams);
+    const double s2 = std::max(noise * noise, sse / dof);
+    const JointMatrix cov = last_H.ldlt().solve(JointMatrix::Identity()) * s2;
+    for (int i = 0; i < kTargetPoints; ++i) {
+        const Eigen::Vector2d offset(free[kOffsetBase + 2 * i], free[kOffsetBase + 2 * i + 1]);
+        const Eigen::Matrix2d c = cov.block<2, 2>(kOffsetBase + 2 * i, kOffsetBase + 2 * i);
+        out.ring_offset_px[i] = offset.norm();
+        const double chi2 = c.allFinite() && c.determinant() > 0.0 ? offset.dot(c.ldlt().solve(offset)) : 1e9;
+        out.ring_offset_chi2[i] = chi2;
+        if (offset.norm() > limits.max_ring_offset_px || chi2 > limits.max_ring_offset_chi2) {
+            reason_ = "target rings: a ring lies off the pose's place";
+            return false;
+        }
     }
     return true;
 }

@@ -109,9 +109,9 @@ private:
     // Ring scales (outer radius px) below what the threshold's components find reliably, and a
     // blurred ring's image at each for ranking the blobs.
     static constexpr std::array<double, 3> kRadii{3.0, 4.2, 6.0};
-    static constexpr std::size_t kMaxRankedBlobs = 192;
+    static constexpr std::size_t kMaxRankedBlobs = 512;
     static constexpr std::size_t kMaxLayoutBlobs = 40;  // the best-ranked, for the small target's layout search
-    static constexpr double kMinRingCorrelation = 0.45;
+    static constexpr double kMinRingCorrelation = 0.3;
     std::array<std::vector<float>, 3> ring_templates_;
     std::array<int, 3> template_half_{};
     std::array<double, 3> template_mean_{}, template_var_{};

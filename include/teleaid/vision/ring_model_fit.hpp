@@ -97,16 +97,22 @@ struct TargetRingsFit {
     double blur_sigma_px = 0.0;
     double rms_residual = 0.0;  // grey levels, inliers
     double centre_shift_px = 0.0;  // largest move of a centre from the guess pose's
+    // Each ring's own centre (let go of the pose) from the pose's: px, and χ² (2 dof) against
+    // its uncertainty.
+    std::array<double, kTargetPoints> ring_offset_px{}, ring_offset_chi2{};
     int iterations = 0;
 };
 
 struct TargetRingsLimits {
     double min_hole_snr_total = 6.0;  // the five holes together
-    double min_ring_hole_snr = 1.0;   // and each one: a dark dot among four rings fails here
+    double min_ring_hole_snr = 0.0;   // and each one shows some: a dark dot among four rings fails here
     double min_darkness = 6.0;        // grey levels, each ring
+    double max_contrast_ratio = 2.0;  // the most against the least D/B of the five
     double max_residual_over_noise = 1.5;
     double max_centre_shift_px = 2.5;
     double max_blur_px = 3.0;
+    double max_ring_offset_px = 0.8;     // a ring's own centre from the pose's
+    double max_ring_offset_chi2 = 13.8;  // χ²(2) at 0.1 %
 };
 
 // Owns scratch for the five windows; fit() allocates nothing. Not thread-safe.
