@@ -344,7 +344,7 @@ void Detector::keep_strongest_per_place(std::vector<BlobCandidate>& blobs) {
     blobs.resize(kept);
 }
 
-bool Detector::fit_small_target(ImageView image, std::size_t n_blobs, int max_layouts, Detection& out) {
+bool Detector::fit_small_target(ImageView image, std::size_t n_blobs, int max_layouts, const Deadline& deadline, Detection& out) {
     const double k = target_.ring_inner_over_outer();
     blob_cccs_.clear();
     for (std::size_t q = 0; q < n_blobs; ++q) {
@@ -368,9 +368,9 @@ bool Detector::fit_small_target(ImageView image, std::size_t n_blobs, int max_la
     loose.p5_tolerance_rel = std::max(loose.p5_tolerance_rel, 0.7);
     loose.max_size_mismatch = std::max(loose.max_size_mismatch, 0.4);
     std::array<TargetMatch, 16> layouts{};
-    const int n_layouts = std::min(max_layouts, find_target_matches(blob_cccs_, target_, loose, layouts, deadline_));
+    const int n_layouts = std::min(max_layouts, find_target_matches(blob_cccs_, target_, loose, layouts, deadline));
     const double noise = threshold_.last_noise_sigma();
-    for (int m = 0; m < n_layouts && !deadline_.passed(); ++m) {
+    for (int m = 0; m < n_layouts && !deadline.passed() && !deadline_.passed(); ++m) {
         std::array<Eigen::Vector2d, kTargetPoints> rough;
         for (int i = 0; i < kTargetPoints; ++i) rough[i] = blob_cccs_[static_cast<std::size_t>(layouts[m].ccc[i])].centre_px;
         PlanarPose guess;
@@ -425,6 +425,15 @@ bool Detector::detect_symmetric(ImageView image, Detection& out) {
     if (deadline_.passed()) return false;
     blob_candidates(image);
     symmetric_cccs_.clear();
+    // First, in a share of the budget, a target too small and dim for the measurement below
+    // (issue 11): its five rings fitted together. A share, because smeared rings need the rest.
+    bool small_done = false;
+    if (!deadline_.passed()) {
+        rank_ring_blobs(image);
+        const Deadline share(params_.ccc.time_budget_ms > 0.0 ? kSmallTargetShare * params_.ccc.time_budget_ms : 0.0);
+        if (fit_small_target(image, std::min(ring_blobs_.size(), kMaxLayoutBlobs), 16, share, out)) return true;
+        small_done = !share.expired();
+    }
     // The operator's contrast control holds here too: a threshold pushed below the rings'
     // grey (a negative offset) asks for rings at least that much darker than their card.
     BlurredRingLimits limits;
@@ -569,12 +578,9 @@ bool Detector::detect_symmetric(ImageView image, Detection& out) {
         out.symmetric = true;
         return true;
     }
-    // Last, where time is left, a target too small and dim for the measurement above: its
-    // five rings fitted together (issue 11). Last, because the smeared rings above need the
-    // budget first (run first, it cost the fast trajectory 36 of 300 frames).
-    if (deadline_.passed()) return false;
-    rank_ring_blobs(image);
-    return fit_small_target(image, std::min(ring_blobs_.size(), kMaxLayoutBlobs), 16, out);
+    // Where its share ran out and time is left, the small target's remaining layouts.
+    if (small_done || deadline_.passed()) return false;
+    return fit_small_target(image, std::min(ring_blobs_.size(), kMaxLayoutBlobs), 16, Deadline{}, out);
 }
 
 bool Detector::card_is_clear(std::span<const Ccc> cccs, std::span<const Ccc> five, const Transform& T_camera_target) const {

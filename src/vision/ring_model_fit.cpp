@@ -737,9 +737,32 @@ bool TargetRingsFitter::fit(ImageView image, const Transform& T_guess, double no
         return cost;
     };
 
-    // The light first, at the guess's geometry; then the pose with it.
+    // One print under one light: each ring dark enough, and its contrast D/B the same whatever
+    // the light's ramp (it scales B and D alike); a blob of clutter taken for a ring has its own.
+    auto light_is_one_print = [&](const JointVector& th) {
+        double contrast_lo = 1e9, contrast_hi = 0.0;
+        for (int i = 0; i < kTargetPoints; ++i) {
+            const double B = th[kPoseParams + 1 + kRingParams * i], D = th[kPoseParams + 1 + kRingParams * i + 1];
+            if (D < limits.min_darkness) {
+                reason_ = "target rings: a ring too faint";
+                return false;
+            }
+            const double contrast = D / std::max(1.0, B);
+            contrast_lo = std::min(contrast_lo, contrast);
+            contrast_hi = std::max(contrast_hi, contrast);
+        }
+        if (contrast_hi > limits.max_contrast_ratio * contrast_lo) {
+            reason_ = "target rings: the rings' contrasts differ";
+            return false;
+        }
+        return true;
+    };
+
+    // The light first, at the guess's geometry (most layouts of clutter end here, cheaply);
+    // then the pose with it.
     int iterations = 0, light_iterations = 0;
     minimise_joint(theta, k, 6, /*pose_free=*/false, /*offsets_free=*/false, light_iterations);
+    if (!light_is_one_print(theta)) return false;
     minimise_joint(theta, k, kMaxJointIterations, /*pose_free=*/true, /*offsets_free=*/false, iterations);
     out.iterations = iterations;
     std::array<double, kTargetPoints> ring_cost{}, disk_cost{};
@@ -791,22 +814,7 @@ bool TargetRingsFitter::fit(ImageView image, const Transform& T_guess, double no
         reason_ = "target rings: blurred past their holes";
         return false;
     }
-    // One print under one light: each ring's contrast D/B is the same whatever the light's
-    // ramp (it scales B and D alike), and a blob of clutter taken for a ring has its own.
-    double contrast_lo = 1e9, contrast_hi = 0.0;
-    for (int i = 0; i < kTargetPoints; ++i) {
-        if (out.darkness[i] < limits.min_darkness) {
-            reason_ = "target rings: a ring too faint";
-            return false;
-        }
-        const double contrast = out.darkness[i] / std::max(1.0, out.background[i]);
-        contrast_lo = std::min(contrast_lo, contrast);
-        contrast_hi = std::max(contrast_hi, contrast);
-    }
-    if (contrast_hi > limits.max_contrast_ratio * contrast_lo) {
-        reason_ = "target rings: the rings' contrasts differ";
-        return false;
-    }
+    if (!light_is_one_print(theta)) return false;
     // The holes: the same five as dark disks, fitted again from here.
     JointVector disk = theta;
     int disk_iterations = 0;

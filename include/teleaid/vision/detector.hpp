@@ -79,7 +79,7 @@ private:
     // The first `n_blobs` of ring_blobs_ (up to `max_layouts` of their layouts), too small to be measured one by one: five in the
     // target's layout (loosely, at the blobs' rough centres) give a pose, and the five rings
     // fitted together from it (TargetRingsFitter) must show their holes; true on a detection.
-    bool fit_small_target(ImageView image, std::size_t n_blobs, int max_layouts, Detection& out);
+    bool fit_small_target(ImageView image, std::size_t n_blobs, int max_layouts, const Deadline& deadline, Detection& out);
     // Ranks the blobs by their correlation with a blurred ring of their scale (ring_blobs_).
     void rank_ring_blobs(ImageView image);
 
@@ -110,7 +110,8 @@ private:
     // blurred ring's image at each for ranking the blobs.
     static constexpr std::array<double, 3> kRadii{3.0, 4.2, 6.0};
     static constexpr std::size_t kMaxRankedBlobs = 512;
-    static constexpr std::size_t kMaxLayoutBlobs = 40;  // the best-ranked, for the small target's layout search
+    static constexpr std::size_t kMaxLayoutBlobs = 24;
+    static constexpr double kSmallTargetShare = 0.3;  // of the frame's budget, for the small target first  // the best-ranked, for the small target's layout search
     static constexpr double kMinRingCorrelation = 0.3;
     std::array<std::vector<float>, 3> ring_templates_;
     std::array<int, 3> template_half_{};

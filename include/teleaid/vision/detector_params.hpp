@@ -69,9 +69,9 @@ struct CccParams {
     // dark components at most are measured by point symmetry (blurred_ccc.hpp) instead; 0: off.
     int symmetry_candidates = 24;
     // The whole detection's time budget per frame, ms: once spent, the search stops (largest
-    // candidates first) and the frame is reported as not found. A third of a 30 fps frame
-    // interval at most; 0: none (offline tools only).
-    double time_budget_ms = 8.0;
+    // candidates first) and the frame is reported as not found. Under two fifths of a 30 fps
+    // frame interval; 0: none (offline tools only).
+    double time_budget_ms = 12.0;
 };
 
 struct TargetParams {
