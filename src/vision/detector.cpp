@@ -1,4 +1,6 @@
 #include "teleaid/vision/detector.hpp"
+
+#include "teleaid/geometry/transform.hpp"
 #include "teleaid/vision/ring_model_fit.hpp"
 
 #include <algorithm>
@@ -376,8 +378,25 @@ bool Detector::fit_small_target(ImageView image, std::size_t n_blobs, int max_la
         PlanarPose guess;
         if (!estimate_planar_pose(camera_, target_.points_mm, rough, params_.pose, guess)) continue;
         if (guess.rms_px > 1.5 || guess.T_camera_target.linear()(2, 2) <= 0.0) continue;
-        TargetRingsFit fit;
-        if (!rings_fit_.fit(image, guess.T_camera_target, noise, TargetRingsLimits{}, fit)) continue;
+        // Rings a few pixels across barely show the card's tilt: the layout's two poses (IPPE's
+        // minima) may both fit. Both are fitted; where they explain the pixels alike, the
+        // orientation is not known and nothing is reported.
+        TargetRingsFit fit, other;
+        const bool ok = rings_fit_.fit(image, guess.T_camera_target, noise, TargetRingsLimits{}, fit);
+        const bool other_ok = guess.distinct_minima && rings_fit_.fit(image, guess.alternative, noise, TargetRingsLimits{}, other);
+        if (!ok && !other_ok) continue;
+        if (ok && other_ok) {
+            const double angle_deg = rotation_angle_between(fit.T_camera_target.linear(), other.T_camera_target.linear()) * 180.0 / std::numbers::pi;
+            if (angle_deg > kSamePoseDeg && std::abs(fit.cost - other.cost) < kPoseEvidenceSigma2 * noise * noise) continue;
+            if (other.cost < fit.cost) fit = other;
+        } else if (other_ok) {
+            if (other.cost > fit.cost + kPoseEvidenceSigma2 * noise * noise && fit.cost > 0.0) continue;  // the better one failed a check
+            fit = other;
+        } else if (guess.distinct_minima && other.cost > 0.0 && other.cost < fit.cost + kPoseEvidenceSigma2 * noise * noise) {
+            continue;  // the other pose fits as well, though a check refused it
+        }
+        // A far, small target's orientation may be too uncertain to show: 3σ within 5°.
+        if (fit.rotation_sigma_deg > kMaxSmallRotationSigmaDeg) continue;
         std::array<Ccc, kTargetPoints> five;
         for (int i = 0; i < kTargetPoints; ++i) {
             Ccc& c = five[i];

@@ -767,6 +767,7 @@ bool TargetRingsFitter::fit(ImageView image, const Transform& T_guess, double no
     out.iterations = iterations;
     std::array<double, kTargetPoints> ring_cost{}, disk_cost{};
     const double cost = cost_at(theta, k, &ring_cost);
+    out.cost = cost;
     if (!std::isfinite(cost) || !theta.allFinite()) {
         reason_ = "target rings: the fit diverged";
         return false;
@@ -844,6 +845,15 @@ bool TargetRingsFitter::fit(ImageView image, const Transform& T_guess, double no
     const double dof = std::max(1, N - kJointParams);
     const double s2 = std::max(noise * noise, sse / dof);
     const JointMatrix cov = last_H.ldlt().solve(JointMatrix::Identity()) * s2;
+    {
+        // The pose's own uncertainty, from the last joint (pose-free) linearisation.
+        int it = 0;
+        JointVector again = theta;
+        minimise_joint(again, k, 1, /*pose_free=*/true, /*offsets_free=*/false, it);
+        const JointMatrix pose_cov = last_H.ldlt().solve(JointMatrix::Identity()) * s2;
+        Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> re(pose_cov.block<3, 3>(0, 0));
+        out.rotation_sigma_deg = std::sqrt(std::max(0.0, re.eigenvalues()(2))) * 180.0 / std::numbers::pi;
+    }
     for (int i = 0; i < kTargetPoints; ++i) {
         const Eigen::Vector2d offset(free[kOffsetBase + 2 * i], free[kOffsetBase + 2 * i + 1]);
         const Eigen::Matrix2d c = cov.block<2, 2>(kOffsetBase + 2 * i, kOffsetBase + 2 * i);

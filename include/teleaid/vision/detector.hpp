@@ -111,7 +111,12 @@ private:
     static constexpr std::array<double, 3> kRadii{3.0, 4.2, 6.0};
     static constexpr std::size_t kMaxRankedBlobs = 512;
     static constexpr std::size_t kMaxLayoutBlobs = 24;
-    static constexpr double kSmallTargetShare = 0.3;  // of the frame's budget, for the small target first  // the best-ranked, for the small target's layout search
+    static constexpr double kSmallTargetShare = 0.3;  // of the frame's budget, for the small target first
+    // A small target's two poses are told apart where their fits differ by this many σ² of
+    // cost; poses closer than kSamePoseDeg are one.
+    static constexpr double kPoseEvidenceSigma2 = 9.0;
+    static constexpr double kSamePoseDeg = 2.0;
+    static constexpr double kMaxSmallRotationSigmaDeg = 1.6;  // the best-ranked, for the small target's layout search
     static constexpr double kMinRingCorrelation = 0.3;
     std::array<std::vector<float>, 3> ring_templates_;
     std::array<int, 3> template_half_{};

@@ -86,7 +86,13 @@ namespace teleaid {
 // for its hole to be told from a dark dot (6–8 px across under 1.5–2 px of blur), the five
 // share one pose and one blur, so their holes are weighed together. The model is the one
 // above for each ring, its centre and ellipse given by the pose through the camera, with its
-// own background, slope and darkness. Levenberg–Marquardt over (pose, σ, and per ring B, D, g).
+// own background, slope and darkness. Levenberg–Marquardt over (pose, σ, and per ring B, D, g):
+// the light first at the guess's pose, then all. Accepted where every ring is dark enough and
+// the five contrasts D/B agree (one print under one light), the model fits to the noise, the
+// five holes together are seen (the same fit with dark disks is worse by min_hole_snr_total σ)
+// and each ring shows some, and each ring's own centre, let go of the pose, stays where the
+// pose puts it (a stray ring beside an incomplete target does not). The caller tells the
+// layout's two planar poses apart (cost, rotation_sigma_deg).
 struct TargetRingsFit {
     Transform T_camera_target = Transform::Identity();
     std::array<Eigen::Vector2d, kTargetPoints> centre_px{};  // distorted image
@@ -96,6 +102,8 @@ struct TargetRingsFit {
     double hole_snr_total = 0.0;                   // √(Σ ΔSSE) / noise over the five
     double blur_sigma_px = 0.0;
     double rms_residual = 0.0;  // grey levels, inliers
+    double cost = 0.0;          // the fit's Huber cost (grey levels²), set once the pose is fitted
+    double rotation_sigma_deg = 0.0;  // the pose's orientation uncertainty (largest axis, 1σ)
     double centre_shift_px = 0.0;  // largest move of a centre from the guess pose's
     // Each ring's own centre (let go of the pose) from the pose's: px, and χ² (2 dof) against
     // its uncertainty.
