@@ -456,6 +456,7 @@ constexpr int kMaxJointIterations = 20;
 struct RingGeometry {
     Eigen::Vector2d centre = Eigen::Vector2d::Zero();  // distorted image, px
     Eigen::Matrix2d Q = Eigen::Matrix2d::Identity();    // outer form: xᵀQx = 1 on the outer edge
+    Eigen::Matrix2d J = Eigen::Matrix2d::Identity();    // px per mm of the target plane about the centre
 };
 
 Transform apply_pose_step(const Transform& T, const double* d) {
@@ -476,7 +477,7 @@ bool ring_geometry(const CameraModel& camera, const Transform& T, const Eigen::V
     out.centre = camera.project(pc);
     const Eigen::Vector2d du = (camera.project(T * (P + Eigen::Vector3d(h, 0, 0))) - camera.project(T * (P - Eigen::Vector3d(h, 0, 0)))) / (2 * h);
     const Eigen::Vector2d dv = (camera.project(T * (P + Eigen::Vector3d(0, h, 0))) - camera.project(T * (P - Eigen::Vector3d(0, h, 0)))) / (2 * h);
-    Eigen::Matrix2d J;
+    Eigen::Matrix2d& J = out.J;
     J.col(0) = du;
     J.col(1) = dv;
     const double det = J.determinant();
@@ -537,15 +538,7 @@ bool TargetRingsFitter::fit(ImageView image, const Transform& T_guess, double no
         // The card's edge may pass just beyond a ring (its margin is not known, only that the
         // ring is on the card): pixels whose plane point lies outside the rings' rectangle,
         // grown by a ring radius, are not the ring's and not its background.
-        Eigen::Matrix2d J_plane;  // px → mm about the ring, from its outer form's affine map
-        {
-            const Eigen::Vector3d pc = T_guess * target_.points_mm[i];
-            const double h = 0.25 * R_mm;
-            J_plane.col(0) = (camera_.project(T_guess * (target_.points_mm[i] + Eigen::Vector3d(h, 0, 0))) - g0[i].centre) / h;
-            J_plane.col(1) = (camera_.project(T_guess * (target_.points_mm[i] + Eigen::Vector3d(0, h, 0))) - g0[i].centre) / h;
-            (void)pc;
-            J_plane = J_plane.inverse().eval();
-        }
+        const Eigen::Matrix2d J_plane = g0[i].J.inverse();  // mm per px about the ring
         double border_sum = 0.0, band_sum = 0.0;
         int border_n = 0, band_n = 0;
         for (int v = cv - half; v <= cv + half; ++v) {
