@@ -604,14 +604,8 @@ bool Detector::detect_symmetric(ImageView image, Detection& out) {
 
 bool Detector::card_is_clear(std::span<const Ccc> cccs, std::span<const Ccc> five, const Transform& T_camera_target) const {
     // The rings' rectangle on the target plane, grown by one ring diameter.
-    const double margin = target_.ring_outer_diameter_mm;
-    Eigen::Vector2d lo = target_.points_mm[0].head<2>(), hi = lo;
-    for (const Eigen::Vector3d& p : target_.points_mm) {
-        lo = lo.cwiseMin(p.head<2>());
-        hi = hi.cwiseMax(p.head<2>());
-    }
-    lo.array() -= margin;
-    hi.array() += margin;
+    Eigen::Vector2d lo, hi;
+    target_.centres_rectangle_mm(target_.ring_outer_diameter_mm, lo, hi);
     const Eigen::Matrix3d R_target_camera = T_camera_target.linear().transpose();
     const Eigen::Vector3d origin = -(R_target_camera * T_camera_target.translation());  // camera centre, target frame
     double mean_radius = 0.0;

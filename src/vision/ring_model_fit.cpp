@@ -515,18 +515,11 @@ bool TargetRingsFitter::fit(ImageView image, const Transform& T_guess, double no
     ring_.clear();
     JointVector theta = JointVector::Zero();
     theta[kSigmaIndex] = 1.2;
-    Eigen::Vector2d rect_lo = target_.points_mm[0].head<2>(), rect_hi = rect_lo;
-    for (const Eigen::Vector3d& p : target_.points_mm) {
-        rect_lo = rect_lo.cwiseMin(p.head<2>());
-        rect_hi = rect_hi.cwiseMax(p.head<2>());
-    }
-    rect_lo.array() -= R_mm;
-    rect_hi.array() += R_mm;
-    std::array<double, kTargetPoints> ring_radius{};
+    Eigen::Vector2d rect_lo, rect_hi;
+    target_.centres_rectangle_mm(R_mm, rect_lo, rect_hi);
     for (int i = 0; i < kTargetPoints; ++i) {
         Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> es(g0[i].Q);
         const double r_major = 1.0 / std::sqrt(std::max(1e-12, es.eigenvalues()(0)));
-        ring_radius[i] = r_major;
         const double window_radius = std::min(20.0, 1.2 * r_major + 3.5);
         const int half = static_cast<int>(std::ceil(window_radius));
         const int cu = static_cast<int>(std::lround(g0[i].centre.x())), cv = static_cast<int>(std::lround(g0[i].centre.y()));

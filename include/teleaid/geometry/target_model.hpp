@@ -26,6 +26,16 @@ struct TargetModel {
         Eigen::Vector3d(-82.5, -31.5, 0.0), Eigen::Vector3d(82.5, -31.5, 0.0),
         Eigen::Vector3d(82.5, 31.5, 0.0), Eigen::Vector3d(-82.5, 31.5, 0.0),
         Eigen::Vector3d(0.0, -31.5, 0.0)};
+    // The rectangle of the CCC centres on the target plane (mm), grown by `margin_mm` each way.
+    void centres_rectangle_mm(double margin_mm, Eigen::Vector2d& lo, Eigen::Vector2d& hi) const {
+        lo = hi = points_mm[0].head<2>();
+        for (const Eigen::Vector3d& p : points_mm) {
+            lo = lo.cwiseMin(p.head<2>());
+            hi = hi.cwiseMax(p.head<2>());
+        }
+        lo.array() -= margin_mm;
+        hi.array() += margin_mm;
+    }
 };
 
 }  // namespace teleaid
