@@ -452,12 +452,22 @@ constexpr int kSigmaIndex = kPoseParams;
 using JointVector = Eigen::Matrix<double, kJointParams, 1>;
 using JointMatrix = Eigen::Matrix<double, kJointParams, kJointParams>;
 constexpr int kMaxJointIterations = 20;
+constexpr int kLightIterations = 6;
+constexpr int kRingOffsetIterations = 8;
+// The parameters one pixel's model depends on: the pose, σ, its ring's light and its ring's offset.
+constexpr int kPixelParams = kPoseParams + 1 + kRingParams + 2;
+
+// θ's index of ring i's background B (then D, gx, gy), and of its centre offset (x, then y).
+constexpr int light_index(int ring) { return kPoseParams + 1 + kRingParams * ring; }
+constexpr int offset_index(int ring) { return kOffsetBase + 2 * ring; }
 
 struct RingGeometry {
     Eigen::Vector2d centre = Eigen::Vector2d::Zero();  // distorted image, px
     Eigen::Matrix2d Q = Eigen::Matrix2d::Identity();    // outer form: xᵀQx = 1 on the outer edge
     Eigen::Matrix2d J = Eigen::Matrix2d::Identity();    // px per mm of the target plane about the centre
 };
+using RingGeometries = std::array<RingGeometry, kTargetPoints>;
+using PerRing = std::array<double, kTargetPoints>;
 
 Transform apply_pose_step(const Transform& T, const double* d) {
     Transform out = T;
@@ -486,51 +496,38 @@ bool ring_geometry(const CameraModel& camera, const Transform& T, const Eigen::V
     return out.centre.allFinite() && out.Q.allFinite();
 }
 
-}  // namespace
-
-TargetRingsFitter::TargetRingsFitter(const CameraModel& camera, const TargetModel& target) : camera_(camera), target_(target) {
-    constexpr std::size_t kMaxPixels = kTargetPoints * 41 * 41;
-    x_.reserve(kMaxPixels);
-    y_.reserve(kMaxPixels);
-    value_.reserve(kMaxPixels);
-    ring_.reserve(kMaxPixels);
-    (void)blurred_disk();
+EllipseParams outer_ellipse(const RingGeometry& g) {
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> qe(g.Q);
+    EllipseParams e;
+    e.centre = g.centre;
+    e.semi_major = 1.0 / std::sqrt(qe.eigenvalues()(0));
+    e.semi_minor = 1.0 / std::sqrt(qe.eigenvalues()(1));
+    e.angle = std::atan2(qe.eigenvectors()(1, 0), qe.eigenvectors()(0, 0));
+    return e;
 }
 
-bool TargetRingsFitter::fit(ImageView image, const Transform& T_guess, double noise_sigma, const TargetRingsLimits& limits,
-                            TargetRingsFit& out) {
-    out = TargetRingsFit{};
-    reason_ = "";
-    const double R_mm = target_.ring_outer_radius_mm(), k = target_.ring_inner_over_outer();
-    std::array<RingGeometry, kTargetPoints> g0;
-    std::array<Eigen::Vector2i, kTargetPoints> window_centre;
-    for (int i = 0; i < kTargetPoints; ++i)
-        if (!ring_geometry(camera_, T_guess, target_.points_mm[i], R_mm, g0[i])) {
-            reason_ = "target rings: a ring is not imaged by the guess pose";
-            return false;
-        }
-    x_.clear();
-    y_.clear();
-    value_.clear();
-    ring_.clear();
-    JointVector theta = JointVector::Zero();
-    theta[kSigmaIndex] = 1.2;
+// Gathers each ring's window (a disk a little larger than the ring) into `pixels`, and a first
+// light for each ring into θ: B from the window's border, D from the band against it. The
+// card's edge may pass just beyond a ring (its margin is not known, only that the ring is on
+// the card): pixels whose plane point lies outside the rings' rectangle, grown by a ring
+// radius, are not the ring's and not its background. Returns a reason, or nullptr.
+const char* gather_ring_windows(ImageView image, const TargetModel& target, const RingGeometries& g0, RingWindowPixels& pixels,
+                                std::array<Eigen::Vector2i, kTargetPoints>& window_centre, JointVector& theta) {
     Eigen::Vector2d rect_lo, rect_hi;
-    target_.centres_rectangle_mm(R_mm, rect_lo, rect_hi);
+    target.centres_rectangle_mm(target.ring_outer_radius_mm(), rect_lo, rect_hi);
+    pixels.x.clear();
+    pixels.y.clear();
+    pixels.value.clear();
+    pixels.ring.clear();
     for (int i = 0; i < kTargetPoints; ++i) {
         Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> es(g0[i].Q);
         const double r_major = 1.0 / std::sqrt(std::max(1e-12, es.eigenvalues()(0)));
         const double window_radius = std::min(20.0, 1.2 * r_major + 3.5);
         const int half = static_cast<int>(std::ceil(window_radius));
         const int cu = static_cast<int>(std::lround(g0[i].centre.x())), cv = static_cast<int>(std::lround(g0[i].centre.y()));
-        if (cu - half < 0 || cv - half < 0 || cu + half >= image.width || cv + half >= image.height) {
-            reason_ = "target rings: a ring's window leaves the image";
-            return false;
-        }
+        if (cu - half < 0 || cv - half < 0 || cu + half >= image.width || cv + half >= image.height)
+            return "target rings: a ring's window leaves the image";
         window_centre[i] = Eigen::Vector2i(cu, cv);
-        // The card's edge may pass just beyond a ring (its margin is not known, only that the
-        // ring is on the card): pixels whose plane point lies outside the rings' rectangle,
-        // grown by a ring radius, are not the ring's and not its background.
         const Eigen::Matrix2d J_plane = g0[i].J.inverse();  // mm per px about the ring
         double border_sum = 0.0, band_sum = 0.0;
         int border_n = 0, band_n = 0;
@@ -540,12 +537,12 @@ bool TargetRingsFitter::fit(ImageView image, const Transform& T_guess, double no
                 const double x = u - g0[i].centre.x(), y = v - g0[i].centre.y();
                 const double r = std::hypot(x, y);
                 if (r > window_radius) continue;
-                const Eigen::Vector2d plane = target_.points_mm[i].head<2>() + J_plane * Eigen::Vector2d(x, y);
+                const Eigen::Vector2d plane = target.points_mm[i].head<2>() + J_plane * Eigen::Vector2d(x, y);
                 if (plane.x() < rect_lo.x() || plane.y() < rect_lo.y() || plane.x() > rect_hi.x() || plane.y() > rect_hi.y()) continue;
-                x_.push_back(static_cast<float>(u - cu));
-                y_.push_back(static_cast<float>(v - cv));
-                value_.push_back(row[u]);
-                ring_.push_back(static_cast<std::uint8_t>(i));
+                pixels.x.push_back(static_cast<float>(u - cu));
+                pixels.y.push_back(static_cast<float>(v - cv));
+                pixels.value.push_back(row[u]);
+                pixels.ring.push_back(static_cast<std::uint8_t>(i));
                 if (r > window_radius - 1.5) {
                     border_sum += row[u];
                     ++border_n;
@@ -556,115 +553,94 @@ bool TargetRingsFitter::fit(ImageView image, const Transform& T_guess, double no
             }
         }
         const double B = border_sum / std::max(1, border_n);
-        theta[kPoseParams + 1 + kRingParams * i + 0] = B;
-        theta[kPoseParams + 1 + kRingParams * i + 1] = std::max(3.0, B - band_sum / std::max(1, band_n));
+        theta[light_index(i)] = B;
+        theta[light_index(i) + 1] = std::max(3.0, B - band_sum / std::max(1, band_n));
     }
-    const double noise = std::max(1.0, noise_sigma);
-    const double huber_c = 2.5 * noise;
-    const int N = static_cast<int>(value_.size());
+    return nullptr;
+}
 
-    // Pose of θ: T_guess moved by θ's first six; per-ring model vectors for evaluate().
-    auto geometry_at = [&](const JointVector& th, std::array<RingGeometry, kTargetPoints>& g) {
-        const Transform T = apply_pose_step(T_guess, th.data());
+// One print under one light: each ring dark enough, and its contrast D/B the same whatever
+// the light's ramp (it scales B and D alike); a blob of clutter taken for a ring has its own.
+// Returns a reason, or nullptr.
+const char* light_disagreement(const JointVector& th, const TargetRingsLimits& limits) {
+    double contrast_lo = 1e9, contrast_hi = 0.0;
+    for (int i = 0; i < kTargetPoints; ++i) {
+        const double B = th[light_index(i)], D = th[light_index(i) + 1];
+        if (D < limits.min_darkness) return "target rings: a ring too faint";
+        const double contrast = D / std::max(1.0, B);
+        contrast_lo = std::min(contrast_lo, contrast);
+        contrast_hi = std::max(contrast_hi, contrast);
+    }
+    if (contrast_hi > limits.max_contrast_ratio * contrast_lo) return "target rings: the rings' contrasts differ";
+    return nullptr;
+}
+
+// The five ring models over the gathered pixels as one function of θ (the pose moving the
+// guess, σ, each ring's light and centre offset), and Levenberg–Marquardt on it.
+class JointRingsModel {
+public:
+    JointRingsModel(const CameraModel& camera, const TargetModel& target, const Transform& T_guess,
+                    const std::array<Eigen::Vector2i, kTargetPoints>& window_centre, const RingWindowPixels& pixels, double huber_c,
+                    double max_blur_px)
+        : camera_(camera), target_(target), T_guess_(T_guess), window_centre_(window_centre), pixels_(pixels), huber_c_(huber_c),
+          max_blur_px_(max_blur_px), n_(static_cast<int>(pixels.value.size())) {}
+
+    int pixel_count() const { return n_; }
+    Transform pose(const JointVector& th) const { return apply_pose_step(T_guess_, th.data()); }
+
+    bool geometry(const JointVector& th, RingGeometries& g) const {
+        const Transform T = pose(th);
         for (int i = 0; i < kTargetPoints; ++i)
-            if (!ring_geometry(camera_, T, target_.points_mm[i], R_mm, g[i])) return false;
+            if (!ring_geometry(camera_, T, target_.points_mm[i], target_.ring_outer_radius_mm(), g[i])) return false;
         return true;
-    };
-    auto ring_vector = [&](const JointVector& th, const RingGeometry& g, int i, double kk) {
-        Vector t;
-        t[kCx] = g.centre.x() + th[kOffsetBase + 2 * i] - window_centre[i].x();
-        t[kCy] = g.centre.y() + th[kOffsetBase + 2 * i + 1] - window_centre[i].y();
-        t[kQa] = g.Q(0, 0);
-        t[kQb] = g.Q(0, 1);
-        t[kQc] = g.Q(1, 1);
-        t[kK] = kk;
-        t[kSigma] = th[kSigmaIndex];
-        for (int j = 0; j < kRingParams; ++j) t[kB + j] = th[kPoseParams + 1 + kRingParams * i + j];
-        return t;
-    };
-    auto cost_at = [&](const JointVector& th, double kk, std::array<double, kTargetPoints>* per_ring) {
-        std::array<RingGeometry, kTargetPoints> g;
-        if (!geometry_at(th, g)) return std::numeric_limits<double>::infinity();
-        std::array<Vector, kTargetPoints> t;
-        for (int i = 0; i < kTargetPoints; ++i) t[i] = ring_vector(th, g[i], i, kk);
+    }
+
+    // The Huber cost at θ with the rings' inner/outer ratio kk (0: dark disks), each ring's share
+    // in per_ring if given.
+    double cost(const JointVector& th, double kk, PerRing* per_ring) const {
+        RingGeometries g;
+        if (!geometry(th, g)) return std::numeric_limits<double>::infinity();
+        const std::array<Vector, kTargetPoints> t = ring_vectors(th, g, kk);
         double c = 0.0;
         if (per_ring) per_ring->fill(0.0);
         Pixel px;
-        for (int n = 0; n < N; ++n) {
-            evaluate(t[ring_[n]], x_[n], y_[n], false, px);
-            const double l = huber_loss(px.model - value_[n], huber_c);
+        for (int n = 0; n < n_; ++n) {
+            evaluate(t[pixels_.ring[n]], pixels_.x[n], pixels_.y[n], false, px);
+            const double l = huber_loss(px.model - pixels_.value[n], huber_c_);
             c += l;
-            if (per_ring) (*per_ring)[ring_[n]] += l;
+            if (per_ring) (*per_ring)[pixels_.ring[n]] += l;
         }
         return c;
-    };
-    JointMatrix last_H = JointMatrix::Identity();  // JᵀWJ at minimise_joint's last linearisation
-    auto minimise_joint = [&](JointVector& th, double kk, int max_iterations, bool pose_free, bool offsets_free, int& iterations) {
-        double cost = cost_at(th, kk, nullptr);
+    }
+
+    // The sum of squared residuals of the inliers (within the Huber threshold), and their count.
+    double inlier_sse(const JointVector& th, const RingGeometries& g, double kk, int& inliers) const {
+        const std::array<Vector, kTargetPoints> t = ring_vectors(th, g, kk);
+        double sse = 0.0;
+        inliers = 0;
+        Pixel px;
+        for (int n = 0; n < n_; ++n) {
+            evaluate(t[pixels_.ring[n]], pixels_.x[n], pixels_.y[n], false, px);
+            const double r = px.model - pixels_.value[n];
+            if (std::abs(r) <= huber_c_) {
+                sse += r * r;
+                ++inliers;
+            }
+        }
+        return sse;
+    }
+
+    // Minimises the cost from θ; the pose and the offsets are held unless freed. Returns the cost.
+    double minimise(JointVector& th, double kk, int max_iterations, bool pose_free, bool offsets_free, int& iterations) {
+        double cost_now = cost(th, kk, nullptr);
         double lambda = 1e-3;
         bool converged = false;
         for (iterations = 0; iterations < max_iterations && !converged; ++iterations) {
-            std::array<RingGeometry, kTargetPoints> g;
-            if (!geometry_at(th, g)) break;
-            // ∂(cx, cy, qa, qb, qc)/∂pose per ring, by central differences.
-            std::array<Eigen::Matrix<double, 5, kPoseParams>, kTargetPoints> F;
-            for (int m = 0; m < kPoseParams; ++m) {
-                const double eps = m < 3 ? 1e-5 : 1e-3;
-                JointVector a = th, b = th;
-                a[m] += eps;
-                b[m] -= eps;
-                std::array<RingGeometry, kTargetPoints> ga, gb;
-                if (!geometry_at(a, ga) || !geometry_at(b, gb)) return cost;
-                for (int i = 0; i < kTargetPoints; ++i) {
-                    const Eigen::Vector2d dc = (ga[i].centre - gb[i].centre) / (2 * eps);
-                    const Eigen::Matrix2d dQ = (ga[i].Q - gb[i].Q) / (2 * eps);
-                    F[i].col(m) << dc.x(), dc.y(), dQ(0, 0), dQ(0, 1), dQ(1, 1);
-                }
-            }
-            std::array<Vector, kTargetPoints> t;
-            for (int i = 0; i < kTargetPoints; ++i) t[i] = ring_vector(th, g[i], i, kk);
-            JointMatrix H = JointMatrix::Zero();
-            JointVector grad = JointVector::Zero();
-            Pixel px;
-            std::array<int, 13> idx{};
-            std::array<double, 13> J{};
-            for (int n = 0; n < N; ++n) {
-                const int i = ring_[n];
-                const Vector& ti = t[i];
-                evaluate(ti, x_[n], y_[n], true, px);
-                const double r = px.model - value_[n];
-                const double w = huber_weight(r, huber_c);
-                double dgeom[5];
-                for (int j = 0; j < 5; ++j) dgeom[j] = -ti[kD] * px.dP[j];
-                dgeom[0] -= ti[kGx];
-                dgeom[1] -= ti[kGy];
-                for (int m = 0; m < kPoseParams; ++m) {
-                    double s = 0.0;
-                    for (int j = 0; j < 5; ++j) s += dgeom[j] * F[i](j, m);
-                    idx[m] = m;
-                    J[m] = s;
-                }
-                idx[6] = kSigmaIndex;
-                J[6] = -ti[kD] * px.dP[6];
-                const int base = kPoseParams + 1 + kRingParams * i;
-                idx[7] = base;
-                J[7] = 1.0;
-                idx[8] = base + 1;
-                J[8] = -px.P;
-                idx[9] = base + 2;
-                J[9] = x_[n] - ti[kCx];
-                idx[10] = base + 3;
-                J[10] = y_[n] - ti[kCy];
-                idx[11] = kOffsetBase + 2 * i;
-                J[11] = dgeom[0];
-                idx[12] = kOffsetBase + 2 * i + 1;
-                J[12] = dgeom[1];
-                for (int a = 0; a < 13; ++a) {
-                    const double wa = w * J[a];
-                    grad[idx[a]] += wa * r;
-                    for (int b = 0; b < 13; ++b) H(idx[a], idx[b]) += wa * J[b];
-                }
-            }
+            RingGeometries g;
+            if (!geometry(th, g)) break;
+            JointMatrix H;
+            JointVector grad;
+            if (!linearise(th, g, kk, H, grad)) return cost_now;
             auto hold = [&](int m) {
                 H.row(m).setZero();
                 H.col(m).setZero();
@@ -675,138 +651,183 @@ bool TargetRingsFitter::fit(ImageView image, const Transform& T_guess, double no
                 for (int m = 0; m < kPoseParams; ++m) hold(m);
             if (!offsets_free)
                 for (int m = kOffsetBase; m < kJointParams; ++m) hold(m);
-            last_H = H;
-            bool stepped = false;
-            while (lambda < 1e8) {
-                JointMatrix A = H;
-                A.diagonal() += lambda * (H.diagonal().array() + 1e-9).matrix();
-                const JointVector step = A.ldlt().solve(-grad);
-                if (!step.allFinite()) {
-                    lambda *= 10.0;
-                    continue;
-                }
-                JointVector next = th + step;
-                next[kSigmaIndex] = std::clamp(next[kSigmaIndex], 0.3, limits.max_blur_px + 1.0);
-                for (int i = 0; i < kTargetPoints; ++i) {
-                    double& D = next[kPoseParams + 1 + kRingParams * i + 1];
-                    D = std::clamp(D, 0.5, 255.0);
-                }
-                std::array<RingGeometry, kTargetPoints> gn;
-                if (!geometry_at(next, gn)) {
-                    lambda *= 4.0;
-                    continue;
-                }
-                // A trust region: no centre moves more than a pixel, no size more than a quarter.
-                double move = 0.0, size_change = 0.0;
-                for (int i = 0; i < kTargetPoints; ++i) {
-                    const Eigen::Vector2d offset_step(step[kOffsetBase + 2 * i], step[kOffsetBase + 2 * i + 1]);
-                    move = std::max(move, (gn[i].centre - g[i].centre + offset_step).norm());
-                    size_change = std::max(size_change, std::abs(gn[i].Q.trace() / g[i].Q.trace() - 1.0));
-                }
-                if (move > 1.0 || size_change > 0.5 || std::abs(step[kSigmaIndex]) > 0.5 * th[kSigmaIndex] + 0.2) {
-                    lambda *= 4.0;
-                    continue;
-                }
-                const double next_cost = cost_at(next, kk, nullptr);
-                if (next_cost < cost) {
-                    converged = cost - next_cost < 1e-4 * cost || move < 1e-3;
-                    th = next;
-                    cost = next_cost;
-                    lambda = std::max(1e-7, lambda / 3.0);
-                    stepped = true;
-                    break;
-                }
-                lambda *= 4.0;
-            }
-            if (!stepped) converged = true;
+            last_H_ = H;
+            if (!damped_step(th, g, kk, H, grad, cost_now, lambda, converged)) converged = true;
         }
-        return cost;
-    };
+        return cost_now;
+    }
 
-    // One print under one light: each ring dark enough, and its contrast D/B the same whatever
-    // the light's ramp (it scales B and D alike); a blob of clutter taken for a ring has its own.
-    auto light_is_one_print = [&](const JointVector& th) {
-        double contrast_lo = 1e9, contrast_hi = 0.0;
-        for (int i = 0; i < kTargetPoints; ++i) {
-            const double B = th[kPoseParams + 1 + kRingParams * i], D = th[kPoseParams + 1 + kRingParams * i + 1];
-            if (D < limits.min_darkness) {
-                reason_ = "target rings: a ring too faint";
-                return false;
+    // JᵀWJ at minimise()'s last linearisation (with the held parameters' rows made unit).
+    const JointMatrix& last_normal_matrix() const { return last_H_; }
+
+private:
+    // Ring i's model vector (see Index) at θ, relative to its window centre.
+    Vector ring_vector(const JointVector& th, const RingGeometry& g, int i, double kk) const {
+        Vector t;
+        t[kCx] = g.centre.x() + th[offset_index(i)] - window_centre_[i].x();
+        t[kCy] = g.centre.y() + th[offset_index(i) + 1] - window_centre_[i].y();
+        t[kQa] = g.Q(0, 0);
+        t[kQb] = g.Q(0, 1);
+        t[kQc] = g.Q(1, 1);
+        t[kK] = kk;
+        t[kSigma] = th[kSigmaIndex];
+        for (int j = 0; j < kRingParams; ++j) t[kB + j] = th[light_index(i) + j];
+        return t;
+    }
+
+    std::array<Vector, kTargetPoints> ring_vectors(const JointVector& th, const RingGeometries& g, double kk) const {
+        std::array<Vector, kTargetPoints> t;
+        for (int i = 0; i < kTargetPoints; ++i) t[i] = ring_vector(th, g[i], i, kk);
+        return t;
+    }
+
+    // ∂(cx, cy, qa, qb, qc)/∂pose per ring, by central differences.
+    bool pose_derivatives(const JointVector& th, std::array<Eigen::Matrix<double, 5, kPoseParams>, kTargetPoints>& F) const {
+        for (int m = 0; m < kPoseParams; ++m) {
+            const double eps = m < 3 ? 1e-5 : 1e-3;
+            JointVector a = th, b = th;
+            a[m] += eps;
+            b[m] -= eps;
+            RingGeometries ga, gb;
+            if (!geometry(a, ga) || !geometry(b, gb)) return false;
+            for (int i = 0; i < kTargetPoints; ++i) {
+                const Eigen::Vector2d dc = (ga[i].centre - gb[i].centre) / (2 * eps);
+                const Eigen::Matrix2d dQ = (ga[i].Q - gb[i].Q) / (2 * eps);
+                F[i].col(m) << dc.x(), dc.y(), dQ(0, 0), dQ(0, 1), dQ(1, 1);
             }
-            const double contrast = D / std::max(1.0, B);
-            contrast_lo = std::min(contrast_lo, contrast);
-            contrast_hi = std::max(contrast_hi, contrast);
-        }
-        if (contrast_hi > limits.max_contrast_ratio * contrast_lo) {
-            reason_ = "target rings: the rings' contrasts differ";
-            return false;
         }
         return true;
-    };
-
-    // The light first, at the guess's geometry (most layouts of clutter end here, cheaply);
-    // then the pose with it.
-    int iterations = 0, light_iterations = 0;
-    minimise_joint(theta, k, 6, /*pose_free=*/false, /*offsets_free=*/false, light_iterations);
-    if (!light_is_one_print(theta)) return false;
-    minimise_joint(theta, k, kMaxJointIterations, /*pose_free=*/true, /*offsets_free=*/false, iterations);
-    out.iterations = iterations;
-    std::array<double, kTargetPoints> ring_cost{}, disk_cost{};
-    const double cost = cost_at(theta, k, &ring_cost);
-    out.cost = cost;
-    if (!std::isfinite(cost) || !theta.allFinite()) {
-        reason_ = "target rings: the fit diverged";
-        return false;
     }
-    std::array<RingGeometry, kTargetPoints> g;
-    geometry_at(theta, g);
-    out.T_camera_target = apply_pose_step(T_guess, theta.data());
-    out.blur_sigma_px = theta[kSigmaIndex];
-    double sse = 0.0;
-    int inliers = 0;
-    {
-        std::array<Vector, kTargetPoints> t;
-        for (int i = 0; i < kTargetPoints; ++i) t[i] = ring_vector(theta, g[i], i, k);
+
+    // The Gauss–Newton system JᵀWJ, JᵀWr at θ (IRLS weights of the Huber loss). Each pixel
+    // touches only kPixelParams of θ.
+    bool linearise(const JointVector& th, const RingGeometries& g, double kk, JointMatrix& H, JointVector& grad) const {
+        std::array<Eigen::Matrix<double, 5, kPoseParams>, kTargetPoints> F;
+        if (!pose_derivatives(th, F)) return false;
+        const std::array<Vector, kTargetPoints> t = ring_vectors(th, g, kk);
+        H.setZero();
+        grad.setZero();
         Pixel px;
-        for (int n = 0; n < N; ++n) {
-            evaluate(t[ring_[n]], x_[n], y_[n], false, px);
-            const double r = px.model - value_[n];
-            if (std::abs(r) <= huber_c) {
-                sse += r * r;
-                ++inliers;
+        std::array<int, kPixelParams> idx{};
+        std::array<double, kPixelParams> J{};
+        for (int n = 0; n < n_; ++n) {
+            const int i = pixels_.ring[n];
+            const Vector& ti = t[i];
+            evaluate(ti, pixels_.x[n], pixels_.y[n], true, px);
+            const double r = px.model - pixels_.value[n];
+            const double w = huber_weight(r, huber_c_);
+            double dgeom[5];
+            for (int j = 0; j < 5; ++j) dgeom[j] = -ti[kD] * px.dP[j];
+            dgeom[0] -= ti[kGx];
+            dgeom[1] -= ti[kGy];
+            for (int m = 0; m < kPoseParams; ++m) {
+                double s = 0.0;
+                for (int j = 0; j < 5; ++j) s += dgeom[j] * F[i](j, m);
+                idx[m] = m;
+                J[m] = s;
+            }
+            idx[6] = kSigmaIndex;
+            J[6] = -ti[kD] * px.dP[6];
+            const int base = light_index(i);
+            idx[7] = base;
+            J[7] = 1.0;
+            idx[8] = base + 1;
+            J[8] = -px.P;
+            idx[9] = base + 2;
+            J[9] = pixels_.x[n] - ti[kCx];
+            idx[10] = base + 3;
+            J[10] = pixels_.y[n] - ti[kCy];
+            idx[11] = offset_index(i);
+            J[11] = dgeom[0];
+            idx[12] = offset_index(i) + 1;
+            J[12] = dgeom[1];
+            for (int a = 0; a < kPixelParams; ++a) {
+                const double wa = w * J[a];
+                grad[idx[a]] += wa * r;
+                for (int b = 0; b < kPixelParams; ++b) H(idx[a], idx[b]) += wa * J[b];
             }
         }
+        return true;
     }
-    out.rms_residual = std::sqrt(sse / std::max(1, inliers));
+
+    // One accepted Levenberg–Marquardt step from θ, raising λ until the cost falls within the
+    // trust region; false when none is found.
+    bool damped_step(JointVector& th, const RingGeometries& g, double kk, const JointMatrix& H, const JointVector& grad, double& cost_now,
+                     double& lambda, bool& converged) const {
+        while (lambda < 1e8) {
+            JointMatrix A = H;
+            A.diagonal() += lambda * (H.diagonal().array() + 1e-9).matrix();
+            const JointVector step = A.ldlt().solve(-grad);
+            if (!step.allFinite()) {
+                lambda *= 10.0;
+                continue;
+            }
+            JointVector next = th + step;
+            next[kSigmaIndex] = std::clamp(next[kSigmaIndex], 0.3, max_blur_px_ + 1.0);
+            for (int i = 0; i < kTargetPoints; ++i) {
+                double& D = next[light_index(i) + 1];
+                D = std::clamp(D, 0.5, 255.0);
+            }
+            RingGeometries gn;
+            if (!geometry(next, gn)) {
+                lambda *= 4.0;
+                continue;
+            }
+            // A trust region: no centre moves more than a pixel, no size more than a quarter.
+            double move = 0.0, size_change = 0.0;
+            for (int i = 0; i < kTargetPoints; ++i) {
+                const Eigen::Vector2d offset_step(step[offset_index(i)], step[offset_index(i) + 1]);
+                move = std::max(move, (gn[i].centre - g[i].centre + offset_step).norm());
+                size_change = std::max(size_change, std::abs(gn[i].Q.trace() / g[i].Q.trace() - 1.0));
+            }
+            if (move > 1.0 || size_change > 0.5 || std::abs(step[kSigmaIndex]) > 0.5 * th[kSigmaIndex] + 0.2) {
+                lambda *= 4.0;
+                continue;
+            }
+            const double next_cost = cost(next, kk, nullptr);
+            if (next_cost < cost_now) {
+                converged = cost_now - next_cost < 1e-4 * cost_now || move < 1e-3;
+                th = next;
+                cost_now = next_cost;
+                lambda = std::max(1e-7, lambda / 3.0);
+                return true;
+            }
+            lambda *= 4.0;
+        }
+        return false;
+    }
+
+    const CameraModel& camera_;
+    const TargetModel& target_;
+    const Transform& T_guess_;
+    const std::array<Eigen::Vector2i, kTargetPoints>& window_centre_;
+    const RingWindowPixels& pixels_;
+    double huber_c_, max_blur_px_;
+    int n_;
+    JointMatrix last_H_ = JointMatrix::Identity();
+};
+
+// Copies the fitted pose's rings into `out` (centres, ellipses, light, the largest move from
+// the guess).
+void report_rings(const JointVector& theta, const RingGeometries& g, const RingGeometries& g0, TargetRingsFit& out) {
     for (int i = 0; i < kTargetPoints; ++i) {
         out.centre_px[i] = g[i].centre;
         out.centre_shift_px = std::max(out.centre_shift_px, (g[i].centre - g0[i].centre).norm());
-        Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> qe(g[i].Q);
-        out.outer[i].centre = g[i].centre;
-        out.outer[i].semi_major = 1.0 / std::sqrt(qe.eigenvalues()(0));
-        out.outer[i].semi_minor = 1.0 / std::sqrt(qe.eigenvalues()(1));
-        out.outer[i].angle = std::atan2(qe.eigenvectors()(1, 0), qe.eigenvectors()(0, 0));
-        out.background[i] = theta[kPoseParams + 1 + kRingParams * i];
-        out.darkness[i] = theta[kPoseParams + 1 + kRingParams * i + 1];
+        out.outer[i] = outer_ellipse(g[i]);
+        out.background[i] = theta[light_index(i)];
+        out.darkness[i] = theta[light_index(i) + 1];
     }
-    if (out.centre_shift_px > limits.max_centre_shift_px) {
-        reason_ = "target rings: the fit moved far from the guess";
-        return false;
-    }
-    if (out.rms_residual > limits.max_residual_over_noise * noise) {
-        reason_ = "target rings: the model does not fit the pixels";
-        return false;
-    }
-    if (out.blur_sigma_px > limits.max_blur_px) {
-        reason_ = "target rings: blurred past their holes";
-        return false;
-    }
-    if (!light_is_one_print(theta)) return false;
-    // The holes: the same five as dark disks, fitted again from here.
+}
+
+// The CCC's signature is its holes: the same five fitted again as dark disks, from the fitted
+// pose. Fills hole_snr (each ring's share) and hole_snr_total; returns a reason, or nullptr.
+const char* weigh_holes(JointRingsModel& model, const JointVector& theta, double cost, const PerRing& ring_cost, double noise,
+                        const TargetRingsLimits& limits, TargetRingsFit& out) {
     JointVector disk = theta;
     int disk_iterations = 0;
-    const double dcost = minimise_joint(disk, 0.0, kMaxJointIterations / 2, /*pose_free=*/true, /*offsets_free=*/false, disk_iterations);
-    cost_at(disk, 0.0, &disk_cost);
+    const double dcost = model.minimise(disk, 0.0, kMaxJointIterations / 2, /*pose_free=*/true, /*offsets_free=*/false, disk_iterations);
+    PerRing disk_cost{};
+    model.cost(disk, 0.0, &disk_cost);
     out.hole_snr_total = std::sqrt(std::max(0.0, dcost - cost)) / noise;
     double weakest = 1e9;
     for (int i = 0; i < kTargetPoints; ++i) {
@@ -814,43 +835,100 @@ bool TargetRingsFitter::fit(ImageView image, const Transform& T_guess, double no
         out.hole_snr[i] = (d > 0.0 ? 1.0 : -1.0) * std::sqrt(std::abs(d)) / noise;
         weakest = std::min(weakest, out.hole_snr[i]);
     }
-    if (out.hole_snr_total < limits.min_hole_snr_total) {
-        reason_ = "target rings: their holes are not seen";
-        return false;
-    }
-    if (weakest < limits.min_ring_hole_snr) {
-        reason_ = "target rings: a ring's hole is not seen";
-        return false;
-    }
-    // Each ring where it lies by itself: its centre let go of the pose (pose held, light free)
-    // must stay where the pose puts it. A ring near, but not at, the layout's place (a stray
-    // CCC beside an incomplete target) passes the joint fit and fails here.
+    if (out.hole_snr_total < limits.min_hole_snr_total) return "target rings: their holes are not seen";
+    if (weakest < limits.min_ring_hole_snr) return "target rings: a ring's hole is not seen";
+    return nullptr;
+}
+
+// Each ring where it lies by itself: its centre let go of the pose (pose held, light free)
+// must stay where the pose puts it. A ring near, but not at, the layout's place (a stray CCC
+// beside an incomplete target) passes the joint fit and fails here. Also sets the pose's own
+// orientation uncertainty. Returns a reason, or nullptr.
+const char* check_ring_offsets(JointRingsModel& model, const JointVector& theta, double kk, double s2, const TargetRingsLimits& limits,
+                               TargetRingsFit& out) {
     JointVector free = theta;
     int free_iterations = 0;
-    minimise_joint(free, k, 8, /*pose_free=*/false, /*offsets_free=*/true, free_iterations);
-    const double dof = std::max(1, N - kJointParams);
-    const double s2 = std::max(noise * noise, sse / dof);
-    const JointMatrix cov = last_H.ldlt().solve(JointMatrix::Identity()) * s2;
+    model.minimise(free, kk, kRingOffsetIterations, /*pose_free=*/false, /*offsets_free=*/true, free_iterations);
+    const JointMatrix cov = model.last_normal_matrix().ldlt().solve(JointMatrix::Identity()) * s2;
     {
-        // The pose's own uncertainty, from the last joint (pose-free) linearisation.
+        // The pose's uncertainty, from one joint (pose-free) linearisation at the fit.
         int it = 0;
         JointVector again = theta;
-        minimise_joint(again, k, 1, /*pose_free=*/true, /*offsets_free=*/false, it);
-        const JointMatrix pose_cov = last_H.ldlt().solve(JointMatrix::Identity()) * s2;
+        model.minimise(again, kk, 1, /*pose_free=*/true, /*offsets_free=*/false, it);
+        const JointMatrix pose_cov = model.last_normal_matrix().ldlt().solve(JointMatrix::Identity()) * s2;
         Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> re(pose_cov.block<3, 3>(0, 0));
         out.rotation_sigma_deg = std::sqrt(std::max(0.0, re.eigenvalues()(2))) * 180.0 / std::numbers::pi;
     }
     for (int i = 0; i < kTargetPoints; ++i) {
-        const Eigen::Vector2d offset(free[kOffsetBase + 2 * i], free[kOffsetBase + 2 * i + 1]);
-        const Eigen::Matrix2d c = cov.block<2, 2>(kOffsetBase + 2 * i, kOffsetBase + 2 * i);
+        const Eigen::Vector2d offset(free[offset_index(i)], free[offset_index(i) + 1]);
+        const Eigen::Matrix2d c = cov.block<2, 2>(offset_index(i), offset_index(i));
         out.ring_offset_px[i] = offset.norm();
         const double chi2 = c.allFinite() && c.determinant() > 0.0 ? offset.dot(c.ldlt().solve(offset)) : 1e9;
         out.ring_offset_chi2[i] = chi2;
-        if (offset.norm() > limits.max_ring_offset_px || chi2 > limits.max_ring_offset_chi2) {
-            reason_ = "target rings: a ring lies off the pose's place";
-            return false;
-        }
+        if (offset.norm() > limits.max_ring_offset_px || chi2 > limits.max_ring_offset_chi2) return "target rings: a ring lies off the pose's place";
     }
+    return nullptr;
+}
+
+}  // namespace
+
+TargetRingsFitter::TargetRingsFitter(const CameraModel& camera, const TargetModel& target) : camera_(camera), target_(target) {
+    constexpr std::size_t kMaxPixels = kTargetPoints * 41 * 41;
+    pixels_.x.reserve(kMaxPixels);
+    pixels_.y.reserve(kMaxPixels);
+    pixels_.value.reserve(kMaxPixels);
+    pixels_.ring.reserve(kMaxPixels);
+    (void)blurred_disk();
+}
+
+bool TargetRingsFitter::fit(ImageView image, const Transform& T_guess, double noise_sigma, const TargetRingsLimits& limits,
+                            TargetRingsFit& out) {
+    out = TargetRingsFit{};
+    reason_ = "";
+    auto refuse = [&](const char* reason) {
+        reason_ = reason;
+        return false;
+    };
+    const double k = target_.ring_inner_over_outer();
+    RingGeometries g0;
+    for (int i = 0; i < kTargetPoints; ++i)
+        if (!ring_geometry(camera_, T_guess, target_.points_mm[i], target_.ring_outer_radius_mm(), g0[i]))
+            return refuse("target rings: a ring is not imaged by the guess pose");
+    JointVector theta = JointVector::Zero();
+    theta[kSigmaIndex] = 1.2;
+    std::array<Eigen::Vector2i, kTargetPoints> window_centre;
+    if (const char* why = gather_ring_windows(image, target_, g0, pixels_, window_centre, theta)) return refuse(why);
+    const double noise = std::max(1.0, noise_sigma);
+    JointRingsModel model(camera_, target_, T_guess, window_centre, pixels_, 2.5 * noise, limits.max_blur_px);
+
+    // The light first, at the guess's geometry (most layouts of clutter end here, cheaply);
+    // then the pose with it.
+    int iterations = 0, light_iterations = 0;
+    model.minimise(theta, k, kLightIterations, /*pose_free=*/false, /*offsets_free=*/false, light_iterations);
+    if (const char* why = light_disagreement(theta, limits)) return refuse(why);
+    model.minimise(theta, k, kMaxJointIterations, /*pose_free=*/true, /*offsets_free=*/false, iterations);
+    out.iterations = iterations;
+    PerRing ring_cost{};
+    const double cost = model.cost(theta, k, &ring_cost);
+    out.cost = cost;
+    if (!std::isfinite(cost) || !theta.allFinite()) return refuse("target rings: the fit diverged");
+    RingGeometries g;
+    model.geometry(theta, g);
+    out.T_camera_target = model.pose(theta);
+    out.blur_sigma_px = theta[kSigmaIndex];
+    int inliers = 0;
+    const double sse = model.inlier_sse(theta, g, k, inliers);
+    out.rms_residual = std::sqrt(sse / std::max(1, inliers));
+    report_rings(theta, g, g0, out);
+
+    if (out.centre_shift_px > limits.max_centre_shift_px) return refuse("target rings: the fit moved far from the guess");
+    if (out.rms_residual > limits.max_residual_over_noise * noise) return refuse("target rings: the model does not fit the pixels");
+    if (out.blur_sigma_px > limits.max_blur_px) return refuse("target rings: blurred past their holes");
+    if (const char* why = light_disagreement(theta, limits)) return refuse(why);
+    if (const char* why = weigh_holes(model, theta, cost, ring_cost, noise, limits, out)) return refuse(why);
+    const double dof = std::max(1, model.pixel_count() - kJointParams);
+    const double s2 = std::max(noise * noise, sse / dof);
+    if (const char* why = check_ring_offsets(model, theta, k, s2, limits, out)) return refuse(why);
     return true;
 }
 

@@ -123,6 +123,12 @@ struct TargetRingsLimits {
     double max_ring_offset_chi2 = 13.8;  // χ²(2) at 0.1 %
 };
 
+// The pixels of the five rings' windows, each relative to its ring's window centre.
+struct RingWindowPixels {
+    std::vector<float> x, y, value;
+    std::vector<std::uint8_t> ring;  // which ring a pixel belongs to
+};
+
 // Owns scratch for the five windows; fit() allocates nothing. Not thread-safe.
 class TargetRingsFitter {
 public:
@@ -134,8 +140,7 @@ public:
 private:
     CameraModel camera_;
     TargetModel target_;
-    std::vector<float> x_, y_, value_;  // window pixels relative to each ring's window centre
-    std::vector<std::uint8_t> ring_;    // which ring a pixel belongs to
+    RingWindowPixels pixels_;
     const char* reason_ = "";
 };
 
