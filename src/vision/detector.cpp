@@ -33,6 +33,145 @@ double homography_area_scale(const Eigen::Matrix3d& H, const Eigen::Vector2d& p)
     return std::abs(J.determinant());
 }
 
+// Where the missing lower corner (model index 2 or 3) of four CCCs is, when P1, P5, P2 remain:
+// collinear, P5 between them at t5 of the way. `ccc_of` gives each model point's CCC; the
+// prediction is in the ideal image and `radius` grows by the search's margin. False where the
+// four do not fit.
+bool predict_on_the_line(std::span<const Ccc> cccs, const std::array<int, kTargetPoints>& ccc_of, int missing, double rmax, double t5,
+                         const TargetParams& tp, Eigen::Vector2d& predicted, double& radius) {
+    auto at = [&](int m) -> const Eigen::Vector2d& { return cccs[ccc_of[m]].centre_ideal_px; };
+    const Eigen::Vector2d dir = at(1) - at(0);
+    const double len = dir.norm();
+    if (len < 4.0 * rmax) return false;
+    const Eigen::Vector2d u = dir / len;
+    const double s5 = (at(4) - at(0)).dot(u);
+    if (std::abs(cross2(u, at(4) - at(0))) > tp.p5_tolerance_rel * rmax + 1.0) return false;
+    if (std::abs(s5 / len - t5) > 0.35) return false;
+    const double r0 = ring_radius_px(cccs[ccc_of[0]]), r1 = ring_radius_px(cccs[ccc_of[1]]), r4 = ring_radius_px(cccs[ccc_of[4]]);
+    // Along the line the size changes monotonically: P5's between its ends'.
+    if (r4 < 0.75 * std::min(r0, r1) || r4 > 1.33 * std::max(r0, r1)) return false;
+    const int corner = missing == 2 ? 3 : 2;  // the remaining lower corner
+    if (cross2(dir, at(corner) - at(0)) <= 0.0) return false;
+    // Vanishing point of the P1–P2 direction from the three collinear points (1-D homography);
+    // the missing corner lies on the line from the other lower corner towards it, near the
+    // parallelogram's fourth corner.
+    const double cc = (s5 - len * t5) / (t5 * (len - s5));
+    const Eigen::Vector2d guess = missing == 2 ? Eigen::Vector2d(at(1) + at(3) - at(0)) : Eigen::Vector2d(at(0) + at(2) - at(1));
+    Eigen::Vector2d line_dir = u;
+    if (std::abs(cc) > 1e-9) {
+        const Eigen::Vector2d vp = at(0) + (len * (cc + 1.0) / cc) * u;
+        if ((vp - at(corner)).norm() > 1e-6) line_dir = (vp - at(corner)).normalized();
+    }
+    predicted = at(corner) + (guess - at(corner)).dot(line_dir) * line_dir;
+    radius += 0.12 * len;
+    return true;
+}
+
+// Where the missing ring of four CCCs is, by the homography of the four (`model_of`: their
+// model indices in boundary order), in the ideal image. False where the four are not convex
+// and clockwise, or their sizes are not what the homography makes them.
+bool predict_by_homography(const TargetModel& target, const TargetParams& tp, std::span<const Ccc> cccs,
+                           const std::array<int, kTargetPoints>& ccc_of, const std::array<int, 4>& model_of, int missing,
+                           Eigen::Vector2d& predicted) {
+    const auto& P = target.points_mm;
+    std::array<Eigen::Vector2d, 4> src, dst;
+    for (int k = 0; k < 4; ++k) {
+        src[k] = P[model_of[k]].head<2>();
+        dst[k] = cccs[ccc_of[model_of[k]]].centre_ideal_px;
+    }
+    for (int k = 0; k < 4; ++k)
+        if (!(cross2(dst[(k + 1) % 4] - dst[k], dst[(k + 2) % 4] - dst[(k + 1) % 4]) > 0.0)) return false;
+    Eigen::Matrix3d H;
+    if (!homography_4pt(src, dst, H)) return false;
+    const Eigen::Vector3d q = H * Eigen::Vector3d(P[missing].x(), P[missing].y(), 1.0);
+    if (!(q.z() > 0.0)) return false;
+    predicted = q.head<2>() / q.z();
+    // Each of the four rings as large as the homography makes it there.
+    const double ring_area_mm2 = target.ring_outer_area_mm2();
+    for (int k = 0; k < 4; ++k) {
+        const Ccc& r = cccs[ccc_of[model_of[k]]];
+        const double predicted_area = ring_area_mm2 * homography_area_scale(H, src[k]);
+        if (!(std::abs(std::sqrt(ring_area_px2(r) / predicted_area) - 1.0) <= tp.max_size_mismatch)) return false;
+    }
+    return true;
+}
+
+// A smeared ring's guess from its dark component's moments; false where it is too small.
+bool guess_from_component(const Component& c, double k, BlurredRingGuess& guess, double& radius) {
+    const Eigen::Matrix2d cov = c.covariance();
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> es(cov);
+    const double l_minor = std::max(0.25, es.eigenvalues()(0)), l_major = std::max(l_minor, es.eigenvalues()(1));
+    // Across the streak the band spans the ring: a filled disk of radius R has R²/4, an
+    // annulus (1 + k²) R²/4; between the two for a partly filled hole.
+    radius = 2.0 * std::sqrt(l_minor / (1.0 + 0.5 * k * k));
+    if (radius < 2.5) return false;
+    guess.centre_px = c.centroid();
+    guess.streak_px = std::sqrt(12.0 * std::max(0.0, l_major - l_minor)) * es.eigenvectors().col(1);
+    guess.uncertainty_px = 0.25 * radius + 2.0;
+    return true;
+}
+
+// Measures the guess; a fragment of a smeared ring (the threshold cuts it into strips) or a
+// blob at the wrong scale is measured again at the size the moments gave (radius follows).
+bool measure_at_its_size(BlurredRingMeter& meter, ImageView image, const BlurredRingLimits& limits, BlurredRingGuess& guess,
+                         double& radius, BlurredRing& ring) {
+    guess.outer_form = Eigen::Matrix2d::Identity() / (radius * radius);
+    bool measured = meter.measure(image, guess, limits, ring);
+    for (int pass = 0; pass < 2 && ring.radius_px > 0.0 && std::abs(ring.radius_px / radius - 1.0) > 0.2; ++pass) {
+        radius = std::clamp(ring.radius_px, 0.5 * radius, 3.0 * radius);
+        guess.outer_form = Eigen::Matrix2d::Identity() / (radius * radius);
+        if (ring.centre_px.allFinite() && ring.centre_px.x() > 0.0) guess.centre_px = ring.centre_px;
+        guess.streak_px = ring.streak_px;
+        guess.uncertainty_px = 0.25 * radius + 2.0;
+        measured = meter.measure(image, guess, limits, ring);
+    }
+    return measured;
+}
+
+// A CCC from a ring measured by its symmetry (circular, of the measured radius or else
+// fallback_radius); the caller sets its streak and component. False where its centre cannot
+// be undistorted.
+bool ccc_from_blurred_ring(const CameraModel& camera, const BlurredRing& ring, double fallback_radius, double k, Ccc& ccc) {
+    ccc.centre_px = ring.centre_px;
+    ccc.centroid_px = ring.centre_px;
+    Eigen::Vector2d xy;
+    if (!camera.normalized_from_pixel(ring.centre_px, xy)) return false;
+    ccc.centre_ideal_px = Eigen::Vector2d(camera.fx * xy.x() + camera.cx, camera.fy * xy.y() + camera.cy);
+    ccc.outer.centre = ccc.inner.centre = ccc.centre_ideal_px;
+    const double radius = ring.radius_px > 0.0 ? ring.radius_px : fallback_radius;
+    ccc.outer.semi_major = ccc.outer.semi_minor = radius;
+    ccc.inner.semi_major = ccc.inner.semi_minor = k * radius;
+    ccc.dark_level = ring.background - ring.darkness;
+    ccc.bright_level = ring.background;
+    ccc.from_symmetry = true;
+    ccc.profile.rays = 0;
+    ccc.hole_component = UINT32_MAX;
+    return true;
+}
+
+bool any_within(std::span<const Ccc> cccs, const Eigen::Vector2d& centre_px, double distance_px) {
+    for (const Ccc& other : cccs)
+        if ((other.centre_px - centre_px).norm() < distance_px) return true;
+    return false;
+}
+
+// The median streak of the CCCs (each turned to agree with the first's direction).
+Eigen::Vector2d median_streak(std::span<const Ccc> cccs) {
+    double sx[64], sy[64];
+    int m = 0;
+    const Eigen::Vector2d ref = cccs[0].streak_px;
+    for (const Ccc& c : cccs) {
+        if (m >= 64) break;
+        const Eigen::Vector2d s = c.streak_px.dot(ref) < 0.0 ? Eigen::Vector2d(-c.streak_px) : c.streak_px;
+        sx[m] = s.x();
+        sy[m] = s.y();
+        ++m;
+    }
+    std::nth_element(sx, sx + m / 2, sx + m);
+    std::nth_element(sy, sy + m / 2, sy + m);
+    return Eigen::Vector2d(sx[m / 2], sy[m / 2]);
+}
+
 }  // namespace
 
 Detector::Detector(const CameraModel& camera, const TargetModel& target, const DetectorParams& params)
@@ -108,7 +247,6 @@ bool Detector::complete_from_four(ImageView image, std::span<const Ccc> cccs, De
     const Eigen::Vector2d p12 = (P[1] - P[0]).head<2>();
     const double t5 = (P[4] - P[0]).head<2>().dot(p12) / p12.squaredNorm();
     const int n = static_cast<int>(cccs.size());
-    const double ring_area_mm2 = target_.ring_outer_area_mm2();
     int searches = 0;
     const char* reason = out.reason;
     for (int a = 0; a < n; ++a)
@@ -138,63 +276,12 @@ bool Detector::complete_from_four(ImageView image, std::span<const Ccc> cccs, De
                         for (int rot = 0; rot < 4; ++rot) {
                             std::array<int, kTargetPoints> ccc_of{-1, -1, -1, -1, -1};
                             for (int k = 0; k < 4; ++k) ccc_of[model_of[k]] = sub[(k + rot) % 4];
-                            auto at = [&](int m) -> const Eigen::Vector2d& { return cccs[ccc_of[m]].centre_ideal_px; };
                             Eigen::Vector2d predicted;
                             double radius = 3.0 * rmax;
-                            if (missing == 2 || missing == 3) {
-                                // P1, P5, P2 remain: collinear, P5 between.
-                                const Eigen::Vector2d dir = at(1) - at(0);
-                                const double len = dir.norm();
-                                if (len < 4.0 * rmax) continue;
-                                const Eigen::Vector2d u = dir / len;
-                                const double s5 = (at(4) - at(0)).dot(u);
-                                if (std::abs(cross2(u, at(4) - at(0))) > params_.target.p5_tolerance_rel * rmax + 1.0) continue;
-                                if (std::abs(s5 / len - t5) > 0.35) continue;
-                                const double r0 = ring_radius_px(cccs[ccc_of[0]]), r1 = ring_radius_px(cccs[ccc_of[1]]),
-                                             r4 = ring_radius_px(cccs[ccc_of[4]]);
-                                // Along the line the size changes monotonically: P5's between its ends'.
-                                if (r4 < 0.75 * std::min(r0, r1) || r4 > 1.33 * std::max(r0, r1)) continue;
-                                const int corner = missing == 2 ? 3 : 2;  // the remaining lower corner
-                                if (cross2(dir, at(corner) - at(0)) <= 0.0) continue;
-                                // Vanishing point of the P1–P2 direction from the three collinear points
-                                // (1-D homography); the missing corner lies on the line from the other
-                                // lower corner towards it, near the parallelogram's fourth corner.
-                                const double cc = (s5 - len * t5) / (t5 * (len - s5));
-                                const Eigen::Vector2d guess =
-                                    missing == 2 ? Eigen::Vector2d(at(1) + at(3) - at(0)) : Eigen::Vector2d(at(0) + at(2) - at(1));
-                                Eigen::Vector2d line_dir = u;
-                                if (std::abs(cc) > 1e-9) {
-                                    const Eigen::Vector2d vp = at(0) + (len * (cc + 1.0) / cc) * u;
-                                    if ((vp - at(corner)).norm() > 1e-6) line_dir = (vp - at(corner)).normalized();
-                                }
-                                predicted = at(corner) + (guess - at(corner)).dot(line_dir) * line_dir;
-                                radius += 0.12 * len;
-                            } else {
-                                std::array<Eigen::Vector2d, 4> src, dst;
-                                for (int k = 0; k < 4; ++k) {
-                                    src[k] = P[model_of[k]].head<2>();
-                                    dst[k] = at(model_of[k]);
-                                }
-                                // Convex and clockwise in boundary order.
-                                bool convex = true;
-                                for (int k = 0; k < 4 && convex; ++k)
-                                    convex = cross2(dst[(k + 1) % 4] - dst[k], dst[(k + 2) % 4] - dst[(k + 1) % 4]) > 0.0;
-                                if (!convex) continue;
-                                Eigen::Matrix3d H;
-                                if (!homography_4pt(src, dst, H)) continue;
-                                const Eigen::Vector3d q = H * Eigen::Vector3d(P[missing].x(), P[missing].y(), 1.0);
-                                if (!(q.z() > 0.0)) continue;
-                                predicted = q.head<2>() / q.z();
-                                // Each of the four rings as large as the homography makes it there.
-                                bool sizes_ok = true;
-                                for (int k = 0; k < 4 && sizes_ok; ++k) {
-                                    const Ccc& r = cccs[ccc_of[model_of[k]]];
-                                    const double predicted_area = ring_area_mm2 * homography_area_scale(H, src[k]);
-                                    const double measured = ring_area_px2(r);
-                                    sizes_ok = std::abs(std::sqrt(measured / predicted_area) - 1.0) <= params_.target.max_size_mismatch;
-                                }
-                                if (!sizes_ok) continue;
-                            }
+                            const bool fits = missing == 2 || missing == 3
+                                                  ? predict_on_the_line(cccs, ccc_of, missing, rmax, t5, params_.target, predicted, radius)
+                                                  : predict_by_homography(target_, params_.target, cccs, ccc_of, model_of, missing, predicted);
+                            if (!fits) continue;
                             // Back to the distorted image, where the window is searched.
                             const Eigen::Vector2d pixel = camera_.pixel_from_normalized(Eigen::Vector2d(
                                 (predicted.x() - camera_.cx) / camera_.fx, (predicted.y() - camera_.cy) / camera_.fy));
@@ -428,19 +515,7 @@ bool Detector::fit_small_target(ImageView image, std::size_t n_blobs, int max_la
 bool Detector::detect_symmetric(ImageView image, Detection& out) {
     const auto comps = components_.components();
     const double k = target_.ring_inner_over_outer();
-    // Candidates: dark components of a ring's size; the smeared ones (a stadium) first.
-    symmetric_order_.clear();
-    for (std::uint32_t i = 0; i < comps.size(); ++i) {
-        const Component& c = comps[i];
-        if (!c.dark || c.area < params_.components.min_ring_area_px) continue;
-        if (c.touches_border(image.width, image.height)) continue;
-        const int w = c.x_max - c.x_min + 1, h = c.y_max - c.y_min + 1;
-        if (w < 4 || h < 4 || w > kMaxWindowPx / 2 || h > kMaxWindowPx / 2) continue;
-        // A ring's band, smeared or not, covers a good part of its box (not a thin curve or a frame).
-        if (double(c.area) < 0.2 * w * h) continue;
-        symmetric_order_.emplace_back(-double(c.area), i);
-    }
-    std::sort(symmetric_order_.begin(), symmetric_order_.end());
+    order_smeared_components(image);
     if (deadline_.passed()) return false;
     blob_candidates(image);
     symmetric_cccs_.clear();
@@ -457,13 +532,7 @@ bool Detector::detect_symmetric(ImageView image, Detection& out) {
     // grey (a negative offset) asks for rings at least that much darker than their card.
     BlurredRingLimits limits;
     limits.min_darkness = std::max(limits.min_darkness, double(-params_.threshold.threshold_offset));
-    // Candidates refused, to measure again with the common streak (below).
-    struct Retry {
-        BlurredRingGuess guess;
-        double radius = 0.0;
-        std::uint32_t component = UINT32_MAX;
-    };
-    std::array<Retry, 16> retries{};
+    std::array<SymmetryRetry, 16> retries{};
     int n_retries = 0;
     const std::size_t limit = static_cast<std::size_t>(params_.ccc.symmetry_candidates);
     const std::size_t n_components = std::min(symmetric_order_.size(), limit);
@@ -471,24 +540,13 @@ bool Detector::detect_symmetric(ImageView image, Detection& out) {
     if (n_components + n_blobs < static_cast<std::size_t>(kTargetPoints)) return false;
     // Components first (smeared rings), then the blobs (small faint ones), up to `limit` each.
     for (std::size_t q = 0; q < n_components + n_blobs && !deadline_.passed(); ++q) {
-        const bool is_blob = q >= n_components;
         BlurredRingGuess guess;
         guess.inner_over_outer = k;
         double radius = 0.0;
         std::uint32_t index = UINT32_MAX;
-        if (!is_blob) {
+        if (q < n_components) {
             index = symmetric_order_[q].second;
-            const Component& c = comps[index];
-            const Eigen::Matrix2d cov = c.covariance();
-            Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> es(cov);
-            const double l_minor = std::max(0.25, es.eigenvalues()(0)), l_major = std::max(l_minor, es.eigenvalues()(1));
-            // Across the streak the band spans the ring: a filled disk of radius R has R²/4, an
-            // annulus (1 + k²) R²/4; between the two for a partly filled hole.
-            radius = 2.0 * std::sqrt(l_minor / (1.0 + 0.5 * k * k));
-            if (radius < 2.5) continue;
-            guess.centre_px = c.centroid();
-            guess.streak_px = std::sqrt(12.0 * std::max(0.0, l_major - l_minor)) * es.eigenvectors().col(1);
-            guess.uncertainty_px = 0.25 * radius + 2.0;
+            if (!guess_from_component(comps[index], k, guess, radius)) continue;
         } else {
             const BlobCandidate& b = blobs_[q - n_components];
             bool known = false;  // already measured from a component
@@ -499,45 +557,17 @@ bool Detector::detect_symmetric(ImageView image, Detection& out) {
             guess.centre_px = b.centre_px;
             guess.uncertainty_px = 0.5 * radius + 1.0;
         }
-        guess.outer_form = Eigen::Matrix2d::Identity() / (radius * radius);
         BlurredRing ring;
-        bool measured = symmetry_.measure(image, guess, limits, ring);
-        // A fragment of a smeared ring (the threshold cuts it into strips) or a blob at the
-        // wrong scale: again at the size the moments measured.
-        for (int pass = 0; pass < 2 && ring.radius_px > 0.0 && std::abs(ring.radius_px / radius - 1.0) > 0.2; ++pass) {
-            radius = std::clamp(ring.radius_px, 0.5 * radius, 3.0 * radius);
-            guess.outer_form = Eigen::Matrix2d::Identity() / (radius * radius);
-            if (ring.centre_px.allFinite() && ring.centre_px.x() > 0.0) guess.centre_px = ring.centre_px;
-            guess.streak_px = ring.streak_px;
-            guess.uncertainty_px = 0.25 * radius + 2.0;
-            measured = symmetry_.measure(image, guess, limits, ring);
-        }
-            if (!measured) {
+        if (!measure_at_its_size(symmetry_, image, limits, guess, radius, ring)) {
             if (n_retries < static_cast<int>(retries.size())) retries[static_cast<std::size_t>(n_retries++)] = {guess, radius, index};
             continue;
         }
         Ccc ccc;
-        ccc.centre_px = ring.centre_px;
-        ccc.centroid_px = ring.centre_px;
-        Eigen::Vector2d xy;
-        if (!camera_.normalized_from_pixel(ring.centre_px, xy)) continue;
-        ccc.centre_ideal_px = Eigen::Vector2d(camera_.fx * xy.x() + camera_.cx, camera_.fy * xy.y() + camera_.cy);
-        ccc.outer.centre = ccc.inner.centre = ccc.centre_ideal_px;
-        const double measured_radius = ring.radius_px > 0.0 ? ring.radius_px : radius;
-        ccc.outer.semi_major = ccc.outer.semi_minor = measured_radius;
-        ccc.inner.semi_major = ccc.inner.semi_minor = k * measured_radius;
-        ccc.dark_level = ring.background - ring.darkness;
-        ccc.bright_level = ring.background;
-        ccc.from_symmetry = true;
+        if (!ccc_from_blurred_ring(camera_, ring, radius, k, ccc)) continue;
         ccc.streak_px = ring.streak_px;
-        ccc.profile.rays = 0;
         ccc.ring_component = index;
-        ccc.hole_component = UINT32_MAX;
         // One ring measured twice (two fragments of a smear) counts once.
-        bool duplicate = false;
-        for (const Ccc& other : symmetric_cccs_)
-            duplicate = duplicate || (other.centre_px - ccc.centre_px).norm() < 0.5 * radius;
-        if (duplicate) continue;
+        if (any_within(symmetric_cccs_, ccc.centre_px, 0.5 * radius)) continue;
         symmetric_cccs_.push_back(ccc);
         // Done as soon as five of them make the target (the largest components come first, and
         // the target's rings are usually among them); a long list is solved once, at the end.
@@ -548,49 +578,8 @@ bool Detector::detect_symmetric(ImageView image, Detection& out) {
             return true;
         }
     }
-    // The target's rings share one streak: candidates refused on their own streak estimate
-    // (a smeared card corner lengthens it) are measured again with the others' median.
-    if (symmetric_cccs_.size() >= 2 && symmetric_cccs_.size() < static_cast<std::size_t>(kTargetPoints) + 4) {
-        double sx[64], sy[64];
-        int m = 0;
-        const Eigen::Vector2d ref = symmetric_cccs_[0].streak_px;
-        for (const Ccc& c : symmetric_cccs_) {
-            if (m >= 64) break;
-            const Eigen::Vector2d s = c.streak_px.dot(ref) < 0.0 ? Eigen::Vector2d(-c.streak_px) : c.streak_px;
-            sx[m] = s.x();
-            sy[m] = s.y();
-            ++m;
-        }
-        std::nth_element(sx, sx + m / 2, sx + m);
-        std::nth_element(sy, sy + m / 2, sy + m);
-        const Eigen::Vector2d common(sx[m / 2], sy[m / 2]);
-        for (int ri = 0; ri < n_retries && !deadline_.passed(); ++ri) {
-            Retry& r = retries[static_cast<std::size_t>(ri)];
-            r.guess.streak_px = common;
-            BlurredRing ring;
-            if (!symmetry_.measure(image, r.guess, limits, ring)) continue;
-            bool duplicate = false;
-            for (const Ccc& other : symmetric_cccs_)
-                duplicate = duplicate || (other.centre_px - ring.centre_px).norm() < 0.5 * r.radius;
-            if (duplicate || symmetric_cccs_.size() >= symmetric_cccs_.capacity()) continue;
-            Ccc ccc;
-            ccc.centre_px = ccc.centroid_px = ring.centre_px;
-            Eigen::Vector2d xy;
-            if (!camera_.normalized_from_pixel(ring.centre_px, xy)) continue;
-            ccc.centre_ideal_px = Eigen::Vector2d(camera_.fx * xy.x() + camera_.cx, camera_.fy * xy.y() + camera_.cy);
-            ccc.outer.centre = ccc.inner.centre = ccc.centre_ideal_px;
-            const double radius = ring.radius_px > 0.0 ? ring.radius_px : r.radius;
-            ccc.outer.semi_major = ccc.outer.semi_minor = radius;
-            ccc.inner.semi_major = ccc.inner.semi_minor = k * radius;
-            ccc.dark_level = ring.background - ring.darkness;
-            ccc.bright_level = ring.background;
-            ccc.from_symmetry = true;
-            ccc.streak_px = common;
-            ccc.ring_component = r.component;
-            ccc.hole_component = UINT32_MAX;
-            symmetric_cccs_.push_back(ccc);
-        }
-    }
+    if (symmetric_cccs_.size() >= 2 && symmetric_cccs_.size() < static_cast<std::size_t>(kTargetPoints) + 4)
+        retry_with_common_streak(image, limits, std::span<SymmetryRetry>(retries.data(), static_cast<std::size_t>(n_retries)));
     // The threshold path's CCCs (still in last_cccs_) are evidence too: a sharp ring on the card.
     if (symmetric_cccs_.size() >= static_cast<std::size_t>(kTargetPoints) && solve(symmetric_cccs_, out, last_cccs_)) {
         last_cccs_ = {symmetric_cccs_.data(), symmetric_cccs_.size()};
@@ -600,6 +589,42 @@ bool Detector::detect_symmetric(ImageView image, Detection& out) {
     // Where its share ran out and time is left, the small target's remaining layouts.
     if (small_done || deadline_.passed()) return false;
     return fit_small_target(image, std::min(ring_blobs_.size(), kMaxLayoutBlobs), 16, Deadline{}, out);
+}
+
+void Detector::order_smeared_components(ImageView image) {
+    // Candidates: dark components of a ring's size; the smeared ones (a stadium) first.
+    const auto comps = components_.components();
+    symmetric_order_.clear();
+    for (std::uint32_t i = 0; i < comps.size(); ++i) {
+        const Component& c = comps[i];
+        if (!c.dark || c.area < params_.components.min_ring_area_px) continue;
+        if (c.touches_border(image.width, image.height)) continue;
+        const int w = c.x_max - c.x_min + 1, h = c.y_max - c.y_min + 1;
+        if (w < 4 || h < 4 || w > kMaxWindowPx / 2 || h > kMaxWindowPx / 2) continue;
+        // A ring's band, smeared or not, covers a good part of its box (not a thin curve or a frame).
+        if (double(c.area) < 0.2 * w * h) continue;
+        symmetric_order_.emplace_back(-double(c.area), i);
+    }
+    std::sort(symmetric_order_.begin(), symmetric_order_.end());
+}
+
+void Detector::retry_with_common_streak(ImageView image, const BlurredRingLimits& limits, std::span<SymmetryRetry> retries) {
+    // The target's rings share one streak: candidates refused on their own streak estimate
+    // (a smeared card corner lengthens it) are measured again with the others' median.
+    const double k = target_.ring_inner_over_outer();
+    const Eigen::Vector2d common = median_streak(symmetric_cccs_);
+    for (std::size_t ri = 0; ri < retries.size() && !deadline_.passed(); ++ri) {
+        SymmetryRetry& r = retries[ri];
+        r.guess.streak_px = common;
+        BlurredRing ring;
+        if (!symmetry_.measure(image, r.guess, limits, ring)) continue;
+        if (any_within(symmetric_cccs_, ring.centre_px, 0.5 * r.radius) || symmetric_cccs_.size() >= symmetric_cccs_.capacity()) continue;
+        Ccc ccc;
+        if (!ccc_from_blurred_ring(camera_, ring, r.radius, k, ccc)) continue;
+        ccc.streak_px = common;
+        ccc.ring_component = r.component;
+        symmetric_cccs_.push_back(ccc);
+    }
 }
 
 bool Detector::card_is_clear(std::span<const Ccc> cccs, std::span<const Ccc> five, const Transform& T_camera_target) const {

@@ -82,6 +82,18 @@ private:
     bool fit_small_target(ImageView image, std::size_t n_blobs, int max_layouts, const Deadline& deadline, Detection& out);
     // Ranks the blobs by their correlation with a blurred ring of their scale (ring_blobs_).
     void rank_ring_blobs(ImageView image);
+    // symmetric_order_: the dark components of a ring's size that may be smeared rings, largest first.
+    void order_smeared_components(ImageView image);
+    // A candidate the symmetry measurement refused on its own streak estimate.
+    struct SymmetryRetry {
+        BlurredRingGuess guess;
+        double radius = 0.0;
+        std::uint32_t component = UINT32_MAX;
+    };
+    // The target's rings share one streak: the refused candidates are measured again with the
+    // found rings' median streak (a smeared card corner lengthens a ring's own), and join
+    // symmetric_cccs_.
+    void retry_with_common_streak(ImageView image, const BlurredRingLimits& limits, std::span<SymmetryRetry> retries);
 
     CameraModel camera_;
     TargetModel target_;
