@@ -109,7 +109,11 @@ void read_ccc(Reader& r, const Section& s, CccParams& p) {
     r.number(s, "min_area_ratio", p.min_area_ratio, kPositive);
     r.number(s, "max_area_ratio", p.max_area_ratio, kPositive);
     r.number(s, "ellipse_fill_tolerance", p.ellipse_fill_tolerance, Range{0.0, 1.0, true});
-    r.integer(s, "rays", p.rays, 16, 256);
+    r.integer(s, "rays", p.rays, CccParams::kMinRays, CccParams::kMaxRays);
+    if (!r.failed() && p.rays > CccParams::kMaxProfileRays && s.get("rays"))
+        r.warn_key(r.line_of(s, "rays"), s, "rays",
+                   "above " + std::to_string(CccParams::kMaxProfileRays) +
+                       " the CCCs ACQUIRE finds keep no ray profile, so the first TRACK frame searches windows instead of refining from it");
     r.number(s, "max_ratio_deviation", p.max_ratio_deviation, kPositive);
     r.number(s, "max_degeneracy", p.max_degeneracy, kPositive);
     r.number(s, "min_inner_fit_px", p.min_inner_fit_px, kNonNegative);

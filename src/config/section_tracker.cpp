@@ -12,7 +12,7 @@ void read_tracker_section(Reader& r, const Section& s, Config& cfg) {
     r.number(s, "alpha", p.alpha, Range{0.0, 1.0, true});
     r.number(s, "beta", p.beta, Range{0.0, 2.0});
     r.number(s, "gamma", p.gamma, Range{0.0, 1.0});
-    r.integer(s, "rays", p.rays, 16, 64);
+    r.integer(s, "rays", p.rays, CccParams::kMinRays, CccParams::kMaxProfileRays);  // each refinement keeps its profile
     r.boolean(s, "profile_tracking", p.profile_tracking);
     r.boolean(s, "symmetry_path", p.symmetry_path);
     r.number(s, "max_trusted_streak_px", p.max_trusted_streak_px, Range{1.0, 200.0});

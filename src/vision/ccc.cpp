@@ -147,6 +147,120 @@ void sample_ray(ImageView image, const Eigen::Vector2d& c0, const Eigen::Vector2
     }
 }
 
+
+// One ray's two sample windows, about its predicted inner and outer boundaries.
+struct RayWindows {
+    double r_in0, r_out0, r_in_pred, r_out_pred;
+    int n_in, n_out;
+    bool ok;
+};
+
+// The grey levels a ring's boundaries are found at: medians over its rays.
+struct RingLevels {
+    float dark = 0.0f, bright_in = 0.0f, bright_out = 0.0f;
+};
+
+// The boundary points found, and the sums of their distances along the rays.
+struct BoundaryPoints {
+    int n_in = 0, n_out = 0;
+    double sum_r_in = 0.0, sum_r_out = 0.0;
+};
+
+// Pass 1 of a refinement: both boundary windows of every ray sampled into `prof` (the
+// extractor's profile scratch), and the grey levels the boundaries are found at. False where
+// fewer than half the rays have a prediction.
+bool sample_ray_windows(ImageView image, const Eigen::Vector2d& c0, const double* inner_pred, const double* outer_pred, int rays,
+                        double step_px, const Eigen::Vector2d* dirs, float* prof, RayWindows* win, RingLevels& levels) {
+    float* dark_v = prof + rays * 2 * kMaxWindowSamples;
+    float* bin_v = dark_v + rays;
+    float* bout_v = bin_v + rays;
+    int level_count = 0;
+    for (int k = 0; k < rays; ++k) {
+        const Eigen::Vector2d& d = dirs[k];
+        RayWindows& w = win[k];
+        w.ok = false;
+        const double ri = inner_pred[k], ro = outer_pred[k];
+        if (ri <= 0.0 || ro <= ri + 0.5) continue;
+        const double band = ro - ri;
+        const double half_in = std::clamp(0.35 * band, 1.0, 2.75), half_out = half_in;
+        w.r_in_pred = ri;
+        w.r_out_pred = ro;
+        w.r_in0 = std::max(0.0, ri - half_in);
+        w.r_out0 = ro - half_out;
+        w.n_in = std::min(kMaxWindowSamples, static_cast<int>((ri + half_in - w.r_in0) / step_px) + 1);
+        w.n_out = std::min(kMaxWindowSamples, static_cast<int>(2.0 * half_out / step_px) + 1);
+        float* s_in = prof + k * 2 * kMaxWindowSamples;
+        float* s_out = s_in + kMaxWindowSamples;
+        float lo = 255.0f, hi_in = 0.0f, hi_out = 0.0f;
+        sample_ray(image, c0, d, w.r_in0, step_px, w.n_in, s_in);
+        sample_ray(image, c0, d, w.r_out0, step_px, w.n_out, s_out);
+        for (int j = 0; j < w.n_in; ++j) {
+            lo = std::min(lo, s_in[j]);
+            hi_in = std::max(hi_in, s_in[j]);
+        }
+        for (int j = 0; j < w.n_out; ++j) {
+            lo = std::min(lo, s_out[j]);
+            hi_out = std::max(hi_out, s_out[j]);
+        }
+        const double mid = 0.5 * (ri + ro);
+        lo = std::min(lo, sample_bilinear(image, c0.x() + mid * d.x(), c0.y() + mid * d.y()));
+        dark_v[level_count] = lo;
+        bin_v[level_count] = hi_in;
+        bout_v[level_count] = hi_out;
+        ++level_count;
+        w.ok = true;
+    }
+    if (level_count < rays / 2) return false;
+    levels.dark = median_of(dark_v, level_count);
+    levels.bright_in = median_of(bin_v, level_count);
+    levels.bright_out = median_of(bout_v, level_count);
+    return true;
+}
+
+// Pass 2: on each ray, the mid-level crossing nearest each predicted boundary; into the profile
+// (distances along the rays) and, undistorted, into inner_points / outer_points.
+BoundaryPoints find_boundaries(const Eigen::Vector2d& c0, int rays, double step_px, const Eigen::Vector2d* dirs, const float* prof,
+                               const RayWindows* win, const RingLevels& levels, const LocalUndistorter& undistort, RingProfile& profile,
+                               std::vector<Eigen::Vector2d>& inner_points, std::vector<Eigen::Vector2d>& outer_points) {
+    const float level_in = 0.5f * (levels.dark + levels.bright_in), level_out = 0.5f * (levels.dark + levels.bright_out);
+    BoundaryPoints points;
+    for (int k = 0; k < rays; ++k) {
+        const RayWindows& w = win[k];
+        if (k < profile.rays) profile.inner_px[k] = profile.outer_px[k] = -1.0f;
+        if (!w.ok) continue;
+        const Eigen::Vector2d& d = dirs[k];
+        const float* s_in = prof + k * 2 * kMaxWindowSamples;
+        const float* s_out = s_in + kMaxWindowSamples;
+        double best_in = -1.0, best_out = -1.0;
+        for (int j = 0; j + 1 < w.n_in; ++j) {
+            if (s_in[j] >= level_in && s_in[j + 1] < level_in) {
+                const double r = w.r_in0 + step_px * (j + (s_in[j] - level_in) / (s_in[j] - s_in[j + 1]));
+                if (best_in < 0.0 || std::abs(r - w.r_in_pred) < std::abs(best_in - w.r_in_pred)) best_in = r;
+            }
+        }
+        for (int j = 0; j + 1 < w.n_out; ++j) {
+            if (s_out[j] < level_out && s_out[j + 1] >= level_out) {
+                const double r = w.r_out0 + step_px * (j + (level_out - s_out[j]) / (s_out[j + 1] - s_out[j]));
+                if (best_out < 0.0 || std::abs(r - w.r_out_pred) < std::abs(best_out - w.r_out_pred)) best_out = r;
+            }
+        }
+        if (k < profile.rays) {
+            profile.inner_px[k] = static_cast<float>(best_in);
+            profile.outer_px[k] = static_cast<float>(best_out);
+        }
+        Eigen::Vector2d ideal;
+        if (best_in > 0.0 && undistort.ideal(c0 + best_in * d, ideal)) {
+            inner_points[points.n_in++] = ideal;
+            points.sum_r_in += best_in;
+        }
+        if (best_out > 0.0 && undistort.ideal(c0 + best_out * d, ideal)) {
+            outer_points[points.n_out++] = ideal;
+            points.sum_r_out += best_out;
+        }
+    }
+    return points;
+}
+
 }  // namespace
 
 void CccExtractor::configure(const CccParams& params, int max_candidates_hint) {
@@ -158,7 +272,7 @@ void CccExtractor::configure(const CccParams& params, int max_candidates_hint) {
     inner_points_.resize(rays);
     outer_points_.resize(rays);
     profile_.resize(rays * (2 * kMaxWindowSamples + 8) + 4 * rays);
-    const int n = std::clamp(params.rays, 16, 256);
+    const int n = ccc_ray_count(params);
     directions_.resize(static_cast<std::size_t>(n));
     inner_pred_.resize(static_cast<std::size_t>(n));
     outer_pred_.resize(static_cast<std::size_t>(n));
@@ -171,7 +285,7 @@ std::span<const Ccc> CccExtractor::extract(ImageView image, const ConnectedCompo
     stats_ = Stats{};
     cccs_.clear();
     candidates_.clear();
-    if (directions_.size() != static_cast<std::size_t>(std::clamp(params_.rays, 16, 256))) configure(params_);
+    if (directions_.size() != static_cast<std::size_t>(ccc_ray_count(params_))) configure(params_);
     const auto comps = cc.components();
     for (std::uint32_t i = 0; i < comps.size(); ++i) {
         const Component& ring = comps[i];
@@ -286,7 +400,7 @@ bool CccExtractor::refine_impl(ImageView image, const Component& ring, const Com
     const Eigen::Matrix2d Q_i = has_hole ? boundary_form(hole.covariance()) : Eigen::Matrix2d(Q_o * k_sq);
     const Eigen::Vector2d& c0 = m_i;
     out.centroid_px = m_o;
-    const int rays = std::clamp(params_.rays, 16, 256);
+    const int rays = ccc_ray_count(params_);
     for (int k = 0; k < rays; ++k) {
         inner_pred_[k] = ray_to_ellipse(c0, directions_[k], m_i, Q_i);
         outer_pred_[k] = ray_to_ellipse(c0, directions_[k], m_o, Q_o);
@@ -297,7 +411,7 @@ bool CccExtractor::refine_impl(ImageView image, const Component& ring, const Com
 bool CccExtractor::track(ImageView image, const RingProfile& previous, const Eigen::Vector2d& shift_px,
                          double uncertainty_px, const CameraModel& camera, const TargetModel& target, Ccc& out) {
     if (previous.rays < 8 || previous.rays > RingProfile::kMaxRays) return false;
-    if (directions_.size() != static_cast<std::size_t>(std::clamp(params_.rays, 16, 256))) configure(params_);
+    if (directions_.size() != static_cast<std::size_t>(ccc_ray_count(params_))) configure(params_);
     const int rays = static_cast<int>(directions_.size());
     const double inner_over_outer = target.ring_inner_over_outer();
     // The previous distances at this extractor's ray angles (the profile may have other rays).
@@ -373,127 +487,49 @@ bool CccExtractor::track(ImageView image, const RingProfile& previous, const Eig
 bool CccExtractor::refine_rays(ImageView image, const Eigen::Vector2d& c0, const double* inner_pred,
                                const double* outer_pred, bool has_hole, const CameraModel& camera,
                                const TargetModel& target, Ccc& out, int*& reject) {
-    const int rays = std::clamp(params_.rays, 16, 256);
+    const int rays = ccc_ray_count(params_);
     const double step_px = std::clamp(params_.ray_step_px, 0.1, 1.0);
-
-    // Pass 1: sample both boundary windows of every ray.
-    struct RayWindows {
-        double r_in0, r_out0, r_in_pred, r_out_pred;
-        int n_in, n_out;
-        bool ok;
-    };
-    RayWindows win[256];
-    float* prof = profile_.data();
-    const Eigen::Vector2d* dirs = directions_.data();
-    float* dark_v = prof + rays * 2 * kMaxWindowSamples;
-    float* bin_v = dark_v + rays;
-    float* bout_v = bin_v + rays;
-    int level_count = 0;
-    for (int k = 0; k < rays; ++k) {
-        const Eigen::Vector2d& d = dirs[k];
-        RayWindows& w = win[k];
-        w.ok = false;
-        const double ri = inner_pred[k], ro = outer_pred[k];
-        if (ri <= 0.0 || ro <= ri + 0.5) continue;
-        const double band = ro - ri;
-        const double half_in = std::clamp(0.35 * band, 1.0, 2.75), half_out = half_in;
-        w.r_in_pred = ri;
-        w.r_out_pred = ro;
-        w.r_in0 = std::max(0.0, ri - half_in);
-        w.r_out0 = ro - half_out;
-        w.n_in = std::min(kMaxWindowSamples, static_cast<int>((ri + half_in - w.r_in0) / step_px) + 1);
-        w.n_out = std::min(kMaxWindowSamples, static_cast<int>(2.0 * half_out / step_px) + 1);
-        float* s_in = prof + k * 2 * kMaxWindowSamples;
-        float* s_out = s_in + kMaxWindowSamples;
-        float lo = 255.0f, hi_in = 0.0f, hi_out = 0.0f;
-        sample_ray(image, c0, d, w.r_in0, step_px, w.n_in, s_in);
-        sample_ray(image, c0, d, w.r_out0, step_px, w.n_out, s_out);
-        for (int j = 0; j < w.n_in; ++j) {
-            lo = std::min(lo, s_in[j]);
-            hi_in = std::max(hi_in, s_in[j]);
-        }
-        for (int j = 0; j < w.n_out; ++j) {
-            lo = std::min(lo, s_out[j]);
-            hi_out = std::max(hi_out, s_out[j]);
-        }
-        const double mid = 0.5 * (ri + ro);
-        lo = std::min(lo, sample_bilinear(image, c0.x() + mid * d.x(), c0.y() + mid * d.y()));
-        dark_v[level_count] = lo;
-        bin_v[level_count] = hi_in;
-        bout_v[level_count] = hi_out;
-        ++level_count;
-        w.ok = true;
-    }
-    if (level_count < rays / 2) return reject = &stats_.rejected_levels, false;
-    const float dark = median_of(dark_v, level_count);
-    float bright_in = median_of(bin_v, level_count);
+    RayWindows win[CccParams::kMaxRays];
+    RingLevels levels;
+    if (!sample_ray_windows(image, c0, inner_pred, outer_pred, rays, step_px, directions_.data(), profile_.data(), win, levels)) return reject = &stats_.rejected_levels, false;
     // A blurred small hole peaks at its centre, which the inner windows may not reach.
-    if (!has_hole) bright_in = std::max(bright_in, sample_bilinear(image, c0.x(), c0.y()));
-    const float bright_out = median_of(bout_v, level_count);
+    if (!has_hole) levels.bright_in = std::max(levels.bright_in, sample_bilinear(image, c0.x(), c0.y()));
+    const float dark = levels.dark, bright_in = levels.bright_in, bright_out = levels.bright_out;
     if (bright_out - dark < 4.0f || bright_in - dark < 2.0f) return reject = &stats_.rejected_levels, false;
     // A ring without a binary hole must still show its hole as a bright bump (a filled dot
     // does not).
     if (!has_hole && bright_in - dark < params_.min_blob_bump * (bright_out - dark)) return reject = &stats_.rejected_levels, false;
     out.dark_level = dark;
     out.bright_level = bright_out;
-    const float level_in = 0.5f * (dark + bright_in), level_out = 0.5f * (dark + bright_out);
 
-    // Pass 2: the level crossing nearest the predicted boundary, per window.
     const LocalUndistorter undistort(camera, c0);
     if (!undistort.ok()) return reject = &stats_.rejected_edges, false;
-    int n_in = 0, n_out = 0;
-    double sum_r_out = 0.0, sum_r_in = 0.0;
     RingProfile& profile = out.profile;
     profile.rays = rays <= RingProfile::kMaxRays ? rays : 0;
     profile.origin_px = c0;
     profile.dark_level = dark;
     profile.bright_inner_level = bright_in;
     profile.bright_outer_level = bright_out;
-    for (int k = 0; k < rays; ++k) {
-        const RayWindows& w = win[k];
-        if (k < profile.rays) profile.inner_px[k] = profile.outer_px[k] = -1.0f;
-        if (!w.ok) continue;
-        const Eigen::Vector2d& d = dirs[k];
-        const float* s_in = prof + k * 2 * kMaxWindowSamples;
-        const float* s_out = s_in + kMaxWindowSamples;
-        double best_in = -1.0, best_out = -1.0;
-        for (int j = 0; j + 1 < w.n_in; ++j) {
-            if (s_in[j] >= level_in && s_in[j + 1] < level_in) {
-                const double r = w.r_in0 + step_px * (j + (s_in[j] - level_in) / (s_in[j] - s_in[j + 1]));
-                if (best_in < 0.0 || std::abs(r - w.r_in_pred) < std::abs(best_in - w.r_in_pred)) best_in = r;
-            }
-        }
-        for (int j = 0; j + 1 < w.n_out; ++j) {
-            if (s_out[j] < level_out && s_out[j + 1] >= level_out) {
-                const double r = w.r_out0 + step_px * (j + (level_out - s_out[j]) / (s_out[j + 1] - s_out[j]));
-                if (best_out < 0.0 || std::abs(r - w.r_out_pred) < std::abs(best_out - w.r_out_pred)) best_out = r;
-            }
-        }
-        if (k < profile.rays) {
-            profile.inner_px[k] = static_cast<float>(best_in);
-            profile.outer_px[k] = static_cast<float>(best_out);
-        }
-        Eigen::Vector2d ideal;
-        if (best_in > 0.0 && undistort.ideal(c0 + best_in * d, ideal)) {
-            inner_points_[n_in++] = ideal;
-            sum_r_in += best_in;
-        }
-        if (best_out > 0.0 && undistort.ideal(c0 + best_out * d, ideal)) {
-            outer_points_[n_out++] = ideal;
-            sum_r_out += best_out;
-        }
-    }
-    if (n_out < std::max(8, rays / 2)) return reject = &stats_.rejected_edges, false;
+    const BoundaryPoints points =
+        find_boundaries(c0, rays, step_px, directions_.data(), profile_.data(), win, levels, undistort, profile, inner_points_, outer_points_);
+    if (points.n_out < std::max(8, rays / 2)) return reject = &stats_.rejected_edges, false;
     Eigen::Vector2d origin;
     if (!undistort.ideal(c0, origin)) return reject = &stats_.rejected_edges, false;
-    const double scale = std::max(1.0, sum_r_out / n_out);
-    float* scratch = prof;  // profiles are no longer needed
+    const double scale = std::max(1.0, points.sum_r_out / points.n_out);
+    const double mean_r_in = points.n_in ? points.sum_r_in / points.n_in : 0.0;
+    if (!fit_boundaries(points.n_in, points.n_out, mean_r_in, scale, rays, origin, target, out, reject)) return false;
+    out.centre_px = pixel_from_ideal(camera, out.centre_ideal_px);
+    return std::isfinite(out.centre_px.x()) && std::isfinite(out.centre_px.y());
+}
+
+bool CccExtractor::fit_boundaries(int n_in, int n_out, double mean_r_in, double scale, int rays, const Eigen::Vector2d& origin,
+                                  const TargetModel& target, Ccc& out, int*& reject) {
+    float* scratch = profile_.data();  // profiles are no longer needed
     Conic outer_conic, inner_conic;
     if (!robust_fit(outer_points_, n_out, origin, scale, outer_conic, scratch)) return reject = &stats_.rejected_fit, false;
     if (!ellipse_in_pixels(outer_conic, origin, scale, out.outer)) return reject = &stats_.rejected_fit, false;
 
     const double model_ratio_sq = target.ring_ratio_sq();
-    const double mean_r_in = n_in ? sum_r_in / n_in : 0.0;
     out.concentric = false;
     if (n_in >= std::max(8, rays / 2) && mean_r_in >= 1.6 &&
         robust_fit(inner_points_, n_in, origin, scale, inner_conic, scratch) &&
@@ -523,8 +559,7 @@ bool CccExtractor::refine_rays(ImageView image, const Eigen::Vector2d& c0, const
         if ((out.outer.centre - origin).norm() > 0.35 * out.outer.semi_minor + 0.75) return reject = &stats_.rejected_centre, false;
         out.centre_ideal_px = out.outer.centre;
     }
-    out.centre_px = pixel_from_ideal(camera, out.centre_ideal_px);
-    return std::isfinite(out.centre_px.x()) && std::isfinite(out.centre_px.y());
+    return true;
 }
 
 }  // namespace teleaid

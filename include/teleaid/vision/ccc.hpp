@@ -29,7 +29,7 @@ namespace teleaid {
 // (distorted pixels, so the lens needs no model here). The next frame's refinement starts from
 // it, moved by the predicted motion, instead of from a connected-component search (TRACK).
 struct RingProfile {
-    static constexpr int kMaxRays = 64;
+    static constexpr int kMaxRays = CccParams::kMaxProfileRays;
     Eigen::Vector2d origin_px = Eigen::Vector2d::Zero();
     int rays = 0;  // 0: no profile (more rays than kMaxRays, or not refined)
     std::array<float, kMaxRays> inner_px{}, outer_px{};  // distance along ray k; < 0: not found
@@ -105,6 +105,11 @@ private:
     bool refine_rays(ImageView image, const Eigen::Vector2d& c0, const double* inner_pred, const double* outer_pred,
                      bool has_hole, const CameraModel& camera, const TargetModel& target, Ccc& out,
                      int*& reject_counter);
+    // The boundaries' conics from the first n_in / n_out of inner_points_ / outer_points_ (ideal
+    // image, about `origin`, divided by `scale`), and the centre: the concentric conics' where the
+    // hole is fitted, else the outer ellipse's.
+    bool fit_boundaries(int n_in, int n_out, double mean_r_in_px, double scale, int rays, const Eigen::Vector2d& origin,
+                        const TargetModel& target, Ccc& out, int*& reject_counter);
 
     CccParams params_;
     std::vector<Ccc> cccs_;

@@ -49,8 +49,10 @@ struct CccParams {
     // A filled ellipse has area 4π·sqrt(det Σ); allowed relative deviation (shape check).
     double ellipse_fill_tolerance = 0.2;
     // Rays cast for the sub-pixel boundaries of each CCC, at most: a ring gets about one per
-    // pixel of its outer perimeter (a power of two, 16..256). More find centres with less noise
-    // on large rings, at some cost per ring.
+    // pixel of its outer perimeter (a power of two, kMinRays..kMaxRays). More find centres with
+    // less noise on large rings, at some cost per ring. Above kMaxProfileRays a CCC keeps no ray
+    // profile, so the first TRACK frame after ACQUIRE searches windows instead of refining from it.
+    static constexpr int kMinRays = 16, kMaxRays = 256, kMaxProfileRays = 64;
     int rays = 64;
     // Sampling step along each ray (px, 0.1..1). The mid-level crossing sits at the edge's
     // inflection, where linear interpolation between samples is exact to third order, so TRACK
@@ -73,6 +75,11 @@ struct CccParams {
     // frame interval; 0: none (offline tools only).
     double time_budget_ms = 12.0;
 };
+
+// The rays a CCC refinement casts: [ccc] rays within the accepted range.
+inline int ccc_ray_count(const CccParams& p) {
+    return p.rays < CccParams::kMinRays ? CccParams::kMinRays : p.rays > CccParams::kMaxRays ? CccParams::kMaxRays : p.rays;
+}
 
 struct TargetParams {
     // The fifth point predicted by the corners' homography must lie within this fraction of
