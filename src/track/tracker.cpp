@@ -21,6 +21,15 @@ double us_since(Clock::time_point t0) {
 constexpr double kDefaultDt = 1.0 / 60.0;
 // Streaks longer than this (px) go to the point-symmetry measurement first.
 constexpr double kBlurPathStreakPx = 4.0;
+// A ring measured at another size than its filter's is another CCC (perspective changes a
+// ring's size by far less between two frames).
+constexpr double kMinSizeRatio = 0.6, kMaxSizeRatio = 1.67;
+// The residual's memory: recent |measurement − prediction| weighs 1 − kResidualMemory.
+constexpr double kResidualMemory = 0.7;
+// A point not seen this frame follows the pose, trusted to this many pixels at least.
+constexpr double kUnseenResidualPx = 4.0;
+// The window's margin for the fifth ring, where the pose of the four puts it.
+constexpr double kFifthSearchMarginPx = 4.0;
 
 // x ᵀ Q x = 1 of an ellipse.
 Eigen::Matrix2d ellipse_form(const EllipseParams& e) {
@@ -189,121 +198,130 @@ bool Tracker::track(ImageView image, std::int64_t capture_ns) {
     const auto t0 = Clock::now();
     double dt = previous_ns_ > 0 ? static_cast<double>(capture_ns - previous_ns_) * 1e-9 : kDefaultDt;
     if (!(dt > 0.0 && dt < 0.5)) dt = kDefaultDt;
-
-    const CameraModel& cam = detector_.camera();
-    const TargetModel& target = detector_.target();
-    std::array<Eigen::Vector2d, kTargetPoints> predicted{};
-    std::array<Eigen::Vector2d, kTargetPoints> points{};
-    std::array<Ccc, kTargetPoints> found{};
-    std::uint8_t mask = 0;
-    int measured = 0;
-    for (int i = 0; i < kTargetPoints; ++i) {
-        PointFilter& f = filters_[i];
-        predicted[i] = f.measured ? Eigen::Vector2d(f.position + f.velocity * dt + 0.5 * f.acceleration * dt * dt)
-                                  : cam.project(previous_pose_ * target.points_mm[i]);
-        const double uncertainty = 0.5 * (f.velocity * dt).norm() + 2.0 * f.residual_px + 2.0;
-        const double radius =
-            std::clamp(params_.window_scale * f.radius_px + uncertainty, params_.min_window_px, params_.max_window_px);
-        if (!(predicted[i].allFinite())) continue;
-        Ccc c;
-        // The profile is trusted to the filter's recent prediction error, not the window's margin.
-        const double profile_uncertainty = 1.5 * f.residual_px + 1.0;
-        if (!track_point(image, f, i, predicted[i], profile_uncertainty, radius, dt, c)) continue;
-        // A ring of a very different size is another CCC, not this one.
-        const double r = ring_radius_px(c);
-        if (f.radius_px > 0.0 && (r < 0.6 * f.radius_px || r > 1.67 * f.radius_px)) continue;
-        found[i] = c;
-        points[i] = c.centre_px;
-        mask |= static_cast<std::uint8_t>(1u << i);
-        ++measured;
+    TrackedPoints tp;
+    measure_points(image, dt, tp);
+    if (two_points_merged(tp)) {
+        result_.reason = "two tracked CCCs merged";
+        result_.times.ccc_us = us_since(t0);
+        return false;
     }
-    // Two windows must not have caught the same ring.
-    for (int i = 0; i < kTargetPoints; ++i)
-        for (int j = i + 1; j < kTargetPoints; ++j)
-            if ((mask >> i & 1) && (mask >> j & 1) &&
-                (points[i] - points[j]).norm() < 0.5 * (filters_[i].radius_px + filters_[j].radius_px)) {
-                result_.reason = "two tracked CCCs merged";
-                result_.times.ccc_us = us_since(t0);
-                return false;
-            }
     result_.times.ccc_us = us_since(t0);
-    if (measured < kTargetPoints - 1) {
+    if (tp.measured < kTargetPoints - 1) {
         result_.reason = "fewer than four CCCs tracked";
         return false;
     }
     const auto t1 = Clock::now();
     symmetric_points_ = false;
-    for (int i = 0; i < kTargetPoints; ++i) symmetric_points_ = symmetric_points_ || ((mask >> i & 1) && found[i].from_symmetry);
-    if (!solve_tracked(measured, points, mask)) {
+    for (int i = 0; i < kTargetPoints; ++i) symmetric_points_ = symmetric_points_ || ((tp.mask >> i & 1) && tp.found[i].from_symmetry);
+    if (!solve_tracked(tp.measured, tp.points, tp.mask)) {
         result_.times.pose_us = us_since(t1);
         return false;
     }
-    // Degraded: look for the fifth where the new pose puts it, with the window's own threshold.
-    if (measured == kTargetPoints - 1) {
-        int missing = 0;
-        while (mask >> missing & 1) ++missing;
-        const Eigen::Vector2d expected = cam.project(result_.T_camera_target * target.points_mm[missing]);
-        const double radius = std::clamp(params_.window_scale * filters_[missing].radius_px + 4.0,
-                                         params_.min_window_px, params_.max_window_px);
-        Ccc c;
-        if (expected.allFinite() &&
-            window_.search(image, expected, radius, WindowLevels{}, cam, target, c)) {
-            std::array<Eigen::Vector2d, kTargetPoints> all = points;
-            all[missing] = c.centre_px;
-            const Transform keep = result_.T_camera_target;
-            const double keep_rms = result_.reprojection_rms_px;
-            if (solve_tracked(kTargetPoints, all, 0x1f)) {
-                found[missing] = c;
-                points = all;
-                mask = 0x1f;
-                measured = kTargetPoints;
-            } else {
-                result_.T_camera_target = keep;
-                result_.reprojection_rms_px = keep_rms;
-            }
-        }
-    }
+    if (tp.measured == kTargetPoints - 1) find_the_fifth(image, tp);
     result_.times.pose_us = us_since(t1);
+    update_filters(tp, dt);
+    previous_pose_ = result_.T_camera_target;
+    result_.found = true;
+    if (too_smeared(tp.found, tp.mask)) result_.found = false;  // the track goes on, the pose is not shown
+    result_.degraded = tp.measured < kTargetPoints;
+    result_.points_valid = tp.mask;
+    for (int i = 0; i < kTargetPoints; ++i) result_.points_px[i] = (tp.mask >> i & 1) ? tp.points[i] : filters_[i].position;
+    ++(result_.degraded ? counters_.degraded : counters_.tracked);
+    return true;
+}
 
+void Tracker::measure_points(ImageView image, double dt, TrackedPoints& tp) {
+    const CameraModel& cam = detector_.camera();
+    const TargetModel& target = detector_.target();
+    for (int i = 0; i < kTargetPoints; ++i) {
+        PointFilter& f = filters_[i];
+        tp.predicted[i] = f.measured ? Eigen::Vector2d(f.position + f.velocity * dt + 0.5 * f.acceleration * dt * dt)
+                                     : cam.project(previous_pose_ * target.points_mm[i]);
+        const double radius = std::clamp(params_.window_scale * f.radius_px + prediction_uncertainty_px(f, dt), params_.min_window_px,
+                                         params_.max_window_px);
+        if (!(tp.predicted[i].allFinite())) continue;
+        Ccc c;
+        // The profile is trusted to the filter's recent prediction error, not the window's margin.
+        const double profile_uncertainty = 1.5 * f.residual_px + 1.0;
+        if (!track_point(image, f, i, tp.predicted[i], profile_uncertainty, radius, dt, c)) continue;
+        // A ring of a very different size is another CCC, not this one.
+        const double r = ring_radius_px(c);
+        if (f.radius_px > 0.0 && (r < kMinSizeRatio * f.radius_px || r > kMaxSizeRatio * f.radius_px)) continue;
+        tp.found[i] = c;
+        tp.points[i] = c.centre_px;
+        tp.mask |= static_cast<std::uint8_t>(1u << i);
+        ++tp.measured;
+    }
+}
+
+bool Tracker::two_points_merged(const TrackedPoints& tp) const {
+    for (int i = 0; i < kTargetPoints; ++i)
+        for (int j = i + 1; j < kTargetPoints; ++j)
+            if ((tp.mask >> i & 1) && (tp.mask >> j & 1) &&
+                (tp.points[i] - tp.points[j]).norm() < 0.5 * (filters_[i].radius_px + filters_[j].radius_px))
+                return true;
+    return false;
+}
+
+void Tracker::find_the_fifth(ImageView image, TrackedPoints& tp) {
+    const CameraModel& cam = detector_.camera();
+    const TargetModel& target = detector_.target();
+    int missing = 0;
+    while (tp.mask >> missing & 1) ++missing;
+    const Eigen::Vector2d expected = cam.project(result_.T_camera_target * target.points_mm[missing]);
+    const double radius = std::clamp(params_.window_scale * filters_[missing].radius_px + kFifthSearchMarginPx, params_.min_window_px,
+                                     params_.max_window_px);
+    Ccc c;
+    if (!expected.allFinite() || !window_.search(image, expected, radius, WindowLevels{}, cam, target, c)) return;
+    std::array<Eigen::Vector2d, kTargetPoints> all = tp.points;
+    all[missing] = c.centre_px;
+    const Transform keep = result_.T_camera_target;
+    const double keep_rms = result_.reprojection_rms_px;
+    if (solve_tracked(kTargetPoints, all, 0x1f)) {
+        tp.found[missing] = c;
+        tp.points = all;
+        tp.mask = 0x1f;
+        tp.measured = kTargetPoints;
+    } else {
+        result_.T_camera_target = keep;
+        result_.reprojection_rms_px = keep_rms;
+    }
+}
+
+void Tracker::update_filters(const TrackedPoints& tp, double dt) {
+    const CameraModel& cam = detector_.camera();
+    const TargetModel& target = detector_.target();
     // α–β–γ update of every measured point; the others follow the pose.
     for (int i = 0; i < kTargetPoints; ++i) {
         PointFilter& f = filters_[i];
-        if (mask >> i & 1) {
-            const Eigen::Vector2d innovation = points[i] - predicted[i];
-            f.position = predicted[i] + params_.alpha * innovation;
+        if (tp.mask >> i & 1) {
+            const Ccc& found = tp.found[i];
+            const Eigen::Vector2d innovation = tp.points[i] - tp.predicted[i];
+            f.position = tp.predicted[i] + params_.alpha * innovation;
             f.velocity += (params_.beta / dt) * innovation + f.acceleration * dt;
             f.acceleration += (2.0 * params_.gamma / (dt * dt)) * innovation;
-            f.residual_px = 0.7 * f.residual_px + 0.3 * innovation.norm();
-            f.radius_px = ring_radius_px(found[i]);
-            f.dark_level = found[i].dark_level;
-            f.bright_level = found[i].bright_level;
+            f.residual_px = kResidualMemory * f.residual_px + (1.0 - kResidualMemory) * innovation.norm();
+            f.radius_px = ring_radius_px(found);
+            f.dark_level = found.dark_level;
+            f.bright_level = found.bright_level;
             f.measured = true;
-            f.profile = found[i].profile;
-            f.profile_centre_px = found[i].centre_px;
-            if (!found[i].from_symmetry) {
-                f.outer_form = ellipse_form(found[i].outer);
-                f.last = found[i];
+            f.profile = found.profile;
+            f.profile_centre_px = found.centre_px;
+            if (!found.from_symmetry) {
+                f.outer_form = ellipse_form(found.outer);
+                f.last = found;
                 f.streak_px.setZero();
             }
         } else {
             f.position = cam.project(result_.T_camera_target * target.points_mm[i]);
             f.velocity.setZero();
             f.acceleration.setZero();
-            f.residual_px = std::max(f.residual_px, 4.0);
+            f.residual_px = std::max(f.residual_px, kUnseenResidualPx);
             f.measured = false;
             f.profile.rays = 0;
         }
         result_.ring_radius_px[i] = f.radius_px;
     }
-    previous_pose_ = result_.T_camera_target;
-    result_.found = true;
-    if (too_smeared(found, mask)) result_.found = false;  // the track goes on, the pose is not shown
-    result_.degraded = measured < kTargetPoints;
-    result_.points_valid = mask;
-    for (int i = 0; i < kTargetPoints; ++i)
-        result_.points_px[i] = (mask >> i & 1) ? points[i] : filters_[i].position;
-    ++(result_.degraded ? counters_.degraded : counters_.tracked);
-    return true;
 }
 
 bool Tracker::measure_blurred(ImageView image, PointFilter& f, int index, const Eigen::Vector2d& predicted,
@@ -361,7 +379,7 @@ bool Tracker::track_point(ImageView image, PointFilter& f, int index, const Eige
     // The motion over the exposure the filter expects.
     if (exposure_ms_ >= 0.0 && dt > 0.0) exposure_fraction_ = std::clamp(1e-3 * exposure_ms_ / dt, 0.0, 1.0);
     const Eigen::Vector2d streak = f.velocity * (dt * exposure_fraction_);
-    const double blur_uncertainty = 0.5 * (f.velocity * dt).norm() + 2.0 * f.residual_px + 2.0;
+    const double blur_uncertainty = prediction_uncertainty_px(f, dt);
     // The exposure is a guess (half the frame; a camera with a shorter one pays for the
     // symmetry path where the fast paths would do): smeared rings must not reach the fast
     // paths, whose edges a smear biases.
@@ -431,8 +449,7 @@ bool Tracker::solve_tracked(int measured, const std::array<Eigen::Vector2d, kTar
         result_.reason = "tracked points do not fit the target";
         return false;
     }
-    // The printed face looks at the camera.
-    if (T.linear()(2, 2) <= 0.0 || T.translation().z() <= 0.0) {
+    if (!faces_the_camera(T)) {
         result_.reason = "tracked pose faces away";
         return false;
     }

@@ -464,7 +464,7 @@ bool Detector::fit_small_target(ImageView image, std::size_t n_blobs, int max_la
         for (int i = 0; i < kTargetPoints; ++i) rough[i] = blob_cccs_[static_cast<std::size_t>(layouts[m].ccc[i])].centre_px;
         PlanarPose guess;
         if (!estimate_planar_pose(camera_, target_.points_mm, rough, params_.pose, guess)) continue;
-        if (guess.rms_px > 1.5 || guess.T_camera_target.linear()(2, 2) <= 0.0) continue;
+        if (guess.rms_px > 1.5 || !faces_the_camera(guess.T_camera_target)) continue;
         // Rings a few pixels across barely show the card's tilt: the layout's two poses (IPPE's
         // minima) may both fit. Both are fitted; where they explain the pixels alike, the
         // orientation is not known and nothing is reported.
@@ -689,8 +689,7 @@ bool Detector::solve(std::span<const Ccc> cccs, Detection& out, std::span<const 
             mean_radius += ring_radius_px(c) / kTargetPoints;
         }
         if (pose.rms_px > params_.target.max_reprojection_rms_px + 0.02 * mean_radius) continue;
-        // The target's printed face must look at the camera: its z axis points away.
-        if (pose.T_camera_target.linear()(2, 2) <= 0.0) continue;
+        if (!faces_the_camera(pose.T_camera_target)) continue;
         std::array<Ccc, kTargetPoints> five;
         for (int i = 0; i < kTargetPoints; ++i) five[i] = cccs[matches_[k].ccc[i]];
         if (!card_is_clear(cccs, five, pose.T_camera_target) || !card_is_clear(others, five, pose.T_camera_target))

@@ -278,6 +278,66 @@ RingModelFitter::RingModelFitter(int max_pixels) {
     (void)blurred_disk();  // built here, not in the first frame's time budget
 }
 
+namespace {
+
+// The window's pixels (a disk of window_radius about centre_px) into xs, ys (relative to it)
+// and values; the mean grey level of its border and of the ring's band (guess radius r0).
+void gather_window(ImageView image, const Eigen::Vector2d& centre_px, double window_radius, double r0, std::vector<float>& x_,
+                   std::vector<float>& y_, std::vector<float>& value_, double& background, double& band) {
+    const int half = static_cast<int>(std::ceil(window_radius));
+    const int cu = static_cast<int>(std::lround(centre_px.x())), cv = static_cast<int>(std::lround(centre_px.y()));
+    x_.clear();
+    y_.clear();
+    value_.clear();
+    double border_sum = 0.0, band_sum = 0.0;
+    int border_n = 0, band_n = 0;
+    for (int v = cv - half; v <= cv + half; ++v) {
+        const std::uint8_t* row = image.row(v);
+        for (int u = cu - half; u <= cu + half; ++u) {
+            const double x = u - centre_px.x(), y = v - centre_px.y();
+            const double r = std::hypot(x, y);
+            if (r > window_radius) continue;
+            x_.push_back(static_cast<float>(x));
+            y_.push_back(static_cast<float>(y));
+            value_.push_back(row[u]);
+            if (r > window_radius - 1.5) {
+                border_sum += row[u];
+                ++border_n;
+            } else if (r > 0.55 * r0 && r < 0.95 * r0) {
+                band_sum += row[u];
+                ++band_n;
+            }
+        }
+    }
+    background = border_sum / std::max(1, border_n);
+    band = band_sum / std::max(1, band_n);
+}
+
+// Drops the pixels beyond the ring's blurred reach that the model t misses by more than the
+// noise allows (the card's edge, clutter); true where enough went that the fit should run again.
+bool drop_rim_outliers(const Vector& t, double noise, std::vector<float>& x_, std::vector<float>& y_, std::vector<float>& value_) {
+    Pixel px;
+    std::size_t kept = 0;
+    const double reach = 1.0 + 2.0 * t[kSigma] * std::sqrt(std::max(t[kQa], t[kQc]));
+    for (std::size_t i = 0; i < value_.size(); ++i) {
+        evaluate(t, x_[i], y_[i], false, px);
+        const double x = x_[i] - t[kCx], y = y_[i] - t[kCy];
+        const double rho = std::sqrt(std::max(0.0, t[kQa] * x * x + 2.0 * t[kQb] * x * y + t[kQc] * y * y));
+        if (rho > reach && std::abs(px.model - value_[i]) > 2.5 * noise) continue;
+        x_[kept] = x_[i];
+        y_[kept] = y_[i];
+        value_[kept] = value_[i];
+        ++kept;
+    }
+    if (kept + value_.size() / 50 >= value_.size()) return false;
+    x_.resize(kept);
+    y_.resize(kept);
+    value_.resize(kept);
+    return true;
+}
+
+}  // namespace
+
 bool RingModelFitter::fit(ImageView image, const RingModelGuess& guess, const RingModelLimits& limits, RingModel& out) {
     out = RingModel{};
     reason_ = "";
@@ -296,62 +356,21 @@ bool RingModelFitter::fit(ImageView image, const RingModelGuess& guess, const Ri
         reason_ = "ring model window leaves the image";
         return false;
     }
-    x_.clear();
-    y_.clear();
-    value_.clear();
-    double border_sum = 0.0, band_sum = 0.0;
-    int border_n = 0, band_n = 0;
-    for (int v = cv - half; v <= cv + half; ++v) {
-        const std::uint8_t* row = image.row(v);
-        for (int u = cu - half; u <= cu + half; ++u) {
-            const double x = u - guess.centre_px.x(), y = v - guess.centre_px.y();
-            const double r = std::hypot(x, y);
-            if (r > window_radius) continue;
-            x_.push_back(static_cast<float>(x));
-            y_.push_back(static_cast<float>(y));
-            value_.push_back(row[u]);
-            if (r > window_radius - 1.5) {
-                border_sum += row[u];
-                ++border_n;
-            } else if (r > 0.55 * r0 && r < 0.95 * r0) {
-                band_sum += row[u];
-                ++band_n;
-            }
-        }
-    }
+    double background = 0.0, band = 0.0;
+    gather_window(image, guess.centre_px, window_radius, r0, x_, y_, value_, background, band);
     Vector t = Vector::Zero();
     t[kQa] = t[kQc] = 1.0 / (r0 * r0);
     t[kK] = guess.inner_over_outer;
     t[kSigma] = 1.0;
-    t[kB] = border_sum / std::max(1, border_n);
-    t[kD] = std::max(3.0, t[kB] - band_sum / std::max(1, band_n));
+    t[kB] = background;
+    t[kD] = std::max(3.0, t[kB] - band);
     const double noise = std::max(1.0, guess.noise_sigma);
     const double huber_c = 2.5 * noise;
 
     LmResult ring = minimise(x_, y_, value_, t, /*k_free=*/false, r0, huber_c, kMaxIterations);
     // The card's own edge or clutter at the window's rim, blurred in: pixels outside the ring
     // that the model misses by more than the noise allows leave, and the fit runs again.
-    {
-        Pixel px;
-        std::size_t kept = 0;
-        const double reach = 1.0 + 2.0 * t[kSigma] * std::sqrt(std::max(t[kQa], t[kQc]));
-        for (std::size_t i = 0; i < value_.size(); ++i) {
-            evaluate(t, x_[i], y_[i], false, px);
-            const double x = x_[i] - t[kCx], y = y_[i] - t[kCy];
-            const double rho = std::sqrt(std::max(0.0, t[kQa] * x * x + 2.0 * t[kQb] * x * y + t[kQc] * y * y));
-            if (rho > reach && std::abs(px.model - value_[i]) > 2.5 * noise) continue;
-            x_[kept] = x_[i];
-            y_[kept] = y_[i];
-            value_[kept] = value_[i];
-            ++kept;
-        }
-        if (kept + value_.size() / 50 < value_.size()) {
-            x_.resize(kept);
-            y_.resize(kept);
-            value_.resize(kept);
-            ring = minimise(x_, y_, value_, t, /*k_free=*/false, r0, huber_c, kMaxRefineIterations);
-        }
-    }
+    if (drop_rim_outliers(t, noise, x_, y_, value_)) ring = minimise(x_, y_, value_, t, /*k_free=*/false, r0, huber_c, kMaxRefineIterations);
     out.iterations = ring.iterations;
     const int N = static_cast<int>(value_.size());
     out.pixels = N;

@@ -97,6 +97,25 @@ private:
     // The pose rests on rings smeared past max_trusted_streak_px (counted, reason set).
     bool too_smeared(const std::array<Ccc, kTargetPoints>& cccs, unsigned mask);
     bool track(ImageView image, std::int64_t capture_ns);
+    // What one TRACK frame measured of the five.
+    struct TrackedPoints {
+        std::array<Eigen::Vector2d, kTargetPoints> predicted{};
+        std::array<Eigen::Vector2d, kTargetPoints> points{};  // measured centres (mask)
+        std::array<Ccc, kTargetPoints> found{};
+        std::uint8_t mask = 0;
+        int measured = 0;
+    };
+    // Each point where its filter predicts it: measured from its profile, by symmetry or in its window.
+    void measure_points(ImageView image, double dt, TrackedPoints& tp);
+    // Two windows caught the same ring.
+    bool two_points_merged(const TrackedPoints& tp) const;
+    // Degraded (four measured): the fifth where the four's pose puts it, with the window's own threshold.
+    void find_the_fifth(ImageView image, TrackedPoints& tp);
+    void update_filters(const TrackedPoints& tp, double dt);
+    // How far from its prediction a point may be: its motion's half and twice its recent error.
+    static double prediction_uncertainty_px(const PointFilter& f, double dt) {
+        return 0.5 * (f.velocity * dt).norm() + 2.0 * f.residual_px + 2.0;
+    }
     void start_tracking(const Detection& d, std::int64_t capture_ns);
     // Solves the pose from the points measured this frame; keeps the minimum nearest the previous pose.
     bool solve_tracked(int measured, const std::array<Eigen::Vector2d, kTargetPoints>& points, std::uint8_t mask);

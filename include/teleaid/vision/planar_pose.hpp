@@ -46,6 +46,12 @@ double refine_pose(const CameraModel& camera, std::span<const Eigen::Vector3d> m
 double reprojection_rms(const CameraModel& camera, std::span<const Eigen::Vector3d> model,
                         std::span<const Eigen::Vector2d> points_px, const Transform& T_camera_target);
 
+// The printed face looks at the camera: the target lies in front of it (z > 0) and its z axis
+// points away from it. Every pose reported, by ACQUIRE or TRACK, passes this one rule.
+inline bool faces_the_camera(const Transform& T_camera_target) {
+    return T_camera_target.linear()(2, 2) > 0.0 && T_camera_target.translation().z() > 0.0;
+}
+
 // The whole estimate: undistort, IPPE, refine both, choose. False if the points are degenerate
 // or a pose puts the target behind the camera.
 bool estimate_planar_pose(const CameraModel& camera, std::span<const Eigen::Vector3d> model,
