@@ -407,8 +407,11 @@ bool zhang_intrinsics(const std::vector<Eigen::Matrix3d>& Hs, int width, int hei
     return true;
 }
 
-Result<CalibrationResult> calibrate_camera(const std::vector<CalibrationView>& views_in, const GridTarget& target,
-                                           int width, int height, const CalibrationOptions& opt, const CameraModel* initial) {
+namespace {
+
+// The views with enough circles; an error for a malformed one, or too few.
+Result<std::vector<CalibrationView>> usable_views(const std::vector<CalibrationView>& views_in, const GridTarget& target,
+                                                  const CalibrationOptions& opt) {
     std::vector<CalibrationView> views;
     for (const CalibrationView& v : views_in) {
         if (v.ids.size() != v.points_px.size()) return make_error(v.name + ": ids and points differ in number");
@@ -419,40 +422,135 @@ Result<CalibrationResult> calibrate_camera(const std::vector<CalibrationView>& v
     if (views.size() < 3)
         return make_error("only " + std::to_string(views.size()) + " views with " + std::to_string(opt.min_points_per_view) +
                           " or more circles: calibration needs at least 3 (10-25 recommended)");
+    return views;
+}
+
+// The starting intrinsics: the given camera's, else Zhang's closed form from the views'
+// homographies (or, where it is degenerate, with the principal point at the centre).
+// Returns how they were found.
+Result<std::string> initial_intrinsics(const std::vector<CalibrationView>& views, const GridTarget& target, int width, int height,
+                                       const CalibrationOptions& opt, const CameraModel* initial, Intrinsics& k) {
+    k.fill(0.0);
+    if (initial) {
+        k = {initial->fx, initial->fy, initial->cx, initial->cy, initial->distortion[0], initial->distortion[1],
+             initial->distortion[2], initial->distortion[3], initial->distortion[4]};
+        if (!opt.tangential) k[kP1] = k[kP2] = 0.0;
+        if (!opt.k3) k[kK3] = 0.0;
+        return std::string("given camera");
+    }
+    std::vector<Eigen::Matrix3d> Hs;
+    for (const auto& v : views) {
+        std::vector<Eigen::Vector2d> model;
+        for (int id : v.ids) model.push_back(target.points_mm[static_cast<std::size_t>(id)].head<2>());
+        Eigen::Matrix3d H;
+        if (!fit_homography(model, v.points_px, H)) return make_error(v.name + ": its points do not determine a homography");
+        Hs.push_back(H);
+    }
+    Eigen::Matrix3d K;
+    std::string how;
+    if (zhang_intrinsics(Hs, width, height, K)) {
+        how = "Zhang's closed form";
+    } else if (centred_intrinsics(Hs, width, height, K)) {
+        how = "principal point at the image centre (Zhang's closed form was degenerate)";
+    } else {
+        return make_error("the views do not determine the focal length: tilt the grid in different directions");
+    }
+    k[kFx] = K(0, 0);
+    k[kFy] = K(1, 1);
+    k[kCx] = K(0, 2);
+    k[kCy] = K(1, 2);
+    return how;
+}
+
+// Levenberg–Marquardt on everything free, then the outliers judged again, up to five rounds:
+// beyond max(min, k·σ) with σ from the median residual (|r| of a 2-D Gaussian has median
+// 1.1774 σ). Every point is judged against the new fit, so one the gross error had pulled away
+// comes back once the error is gone. Returns the iterations.
+int fit_with_outliers(Problem& pb, State& s, const std::vector<int>& free, const CalibrationOptions& opt) {
+    const auto& views = pb.views;
+    const GridTarget& target = pb.target;
+    int iterations = 0;
+    for (int round = 0; round < 5; ++round) {
+        iterations += levenberg_marquardt(pb, s, free, opt.max_iterations);
+        const CameraModel cam = camera_of(s.k, pb.width, pb.height);
+        std::vector<double> norms;
+        for (std::size_t v = 0; v < views.size(); ++v)
+            for (std::size_t i = 0; i < views[v].ids.size(); ++i) {
+                if (!pb.inlier[v][i]) continue;
+                Eigen::Vector2d uv;
+                project(cam, s.R[v], s.t[v], target.points_mm[static_cast<std::size_t>(views[v].ids[i])], uv, nullptr, nullptr);
+                norms.push_back((uv - views[v].points_px[i]).norm());
+            }
+        const double limit = std::max(opt.outlier_min_px, opt.outlier_sigmas * median(norms) / 1.1774);
+        int changed = 0;
+        for (std::size_t v = 0; v < views.size(); ++v)
+            for (std::size_t i = 0; i < views[v].ids.size(); ++i) {
+                Eigen::Vector2d uv;
+                const bool ok = project(cam, s.R[v], s.t[v], target.points_mm[static_cast<std::size_t>(views[v].ids[i])], uv, nullptr, nullptr);
+                const std::uint8_t in = ok && (uv - views[v].points_px[i]).norm() <= limit ? 1 : 0;
+                changed += in != pb.inlier[v][i] ? 1 : 0;
+                pb.inlier[v][i] = in;
+            }
+        if (changed == 0) break;
+    }
+    return iterations;
+}
+
+// Each view's pose, tilt, inliers and RMS at the fit (res.camera).
+void report_views(const Problem& pb, const State& s, CalibrationResult& res) {
+    const auto& views = pb.views;
+    for (std::size_t v = 0; v < views.size(); ++v) {
+        CalibrationViewResult vr;
+        vr.name = views[v].name;
+        vr.T_camera_target = make_transform(s.R[v], s.t[v]);
+        vr.tilt_deg = std::acos(std::clamp(std::abs(s.R[v](2, 2)), 0.0, 1.0)) * 180.0 / std::numbers::pi;
+        double sum = 0.0;
+        for (std::size_t i = 0; i < views[v].ids.size(); ++i) {
+            if (!pb.inlier[v][i]) {
+                ++vr.outliers;
+                continue;
+            }
+            Eigen::Vector2d uv;
+            project(res.camera, s.R[v], s.t[v], pb.target.points_mm[static_cast<std::size_t>(views[v].ids[i])], uv, nullptr, nullptr);
+            sum += (uv - views[v].points_px[i]).squaredNorm();
+            ++vr.points;
+        }
+        vr.rms_px = vr.points ? std::sqrt(sum / vr.points) : 0.0;
+        res.outliers += vr.outliers;
+        res.views.push_back(vr);
+    }
+}
+
+// The free intrinsics' standard deviations from the reduced normal equations (NaN where
+// there are no degrees of freedom left).
+void parameter_stddevs(const Problem& pb, const State& s, const std::vector<int>& free, int n, double ssr, CalibrationResult& res) {
+    res.stddev.fill(kNaN);
+    const int dof = 2 * n - static_cast<int>(free.size()) - 6 * static_cast<int>(pb.views.size());
+    if (dof <= 0) return;
+    Normal N;
+    build_normal(pb, s, free, N);
+    std::vector<Eigen::Matrix<double, 6, 6>> Vinv;
+    const Eigen::MatrixXd S = schur(N, 0.0, Vinv);
+    const Eigen::MatrixXd cov = S.fullPivLu().inverse() * (ssr / dof);
+    for (std::size_t f = 0; f < free.size(); ++f)
+        res.stddev[static_cast<std::size_t>(free[f])] = std::sqrt(std::max(0.0, cov(static_cast<Eigen::Index>(f), static_cast<Eigen::Index>(f))));
+}
+
+}  // namespace
+
+Result<CalibrationResult> calibrate_camera(const std::vector<CalibrationView>& views_in, const GridTarget& target,
+                                           int width, int height, const CalibrationOptions& opt, const CameraModel* initial) {
+    Result<std::vector<CalibrationView>> usable = usable_views(views_in, target, opt);
+    if (!usable) return usable.error();
+    const std::vector<CalibrationView> views = std::move(*usable);
     Problem pb{views, target, width, height, {}};
     for (const auto& v : views) pb.inlier.emplace_back(v.ids.size(), 1);
 
     CalibrationResult res;
     State s;
-    s.k.fill(0.0);
-    if (initial) {
-        s.k = {initial->fx, initial->fy, initial->cx, initial->cy, initial->distortion[0], initial->distortion[1],
-               initial->distortion[2], initial->distortion[3], initial->distortion[4]};
-        if (!opt.tangential) s.k[kP1] = s.k[kP2] = 0.0;
-        if (!opt.k3) s.k[kK3] = 0.0;
-        res.initialisation = "given camera";
-    } else {
-        std::vector<Eigen::Matrix3d> Hs;
-        for (const auto& v : views) {
-            std::vector<Eigen::Vector2d> model;
-            for (int id : v.ids) model.push_back(target.points_mm[static_cast<std::size_t>(id)].head<2>());
-            Eigen::Matrix3d H;
-            if (!fit_homography(model, v.points_px, H)) return make_error(v.name + ": its points do not determine a homography");
-            Hs.push_back(H);
-        }
-        Eigen::Matrix3d K;
-        if (zhang_intrinsics(Hs, width, height, K)) {
-            res.initialisation = "Zhang's closed form";
-        } else if (centred_intrinsics(Hs, width, height, K)) {
-            res.initialisation = "principal point at the image centre (Zhang's closed form was degenerate)";
-        } else {
-            return make_error("the views do not determine the focal length: tilt the grid in different directions");
-        }
-        s.k[kFx] = K(0, 0);
-        s.k[kFy] = K(1, 1);
-        s.k[kCx] = K(0, 2);
-        s.k[kCy] = K(1, 2);
-    }
+    Result<std::string> how = initial_intrinsics(views, target, width, height, opt, initial, s.k);
+    if (!how) return how.error();
+    res.initialisation = *how;
     const CameraModel start = camera_of(s.k, width, height);
     for (const auto& v : views) {
         Eigen::Matrix3d R;
@@ -470,71 +568,15 @@ Result<CalibrationResult> calibrate_camera(const std::vector<CalibrationView>& v
 
     // Poses alone first (each view on its own), then everything.
     res.iterations = levenberg_marquardt(pb, s, {}, 50);
-    for (int round = 0; round < 5; ++round) {
-        res.iterations += levenberg_marquardt(pb, s, free, opt.max_iterations);
-        // Outliers: beyond max(min, k·σ) with σ from the median residual (|r| of a 2-D Gaussian
-        // has median 1.1774 σ).
-        const CameraModel cam = camera_of(s.k, width, height);
-        std::vector<double> norms;
-        for (std::size_t v = 0; v < views.size(); ++v)
-            for (std::size_t i = 0; i < views[v].ids.size(); ++i) {
-                if (!pb.inlier[v][i]) continue;
-                Eigen::Vector2d uv;
-                project(cam, s.R[v], s.t[v], target.points_mm[static_cast<std::size_t>(views[v].ids[i])], uv, nullptr, nullptr);
-                norms.push_back((uv - views[v].points_px[i]).norm());
-            }
-        const double limit = std::max(opt.outlier_min_px, opt.outlier_sigmas * median(norms) / 1.1774);
-        // Every point is judged again against the new fit: one the gross error had pulled away
-        // comes back once the error is gone.
-        int changed = 0;
-        for (std::size_t v = 0; v < views.size(); ++v)
-            for (std::size_t i = 0; i < views[v].ids.size(); ++i) {
-                Eigen::Vector2d uv;
-                const bool ok = project(cam, s.R[v], s.t[v], target.points_mm[static_cast<std::size_t>(views[v].ids[i])], uv, nullptr, nullptr);
-                const std::uint8_t in = ok && (uv - views[v].points_px[i]).norm() <= limit ? 1 : 0;
-                changed += in != pb.inlier[v][i] ? 1 : 0;
-                pb.inlier[v][i] = in;
-            }
-        if (changed == 0) break;
-    }
+    res.iterations += fit_with_outliers(pb, s, free, opt);
 
-    // Results, statistics.
     res.camera = camera_of(s.k, width, height);
     int n = 0;
     const double ssr = cost_of(pb, s, &n);
     res.points = n;
     res.rms_px = n > 0 ? std::sqrt(ssr / n) : 0.0;
-    for (std::size_t v = 0; v < views.size(); ++v) {
-        CalibrationViewResult vr;
-        vr.name = views[v].name;
-        vr.T_camera_target = make_transform(s.R[v], s.t[v]);
-        vr.tilt_deg = std::acos(std::clamp(std::abs(s.R[v](2, 2)), 0.0, 1.0)) * 180.0 / std::numbers::pi;
-        double sum = 0.0;
-        for (std::size_t i = 0; i < views[v].ids.size(); ++i) {
-            if (!pb.inlier[v][i]) {
-                ++vr.outliers;
-                continue;
-            }
-            Eigen::Vector2d uv;
-            project(res.camera, s.R[v], s.t[v], target.points_mm[static_cast<std::size_t>(views[v].ids[i])], uv, nullptr, nullptr);
-            sum += (uv - views[v].points_px[i]).squaredNorm();
-            ++vr.points;
-        }
-        vr.rms_px = vr.points ? std::sqrt(sum / vr.points) : 0.0;
-        res.outliers += vr.outliers;
-        res.views.push_back(vr);
-    }
-    res.stddev.fill(kNaN);
-    const int dof = 2 * n - static_cast<int>(free.size()) - 6 * static_cast<int>(views.size());
-    if (dof > 0) {
-        Normal N;
-        build_normal(pb, s, free, N);
-        std::vector<Eigen::Matrix<double, 6, 6>> Vinv;
-        const Eigen::MatrixXd S = schur(N, 0.0, Vinv);
-        const Eigen::MatrixXd cov = S.fullPivLu().inverse() * (ssr / dof);
-        for (std::size_t f = 0; f < free.size(); ++f)
-            res.stddev[static_cast<std::size_t>(free[f])] = std::sqrt(std::max(0.0, cov(static_cast<Eigen::Index>(f), static_cast<Eigen::Index>(f))));
-    }
+    report_views(pb, s, res);
+    parameter_stddevs(pb, s, free, n, ssr, res);
     coverage_warnings(pb, res, opt);
     return res;
 }
