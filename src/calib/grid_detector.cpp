@@ -228,7 +228,59 @@ bool seed_neighbours(const std::vector<Node>& nodes, int i, double expected, con
     return cross2(nodes[static_cast<std::size_t>(out[0])].p - s.p, nodes[static_cast<std::size_t>(out[1])].p - s.p) > 0.0;
 }
 
+// A CCC as a lattice node: its centre, the whitening of its outer ellipse, its size, and its
+// kind where its hole's ratio says which.
+Node node_of(const Ccc& c, const GridTarget& target) {
+    Node n;
+    n.p = c.centre_ideal_px;
+    n.px = c.centre_px;
+    const double a = std::max(c.outer.semi_major, 1e-6), b = std::max(c.outer.semi_minor, 1e-6);
+    const Eigen::Matrix2d R = Eigen::Rotation2Dd(c.outer.angle).toRotationMatrix();
+    n.whiten = R * Eigen::Vector2d(1.0 / a, 1.0 / b).asDiagonal() * R.transpose();
+    n.radius = std::sqrt(a * b);
+    n.concentric = c.concentric;
+    if (c.concentric && c.ratio_sq > 0.0) {
+        double best = kKindTolerance;
+        for (std::size_t k = 0; k < target.kind_ratio_sq.size(); ++k) {
+            const double f = std::max(c.ratio_sq / target.kind_ratio_sq[k], target.kind_ratio_sq[k] / c.ratio_sq);
+            if (f < best) {
+                best = f;
+                n.kind = static_cast<int>(k);
+            }
+        }
+    }
+    return n;
+}
+
+// The nodes nearest the middle of all of them first: the likeliest seeds inside the grid.
+std::vector<int> seeds_from_the_middle(const std::vector<Node>& nodes) {
+    Eigen::Vector2d middle = Eigen::Vector2d::Zero();
+    for (const Node& n : nodes) middle += n.p / static_cast<double>(nodes.size());
+    std::vector<int> order(nodes.size());
+    for (std::size_t i = 0; i < order.size(); ++i) order[i] = static_cast<int>(i);
+    std::sort(order.begin(), order.end(), [&](int x, int y) {
+        return (nodes[static_cast<std::size_t>(x)].p - middle).squaredNorm() < (nodes[static_cast<std::size_t>(y)].p - middle).squaredNorm();
+    });
+    return order;
+}
+
+// Whether the lattice holds a whole q×q block of circles of known kind.
+bool has_a_known_block(const Lattice& lattice, const std::vector<Node>& nodes, int q) {
+    for (int b0 = lattice.min_b; b0 + q - 1 <= lattice.max_b; ++b0)
+        for (int a0 = lattice.min_a; a0 + q - 1 <= lattice.max_a; ++a0) {
+            bool full = true;
+            for (int db = 0; db < q && full; ++db)
+                for (int da = 0; da < q && full; ++da) {
+                    const int j = lattice.at(a0 + da, b0 + db);
+                    full = j >= 0 && nodes[static_cast<std::size_t>(j)].kind >= 0;
+                }
+            if (full) return true;
+        }
+    return false;
+}
+
 }  // namespace
+
 
 CccParams GridDetectorParams::default_ccc_params() {
     CccParams p;
@@ -269,36 +321,9 @@ GridDetection GridDetector::detect(ImageView image, const CameraModel& camera) {
     }
     std::vector<Node> nodes;
     nodes.reserve(cccs.size());
-    for (const Ccc& c : cccs) {
-        Node n;
-        n.p = c.centre_ideal_px;
-        n.px = c.centre_px;
-        const double a = std::max(c.outer.semi_major, 1e-6), b = std::max(c.outer.semi_minor, 1e-6);
-        const Eigen::Matrix2d R = Eigen::Rotation2Dd(c.outer.angle).toRotationMatrix();
-        n.whiten = R * Eigen::Vector2d(1.0 / a, 1.0 / b).asDiagonal() * R.transpose();
-        n.radius = std::sqrt(a * b);
-        n.concentric = c.concentric;
-        if (c.concentric && c.ratio_sq > 0.0) {
-            double best = kKindTolerance;
-            for (std::size_t k = 0; k < target_.kind_ratio_sq.size(); ++k) {
-                const double f = std::max(c.ratio_sq / target_.kind_ratio_sq[k], target_.kind_ratio_sq[k] / c.ratio_sq);
-                if (f < best) {
-                    best = f;
-                    n.kind = static_cast<int>(k);
-                }
-            }
-        }
-        nodes.push_back(n);
-    }
+    for (const Ccc& c : cccs) nodes.push_back(node_of(c, target_));
 
-    // Seeds nearest the middle of all CCCs first: most likely inside the grid.
-    Eigen::Vector2d middle = Eigen::Vector2d::Zero();
-    for (const Node& n : nodes) middle += n.p / static_cast<double>(nodes.size());
-    std::vector<int> order(nodes.size());
-    for (std::size_t i = 0; i < order.size(); ++i) order[i] = static_cast<int>(i);
-    std::sort(order.begin(), order.end(), [&](int x, int y) {
-        return (nodes[static_cast<std::size_t>(x)].p - middle).squaredNorm() < (nodes[static_cast<std::size_t>(y)].p - middle).squaredNorm();
-    });
+    const std::vector<int> order = seeds_from_the_middle(nodes);
     const double expected = target_.pitch_mm / (0.5 * target_.ring_outer_diameter_mm);
     const int q = target_.decode_block;
     int seeds = 0;
@@ -326,17 +351,7 @@ GridDetection GridDetector::detect(ImageView image, const CameraModel& camera) {
             continue;
         }
         // A whole q×q block of circles of known kind guarantees a unique numbering.
-        bool block = false;
-        for (int b0 = lattice.min_b; b0 + q - 1 <= lattice.max_b && !block; ++b0)
-            for (int a0 = lattice.min_a; a0 + q - 1 <= lattice.max_a && !block; ++a0) {
-                bool full = true;
-                for (int db = 0; db < q && full; ++db)
-                    for (int da = 0; da < q && full; ++da) {
-                        const int j = lattice.at(a0 + da, b0 + db);
-                        full = j >= 0 && trial[static_cast<std::size_t>(j)].kind >= 0;
-                    }
-                block = full;
-            }
+        const bool block = has_a_known_block(lattice, trial, q);
         if (!block) {
             reason = "no whole " + std::to_string(q) + "x" + std::to_string(q) + " block of circles in view: the numbering could be ambiguous";
             continue;
