@@ -199,5 +199,50 @@ TEST(RenderKernel, RngIsTheDocumentedXoshiroStream) {
     EXPECT_NE(derive_seed(1, 1), derive_seed(2, 1));
 }
 
+TEST(RenderKernel, FootprintRadiusHoldsTheCornersAndIsTheirDistanceForAnAffineMap) {
+    // An affine map (a unit square scaled by 2): no curvature, so the radius is 1.25 × the
+    // farthest corner plus the rounding margin.
+    const PixelCornersOnPlane sq{-1.0, -1.0, 1.0, -1.0, -1.0, 1.0, 1.0, 1.0};
+    EXPECT_DOUBLE_EQ(footprint_radius(sq, 0.0, 0.0, 0.0), 1.25 * std::sqrt(2.0));
+    EXPECT_DOUBLE_EQ(footprint_radius(sq, 0.0, 0.0, 1e-6), 1.25 * std::sqrt(2.0) + 1e-6);
+    // A bent quadrilateral: the curvature widens the disk beyond its corners.
+    const PixelCornersOnPlane bent{-1.0, -1.0, 1.0, -1.0, -1.2, 1.0, 1.4, 1.1};
+    EXPECT_GT(footprint_radius(bent, 0.0, 0.0, 0.0), 1.25 * std::hypot(1.4, 1.1));
+}
+
+TEST(RenderKernel, RaysMapToThePlaneOrSayWhyNot) {
+    const Transform T = make_transform(rotation_from_pitch_yaw_roll({0.3, 0.0, 0.0}), Eigen::Vector3d(0, 0, 400));
+    const PlaneMap pm(T);
+    const float nan = std::numeric_limits<float>::quiet_NaN();
+    // A ray that meets the plane, one beyond its horizon (far down: the plane tilts away), none.
+    const float rays[6] = {0.01f, -0.02f, 0.0f, 50.0f, nan, nan};
+    double out[6];
+    map_rays_to_plane(rays, 3, pm, out);
+    double X = 0.0, Y = 0.0;
+    ASSERT_TRUE(pm.map(rays[0], rays[1], X, Y));
+    EXPECT_EQ(out[0], X);
+    EXPECT_EQ(out[1], Y);
+    EXPECT_TRUE(std::isnan(out[2]));
+    EXPECT_EQ(out[3], std::numeric_limits<double>::infinity());
+    EXPECT_TRUE(std::isnan(out[4]));
+    EXPECT_TRUE(std::isnan(out[5]));
+}
+
+TEST(RenderKernel, ARandomPixelsPlanePointIsWhereItsCentreRaySees) {
+    const CameraModel cam = lens_camera();
+    const PixelRays rays(cam);
+    const PlaneMap pm(make_transform(Eigen::Matrix3d::Identity(), Eigen::Vector3d(0, 0, 300)));
+    Rng a(5), b(5);
+    for (int n = 0; n < 20; ++n) {
+        double X = 0.0, Y = 0.0;
+        ASSERT_TRUE(random_pixel_plane_point(a, rays, pm, X, Y));
+        const int i = b.below(cam.width), j = b.below(cam.height);  // the same draws: u, then v
+        Eigen::Vector2d xy;
+        ASSERT_TRUE(cam.normalized_from_pixel(Eigen::Vector2d(i, j), xy));
+        EXPECT_NEAR(X, 300.0 * xy.x(), 1e-3);
+        EXPECT_NEAR(Y, 300.0 * xy.y(), 1e-3);
+    }
+}
+
 }  // namespace
 }  // namespace teleaid

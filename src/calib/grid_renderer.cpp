@@ -22,7 +22,7 @@
 namespace teleaid {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
+constexpr double kPi = kSimPi;
 constexpr int kMaxSupersample = 16;
 constexpr int kMaxBlurRadius = 24;
 constexpr int kOutlinePoints = 48;
@@ -139,8 +139,7 @@ private:
 double card_margin(const GridScene& s, const GridTarget& t) { return s.card_margin_mm >= 0.0 ? s.card_margin_mm : t.pitch_mm; }
 
 // Decoys at the plane points of random pixels, clear of the card and of each other.
-void place_decoys(const GridScene& scene, const GridTarget& t, const CameraModel& cam, const std::vector<float>& rays,
-                  const PlaneMap& pm, Plane& plane) {
+void place_decoys(const GridScene& scene, const GridTarget& t, const PixelRays& rays, const PlaneMap& pm, Plane& plane) {
     Rng rng(derive_seed(scene.seed, 1));
     const double gap = 0.25 * t.pitch_mm;
     for (int n = 0; n < std::clamp(scene.decoys, 0, 32); ++n) {
@@ -153,10 +152,8 @@ void place_decoys(const GridScene& scene, const GridTarget& t, const CameraModel
         d.cs = std::cos(a);
         d.sn = std::sin(a);
         for (int tries = 0; tries < 64; ++tries) {
-            const int i = static_cast<int>(rng.uniform() * cam.width), j = static_cast<int>(rng.uniform() * cam.height);
-            const std::size_t k = 2 * (static_cast<std::size_t>(j) * cam.width + i);
             double X, Y;
-            if (std::isnan(rays[k]) || !pm.map(rays[k], rays[k + 1], X, Y)) continue;
+            if (!random_pixel_plane_point(rng, rays, pm, X, Y)) continue;
             if (scene.grid_present && plane.card_distance(X, Y) < d.half * std::sqrt(2.0) + gap) continue;
             bool clear = true;
             for (const Decoy& o : plane.decoys) clear = clear && norm2(X - o.x, Y - o.y) > (d.half + o.half) * std::sqrt(2.0) + gap;
@@ -177,7 +174,7 @@ GridRenderer::GridRenderer(const CameraModel& camera, const GridTarget& target)
     if (W <= 0 || H <= 0) throw std::invalid_argument("GridRenderer: empty camera");
     if (target_.kind_ratio_sq.empty()) throw std::invalid_argument("GridRenderer: target not finished (finish_grid_target)");
     radiance_.assign(static_cast<std::size_t>(W) * H, 0.0f);
-    scratch_.assign(static_cast<std::size_t>(W) * H + static_cast<std::size_t>(std::max(W, H)) + 2 * kMaxBlurRadius + 2, 0.0f);
+    scratch_.assign(static_cast<std::size_t>(W) * H + defocus_line_floats(W, H, kMaxBlurRadius), 0.0f);
 }
 
 GridTruth GridRenderer::truth(const GridScene& scene) const {
@@ -187,7 +184,6 @@ GridTruth GridRenderer::truth(const GridScene& scene) const {
     out.points_px.assign(n, Eigen::Vector2d::Constant(std::numeric_limits<double>::quiet_NaN()));
     out.visible.assign(n, 0);
     if (!scene.grid_present) return out;
-    const int W = camera_.width, H = camera_.height;
     for (std::size_t i = 0; i < n; ++i) {
         const Eigen::Vector3d& P = target_.points_mm[i];
         const Eigen::Vector3d Pc = scene.T_camera_target * P;
@@ -196,19 +192,13 @@ GridTruth GridRenderer::truth(const GridScene& scene) const {
         bool visible = true;
         const double ro = 0.5 * target_.outer_diameters_mm[i];
         for (int k = 0; k < kOutlinePoints && visible; ++k) {
-            const double a = 2.0 * kPi * k / kOutlinePoints;
-            const Eigen::Vector3d Q = scene.T_camera_target * (P + Eigen::Vector3d(ro * std::cos(a), ro * std::sin(a), 0.0));
+            const Eigen::Vector3d Q = circle_point_in_camera(scene.T_camera_target, P, ro, k, kOutlinePoints);
             if (!(Q.z() > 0.0)) {
                 visible = false;
                 break;
             }
             const Eigen::Vector2d xn(Q.x() / Q.z(), Q.y() / Q.z());
-            const Eigen::Vector2d uv = camera_.pixel_from_normalized(xn);
-            visible = uv.x() >= 1.0 && uv.x() <= W - 2.0 && uv.y() >= 1.0 && uv.y() <= H - 2.0;
-            // Beyond the lens's fold a point can project back into the image: not visible.
-            Eigen::Vector2d back;
-            if (visible && camera_.has_distortion())
-                visible = camera_.normalized_from_pixel(uv, back) && (back - xn).norm() < 1e-7;
+            visible = seen_in_image(camera_, xn, camera_.pixel_from_normalized(xn));
         }
         out.visible[i] = visible ? 1 : 0;
         out.visible_count += visible ? 1 : 0;
@@ -218,44 +208,32 @@ GridTruth GridRenderer::truth(const GridScene& scene) const {
 
 GridTruth GridRenderer::render(const GridScene& scene, MutableImageView out) {
     const int W = camera_.width, H = camera_.height;
-    if (out.data == nullptr || out.width != W || out.height != H || out.stride < W)
-        throw std::invalid_argument("GridRenderer::render: output must be camera.width x camera.height");
+    require_camera_sized(camera_, out, "GridRenderer::render");
     GridTruth result = truth(scene);
     const PlaneMap pm(scene.T_camera_target);
     const double ink = std::clamp(1.0 - scene.contrast, 0.0, 1.0);
     Plane plane(target_, card_margin(scene, target_), scene.grid_present, ink, scene.panel_level);
-    place_decoys(scene, target_, camera_, rays_.centres, pm, plane);
+    place_decoys(scene, target_, rays_, pm, plane);
     for (const Decoy& d : plane.decoys) {
         const Eigen::Vector3d Pc = scene.T_camera_target * Eigen::Vector3d(d.x, d.y, 0.0);
         if (Pc.z() > 0.0) result.decoys_px.push_back(camera_.project(Pc));
     }
 
     const PixelSamples samples(scene.supersample, kMaxSupersample);
-    const int S = samples.n;
-    const auto& offs = samples.offsets;
-    const double inv_samples = samples.inv_count;
     const ImageRamp ramp(W, H, scene.shading, scene.shading_dir);
     const double gain = scene.white_level - scene.black_level;
+    const auto reflectance = [&plane](double X, double Y) { return plane.reflectance(X, Y); };
 
     // Plane points of the pixel corners, two rows at a time (NaN: the corner misses the plane).
     std::vector<double>& corners = corner_plane_;
     corners.assign(4 * static_cast<std::size_t>(W + 1), 0.0);
     const auto map_corner_row = [&](int row, double* dst) {
-        const float* c = &rays_.corners[2 * static_cast<std::size_t>(row) * (W + 1)];
-        for (int i = 0; i <= W; ++i) {
-            double X, Y;
-            if (!std::isnan(c[2 * i]) && pm.map(c[2 * i], c[2 * i + 1], X, Y)) {
-                dst[2 * i] = X;
-                dst[2 * i + 1] = Y;
-            } else {
-                dst[2 * i] = dst[2 * i + 1] = std::numeric_limits<double>::quiet_NaN();
-            }
-        }
+        map_rays_to_plane(&rays_.corners[2 * static_cast<std::size_t>(row) * (W + 1)], W + 1, pm, dst);
     };
     map_corner_row(0, corners.data());
     for (int j = 0; j < H; ++j) {
         float* rad_row = radiance_.data() + static_cast<std::size_t>(j) * W;
-        double* c0 = corners.data() + 2 * static_cast<std::size_t>(j % 2) * (W + 1);
+        const double* c0 = corners.data() + 2 * static_cast<std::size_t>(j % 2) * (W + 1);
         double* c1 = corners.data() + 2 * static_cast<std::size_t>((j + 1) % 2) * (W + 1);
         map_corner_row(j + 1, c1);
         for (int i = 0; i < W; ++i) {
@@ -263,57 +241,17 @@ GridTruth GridRenderer::render(const GridScene& scene, MutableImageView out) {
             const double xc = rays_.centres[k], yc = rays_.centres[k + 1];
             double X = 0.0, Y = 0.0, rho = std::numeric_limits<double>::infinity();
             const bool centre_ok = !std::isnan(xc) && pm.map(xc, yc, X, Y);
-            if (centre_ok) {
-                // Footprint: the farthest corner's plane point, plus the map's curvature over the pixel.
-                const double* cs[4] = {c0 + 2 * i, c0 + 2 * i + 2, c1 + 2 * i, c1 + 2 * i + 2};
-                bool corners_ok = true;
-                for (int q = 0; q < 4; ++q) corners_ok = corners_ok && !std::isnan(cs[q][0]);
-                if (corners_ok) {
-                    double P[4][2];
-                    for (int q = 0; q < 4; ++q) {
-                        P[q][0] = cs[q][0];
-                        P[q][1] = cs[q][1];
-                    }
-                    double md = 0.0;
-                    for (auto& p : P) md = std::max(md, norm2(p[0] - X, p[1] - Y));
-                    const double nl = norm2((P[1][0] - P[0][0]) - (P[3][0] - P[2][0]), (P[1][1] - P[0][1]) - (P[3][1] - P[2][1])) +
-                                      norm2((P[2][0] - P[0][0]) - (P[3][0] - P[1][0]), (P[2][1] - P[0][1]) - (P[3][1] - P[1][1])) +
-                                      4.0 * norm2(0.25 * (P[0][0] + P[1][0] + P[2][0] + P[3][0]) - X,
-                                                       0.25 * (P[0][1] + P[1][1] + P[2][1] + P[3][1]) - Y);
-                    rho = 1.25 * md + 2.0 * nl + 1e-9 * (1.0 + std::abs(X) + std::abs(Y));
-                }
-            }
+            const double* p = c0 + 2 * i;
+            const double* q = c1 + 2 * i;
+            if (centre_ok && !std::isnan(p[0]) && !std::isnan(p[2]) && !std::isnan(q[0]) && !std::isnan(q[2]))
+                rho = footprint_radius({p[0], p[1], p[2], p[3], q[0], q[1], q[2], q[3]}, X, Y, 1e-9);
             double refl;
-            if (centre_ok && std::isfinite(rho) && plane.boundary_distance(X, Y) > rho) {
+            if (std::isfinite(rho) && plane.boundary_distance(X, Y) > rho)
                 refl = plane.reflectance(X, Y);
-            } else if (centre_ok && std::isfinite(rho)) {
-                // Supersampled from the centre's ray (LocalUndistortion).
-                const LocalUndistortion local(camera_, xc, yc);
-                double sum = 0.0;
-                for (int sy = 0; sy < S; ++sy) {
-                    const double vd = (j + offs[static_cast<std::size_t>(sy)] - camera_.cy) / camera_.fy;
-                    for (int sx = 0; sx < S; ++sx) {
-                        const double ud = (i + offs[static_cast<std::size_t>(sx)] - camera_.cx) / camera_.fx;
-                        double x, y;
-                        local.ray(ud, vd, x, y);
-                        double PX, PY;
-                        sum += pm.map(x, y, PX, PY) ? plane.reflectance(PX, PY) : scene.panel_level;
-                    }
-                }
-                refl = sum * inv_samples;
-            } else {
-                // The careful path (the plane's horizon, the lens's fold): full Newton per sample.
-                double sum = 0.0;
-                Eigen::Vector2d xy;
-                for (int sy = 0; sy < S; ++sy)
-                    for (int sx = 0; sx < S; ++sx) {
-                        const Eigen::Vector2d uv(i + offs[static_cast<std::size_t>(sx)], j + offs[static_cast<std::size_t>(sy)]);
-                        double PX, PY;
-                        const bool hit = camera_.normalized_from_pixel(uv, xy) && xy.allFinite() && pm.map(xy.x(), xy.y(), PX, PY);
-                        sum += hit ? plane.reflectance(PX, PY) : scene.panel_level;
-                    }
-                refl = sum * inv_samples;
-            }
+            else if (std::isfinite(rho))
+                refl = pixel_mean_near_centre(camera_, samples, pm, i, j, xc, yc, scene.panel_level, reflectance);
+            else
+                refl = pixel_mean_exact(camera_, samples, pm, i, j, scene.panel_level, reflectance);
             const double shade = ramp.factor(i, j);
             rad_row[i] = static_cast<float>(scene.black_level + gain * refl * shade);
         }

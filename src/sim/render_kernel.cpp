@@ -4,13 +4,21 @@
 #include <algorithm>
 #include <array>
 #include <limits>
+#include <stdexcept>
+#include <string>
 
 #include "teleaid/sim/rng.hpp"
 
 namespace teleaid {
 
-PixelRays::PixelRays(const CameraModel& camera) {
-    const int W = std::max(camera.width, 0), H = std::max(camera.height, 0);  // the renderers reject 0
+void require_camera_sized(const CameraModel& camera, const MutableImageView& out, const char* who) {
+    if (out.data == nullptr || out.width != camera.width || out.height != camera.height || out.stride < camera.width)
+        throw std::invalid_argument(std::string(who) + ": output must be camera.width x camera.height");
+}
+
+PixelRays::PixelRays(const CameraModel& camera)
+    : width(std::max(camera.width, 0)), height(std::max(camera.height, 0)) {  // the renderers reject 0
+    const int W = width, H = height;
     const float nan = std::numeric_limits<float>::quiet_NaN();
     centres.assign(2 * static_cast<std::size_t>(W) * H, nan);
     corners.assign(2 * static_cast<std::size_t>(W + 1) * (H + 1), nan);

@@ -28,7 +28,7 @@
 namespace teleaid {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
+constexpr double kPi = kSimPi;
 constexpr int kTile = 16;
 constexpr int kMaxShapes = 256;
 constexpr int kMaxSupersample = 32;
@@ -182,23 +182,17 @@ Shape make_ring(double x, double y, double ro, double hx, double hy, double hr, 
 
 // The panel's shapes (clutter below, then decoys and extra CCCs), placed at the plane points of
 // random pixels so that they land in view, never overlapping the card.
-void build_panel_shapes(const SceneParams& scene, const CameraModel& cam, const TargetModel& target,
-                        const std::vector<float>& rays, const PlaneMap& pm, const CardRect& card,
-                        ShapeList& list) {
+void build_panel_shapes(const SceneParams& scene, const TargetModel& target, const PixelRays& rays, const PlaneMap& pm,
+                        const CardRect& card, ShapeList& list) {
     Rng rng(derive_seed(scene.seed, 1));
-    const int W = cam.width, H = cam.height;
     constexpr double kGap = 2.0;  // mm between panel shapes and the card
     const double ro_model = target.ring_outer_radius_mm();
     const double ri_model = target.ring_inner_radius_mm();
     const double ink = std::clamp(1.0 - scene.contrast, 0.0, 1.0);
 
     auto plane_point = [&](double& X, double& Y) {
-        for (int tries = 0; tries < 16; ++tries) {
-            const int i = rng.below(W), j = rng.below(H);
-            const std::size_t k = 2 * (static_cast<std::size_t>(j) * W + i);
-            if (std::isnan(rays[k])) continue;
-            if (pm.map(rays[k], rays[k + 1], X, Y)) return true;
-        }
+        for (int tries = 0; tries < 16; ++tries)
+            if (random_pixel_plane_point(rng, rays, pm, X, Y)) return true;
         return false;
     };
 
@@ -301,16 +295,14 @@ SyntheticRenderer::SyntheticRenderer(const CameraModel& camera, const TargetMode
     if (W <= 0 || H <= 0) throw std::invalid_argument("SyntheticRenderer: empty camera");
     radiance_.assign(static_cast<std::size_t>(W) * H, 0.0f);
     const std::size_t band = 2 * static_cast<std::size_t>(W + 1) * (kTile + 1) + 3 * static_cast<std::size_t>(W) * kTile;
-    const std::size_t line = static_cast<std::size_t>(std::max(W, H)) + 2 * kMaxDefocusRadiusPx + 2;
+    const std::size_t line = defocus_line_floats(W, H, kMaxDefocusRadiusPx);
     scratch_.assign(std::max(band, static_cast<std::size_t>(W) * H) + line, 0.0f);
 }
 
 RenderTruth SyntheticRenderer::truth(const SceneParams& scene) const {
     RenderTruth out;
     out.T_camera_target = scene.T_camera_target;
-    const int W = camera_.width, H = camera_.height;
     const double ro = target_.ring_outer_radius_mm();
-    const bool distorted = camera_.has_distortion();
     // Second moments of a regular 64-gon inscribed in an ellipse are (2 + cos(2π/64))/3 of the
     // ellipse's (exactly under affine maps): correct for it.
     const double polygon_factor = std::sqrt((2.0 + std::cos(2.0 * kPi / kCirclePoints)) / 3.0);
@@ -326,8 +318,7 @@ RenderTruth SyntheticRenderer::truth(const SceneParams& scene) const {
         bool all_front = Pc.z() > 0.0;
         std::array<Eigen::Vector2d, kCirclePoints> poly;
         for (int k = 0; k < kCirclePoints; ++k) {
-            const double a = 2.0 * kPi * k / kCirclePoints;
-            const Eigen::Vector3d Q = scene.T_camera_target * (P + Eigen::Vector3d(ro * std::cos(a), ro * std::sin(a), 0.0));
+            const Eigen::Vector3d Q = circle_point_in_camera(scene.T_camera_target, P, ro, k, kCirclePoints);
             if (!(Q.z() > 0.0)) {
                 visible = false;
                 all_front = false;
@@ -336,12 +327,7 @@ RenderTruth SyntheticRenderer::truth(const SceneParams& scene) const {
             const Eigen::Vector2d xn(Q.x() / Q.z(), Q.y() / Q.z());
             const Eigen::Vector2d uv = camera_.pixel_from_normalized(xn);
             poly[static_cast<std::size_t>(k)] = uv;
-            if (!(uv.x() >= 1.0 && uv.x() <= W - 2.0 && uv.y() >= 1.0 && uv.y() <= H - 2.0)) visible = false;
-            if (visible && distorted) {
-                // Beyond the lens's fold a point can project back into the image: reject it.
-                Eigen::Vector2d back;
-                if (!camera_.normalized_from_pixel(uv, back) || (back - xn).norm() > 1e-7) visible = false;
-            }
+            if (visible && !seen_in_image(camera_, xn, uv)) visible = false;
         }
         if (visible && scene.occluder.active()) {
             // Touched: the centre or an outline vertex within reach of the rectangle. The reach
@@ -394,9 +380,7 @@ RenderTruth SyntheticRenderer::truth(const SceneParams& scene) const {
 }
 
 RenderTruth SyntheticRenderer::render(const SceneParams& scene, MutableImageView out) {
-    const int W = camera_.width, H = camera_.height;
-    if (out.data == nullptr || out.width != W || out.height != H || out.stride < W)
-        throw std::invalid_argument("SyntheticRenderer::render: output must be camera.width x camera.height");
+    require_camera_sized(camera_, out, "SyntheticRenderer::render");
     RenderTruth result = truth(scene);
     render_radiance(scene);
     quantize_with_noise(radiance_.data(), scene.noise_sigma, scene.seed, out);
@@ -405,12 +389,10 @@ RenderTruth SyntheticRenderer::render(const SceneParams& scene, MutableImageView
 
 RenderTruth SyntheticRenderer::render_exposure(const SceneParams& mid, std::span<const SceneParams> parts,
                                                MutableImageView out) {
-    const int W = camera_.width, H = camera_.height;
-    if (out.data == nullptr || out.width != W || out.height != H || out.stride < W)
-        throw std::invalid_argument("SyntheticRenderer::render_exposure: output must be camera.width x camera.height");
+    require_camera_sized(camera_, out, "SyntheticRenderer::render_exposure");
     if (parts.size() <= 1) return render(parts.empty() ? mid : parts[0], out);
     RenderTruth result = truth(mid);
-    const std::size_t npix = static_cast<std::size_t>(W) * H;
+    const std::size_t npix = static_cast<std::size_t>(camera_.width) * camera_.height;
     exposure_.assign(npix, 0.0f);
     const float w = 1.0f / static_cast<float>(parts.size());
     for (const SceneParams& part : parts) {
@@ -430,7 +412,7 @@ void SyntheticRenderer::render_radiance(const SceneParams& scene) {
 
     // The painter's list: panel shapes, the card, the rings.
     ShapeList shapes;
-    build_panel_shapes(scene, camera_, target_, rays_.centres, pm, card, shapes);
+    build_panel_shapes(scene, target_, rays_, pm, card, shapes);
     shapes.push(make_box(0.5 * (card.x0 + card.x1), 0.5 * (card.y0 + card.y1), 0.0, 0.5 * (card.x1 - card.x0),
                          0.5 * (card.y1 - card.y0), 1.0));
     {
@@ -444,9 +426,6 @@ void SyntheticRenderer::render_radiance(const SceneParams& scene) {
     }
 
     const PixelSamples samples(scene.supersample, kMaxSupersample);
-    const int S = samples.n;
-    const auto& offs = samples.offsets;
-    const double inv_samples = samples.inv_count;
 
     const ImageRamp ramp(W, H, scene.shading, scene.shading_dir);
     const double sc = ramp.cs, ss = ramp.sn, hw = ramp.half_w, hh = ramp.half_h;
@@ -456,27 +435,14 @@ void SyntheticRenderer::render_radiance(const SceneParams& scene) {
 
     float* corner_pts = scratch_.data();  // (kTile + 1) rows × (W + 1) × (X, Y)
     float* centre_pts = corner_pts + 2 * static_cast<std::size_t>(W + 1) * (kTile + 1);  // kTile × W × (X, Y, ρ)
-    const float nanf = std::numeric_limits<float>::quiet_NaN();
 
     std::array<std::uint16_t, kMaxShapes> rel{};
     for (int j0 = 0; j0 < H; j0 += kTile) {
         const int rows = std::min(kTile, H - j0);
         // Plane points of the band's pixel corners.
-        for (int r = 0; r <= rows; ++r) {
-            const float* ray = &rays_.corners[2 * static_cast<std::size_t>(j0 + r) * (W + 1)];
-            float* dst = corner_pts + 2 * static_cast<std::size_t>(r) * (W + 1);
-            for (int i = 0; i <= W; ++i) {
-                double X, Y;
-                if (!std::isnan(ray[2 * i]) && pm.map(ray[2 * i], ray[2 * i + 1], X, Y)) {
-                    dst[2 * i] = static_cast<float>(X);
-                    dst[2 * i + 1] = static_cast<float>(Y);
-                } else {
-                    // (NaN, +∞): the ray misses the plane; (NaN, NaN): no ray (beyond the fold).
-                    dst[2 * i] = nanf;
-                    dst[2 * i + 1] = std::isnan(ray[2 * i]) ? nanf : kInf;
-                }
-            }
-        }
+        for (int r = 0; r <= rows; ++r)
+            map_rays_to_plane(&rays_.corners[2 * static_cast<std::size_t>(j0 + r) * (W + 1)], W + 1, pm,
+                              corner_pts + 2 * static_cast<std::size_t>(r) * (W + 1));
         // Pixel centres and footprint radii ρ (∞: the pixel needs the careful path).
         for (int r = 0; r < rows; ++r) {
             const float* ray = &rays_.centres[2 * static_cast<std::size_t>(j0 + r) * W];
@@ -487,22 +453,11 @@ void SyntheticRenderer::render_radiance(const SceneParams& scene) {
                 double X, Y;
                 float rho = kInf;
                 if (!std::isnan(ray[2 * i]) && pm.map(ray[2 * i], ray[2 * i + 1], X, Y)) {
-                    const double p00x = c0[2 * i], p00y = c0[2 * i + 1], p10x = c0[2 * i + 2], p10y = c0[2 * i + 3];
-                    const double p01x = c1[2 * i], p01y = c1[2 * i + 1], p11x = c1[2 * i + 2], p11y = c1[2 * i + 3];
-                    if (!std::isnan(p00x) && !std::isnan(p10x) && !std::isnan(p01x) && !std::isnan(p11x)) {
-                        const double d2 = std::max(std::max((p00x - X) * (p00x - X) + (p00y - Y) * (p00y - Y),
-                                                            (p10x - X) * (p10x - X) + (p10y - Y) * (p10y - Y)),
-                                                   std::max((p01x - X) * (p01x - X) + (p01y - Y) * (p01y - Y),
-                                                            (p11x - X) * (p11x - X) + (p11y - Y) * (p11y - Y)));
-                        // Curvature of the map over the pixel: the edge vectors' change and the
-                        // centre's offset from the corners' mean (all zero for an affine map).
-                        const double nl = norm2d((p10x - p00x) - (p11x - p01x), (p10y - p00y) - (p11y - p01y)) +
-                                          norm2d((p01x - p00x) - (p11x - p10x), (p01y - p00y) - (p11y - p10y)) +
-                                          4.0 * norm2d(0.25 * (p00x + p10x + p01x + p11x) - X,
-                                                           0.25 * (p00y + p10y + p01y + p11y) - Y);
-                        const double md = std::sqrt(d2);
-                        rho = static_cast<float>(1.25 * md + 2.0 * nl + 1e-6 * (1.0 + std::abs(X) + std::abs(Y)));
-                    }
+                    const float* p = c0 + 2 * i;
+                    const float* q = c1 + 2 * i;
+                    if (!std::isnan(p[0]) && !std::isnan(p[2]) && !std::isnan(q[0]) && !std::isnan(q[2]))
+                        rho = static_cast<float>(
+                            footprint_radius({p[0], p[1], p[2], p[3], q[0], q[1], q[2], q[3]}, X, Y, 1e-6));
                 } else {
                     X = Y = 0.0;
                     // Centre and corners all miss the plane: the pixel lies beyond the plane's
@@ -554,6 +509,9 @@ void SyntheticRenderer::render_radiance(const SceneParams& scene) {
                     rel[static_cast<std::size_t>(nrel++)] = static_cast<std::uint16_t>(k);
             }
 
+            const auto reflectance = [&](double PX, double PY) {
+                return eval_radiance(shapes, rel.data(), nrel, PX, PY, panel);
+            };
             for (int r = 0; r < rows; ++r) {
                 const int j = j0 + r;
                 float* rad_row = radiance_.data() + static_cast<std::size_t>(j) * W;
@@ -582,36 +540,10 @@ void SyntheticRenderer::render_radiance(const SceneParams& scene) {
                         refl = eval_radiance(shapes, rel.data(), nrel, X, Y, panel);
                     } else if (valid) {
                         const std::size_t idx = 2 * (static_cast<std::size_t>(j) * W + i);
-                        const LocalUndistortion local(camera_, rays_.centres[idx], rays_.centres[idx + 1]);
-                        double sum = 0.0;
-                        for (int sy = 0; sy < S; ++sy) {
-                            const double vd = (j + offs[static_cast<std::size_t>(sy)] - camera_.cy) / camera_.fy;
-                            for (int sx = 0; sx < S; ++sx) {
-                                const double ud = (i + offs[static_cast<std::size_t>(sx)] - camera_.cx) / camera_.fx;
-                                double x, y;
-                                local.ray(ud, vd, x, y);
-                                double PX, PY;
-                                sum += pm.map(x, y, PX, PY) ? eval_radiance(shapes, rel.data(), nrel, PX, PY, panel)
-                                                            : panel;
-                            }
-                        }
-                        refl = sum * inv_samples;
+                        refl = pixel_mean_near_centre(camera_, samples, pm, i, j, rays_.centres[idx],
+                                                      rays_.centres[idx + 1], panel, reflectance);
                     } else {
-
-                        // The careful path: full Newton per sample (pixels at the lens's fold or
-                        // touching the plane's horizon).
-                        double sum = 0.0;
-                        Eigen::Vector2d xy;
-                        for (int sy = 0; sy < S; ++sy)
-                            for (int sx = 0; sx < S; ++sx) {
-                                const Eigen::Vector2d uv(i + offs[static_cast<std::size_t>(sx)],
-                                                         j + offs[static_cast<std::size_t>(sy)]);
-                                double PX, PY;
-                                const bool hit = camera_.normalized_from_pixel(uv, xy) && xy.allFinite() &&
-                                                 pm.map(xy.x(), xy.y(), PX, PY);
-                                sum += hit ? eval_radiance(shapes, rel.data(), nrel, PX, PY, panel) : panel;
-                            }
-                        refl = sum * inv_samples;
+                        refl = pixel_mean_exact(camera_, samples, pm, i, j, panel, reflectance);
                     }
                     double shade_factor = ramp.factor(i, j);
                     if (local_ramp)
