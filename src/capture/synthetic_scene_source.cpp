@@ -20,8 +20,7 @@ Result<void> SyntheticSceneSource::start() {
     if (pool_.held_count() > 0) return frames_still_held("synthetic scene camera", pool_);
     const int w = options_.view.width, h = options_.view.height;
     pool_.configure(options_.buffers, w, h, 2 * Yuv420Image::chroma_size(w, h));
-    period_ns_ = options_.paced ? period_ns_of(options_.fps) : 0;
-    start_ns_ = monotonic_ns();
+    clock_.start(options_.paced ? period_ns_of(options_.fps) : 0);
     next_index_ = 0;
     started_ = true;
     return {};
@@ -41,29 +40,16 @@ Result<GrabStatus> SyntheticSceneSource::grab(CapturedFrame& out, int timeout_ms
     std::int64_t k = next_index_;
     std::uint32_t dropped = 0;
     std::int64_t capture_ns = 0;
-    if (period_ns_ > 0) {
-        // The clock runs whether or not anyone grabs: the newest frame due.
-        std::int64_t now = monotonic_ns();
-        const std::int64_t due = start_ns_ + k * period_ns_;
-        if (now < due) {
-            const std::int64_t limit = now + ms_to_ns(std::max(timeout_ms, 0));
-            if (limit < due) {
-                sleep_until_ns(limit);
-                pool_.unacquire(slot);
-                return GrabStatus::kTimeout;
-            }
-            sleep_until_ns(due);
-            now = monotonic_ns();
+    const bool paced = clock_.period_ns() > 0;
+    if (paced) {
+        if (!clock_.wait_newest(timeout_ms, k, dropped)) {
+            pool_.unacquire(slot);
+            return GrabStatus::kTimeout;
         }
-        const std::int64_t newest = (now - start_ns_) / period_ns_;
-        if (newest > k) {
-            dropped = static_cast<std::uint32_t>(std::min<std::int64_t>(newest - k, UINT32_MAX));
-            k = newest;
-        }
-        capture_ns = start_ns_ + k * period_ns_;
+        capture_ns = clock_.due_ns(k);
     }
     // The tool where the wrist camera is at this frame's time.
-    const double t_s = period_ns_ > 0 ? static_cast<double>(capture_ns - start_ns_) * 1e-9 : static_cast<double>(k) / options_.fps;
+    const double t_s = paced ? static_cast<double>(capture_ns - clock_.start_ns()) * 1e-9 : static_cast<double>(k) / options_.fps;
     const Transform T_wrist = trajectory_.pose_at(t_s * options_.trajectory_fps, options_.trajectory_fps);
     Image& luma = pool_.image(slot);
     std::uint8_t* cb = pool_.chroma(slot);
@@ -79,7 +65,7 @@ Result<GrabStatus> SyntheticSceneSource::grab(CapturedFrame& out, int timeout_ms
     out.dropped_before = dropped;
     out.exposure_ms = -1.0;
     out.times = FrameTimestamps{};
-    out.times.capture_ns = period_ns_ > 0 ? capture_ns : now;
+    out.times.capture_ns = paced ? capture_ns : now;
     out.times.dequeue_ns = now;
     return GrabStatus::kFrame;
 }

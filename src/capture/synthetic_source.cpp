@@ -52,9 +52,8 @@ Result<void> SyntheticSource::start() {
     // Pixels of their own only when rendering per grab.
     if (prerendered_.empty()) pool_.configure(options_.buffers, width(), height());
     else pool_.configure(options_.buffers, 0, 0);
-    period_ns_ = period_ns_of(options_.fps);
-    pacer_.start(period_ns_);
-    start_ns_ = monotonic_ns();
+    pacer_.start(period_ns_of(options_.fps));
+    clock_.start(period_ns_of(options_.fps));
     next_index_ = 0;
     dropped_total_ = 0;
     started_ = true;
@@ -76,32 +75,18 @@ Result<GrabStatus> SyntheticSource::grab(CapturedFrame& out, int timeout_ms) {
     std::int64_t k = next_index_;
     std::int64_t capture_ns = 0;
     std::uint32_t dropped = 0;
-    const bool paced = options_.paced && period_ns_ > 0;
+    const bool paced = options_.paced && clock_.period_ns() > 0;
     if (paced && options_.live) {
-        // The clock runs whether or not anyone grabs: take the newest frame that is due.
-        std::int64_t now = monotonic_ns();
-        const std::int64_t due = start_ns_ + k * period_ns_;
-        if (now < due) {
-            const std::int64_t limit = now + ms_to_ns(std::max(timeout_ms, 0));
-            if (limit < due) {
-                sleep_until_ns(limit);
-                pool_.unacquire(slot);
-                return GrabStatus::kTimeout;
-            }
-            sleep_until_ns(due);
-            now = monotonic_ns();
-        }
-        const std::int64_t newest = (now - start_ns_) / period_ns_;
-        if (newest > k) {
-            dropped = static_cast<std::uint32_t>(std::min<std::int64_t>(newest - k, UINT32_MAX));
-            k = newest;
+        if (!clock_.wait_newest(timeout_ms, k, dropped)) {
+            pool_.unacquire(slot);
+            return GrabStatus::kTimeout;
         }
         if (options_.frames > 0 && k >= options_.frames) {
             next_index_ = options_.frames;
             pool_.unacquire(slot);
             return GrabStatus::kEnd;
         }
-        capture_ns = start_ns_ + k * period_ns_;
+        capture_ns = clock_.due_ns(k);
     } else if (paced) {
         if (!pacer_.wait(timeout_ms, capture_ns)) {
             pool_.unacquire(slot);

@@ -1,5 +1,6 @@
 // Pieces shared by the file and synthetic sources: a pool of preallocated frames with a held
-// flag each, and the pacing of a source that waits for the pipeline rather than dropping.
+// flag each, the pacing of a source that waits for the pipeline rather than dropping, and the
+// clock of a live synthetic camera.
 // Neither is thread-safe: both belong to the capture thread.
 #pragma once
 
@@ -26,6 +27,21 @@ inline void sleep_until_ns(std::int64_t deadline_ns) {
 }
 
 inline std::int64_t ms_to_ns(int ms) { return static_cast<std::int64_t>(ms) * 1'000'000; }
+
+// Sleeps until `due_ns` (CLOCK_MONOTONIC) when that is at most `timeout_ms` away; otherwise
+// sleeps out the timeout and returns false.
+inline bool sleep_until_due_ns(std::int64_t due_ns, int timeout_ms) {
+    const std::int64_t now = monotonic_ns();
+    if (now < due_ns) {
+        const std::int64_t limit = now + ms_to_ns(std::max(timeout_ms, 0));
+        if (limit < due_ns) {
+            sleep_until_ns(limit);
+            return false;
+        }
+        sleep_until_ns(due_ns);
+    }
+    return true;
+}
 
 // Frames of one size, allocated once; acquire() hands out a free one, release() takes it back.
 // The memory of a held frame is never freed: configure() and clear() refuse while any frame is
@@ -100,15 +116,7 @@ public:
     // Waits up to `timeout_ms` for the next frame's time. True and its time in `due_ns` when it
     // came; false on a timeout.
     bool wait(int timeout_ms, std::int64_t& due_ns) {
-        const std::int64_t now = monotonic_ns();
-        if (now < next_due_ns_) {
-            const std::int64_t limit = now + ms_to_ns(std::max(timeout_ms, 0));
-            if (limit < next_due_ns_) {
-                sleep_until_ns(limit);
-                return false;
-            }
-            sleep_until_ns(next_due_ns_);
-        }
+        if (!sleep_until_due_ns(next_due_ns_, timeout_ms)) return false;
         due_ns = next_due_ns_;
         return true;
     }
@@ -127,5 +135,35 @@ private:
 inline std::int64_t period_ns_of(double fps) {
     return fps > 0.0 ? static_cast<std::int64_t>(1e9 / fps + 0.5) : 0;
 }
+
+// The clock of a live synthetic camera: frame k is due at start + k periods whether or not
+// anyone grabs, and a grab takes the newest frame that is due (the frames passed over are
+// dropped, as a real camera drops them for a slow reader).
+class LiveClock {
+public:
+    // period_ns 0: unpaced (no frame is ever waited for).
+    void start(std::int64_t period_ns) {
+        period_ns_ = period_ns;
+        start_ns_ = monotonic_ns();
+    }
+    std::int64_t period_ns() const { return period_ns_; }
+    std::int64_t start_ns() const { return start_ns_; }
+    std::int64_t due_ns(std::int64_t k) const { return start_ns_ + k * period_ns_; }
+    // Waits up to `timeout_ms` for frame `k` to be due (false on a timeout); then moves `k` on
+    // to the newest frame due, counting the frames passed over in `dropped`.
+    bool wait_newest(int timeout_ms, std::int64_t& k, std::uint32_t& dropped) const {
+        if (!sleep_until_due_ns(due_ns(k), timeout_ms)) return false;
+        const std::int64_t newest = (monotonic_ns() - start_ns_) / period_ns_;
+        if (newest > k) {
+            dropped = static_cast<std::uint32_t>(std::min<std::int64_t>(newest - k, UINT32_MAX));
+            k = newest;
+        }
+        return true;
+    }
+
+private:
+    std::int64_t period_ns_ = 0;
+    std::int64_t start_ns_ = 0;
+};
 
 }  // namespace teleaid

@@ -47,8 +47,7 @@ private:
     Trajectory trajectory_;
     SceneViewRenderer renderer_;
     FramePool pool_;
-    std::int64_t period_ns_ = 0;
-    std::int64_t start_ns_ = 0;
+    LiveClock clock_;
     std::int64_t next_index_ = 0;
     bool started_ = false;
 };

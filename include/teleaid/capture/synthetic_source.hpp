@@ -81,9 +81,8 @@ private:
     std::vector<Slot> slots_;
     std::vector<Image> prerendered_;
     std::vector<FrameTruth> prerendered_truth_;
-    ReplayPacer pacer_;
-    std::int64_t period_ns_ = 0;
-    std::int64_t start_ns_ = 0;
+    ReplayPacer pacer_;  // paced, not live
+    LiveClock clock_;    // paced and live
     std::int64_t next_index_ = 0;
     std::uint64_t dropped_total_ = 0;
     bool started_ = false;
