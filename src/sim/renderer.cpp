@@ -278,6 +278,223 @@ inline double eval_radiance(const ShapeList& shapes, const std::uint16_t* rel, i
     return panel;
 }
 
+// The floats of one band of tiles' plane points in the scratch (render_radiance): the corners'
+// (X, Y) of kTile + 1 rows, then the centres' (X, Y, ρ) of kTile rows.
+std::size_t band_floats(int W) {
+    return 2 * static_cast<std::size_t>(W + 1) * (kTile + 1) + 3 * static_cast<std::size_t>(W) * kTile;
+}
+
+// The painter's list: the panel's shapes, the card, the rings.
+void build_painter_list(const SceneParams& scene, const TargetModel& target, const PixelRays& rays, const PlaneMap& pm,
+                        ShapeList& shapes) {
+    const CardRect card = card_rect(target, scene.card_margin_mm);
+    build_panel_shapes(scene, target, rays, pm, card, shapes);
+    shapes.push(make_box(0.5 * (card.x0 + card.x1), 0.5 * (card.y0 + card.y1), 0.0, 0.5 * (card.x1 - card.x0),
+                         0.5 * (card.y1 - card.y0), 1.0));
+    const double ro = target.ring_outer_radius_mm(), ri = target.ring_inner_radius_mm();
+    const double ink = std::clamp(1.0 - scene.contrast, 0.0, 1.0);
+    for (int i = 0; i < kTargetPoints; ++i) {
+        if (!scene.ring_present[static_cast<std::size_t>(i)]) continue;
+        const Eigen::Vector3d& P = target.points_mm[static_cast<std::size_t>(i)];
+        shapes.push(make_ring(P.x(), P.y(), ro, P.x(), P.y(), ri, ink, 1.0));
+    }
+}
+
+// The plane points of a band of `rows` pixel rows from row j0: the corners' (X, Y) into
+// corner_pts ((rows + 1) × (W + 1) × 2), the centres' (X, Y) and footprint radii ρ into
+// centre_pts (rows × W × 3). ρ is ∞ where the pixel needs the careful path, −1 where it lies
+// wholly beyond the plane's horizon.
+void map_band_to_plane(const PixelRays& rays, const PlaneMap& pm, int j0, int rows, float* corner_pts,
+                       float* centre_pts) {
+    const int W = rays.width;
+    for (int r = 0; r <= rows; ++r)
+        map_rays_to_plane(&rays.corners[2 * static_cast<std::size_t>(j0 + r) * (W + 1)], W + 1, pm,
+                          corner_pts + 2 * static_cast<std::size_t>(r) * (W + 1));
+    for (int r = 0; r < rows; ++r) {
+        const float* ray = &rays.centres[2 * static_cast<std::size_t>(j0 + r) * W];
+        const float* c0 = corner_pts + 2 * static_cast<std::size_t>(r) * (W + 1);
+        const float* c1 = c0 + 2 * (W + 1);
+        float* dst = centre_pts + 3 * static_cast<std::size_t>(r) * W;
+        for (int i = 0; i < W; ++i) {
+            double X, Y;
+            float rho = kInf;
+            if (!std::isnan(ray[2 * i]) && pm.map(ray[2 * i], ray[2 * i + 1], X, Y)) {
+                const float* p = c0 + 2 * i;
+                const float* q = c1 + 2 * i;
+                if (!std::isnan(p[0]) && !std::isnan(p[2]) && !std::isnan(q[0]) && !std::isnan(q[2]))
+                    rho = static_cast<float>(
+                        footprint_radius({p[0], p[1], p[2], p[3], q[0], q[1], q[2], q[3]}, X, Y, 1e-6));
+            } else {
+                X = Y = 0.0;
+                // Centre and corners all miss the plane: the pixel lies beyond the plane's
+                // horizon (a straight line of the undistorted image), all panel level.
+                if (!std::isnan(ray[2 * i]) && c0[2 * i + 1] == kInf && c0[2 * i + 3] == kInf &&
+                    c1[2 * i + 1] == kInf && c1[2 * i + 3] == kInf)
+                    rho = -1.0f;
+            }
+            dst[3 * i] = static_cast<float>(X);
+            dst[3 * i + 1] = static_cast<float>(Y);
+            dst[3 * i + 2] = rho;
+        }
+    }
+}
+
+// The shapes of the painter's list whose bounding circle meets the plane disk of a tile (cols ×
+// rows pixels from column i0 of the band's centre_pts), in painting order into `rel`; all of
+// them when some pixel of the tile needs the careful path. Returns how many.
+int shapes_near_tile(const ShapeList& shapes, const float* centre_pts, int W, int i0, int rows, int cols,
+                     bool supersample_all, std::uint16_t* rel) {
+    // The tile's plane disk: around a valid centre, covering every pixel's footprint disk.
+    double ax = 0.0, ay = 0.0;
+    bool have_anchor = false, all_valid = true;
+    {
+        const int rm = rows / 2, cm = cols / 2;
+        const float* p = centre_pts + 3 * (static_cast<std::size_t>(rm) * W + i0 + cm);
+        if (p[2] >= 0.0f && p[2] < kInf) {
+            ax = p[0];
+            ay = p[1];
+            have_anchor = true;
+        }
+    }
+    double R = 0.0;
+    for (int r = 0; r < rows && all_valid; ++r)
+        for (int c = 0; c < cols; ++c) {
+            const float* p = centre_pts + 3 * (static_cast<std::size_t>(r) * W + i0 + c);
+            if (p[2] < 0.0f && !supersample_all) continue;  // beyond the horizon
+            if (!(p[2] >= 0.0f && p[2] < kInf)) {
+                all_valid = false;
+                break;
+            }
+            if (!have_anchor) {
+                ax = p[0];
+                ay = p[1];
+                have_anchor = true;
+            }
+            R = std::max(R, norm2d(p[0] - ax, p[1] - ay) + p[2]);
+        }
+    int nrel = 0;
+    for (int k = 0; k < shapes.n; ++k) {
+        const Shape& s = shapes.items[static_cast<std::size_t>(k)];
+        if (!all_valid || norm2d(s.x - ax, s.y - ay) <= s.bound + R)
+            rel[static_cast<std::size_t>(nrel++)] = static_cast<std::uint16_t>(k);
+    }
+    return nrel;
+}
+
+// One tile's shapes (shapes_near_tile) and how its pixels are sampled.
+struct TileScene {
+    const CameraModel& camera;
+    const PixelRays& rays;
+    const PlaneMap& pm;
+    const PixelSamples& samples;
+    const ShapeList& shapes;
+    const std::uint16_t* rel;
+    int nrel;
+    double panel;
+    bool supersample_all;
+
+    double reflectance(double X, double Y) const { return eval_radiance(shapes, rel, nrel, X, Y, panel); }
+    // Whether a shape's boundary passes within ρ of the plane point (X, Y).
+    bool boundary_within(double X, double Y, double rho) const {
+        for (int k = 0; k < nrel; ++k) {
+            const Shape& s = shapes.items[rel[static_cast<std::size_t>(k)]];
+            const double dx = X - s.x, dy = Y - s.y, lim = s.bound + rho;
+            if (dx * dx + dy * dy > lim * lim) continue;
+            if (boundary_distance(s, X, Y) <= rho) return true;
+        }
+        return false;
+    }
+    // Pixel (i, j)'s mean reflectance from its centre's plane point and footprint radius ρ
+    // (map_band_to_plane): the centre's where no boundary comes near, else supersampled.
+    double pixel_reflectance(int i, int j, double X, double Y, double rho) const {
+        const bool sky = rho < 0.0;
+        const bool valid = rho >= 0.0 && rho < kInf;
+        if (sky && !supersample_all) return panel;
+        if (!supersample_all && valid && !boundary_within(X, Y, rho)) return reflectance(X, Y);
+        const auto at = [this](double PX, double PY) { return reflectance(PX, PY); };
+        if (valid) {
+            const std::size_t idx = 2 * (static_cast<std::size_t>(j) * rays.width + i);
+            return pixel_mean_near_centre(camera, samples, pm, i, j, rays.centres[idx], rays.centres[idx + 1], panel, at);
+        }
+        return pixel_mean_exact(camera, samples, pm, i, j, panel, at);
+    }
+};
+
+// The light falling on pixel (i, j), relative to full: the image-wide ramp or the local one
+// (SceneParams::shading_half_extent_px), times the vignetting.
+class PixelLight {
+public:
+    PixelLight(const SceneParams& scene, int W, int H)
+        : scene_(scene),
+          ramp_(W, H, scene.shading, scene.shading_dir),
+          local_ramp_(scene.shading_half_extent_px > 0.0),
+          vignette_scale_(std::clamp(scene.vignetting, 0.0, 1.0) /
+                          (ramp_.half_w * ramp_.half_w + ramp_.half_h * ramp_.half_h)) {}
+    double factor(int i, int j) const {
+        const double hw = ramp_.half_w, hh = ramp_.half_h;
+        double f = local_ramp_ ? 1.0 + scene_.shading * std::clamp(((i - scene_.shading_centre_px[0]) * ramp_.cs +
+                                                                    (j - scene_.shading_centre_px[1]) * ramp_.sn) /
+                                                                       scene_.shading_half_extent_px,
+                                                                   -1.0, 1.0)
+                               : ramp_.factor(i, j);
+        if (vignette_scale_ > 0.0) f *= 1.0 - vignette_scale_ * ((i - hw) * (i - hw) + (j - hh) * (j - hh));
+        return f;
+    }
+
+private:
+    const SceneParams& scene_;
+    ImageRamp ramp_;
+    bool local_ramp_;
+    double vignette_scale_;
+};
+
+// The occluder, in front of everything: its coverage of each pixel from the signed distance (a
+// box filter of the edge), blended over the radiance (W × H) towards `level`.
+void draw_occluder(const ImageOccluder& oc, double level, float* radiance, int W, int H) {
+    const double reach = std::hypot(oc.half_length_px, oc.half_width_px) + 1.0;
+    const int u0 = std::max(0, static_cast<int>(std::floor(oc.u_px - reach)));
+    const int u1 = std::min(W - 1, static_cast<int>(std::ceil(oc.u_px + reach)));
+    const int v0 = std::max(0, static_cast<int>(std::floor(oc.v_px - reach)));
+    const int v1 = std::min(H - 1, static_cast<int>(std::ceil(oc.v_px + reach)));
+    for (int j = v0; j <= v1; ++j) {
+        float* rad_row = radiance + static_cast<std::size_t>(j) * W;
+        for (int i = u0; i <= u1; ++i) {
+            const double cover = std::clamp(0.5 - oc.signed_distance_px(i, j), 0.0, 1.0);
+            if (cover > 0.0) rad_row[i] = static_cast<float>(rad_row[i] + cover * (level - rad_row[i]));
+        }
+    }
+}
+
+// Motion blur of `img` (W × H) in place: the mean of the image shifted along the segment
+// −m/2 … +m/2, m = (mu, mv) px (samples ≤ ¼ px apart, bilinear, border clamp); `tmp` holds W × H.
+void motion_blur(float* img, float* tmp, int W, int H, double mu, double mv) {
+    const std::size_t npix = static_cast<std::size_t>(W) * H;
+    const double mlen = norm2d(mu, mv);
+    if (!(std::isfinite(mlen) && mlen > 1e-6)) return;
+    const int n = std::clamp(static_cast<int>(std::ceil(mlen / 0.25)) + 1, 2, kMaxMotionSamples);
+    std::fill(tmp, tmp + npix, 0.0f);
+    const float wk = 1.0f / static_cast<float>(n);
+    for (int k = 0; k < n; ++k) {
+        const double t = static_cast<double>(k) / (n - 1) - 0.5;
+        const double sx = t * mu, sy = t * mv;
+        const double fx0 = std::floor(sx), fy0 = std::floor(sy);
+        const int ix = static_cast<int>(fx0), iy = static_cast<int>(fy0);
+        const float ax = static_cast<float>(sx - fx0), ay = static_cast<float>(sy - fy0);
+        const float w00 = wk * (1 - ax) * (1 - ay), w10 = wk * ax * (1 - ay);
+        const float w01 = wk * (1 - ax) * ay, w11 = wk * ax * ay;
+        for (int j = 0; j < H; ++j) {
+            const float* r0 = img + static_cast<std::size_t>(std::clamp(j + iy, 0, H - 1)) * W;
+            const float* r1 = img + static_cast<std::size_t>(std::clamp(j + iy + 1, 0, H - 1)) * W;
+            float* dst = tmp + static_cast<std::size_t>(j) * W;
+            for (int i = 0; i < W; ++i) {
+                const int x0 = std::clamp(i + ix, 0, W - 1), x1 = std::clamp(i + ix + 1, 0, W - 1);
+                dst[i] += w00 * r0[x0] + w10 * r0[x1] + w01 * r1[x0] + w11 * r1[x1];
+            }
+        }
+    }
+    std::copy(tmp, tmp + npix, img);
+}
+
 }  // namespace
 
 double ImageOccluder::signed_distance_px(double u, double v) const {
@@ -294,9 +511,10 @@ SyntheticRenderer::SyntheticRenderer(const CameraModel& camera, const TargetMode
     const int W = camera_.width, H = camera_.height;
     if (W <= 0 || H <= 0) throw std::invalid_argument("SyntheticRenderer: empty camera");
     radiance_.assign(static_cast<std::size_t>(W) * H, 0.0f);
-    const std::size_t band = 2 * static_cast<std::size_t>(W + 1) * (kTile + 1) + 3 * static_cast<std::size_t>(W) * kTile;
-    const std::size_t line = defocus_line_floats(W, H, kMaxDefocusRadiusPx);
-    scratch_.assign(std::max(band, static_cast<std::size_t>(W) * H) + line, 0.0f);
+    // The band's plane points (render_radiance), or the defocus's and motion blur's image, then
+    // the defocus's line.
+    scratch_.assign(std::max(band_floats(W), static_cast<std::size_t>(W) * H) + defocus_line_floats(W, H, kMaxDefocusRadiusPx),
+                    0.0f);
 }
 
 RenderTruth SyntheticRenderer::truth(const SceneParams& scene) const {
@@ -405,215 +623,43 @@ RenderTruth SyntheticRenderer::render_exposure(const SceneParams& mid, std::span
 
 void SyntheticRenderer::render_radiance(const SceneParams& scene) {
     const int W = camera_.width, H = camera_.height;
-
     const PlaneMap pm(scene.T_camera_target);
-    const CardRect card = card_rect(target_, scene.card_margin_mm);
-    const double panel = scene.panel_level;
-
-    // The painter's list: panel shapes, the card, the rings.
     ShapeList shapes;
-    build_panel_shapes(scene, target_, rays_, pm, card, shapes);
-    shapes.push(make_box(0.5 * (card.x0 + card.x1), 0.5 * (card.y0 + card.y1), 0.0, 0.5 * (card.x1 - card.x0),
-                         0.5 * (card.y1 - card.y0), 1.0));
-    {
-        const double ro = target_.ring_outer_radius_mm(), ri = target_.ring_inner_radius_mm();
-        const double ink = std::clamp(1.0 - scene.contrast, 0.0, 1.0);
-        for (int i = 0; i < kTargetPoints; ++i) {
-            if (!scene.ring_present[static_cast<std::size_t>(i)]) continue;
-            const Eigen::Vector3d& P = target_.points_mm[static_cast<std::size_t>(i)];
-            shapes.push(make_ring(P.x(), P.y(), ro, P.x(), P.y(), ri, ink, 1.0));
-        }
-    }
-
+    build_painter_list(scene, target_, rays_, pm, shapes);
     const PixelSamples samples(scene.supersample, kMaxSupersample);
-
-    const ImageRamp ramp(W, H, scene.shading, scene.shading_dir);
-    const double sc = ramp.cs, ss = ramp.sn, hw = ramp.half_w, hh = ramp.half_h;
+    const PixelLight light(scene, W, H);
     const double gain = scene.white_level - scene.black_level;
-    const bool local_ramp = scene.shading_half_extent_px > 0.0;
-    const double vignette_scale = std::clamp(scene.vignetting, 0.0, 1.0) / (hw * hw + hh * hh);
 
     float* corner_pts = scratch_.data();  // (kTile + 1) rows × (W + 1) × (X, Y)
     float* centre_pts = corner_pts + 2 * static_cast<std::size_t>(W + 1) * (kTile + 1);  // kTile × W × (X, Y, ρ)
-
     std::array<std::uint16_t, kMaxShapes> rel{};
     for (int j0 = 0; j0 < H; j0 += kTile) {
         const int rows = std::min(kTile, H - j0);
-        // Plane points of the band's pixel corners.
-        for (int r = 0; r <= rows; ++r)
-            map_rays_to_plane(&rays_.corners[2 * static_cast<std::size_t>(j0 + r) * (W + 1)], W + 1, pm,
-                              corner_pts + 2 * static_cast<std::size_t>(r) * (W + 1));
-        // Pixel centres and footprint radii ρ (∞: the pixel needs the careful path).
-        for (int r = 0; r < rows; ++r) {
-            const float* ray = &rays_.centres[2 * static_cast<std::size_t>(j0 + r) * W];
-            const float* c0 = corner_pts + 2 * static_cast<std::size_t>(r) * (W + 1);
-            const float* c1 = c0 + 2 * (W + 1);
-            float* dst = centre_pts + 3 * static_cast<std::size_t>(r) * W;
-            for (int i = 0; i < W; ++i) {
-                double X, Y;
-                float rho = kInf;
-                if (!std::isnan(ray[2 * i]) && pm.map(ray[2 * i], ray[2 * i + 1], X, Y)) {
-                    const float* p = c0 + 2 * i;
-                    const float* q = c1 + 2 * i;
-                    if (!std::isnan(p[0]) && !std::isnan(p[2]) && !std::isnan(q[0]) && !std::isnan(q[2]))
-                        rho = static_cast<float>(
-                            footprint_radius({p[0], p[1], p[2], p[3], q[0], q[1], q[2], q[3]}, X, Y, 1e-6));
-                } else {
-                    X = Y = 0.0;
-                    // Centre and corners all miss the plane: the pixel lies beyond the plane's
-                    // horizon (a straight line of the undistorted image), all panel level.
-                    if (!std::isnan(ray[2 * i]) && c0[2 * i + 1] == kInf && c0[2 * i + 3] == kInf &&
-                        c1[2 * i + 1] == kInf && c1[2 * i + 3] == kInf)
-                        rho = -1.0f;
-                }
-                dst[3 * i] = static_cast<float>(X);
-                dst[3 * i + 1] = static_cast<float>(Y);
-                dst[3 * i + 2] = rho;
-            }
-        }
-        // Tiles.
+        map_band_to_plane(rays_, pm, j0, rows, corner_pts, centre_pts);
         for (int i0 = 0; i0 < W; i0 += kTile) {
             const int cols = std::min(kTile, W - i0);
-            // The tile's plane disk: around a valid centre, covering every pixel's footprint disk.
-            double ax = 0.0, ay = 0.0;
-            bool have_anchor = false, all_valid = true;
-            {
-                const int rm = rows / 2, cm = cols / 2;
-                const float* p = centre_pts + 3 * (static_cast<std::size_t>(rm) * W + i0 + cm);
-                if (p[2] >= 0.0f && p[2] < kInf) {
-                    ax = p[0];
-                    ay = p[1];
-                    have_anchor = true;
-                }
-            }
-            double R = 0.0;
-            for (int r = 0; r < rows && all_valid; ++r)
-                for (int c = 0; c < cols; ++c) {
-                    const float* p = centre_pts + 3 * (static_cast<std::size_t>(r) * W + i0 + c);
-                    if (p[2] < 0.0f && !scene.supersample_all) continue;  // beyond the horizon
-                    if (!(p[2] >= 0.0f && p[2] < kInf)) {
-                        all_valid = false;
-                        break;
-                    }
-                    if (!have_anchor) {
-                        ax = p[0];
-                        ay = p[1];
-                        have_anchor = true;
-                    }
-                    R = std::max(R, norm2d(p[0] - ax, p[1] - ay) + p[2]);
-                }
-            int nrel = 0;
-            for (int k = 0; k < shapes.n; ++k) {
-                const Shape& s = shapes.items[static_cast<std::size_t>(k)];
-                if (!all_valid || norm2d(s.x - ax, s.y - ay) <= s.bound + R)
-                    rel[static_cast<std::size_t>(nrel++)] = static_cast<std::uint16_t>(k);
-            }
-
-            const auto reflectance = [&](double PX, double PY) {
-                return eval_radiance(shapes, rel.data(), nrel, PX, PY, panel);
-            };
+            const int nrel = shapes_near_tile(shapes, centre_pts, W, i0, rows, cols, scene.supersample_all, rel.data());
+            const TileScene tile{camera_, rays_, pm, samples, shapes, rel.data(), nrel, scene.panel_level,
+                                 scene.supersample_all};
             for (int r = 0; r < rows; ++r) {
                 const int j = j0 + r;
                 float* rad_row = radiance_.data() + static_cast<std::size_t>(j) * W;
                 for (int c = 0; c < cols; ++c) {
                     const int i = i0 + c;
                     const float* p = centre_pts + 3 * (static_cast<std::size_t>(r) * W + i);
-                    const double X = p[0], Y = p[1], rho = p[2];
-                    const bool sky = rho < 0.0;
-                    const bool valid = rho >= 0.0 && rho < kInf;
-                    bool need = scene.supersample_all || !valid;
-                    if (!need) {
-                        for (int k = 0; k < nrel; ++k) {
-                            const Shape& s = shapes.items[rel[static_cast<std::size_t>(k)]];
-                            const double dx = X - s.x, dy = Y - s.y, lim = s.bound + rho;
-                            if (dx * dx + dy * dy > lim * lim) continue;
-                            if (boundary_distance(s, X, Y) <= rho) {
-                                need = true;
-                                break;
-                            }
-                        }
-                    }
-                    double refl;
-                    if (sky && !scene.supersample_all) {
-                        refl = panel;
-                    } else if (!need) {
-                        refl = eval_radiance(shapes, rel.data(), nrel, X, Y, panel);
-                    } else if (valid) {
-                        const std::size_t idx = 2 * (static_cast<std::size_t>(j) * W + i);
-                        refl = pixel_mean_near_centre(camera_, samples, pm, i, j, rays_.centres[idx],
-                                                      rays_.centres[idx + 1], panel, reflectance);
-                    } else {
-                        refl = pixel_mean_exact(camera_, samples, pm, i, j, panel, reflectance);
-                    }
-                    double shade_factor = ramp.factor(i, j);
-                    if (local_ramp)
-                        shade_factor = 1.0 + scene.shading * std::clamp(((i - scene.shading_centre_px[0]) * sc +
-                                                                          (j - scene.shading_centre_px[1]) * ss) /
-                                                                             scene.shading_half_extent_px,
-                                                                         -1.0, 1.0);
-                    if (vignette_scale > 0.0)
-                        shade_factor *= 1.0 - vignette_scale * ((i - hw) * (i - hw) + (j - hh) * (j - hh));
-                    rad_row[i] = static_cast<float>(scene.black_level + gain * refl * shade_factor);
+                    const double refl = tile.pixel_reflectance(i, j, p[0], p[1], p[2]);
+                    rad_row[i] = static_cast<float>(scene.black_level + gain * refl * light.factor(i, j));
                 }
             }
         }
     }
 
-    // The occluder, in front of everything: its coverage of each pixel from the signed
-    // distance (a box filter of the edge), blended over the scene.
-    if (scene.occluder.active()) {
-        const ImageOccluder& oc = scene.occluder;
-        const double reach = std::hypot(oc.half_length_px, oc.half_width_px) + 1.0;
-        const int u0 = std::max(0, static_cast<int>(std::floor(oc.u_px - reach)));
-        const int u1 = std::min(W - 1, static_cast<int>(std::ceil(oc.u_px + reach)));
-        const int v0 = std::max(0, static_cast<int>(std::floor(oc.v_px - reach)));
-        const int v1 = std::min(H - 1, static_cast<int>(std::ceil(oc.v_px + reach)));
-        const double level = scene.black_level + gain * oc.reflectance;
-        for (int j = v0; j <= v1; ++j) {
-            float* rad_row = radiance_.data() + static_cast<std::size_t>(j) * W;
-            for (int i = u0; i <= u1; ++i) {
-                const double cover = std::clamp(0.5 - oc.signed_distance_px(i, j), 0.0, 1.0);
-                if (cover > 0.0) rad_row[i] = static_cast<float>(rad_row[i] + cover * (level - rad_row[i]));
-            }
-        }
-    }
-
-    float* img = radiance_.data();
+    if (scene.occluder.active())
+        draw_occluder(scene.occluder, scene.black_level + gain * scene.occluder.reflectance, radiance_.data(), W, H);
     float* tmp = scratch_.data();
-    const std::size_t npix = static_cast<std::size_t>(W) * H;
-    float* line = scratch_.data() + std::max(npix, 2 * static_cast<std::size_t>(W + 1) * (kTile + 1) +
-                                                       3 * static_cast<std::size_t>(W) * kTile);
-
-    defocus_gaussian(img, W, H, scene.blur_sigma_px, kMaxDefocusRadiusPx, tmp, line);
-
-    // Motion blur: the mean of the image shifted along the segment −m/2 … +m/2 (samples ≤ ¼ px
-    // apart, bilinear, border clamp).
-    const double mu = scene.motion_blur_px[0], mv = scene.motion_blur_px[1];
-    const double mlen = norm2d(mu, mv);
-    if (std::isfinite(mlen) && mlen > 1e-6) {
-        const int n = std::clamp(static_cast<int>(std::ceil(mlen / 0.25)) + 1, 2, kMaxMotionSamples);
-        std::fill(tmp, tmp + npix, 0.0f);
-        const float wk = 1.0f / static_cast<float>(n);
-        for (int k = 0; k < n; ++k) {
-            const double t = static_cast<double>(k) / (n - 1) - 0.5;
-            const double sx = t * mu, sy = t * mv;
-            const double fx0 = std::floor(sx), fy0 = std::floor(sy);
-            const int ix = static_cast<int>(fx0), iy = static_cast<int>(fy0);
-            const float ax = static_cast<float>(sx - fx0), ay = static_cast<float>(sy - fy0);
-            const float w00 = wk * (1 - ax) * (1 - ay), w10 = wk * ax * (1 - ay);
-            const float w01 = wk * (1 - ax) * ay, w11 = wk * ax * ay;
-            for (int j = 0; j < H; ++j) {
-                const float* r0 = img + static_cast<std::size_t>(std::clamp(j + iy, 0, H - 1)) * W;
-                const float* r1 = img + static_cast<std::size_t>(std::clamp(j + iy + 1, 0, H - 1)) * W;
-                float* dst = tmp + static_cast<std::size_t>(j) * W;
-                for (int i = 0; i < W; ++i) {
-                    const int x0 = std::clamp(i + ix, 0, W - 1), x1 = std::clamp(i + ix + 1, 0, W - 1);
-                    dst[i] += w00 * r0[x0] + w10 * r0[x1] + w01 * r1[x0] + w11 * r1[x1];
-                }
-            }
-        }
-        std::copy(tmp, tmp + npix, img);
-    }
+    float* line = scratch_.data() + std::max(static_cast<std::size_t>(W) * H, band_floats(W));
+    defocus_gaussian(radiance_.data(), W, H, scene.blur_sigma_px, kMaxDefocusRadiusPx, tmp, line);
+    motion_blur(radiance_.data(), tmp, W, H, scene.motion_blur_px[0], scene.motion_blur_px[1]);
 }
 
 }  // namespace teleaid
