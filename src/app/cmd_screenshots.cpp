@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <cstring>
 #include <numbers>
+#include <optional>
 #include <string>
 #include <utility>
 #include <vector>
@@ -69,15 +70,25 @@ struct Shot {
     const char* what;
 };
 
-}  // namespace
+// What the shots are drawn from: the config, and the screen ([display] with the command line's
+// size and scale) in its pixel format, written into out_dir.
+struct ScreenshotSetup {
+    std::string out_dir;
+    Config config;
+    DisplayParams display;
+    PixelFormat format;
+};
 
-int cmd_screenshots(int argc, char** argv) {
+// Reads the command line and the config into `setup`; an exit status when the command ends
+// here (its help, or a bad option, said on stderr).
+std::optional<int> read_setup(int argc, char** argv, ScreenshotSetup& setup) {
     Options opt(argc, argv);
     if (opt.flag("--help") || opt.flag("-h")) {
         std::fputs(kScreenshotsHelp, stdout);
         return 0;
     }
-    const std::string out_dir = opt.out_dir("screenshots"), config_path = opt.value("--config");
+    setup.out_dir = opt.out_dir("screenshots");
+    const std::string config_path = opt.value("--config");
     auto width = opt.number("--width", 0), height = opt.number("--height", 0), scale = opt.number("--scale", 0);
     const std::string format_name = opt.value("--format", "xrgb8888");
     for (const auto* r : {&width, &height, &scale})
@@ -89,7 +100,7 @@ int cmd_screenshots(int argc, char** argv) {
         std::fprintf(stderr, "teleaid screenshots: unexpected argument '%s'\n%s", rest[0].c_str(), kScreenshotsHelp);
         return 2;
     }
-    if (out_dir.empty()) {
+    if (setup.out_dir.empty()) {
         std::fputs(kScreenshotsHelp, stderr);
         return 2;
     }
@@ -98,13 +109,15 @@ int cmd_screenshots(int argc, char** argv) {
         std::fprintf(stderr, "teleaid screenshots: %s\n", loaded.message().c_str());
         return 1;
     }
-    Config config = std::move(loaded).value();
+    setup.config = std::move(loaded).value();
     auto format = parse_pixel_format(format_name);
     if (!format) {
         std::fprintf(stderr, "teleaid screenshots: --format: %s\n", format.message().c_str());
         return 2;
     }
-    DisplayParams display = config.display;
+    setup.format = *format;
+    DisplayParams& display = setup.display;
+    display = setup.config.display;
     if (*width > 0) display.file_width = static_cast<int>(*width);
     if (*height > 0) display.file_height = static_cast<int>(*height);
     if (*scale > 0) display.video_scale = static_cast<int>(*scale);
@@ -113,13 +126,156 @@ int cmd_screenshots(int argc, char** argv) {
         std::fputs("teleaid screenshots: screen 64..8192 px a side, scale 1..8\n", stderr);
         return 2;
     }
-    // Like mkdir -p: every missing folder on the way.
-    for (std::size_t slash = out_dir.find('/', 1); slash != std::string::npos; slash = out_dir.find('/', slash + 1))
-        ::mkdir(out_dir.substr(0, slash).c_str(), 0755);
-    if (::mkdir(out_dir.c_str(), 0755) != 0 && errno != EEXIST) {
-        std::fprintf(stderr, "teleaid screenshots: %s: cannot create: %s\n", out_dir.c_str(), std::strerror(errno));
-        return 1;
+    return std::nullopt;
+}
+
+// Like mkdir -p: every missing folder on the way; false (said on stderr) when `dir` cannot be made.
+bool make_directories(const std::string& dir) {
+    for (std::size_t slash = dir.find('/', 1); slash != std::string::npos; slash = dir.find('/', slash + 1))
+        ::mkdir(dir.substr(0, slash).c_str(), 0755);
+    if (::mkdir(dir.c_str(), 0755) != 0 && errno != EEXIST) {
+        std::fprintf(stderr, "teleaid screenshots: %s: cannot create: %s\n", dir.c_str(), std::strerror(errno));
+        return false;
     }
+    return true;
+}
+
+// The aid over a frame in which `track` was measured, against the goal `goal`.
+AidFrame aid_for(const Config& config, const TrackResult& track, const Transform& goal, std::int64_t now_ns) {
+    AidFrame aid;
+    aid.track = track;
+    aid.now_ns = now_ns;
+    aid.has_goal = true;
+    std::snprintf(aid.goal_name.data(), aid.goal_name.size(), "%s", "truss connector");
+    aid.T_camera_target_goal = goal;
+    aid.has_error = track.found;
+    if (track.found) {
+        aid.error = compute_pose_error(track.T_camera_target, goal, config.T_tool_camera, config.pose_error_mode);
+        aid.within_tolerance = is_within_tolerance(aid.error, config.aid);
+    }
+    aid.aid = config.aid;
+    aid.fps = 30.0;
+    aid.latency_ms = 14.2;
+    return aid;
+}
+
+// The aid's elements with only `keep` on (none with a null `keep`).
+AidParams only(AidParams p, bool AidParams::*keep) {
+    p.crosshairs = p.wireframe = p.orientation_reticle = p.orientation_text = p.translation_reticle =
+        p.translation_text = false;
+    if (keep) p.*keep = true;
+    return p;
+}
+
+// The goal where the motion E (in the tool frame) would take the tool. Exact mode:
+// E = A · now · goal⁻¹ · A⁻¹, so goal = A⁻¹ · E⁻¹ · A · now.
+Transform goal_after(const Config& config, const Transform& E, const Transform& T_camera_target_now) {
+    const Transform& A = config.T_tool_camera;
+    return A.inverse() * E.inverse() * A * T_camera_target_now;
+}
+
+// The screen's pixels and the shots written from them; counts the shots that failed.
+class Screen {
+public:
+    Screen(const DisplayParams& display, const PixelFormat& format, std::string out_dir)
+        : pixels_(static_cast<std::size_t>(display.file_width) * display.file_height * format.bytes_per_pixel),
+          view_{pixels_.data(), display.file_width, display.file_height, display.file_width * format.bytes_per_pixel,
+                format},
+          out_dir_(std::move(out_dir)) {}
+    const PixelView& view() const { return view_; }
+    int failures() const { return failures_; }
+
+    // One screenshot: the whole screen drawn afresh by `layout`, written as shot.file.
+    void shoot(Compositor& layout, const Shot& shot, ImageView video, const AidFrame& aid) {
+        layout.invalidate();
+        (void)layout.draw(video, aid, view_);
+        save(shot);
+    }
+    // The screen as it is, written as shot.file.
+    void save(const Shot& shot) {
+        const std::string path = out_dir_ + "/" + shot.file;
+        if (auto w = write_screen_png(path, view_); !w) {
+            std::fprintf(stderr, "teleaid screenshots: %s\n", w.message().c_str());
+            ++failures_;
+            return;
+        }
+        std::printf("%s  %s\n", path.c_str(), shot.what);
+    }
+
+private:
+    std::vector<std::uint8_t> pixels_;
+    PixelView view_;
+    std::string out_dir_;
+    int failures_ = 0;
+};
+
+// 01..07: each aid element alone, then all of them.
+void shoot_aid_elements(Screen& screen, Compositor& compositor, ImageView video, AidFrame aid) {
+    const AidParams all = aid.aid;
+    const std::pair<Shot, bool AidParams::*> singles[] = {
+        {{"01-crosshairs.png", "crosshairs on the five CCC centres"}, &AidParams::crosshairs},
+        {{"02-wireframe.png", "target wireframe (cyan) and the goal outline (orange, dashed)"}, &AidParams::wireframe},
+        {{"03-orientation-reticle.png", "orientation reticle: moving T against the hollow reference"},
+         &AidParams::orientation_reticle},
+        {{"04-orientation-text.png", "orientation text: pitch, yaw, roll"}, &AidParams::orientation_text},
+        {{"05-translation-reticle.png", "translation reticle: X and Y bars, depth colour on the crosshair"},
+         &AidParams::translation_reticle},
+        {{"06-translation-text.png", "translation text: X, Y, Z in cm"}, &AidParams::translation_text},
+    };
+    for (const auto& [shot, keep] : singles) {
+        aid.aid = only(all, keep);
+        screen.shoot(compositor, shot, video, aid);
+    }
+    aid.aid = all;
+    screen.shoot(compositor, {"07-all.png", "every aid element"}, video, aid);
+}
+
+// 11, 12: the wrist view full-screen (the largest integer scale, the aid at screen resolution),
+// with every element and in a trial without the aid.
+void shoot_wrist_layout(Screen& screen, const ScreenshotSetup& setup, ImageView video, const AidFrame& aid) {
+    DisplayParams wrist_display = setup.display;
+    wrist_display.layout = DisplayParams::Layout::wrist;
+    Compositor wrist(wrist_display, setup.config.camera, setup.config.target);
+    screen.shoot(wrist, {"11-wrist.png", "layout \"wrist\": the camera view at the largest integer scale, every element"},
+                 video, aid);
+    AidFrame hidden = aid;
+    hidden.video_only = true;
+    screen.shoot(wrist, {"12-trial-without-aid.png", "a trial without the aid (paper §6.3): the video only"}, video,
+                 hidden);
+}
+
+// 13, Figure 6.2-2: the synthetic scene camera ([scene_source] kind "synthetic": about 1.2 m
+// behind and 1.1 m to the right of the task) seeing the card and the tool where the wrist camera
+// is; the wrist view 1:1 upper right with the aid.
+void shoot_paper_layout(Screen& screen, const ScreenshotSetup& setup, const Transform& T_camera_target, ImageView video,
+                        const AidFrame& aid) {
+    const Config& config = setup.config;
+    SceneViewOptions scene_view;
+    scene_view.width = config.scene_source.width;
+    scene_view.height = config.scene_source.height;
+    scene_view.focal_px = config.scene_source.focal_px;
+    scene_view.behind_mm = config.scene_source.behind_mm;
+    scene_view.right_mm = config.scene_source.right_mm;
+    scene_view.above_mm = config.scene_source.above_mm;
+    SceneViewRenderer scene_camera(config.target, scene_view, Trajectory::home_pose());
+    Yuv420Image colour(scene_view.width, scene_view.height);
+    std::uint8_t* cb = colour.chroma();
+    scene_camera.render(T_camera_target, colour.luma().data, cb, cb + Yuv420Image::chroma_size(colour.width(), colour.height()));
+    DisplayParams paper_display = setup.display;
+    paper_display.layout = DisplayParams::Layout::paper;
+    Compositor paper(paper_display, config.camera, config.target);
+    paper.set_scene(colour.view());
+    (void)paper.draw(video, aid, screen.view());
+    screen.save({"13-paper.png", "layout \"paper\" (Figure 6.2-2): the scene camera at 2x, the wrist view 1:1 upper right"});
+}
+
+}  // namespace
+
+int cmd_screenshots(int argc, char** argv) {
+    ScreenshotSetup setup;
+    if (const std::optional<int> status = read_setup(argc, argv, setup)) return *status;
+    if (!make_directories(setup.out_dir)) return 1;
+    const Config& config = setup.config;
 
     // The scene: the target a little off to the side and turned, as an operator would start.
     SyntheticRenderer renderer(config.camera, config.target);
@@ -139,85 +295,21 @@ int cmd_screenshots(int argc, char** argv) {
         return 1;
     }
     const TrackResult track = track_from(found, TrackerState::kTrack);
-
-    // The goal: where the motion E (in the tool frame) would take the tool. Exact mode:
-    // E = A · now · goal⁻¹ · A⁻¹, so goal = A⁻¹ · E⁻¹ · A · now.
-    const Transform A = config.T_tool_camera;
-    const Transform E = pose(-24.0, 16.0, 38.0, 5.0, -8.0, 6.0);
-    const Transform goal = A.inverse() * E.inverse() * A * track.T_camera_target;
+    const Transform goal = goal_after(config, pose(-24.0, 16.0, 38.0, 5.0, -8.0, 6.0), track.T_camera_target);
 
     const std::int64_t now = monotonic_ns();
-    auto aid_for = [&](const TrackResult& t, const Transform& g) {
-        AidFrame aid;
-        aid.track = t;
-        aid.now_ns = now;
-        aid.has_goal = true;
-        std::snprintf(aid.goal_name.data(), aid.goal_name.size(), "%s", "truss connector");
-        aid.T_camera_target_goal = g;
-        aid.has_error = t.found;
-        if (t.found) {
-            aid.error = compute_pose_error(t.T_camera_target, g, A, config.pose_error_mode);
-            aid.within_tolerance = is_within_tolerance(aid.error, config.aid);
-        }
-        aid.aid = config.aid;
-        aid.fps = 30.0;
-        aid.latency_ms = 14.2;
-        return aid;
-    };
-    auto only = [](AidParams p, bool AidParams::*keep) {
-        p.crosshairs = p.wireframe = p.orientation_reticle = p.orientation_text = p.translation_reticle =
-            p.translation_text = false;
-        if (keep) p.*keep = true;
-        return p;
-    };
-
-    const int bpp = format->bytes_per_pixel;
-    std::vector<std::uint8_t> pixels(static_cast<std::size_t>(display.file_width) * display.file_height * bpp);
-    const PixelView screen{pixels.data(), display.file_width, display.file_height, display.file_width * bpp, *format};
-    Compositor compositor(display, config.camera, config.target);
-    int failures = 0;
-    // One screenshot: the whole screen drawn afresh by `layout`, written as shot.file.
-    auto shoot = [&](Compositor& layout, const Shot& shot, ImageView video, const AidFrame& aid) {
-        layout.invalidate();
-        (void)layout.draw(video, aid, screen);
-        const std::string path = out_dir + "/" + shot.file;
-        if (auto w = write_screen_png(path, screen); !w) {
-            std::fprintf(stderr, "teleaid screenshots: %s\n", w.message().c_str());
-            ++failures;
-            return;
-        }
-        std::printf("%s  %s\n", path.c_str(), shot.what);
-    };
-
-    AidFrame aid = aid_for(track, goal);
-    const AidParams all = config.aid;
-    const std::pair<Shot, bool AidParams::*> singles[] = {
-        {{"01-crosshairs.png", "crosshairs on the five CCC centres"}, &AidParams::crosshairs},
-        {{"02-wireframe.png", "target wireframe (cyan) and the goal outline (orange, dashed)"}, &AidParams::wireframe},
-        {{"03-orientation-reticle.png", "orientation reticle: moving T against the hollow reference"},
-         &AidParams::orientation_reticle},
-        {{"04-orientation-text.png", "orientation text: pitch, yaw, roll"}, &AidParams::orientation_text},
-        {{"05-translation-reticle.png", "translation reticle: X and Y bars, depth colour on the crosshair"},
-         &AidParams::translation_reticle},
-        {{"06-translation-text.png", "translation text: X, Y, Z in cm"}, &AidParams::translation_text},
-    };
-    for (const auto& [shot, keep] : singles) {
-        aid.aid = only(all, keep);
-        shoot(compositor, shot, image.view(), aid);
-    }
-    aid.aid = all;
-    shoot(compositor, {"07-all.png", "every aid element"}, image.view(), aid);
+    Screen screen(setup.display, setup.format, setup.out_dir);
+    Compositor compositor(setup.display, config.camera, config.target);
+    const AidFrame aid = aid_for(config, track, goal, now);
+    shoot_aid_elements(screen, compositor, image.view(), aid);
 
     // Figure 3.2-2: the goal is where the tool is now.
-    AidFrame zero = aid_for(track, track.T_camera_target);
-    shoot(compositor, {"08-zero-error.png", "zero error: the T fills the reference, within tolerance"}, image.view(),
-          zero);
-
+    screen.shoot(compositor, {"08-zero-error.png", "zero error: the T fills the reference, within tolerance"},
+                 image.view(), aid_for(config, track, track.T_camera_target, now));
     // The goal behind the camera (Z < 0): the reference crosshair changes colour.
-    const Transform E_back = pose(30.0, -20.0, -45.0, -3.0, 10.0, -12.0);
-    AidFrame back = aid_for(track, A.inverse() * E_back.inverse() * A * track.T_camera_target);
-    shoot(compositor, {"09-goal-behind.png", "goal behind (Z < 0): crosshair colour flips; bars right and up"},
-          image.view(), back);
+    const Transform goal_behind = goal_after(config, pose(30.0, -20.0, -45.0, -3.0, 10.0, -12.0), track.T_camera_target);
+    screen.shoot(compositor, {"09-goal-behind.png", "goal behind (Z < 0): crosshair colour flips; bars right and up"},
+                 image.view(), aid_for(config, track, goal_behind, now));
 
     // A lost target: two rings covered, the tracker searching; the video stays live.
     SceneParams covered = scene;
@@ -225,51 +317,14 @@ int cmd_screenshots(int argc, char** argv) {
     covered.seed = 8;
     Image lost_image(config.camera.width, config.camera.height);
     renderer.render(covered, lost_image.mutable_view());
-    const Detection miss = detector.detect(lost_image.view());
-    TrackResult lost = track_from(miss, TrackerState::kAcquire);
+    TrackResult lost = track_from(detector.detect(lost_image.view()), TrackerState::kAcquire);
     lost.lost_since_ns = now - 2'400'000'000;
-    AidFrame lost_aid = aid_for(lost, goal);
-    shoot(compositor, {"10-lost.png", "target lost: live video, the aid says so"}, lost_image.view(), lost_aid);
+    screen.shoot(compositor, {"10-lost.png", "target lost: live video, the aid says so"}, lost_image.view(),
+                 aid_for(config, lost, goal, now));
 
-    // The wrist view full-screen: the largest integer scale, the aid at screen resolution.
-    DisplayParams wrist_display = display;
-    wrist_display.layout = DisplayParams::Layout::wrist;
-    Compositor wrist(wrist_display, config.camera, config.target);
-    aid.aid = all;
-    shoot(wrist, {"11-wrist.png", "layout \"wrist\": the camera view at the largest integer scale, every element"},
-          image.view(), aid);
-    AidFrame hidden = aid;
-    hidden.video_only = true;
-    shoot(wrist, {"12-trial-without-aid.png", "a trial without the aid (paper §6.3): the video only"}, image.view(),
-          hidden);
-
-    // Figure 6.2-2: the synthetic scene camera ([scene_source] kind "synthetic": about 1.2 m behind
-    // and 1.1 m to the right of the task) seeing the card and the tool where the wrist camera is;
-    // the wrist view 1:1 upper right with the aid.
-    SceneViewOptions scene_view;
-    scene_view.width = config.scene_source.width;
-    scene_view.height = config.scene_source.height;
-    scene_view.focal_px = config.scene_source.focal_px;
-    scene_view.behind_mm = config.scene_source.behind_mm;
-    scene_view.right_mm = config.scene_source.right_mm;
-    scene_view.above_mm = config.scene_source.above_mm;
-    SceneViewRenderer scene_camera(config.target, scene_view, Trajectory::home_pose());
-    Yuv420Image colour(scene_view.width, scene_view.height);
-    std::uint8_t* cb = colour.chroma();
-    scene_camera.render(scene.T_camera_target, colour.luma().data, cb, cb + Yuv420Image::chroma_size(colour.width(), colour.height()));
-    DisplayParams paper_display = display;
-    paper_display.layout = DisplayParams::Layout::paper;
-    Compositor paper(paper_display, config.camera, config.target);
-    paper.set_scene(colour.view());
-    (void)paper.draw(image.view(), aid, screen);
-    if (auto w = write_screen_png(out_dir + "/13-paper.png", screen); !w) {
-        std::fprintf(stderr, "teleaid screenshots: %s\n", w.message().c_str());
-        ++failures;
-    } else {
-        std::printf("%s  %s\n", (out_dir + "/13-paper.png").c_str(),
-                    "layout \"paper\" (Figure 6.2-2): the scene camera at 2x, the wrist view 1:1 upper right");
-    }
-    return failures ? 1 : 0;
+    shoot_wrist_layout(screen, setup, image.view(), aid);
+    shoot_paper_layout(screen, setup, scene.T_camera_target, image.view(), aid);
+    return screen.failures() ? 1 : 0;
 }
 
 }  // namespace teleaid::app
