@@ -61,174 +61,166 @@ const char* kReplayHelp =
     "  --telemetry HOST:PORT  a UDP datagram per frame to HOST:PORT as well (repeatable; README\n"
     "                     \"Telemetry\"), beside the config's [telemetry] destinations\n";
 
-}  // namespace
+// The command line of `teleaid replay`.
+struct ReplayArgs {
+    std::string config_path, log_path, out_y4m, snapshots, source_kind, trajectory, buttons_script, scene_y4m;
+    bool fast = false, goal_to_approach = false, panel = false;
+    std::vector<std::string> telemetry;
+    long long every = 30, frames = 300;
+    std::vector<std::string> rest;
+};
 
-int cmd_replay(int argc, char** argv) {
+// Reads the command line into `args`; an exit status when the command ends here (its help, or
+// a bad option, said on stderr).
+std::optional<int> read_replay_args(int argc, char** argv, ReplayArgs& args) {
     Options opt(argc, argv);
     if (opt.flag("--help") || opt.flag("-h")) {
         std::fputs(kReplayHelp, stdout);
         return 0;
     }
-    const std::string config_path = opt.value("--config"), log_path = opt.value("--log");
-    const std::string out_y4m = opt.value("--out"), snapshots = opt.value("--snapshots");
-    const std::string source_kind = opt.value("--source"), trajectory = opt.value("--trajectory");
-    const bool fast = opt.flag("--fast");
-    const bool goal_to_approach = opt.flag("--goal-to-approach");
-    const bool panel = opt.flag("--panel");
-    const std::vector<std::string> telemetry = opt.values("--telemetry");
-    const std::string buttons_script = opt.value("--buttons");
-    const std::string scene_y4m = opt.value("--scene");
+    args.config_path = opt.value("--config");
+    args.log_path = opt.value("--log");
+    args.out_y4m = opt.value("--out");
+    args.snapshots = opt.value("--snapshots");
+    args.source_kind = opt.value("--source");
+    args.trajectory = opt.value("--trajectory");
+    args.fast = opt.flag("--fast");
+    args.goal_to_approach = opt.flag("--goal-to-approach");
+    args.panel = opt.flag("--panel");
+    args.telemetry = opt.values("--telemetry");
+    args.buttons_script = opt.value("--buttons");
+    args.scene_y4m = opt.value("--scene");
     auto every = opt.integer("--every", 30, 1, 1'000'000), frames = opt.integer("--frames", 300, 1, kMaxSyntheticFrames);
     if (!every || !frames) {
         std::fprintf(stderr, "teleaid replay: %s\n", (!every ? every : frames).message().c_str());
         return 2;
     }
-    const auto rest = opt.rest();
-    if (config_path.empty() || log_path.empty() || (rest.size() != 1 && source_kind != "synthetic") ||
-        (rest.size() > 0 && source_kind == "synthetic") || (!source_kind.empty() && source_kind != "synthetic")) {
+    args.every = *every;
+    args.frames = *frames;
+    args.rest = opt.rest();
+    const bool synthetic = args.source_kind == "synthetic";
+    if (args.config_path.empty() || args.log_path.empty() || (args.rest.size() != 1 && !synthetic) ||
+        (args.rest.size() > 0 && synthetic) || (!args.source_kind.empty() && !synthetic)) {
         std::fputs(kReplayHelp, stderr);
         return 2;
     }
-    auto loaded = load_config(config_path);
-    if (!loaded) {
-        std::fprintf(stderr, "teleaid replay: %s\n", loaded.message().c_str());
-        return 1;
-    }
-    Config config = std::move(loaded).value();
+    return std::nullopt;
+}
+
+// The config's [source] made the replay's: the synthetic camera seeing every frame, or the
+// recording named. An exit status when that cannot be.
+std::optional<int> set_replay_source(const ReplayArgs& args, Config& config) {
     SourceParams& src = config.source;
-    if (source_kind == "synthetic") {
+    if (args.source_kind == "synthetic") {
         src.kind = SourceParams::Kind::synthetic;
-        if (!trajectory.empty()) src.trajectory = trajectory;
-        src.frames = static_cast<int>(*frames);
+        if (!args.trajectory.empty()) src.trajectory = args.trajectory;
+        src.frames = static_cast<int>(args.frames);
         src.live = false;  // a replay sees every frame
-        src.prerender = fast ? 0 : src.frames;
+        src.prerender = args.fast ? 0 : src.frames;
         const double prerender_gib = static_cast<double>(src.prerender) * config.camera.width * config.camera.height / (1u << 30);
         if (prerender_gib > kMaxPrerenderGiB) {
             std::fprintf(stderr,
                          "teleaid replay: --frames %lld would prerender %.1f GiB of frames (at most %.0f): use --fast "
                          "(each frame rendered when grabbed) or fewer frames\n",
-                         *frames, prerender_gib, kMaxPrerenderGiB);
+                         args.frames, prerender_gib, kMaxPrerenderGiB);
             return 2;
         }
     } else {
         struct stat st {};
-        if (stat(rest[0].c_str(), &st) != 0) {
-            std::fprintf(stderr, "teleaid replay: %s: no such file or directory\n", rest[0].c_str());
+        if (stat(args.rest[0].c_str(), &st) != 0) {
+            std::fprintf(stderr, "teleaid replay: %s: no such file or directory\n", args.rest[0].c_str());
             return 1;
         }
         src.kind = S_ISDIR(st.st_mode) ? SourceParams::Kind::pgm_dir : SourceParams::Kind::y4m;
-        src.path = rest[0];
+        src.path = args.rest[0];
     }
-    src.paced = !fast;
+    src.paced = !args.fast;
+    return std::nullopt;
+}
 
-    std::unique_ptr<ScriptedInput> script;
-    if (!buttons_script.empty()) {
-        auto map = ButtonMap::from_bindings(config.input.bindings);
-        if (!map) {
-            std::fprintf(stderr, "teleaid replay: %s\n", map.message().c_str());
-            return 1;
-        }
-        ScriptedInput::Options so;
-        so.realtime = false;
-        so.start_ns = 0;  // script time = recording time
-        auto loaded_script = ScriptedInput::from_file(buttons_script, std::move(map).value(),
-                                                      DebounceParams{config.input.debounce_ms, config.input.long_press_ms}, so);
-        if (!loaded_script) {
-            std::fprintf(stderr, "teleaid replay: %s\n", loaded_script.message().c_str());
-            return 1;
-        }
-        script = std::move(loaded_script).value();
-    }
+// --buttons: the script's presses on the recording's clock.
+Result<std::unique_ptr<ScriptedInput>> load_button_script(const std::string& path, const Config& config) {
+    auto map = ButtonMap::from_bindings(config.input.bindings);
+    if (!map) return map.error();
+    ScriptedInput::Options so;
+    so.realtime = false;
+    so.start_ns = 0;  // script time = recording time
+    return ScriptedInput::from_file(path, std::move(map).value(),
+                                    DebounceParams{config.input.debounce_ms, config.input.long_press_ms}, so);
+}
+
+LiveOptions replay_options(const ReplayArgs& args) {
     LiveOptions options;
     options.mode = Pipeline::Mode::kLossless;
-    options.display = !out_y4m.empty() || !snapshots.empty();
-    options.log_path = log_path;
-    options.record_y4m = out_y4m;
-    options.snapshot_dir = snapshots;
-    options.snapshot_every = static_cast<int>(*every);
-    options.scene_y4m = scene_y4m;
-    options.telemetry_destinations = telemetry;
-    std::unique_ptr<TrialSession> trial_session;  // before the session, which borrows its recorder
-    auto session = LiveSession::create(config, options);
-    if (!session) {
-        std::fprintf(stderr, "teleaid replay: %s\n", session.message().c_str());
-        return 1;
-    }
-    LiveSession& s = **session;
-    // --panel: the service's housekeeping (pipeline/housekeeper.hpp) and button thread.
-    std::optional<Housekeeper> housekeeper;
-    if (panel) {
-        housekeeper.emplace(goal_store(config));
-        s.vision().set_state(housekeeper->load_at_start(initial_operator_state(config)));
-        if (DisplaySink* d = s.display()) {
-            d->snapshot_path(snapshot_file(config.service));
-            housekeeper->on_snapshot([d] { d->request_snapshot(); });
-        }
-    }
-    // The recording's frame rate: the clock of scripted presses and of trial times (the file is
-    // known to be a regular Y4M file once the session has been made).
+    options.display = !args.out_y4m.empty() || !args.snapshots.empty();
+    options.log_path = args.log_path;
+    options.record_y4m = args.out_y4m;
+    options.snapshot_dir = args.snapshots;
+    options.snapshot_every = static_cast<int>(args.every);
+    options.scene_y4m = args.scene_y4m;
+    options.telemetry_destinations = args.telemetry;
+    return options;
+}
+
+// The recording's frame rate: the clock of scripted presses and of trial times (the file is
+// known to be a regular Y4M file once the session has been made).
+double recording_fps(const SourceParams& src) {
     double fps = src.fps;
     if (src.kind == SourceParams::Kind::y4m) {
         if (auto reader = Y4mReader::open(src.path); reader.ok() && (*reader)->header().fps_num > 0)
             fps = static_cast<double>((*reader)->header().fps_num) / (*reader)->header().fps_den;
     }
-    auto trials = TrialSession::create(config, TrialRecorderParams::Clock::kRecording, period_ns_of(fps));
-    if (!trials) {
-        std::fprintf(stderr, "teleaid replay: %s\n", trials.message().c_str());
-        return 1;
-    }
-    trial_session = std::move(trials).value();
+    return fps;
+}
 
-    if (goal_to_approach) {
-        Goal g = make_goal(Trajectory::goal_pose(), config.camera, config.target, std::time(nullptr));
-        g.name = "approach-goal";
-        s.vision().set_goal(g);
-    }
-    if (trial_session) s.vision().set_trial_recorder(&trial_session->recorder());
-    if (Result<void> r = s.start(); !r.ok()) {
+// Posts every press of the script to the running pipeline; false (said on stderr) when the
+// script cannot start. Not in real time: every press is read at once, stamped with its script
+// time.
+bool post_script(ScriptedInput& script, LiveSession& s) {
+    if (Result<void> r = script.start(); !r.ok()) {
         std::fprintf(stderr, "teleaid replay: %s\n", r.message().c_str());
-        return 1;
+        return false;
     }
-    if (script) {
-        // Not in real time: every press is read at once, stamped with its script time.
-        if (Result<void> r = script->start(); !r.ok()) {
-            std::fprintf(stderr, "teleaid replay: %s\n", r.message().c_str());
-            return 1;
+    std::vector<CommandEvent> events;
+    for (;;) {
+        events.clear();
+        const Result<WaitStatus> w = script.wait(0, events);
+        for (const CommandEvent& e : events)
+            while (!s.pipeline().post_command(e) && !s.pipeline().stats().finished)
+                std::this_thread::sleep_for(std::chrono::milliseconds(1));
+        if (!w.ok()) {
+            std::fprintf(stderr, "teleaid replay: %s\n", w.message().c_str());
+            break;
         }
-        std::vector<CommandEvent> events;
-        for (;;) {
-            events.clear();
-            const Result<WaitStatus> w = script->wait(0, events);
-            for (const CommandEvent& e : events)
-                while (!s.pipeline().post_command(e) && !s.pipeline().stats().finished)
-                    std::this_thread::sleep_for(std::chrono::milliseconds(1));
-            if (!w.ok()) {
-                std::fprintf(stderr, "teleaid replay: %s\n", w.message().c_str());
-                break;
-            }
-            if (*w == WaitStatus::kEnd) break;
-        }
+        if (*w == WaitStatus::kEnd) break;
+    }
+    return true;
+}
+
+// --panel: the config's buttons drive the replay to its end, the housekeeper doing the saves
+// as in the service; then the session stops. Whether every save was written; nullopt (said on
+// stderr) when the buttons cannot be opened.
+std::optional<bool> run_with_panel(const Config& config, LiveSession& s, Housekeeper& housekeeper) {
+    auto input = make_command_source(config.input);
+    if (!input) {
+        std::fprintf(stderr, "teleaid replay: --panel: %s\n", input.message().c_str());
+        return std::nullopt;
     }
     bool saved_all = true;
-    if (housekeeper) {
-        auto input = make_command_source(config.input);
-        if (!input) {
-            std::fprintf(stderr, "teleaid replay: --panel: %s\n", input.message().c_str());
-            return 1;
-        }
-        auto buttons = std::make_unique<InputThread>(std::move(input).value(), s.pipeline());
-        while (!s.pipeline().stats().finished) {
-            saved_all = housekeeper->drain(s.pipeline(), true) && saved_all;
-            std::this_thread::sleep_for(std::chrono::milliseconds(20));
-        }
-        buttons.reset();
-        s.stop();
-        saved_all = housekeeper->drain(s.pipeline(), false) && saved_all;
-        saved_all = housekeeper->save_final(s.vision().state()) && saved_all;
-    } else {
-        s.wait_finished();
-        s.stop();
+    auto buttons = std::make_unique<InputThread>(std::move(input).value(), s.pipeline());
+    while (!s.pipeline().stats().finished) {
+        saved_all = housekeeper.drain(s.pipeline(), true) && saved_all;
+        std::this_thread::sleep_for(std::chrono::milliseconds(20));
     }
+    buttons.reset();
+    s.stop();
+    saved_all = housekeeper.drain(s.pipeline(), false) && saved_all;
+    saved_all = housekeeper.save_final(s.vision().state()) && saved_all;
+    return saved_all;
+}
+
+// What the stopped replay says on stderr, and its exit status.
+int report_replay(LiveSession& s, TrialSession* trial_session, bool saved_all) {
     bool trials_written = true;
     if (trial_session) {
         // The threads are joined: presses after the last frame are applied to what was seen.
@@ -252,6 +244,75 @@ int cmd_replay(int argc, char** argv) {
         return 1;
     }
     return trials_written ? 0 : 1;
+}
+
+}  // namespace
+
+int cmd_replay(int argc, char** argv) {
+    ReplayArgs args;
+    if (const std::optional<int> status = read_replay_args(argc, argv, args)) return *status;
+    auto loaded = load_config(args.config_path);
+    if (!loaded) {
+        std::fprintf(stderr, "teleaid replay: %s\n", loaded.message().c_str());
+        return 1;
+    }
+    Config config = std::move(loaded).value();
+    if (const std::optional<int> status = set_replay_source(args, config)) return *status;
+
+    std::unique_ptr<ScriptedInput> script;
+    if (!args.buttons_script.empty()) {
+        auto loaded_script = load_button_script(args.buttons_script, config);
+        if (!loaded_script) {
+            std::fprintf(stderr, "teleaid replay: %s\n", loaded_script.message().c_str());
+            return 1;
+        }
+        script = std::move(loaded_script).value();
+    }
+    std::unique_ptr<TrialSession> trial_session;  // before the session, which borrows its recorder
+    auto session = LiveSession::create(config, replay_options(args));
+    if (!session) {
+        std::fprintf(stderr, "teleaid replay: %s\n", session.message().c_str());
+        return 1;
+    }
+    LiveSession& s = **session;
+    // --panel: the service's housekeeping (pipeline/housekeeper.hpp) and button thread.
+    std::optional<Housekeeper> housekeeper;
+    if (args.panel) {
+        housekeeper.emplace(goal_store(config));
+        s.vision().set_state(housekeeper->load_at_start(initial_operator_state(config)));
+        if (DisplaySink* d = s.display()) {
+            d->snapshot_path(snapshot_file(config.service));
+            housekeeper->on_snapshot([d] { d->request_snapshot(); });
+        }
+    }
+    auto trials = TrialSession::create(config, TrialRecorderParams::Clock::kRecording, period_ns_of(recording_fps(config.source)));
+    if (!trials) {
+        std::fprintf(stderr, "teleaid replay: %s\n", trials.message().c_str());
+        return 1;
+    }
+    trial_session = std::move(trials).value();
+
+    if (args.goal_to_approach) {
+        Goal g = make_goal(Trajectory::goal_pose(), config.camera, config.target, std::time(nullptr));
+        g.name = "approach-goal";
+        s.vision().set_goal(g);
+    }
+    if (trial_session) s.vision().set_trial_recorder(&trial_session->recorder());
+    if (Result<void> r = s.start(); !r.ok()) {
+        std::fprintf(stderr, "teleaid replay: %s\n", r.message().c_str());
+        return 1;
+    }
+    if (script && !post_script(*script, s)) return 1;
+    bool saved_all = true;
+    if (housekeeper) {
+        const std::optional<bool> saved = run_with_panel(config, s, *housekeeper);
+        if (!saved) return 1;
+        saved_all = *saved;
+    } else {
+        s.wait_finished();
+        s.stop();
+    }
+    return report_replay(s, trial_session.get(), saved_all);
 }
 
 }  // namespace teleaid::app
