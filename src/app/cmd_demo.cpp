@@ -6,6 +6,7 @@
 #include <ctime>
 #include <filesystem>
 #include <numbers>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -82,20 +83,28 @@ private:
     const Source& source_;
 };
 
-}  // namespace
+// The command line of `teleaid demo`.
+struct DemoArgs {
+    std::string config_path, layout_name, out;
+    bool video = false;
+    std::vector<std::string> telemetry;
+    long long frames = 900, every = 60;
+};
 
-int cmd_demo(int argc, char** argv) {
+// Reads the command line into `args`; an exit status when the command ends here (its help, or
+// a bad option, said on stderr).
+std::optional<int> read_demo_args(int argc, char** argv, DemoArgs& args) {
     Options opt(argc, argv);
     if (opt.flag("--help") || opt.flag("-h")) {
         std::fputs(kDemoHelp, stdout);
         return 0;
     }
-    const std::string config_path = opt.value("--config");
+    args.config_path = opt.value("--config");
     // The paper's layout by default with the embedded config; a config's own layout otherwise.
-    const std::string layout_name = opt.value("--layout", config_path.empty() ? "paper" : "");
-    const std::string out = opt.out_dir("demo", "out/demo");
-    const bool video = opt.flag("--video");
-    const std::vector<std::string> telemetry = opt.values("--telemetry");
+    args.layout_name = opt.value("--layout", args.config_path.empty() ? "paper" : "");
+    args.out = opt.out_dir("demo", "out/demo");
+    args.video = opt.flag("--video");
+    args.telemetry = opt.values("--telemetry");
     auto frames = opt.integer("--frames", 900), every = opt.integer("--every", 60);
     if (!frames || !every) {
         std::fprintf(stderr, "teleaid demo: %s\n%s", (!frames ? frames : every).message().c_str(), kDemoHelp);
@@ -109,22 +118,19 @@ int cmd_demo(int argc, char** argv) {
         std::fprintf(stderr, "teleaid demo: unexpected argument '%s'\n%s", rest[0].c_str(), kDemoHelp);
         return 2;
     }
-    auto loaded = config_or_default(config_path);
-    if (!loaded) {
-        std::fprintf(stderr, "teleaid demo: %s\n", loaded.message().c_str());
-        return 1;
-    }
-    Config config = std::move(loaded).value();
-    std::error_code ec;
-    std::filesystem::create_directories(out, ec);
-    if (ec) {
-        std::fprintf(stderr, "teleaid demo: %s: cannot create: %s\n", out.c_str(), ec.message().c_str());
-        return 1;
-    }
-    // The synthetic camera, live and paced like a real one; its frames are rendered before the
-    // clock starts so rendering does not compete with the pipeline for the CPU.
+    args.frames = *frames;
+    args.every = *every;
+    return std::nullopt;
+}
+
+// The config made the demo's: the synthetic camera, live and paced like a real one (its frames
+// rendered before the clock starts so rendering does not compete with the pipeline for the
+// CPU), the layout asked for, in the paper's layout the synthetic scene camera. An exit status
+// when the layout is not one.
+std::optional<int> configure_demo(const DemoArgs& args, Config& config) {
     config.source.kind = SourceParams::Kind::synthetic;
     config.source.trajectory = config.source.trajectory.empty() ? "tour" : config.source.trajectory;
+    const std::string& layout_name = args.layout_name;
     if (!layout_name.empty()) {
         if (layout_name == "paper") config.display.layout = DisplayParams::Layout::paper;
         else if (layout_name == "wrist") config.display.layout = DisplayParams::Layout::wrist;
@@ -143,23 +149,69 @@ int cmd_demo(int argc, char** argv) {
         sc.source.paced = true;
         sc.source.frames = 0;
     }
-    config.source.frames = static_cast<int>(*frames);
-    config.source.prerender = static_cast<int>(*frames);
+    config.source.frames = static_cast<int>(args.frames);
+    config.source.prerender = static_cast<int>(args.frames);
     config.source.live = true;
     config.source.paced = true;
-    if (config.display.kind == DisplayParams::Kind::file) config.display.file = out + "/framebuffer.raw";
+    if (config.display.kind == DisplayParams::Kind::file) config.display.file = args.out + "/framebuffer.raw";
+    return std::nullopt;
+}
 
+LiveOptions demo_options(const DemoArgs& args) {
     LiveOptions options;
     options.mode = Pipeline::Mode::kLive;
     options.display = true;
-    options.log_path = out + "/replay.jsonl";
-    if (video) options.record_y4m = out + "/screen.y4m";
-    options.snapshot_dir = out;
-    options.snapshot_every = static_cast<int>(*every);
-    options.telemetry_destinations = telemetry;
+    options.log_path = args.out + "/replay.jsonl";
+    if (args.video) options.record_y4m = args.out + "/screen.y4m";
+    options.snapshot_dir = args.out;
+    options.snapshot_every = static_cast<int>(args.every);
+    options.telemetry_destinations = args.telemetry;
+    return options;
+}
+
+// The run's summary, one JSON object.
+std::string demo_summary(const PipelineStats& st, const TruthSink& truth, const std::string& out) {
+    char summary[1024];
+    std::snprintf(summary, sizeof summary,
+                  "{\"frames\": %llu, \"shown\": %llu, \"dropped\": %llu, \"found\": %llu, "
+                  "\"visible_frames\": %llu, \"found_when_visible\": %llu, \"wrong_poses\": %llu, "
+                  "\"translation_err_mm\": {\"p50\": %.4f, \"p95\": %.4f}, \"rotation_err_deg\": {\"p50\": %.4f, "
+                  "\"p95\": %.4f}, \"process_us\": {\"p50\": %.1f, \"p99\": %.1f}, "
+                  "\"latency_us\": {\"p50\": %.1f, \"p99\": %.1f}, \"out\": \"%s\"}",
+                  static_cast<unsigned long long>(st.captured), static_cast<unsigned long long>(st.shown),
+                  static_cast<unsigned long long>(st.dropped_source + st.dropped_vision + st.dropped_display),
+                  static_cast<unsigned long long>(truth.found), static_cast<unsigned long long>(truth.visible_frames),
+                  static_cast<unsigned long long>(truth.found_visible), static_cast<unsigned long long>(truth.wrong),
+                  percentile(truth.translation_mm, 0.5), percentile(truth.translation_mm, 0.95),
+                  percentile(truth.rotation_deg, 0.5), percentile(truth.rotation_deg, 0.95),
+                  percentile(truth.process_us, 0.5), percentile(truth.process_us, 0.99),
+                  percentile(truth.latency_us, 0.5), percentile(truth.latency_us, 0.99), out.c_str());
+    return summary;
+}
+
+}  // namespace
+
+int cmd_demo(int argc, char** argv) {
+    DemoArgs args;
+    if (const std::optional<int> status = read_demo_args(argc, argv, args)) return *status;
+    const std::string& out = args.out;
+    auto loaded = config_or_default(args.config_path);
+    if (!loaded) {
+        std::fprintf(stderr, "teleaid demo: %s\n", loaded.message().c_str());
+        return 1;
+    }
+    Config config = std::move(loaded).value();
+    std::error_code ec;
+    std::filesystem::create_directories(out, ec);
+    if (ec) {
+        std::fprintf(stderr, "teleaid demo: %s: cannot create: %s\n", out.c_str(), ec.message().c_str());
+        return 1;
+    }
+    if (const std::optional<int> status = configure_demo(args, config)) return *status;
+
     std::fprintf(stderr, "teleaid demo: rendering %d frames of the '%s' trajectory...\n", config.source.frames,
                  config.source.trajectory.c_str());
-    auto session = LiveSession::create(config, options);
+    auto session = LiveSession::create(config, demo_options(args));
     if (!session) {
         std::fprintf(stderr, "teleaid demo: %s\n", session.message().c_str());
         return 1;
@@ -178,29 +230,14 @@ int cmd_demo(int argc, char** argv) {
     }
     s.wait_finished();
     s.stop();
-    const PipelineStats st = s.pipeline().stats();
-    char summary[1024];
-    std::snprintf(summary, sizeof summary,
-                  "{\"frames\": %llu, \"shown\": %llu, \"dropped\": %llu, \"found\": %llu, "
-                  "\"visible_frames\": %llu, \"found_when_visible\": %llu, \"wrong_poses\": %llu, "
-                  "\"translation_err_mm\": {\"p50\": %.4f, \"p95\": %.4f}, \"rotation_err_deg\": {\"p50\": %.4f, "
-                  "\"p95\": %.4f}, \"process_us\": {\"p50\": %.1f, \"p99\": %.1f}, "
-                  "\"latency_us\": {\"p50\": %.1f, \"p99\": %.1f}, \"out\": \"%s\"}",
-                  static_cast<unsigned long long>(st.captured), static_cast<unsigned long long>(st.shown),
-                  static_cast<unsigned long long>(st.dropped_source + st.dropped_vision + st.dropped_display),
-                  static_cast<unsigned long long>(truth.found), static_cast<unsigned long long>(truth.visible_frames),
-                  static_cast<unsigned long long>(truth.found_visible), static_cast<unsigned long long>(truth.wrong),
-                  percentile(truth.translation_mm, 0.5), percentile(truth.translation_mm, 0.95),
-                  percentile(truth.rotation_deg, 0.5), percentile(truth.rotation_deg, 0.95),
-                  percentile(truth.process_us, 0.5), percentile(truth.process_us, 0.99),
-                  percentile(truth.latency_us, 0.5), percentile(truth.latency_us, 0.99), out.c_str());
-    std::printf("%s\n", summary);
+    const std::string summary = demo_summary(s.pipeline().stats(), truth, out);
+    std::printf("%s\n", summary.c_str());
     if (const TelemetrySink* t = s.telemetry()) std::fprintf(stderr, "teleaid demo: telemetry: %s\n", t->summary().c_str());
     if (std::FILE* f = std::fopen((out + "/summary.json").c_str(), "w")) {
-        std::fprintf(f, "%s\n", summary);
+        std::fprintf(f, "%s\n", summary.c_str());
         std::fclose(f);
     }
-    std::fprintf(stderr, "teleaid demo: pictures in %s/screen_*.png%s\n", out.c_str(), video ? ", video screen.y4m" : "");
+    std::fprintf(stderr, "teleaid demo: pictures in %s/screen_*.png%s\n", out.c_str(), args.video ? ", video screen.y4m" : "");
     return truth.wrong == 0 ? 0 : 3;
 }
 
