@@ -136,6 +136,106 @@ inline double now_us() {
     return std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now().time_since_epoch()).count();
 }
 
+// The comparison's frames: the card at the home pose and tag 0 of `family` on the same plane,
+// as high as the card's CCC rectangle is tall, centred below the card; frame k's noise seeds
+// from k.
+inline std::vector<Image> render_card_and_tag(const Config& config, AprilTagLibrary& lib, apriltag_family_t* family,
+                                              int frames) {
+    SyntheticRenderer renderer(config.camera, config.target);
+    image_u8_t* tag = lib.to_image(family, 0);
+    const TargetModel& tm = config.target;
+    const double rect_h = std::abs(tm.points_mm[3].y() - tm.points_mm[0].y());
+    const double side_mm = 0.8 * rect_h;
+    const double cell_mm = side_mm / tag->width;
+    const Eigen::Vector2d centre(0.0, tm.points_mm[3].y() + tm.ring_outer_radius_mm() + 18.0 * rect_h / 63.0 +
+                                          0.5 * side_mm + cell_mm);
+    std::vector<Image> images;
+    for (int k = 0; k < frames; ++k) {
+        SceneParams scene;
+        scene.T_camera_target = Trajectory::home_pose();
+        scene.noise_sigma = config.source.noise_sigma;
+        scene.blur_sigma_px = 0.5;
+        scene.seed = 1000 + static_cast<std::uint64_t>(k);
+        Image img(config.camera.width, config.camera.height);
+        (void)renderer.render(scene, img.mutable_view());
+        draw_tag(img.mutable_view(), config.camera, scene.T_camera_target, *tag, side_mm, centre,
+                 scene.black_level + scene.white_level * 0.95, scene.black_level + scene.white_level * 0.08,
+                 config.source.noise_sigma, 77 + static_cast<std::uint64_t>(k));
+        images.push_back(std::move(img));
+    }
+    // image_u8_destroy() is in libapriltag-utils in Debian's split; the image is two callocs.
+    std::free(tag->buf);
+    std::free(tag);
+    return images;
+}
+
+// AprilTag's two settings compared: full resolution and decimated by 2.
+constexpr float kDecimates[2] = {1.0f, 2.0f};
+
+// Each detector's time per frame and the frames on which it found its marker.
+struct DetectorTimes {
+    std::vector<double> teleaid_us, april_us[2];
+    int teleaid_found = 0, april_found[2] = {0, 0};
+};
+
+// Both detectors on each frame in turn, so a change in the machine's load hits both alike; the
+// first pass fills caches and scratch buffers and is not timed.
+inline DetectorTimes time_both_detectors(const Config& config, AprilTagLibrary& lib, apriltag_family_t* family,
+                                         const std::vector<Image>& images) {
+    Detector detector(config.camera, config.target, config.detector);
+    apriltag_detector_t* tds[2];
+    for (int i = 0; i < 2; ++i) {
+        tds[i] = lib.detector_create();
+        lib.add_family_bits(tds[i], family, 2);  // apriltag_detector_add_family()'s default
+        tds[i]->nthreads = 1;  // teleaid's detector is single-threaded too
+        tds[i]->quad_decimate = kDecimates[i];
+    }
+    DetectorTimes out;
+    for (std::size_t k = 0; k <= images.size(); ++k) {
+        const bool warm_up = k == 0;
+        const Image& img = images[warm_up ? 0 : k - 1];
+        double t0 = now_us();
+        const bool found = detector.detect(img.view()).found;
+        double dt = now_us() - t0;
+        if (!warm_up) {
+            out.teleaid_us.push_back(dt);
+            out.teleaid_found += found;
+        }
+        for (int i = 0; i < 2; ++i) {
+            image_u8_t im{img.width(), img.height(), img.width(), const_cast<std::uint8_t*>(img.data())};
+            t0 = now_us();
+            zarray_t* detections = lib.detect(tds[i], &im);
+            dt = now_us() - t0;
+            bool seen = false;
+            for (int d = 0; d < zarray_size(detections); ++d) {
+                apriltag_detection_t* det = nullptr;
+                zarray_get(detections, d, &det);
+                seen = seen || det->id == 0;
+            }
+            lib.detections_destroy(detections);
+            if (warm_up) continue;
+            out.april_us[i].push_back(dt);
+            out.april_found[i] += seen;
+        }
+    }
+    for (apriltag_detector_t* td : tds) lib.detector_destroy(td);
+    return out;
+}
+
+inline std::string compared_json(int frames, const DetectorTimes& times) {
+    const Summary teleaid = summarise(times.teleaid_us);
+    std::string out = "{\"available\": true, \"frames\": " + std::to_string(frames) +
+                      ", \"teleaid_acquire_us\": " + summary_json(teleaid) +
+                      ", \"teleaid_found\": " + std::to_string(times.teleaid_found) + ", \"apriltag_tag36h11\": {";
+    for (int i = 0; i < 2; ++i) {
+        const Summary a = summarise(times.april_us[i]);
+        out += std::string(i ? ", " : "") + "\"decimate" + std::to_string(static_cast<int>(kDecimates[i])) +
+               "\": {\"us\": " + summary_json(a) + ", \"found\": " + std::to_string(times.april_found[i]) +
+               ", \"ratio_p50\": " + json_number(a.p50 / teleaid.p50, 2) + "}";
+    }
+    return out + "}, \"aruco\": \"not compared: libopencv-dev is not installed\"}";
+}
+
 }  // namespace compare_detail
 #endif
 
@@ -165,91 +265,15 @@ inline std::string compare_json(const Config& config, int frames, const std::str
             if (c == '"' || c == '\\' || static_cast<unsigned char>(c) < 0x20) c = ' ';
         return "{\"available\": false, \"why\": \"" + why + "\", \"aruco\": \"not compared: libopencv-dev is not installed\"}";
     }
-    SyntheticRenderer renderer(config.camera, config.target);
     apriltag_family_t* family = lib.family_create();
-    image_u8_t* tag = lib.to_image(family, 0);
-    // The tag: as high as the card's CCC rectangle is tall, centred below the card.
-    const TargetModel& tm = config.target;
-    const double rect_h = std::abs(tm.points_mm[3].y() - tm.points_mm[0].y());
-    const double side_mm = 0.8 * rect_h;
-    const double cell_mm = side_mm / tag->width;
-    const Eigen::Vector2d centre(0.0, tm.points_mm[3].y() + tm.ring_outer_radius_mm() + 18.0 * rect_h / 63.0 +
-                                          0.5 * side_mm + cell_mm);
-    std::vector<Image> images;
-    for (int k = 0; k < frames; ++k) {
-        SceneParams scene;
-        scene.T_camera_target = Trajectory::home_pose();
-        scene.noise_sigma = config.source.noise_sigma;
-        scene.blur_sigma_px = 0.5;
-        scene.seed = 1000 + static_cast<std::uint64_t>(k);
-        Image img(config.camera.width, config.camera.height);
-        (void)renderer.render(scene, img.mutable_view());
-        draw_tag(img.mutable_view(), config.camera, scene.T_camera_target, *tag, side_mm, centre,
-                 scene.black_level + scene.white_level * 0.95, scene.black_level + scene.white_level * 0.08,
-                 config.source.noise_sigma, 77 + static_cast<std::uint64_t>(k));
-        images.push_back(std::move(img));
-    }
-    // image_u8_destroy() is in libapriltag-utils in Debian's split; the image is two callocs.
-    std::free(tag->buf);
-    std::free(tag);
-
-    // Both detectors on each frame in turn, so a change in the machine's load hits both alike.
-    Detector detector(config.camera, config.target, config.detector);
-    constexpr float kDecimates[2] = {1.0f, 2.0f};
-    apriltag_detector_t* tds[2];
-    for (int i = 0; i < 2; ++i) {
-        tds[i] = lib.detector_create();
-        lib.add_family_bits(tds[i], family, 2);  // apriltag_detector_add_family()'s default
-        tds[i]->nthreads = 1;  // teleaid's detector is single-threaded too
-        tds[i]->quad_decimate = kDecimates[i];
-    }
-    std::vector<double> teleaid_us, april_us[2];
-    int teleaid_found = 0, april_found[2] = {0, 0};
-    for (std::size_t k = 0; k <= images.size(); ++k) {
-        const bool warm_up = k == 0;  // the first pass fills caches and scratch buffers, not timed
-        const Image& img = images[warm_up ? 0 : k - 1];
-        double t0 = now_us();
-        const bool found = detector.detect(img.view()).found;
-        double dt = now_us() - t0;
-        if (!warm_up) {
-            teleaid_us.push_back(dt);
-            teleaid_found += found;
-        }
-        for (int i = 0; i < 2; ++i) {
-            image_u8_t im{img.width(), img.height(), img.width(), const_cast<std::uint8_t*>(img.data())};
-            t0 = now_us();
-            zarray_t* detections = lib.detect(tds[i], &im);
-            dt = now_us() - t0;
-            bool seen = false;
-            for (int d = 0; d < zarray_size(detections); ++d) {
-                apriltag_detection_t* det = nullptr;
-                zarray_get(detections, d, &det);
-                seen = seen || det->id == 0;
-            }
-            lib.detections_destroy(detections);
-            if (warm_up) continue;
-            april_us[i].push_back(dt);
-            april_found[i] += seen;
-        }
-    }
-    for (apriltag_detector_t* td : tds) lib.detector_destroy(td);
+    const std::vector<Image> images = render_card_and_tag(config, lib, family, frames);
+    const DetectorTimes times = time_both_detectors(config, lib, family, images);
     if (!image_path.empty() && !images.empty()) {
         if (Result<void> r = write_png_gray(image_path, images[0].view()); !r.ok())
             std::fprintf(stderr, "teleaid bench: %s\n", r.message().c_str());
     }
-    const Summary teleaid = summarise(teleaid_us);
-    std::string out = "{\"available\": true, \"frames\": " + std::to_string(frames) +
-                      ", \"teleaid_acquire_us\": " + summary_json(teleaid) +
-                      ", \"teleaid_found\": " + std::to_string(teleaid_found) + ", \"apriltag_tag36h11\": {";
-    for (int i = 0; i < 2; ++i) {
-        const Summary a = summarise(april_us[i]);
-        out += std::string(i ? ", " : "") + "\"decimate" + std::to_string(static_cast<int>(kDecimates[i])) +
-               "\": {\"us\": " + summary_json(a) + ", \"found\": " + std::to_string(april_found[i]) +
-               ", \"ratio_p50\": " + json_number(a.p50 / teleaid.p50, 2) + "}";
-    }
     lib.family_destroy(family);
-    out += "}, \"aruco\": \"not compared: libopencv-dev is not installed\"}";
-    return out;
+    return compared_json(frames, times);
 #endif
 }
 
