@@ -44,16 +44,8 @@ void extent_estimate(const CameraModel& cam, const TargetModel& target, const Ei
         }
 }
 
-}  // namespace
-
-SceneParams sample_scene(const SyntheticRenderer& renderer, const SceneEnvelope& envelope, std::uint64_t seed) {
-    std::uint64_t z = seed ^ 0x7E1EA1D5CE9E5EEDull;
-    Rng rng(splitmix64(z));
-    const CameraModel& cam = renderer.camera();
-    const TargetModel& target = renderer.target();
-
-    SceneParams scene;
-    // Appearance first, so that it does not depend on how many poses were tried.
+// The scene's appearance, drawn first so that it does not depend on how many poses were tried.
+void draw_appearance(Rng& rng, const SceneEnvelope& envelope, SceneParams& scene) {
     scene.noise_sigma = rng.uniform(0.0, std::max(0.0, envelope.noise_max));
     scene.blur_sigma_px = rng.uniform(0.0, std::max(0.0, envelope.blur_max_px));
     scene.contrast = rng.uniform(std::clamp(envelope.contrast_min, 0.0, 1.0), 1.0);
@@ -65,8 +57,11 @@ SceneParams sample_scene(const SyntheticRenderer& renderer, const SceneEnvelope&
     scene.clutter = rng.integer(0, std::max(0, envelope.clutter_max));
     scene.decoys = rng.integer(0, std::max(0, envelope.decoys_max));
     scene.seed = rng.next();
+}
 
-    // The extras from a stream of their own, so the plain envelopes' scenes stay as they were.
+// The harsher envelopes' extras, from a stream of their own so the plain envelopes' scenes stay
+// as they were. True when the light ramp runs across the card (set_card_ramp, once posed).
+bool draw_envelope_extras(std::uint64_t seed, const SceneEnvelope& envelope, SceneParams& scene) {
     std::uint64_t z2 = seed ^ 0x5EC0DD5A3B1E55EDull;
     Rng extra(splitmix64(z2));
     if (envelope.noise_min > 0.0) scene.noise_sigma = extra.uniform(envelope.noise_min, std::max(envelope.noise_min, envelope.noise_max));
@@ -83,14 +78,67 @@ SceneParams sample_scene(const SyntheticRenderer& renderer, const SceneEnvelope&
         const double ratio = extra.uniform(std::max(1.0, envelope.card_light_ratio_min), envelope.card_light_ratio_max);
         scene.shading = (ratio - 1.0) / (ratio + 1.0);
     }
+    return card_ramp;
+}
 
-    double dmin = std::max(1.0, std::min(envelope.depth_min_mm, envelope.depth_max_mm));
-    double dmax = std::max(dmin, std::max(envelope.depth_min_mm, envelope.depth_max_mm));
+// The envelope's depth range (mm), or the one its ring sizes in px give on axis.
+void depth_range_mm(const SceneEnvelope& envelope, const CameraModel& cam, const TargetModel& target, double& dmin,
+                    double& dmax) {
+    dmin = std::max(1.0, std::min(envelope.depth_min_mm, envelope.depth_max_mm));
+    dmax = std::max(dmin, std::max(envelope.depth_min_mm, envelope.depth_max_mm));
     if (envelope.ring_outer_px_min > 0.0 && envelope.ring_outer_px_max >= envelope.ring_outer_px_min) {
         const double f = 0.5 * (cam.fx + cam.fy);
         dmin = f * target.ring_outer_diameter_mm / envelope.ring_outer_px_max;
         dmax = f * target.ring_outer_diameter_mm / envelope.ring_outer_px_min;
     }
+}
+
+// The light ramp across the card: from the target's centre over its longest image extent.
+void set_card_ramp(const RenderTruth& t, SceneParams& scene) {
+    Eigen::Vector2d lo = t.points_px[0], hi = t.points_px[0];
+    for (const auto& p : t.points_px) {
+        lo = lo.cwiseMin(p);
+        hi = hi.cwiseMax(p);
+    }
+    scene.shading_centre_px[0] = 0.5 * (lo.x() + hi.x());
+    scene.shading_centre_px[1] = 0.5 * (lo.y() + hi.y());
+    scene.shading_half_extent_px = std::max(4.0, 0.5 * (hi - lo).norm());
+}
+
+// Giving up on the envelope: as near head-on as the envelope allows, centred, shrinking the
+// depth from the far end until the rings are large enough and the target still fits.
+void pose_head_on(const SyntheticRenderer& renderer, const SceneEnvelope& envelope, double dmin, double dmax,
+                  SceneParams& scene) {
+    constexpr double kDeg = kPi / 180.0;
+    const CameraModel& cam = renderer.camera();
+    PitchYawRoll flat;
+    flat.pitch = std::clamp(0.0, std::min(envelope.pitch_min_deg, envelope.pitch_max_deg),
+                            std::max(envelope.pitch_min_deg, envelope.pitch_max_deg)) * kDeg;
+    flat.yaw = std::clamp(0.0, std::min(envelope.yaw_min_deg, envelope.yaw_max_deg),
+                          std::max(envelope.yaw_min_deg, envelope.yaw_max_deg)) * kDeg;
+    const Eigen::Matrix3d R_flat = rotation_from_pitch_yaw_roll(flat);
+    Eigen::Vector2d xy(0.0, 0.0);
+    cam.normalized_from_pixel(Eigen::Vector2d(0.5 * (cam.width - 1), 0.5 * (cam.height - 1)), xy);
+    for (double depth = dmax; depth >= 0.1 * dmin; depth *= 0.97) {
+        scene.T_camera_target = make_transform(R_flat, depth * Eigen::Vector3d(xy.x(), xy.y(), 1.0));
+        if (acceptable(renderer.truth(scene), envelope.min_ring_minor_px)) return;
+    }
+    scene.T_camera_target = make_transform(R_flat, dmin * Eigen::Vector3d(xy.x(), xy.y(), 1.0));
+}
+
+}  // namespace
+
+SceneParams sample_scene(const SyntheticRenderer& renderer, const SceneEnvelope& envelope, std::uint64_t seed) {
+    std::uint64_t z = seed ^ 0x7E1EA1D5CE9E5EEDull;
+    Rng rng(splitmix64(z));
+    const CameraModel& cam = renderer.camera();
+    const TargetModel& target = renderer.target();
+
+    SceneParams scene;
+    draw_appearance(rng, envelope, scene);
+    const bool card_ramp = draw_envelope_extras(seed, envelope, scene);
+    double dmin, dmax;
+    depth_range_mm(envelope, cam, target, dmin, dmax);
     constexpr double kDeg = kPi / 180.0;
     const double margin = 2.0;
 
@@ -115,36 +163,11 @@ SceneParams sample_scene(const SyntheticRenderer& renderer, const SceneEnvelope&
         scene.T_camera_target = make_transform(R, depth * Eigen::Vector3d(xy.x(), xy.y(), 1.0));
         const RenderTruth t = renderer.truth(scene);
         if (acceptable(t, envelope.min_ring_minor_px)) {
-            if (card_ramp) {
-                // Across the card: from the target's centre over its longest image extent.
-                Eigen::Vector2d lo = t.points_px[0], hi = t.points_px[0];
-                for (const auto& p : t.points_px) {
-                    lo = lo.cwiseMin(p);
-                    hi = hi.cwiseMax(p);
-                }
-                scene.shading_centre_px[0] = 0.5 * (lo.x() + hi.x());
-                scene.shading_centre_px[1] = 0.5 * (lo.y() + hi.y());
-                scene.shading_half_extent_px = std::max(4.0, 0.5 * (hi - lo).norm());
-            }
+            if (card_ramp) set_card_ramp(t, scene);
             return scene;
         }
     }
-
-    // Give up on the envelope: as near head-on as the envelope allows, centred, shrinking the
-    // depth from the far end until the rings are large enough and the target still fits.
-    PitchYawRoll flat;
-    flat.pitch = std::clamp(0.0, std::min(envelope.pitch_min_deg, envelope.pitch_max_deg),
-                            std::max(envelope.pitch_min_deg, envelope.pitch_max_deg)) * kDeg;
-    flat.yaw = std::clamp(0.0, std::min(envelope.yaw_min_deg, envelope.yaw_max_deg),
-                          std::max(envelope.yaw_min_deg, envelope.yaw_max_deg)) * kDeg;
-    const Eigen::Matrix3d R_flat = rotation_from_pitch_yaw_roll(flat);
-    Eigen::Vector2d xy(0.0, 0.0);
-    cam.normalized_from_pixel(Eigen::Vector2d(0.5 * (cam.width - 1), 0.5 * (cam.height - 1)), xy);
-    for (double depth = dmax; depth >= 0.1 * dmin; depth *= 0.97) {
-        scene.T_camera_target = make_transform(R_flat, depth * Eigen::Vector3d(xy.x(), xy.y(), 1.0));
-        if (acceptable(renderer.truth(scene), envelope.min_ring_minor_px)) return scene;
-    }
-    scene.T_camera_target = make_transform(R_flat, dmin * Eigen::Vector3d(xy.x(), xy.y(), 1.0));
+    pose_head_on(renderer, envelope, dmin, dmax, scene);
     return scene;
 }
 
