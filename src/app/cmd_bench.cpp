@@ -778,10 +778,7 @@ std::string summary_json(const BenchArgs& a, const Config& config, const BenchRu
 
 int cmd_bench(int argc, char** argv) {
     Options opt(argc, argv);
-    if (opt.flag("--help") || opt.flag("-h")) {
-        std::fputs(kBenchHelp, stdout);
-        return 0;
-    }
+    if (opt.printed_help(kBenchHelp)) return 0;
     const auto usage_error = [](const std::string& what) {
         std::fprintf(stderr, "teleaid bench: %s\n%s", what.c_str(), kBenchHelp);
         return 2;

@@ -95,10 +95,7 @@ struct DemoArgs {
 // a bad option, said on stderr).
 std::optional<int> read_demo_args(int argc, char** argv, DemoArgs& args) {
     Options opt(argc, argv);
-    if (opt.flag("--help") || opt.flag("-h")) {
-        std::fputs(kDemoHelp, stdout);
-        return 0;
-    }
+    if (opt.printed_help(kDemoHelp)) return 0;
     args.config_path = opt.value("--config");
     // The paper's layout by default with the embedded config; a config's own layout otherwise.
     args.layout_name = opt.value("--layout", args.config_path.empty() ? "paper" : "");

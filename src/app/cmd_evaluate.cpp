@@ -413,10 +413,7 @@ std::string envelope_summary(const EnvelopeArgs& args, PositiveTally& p, int fal
 
 int cmd_evaluate(int argc, char** argv) {
     Options opt(argc, argv);
-    if (opt.flag("--help") || opt.flag("-h")) {
-        std::fputs(kEvaluateHelp, stdout);
-        return 0;
-    }
+    if (opt.printed_help(kEvaluateHelp)) return 0;
     if (const std::string trajectory = opt.value("--trajectory"); !trajectory.empty())
         return evaluate_trajectory(opt, trajectory);
     EnvelopeArgs args;

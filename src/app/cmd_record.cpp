@@ -32,10 +32,7 @@ void on_signal(int) { g_stop = 1; }
 
 int cmd_record(int argc, char** argv) {
     Options opt(argc, argv);
-    if (opt.flag("--help") || opt.flag("-h")) {
-        std::fputs(kRecordHelp, stdout);
-        return 0;
-    }
+    if (opt.printed_help(kRecordHelp)) return 0;
     const std::string config_path = opt.value("--config"), out = opt.value("--out");
     const Result<double> frames = opt.number("--frames", 0), seconds = opt.number("--seconds", 0);
     if (out.empty() || !frames.ok() || !seconds.ok() || !opt.rest().empty() || (*frames > 0) == (*seconds > 0) ||

@@ -58,10 +58,7 @@ std::string truth_json(const std::string& image, const RenderTruth& t, const Sce
 
 int cmd_render(int argc, char** argv) {
     Options opt(argc, argv);
-    if (opt.flag("--help") || opt.flag("-h")) {
-        std::fputs(kRenderHelp, stdout);
-        return 0;
-    }
+    if (opt.printed_help(kRenderHelp)) return 0;
     const std::string config_path = opt.value("--config"), out = opt.value("--out");
     auto pose = opt.numbers("--pose");
     SceneParams scene;

@@ -74,10 +74,7 @@ struct ReplayArgs {
 // a bad option, said on stderr).
 std::optional<int> read_replay_args(int argc, char** argv, ReplayArgs& args) {
     Options opt(argc, argv);
-    if (opt.flag("--help") || opt.flag("-h")) {
-        std::fputs(kReplayHelp, stdout);
-        return 0;
-    }
+    if (opt.printed_help(kReplayHelp)) return 0;
     args.config_path = opt.value("--config");
     args.log_path = opt.value("--log");
     args.out_y4m = opt.value("--out");

@@ -405,10 +405,7 @@ private:
 
 int cmd_run(int argc, char** argv) {
     Options opt(argc, argv);
-    if (opt.flag("--help") || opt.flag("-h")) {
-        std::fputs(kRunHelp, stdout);
-        return 0;
-    }
+    if (opt.printed_help(kRunHelp)) return 0;
     RunArgs args;
     args.given_config = opt.value("--config");
     args.log_path = opt.value("--log");

@@ -83,10 +83,7 @@ struct ScreenshotSetup {
 // here (its help, or a bad option, said on stderr).
 std::optional<int> read_setup(int argc, char** argv, ScreenshotSetup& setup) {
     Options opt(argc, argv);
-    if (opt.flag("--help") || opt.flag("-h")) {
-        std::fputs(kScreenshotsHelp, stdout);
-        return 0;
-    }
+    if (opt.printed_help(kScreenshotsHelp)) return 0;
     setup.out_dir = opt.out_dir("screenshots");
     const std::string config_path = opt.value("--config");
     auto width = opt.number("--width", 0), height = opt.number("--height", 0), scale = opt.number("--scale", 0);

@@ -233,10 +233,7 @@ int cmd_trials(int argc, char** argv) {
         return 0;
     }
     Options opts(argc - 1, argv + 1);
-    if (opts.flag("--help") || opts.flag("-h")) {
-        std::fputs(kTrialsHelp, stdout);
-        return 0;
-    }
+    if (opts.printed_help(kTrialsHelp)) return 0;
     if (verb == "schedule") return schedule(opts);
     if (verb == "report") return report(opts);
     std::fprintf(stderr, "teleaid trials: %s (schedule or report)\n\n%s",

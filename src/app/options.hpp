@@ -18,6 +18,12 @@ public:
     Options(int argc, char** argv) {
         for (int i = 0; i < argc; ++i) args_.emplace_back(argv[i]);
     }
+    // --help or -h given: `help` printed on stdout, for the command to exit 0.
+    bool printed_help(const char* help) {
+        if (!flag("--help") && !flag("-h")) return false;
+        std::fputs(help, stdout);
+        return true;
+    }
     bool flag(const std::string& name) {
         for (std::size_t i = 0; i < args_.size(); ++i)
             if (args_[i] == name) {
