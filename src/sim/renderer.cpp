@@ -28,7 +28,7 @@
 namespace teleaid {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
+constexpr double kPi = kSimPi;
 constexpr int kTile = 16;
 constexpr int kMaxShapes = 256;
 constexpr int kMaxSupersample = 32;
@@ -182,23 +182,17 @@ Shape make_ring(double x, double y, double ro, double hx, double hy, double hr, 
 
 // The panel's shapes (clutter below, then decoys and extra CCCs), placed at the plane points of
 // random pixels so that they land in view, never overlapping the card.
-void build_panel_shapes(const SceneParams& scene, const CameraModel& cam, const TargetModel& target,
-                        const std::vector<float>& rays, const PlaneMap& pm, const CardRect& card,
-                        ShapeList& list) {
+void build_panel_shapes(const SceneParams& scene, const TargetModel& target, const PixelRays& rays, const PlaneMap& pm,
+                        const CardRect& card, ShapeList& list) {
     Rng rng(derive_seed(scene.seed, 1));
-    const int W = cam.width, H = cam.height;
     constexpr double kGap = 2.0;  // mm between panel shapes and the card
     const double ro_model = target.ring_outer_radius_mm();
     const double ri_model = target.ring_inner_radius_mm();
     const double ink = std::clamp(1.0 - scene.contrast, 0.0, 1.0);
 
     auto plane_point = [&](double& X, double& Y) {
-        for (int tries = 0; tries < 16; ++tries) {
-            const int i = rng.below(W), j = rng.below(H);
-            const std::size_t k = 2 * (static_cast<std::size_t>(j) * W + i);
-            if (std::isnan(rays[k])) continue;
-            if (pm.map(rays[k], rays[k + 1], X, Y)) return true;
-        }
+        for (int tries = 0; tries < 16; ++tries)
+            if (random_pixel_plane_point(rng, rays, pm, X, Y)) return true;
         return false;
     };
 
@@ -284,6 +278,223 @@ inline double eval_radiance(const ShapeList& shapes, const std::uint16_t* rel, i
     return panel;
 }
 
+// The floats of one band of tiles' plane points in the scratch (render_radiance): the corners'
+// (X, Y) of kTile + 1 rows, then the centres' (X, Y, ρ) of kTile rows.
+std::size_t band_floats(int W) {
+    return 2 * static_cast<std::size_t>(W + 1) * (kTile + 1) + 3 * static_cast<std::size_t>(W) * kTile;
+}
+
+// The painter's list: the panel's shapes, the card, the rings.
+void build_painter_list(const SceneParams& scene, const TargetModel& target, const PixelRays& rays, const PlaneMap& pm,
+                        ShapeList& shapes) {
+    const CardRect card = card_rect(target, scene.card_margin_mm);
+    build_panel_shapes(scene, target, rays, pm, card, shapes);
+    shapes.push(make_box(0.5 * (card.x0 + card.x1), 0.5 * (card.y0 + card.y1), 0.0, 0.5 * (card.x1 - card.x0),
+                         0.5 * (card.y1 - card.y0), 1.0));
+    const double ro = target.ring_outer_radius_mm(), ri = target.ring_inner_radius_mm();
+    const double ink = std::clamp(1.0 - scene.contrast, 0.0, 1.0);
+    for (int i = 0; i < kTargetPoints; ++i) {
+        if (!scene.ring_present[static_cast<std::size_t>(i)]) continue;
+        const Eigen::Vector3d& P = target.points_mm[static_cast<std::size_t>(i)];
+        shapes.push(make_ring(P.x(), P.y(), ro, P.x(), P.y(), ri, ink, 1.0));
+    }
+}
+
+// The plane points of a band of `rows` pixel rows from row j0: the corners' (X, Y) into
+// corner_pts ((rows + 1) × (W + 1) × 2), the centres' (X, Y) and footprint radii ρ into
+// centre_pts (rows × W × 3). ρ is ∞ where the pixel needs the careful path, −1 where it lies
+// wholly beyond the plane's horizon.
+void map_band_to_plane(const PixelRays& rays, const PlaneMap& pm, int j0, int rows, float* corner_pts,
+                       float* centre_pts) {
+    const int W = rays.width;
+    for (int r = 0; r <= rows; ++r)
+        map_rays_to_plane(&rays.corners[2 * static_cast<std::size_t>(j0 + r) * (W + 1)], W + 1, pm,
+                          corner_pts + 2 * static_cast<std::size_t>(r) * (W + 1));
+    for (int r = 0; r < rows; ++r) {
+        const float* ray = &rays.centres[2 * static_cast<std::size_t>(j0 + r) * W];
+        const float* c0 = corner_pts + 2 * static_cast<std::size_t>(r) * (W + 1);
+        const float* c1 = c0 + 2 * (W + 1);
+        float* dst = centre_pts + 3 * static_cast<std::size_t>(r) * W;
+        for (int i = 0; i < W; ++i) {
+            double X, Y;
+            float rho = kInf;
+            if (!std::isnan(ray[2 * i]) && pm.map(ray[2 * i], ray[2 * i + 1], X, Y)) {
+                const float* p = c0 + 2 * i;
+                const float* q = c1 + 2 * i;
+                if (!std::isnan(p[0]) && !std::isnan(p[2]) && !std::isnan(q[0]) && !std::isnan(q[2]))
+                    rho = static_cast<float>(
+                        footprint_radius({p[0], p[1], p[2], p[3], q[0], q[1], q[2], q[3]}, X, Y, 1e-6));
+            } else {
+                X = Y = 0.0;
+                // Centre and corners all miss the plane: the pixel lies beyond the plane's
+                // horizon (a straight line of the undistorted image), all panel level.
+                if (!std::isnan(ray[2 * i]) && c0[2 * i + 1] == kInf && c0[2 * i + 3] == kInf &&
+                    c1[2 * i + 1] == kInf && c1[2 * i + 3] == kInf)
+                    rho = -1.0f;
+            }
+            dst[3 * i] = static_cast<float>(X);
+            dst[3 * i + 1] = static_cast<float>(Y);
+            dst[3 * i + 2] = rho;
+        }
+    }
+}
+
+// The shapes of the painter's list whose bounding circle meets the plane disk of a tile (cols ×
+// rows pixels from column i0 of the band's centre_pts), in painting order into `rel`; all of
+// them when some pixel of the tile needs the careful path. Returns how many.
+int shapes_near_tile(const ShapeList& shapes, const float* centre_pts, int W, int i0, int rows, int cols,
+                     bool supersample_all, std::uint16_t* rel) {
+    // The tile's plane disk: around a valid centre, covering every pixel's footprint disk.
+    double ax = 0.0, ay = 0.0;
+    bool have_anchor = false, all_valid = true;
+    {
+        const int rm = rows / 2, cm = cols / 2;
+        const float* p = centre_pts + 3 * (static_cast<std::size_t>(rm) * W + i0 + cm);
+        if (p[2] >= 0.0f && p[2] < kInf) {
+            ax = p[0];
+            ay = p[1];
+            have_anchor = true;
+        }
+    }
+    double R = 0.0;
+    for (int r = 0; r < rows && all_valid; ++r)
+        for (int c = 0; c < cols; ++c) {
+            const float* p = centre_pts + 3 * (static_cast<std::size_t>(r) * W + i0 + c);
+            if (p[2] < 0.0f && !supersample_all) continue;  // beyond the horizon
+            if (!(p[2] >= 0.0f && p[2] < kInf)) {
+                all_valid = false;
+                break;
+            }
+            if (!have_anchor) {
+                ax = p[0];
+                ay = p[1];
+                have_anchor = true;
+            }
+            R = std::max(R, norm2d(p[0] - ax, p[1] - ay) + p[2]);
+        }
+    int nrel = 0;
+    for (int k = 0; k < shapes.n; ++k) {
+        const Shape& s = shapes.items[static_cast<std::size_t>(k)];
+        if (!all_valid || norm2d(s.x - ax, s.y - ay) <= s.bound + R)
+            rel[static_cast<std::size_t>(nrel++)] = static_cast<std::uint16_t>(k);
+    }
+    return nrel;
+}
+
+// One tile's shapes (shapes_near_tile) and how its pixels are sampled.
+struct TileScene {
+    const CameraModel& camera;
+    const PixelRays& rays;
+    const PlaneMap& pm;
+    const PixelSamples& samples;
+    const ShapeList& shapes;
+    const std::uint16_t* rel;
+    int nrel;
+    double panel;
+    bool supersample_all;
+
+    double reflectance(double X, double Y) const { return eval_radiance(shapes, rel, nrel, X, Y, panel); }
+    // Whether a shape's boundary passes within ρ of the plane point (X, Y).
+    bool boundary_within(double X, double Y, double rho) const {
+        for (int k = 0; k < nrel; ++k) {
+            const Shape& s = shapes.items[rel[static_cast<std::size_t>(k)]];
+            const double dx = X - s.x, dy = Y - s.y, lim = s.bound + rho;
+            if (dx * dx + dy * dy > lim * lim) continue;
+            if (boundary_distance(s, X, Y) <= rho) return true;
+        }
+        return false;
+    }
+    // Pixel (i, j)'s mean reflectance from its centre's plane point and footprint radius ρ
+    // (map_band_to_plane): the centre's where no boundary comes near, else supersampled.
+    double pixel_reflectance(int i, int j, double X, double Y, double rho) const {
+        const bool sky = rho < 0.0;
+        const bool valid = rho >= 0.0 && rho < kInf;
+        if (sky && !supersample_all) return panel;
+        if (!supersample_all && valid && !boundary_within(X, Y, rho)) return reflectance(X, Y);
+        const auto at = [this](double PX, double PY) { return reflectance(PX, PY); };
+        if (valid) {
+            const std::size_t idx = 2 * (static_cast<std::size_t>(j) * rays.width + i);
+            return pixel_mean_near_centre(camera, samples, pm, i, j, rays.centres[idx], rays.centres[idx + 1], panel, at);
+        }
+        return pixel_mean_exact(camera, samples, pm, i, j, panel, at);
+    }
+};
+
+// The light falling on pixel (i, j), relative to full: the image-wide ramp or the local one
+// (SceneParams::shading_half_extent_px), times the vignetting.
+class PixelLight {
+public:
+    PixelLight(const SceneParams& scene, int W, int H)
+        : scene_(scene),
+          ramp_(W, H, scene.shading, scene.shading_dir),
+          local_ramp_(scene.shading_half_extent_px > 0.0),
+          vignette_scale_(std::clamp(scene.vignetting, 0.0, 1.0) /
+                          (ramp_.half_w * ramp_.half_w + ramp_.half_h * ramp_.half_h)) {}
+    double factor(int i, int j) const {
+        const double hw = ramp_.half_w, hh = ramp_.half_h;
+        double f = local_ramp_ ? 1.0 + scene_.shading * std::clamp(((i - scene_.shading_centre_px[0]) * ramp_.cs +
+                                                                    (j - scene_.shading_centre_px[1]) * ramp_.sn) /
+                                                                       scene_.shading_half_extent_px,
+                                                                   -1.0, 1.0)
+                               : ramp_.factor(i, j);
+        if (vignette_scale_ > 0.0) f *= 1.0 - vignette_scale_ * ((i - hw) * (i - hw) + (j - hh) * (j - hh));
+        return f;
+    }
+
+private:
+    const SceneParams& scene_;
+    ImageRamp ramp_;
+    bool local_ramp_;
+    double vignette_scale_;
+};
+
+// The occluder, in front of everything: its coverage of each pixel from the signed distance (a
+// box filter of the edge), blended over the radiance (W × H) towards `level`.
+void draw_occluder(const ImageOccluder& oc, double level, float* radiance, int W, int H) {
+    const double reach = std::hypot(oc.half_length_px, oc.half_width_px) + 1.0;
+    const int u0 = std::max(0, static_cast<int>(std::floor(oc.u_px - reach)));
+    const int u1 = std::min(W - 1, static_cast<int>(std::ceil(oc.u_px + reach)));
+    const int v0 = std::max(0, static_cast<int>(std::floor(oc.v_px - reach)));
+    const int v1 = std::min(H - 1, static_cast<int>(std::ceil(oc.v_px + reach)));
+    for (int j = v0; j <= v1; ++j) {
+        float* rad_row = radiance + static_cast<std::size_t>(j) * W;
+        for (int i = u0; i <= u1; ++i) {
+            const double cover = std::clamp(0.5 - oc.signed_distance_px(i, j), 0.0, 1.0);
+            if (cover > 0.0) rad_row[i] = static_cast<float>(rad_row[i] + cover * (level - rad_row[i]));
+        }
+    }
+}
+
+// Motion blur of `img` (W × H) in place: the mean of the image shifted along the segment
+// −m/2 … +m/2, m = (mu, mv) px (samples ≤ ¼ px apart, bilinear, border clamp); `tmp` holds W × H.
+void motion_blur(float* img, float* tmp, int W, int H, double mu, double mv) {
+    const std::size_t npix = static_cast<std::size_t>(W) * H;
+    const double mlen = norm2d(mu, mv);
+    if (!(std::isfinite(mlen) && mlen > 1e-6)) return;
+    const int n = std::clamp(static_cast<int>(std::ceil(mlen / 0.25)) + 1, 2, kMaxMotionSamples);
+    std::fill(tmp, tmp + npix, 0.0f);
+    const float wk = 1.0f / static_cast<float>(n);
+    for (int k = 0; k < n; ++k) {
+        const double t = static_cast<double>(k) / (n - 1) - 0.5;
+        const double sx = t * mu, sy = t * mv;
+        const double fx0 = std::floor(sx), fy0 = std::floor(sy);
+        const int ix = static_cast<int>(fx0), iy = static_cast<int>(fy0);
+        const float ax = static_cast<float>(sx - fx0), ay = static_cast<float>(sy - fy0);
+        const float w00 = wk * (1 - ax) * (1 - ay), w10 = wk * ax * (1 - ay);
+        const float w01 = wk * (1 - ax) * ay, w11 = wk * ax * ay;
+        for (int j = 0; j < H; ++j) {
+            const float* r0 = img + static_cast<std::size_t>(std::clamp(j + iy, 0, H - 1)) * W;
+            const float* r1 = img + static_cast<std::size_t>(std::clamp(j + iy + 1, 0, H - 1)) * W;
+            float* dst = tmp + static_cast<std::size_t>(j) * W;
+            for (int i = 0; i < W; ++i) {
+                const int x0 = std::clamp(i + ix, 0, W - 1), x1 = std::clamp(i + ix + 1, 0, W - 1);
+                dst[i] += w00 * r0[x0] + w10 * r0[x1] + w01 * r1[x0] + w11 * r1[x1];
+            }
+        }
+    }
+    std::copy(tmp, tmp + npix, img);
+}
+
 }  // namespace
 
 double ImageOccluder::signed_distance_px(double u, double v) const {
@@ -300,17 +511,16 @@ SyntheticRenderer::SyntheticRenderer(const CameraModel& camera, const TargetMode
     const int W = camera_.width, H = camera_.height;
     if (W <= 0 || H <= 0) throw std::invalid_argument("SyntheticRenderer: empty camera");
     radiance_.assign(static_cast<std::size_t>(W) * H, 0.0f);
-    const std::size_t band = 2 * static_cast<std::size_t>(W + 1) * (kTile + 1) + 3 * static_cast<std::size_t>(W) * kTile;
-    const std::size_t line = static_cast<std::size_t>(std::max(W, H)) + 2 * kMaxDefocusRadiusPx + 2;
-    scratch_.assign(std::max(band, static_cast<std::size_t>(W) * H) + line, 0.0f);
+    // The band's plane points (render_radiance), or the defocus's and motion blur's image, then
+    // the defocus's line.
+    scratch_.assign(std::max(band_floats(W), static_cast<std::size_t>(W) * H) + defocus_line_floats(W, H, kMaxDefocusRadiusPx),
+                    0.0f);
 }
 
 RenderTruth SyntheticRenderer::truth(const SceneParams& scene) const {
     RenderTruth out;
     out.T_camera_target = scene.T_camera_target;
-    const int W = camera_.width, H = camera_.height;
     const double ro = target_.ring_outer_radius_mm();
-    const bool distorted = camera_.has_distortion();
     // Second moments of a regular 64-gon inscribed in an ellipse are (2 + cos(2π/64))/3 of the
     // ellipse's (exactly under affine maps): correct for it.
     const double polygon_factor = std::sqrt((2.0 + std::cos(2.0 * kPi / kCirclePoints)) / 3.0);
@@ -326,8 +536,7 @@ RenderTruth SyntheticRenderer::truth(const SceneParams& scene) const {
         bool all_front = Pc.z() > 0.0;
         std::array<Eigen::Vector2d, kCirclePoints> poly;
         for (int k = 0; k < kCirclePoints; ++k) {
-            const double a = 2.0 * kPi * k / kCirclePoints;
-            const Eigen::Vector3d Q = scene.T_camera_target * (P + Eigen::Vector3d(ro * std::cos(a), ro * std::sin(a), 0.0));
+            const Eigen::Vector3d Q = circle_point_in_camera(scene.T_camera_target, P, ro, k, kCirclePoints);
             if (!(Q.z() > 0.0)) {
                 visible = false;
                 all_front = false;
@@ -336,12 +545,7 @@ RenderTruth SyntheticRenderer::truth(const SceneParams& scene) const {
             const Eigen::Vector2d xn(Q.x() / Q.z(), Q.y() / Q.z());
             const Eigen::Vector2d uv = camera_.pixel_from_normalized(xn);
             poly[static_cast<std::size_t>(k)] = uv;
-            if (!(uv.x() >= 1.0 && uv.x() <= W - 2.0 && uv.y() >= 1.0 && uv.y() <= H - 2.0)) visible = false;
-            if (visible && distorted) {
-                // Beyond the lens's fold a point can project back into the image: reject it.
-                Eigen::Vector2d back;
-                if (!camera_.normalized_from_pixel(uv, back) || (back - xn).norm() > 1e-7) visible = false;
-            }
+            if (visible && !seen_in_image(camera_, xn, uv)) visible = false;
         }
         if (visible && scene.occluder.active()) {
             // Touched: the centre or an outline vertex within reach of the rectangle. The reach
@@ -394,9 +598,7 @@ RenderTruth SyntheticRenderer::truth(const SceneParams& scene) const {
 }
 
 RenderTruth SyntheticRenderer::render(const SceneParams& scene, MutableImageView out) {
-    const int W = camera_.width, H = camera_.height;
-    if (out.data == nullptr || out.width != W || out.height != H || out.stride < W)
-        throw std::invalid_argument("SyntheticRenderer::render: output must be camera.width x camera.height");
+    require_camera_sized(camera_, out, "SyntheticRenderer::render");
     RenderTruth result = truth(scene);
     render_radiance(scene);
     quantize_with_noise(radiance_.data(), scene.noise_sigma, scene.seed, out);
@@ -405,12 +607,10 @@ RenderTruth SyntheticRenderer::render(const SceneParams& scene, MutableImageView
 
 RenderTruth SyntheticRenderer::render_exposure(const SceneParams& mid, std::span<const SceneParams> parts,
                                                MutableImageView out) {
-    const int W = camera_.width, H = camera_.height;
-    if (out.data == nullptr || out.width != W || out.height != H || out.stride < W)
-        throw std::invalid_argument("SyntheticRenderer::render_exposure: output must be camera.width x camera.height");
+    require_camera_sized(camera_, out, "SyntheticRenderer::render_exposure");
     if (parts.size() <= 1) return render(parts.empty() ? mid : parts[0], out);
     RenderTruth result = truth(mid);
-    const std::size_t npix = static_cast<std::size_t>(W) * H;
+    const std::size_t npix = static_cast<std::size_t>(camera_.width) * camera_.height;
     exposure_.assign(npix, 0.0f);
     const float w = 1.0f / static_cast<float>(parts.size());
     for (const SceneParams& part : parts) {
@@ -423,265 +623,43 @@ RenderTruth SyntheticRenderer::render_exposure(const SceneParams& mid, std::span
 
 void SyntheticRenderer::render_radiance(const SceneParams& scene) {
     const int W = camera_.width, H = camera_.height;
-
     const PlaneMap pm(scene.T_camera_target);
-    const CardRect card = card_rect(target_, scene.card_margin_mm);
-    const double panel = scene.panel_level;
-
-    // The painter's list: panel shapes, the card, the rings.
     ShapeList shapes;
-    build_panel_shapes(scene, camera_, target_, rays_.centres, pm, card, shapes);
-    shapes.push(make_box(0.5 * (card.x0 + card.x1), 0.5 * (card.y0 + card.y1), 0.0, 0.5 * (card.x1 - card.x0),
-                         0.5 * (card.y1 - card.y0), 1.0));
-    {
-        const double ro = target_.ring_outer_radius_mm(), ri = target_.ring_inner_radius_mm();
-        const double ink = std::clamp(1.0 - scene.contrast, 0.0, 1.0);
-        for (int i = 0; i < kTargetPoints; ++i) {
-            if (!scene.ring_present[static_cast<std::size_t>(i)]) continue;
-            const Eigen::Vector3d& P = target_.points_mm[static_cast<std::size_t>(i)];
-            shapes.push(make_ring(P.x(), P.y(), ro, P.x(), P.y(), ri, ink, 1.0));
-        }
-    }
-
+    build_painter_list(scene, target_, rays_, pm, shapes);
     const PixelSamples samples(scene.supersample, kMaxSupersample);
-    const int S = samples.n;
-    const auto& offs = samples.offsets;
-    const double inv_samples = samples.inv_count;
-
-    const ImageRamp ramp(W, H, scene.shading, scene.shading_dir);
-    const double sc = ramp.cs, ss = ramp.sn, hw = ramp.half_w, hh = ramp.half_h;
+    const PixelLight light(scene, W, H);
     const double gain = scene.white_level - scene.black_level;
-    const bool local_ramp = scene.shading_half_extent_px > 0.0;
-    const double vignette_scale = std::clamp(scene.vignetting, 0.0, 1.0) / (hw * hw + hh * hh);
 
     float* corner_pts = scratch_.data();  // (kTile + 1) rows × (W + 1) × (X, Y)
     float* centre_pts = corner_pts + 2 * static_cast<std::size_t>(W + 1) * (kTile + 1);  // kTile × W × (X, Y, ρ)
-    const float nanf = std::numeric_limits<float>::quiet_NaN();
-
     std::array<std::uint16_t, kMaxShapes> rel{};
     for (int j0 = 0; j0 < H; j0 += kTile) {
         const int rows = std::min(kTile, H - j0);
-        // Plane points of the band's pixel corners.
-        for (int r = 0; r <= rows; ++r) {
-            const float* ray = &rays_.corners[2 * static_cast<std::size_t>(j0 + r) * (W + 1)];
-            float* dst = corner_pts + 2 * static_cast<std::size_t>(r) * (W + 1);
-            for (int i = 0; i <= W; ++i) {
-                double X, Y;
-                if (!std::isnan(ray[2 * i]) && pm.map(ray[2 * i], ray[2 * i + 1], X, Y)) {
-                    dst[2 * i] = static_cast<float>(X);
-                    dst[2 * i + 1] = static_cast<float>(Y);
-                } else {
-                    // (NaN, +∞): the ray misses the plane; (NaN, NaN): no ray (beyond the fold).
-                    dst[2 * i] = nanf;
-                    dst[2 * i + 1] = std::isnan(ray[2 * i]) ? nanf : kInf;
-                }
-            }
-        }
-        // Pixel centres and footprint radii ρ (∞: the pixel needs the careful path).
-        for (int r = 0; r < rows; ++r) {
-            const float* ray = &rays_.centres[2 * static_cast<std::size_t>(j0 + r) * W];
-            const float* c0 = corner_pts + 2 * static_cast<std::size_t>(r) * (W + 1);
-            const float* c1 = c0 + 2 * (W + 1);
-            float* dst = centre_pts + 3 * static_cast<std::size_t>(r) * W;
-            for (int i = 0; i < W; ++i) {
-                double X, Y;
-                float rho = kInf;
-                if (!std::isnan(ray[2 * i]) && pm.map(ray[2 * i], ray[2 * i + 1], X, Y)) {
-                    const double p00x = c0[2 * i], p00y = c0[2 * i + 1], p10x = c0[2 * i + 2], p10y = c0[2 * i + 3];
-                    const double p01x = c1[2 * i], p01y = c1[2 * i + 1], p11x = c1[2 * i + 2], p11y = c1[2 * i + 3];
-                    if (!std::isnan(p00x) && !std::isnan(p10x) && !std::isnan(p01x) && !std::isnan(p11x)) {
-                        const double d2 = std::max(std::max((p00x - X) * (p00x - X) + (p00y - Y) * (p00y - Y),
-                                                            (p10x - X) * (p10x - X) + (p10y - Y) * (p10y - Y)),
-                                                   std::max((p01x - X) * (p01x - X) + (p01y - Y) * (p01y - Y),
-                                                            (p11x - X) * (p11x - X) + (p11y - Y) * (p11y - Y)));
-                        // Curvature of the map over the pixel: the edge vectors' change and the
-                        // centre's offset from the corners' mean (all zero for an affine map).
-                        const double nl = norm2d((p10x - p00x) - (p11x - p01x), (p10y - p00y) - (p11y - p01y)) +
-                                          norm2d((p01x - p00x) - (p11x - p10x), (p01y - p00y) - (p11y - p10y)) +
-                                          4.0 * norm2d(0.25 * (p00x + p10x + p01x + p11x) - X,
-                                                           0.25 * (p00y + p10y + p01y + p11y) - Y);
-                        const double md = std::sqrt(d2);
-                        rho = static_cast<float>(1.25 * md + 2.0 * nl + 1e-6 * (1.0 + std::abs(X) + std::abs(Y)));
-                    }
-                } else {
-                    X = Y = 0.0;
-                    // Centre and corners all miss the plane: the pixel lies beyond the plane's
-                    // horizon (a straight line of the undistorted image), all panel level.
-                    if (!std::isnan(ray[2 * i]) && c0[2 * i + 1] == kInf && c0[2 * i + 3] == kInf &&
-                        c1[2 * i + 1] == kInf && c1[2 * i + 3] == kInf)
-                        rho = -1.0f;
-                }
-                dst[3 * i] = static_cast<float>(X);
-                dst[3 * i + 1] = static_cast<float>(Y);
-                dst[3 * i + 2] = rho;
-            }
-        }
-        // Tiles.
+        map_band_to_plane(rays_, pm, j0, rows, corner_pts, centre_pts);
         for (int i0 = 0; i0 < W; i0 += kTile) {
             const int cols = std::min(kTile, W - i0);
-            // The tile's plane disk: around a valid centre, covering every pixel's footprint disk.
-            double ax = 0.0, ay = 0.0;
-            bool have_anchor = false, all_valid = true;
-            {
-                const int rm = rows / 2, cm = cols / 2;
-                const float* p = centre_pts + 3 * (static_cast<std::size_t>(rm) * W + i0 + cm);
-                if (p[2] >= 0.0f && p[2] < kInf) {
-                    ax = p[0];
-                    ay = p[1];
-                    have_anchor = true;
-                }
-            }
-            double R = 0.0;
-            for (int r = 0; r < rows && all_valid; ++r)
-                for (int c = 0; c < cols; ++c) {
-                    const float* p = centre_pts + 3 * (static_cast<std::size_t>(r) * W + i0 + c);
-                    if (p[2] < 0.0f && !scene.supersample_all) continue;  // beyond the horizon
-                    if (!(p[2] >= 0.0f && p[2] < kInf)) {
-                        all_valid = false;
-                        break;
-                    }
-                    if (!have_anchor) {
-                        ax = p[0];
-                        ay = p[1];
-                        have_anchor = true;
-                    }
-                    R = std::max(R, norm2d(p[0] - ax, p[1] - ay) + p[2]);
-                }
-            int nrel = 0;
-            for (int k = 0; k < shapes.n; ++k) {
-                const Shape& s = shapes.items[static_cast<std::size_t>(k)];
-                if (!all_valid || norm2d(s.x - ax, s.y - ay) <= s.bound + R)
-                    rel[static_cast<std::size_t>(nrel++)] = static_cast<std::uint16_t>(k);
-            }
-
+            const int nrel = shapes_near_tile(shapes, centre_pts, W, i0, rows, cols, scene.supersample_all, rel.data());
+            const TileScene tile{camera_, rays_, pm, samples, shapes, rel.data(), nrel, scene.panel_level,
+                                 scene.supersample_all};
             for (int r = 0; r < rows; ++r) {
                 const int j = j0 + r;
                 float* rad_row = radiance_.data() + static_cast<std::size_t>(j) * W;
                 for (int c = 0; c < cols; ++c) {
                     const int i = i0 + c;
                     const float* p = centre_pts + 3 * (static_cast<std::size_t>(r) * W + i);
-                    const double X = p[0], Y = p[1], rho = p[2];
-                    const bool sky = rho < 0.0;
-                    const bool valid = rho >= 0.0 && rho < kInf;
-                    bool need = scene.supersample_all || !valid;
-                    if (!need) {
-                        for (int k = 0; k < nrel; ++k) {
-                            const Shape& s = shapes.items[rel[static_cast<std::size_t>(k)]];
-                            const double dx = X - s.x, dy = Y - s.y, lim = s.bound + rho;
-                            if (dx * dx + dy * dy > lim * lim) continue;
-                            if (boundary_distance(s, X, Y) <= rho) {
-                                need = true;
-                                break;
-                            }
-                        }
-                    }
-                    double refl;
-                    if (sky && !scene.supersample_all) {
-                        refl = panel;
-                    } else if (!need) {
-                        refl = eval_radiance(shapes, rel.data(), nrel, X, Y, panel);
-                    } else if (valid) {
-                        const std::size_t idx = 2 * (static_cast<std::size_t>(j) * W + i);
-                        const LocalUndistortion local(camera_, rays_.centres[idx], rays_.centres[idx + 1]);
-                        double sum = 0.0;
-                        for (int sy = 0; sy < S; ++sy) {
-                            const double vd = (j + offs[static_cast<std::size_t>(sy)] - camera_.cy) / camera_.fy;
-                            for (int sx = 0; sx < S; ++sx) {
-                                const double ud = (i + offs[static_cast<std::size_t>(sx)] - camera_.cx) / camera_.fx;
-                                double x, y;
-                                local.ray(ud, vd, x, y);
-                                double PX, PY;
-                                sum += pm.map(x, y, PX, PY) ? eval_radiance(shapes, rel.data(), nrel, PX, PY, panel)
-                                                            : panel;
-                            }
-                        }
-                        refl = sum * inv_samples;
-                    } else {
-
-                        // The careful path: full Newton per sample (pixels at the lens's fold or
-                        // touching the plane's horizon).
-                        double sum = 0.0;
-                        Eigen::Vector2d xy;
-                        for (int sy = 0; sy < S; ++sy)
-                            for (int sx = 0; sx < S; ++sx) {
-                                const Eigen::Vector2d uv(i + offs[static_cast<std::size_t>(sx)],
-                                                         j + offs[static_cast<std::size_t>(sy)]);
-                                double PX, PY;
-                                const bool hit = camera_.normalized_from_pixel(uv, xy) && xy.allFinite() &&
-                                                 pm.map(xy.x(), xy.y(), PX, PY);
-                                sum += hit ? eval_radiance(shapes, rel.data(), nrel, PX, PY, panel) : panel;
-                            }
-                        refl = sum * inv_samples;
-                    }
-                    double shade_factor = ramp.factor(i, j);
-                    if (local_ramp)
-                        shade_factor = 1.0 + scene.shading * std::clamp(((i - scene.shading_centre_px[0]) * sc +
-                                                                          (j - scene.shading_centre_px[1]) * ss) /
-                                                                             scene.shading_half_extent_px,
-                                                                         -1.0, 1.0);
-                    if (vignette_scale > 0.0)
-                        shade_factor *= 1.0 - vignette_scale * ((i - hw) * (i - hw) + (j - hh) * (j - hh));
-                    rad_row[i] = static_cast<float>(scene.black_level + gain * refl * shade_factor);
+                    const double refl = tile.pixel_reflectance(i, j, p[0], p[1], p[2]);
+                    rad_row[i] = static_cast<float>(scene.black_level + gain * refl * light.factor(i, j));
                 }
             }
         }
     }
 
-    // The occluder, in front of everything: its coverage of each pixel from the signed
-    // distance (a box filter of the edge), blended over the scene.
-    if (scene.occluder.active()) {
-        const ImageOccluder& oc = scene.occluder;
-        const double reach = std::hypot(oc.half_length_px, oc.half_width_px) + 1.0;
-        const int u0 = std::max(0, static_cast<int>(std::floor(oc.u_px - reach)));
-        const int u1 = std::min(W - 1, static_cast<int>(std::ceil(oc.u_px + reach)));
-        const int v0 = std::max(0, static_cast<int>(std::floor(oc.v_px - reach)));
-        const int v1 = std::min(H - 1, static_cast<int>(std::ceil(oc.v_px + reach)));
-        const double level = scene.black_level + gain * oc.reflectance;
-        for (int j = v0; j <= v1; ++j) {
-            float* rad_row = radiance_.data() + static_cast<std::size_t>(j) * W;
-            for (int i = u0; i <= u1; ++i) {
-                const double cover = std::clamp(0.5 - oc.signed_distance_px(i, j), 0.0, 1.0);
-                if (cover > 0.0) rad_row[i] = static_cast<float>(rad_row[i] + cover * (level - rad_row[i]));
-            }
-        }
-    }
-
-    float* img = radiance_.data();
+    if (scene.occluder.active())
+        draw_occluder(scene.occluder, scene.black_level + gain * scene.occluder.reflectance, radiance_.data(), W, H);
     float* tmp = scratch_.data();
-    const std::size_t npix = static_cast<std::size_t>(W) * H;
-    float* line = scratch_.data() + std::max(npix, 2 * static_cast<std::size_t>(W + 1) * (kTile + 1) +
-                                                       3 * static_cast<std::size_t>(W) * kTile);
-
-    defocus_gaussian(img, W, H, scene.blur_sigma_px, kMaxDefocusRadiusPx, tmp, line);
-
-    // Motion blur: the mean of the image shifted along the segment −m/2 … +m/2 (samples ≤ ¼ px
-    // apart, bilinear, border clamp).
-    const double mu = scene.motion_blur_px[0], mv = scene.motion_blur_px[1];
-    const double mlen = norm2d(mu, mv);
-    if (std::isfinite(mlen) && mlen > 1e-6) {
-        const int n = std::clamp(static_cast<int>(std::ceil(mlen / 0.25)) + 1, 2, kMaxMotionSamples);
-        std::fill(tmp, tmp + npix, 0.0f);
-        const float wk = 1.0f / static_cast<float>(n);
-        for (int k = 0; k < n; ++k) {
-            const double t = static_cast<double>(k) / (n - 1) - 0.5;
-            const double sx = t * mu, sy = t * mv;
-            const double fx0 = std::floor(sx), fy0 = std::floor(sy);
-            const int ix = static_cast<int>(fx0), iy = static_cast<int>(fy0);
-            const float ax = static_cast<float>(sx - fx0), ay = static_cast<float>(sy - fy0);
-            const float w00 = wk * (1 - ax) * (1 - ay), w10 = wk * ax * (1 - ay);
-            const float w01 = wk * (1 - ax) * ay, w11 = wk * ax * ay;
-            for (int j = 0; j < H; ++j) {
-                const float* r0 = img + static_cast<std::size_t>(std::clamp(j + iy, 0, H - 1)) * W;
-                const float* r1 = img + static_cast<std::size_t>(std::clamp(j + iy + 1, 0, H - 1)) * W;
-                float* dst = tmp + static_cast<std::size_t>(j) * W;
-                for (int i = 0; i < W; ++i) {
-                    const int x0 = std::clamp(i + ix, 0, W - 1), x1 = std::clamp(i + ix + 1, 0, W - 1);
-                    dst[i] += w00 * r0[x0] + w10 * r0[x1] + w01 * r1[x0] + w11 * r1[x1];
-                }
-            }
-        }
-        std::copy(tmp, tmp + npix, img);
-    }
+    float* line = scratch_.data() + std::max(static_cast<std::size_t>(W) * H, band_floats(W));
+    defocus_gaussian(radiance_.data(), W, H, scene.blur_sigma_px, kMaxDefocusRadiusPx, tmp, line);
+    motion_blur(radiance_.data(), tmp, W, H, scene.motion_blur_px[0], scene.motion_blur_px[1]);
 }
 
 }  // namespace teleaid
