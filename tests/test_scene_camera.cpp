@@ -98,6 +98,12 @@ TEST(SceneConfig, EveryMalformedKeyNamesFileLineAndKey) {
     auto b2 = parse_config("[scene_source]\nbuffers = 2\n", "b2.toml");
     ASSERT_FALSE(b2.ok());
     EXPECT_NE(b2.message().find("b2.toml:2: key 'scene_source.buffers': must be >= 3"), std::string::npos) << b2.message();
+    // A live camera needs the stall to come back from vanishing (files and the synthetic one do not).
+    auto b3 = parse_config("[scene_source]\nkind = \"v4l2\"\nstall_ms = 0\n", "b3.toml");
+    ASSERT_FALSE(b3.ok());
+    EXPECT_NE(b3.message().find("b3.toml:3: key 'scene_source.stall_ms': must be > 0 for a V4L2 scene camera"), std::string::npos)
+        << b3.message();
+    EXPECT_TRUE(parse_config("[scene_source]\nkind = \"y4m\"\npath = \"s.y4m\"\nstall_ms = 0\n", "b4.toml").ok());
 }
 
 // ---------------------------------------------------------------- colour layouts
@@ -547,9 +553,9 @@ TEST(SceneCapture, ALiveCameraMissingAtStartIsRetriedWithTheBackoffAndSaidOnce) 
 
 // A live scene camera that vanishes is reopened by ReopeningSource with the backoff, which
 // waits until every frame is back: the display gives its picture back while the sign shows.
-// Disabled: passes in Release, but under ASan the camera is never reopened (ReopeningSource
-// still waits for a frame it counts as held; a real bug, not yet found). See the branch's report.
-TEST(SceneCapture, DISABLED_AVanishedLiveCameraIsReopenedOnceTheDisplayHasGivenItsFrameBack) {
+// The pictures counted are those after the reopen (a slow machine may show the stall sign
+// before the camera fails, which says nothing about the reopen).
+TEST(SceneCapture, AVanishedLiveCameraIsReopenedOnceTheDisplayHasGivenItsFrameBack) {
     test::LogCapture log;
     auto owned = std::make_unique<ScriptedSceneSource>(10, ScriptedSceneSource::Then::kFailOnce);
     ScriptedSceneSource* source = owned.get();
@@ -564,7 +570,10 @@ TEST(SceneCapture, DISABLED_AVanishedLiveCameraIsReopenedOnceTheDisplayHasGivenI
     WristPipeline wp(&sink);
     scene.start();
     ASSERT_TRUE(wp.pipeline->start().ok());
-    ASSERT_TRUE(eventually([&] { return sink.pictures_after_sign.load() > 5; })) << "never reopened";
+    ASSERT_TRUE(eventually([&] { return source->starts.load() >= 2; })) << "never reopened";
+    const int at_reopen = sink.pictures.load();
+    ASSERT_TRUE(eventually([&] { return sink.pictures.load() > at_reopen + 5; })) << "no picture after the reopen";
+    EXPECT_GT(sink.signs_seen.load(), 0) << "the scene area never said the camera was lost";
     wp.pipeline->stop();
     scene.stop();
     EXPECT_EQ(source->starts.load(), 2);

@@ -69,6 +69,13 @@ void read_scene_source_section(Reader& r, const Section& s, Config& cfg) {
     // The display thread holds one frame and the ring a few more: fewer than 3 would starve it.
     if (!r.failed() && p.source.buffers < 3)
         r.fail_key(r.line_of(s, "buffers"), s, "buffers", "must be >= 3 for the scene camera (one shown, one arriving, one spare)");
+    // A vanished camera is reopened only once every frame is back, and the display gives its
+    // picture back when no new one has come for stall_ms: with 0 it would hold the last picture,
+    // frozen and without the sign, for ever.
+    if (!r.failed() && p.source.kind == SourceParams::Kind::v4l2 && p.source.stall_ms == 0)
+        r.fail_key(r.line_of(s, "stall_ms"), s, "stall_ms",
+                   "must be > 0 for a V4L2 scene camera: a camera that vanishes is reopened only after the display has given "
+                   "its picture back, which it does after stall_ms without a new one");
     r.integer(s, "width", p.width, 16, 8192);
     r.integer(s, "height", p.height, 16, 8192);
     r.number(s, "behind_mm", p.behind_mm, kAny);
