@@ -89,7 +89,8 @@ OpenCvResult opencv_calibrate(const std::vector<CalibrationView>& views, const G
 }
 
 std::array<double, kCalibParams> params_of(const CameraModel& c) {
-    return {c.fx, c.fy, c.cx, c.cy, c.distortion[0], c.distortion[1], c.distortion[2], c.distortion[3], c.distortion[4]};
+    return {c.fx,           c.fy, c.cx, c.cy, c.distortion[0], c.distortion[1], c.distortion[2], c.distortion[3],
+            c.distortion[4]};
 }
 
 struct Comparison {
@@ -117,19 +118,19 @@ Comparison compare(const char* model, const CalibrationResult& t, const OpenCvRe
         const double in_sd = std::abs(diff) / sd, ratio = t.stddev[i] / o.stddev[i];
         out.worst_diff_sd = std::max(out.worst_diff_sd, std::isfinite(in_sd) ? in_sd : 1e9);
         // 2 %: the two solvers stop at slightly different points, and J^T J is taken there.
-        out.sd_explained = out.sd_explained && (std::abs(ratio - 1.0) < 0.02 || std::abs(ratio / old_ratio - 1.0) < 0.02);
+        out.sd_explained =
+            out.sd_explained && (std::abs(ratio - 1.0) < 0.02 || std::abs(ratio / old_ratio - 1.0) < 0.02);
         const bool px = p <= kCy;  // pixels: 3 decimals; distortion: 5
         std::printf(px ? "| %s | %.3f | %.4f ± %.4f | %.4f ± %.4f | %+.2e | %.3f | %.3f |\n"
                        : "| %s | %.5f | %.6f ± %.6f | %.6f ± %.6f | %+.2e | %.3f | %.3f |\n",
-                    kCalibParamNames[p], truth_v[i], tv[i], t.stddev[i], o.value[i], o.stddev[i], diff, in_sd,
-                    ratio);
+                    kCalibParamNames[p], truth_v[i], tv[i], t.stddev[i], o.value[i], o.stddev[i], diff, in_sd, ratio);
     }
     std::printf("| RMS px | | %.5f | %.5f | %+.2e | | |\n", t.rms_px, o.rms_px, t.rms_px - o.rms_px);
-    if (t.outliers > 0)
-        std::printf("note: teleaid dropped %d outlier(s) that OpenCV was given\n", t.outliers);
-    std::printf("sd ratio teleaid/OpenCV: 1 with OpenCV >= 4.8's sigma^2 = SSR/(2N - p), %.3f with the older "
-                "SSR/(N - p) (N = %d points, p = %d parameters)\n",
-                old_ratio, t.points, free_params);
+    if (t.outliers > 0) std::printf("note: teleaid dropped %d outlier(s) that OpenCV was given\n", t.outliers);
+    std::printf(
+        "sd ratio teleaid/OpenCV: 1 with OpenCV >= 4.8's sigma^2 = SSR/(2N - p), %.3f with the older "
+        "SSR/(N - p) (N = %d points, p = %d parameters)\n",
+        old_ratio, t.points, free_params);
     return out;
 }
 
@@ -149,10 +150,14 @@ int main(int argc, char** argv) {
     double max_diff_sd = 1.0;
     for (int a = 1; a < argc; ++a) {
         const bool has_value = a + 1 < argc;
-        if (!std::strcmp(argv[a], "--views") && has_value) views = std::atoi(argv[++a]);
-        else if (!std::strcmp(argv[a], "--seed") && has_value) seed = std::strtoull(argv[++a], nullptr, 10);
-        else if (!std::strcmp(argv[a], "--max-diff-sd") && has_value) max_diff_sd = std::atof(argv[++a]);
-        else return usage();
+        if (!std::strcmp(argv[a], "--views") && has_value)
+            views = std::atoi(argv[++a]);
+        else if (!std::strcmp(argv[a], "--seed") && has_value)
+            seed = std::strtoull(argv[++a], nullptr, 10);
+        else if (!std::strcmp(argv[a], "--max-diff-sd") && has_value)
+            max_diff_sd = std::atof(argv[++a]);
+        else
+            return usage();
     }
     if (views < 3 || views > 100 || !(max_diff_sd > 0.0)) return usage();
     cv::setNumThreads(1);  // a shared 2-core machine; and the numbers do not depend on threads
@@ -168,9 +173,10 @@ int main(int argc, char** argv) {
             std::fprintf(stderr, "the target is not planar at z = 0\n");
             return 1;
         }
-    std::printf("teleaid vs OpenCV %s calibrateCamera: %d views (+1 without the grid), noise sigma 2, blur 0.8 px, "
-                "%dx%d, pose seed %llu\n",
-                CV_VERSION, views, truth.width, truth.height, static_cast<unsigned long long>(seed));
+    std::printf(
+        "teleaid vs OpenCV %s calibrateCamera: %d views (+1 without the grid), noise sigma 2, blur 0.8 px, "
+        "%dx%d, pose seed %llu\n",
+        CV_VERSION, views, truth.width, truth.height, static_cast<unsigned long long>(seed));
     const auto images = render_views(truth, *target, views, seed);
 
     auto ic = calibrate_images(images, *target, CalibrationOptions{});
@@ -205,17 +211,20 @@ int main(int argc, char** argv) {
 
     // The issue's bars, on teleaid's default model.
     const CameraModel& c = radial.camera;
-    const double fx_err_pct = 100.0 * std::abs(c.fx / truth.fx - 1.0), fy_err_pct = 100.0 * std::abs(c.fy / truth.fy - 1.0);
+    const double fx_err_pct = 100.0 * std::abs(c.fx / truth.fx - 1.0),
+                 fy_err_pct = 100.0 * std::abs(c.fy / truth.fy - 1.0);
     const double pp_err_px = std::hypot(c.cx - truth.cx, c.cy - truth.cy);
     const double k1_err = std::abs(c.distortion[0] - truth.distortion[0]);
-    const bool bars = fx_err_pct <= 0.1 && fy_err_pct <= 0.1 && pp_err_px <= 0.5 && k1_err <= 0.005 && radial.rms_px <= 0.05;
-    std::printf("\nteleaid against the truth (issue 8's bars):\n"
-                "| measure | teleaid | bar |\n|---|---|---|\n"
-                "| fx error | %.4f %% | 0.1 %% |\n| fy error | %.4f %% | 0.1 %% |\n"
-                "| principal point error | %.3f px (cx %+.3f, cy %+.3f) | 0.5 px |\n"
-                "| k1 error | %.5f | 0.005 |\n| k2 error | %.5f | |\n| RMS reprojection | %.4f px | 0.05 px |\n",
-                fx_err_pct, fy_err_pct, pp_err_px, c.cx - truth.cx, c.cy - truth.cy, k1_err,
-                std::abs(c.distortion[1] - truth.distortion[1]), radial.rms_px);
+    const bool bars =
+        fx_err_pct <= 0.1 && fy_err_pct <= 0.1 && pp_err_px <= 0.5 && k1_err <= 0.005 && radial.rms_px <= 0.05;
+    std::printf(
+        "\nteleaid against the truth (issue 8's bars):\n"
+        "| measure | teleaid | bar |\n|---|---|---|\n"
+        "| fx error | %.4f %% | 0.1 %% |\n| fy error | %.4f %% | 0.1 %% |\n"
+        "| principal point error | %.3f px (cx %+.3f, cy %+.3f) | 0.5 px |\n"
+        "| k1 error | %.5f | 0.005 |\n| k2 error | %.5f | |\n| RMS reprojection | %.4f px | 0.05 px |\n",
+        fx_err_pct, fy_err_pct, pp_err_px, c.cx - truth.cx, c.cy - truth.cy, k1_err,
+        std::abs(c.distortion[1] - truth.distortion[1]), radial.rms_px);
 
     const bool same = worst <= max_diff_sd;
     std::printf("\nlargest teleaid - OpenCV difference: %.4f sd (allowed %.2f): %s; sd ratios %s; issue's bars: %s\n",

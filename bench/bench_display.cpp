@@ -10,8 +10,8 @@
 #include <cmath>
 #include <vector>
 
-#include "teleaid/config/config.hpp"
 #include "teleaid/capture/trajectory.hpp"
+#include "teleaid/config/config.hpp"
 #include "teleaid/display/compositor.hpp"
 #include "teleaid/sim/scene_view.hpp"
 
@@ -32,7 +32,8 @@ struct Bench {
             pixels[b].assign(static_cast<std::size_t>(width) * height * format.bytes_per_pixel, 0);
             screens[b] = PixelView{pixels[b].data(), width, height, width * format.bytes_per_pixel, format};
         }
-        const Transform now = make_transform(rotation_from_pitch_yaw_roll({0.1, -0.2, 0.1}), Eigen::Vector3d(20, 10, 450));
+        const Transform now =
+            make_transform(rotation_from_pitch_yaw_roll({0.1, -0.2, 0.1}), Eigen::Vector3d(20, 10, 450));
         aid.track.state = TrackerState::kTrack;
         aid.track.found = true;
         aid.track.points_valid = 0x1F;
@@ -67,21 +68,27 @@ void run(benchmark::State& state, int width, int height, PixelFormat format, int
     // The same picture as a camera's YUYV or NV12 buffer (issue 12: converted where it lies).
     std::vector<std::uint8_t> yuyv(640 * 480 * 2, 100), nv12(640 * 480 * 3 / 2, 100);
     for (int y = 0; y < 480; ++y)
-        for (int x = 0; x < 640; ++x) yuyv[static_cast<std::size_t>(y * 1280 + 2 * x)] = nv12[static_cast<std::size_t>(y * 640 + x)] = scene.luma().row(y)[x];
+        for (int x = 0; x < 640; ++x)
+            yuyv[static_cast<std::size_t>(y * 1280 + 2 * x)] = nv12[static_cast<std::size_t>(y * 640 + x)] =
+                scene.luma().row(y)[x];
     // The synthetic scene camera renders a picture per frame: its cost here too.
     SceneViewRenderer scene_camera(b.config.target, SceneViewOptions{}, Trajectory::home_pose());
     std::uint8_t* cb = scene.chroma();
     std::uint8_t* cr = cb + Yuv420Image::chroma_size(640, 480);
     if (layout == DisplayParams::Layout::paper) {
         switch (scene_layout) {
-            case SceneLayout::kI420: case SceneLayout::kSynthetic: compositor.set_scene(scene.view()); break;
+            case SceneLayout::kI420:
+            case SceneLayout::kSynthetic: compositor.set_scene(scene.view()); break;
             case SceneLayout::kYuyv: compositor.set_scene(YCbCrView::yuyv(yuyv.data(), 640, 480, 1280)); break;
-            case SceneLayout::kNv12: compositor.set_scene(YCbCrView::nv12(nv12.data(), nv12.data() + 640 * 480, 640, 480, 640)); break;
+            case SceneLayout::kNv12:
+                compositor.set_scene(YCbCrView::nv12(nv12.data(), nv12.data() + 640 * 480, 640, 480, 640));
+                break;
         }
     }
     int i = 0;
     for (auto _ : state) {
-        if (scene_layout == SceneLayout::kSynthetic) scene_camera.render(Trajectory::home_pose(), scene.luma().data, cb, cr);
+        if (scene_layout == SceneLayout::kSynthetic)
+            scene_camera.render(Trajectory::home_pose(), scene.luma().data, cb, cr);
         b.aid.error.rotation.yaw = 0.05 * std::sin(0.1 * i);
         b.aid.error.translation_mm.x() = 20.0 * std::cos(0.07 * i);
         b.aid.fps = 30.0 + 0.1 * (i % 10);

@@ -115,7 +115,8 @@ void BM_Pose(benchmark::State& state) {
     const Config c = default_config();
     std::array<Eigen::Vector2d, kTargetPoints> px;
     const Transform T = make_transform(rotation_from_pitch_yaw_roll({0.4, -0.3, 1.0}), Eigen::Vector3d(20, -10, 400));
-    for (int i = 0; i < kTargetPoints; ++i) px[i] = c.camera.project(T * c.target.points_mm[i]) + Eigen::Vector2d(0.02 * i, -0.01 * i);
+    for (int i = 0; i < kTargetPoints; ++i)
+        px[i] = c.camera.project(T * c.target.points_mm[i]) + Eigen::Vector2d(0.02 * i, -0.01 * i);
     PlanarPose pose;
     for (auto _ : state) {
         estimate_planar_pose(c.camera, c.target.points_mm, px, c.detector.pose, pose);
@@ -166,11 +167,21 @@ void BM_TrackStep(benchmark::State& state, TrajectoryKind kind) {
     }
     state.counters["tracked_fraction"] = double(tracked) / double(n);
     const auto& k = tracker.counters();
-    state.counters["from_profile"] =
-        double(k.points_from_profile) / double(std::max<std::uint64_t>(1, k.points_from_profile + k.points_from_window));
+    state.counters["from_profile"] = double(k.points_from_profile) /
+                                     double(std::max<std::uint64_t>(1, k.points_from_profile + k.points_from_window));
 }
-BENCHMARK_CAPTURE(BM_TrackStep, approach, TrajectoryKind::approach)->ArgNames({"rays", "profile"})->Args({16, 1})->Args({16, 0})->Args({32, 1})->Unit(benchmark::kMicrosecond);
-BENCHMARK_CAPTURE(BM_TrackStep, sweep, TrajectoryKind::sweep)->ArgNames({"rays", "profile"})->Args({16, 1})->Args({16, 0})->Args({32, 1})->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(BM_TrackStep, approach, TrajectoryKind::approach)
+    ->ArgNames({"rays", "profile"})
+    ->Args({16, 1})
+    ->Args({16, 0})
+    ->Args({32, 1})
+    ->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(BM_TrackStep, sweep, TrajectoryKind::sweep)
+    ->ArgNames({"rays", "profile"})
+    ->Args({16, 1})
+    ->Args({16, 0})
+    ->Args({32, 1})
+    ->Unit(benchmark::kMicrosecond);
 
 #define SIZES ->Args({640, 480})->Args({1280, 720})->Args({1920, 1080})->Unit(benchmark::kMicrosecond)
 // The worst case of ACQUIRE (issue 16 item 5): a frame full of rings (192 of a calibration grid,
@@ -186,7 +197,8 @@ void BM_DetectCalibrationGrid(benchmark::State& state) {
     }
     GridRenderer renderer(c.camera, grid.value());
     GridScene scene;
-    scene.T_camera_target = make_transform(rotation_from_pitch_yaw_roll({0.087, -0.07, 0.035}), Eigen::Vector3d(-120, -88, 420));
+    scene.T_camera_target =
+        make_transform(rotation_from_pitch_yaw_roll({0.087, -0.07, 0.035}), Eigen::Vector3d(-120, -88, 420));
     Image image(c.camera.width, c.camera.height);
     renderer.render(scene, image.mutable_view());
     Detector detector(c.camera, c.target, c.detector);
@@ -201,7 +213,13 @@ void BM_DetectCalibrationGrid(benchmark::State& state) {
 }
 
 BENCHMARK(BM_Detect) SIZES;
-BENCHMARK(BM_DetectCalibrationGrid)->ArgName("budget_ms")->Arg(8)->Arg(20)->Arg(0)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_DetectCalibrationGrid)
+    ->ArgName("budget_ms")
+    ->Arg(8)
+    ->Arg(20)
+    ->Arg(0)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
 BENCHMARK(BM_Threshold) SIZES;
 BENCHMARK(BM_Components) SIZES;
 BENCHMARK(BM_Ccc) SIZES;

@@ -93,15 +93,15 @@ void expect_sane_summary(const std::string& summary, const std::string& what) {
 
 TEST_F(BenchCli, PrintsTheSummaryAsTheLastLineWithSaneValues) {
     const std::string csv = dir_ + "/frames.csv", png = dir_ + "/plot.png";
-    const BenchRun r = bench("--frames 24 --prerender 3 --warmup 2 --fps 60 --no-compare --fb " + dir_ + "/fb.raw --csv " +
-                      csv + " --plot " + png);
+    const BenchRun r = bench("--frames 24 --prerender 3 --warmup 2 --fps 60 --no-compare --fb " + dir_ +
+                             "/fb.raw --csv " + csv + " --plot " + png);
     ASSERT_EQ(r.status, 0) << r.err;
     const std::string json = last_line(r.out);
     ASSERT_FALSE(json.empty());
     EXPECT_EQ(json.front(), '{');
     EXPECT_EQ(json.back(), '}');
-    for (const char* key : {"\"e2e_us\"", "\"stages\"", "\"frames\"", "\"dropped\"", "\"fps\"", "\"dropped_by\"",
-                            "\"cpu_us_per_frame\""})
+    for (const char* key :
+         {"\"e2e_us\"", "\"stages\"", "\"frames\"", "\"dropped\"", "\"fps\"", "\"dropped_by\"", "\"cpu_us_per_frame\""})
         EXPECT_NE(json.find(key), std::string::npos) << key << " missing in " << json;
     expect_sane_summary(json, "e2e_us");
     for (const char* stage : {"threshold", "components", "ccc", "target", "pose", "vision", "queue", "compose"})

@@ -60,7 +60,8 @@ TEST_F(BlurTest, SmearedRingCentreIsFoundToATenthOfAPixel) {
     BlurredRingMeter meter;
     for (int i = 0; i < kTargetPoints; ++i) {
         BlurredRing ring;
-        ASSERT_TRUE(meter.measure(image.view(), guess_for(t, i, s, Eigen::Vector2d(2.5, -2.0)), BlurredRingLimits{}, ring))
+        ASSERT_TRUE(
+            meter.measure(image.view(), guess_for(t, i, s, Eigen::Vector2d(2.5, -2.0)), BlurredRingLimits{}, ring))
             << i << ": " << meter.reason();
         // The symmetry centre against the projected centre. The corner rings' smear overlaps
         // the smeared card edge 8 mm beyond them, which pulls them by up to ~0.4 px; P5 (mid
@@ -160,7 +161,8 @@ TEST_F(BlurTest, TrackerFollowsTheFastSequenceAtHalfExposure) {
         const SceneParams mid = traj.scene(k, 30.0);
         peak_streak = std::max(peak_streak, std::hypot(mid.motion_blur_px[0], mid.motion_blur_px[1]));
         const int n = traj.exposure_parts(k, 30.0, parts);
-        const RenderTruth t = renderer.render_exposure(mid, std::span<const SceneParams>(parts.data(), n), image.mutable_view());
+        const RenderTruth t =
+            renderer.render_exposure(mid, std::span<const SceneParams>(parts.data(), n), image.mutable_view());
         const TrackResult& r = tracker.process(image.view(), (k + 1) * kFrameNs);
         if (k < 110) continue;  // settle
         ++frames;

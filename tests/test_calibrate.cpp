@@ -37,7 +37,8 @@ const GridTarget& default_target() {
 }
 
 std::string temp_dir(const std::string& name) {
-    const auto dir = std::filesystem::temp_directory_path() / ("teleaid_calib_" + name + "_" + std::to_string(::getpid()));
+    const auto dir =
+        std::filesystem::temp_directory_path() / ("teleaid_calib_" + name + "_" + std::to_string(::getpid()));
     std::filesystem::create_directories(dir);
     return dir.string();
 }
@@ -63,10 +64,12 @@ TEST(GridTarget, DefaultLayoutDecodesEveryBlockUniquely) {
                         // Observed lattice = R^-rot (target − origin) + an arbitrary shift.
                         int x = a, y = b;
                         for (int k = 0; k < (4 - rot) % 4; ++k) std::swap(x, y), x = -x;
-                        cells.push_back(LatticeCell{x + 5, y - 3, t.kind[static_cast<std::size_t>(t.id(r0 + b, c0 + a))]});
+                        cells.push_back(
+                            LatticeCell{x + 5, y - 3, t.kind[static_cast<std::size_t>(t.id(r0 + b, c0 + a))]});
                     }
                 std::vector<Placement> placements;
-                ASSERT_EQ(count_placements(t, cells, &placements), 1) << "block at row " << r0 << " col " << c0 << " rotation " << rot;
+                ASSERT_EQ(count_placements(t, cells, &placements), 1)
+                    << "block at row " << r0 << " col " << c0 << " rotation " << rot;
                 for (std::size_t i = 0; i < cells.size(); ++i) {
                     int col, row;
                     placements[0].apply(cells[i].a, cells[i].b, col, row);
@@ -99,16 +102,18 @@ TEST(GridTarget, TomlRoundTripAndErrors) {
     EXPECT_LT((t.points_mm[static_cast<std::size_t>(t.id(3, 4))]).norm(), 1e-12);
     EXPECT_NEAR(t.points_mm[1].x() - t.points_mm[0].x(), 20.0, 1e-12);
 
-    auto bad = parse_grid_target("[grid]\nrows = 7\ncols = 9\npitch_mm = 20\n[target]\nring_outer_diameter_mm = 14\n"
-                                 "ring_inner_diameter_mm = 7\nspeling = 3\n",
-                                 "bad.toml");
+    auto bad = parse_grid_target(
+        "[grid]\nrows = 7\ncols = 9\npitch_mm = 20\n[target]\nring_outer_diameter_mm = 14\n"
+        "ring_inner_diameter_mm = 7\nspeling = 3\n",
+        "bad.toml");
     ASSERT_FALSE(bad);
     EXPECT_NE(bad.message().find("bad.toml:8"), std::string::npos) << bad.message();
     EXPECT_NE(bad.message().find("speling"), std::string::npos) << bad.message();
     // All circles alike: no numbering is possible, and the loader says so.
-    auto plain = parse_grid_target("[grid]\nrows = 7\ncols = 9\npitch_mm = 20\n[target]\nring_outer_diameter_mm = 14\n"
-                                   "ring_inner_diameter_mm = 7\n",
-                                   "plain.toml");
+    auto plain = parse_grid_target(
+        "[grid]\nrows = 7\ncols = 9\npitch_mm = 20\n[target]\nring_outer_diameter_mm = 14\n"
+        "ring_inner_diameter_mm = 7\n",
+        "plain.toml");
     ASSERT_FALSE(plain);
     EXPECT_NE(plain.message().find("markers"), std::string::npos) << plain.message();
 }
@@ -141,8 +146,8 @@ TEST(GridTarget, PrintsPngAndPdfAtPhysicalSize) {
 
 // --- calibration math on exact points ----------------------------------------------------------
 
-std::vector<CalibrationView> projected_views(const CameraModel& cam, const GridTarget& t, const std::vector<Transform>& poses,
-                                             double noise_px, unsigned seed) {
+std::vector<CalibrationView> projected_views(const CameraModel& cam, const GridTarget& t,
+                                             const std::vector<Transform>& poses, double noise_px, unsigned seed) {
     std::mt19937 rng(seed);
     std::normal_distribution<double> n(0.0, noise_px);
     std::vector<CalibrationView> views;
@@ -222,7 +227,8 @@ TEST(Calibration, OutliersAreDroppedAndPoorCoverageIsWarnedAbout) {
 
 TEST(Calibration, RefusesTooFewViews) {
     const CameraModel cam = simulated_calibration_camera();
-    const auto views = projected_views(cam, default_target(), sample_calibration_poses(cam, default_target(), 2, 1), 0.0, 1);
+    const auto views =
+        projected_views(cam, default_target(), sample_calibration_poses(cam, default_target(), 2, 1), 0.0, 1);
     auto r = calibrate_camera(views, default_target(), cam.width, cam.height, CalibrationOptions{});
     ASSERT_FALSE(r);
     EXPECT_NE(r.message().find("at least 3"), std::string::npos) << r.message();
@@ -273,11 +279,12 @@ TEST(GridDetection, NumbersEveryCircleCorrectlyInPartialViewsAndAmongDecoys) {
         // pitch (≥ 15 px) away from its truth.
         EXPECT_GE(static_cast<int>(d.points.size()), t.visible_count) << sv.images[k].name;
         for (const GridPoint& p : d.points)
-            EXPECT_LT((p.centre_px - t.points_px[static_cast<std::size_t>(p.id)]).norm(), 0.25) << sv.images[k].name << " id " << p.id;
+            EXPECT_LT((p.centre_px - t.points_px[static_cast<std::size_t>(p.id)]).norm(), 0.25)
+                << sv.images[k].name << " id " << p.id;
         partial += t.visible_count < default_target().size() ? 1 : 0;
         with_decoys += !t.decoys_px.empty() ? 1 : 0;
     }
-    EXPECT_GE(partial, 5);  // the set exercises partial grids...
+    EXPECT_GE(partial, 5);      // the set exercises partial grids...
     EXPECT_GE(with_decoys, 3);  // ...and decoys
 }
 
@@ -342,11 +349,12 @@ TEST(Calibration, SyntheticViewsMeetTheIssuesAccuracy) {
     const CalibrationResult& c = r->result;
     EXPECT_EQ(c.views.size(), static_cast<std::size_t>(kSyntheticViews));
     // The numbers README.md quotes (the bars below are the issue's).
-    std::printf("fx error %.4f %%, fy error %.4f %%, cx error %+.3f px, cy error %+.3f px, k1 error %+.5f, "
-                "k2 error %+.5f, RMS %.4f px\n",
-                100.0 * (c.camera.fx / cam.fx - 1.0), 100.0 * (c.camera.fy / cam.fy - 1.0), c.camera.cx - cam.cx,
-                c.camera.cy - cam.cy, c.camera.distortion[0] - cam.distortion[0],
-                c.camera.distortion[1] - cam.distortion[1], c.rms_px);
+    std::printf(
+        "fx error %.4f %%, fy error %.4f %%, cx error %+.3f px, cy error %+.3f px, k1 error %+.5f, "
+        "k2 error %+.5f, RMS %.4f px\n",
+        100.0 * (c.camera.fx / cam.fx - 1.0), 100.0 * (c.camera.fy / cam.fy - 1.0), c.camera.cx - cam.cx,
+        c.camera.cy - cam.cy, c.camera.distortion[0] - cam.distortion[0], c.camera.distortion[1] - cam.distortion[1],
+        c.rms_px);
     EXPECT_LT(std::abs(c.camera.fx / cam.fx - 1.0), 0.001);
     EXPECT_LT(std::abs(c.camera.fy / cam.fy - 1.0), 0.001);
     EXPECT_LT(std::abs(c.camera.cx - cam.cx), 0.5);
@@ -384,7 +392,8 @@ TEST(CameraFile, YamlRoundTripAndOpenCvForm) {
     const std::string opencv =
         "%YAML:1.0\n---\nimage_width: 1280\nimage_height: 720\ncamera_matrix: !!opencv-matrix\n   rows: 3\n   cols: 3\n"
         "   dt: d\n   data: [ 9.1e+02, 0., 6.4e+02, 0., 9.0e+02,\n       3.6e+02, 0., 0., 1. ]\n"
-        "distortion_coefficients: !!opencv-matrix\n   rows: 1\n   cols: 5\n   dt: d\n   data: [ -0.3, 0.1, 0., 0., 0. ]\n";
+        "distortion_coefficients: !!opencv-matrix\n   rows: 1\n   cols: 5\n   dt: d\n   data: [ -0.3, 0.1, 0., 0., 0. "
+        "]\n";
     auto cv = parse_camera_yaml(opencv, "cv.yaml");
     ASSERT_TRUE(cv) << cv.message();
     EXPECT_EQ(cv->width, 1280);
@@ -392,26 +401,29 @@ TEST(CameraFile, YamlRoundTripAndOpenCvForm) {
     EXPECT_DOUBLE_EQ(cv->cy, 360.0);
     EXPECT_DOUBLE_EQ(cv->distortion[0], -0.3);
 
-    auto rational = parse_camera_yaml("image_width: 640\nimage_height: 480\ncamera_matrix:\n  data: [1, 0, 1, 0, 1, 1, 0, 0, 1]\n"
-                                      "distortion_model: rational_polynomial\n",
-                                      "r.yaml");
+    auto rational = parse_camera_yaml(
+        "image_width: 640\nimage_height: 480\ncamera_matrix:\n  data: [1, 0, 1, 0, 1, 1, 0, 0, 1]\n"
+        "distortion_model: rational_polynomial\n",
+        "r.yaml");
     ASSERT_FALSE(rational);
     EXPECT_NE(rational.message().find("plumb_bob"), std::string::npos);
-    auto bad = parse_camera_yaml("image_width: 640\nimage_height: 480\ncamera_matrix:\n  data: [1, 0, 1, 0, x, 1, 0, 0, 1]\n", "b.yaml");
+    auto bad = parse_camera_yaml(
+        "image_width: 640\nimage_height: 480\ncamera_matrix:\n  data: [1, 0, 1, 0, x, 1, 0, 0, 1]\n", "b.yaml");
     ASSERT_FALSE(bad);
     EXPECT_NE(bad.message().find("b.yaml:4"), std::string::npos) << bad.message();
 }
 
 TEST(CameraFile, ANegativeFocalLengthIsReportedAsSuch) {
-    auto neg = parse_camera_yaml("image_width: 640\nimage_height: 480\ncamera_matrix:\n  data: [-500, 0, 320, 0, 500, 240, 0, 0, 1]\n",
-                                 "n.yaml");
+    auto neg = parse_camera_yaml(
+        "image_width: 640\nimage_height: 480\ncamera_matrix:\n  data: [-500, 0, 320, 0, 500, 240, 0, 0, 1]\n",
+        "n.yaml");
     ASSERT_FALSE(neg);
     EXPECT_EQ(neg.message().rfind("n.yaml:", 0), 0u) << neg.message();
     EXPECT_NE(neg.message().find("focal lengths must be positive"), std::string::npos) << neg.message();
     EXPECT_EQ(neg.message().find("skew"), std::string::npos) << neg.message();
     // A real skew is still named as one.
-    auto skew = parse_camera_yaml("image_width: 640\nimage_height: 480\ncamera_matrix:\n  data: [500, 3, 320, 0, 500, 240, 0, 0, 1]\n",
-                                  "s.yaml");
+    auto skew = parse_camera_yaml(
+        "image_width: 640\nimage_height: 480\ncamera_matrix:\n  data: [500, 3, 320, 0, 500, 240, 0, 0, 1]\n", "s.yaml");
     ASSERT_FALSE(skew);
     EXPECT_NE(skew.message().find("skew is not supported"), std::string::npos) << skew.message();
 }
@@ -432,7 +444,9 @@ TEST(CameraFile, AtomicWriteLeavesNoTemporary) {
 
 // --- the command line -------------------------------------------------------------------------
 
-int run(const std::string& args) { return std::system((std::string(TELEAID_BINARY) + " calibrate " + args + " > /dev/null 2>&1").c_str()); }
+int run(const std::string& args) {
+    return std::system((std::string(TELEAID_BINARY) + " calibrate " + args + " > /dev/null 2>&1").c_str());
+}
 
 TEST(CalibrateCli, MakesATargetAndConvertsYaml) {
     const std::string dir = temp_dir("cli");

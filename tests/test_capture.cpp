@@ -328,7 +328,8 @@ TEST_F(TrajectoryTest, SweepMovesUpTo60PxPerFrameWithMatchingBlur) {
         const RenderTruth cur = truth(t, k);
         EXPECT_EQ(visible(cur), 5) << k;
         double motion = 0.0;
-        for (int i = 0; i < kTargetPoints; ++i) motion = std::max(motion, (cur.points_px[i] - prev.points_px[i]).norm());
+        for (int i = 0; i < kTargetPoints; ++i)
+            motion = std::max(motion, (cur.points_px[i] - prev.points_px[i]).norm());
         EXPECT_LE(motion, 60.0) << k;
         peak = std::max(peak, motion);
         // Blur = the motion during the 2 ms exposure, 0.12 of a frame at 60 fps (the velocity
@@ -375,7 +376,9 @@ TEST_F(TrajectoryTest, OccluderCoversRingsForAWhileAndLeaves) {
         const int v = visible(tr);
         if (v == 4) {
             ++four;
-            if (!tr.visible[4]) { EXPECT_TRUE(tr.visible[0] && tr.visible[1]); }
+            if (!tr.visible[4]) {
+                EXPECT_TRUE(tr.visible[0] && tr.visible[1]);
+            }
         }
         if (v < 4) ++fewer;
     }
@@ -391,7 +394,8 @@ TEST_F(TrajectoryTest, OccluderCoversRingsForAWhileAndLeaves) {
     Image img(config.camera.width, config.camera.height);
     renderer.render(s, img.mutable_view());
     const RenderTruth tr = truth(t, k);
-    const int u = static_cast<int>(std::lround(tr.points_px[4].x())), v = static_cast<int>(std::lround(tr.points_px[4].y()));
+    const int u = static_cast<int>(std::lround(tr.points_px[4].x())),
+              v = static_cast<int>(std::lround(tr.points_px[4].y()));
     EXPECT_LT(img.at(u, v), 60);  // the hole of P5 is white when uncovered
 }
 
@@ -502,7 +506,9 @@ TEST_F(SyntheticSourceTest, LiveSourceDropsFramesNobodyTookAndCountsThem) {
         do st = src.grab(f, 100).value();
         while (st == GrabStatus::kTimeout);
         ASSERT_EQ(st, GrabStatus::kFrame);
-        if (i > 0) { EXPECT_EQ(f.sequence, last + f.dropped_before + 1); }  // every gap is counted
+        if (i > 0) {
+            EXPECT_EQ(f.sequence, last + f.dropped_before + 1);
+        }  // every gap is counted
         last = f.sequence;
         dropped += f.dropped_before;
         src.release(f);
@@ -530,7 +536,9 @@ TEST_F(SyntheticSourceTest, PrerenderedFramesLoopAndStarveLikeAPool) {
         ASSERT_EQ(src.grab(f, 10).value(), GrabStatus::kFrame);
         EXPECT_EQ(f.sequence, static_cast<std::uint64_t>(k));
         pixels.push_back(f.luma.data);
-        if (k == 4) { EXPECT_TRUE(src.truth(f)->T_camera_target.isApprox(t1->T_camera_target, 0.0)); }
+        if (k == 4) {
+            EXPECT_TRUE(src.truth(f)->T_camera_target.isApprox(t1->T_camera_target, 0.0));
+        }
         src.release(f);
     }
     EXPECT_EQ(pixels[0], held[0].luma.data);  // frame 3 shows prerendered frame 0
@@ -542,7 +550,9 @@ TEST_F(SyntheticSourceTest, SteadyStateGrabAndReleaseAllocateNothing) {
     // Prerendered (the bench's mode) and rendered per grab.
     for (const int prerender : {4, 0}) {
         SyntheticSource src(config.camera, config.target, options(TrajectoryKind::tour, false, false, 0));
-        if (prerender > 0) { ASSERT_TRUE(src.prerender(prerender).ok()); }
+        if (prerender > 0) {
+            ASSERT_TRUE(src.prerender(prerender).ok());
+        }
         ASSERT_TRUE(src.start().ok());
         CapturedFrame f;
         ASSERT_EQ(src.grab(f, 10).value(), GrabStatus::kFrame);

@@ -12,8 +12,8 @@
 #include <string>
 #include <vector>
 
-#include <gtest/gtest.h>
 #include <fcntl.h>
+#include <gtest/gtest.h>
 #include <poll.h>
 #include <signal.h>
 #include <sys/stat.h>
@@ -107,8 +107,7 @@ ProcResult run_teleaid(const std::vector<std::string>& args, std::chrono::second
     for (auto& f : fds)
         if (f.fd >= 0) ::close(f.fd);
     int wstatus = 0;
-    while (::waitpid(pid, &wstatus, 0) < 0 && errno == EINTR) {
-    }
+    while (::waitpid(pid, &wstatus, 0) < 0 && errno == EINTR) {}
     if (r.timed_out) {
         r.status = -1;
     } else if (WIFEXITED(wstatus)) {
@@ -292,8 +291,8 @@ protected:
 
     // Renders the target at `pose` into DIR/name (and its truth DIR/name-without-.pgm.json).
     void render(const std::string& name, const std::string& pose, std::vector<std::string> extra = {}) {
-        std::vector<std::string> args = {"render", "--config", config_path(), "--pose", pose, "--noise", "1",
-                                         "--out", path(name)};
+        std::vector<std::string> args = {"render",  "--config", config_path(), "--pose",  pose,
+                                         "--noise", "1",        "--out",       path(name)};
         args.insert(args.end(), extra.begin(), extra.end());
         const ProcResult r = run_teleaid(args);
         ASSERT_EQ(r.status, 0) << r;
@@ -372,8 +371,8 @@ TEST_F(Cli, OptionsMeanOneThingEverywhere) {
     EXPECT_EQ(r.status, 2) << r;
     EXPECT_TRUE(contains(r.err, "--frames: not a whole number: '2.7'")) << r;
     EXPECT_FALSE(std::filesystem::exists(path("demo")));
-    r = run_teleaid({"replay", "--config", config_path(), "--log", path("r.jsonl"), "--source", "synthetic", "--frames",
-                     "1e2"});
+    r = run_teleaid(
+        {"replay", "--config", config_path(), "--log", path("r.jsonl"), "--source", "synthetic", "--frames", "1e2"});
     EXPECT_EQ(r.status, 2) << r;
     EXPECT_TRUE(contains(r.err, "--frames: not a whole number: '1e2'")) << r;
     r = run_teleaid({"calibrate", "--make-target", "--out", path("card"), "--rows", "4", "--cols", "5", "--dpi", "50"});
@@ -423,18 +422,19 @@ TEST_F(Cli, DetectBadUsageExits2) {
 
 TEST_F(Cli, RenderBadUsageExits2) {
     {
-        const ProcResult r = run_teleaid({"render", "--config", config_path(), "--pose", "0,0,450", "--out", path("a.pgm")});
+        const ProcResult r =
+            run_teleaid({"render", "--config", config_path(), "--pose", "0,0,450", "--out", path("a.pgm")});
         EXPECT_EQ(r.status, 2) << r;  // five numbers short of a pose
     }
     {
-        const ProcResult r = run_teleaid({"render", "--config", config_path(), "--pose", "0,0,450,0,0,0", "--noise", "lots",
-                                   "--out", path("a.pgm")});
+        const ProcResult r = run_teleaid({"render", "--config", config_path(), "--pose", "0,0,450,0,0,0", "--noise",
+                                          "lots", "--out", path("a.pgm")});
         EXPECT_EQ(r.status, 2) << r;
         EXPECT_TRUE(contains(r.err, "--noise")) << r;
     }
     {
-        const ProcResult r = run_teleaid({"render", "--config", config_path(), "--pose", "0,0,450,0,0,0", "--hide", "6",
-                                   "--out", path("a.pgm")});
+        const ProcResult r = run_teleaid(
+            {"render", "--config", config_path(), "--pose", "0,0,450,0,0,0", "--hide", "6", "--out", path("a.pgm")});
         EXPECT_EQ(r.status, 2) << r;
         EXPECT_TRUE(contains(r.err, "--hide")) << r;
     }
@@ -444,8 +444,8 @@ TEST_F(Cli, RenderBadUsageExits2) {
 // ---------------------------------------------------------------- render and detect
 
 TEST_F(Cli, RenderWritesPgmAndTruth) {
-    const ProcResult r = run_teleaid({"render", "--config", config_path(), "--pose", "0,0,450,10,-15,20", "--noise", "1",
-                               "--out", path("a.pgm")});
+    const ProcResult r = run_teleaid(
+        {"render", "--config", config_path(), "--pose", "0,0,450,10,-15,20", "--noise", "1", "--out", path("a.pgm")});
     ASSERT_EQ(r.status, 0) << r;
     const std::string pgm = read_file(path("a.pgm"));
     ASSERT_GE(pgm.size(), 2u);
@@ -498,7 +498,8 @@ TEST_F(Cli, DetectFindsRenderedTargetAccurately) {
 TEST_F(Cli, DetectMultipleImagesOneLineEachInOrder) {
     ASSERT_NO_FATAL_FAILURE(render("a.pgm", "0,0,450,10,-15,20"));
     ASSERT_NO_FATAL_FAILURE(render("b.pgm", "30,-20,600,-20,10,170", {"--seed", "7"}));
-    const ProcResult r = run_teleaid({"detect", "--config", config_path(), path("b.pgm"), path("a.pgm"), path("b.pgm")});
+    const ProcResult r =
+        run_teleaid({"detect", "--config", config_path(), path("b.pgm"), path("a.pgm"), path("b.pgm")});
     ASSERT_EQ(r.status, 0) << r;
     const auto lines = lines_of(r.out);
     ASSERT_EQ(lines.size(), 3u) << r;
@@ -624,8 +625,10 @@ TEST_F(Cli, ReplayOfARecordingWithATruncatedLastFrameExitsNonZeroNamingFileAndFr
     const std::vector<std::string> lines = lines_of(read_file(path("log.jsonl")));
     ASSERT_EQ(lines.size(), static_cast<std::size_t>(kWhole)) << "every whole frame is logged, once";
     for (int k = 0; k < kWhole; ++k) {
-        EXPECT_EQ(raw_member(lines[static_cast<std::size_t>(k)], "frame"), std::to_string(k)) << lines[static_cast<std::size_t>(k)];
-        EXPECT_EQ(raw_member(lines[static_cast<std::size_t>(k)], "found"), "true") << lines[static_cast<std::size_t>(k)];
+        EXPECT_EQ(raw_member(lines[static_cast<std::size_t>(k)], "frame"), std::to_string(k))
+            << lines[static_cast<std::size_t>(k)];
+        EXPECT_EQ(raw_member(lines[static_cast<std::size_t>(k)], "found"), "true")
+            << lines[static_cast<std::size_t>(k)];
     }
 }
 
@@ -660,8 +663,8 @@ TEST_F(Cli, WarningsGoToStderrAndStdoutStaysJsonLines) {
         std::ofstream out(path("nofont.toml"));
         out << config;
     }
-    const ProcResult r = run_teleaid({"replay", "--config", path("nofont.toml"), "--source", "synthetic", "--frames", "5",
-                                      "--log", "-", "--snapshots", path("shots"), "--every", "5"});
+    const ProcResult r = run_teleaid({"replay", "--config", path("nofont.toml"), "--source", "synthetic", "--frames",
+                                      "5", "--log", "-", "--snapshots", path("shots"), "--every", "5"});
     ASSERT_EQ(r.status, 0) << r;
     EXPECT_NE(r.err.find("no-such-font.psf"), std::string::npos) << "the warning is on stderr\n" << r;
     const std::vector<std::string> lines = lines_of(r.out);
@@ -675,16 +678,19 @@ TEST_F(Cli, WarningsGoToStderrAndStdoutStaysJsonLines) {
 
 // Trial mode (issue 12 part 2): a schedule, then a report of a known trial file.
 TEST_F(Cli, TrialsScheduleAndReport) {
-    const ProcResult sched = run_teleaid({"trials", "schedule", "--subjects", "2", "--seed", "9", "--out", path("s.toml")});
+    const ProcResult sched =
+        run_teleaid({"trials", "schedule", "--subjects", "2", "--seed", "9", "--out", path("s.toml")});
     ASSERT_EQ(sched.status, 0) << sched;
     const std::string toml = read_file(path("s.toml"));
     std::size_t tables = 0;
-    for (std::size_t at = toml.find("[[trial]]"); at != std::string::npos; at = toml.find("[[trial]]", at + 1)) ++tables;
+    for (std::size_t at = toml.find("[[trial]]"); at != std::string::npos; at = toml.find("[[trial]]", at + 1))
+        ++tables;
     EXPECT_EQ(tables, 32u) << "2 subjects x 8 locations x with/without";
 
     // Subject 1, n = 2 per condition: times 10, 14 (mean 12, s 2.828…) with, 30, 34 without.
-    std::string csv = "subject,trial,start_location,aid,time_s,position_error_cm,orientation_error_deg\n"
-                      "1,1,1,yes,10,0.1,0.5\n1,2,2,yes,14,0.3,0.7\n1,3,1,no,30,1.0,2.0\n1,4,2,no,34,1.4,2.5\n";
+    std::string csv =
+        "subject,trial,start_location,aid,time_s,position_error_cm,orientation_error_deg\n"
+        "1,1,1,yes,10,0.1,0.5\n1,2,2,yes,14,0.3,0.7\n1,3,1,no,30,1.0,2.0\n1,4,2,no,34,1.4,2.5\n";
     {
         std::ofstream out(path("t.csv"));
         out << csv;
@@ -719,7 +725,8 @@ TEST_F(Cli, RecordWritesTheCamerasFramesThatReplayReadsBack) {
     ASSERT_EQ(y4m.compare(0, 20, "YUV4MPEG2 W640 H480 "), 0) << y4m.substr(0, 40);
     const std::size_t header = y4m.find('\n') + 1;
     EXPECT_EQ(y4m.size(), header + 6 * (6 + 640u * 480u)) << "six whole mono frames";
-    const ProcResult rep = run_teleaid({"replay", "--config", config_path(), "--log", path("log.jsonl"), path("cam.y4m")});
+    const ProcResult rep =
+        run_teleaid({"replay", "--config", config_path(), "--log", path("log.jsonl"), path("cam.y4m")});
     ASSERT_EQ(rep.status, 0) << rep;
     const std::vector<std::string> lines = lines_of(read_file(path("log.jsonl")));
     ASSERT_EQ(lines.size(), 6u);
@@ -738,8 +745,9 @@ TEST_F(Cli, ReplayPanelSavesAndRestoresTheOperatorsGoalAndSettingsAsTheServiceDo
                            "\"\nscript_realtime = false\n[goal]\nfile = \"" + path("goal.toml") +
                            "\"\nstate_file = \"" + path("state.toml") + "\"\n");
     write_file(script, "0 command toggle_crosshairs\n0 command set_goal_to_object\n0 command save_goal\n");
-    const std::vector<std::string> args = {"replay", "--config", config, "--log", path("log.jsonl"), "--panel",
-                                           "--source", "synthetic", "--trajectory", "still", "--frames", "40"};
+    const std::vector<std::string> args = {"replay",          "--config", config,     "--log",
+                                           path("log.jsonl"), "--panel",  "--source", "synthetic",
+                                           "--trajectory",    "still",    "--frames", "40"};
     ProcResult r = run_teleaid(args);
     ASSERT_EQ(r.status, 0) << r;
     EXPECT_TRUE(contains(r.err, "panel: crosshairs off")) << r;
@@ -775,12 +783,12 @@ TEST_F(Cli, CheckConfigListsEveryProblemWithFileLineAndKey) {
     const std::string file = path("three.toml");
     write_file(file,
                "[camera]\n"
-               "fx = -5\n"                       // 2: out of range
-               "width = \"wide\"\n"               // 3: wrong type, same section
+               "fx = -5\n"           // 2: out of range
+               "width = \"wide\"\n"  // 3: wrong type, same section
                "[tracker]\n"
                "min_window_px = 40\n"
                "[display]\n"
-               "video_scal = 3\n"                // 7: unknown key
+               "video_scal = 3\n"  // 7: unknown key
                "[aid]\n"
                "crosshairs = true\n");
     const ProcResult r = run_teleaid({"check-config", file});
@@ -810,7 +818,8 @@ TEST_F(Cli, CheckConfigCoversTheSceneSource) {
     EXPECT_EQ(r.status, 1) << r;
     EXPECT_TRUE(contains(r.err, file + ":5: key 'scene_source.width': expected an integer")) << r;
 
-    write_file(file, "[display]\nlayout = \"paper\"\n[scene_source]\nkind = \"y4m\"\npath = \"" + path("none.y4m") + "\"\n");
+    write_file(file,
+               "[display]\nlayout = \"paper\"\n[scene_source]\nkind = \"y4m\"\npath = \"" + path("none.y4m") + "\"\n");
     r = run_teleaid({"check-config", file});
     EXPECT_EQ(r.status, 1) << r;
     EXPECT_TRUE(contains(r.err, "scene_source.path: ")) << r;
@@ -874,14 +883,15 @@ TEST_F(Cli, MissingConfigFileExits1NamingIt) {
 TEST_F(Cli, RenderAndEvaluateRefuseBadConfigToo) {
     ASSERT_NO_FATAL_FAILURE(write_file(path("unknown.toml"), "[camera]\nfxx = 3\n"));
     {
-        const ProcResult r = run_teleaid({"render", "--config", path("unknown.toml"), "--pose", "0,0,450,0,0,0", "--out",
-                                   path("a.pgm")});
+        const ProcResult r = run_teleaid(
+            {"render", "--config", path("unknown.toml"), "--pose", "0,0,450,0,0,0", "--out", path("a.pgm")});
         EXPECT_EQ(r.status, 1) << r;
         EXPECT_TRUE(contains(r.err, path("unknown.toml") + ":2")) << r;
         EXPECT_FALSE(std::filesystem::exists(path("a.pgm")));
     }
     {
-        const ProcResult r = run_teleaid({"evaluate", "--config", path("unknown.toml"), "--count", "1", "--negatives", "0"});
+        const ProcResult r =
+            run_teleaid({"evaluate", "--config", path("unknown.toml"), "--count", "1", "--negatives", "0"});
         EXPECT_EQ(r.status, 1) << r;
         EXPECT_TRUE(contains(r.err, "fxx")) << r;
     }
@@ -962,7 +972,8 @@ TEST_F(Cli, CheckConfigRefusesAFileSourceWithoutAUsablePath) {
     EXPECT_EQ(r.status, 1) << r;
     EXPECT_TRUE(contains(r.err, "source.path")) << r;
 
-    ASSERT_NO_FATAL_FAILURE(write_file(path("pgm.toml"), "[source]\nkind = \"pgm_dir\"\npath = \"" + path("nope") + "\"\n"));
+    ASSERT_NO_FATAL_FAILURE(
+        write_file(path("pgm.toml"), "[source]\nkind = \"pgm_dir\"\npath = \"" + path("nope") + "\"\n"));
     r = run_teleaid({"check-config", path("pgm.toml")});
     EXPECT_EQ(r.status, 1) << r;
     EXPECT_TRUE(contains(r.err, path("nope"))) << r;
@@ -972,8 +983,10 @@ TEST_F(Cli, CheckConfigRefusesAFileSourceWithoutAUsablePath) {
     EXPECT_FALSE(r.timed_out);
     EXPECT_EQ(r.status, 1) << r;
 
-    ASSERT_NO_FATAL_FAILURE(write_file(path("ok.toml"), "[source]\nkind = \"pgm_dir\"\npath = \"" + dir_ + "\"\n"
-                                                         "[display]\nkind = \"file\"\nfile = \"" + path("fb.raw") + "\"\n"));
+    ASSERT_NO_FATAL_FAILURE(write_file(path("ok.toml"), "[source]\nkind = \"pgm_dir\"\npath = \"" + dir_ +
+                                                            "\"\n"
+                                                            "[display]\nkind = \"file\"\nfile = \"" +
+                                                            path("fb.raw") + "\"\n"));
     r = run_teleaid({"check-config", path("ok.toml")});
     EXPECT_EQ(r.status, 0) << r;
 }
@@ -982,13 +995,15 @@ TEST_F(Cli, CheckConfigRefusesAFileSourceWithoutAUsablePath) {
 // file is left as it was.
 TEST_F(Cli, CheckConfigRefusesAFramebufferFileThatIsNotOurs) {
     ASSERT_NO_FATAL_FAILURE(write_file(path("precious.txt"), "the operator's notes\n"));
-    ASSERT_NO_FATAL_FAILURE(write_file(path("fb.toml"), "[display]\nkind = \"file\"\nfile = \"" + path("precious.txt") + "\"\n"));
+    ASSERT_NO_FATAL_FAILURE(
+        write_file(path("fb.toml"), "[display]\nkind = \"file\"\nfile = \"" + path("precious.txt") + "\"\n"));
     ProcResult r = run_teleaid({"check-config", path("fb.toml")});
     EXPECT_EQ(r.status, 1) << r;
     EXPECT_TRUE(contains(r.err, "not a teleaid framebuffer file")) << r;
 
     ASSERT_EQ(::symlink(path("precious.txt").c_str(), path("link.raw").c_str()), 0);
-    ASSERT_NO_FATAL_FAILURE(write_file(path("fb.toml"), "[display]\nkind = \"file\"\nfile = \"" + path("link.raw") + "\"\n"));
+    ASSERT_NO_FATAL_FAILURE(
+        write_file(path("fb.toml"), "[display]\nkind = \"file\"\nfile = \"" + path("link.raw") + "\"\n"));
     r = run_teleaid({"check-config", path("fb.toml")});
     EXPECT_EQ(r.status, 1) << r;
     EXPECT_TRUE(contains(r.err, "symbolic link")) << r;
@@ -998,9 +1013,9 @@ TEST_F(Cli, CheckConfigRefusesAFramebufferFileThatIsNotOurs) {
 // Item 7: --frames takes a whole number in range, else a clear error and exit 2 (not a run for ever).
 TEST_F(Cli, ReplayRefusesFrameCountsOutOfRange) {
     for (const std::string bad : {"-1", "1e12", "0", "2.5", "many"}) {
-        const ProcResult r = run_teleaid({"replay", "--config", config_path(), "--log", path("log.jsonl"), "--source",
-                                          "synthetic", "--frames", bad},
-                                         std::chrono::seconds(30));
+        const ProcResult r = run_teleaid(
+            {"replay", "--config", config_path(), "--log", path("log.jsonl"), "--source", "synthetic", "--frames", bad},
+            std::chrono::seconds(30));
         EXPECT_EQ(r.status, 2) << bad << ": " << r;
         EXPECT_TRUE(contains(r.err, "--frames: ") && contains(r.err, "whole number")) << bad << ": " << r;
     }

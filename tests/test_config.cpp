@@ -13,7 +13,6 @@
 namespace teleaid {
 namespace {
 
-
 bool contains(const std::string& haystack, const std::string& needle) {
     return haystack.find(needle) != std::string::npos;
 }
@@ -322,8 +321,10 @@ TEST(Config, DeprecatedRetryKeysSetTheOneBackoffWithAWarning) {
     EXPECT_EQ(old_names->source.reopen_min_ms, 300);
     EXPECT_EQ(old_names->source.reopen_max_ms, 9000);
     ASSERT_EQ(old_names->warnings.size(), 2u);
-    EXPECT_TRUE(contains(old_names->warnings[0], "old.toml:2: key 'service.retry_initial_ms': deprecated: use "
-                                                 "source.reopen_min_ms")) << old_names->warnings[0];
+    EXPECT_TRUE(contains(old_names->warnings[0],
+                         "old.toml:2: key 'service.retry_initial_ms': deprecated: use "
+                         "source.reopen_min_ms"))
+        << old_names->warnings[0];
     EXPECT_TRUE(contains(old_names->warnings[1], "old.toml:3: key 'service.retry_max_ms'")) << old_names->warnings[1];
 
     auto both = parse_config("[source]\nreopen_min_ms = 50\n[service]\nretry_initial_ms = 300\n", "both.toml");

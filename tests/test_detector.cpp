@@ -115,9 +115,9 @@ TEST_F(DetectorTest, IncompleteTargetsAndDecoysAreNeverFound) {
     for (int i = 0; i < 30; ++i) {
         SceneParams s = sample_scene(renderer, env, 5000 + i);
         switch (i % 3) {
-            case 0: s.ring_present[i % 5] = false; break;                                   // 4 of 5
-            case 1: s.ring_present[i % 5] = s.ring_present[(i + 1) % 5] = false; break;     // 3 of 5
-            default: s.ring_present = {false, false, false, false, false};                  // none
+            case 0: s.ring_present[i % 5] = false; break;                                // 4 of 5
+            case 1: s.ring_present[i % 5] = s.ring_present[(i + 1) % 5] = false; break;  // 3 of 5
+            default: s.ring_present = {false, false, false, false, false};               // none
         }
         s.decoys = 4;
         s.extra_cccs = 1 + i % 3;
@@ -142,9 +142,9 @@ TEST_F(DetectorTest, DetectAllocatesNothingOnceConfigured) {
     render(s);
     detector.detect(image.view());  // first call may settle any lazy sizing
     {
-    testing::AllocationCounter counter;
-    for (int k = 0; k < 3; ++k) detector.detect(image.view());
-    EXPECT_EQ(counter.count(), 0);
+        testing::AllocationCounter counter;
+        for (int k = 0; k < 3; ++k) detector.detect(image.view());
+        EXPECT_EQ(counter.count(), 0);
     }
 }
 
@@ -196,7 +196,8 @@ TEST(EvalSample, AgreesWithTheIndependentRenderer) {
         const Detection& d = detector.detect(image->view());
         ASSERT_TRUE(d.found) << name << ": " << d.reason;
         for (int i = 0; i < kTargetPoints; ++i)
-            EXPECT_LT((d.points_px[i] - Eigen::Vector2d(pts[2 * i], pts[2 * i + 1])).norm(), 0.15) << name << " P" << i + 1;
+            EXPECT_LT((d.points_px[i] - Eigen::Vector2d(pts[2 * i], pts[2 * i + 1])).norm(), 0.15)
+                << name << " P" << i + 1;
         const Eigen::Vector3d t_true(T[3], T[7], T[11]);
         EXPECT_LT((d.pose.T_camera_target.translation() - t_true).norm(), 1.5) << name;
         Eigen::Matrix3d R_true;

@@ -11,8 +11,8 @@
 #include <string>
 #include <vector>
 
-#include <gtest/gtest.h>
 #include <fcntl.h>
+#include <gtest/gtest.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
@@ -248,7 +248,7 @@ TEST(DisplayFont, LoadsTheConsoleFontWithItsUnicodeTable) {
     };
     EXPECT_GT(ink('A'), 20);
     EXPECT_EQ(ink(' '), 0);
-    EXPECT_GT(ink(0xB0), 4);                         // '°' is in Lat15
+    EXPECT_GT(ink(0xB0), 4);  // '°' is in Lat15
     EXPECT_NE(f->glyph(0xB0), f->glyph('?'));
     EXPECT_EQ(f->glyph(0x4E00), f->glyph('?'));      // not in the font
     EXPECT_EQ(f->text_width("Yaw \u00b0"), 5 * 16);  // UTF-8: one cell per code point
@@ -297,7 +297,8 @@ protected:
     // Draws only the orientation reticle; returns the moving T's moments.
     Moments moving_t(double pitch_deg, double yaw_deg, double roll_deg) {
         Compositor c = make_compositor();
-        c.draw(video.view(), aid_with_error(0, 0, 0, pitch_deg, yaw_deg, roll_deg, only(&AidParams::orientation_reticle)),
+        c.draw(video.view(),
+               aid_with_error(0, 0, 0, pitch_deg, yaw_deg, roll_deg, only(&AidParams::orientation_reticle)),
                screen.view);
         return moments_of(screen, aid_colour::kMovingT, c.layout().aid_area);
     }
@@ -374,16 +375,18 @@ TEST_F(DisplayReticle, TFillsTheHollowReferenceExactlyAtZeroError) {
     const OverlayLayout& l = c.layout();
     const TShape& t = l.t_shape;
     // Filled: exactly the T's pixels, in the "within" colour.
-    const int expected = static_cast<int>(t.bar_length * t.bar_thickness +
-                                          t.stem_width * (t.stem_height - 0.5 * t.bar_thickness));
-    const Rect reticle{static_cast<int>(l.orientation_anchor.x) - 60, static_cast<int>(l.orientation_anchor.y) - 70, 120, 90};
+    const int expected =
+        static_cast<int>(t.bar_length * t.bar_thickness + t.stem_width * (t.stem_height - 0.5 * t.bar_thickness));
+    const Rect reticle{static_cast<int>(l.orientation_anchor.x) - 60, static_cast<int>(l.orientation_anchor.y) - 70,
+                       120, 90};
     const Moments m = moments_of(screen, aid_colour::kWithin, reticle);
     EXPECT_EQ(m.n, expected);
     EXPECT_NEAR(m.cx, l.orientation_anchor.x, 1e-9);
     // The reference outline is all there (no moving T pixel on it) and the gap between is black.
     const int ref = screen.count(aid_colour::kReference, reticle);
     auto grown_area = [&](double e) {  // the T grown by e: crossbar, plus the stem above it
-        return (t.bar_length + 2 * e) * (t.bar_thickness + 2 * e) + (t.stem_width + 2 * e) * (t.stem_height - 0.5 * t.bar_thickness);
+        return (t.bar_length + 2 * e) * (t.bar_thickness + 2 * e) +
+               (t.stem_width + 2 * e) * (t.stem_height - 0.5 * t.bar_thickness);
     };
     EXPECT_EQ(ref, static_cast<int>(grown_area(t.gap + t.outline) - grown_area(t.gap)));
     const Point2 a0 = l.orientation_anchor;
@@ -408,7 +411,8 @@ TEST_F(DisplayReticle, BarsFollowXAndYError) {
     for (const auto& [x_mm, y_mm] : {std::pair{30.0, 0.0}, std::pair{-12.5, 0.0}, std::pair{0.0, 20.0},
                                      std::pair{0.0, -35.0}, std::pair{15.0, -10.0}}) {
         Compositor c = make_compositor();
-        c.draw(video.view(), aid_with_error(x_mm, y_mm, 50, 0, 0, 0, only(&AidParams::translation_reticle)), screen.view);
+        c.draw(video.view(), aid_with_error(x_mm, y_mm, 50, 0, 0, 0, only(&AidParams::translation_reticle)),
+               screen.view);
         const Point2 centre = c.layout().translation_centre;
         const int cx = static_cast<int>(centre.x), cy = static_cast<int>(centre.y);
         if (x_mm != 0.0) {
@@ -438,8 +442,8 @@ TEST_F(DisplayReticle, ReferenceCrosshairColourFlipsWithDepthSign) {
         Compositor c = make_compositor();
         c.draw(video.view(), aid_with_error(0, 0, z_mm, 0, 0, 0, only(&AidParams::translation_reticle)), screen.view);
         const Rect box = around(c.layout().translation_centre, 30);
-        return std::array<int, 3>{screen.count(aid_colour::kDepthForward, box), screen.count(aid_colour::kDepthBack, box),
-                                  screen.count(aid_colour::kWithin, box)};
+        return std::array<int, 3>{screen.count(aid_colour::kDepthForward, box),
+                                  screen.count(aid_colour::kDepthBack, box), screen.count(aid_colour::kWithin, box)};
     };
     const auto ahead = colours(+50), behind = colours(-50), level = colours(0.5);
     EXPECT_GT(ahead[0], 100);
@@ -542,9 +546,9 @@ TEST(DisplayToggles, EachElementSwitchesOff) {
             for (int x = r.x; x < r.right(); ++x) n += !same(s.view.rgb_at(x, y), none.view.rgb_at(x, y));
         return n;
     };
-    for (bool AidParams::*e : {&AidParams::crosshairs, &AidParams::wireframe, &AidParams::orientation_reticle,
-                               &AidParams::orientation_text, &AidParams::translation_reticle,
-                               &AidParams::translation_text}) {
+    for (bool AidParams::*e :
+         {&AidParams::crosshairs, &AidParams::wireframe, &AidParams::orientation_reticle, &AidParams::orientation_text,
+          &AidParams::translation_reticle, &AidParams::translation_text}) {
         GuardedScreen s(1280, 1024, pixel_format_xrgb8888());
         Compositor c = make_compositor();
         c.draw(video.view(), aid_with_error(22, -14, 30, 3, -5, 8, only(e)), s.view);

@@ -141,7 +141,8 @@ TEST(PaperLayout, SceneAtTwiceTheSizeAndTheWristViewOneToOneInTheUpperRightQuadr
     aid.T_camera_target_goal = Trajectory::goal_pose();
     aid.T_camera_target_goal.translation().x() += 25.0;
     aid.has_error = true;
-    aid.error = compute_pose_error(t.T_camera_target, aid.T_camera_target_goal, config.T_tool_camera, config.pose_error_mode);
+    aid.error =
+        compute_pose_error(t.T_camera_target, aid.T_camera_target_goal, config.T_tool_camera, config.pose_error_mode);
 
     for (const bool video_only : {true, false}) {
         SCOPED_TRACE(video_only ? "aid hidden" : "aid shown");
@@ -163,8 +164,9 @@ TEST(PaperLayout, SceneAtTwiceTheSizeAndTheWristViewOneToOneInTheUpperRightQuadr
                     want = grey.lut(wrist.view().at(x - 640, y));
                 } else {
                     const int sx = x / 2, sy = y / 2;
-                    want = pack_colour(screen.view.format, rgb_from_ycbcr(v.y[sy * v.y_stride + sx], v.cb[(sy / 2) * v.c_stride + sx / 2],
-                                                                          v.cr[(sy / 2) * v.c_stride + sx / 2]));
+                    want = pack_colour(screen.view.format,
+                                       rgb_from_ycbcr(v.y[sy * v.y_stride + sx], v.cb[(sy / 2) * v.c_stride + sx / 2],
+                                                      v.cr[(sy / 2) * v.c_stride + sx / 2]));
                 }
                 (in_wrist ? wrist_wrong : scene_wrong) += screen.at(x, y) != want;
             }
@@ -233,7 +235,8 @@ TEST(SceneReplay, ComposesTheSceneAndWristRecordingsFrameForFrame) {
             // Mild colours (no clamping in the round trip), different in every frame.
             Yuv420Image s(640, 480);
             for (int y = 0; y < 480; ++y)
-                for (int x = 0; x < 640; ++x) s.luma().row(y)[x] = static_cast<std::uint8_t>(60 + (x + 2 * y + 17 * k) % 130);
+                for (int x = 0; x < 640; ++x)
+                    s.luma().row(y)[x] = static_cast<std::uint8_t>(60 + (x + 2 * y + 17 * k) % 130);
             std::uint8_t* cb = s.chroma();
             std::uint8_t* cr = cb + Yuv420Image::chroma_size(640, 480);
             for (int y = 0; y < 240; ++y)
@@ -248,9 +251,11 @@ TEST(SceneReplay, ComposesTheSceneAndWristRecordingsFrameForFrame) {
         ASSERT_TRUE((*sc)->close().ok());
     }
     // No aid element: the quadrant is the wrist frame alone.
-    std::ofstream(dir + "/c.toml") << "[display]\nfile = \"" << dir << "/fb.raw\"\n[aid]\ncrosshairs = false\nwireframe = false\n"
-                                      "orientation_reticle = false\norientation_text = false\ntranslation_reticle = false\n"
-                                      "translation_text = false\n";
+    std::ofstream(dir + "/c.toml")
+        << "[display]\nfile = \"" << dir
+        << "/fb.raw\"\n[aid]\ncrosshairs = false\nwireframe = false\n"
+           "orientation_reticle = false\norientation_text = false\ntranslation_reticle = false\n"
+           "translation_text = false\n";
     const std::string cmd = std::string(TELEAID_BINARY) + " replay --config " + dir + "/c.toml --log " + dir +
                             "/log.jsonl --fast --scene " + dir + "/scene.y4m --out " + dir + "/out.y4m " + dir +
                             "/wrist.y4m 2>" + dir + "/err.txt";
@@ -269,14 +274,16 @@ TEST(SceneReplay, ComposesTheSceneAndWristRecordingsFrameForFrame) {
         for (int y = 0; y < 960; ++y)
             for (int x = 0; x < 1280; ++x) {
                 const bool in_wrist = x >= 640 && y < 480;
-                const int want = in_wrist ? wrist[static_cast<std::size_t>(k)].view().at(x - 640, y) : s.y[(y / 2) * s.y_stride + x / 2];
+                const int want = in_wrist ? wrist[static_cast<std::size_t>(k)].view().at(x - 640, y)
+                                          : s.y[(y / 2) * s.y_stride + x / 2];
                 luma_off += std::abs(o.y[y * o.y_stride + x] - want) > 2;
             }
         for (int cy = 0; cy < 480; ++cy)
             for (int cx = 0; cx < 640; ++cx) {
                 if (cx >= 320 && cy < 240) continue;  // the wrist quadrant: grey
                 const int i = (cy / 2) * s.c_stride + cx / 2;
-                chroma_off += std::abs(o.cb[cy * o.c_stride + cx] - s.cb[i]) > 3 || std::abs(o.cr[cy * o.c_stride + cx] - s.cr[i]) > 3;
+                chroma_off += std::abs(o.cb[cy * o.c_stride + cx] - s.cb[i]) > 3 ||
+                              std::abs(o.cr[cy * o.c_stride + cx] - s.cr[i]) > 3;
             }
         EXPECT_EQ(luma_off, 0);
         EXPECT_EQ(chroma_off, 0);

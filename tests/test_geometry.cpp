@@ -8,8 +8,8 @@
 #include <numbers>
 #include <random>
 
-#include <Eigen/Geometry>
 #include <gtest/gtest.h>
+#include <Eigen/Geometry>
 
 #include "teleaid/geometry/camera_model.hpp"
 #include "teleaid/geometry/homography.hpp"
@@ -180,7 +180,8 @@ void check_round_trip_whole_image(const CameraModel& cam) {
                 ++failures;
                 continue;
             }
-            worst_norm_px = std::max(worst_norm_px, std::hypot(cam.fx * (back.x() - x0.x()), cam.fy * (back.y() - x0.y())));
+            worst_norm_px =
+                std::max(worst_norm_px, std::hypot(cam.fx * (back.x() - x0.x()), cam.fy * (back.y() - x0.y())));
         }
     }
     EXPECT_EQ(failures, 0);
@@ -351,8 +352,8 @@ TEST(Transform, RotationAngleBetween) {
         const double th = ang(rng);
         const Eigen::Matrix3d Q = Eigen::AngleAxisd(th, axis).toRotationMatrix();
         EXPECT_NEAR(rotation_angle_between(A, A * Q), th, 1e-9);
-        EXPECT_NEAR(rotation_angle_between(A * Q, A), th, 1e-9);   // symmetric
-        EXPECT_NEAR(rotation_angle_between(A, Q * A), th, 1e-9);   // either side
+        EXPECT_NEAR(rotation_angle_between(A * Q, A), th, 1e-9);  // symmetric
+        EXPECT_NEAR(rotation_angle_between(A, Q * A), th, 1e-9);  // either side
     }
     const Eigen::Matrix3d A = random_rotation(rng);
     EXPECT_NEAR(rotation_angle_between(A, A), 0.0, 1e-7);
@@ -427,8 +428,7 @@ TEST(PoseError, ExactModeEqualsDesignFormula) {
     std::mt19937 rng(22);
     for (int i = 0; i < 200; ++i) {
         const Transform now = random_transform(rng), goal = random_transform(rng), X = random_transform(rng, 100.0);
-        const Eigen::Matrix4d expected =
-            X.matrix() * now.matrix() * goal.matrix().inverse() * X.matrix().inverse();
+        const Eigen::Matrix4d expected = X.matrix() * now.matrix() * goal.matrix().inverse() * X.matrix().inverse();
         const PoseError e = compute_pose_error(now, goal, X, PoseErrorMode::exact);
         EXPECT_LT(max_abs_diff(e.T_tool_goaltool.matrix(), expected), 1e-9);
         EXPECT_LT((e.translation_mm - expected.topRightCorner<3, 1>()).norm(), 1e-9);

@@ -17,6 +17,7 @@
 
 #include <gtest/gtest.h>
 
+#include "support/log_capture.hpp"
 #include "teleaid/config/config.hpp"
 #include "teleaid/config/from_config.hpp"
 #include "teleaid/geometry/transform.hpp"
@@ -27,7 +28,6 @@
 #include "teleaid/pipeline/operator_state.hpp"
 #include "teleaid/pipeline/state_file.hpp"
 #include "teleaid/pipeline/vision_stage.hpp"
-#include "support/log_capture.hpp"
 
 namespace teleaid {
 namespace {
@@ -52,9 +52,7 @@ private:
     std::string path_;
 };
 
-void write_text(const std::string& path, const std::string& text) {
-    std::ofstream(path, std::ios::binary) << text;
-}
+void write_text(const std::string& path, const std::string& text) { std::ofstream(path, std::ios::binary) << text; }
 
 std::string read_text(const std::string& path) {
     auto r = read_whole_file(path);
@@ -124,7 +122,8 @@ TEST(GoalFile, CorruptFilesAreRefusedWithFileAndLine) {
         return g.ok() ? std::string("<parsed ok>") : g.message();
     };
     // Cut in half (a torn write would look like this).
-    EXPECT_TRUE(contains(error_of(good.substr(0, good.size() / 2)), "goal.toml:")) << error_of(good.substr(0, good.size() / 2));
+    EXPECT_TRUE(contains(error_of(good.substr(0, good.size() / 2)), "goal.toml:"))
+        << error_of(good.substr(0, good.size() / 2));
     EXPECT_TRUE(contains(error_of(""), "key 'teleaid_goal': missing: not a teleaid goal file"));
     EXPECT_TRUE(contains(error_of("garbage \x01\x02"), "not a valid goal file"));
     std::string t = good;
@@ -182,7 +181,8 @@ TEST(AtomicFile, ReplacesAndReportsFailures) {
     EXPECT_EQ(read_text(dir.file("a.txt")), "two");
     auto r = write_file_atomically(dir.file("missing-dir/a.txt"), "x");
     ASSERT_FALSE(r.ok());
-    EXPECT_TRUE(contains(r.message(), "missing-dir/.a.txt.tmp: cannot create: No such file or directory")) << r.message();
+    EXPECT_TRUE(contains(r.message(), "missing-dir/.a.txt.tmp: cannot create: No such file or directory"))
+        << r.message();
     // A stale temporary (a writer killed before its rename) is simply replaced.
     write_text(dir.file(".b.txt.tmp"), "half-writ");
     ASSERT_TRUE(write_file_atomically(dir.file("b.txt"), "whole").ok());
@@ -384,7 +384,8 @@ TEST(CommandHandler, TrackingContrastAndGoalCommands) {
 // housekeeping_request() as VisionStage::apply does), the housekeeping thread does its file work
 // (Housekeeper), and a goal it loads goes back to the vision thread's state.
 struct Panel {
-    explicit Panel(const Config& c) : handler(command_handler(c)), housekeeper(goal_store(c)), state(initial_operator_state(c)) {}
+    explicit Panel(const Config& c)
+        : handler(command_handler(c)), housekeeper(goal_store(c)), state(initial_operator_state(c)) {}
     HousekeepingDone press(Command command, const std::optional<Transform>& pose = std::nullopt, std::time_t when = 0) {
         const CommandOutcome o = handler.apply(state, command, pose, when);
         HousekeepingDone done = housekeeper.handle(housekeeping_request(o, state), true, true);

@@ -211,8 +211,8 @@ TEST(Y4mHeader, ChromaSizesPerColourSpace) {
         std::size_t chroma;
     };
     // 5×3: odd sizes round the subsampled planes up.
-    const Case cases[] = {{"mono", 0},        {"420jpeg", 2 * 3 * 2}, {"420paldv", 12}, {"420mpeg2", 12},
-                          {"420", 12},        {"422", 2 * 3 * 3},     {"444", 2 * 5 * 3}};
+    const Case cases[] = {{"mono", 0}, {"420jpeg", 2 * 3 * 2}, {"420paldv", 12},  {"420mpeg2", 12},
+                          {"420", 12}, {"422", 2 * 3 * 3},     {"444", 2 * 5 * 3}};
     for (const auto& c : cases) {
         auto h = parse_y4m_header(std::string("YUV4MPEG2 W5 H3 F25:1 C") + c.c, "c.y4m");
         ASSERT_TRUE(h.ok()) << c.c << ": " << h.message();

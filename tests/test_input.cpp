@@ -1,7 +1,7 @@
 // The button panel: debounce and short/long presses (pure, with scripted edges), the button
 // map from the config, the scripted, keyboard and GPIO sources.
-#include <fcntl.h>
 #include <dirent.h>
+#include <fcntl.h>
 #include <poll.h>
 #include <stdlib.h>
 #include <termios.h>
@@ -310,7 +310,8 @@ TEST(ButtonsConfig, ErrorsNameTheLineAndKey) {
     };
     std::string t = kButtonsToml;
     t.replace(t.find("\"toggle_wireframe\""), 18, "\"toggle_wirefram\"");
-    EXPECT_TRUE(contains(error_of(t), "box.toml:12: key 'buttons.button.long_command': unknown command \"toggle_wirefram\""))
+    EXPECT_TRUE(
+        contains(error_of(t), "box.toml:12: key 'buttons.button.long_command': unknown command \"toggle_wirefram\""))
         << error_of(t);
     t = kButtonsToml;
     t.replace(t.find("key = \"g\""), 9, "key = \"c\"");
@@ -388,11 +389,14 @@ TEST(ScriptedInput, ParseErrorsNameTheFileAndLine) {
         auto s = ScriptedInput::from_text(text, "panel.txt", panel_map(), {}, {});
         return s.ok() ? std::string("<parsed ok>") : s.message();
     };
-    EXPECT_EQ(error_of("# fine\n100 press 5\n-4 5 1\n"), "panel.txt:3: expected a time in ms from 0 to 1000000000, got '-4'");
+    EXPECT_EQ(error_of("# fine\n100 press 5\n-4 5 1\n"),
+              "panel.txt:3: expected a time in ms from 0 to 1000000000, got '-4'");
     // Times beyond what the ns clock holds are refused, not overflowed (issue 16).
-    EXPECT_TRUE(contains(error_of("9223372036854775807 command save_goal\n"), "panel.txt:1: expected a time in ms from 0 to"));
+    EXPECT_TRUE(
+        contains(error_of("9223372036854775807 command save_goal\n"), "panel.txt:1: expected a time in ms from 0 to"));
     EXPECT_TRUE(contains(error_of("1000000001 command save_goal\n"), "panel.txt:1: expected a time in ms"));
-    EXPECT_TRUE(contains(error_of("100 press 5 9223372036854775000\n"), "panel.txt:1: expected a duration in ms from 0 to"));
+    EXPECT_TRUE(
+        contains(error_of("100 press 5 9223372036854775000\n"), "panel.txt:1: expected a duration in ms from 0 to"));
     EXPECT_EQ(error_of("1000000000 command save_goal\n"), "<parsed ok>");
     EXPECT_TRUE(contains(error_of("100 7 1\n"), "panel.txt:1: line '7' is not bound to a button (bound: 5, BTN_GOAL)"));
     EXPECT_TRUE(contains(error_of("\n100 command fly\n"), "panel.txt:2: unknown command 'fly'"));
@@ -551,8 +555,8 @@ TEST(GpioButtons, OnARealChipUnknownLinesAreNamed) {
     if (chips.empty()) GTEST_SKIP() << "no /dev/gpiochip* on this machine";
     GpioOptions o;
     o.chip = chips[0];
-    auto map = ButtonMap::from_bindings({{"65535", "toggle_crosshairs", "", "", "", 0},
-                                         {"teleaid-no-such-line", "toggle_wireframe", "", "", "", 0}});
+    auto map = ButtonMap::from_bindings(
+        {{"65535", "toggle_crosshairs", "", "", "", 0}, {"teleaid-no-such-line", "toggle_wireframe", "", "", "", 0}});
     ASSERT_TRUE(map.ok());
     GpioButtons g(o, std::move(map).value());
     auto r = g.start();

@@ -24,8 +24,8 @@ TEST(FrameMeter, CountsFoundDegradedAndLossesButNotASwitchedOffTracker) {
     FrameMeter meter;
     meter.record(true, false, true, 2 * kMs);
     meter.record(true, true, true, 2 * kMs);
-    meter.record(false, false, true, 2 * kMs);   // lost
-    meter.record(false, false, true, 2 * kMs);   // still lost: no second loss
+    meter.record(false, false, true, 2 * kMs);  // lost
+    meter.record(false, false, true, 2 * kMs);  // still lost: no second loss
     meter.record(true, false, true, 2 * kMs);
     meter.record(false, false, false, 2 * kMs);  // tracking switched off: no loss
     meter.record(true, false, true, -1);         // no capture time: not in the latency histogram
@@ -136,15 +136,15 @@ TEST(PrometheusTextReader, RefusesMalformedText) {
     EXPECT_EQ(test::parse_prometheus_text(ok).error, "");
     EXPECT_EQ(test::parse_prometheus_text(ok).at("a_total{x=\"1\",y=\"two\"}"), 3.0);
     const std::string bad[] = {
-        "a_total 3\n",                                              // no TYPE
-        "# TYPE a counter\na 3",                                     // no final newline
-        "# TYPE a counter\na{x=1} 3\n",                               // unquoted label value
-        "# TYPE a counter\na{x=\"1\"} 3\na{x=\"1\"} 4\n",                  // the same sample twice
-        "# TYPE a counter\na -1\n",                                  // a counter below 0
-        "# TYPE a gauge\na three\n",                                 // not a number
-        "# TYPE a gauge\na 1\n# HELP a late\n",                       // HELP after the samples
-        "# TYPE 1a gauge\n",                                         // not a name
-        "# TYPE a gauge\na  1\n",                                     // two spaces
+        "a_total 3\n",                                     // no TYPE
+        "# TYPE a counter\na 3",                           // no final newline
+        "# TYPE a counter\na{x=1} 3\n",                    // unquoted label value
+        "# TYPE a counter\na{x=\"1\"} 3\na{x=\"1\"} 4\n",  // the same sample twice
+        "# TYPE a counter\na -1\n",                        // a counter below 0
+        "# TYPE a gauge\na three\n",                       // not a number
+        "# TYPE a gauge\na 1\n# HELP a late\n",            // HELP after the samples
+        "# TYPE 1a gauge\n",                               // not a name
+        "# TYPE a gauge\na  1\n",                          // two spaces
     };
     for (const std::string& text : bad) EXPECT_NE(test::parse_prometheus_text(text).error, "") << text;
 }

@@ -3,9 +3,9 @@
 // built by CPack with every file where it belongs and the configs as conffiles.
 // Tests needing a tool (systemd-analyze, cpack, dpkg-deb) skip where it is absent.
 #include <fnmatch.h>
-#include <sys/wait.h>
 #include <stdlib.h>
 #include <sys/stat.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include <cctype>
@@ -139,9 +139,12 @@ TEST(SystemdUnit, SaysWhatTheServiceNeeds) {
     // The nodes the box's config names, and nothing else (issue 16).
     EXPECT_EQ(allowed, (std::set<std::string>{"/dev/video0 rw", "/dev/fb0 rw", "/dev/gpiochip0 rw"}));
     const std::string box = read_text(kSource + "/firmware-config/box.toml");
-    EXPECT_NE(box.find("device = \"/dev/video0\""), std::string::npos) << "box.toml's camera is not the unit's DeviceAllow";
-    EXPECT_NE(box.find("device = \"/dev/fb0\""), std::string::npos) << "box.toml's screen is not the unit's DeviceAllow";
-    EXPECT_NE(box.find("chip = \"gpiochip0\""), std::string::npos) << "box.toml's GPIO chip is not the unit's DeviceAllow";
+    EXPECT_NE(box.find("device = \"/dev/video0\""), std::string::npos)
+        << "box.toml's camera is not the unit's DeviceAllow";
+    EXPECT_NE(box.find("device = \"/dev/fb0\""), std::string::npos)
+        << "box.toml's screen is not the unit's DeviceAllow";
+    EXPECT_NE(box.find("chip = \"gpiochip0\""), std::string::npos)
+        << "box.toml's GPIO chip is not the unit's DeviceAllow";
     // A start that hangs is ended (not "infinity"), and the service's limits are finite.
     const std::string start_timeout = unit_value(unit, "TimeoutStartSec");
     EXPECT_FALSE(start_timeout.empty());
@@ -193,11 +196,12 @@ struct UdevToken {
     std::string key, op, value;
 };
 std::string parse_udev_rule(const std::string& line, std::vector<UdevToken>& tokens) {
-    static const std::set<std::string> kMatch = {"ACTION", "DEVPATH", "KERNEL", "KERNELS", "NAME", "SYMLINK",
-                                                 "SUBSYSTEM", "SUBSYSTEMS", "DRIVER", "DRIVERS", "ATTR", "ATTRS",
-                                                 "SYSCTL", "TAG", "TAGS", "ENV", "CONST", "TEST", "PROGRAM", "RESULT"};
-    static const std::set<std::string> kAssign = {"NAME", "SYMLINK", "OWNER", "GROUP", "MODE", "SECLABEL", "ATTR",
-                                                  "SYSCTL", "ENV", "TAG", "RUN", "LABEL", "GOTO", "IMPORT", "OPTIONS"};
+    static const std::set<std::string> kMatch = {
+        "ACTION", "DEVPATH", "KERNEL", "KERNELS", "NAME", "SYMLINK", "SUBSYSTEM", "SUBSYSTEMS", "DRIVER",  "DRIVERS",
+        "ATTR",   "ATTRS",   "SYSCTL", "TAG",     "TAGS", "ENV",     "CONST",     "TEST",       "PROGRAM", "RESULT"};
+    static const std::set<std::string> kAssign = {"NAME",     "SYMLINK", "OWNER",  "GROUP",  "MODE",
+                                                  "SECLABEL", "ATTR",    "SYSCTL", "ENV",    "TAG",
+                                                  "RUN",      "LABEL",   "GOTO",   "IMPORT", "OPTIONS"};
     std::size_t i = 0;
     const auto skip_space = [&] {
         while (i < line.size() && (line[i] == ' ' || line[i] == '\t')) ++i;
@@ -206,7 +210,8 @@ std::string parse_udev_rule(const std::string& line, std::vector<UdevToken>& tok
         skip_space();
         if (i >= line.size()) break;
         UdevToken t;
-        while (i < line.size() && (std::isupper(static_cast<unsigned char>(line[i])) || line[i] == '_')) t.key += line[i++];
+        while (i < line.size() && (std::isupper(static_cast<unsigned char>(line[i])) || line[i] == '_'))
+            t.key += line[i++];
         if (i < line.size() && line[i] == '{') {
             const auto close = line.find('}', i);
             if (close == std::string::npos) return "unclosed '{' after " + t.key;
@@ -283,7 +288,7 @@ TEST(Sysusers, CreatesTheUserInTheDeviceGroups) {
     if (!have("systemd-sysusers")) GTEST_SKIP() << "systemd-sysusers not installed";
     TempDir root;
     const RunResult r = run("systemd-sysusers --dry-run --root=" + quote(root.path()) + " " +
-                      quote(kSource + "/systemd/teleaid.sysusers"));
+                            quote(kSource + "/systemd/teleaid.sysusers"));
     EXPECT_EQ(r.status, 0) << r.output;
     EXPECT_TRUE(contains(r.output, "Creating user 'teleaid'")) << r.output;
     EXPECT_TRUE(contains(r.output, "Creating group 'gpio'")) << r.output;
@@ -307,7 +312,8 @@ TEST(DebianPackage, InstallsEveryFileWhereItBelongsWithConffiles) {
     if (!fs::exists(build + "/CPackConfig.cmake")) GTEST_SKIP() << "no CPackConfig.cmake in " << build;
     TempDir scratch;
     ASSERT_FALSE(scratch.path().empty());
-    const RunResult pack = run("cd " + quote(build) + " && cpack -G DEB --config CPackConfig.cmake -B " + quote(scratch.path()));
+    const RunResult pack =
+        run("cd " + quote(build) + " && cpack -G DEB --config CPackConfig.cmake -B " + quote(scratch.path()));
     ASSERT_EQ(pack.status, 0) << pack.output;
 
     // A cross build packages for its target (TELEAID_DEB_ARCH, e.g. arm64); a native one for
@@ -346,7 +352,8 @@ TEST(DebianPackage, InstallsEveryFileWhereItBelongsWithConffiles) {
     // The unit is written at install time for that install's prefix: a /usr/local install names
     // /usr/local/bin, while the package (above) says /usr/bin whatever the cache holds.
     const std::string local_root = scratch.path() + "/local";
-    const RunResult local = run("DESTDIR=" + quote(local_root) + " cmake --install " + quote(build) + " --prefix /usr/local");
+    const RunResult local =
+        run("DESTDIR=" + quote(local_root) + " cmake --install " + quote(build) + " --prefix /usr/local");
     ASSERT_EQ(local.status, 0) << local.output;
     EXPECT_EQ(unit_value(read_text(local_root + "/lib/systemd/system/teleaid.service"), "ExecStart"),
               "/usr/local/bin/teleaid run --config /etc/teleaid/teleaid.toml");
@@ -371,7 +378,8 @@ TEST(DebianPackage, InstallsEveryFileWhereItBelongsWithConffiles) {
     EXPECT_TRUE(contains(postinst.output, "udevadm trigger")) << postinst.output;
     // Debian's own way with units: the admin's enable/disable choice survives upgrades, an
     // upgrade restarts a running service, removal stops it first, purge forgets it.
-    EXPECT_TRUE(contains(postinst.output, "deb-systemd-helper --quiet was-enabled 'teleaid.service'")) << postinst.output;
+    EXPECT_TRUE(contains(postinst.output, "deb-systemd-helper --quiet was-enabled 'teleaid.service'"))
+        << postinst.output;
     EXPECT_TRUE(contains(postinst.output, "deb-systemd-invoke try-restart 'teleaid.service'")) << postinst.output;
     const RunResult prerm = run("dpkg-deb -I " + quote(deb) + " prerm");
     EXPECT_TRUE(contains(prerm.output, "deb-systemd-invoke stop 'teleaid.service'")) << prerm.output;

@@ -107,7 +107,11 @@ TEST(SpscRing, TwoThreadStressKeepsOrderAndLosesNothing) {
 class MemorySource : public Source {
 public:
     MemorySource(const Image& image, int buffers, int frames, bool live, std::chrono::microseconds period)
-        : image_(image), held_(static_cast<std::size_t>(buffers), false), frames_(frames), live_(live), period_(period) {}
+        : image_(image),
+          held_(static_cast<std::size_t>(buffers), false),
+          frames_(frames),
+          live_(live),
+          period_(period) {}
     Result<void> start() override {
         next_ns_ = monotonic_ns();
         return {};
@@ -244,7 +248,9 @@ TEST_F(PipelineTest, SlowVisionShowsOnlyNewestFramesAndCountsTheSkipped) {
     pipeline.wait_finished();
     pipeline.stop();
     const PipelineStats st = pipeline.stats();
-    ASSERT_GT(sink.sequences.size(), 5u) << "captured " << st.captured << " processed " << st.processed << " dropped src " << st.dropped_source << " vis " << st.dropped_vision << " disp " << st.dropped_display;
+    ASSERT_GT(sink.sequences.size(), 5u) << "captured " << st.captured << " processed " << st.processed
+                                         << " dropped src " << st.dropped_source << " vis " << st.dropped_vision
+                                         << " disp " << st.dropped_display;
     for (std::size_t i = 1; i < sink.sequences.size(); ++i) EXPECT_GT(sink.sequences[i], sink.sequences[i - 1]);
     EXPECT_LT(sink.sequences.size(), 60u);
     EXPECT_GT(st.dropped_vision + st.dropped_source, 60u);
@@ -353,15 +359,15 @@ TEST_P(DamagedRecordingTest, EndsTheStreamWithTheErrorAndNoFrameOutlivesItsPool)
     }
 }
 
-INSTANTIATE_TEST_SUITE_P(
-    Pipeline, DamagedRecordingTest,
-    ::testing::Values(DamagedRecordingCase{Damage::kBadFrameMarker, Pipeline::Mode::kLossless},
-                      DamagedRecordingCase{Damage::kGarbageBetweenFrames, Pipeline::Mode::kLossless},
-                      DamagedRecordingCase{Damage::kEofInFrameHeader, Pipeline::Mode::kLossless},
-                      DamagedRecordingCase{Damage::kFrameCutShort, Pipeline::Mode::kLossless},
-                      DamagedRecordingCase{Damage::kBadFrameMarker, Pipeline::Mode::kLive},
-                      DamagedRecordingCase{Damage::kFrameCutShort, Pipeline::Mode::kLive}),
-    case_name);
+INSTANTIATE_TEST_SUITE_P(Pipeline, DamagedRecordingTest,
+                         ::testing::Values(DamagedRecordingCase{Damage::kBadFrameMarker, Pipeline::Mode::kLossless},
+                                           DamagedRecordingCase{Damage::kGarbageBetweenFrames,
+                                                                Pipeline::Mode::kLossless},
+                                           DamagedRecordingCase{Damage::kEofInFrameHeader, Pipeline::Mode::kLossless},
+                                           DamagedRecordingCase{Damage::kFrameCutShort, Pipeline::Mode::kLossless},
+                                           DamagedRecordingCase{Damage::kBadFrameMarker, Pipeline::Mode::kLive},
+                                           DamagedRecordingCase{Damage::kFrameCutShort, Pipeline::Mode::kLive}),
+                         case_name);
 
 TEST_F(PipelineTest, CommandsReachVisionWithinAFrame) {
     MemorySource source(image, 3, 400, false, std::chrono::microseconds(0));

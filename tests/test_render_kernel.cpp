@@ -31,7 +31,8 @@ TEST(RenderKernel, PlaneMapInvertsTheProjectionOfPlanePoints) {
     const Transform T = make_transform(rotation_from_pitch_yaw_roll({0.4, -0.3, 0.2}), Eigen::Vector3d(10, -5, 400));
     const PlaneMap pm(T);
     ASSERT_TRUE(pm.ok);
-    for (const Eigen::Vector3d& P : {Eigen::Vector3d(0, 0, 0), Eigen::Vector3d(80, -30, 0), Eigen::Vector3d(-55, 41, 0)}) {
+    for (const Eigen::Vector3d& P :
+         {Eigen::Vector3d(0, 0, 0), Eigen::Vector3d(80, -30, 0), Eigen::Vector3d(-55, 41, 0)}) {
         const Eigen::Vector3d Pc = T * P;
         double X = 0.0, Y = 0.0;
         ASSERT_TRUE(pm.map(Pc.x() / Pc.z(), Pc.y() / Pc.z(), X, Y));
@@ -47,9 +48,9 @@ TEST(RenderKernel, PlaneMapInvertsTheProjectionOfPlanePoints) {
 
 TEST(RenderKernel, PlaneMapRefusesAPlaneThroughTheCameraAndNonFinitePoses) {
     // The plane z = 0 of {S} contains the camera centre when t lies in it.
-    EXPECT_FALSE(PlaneMap(make_transform(rotation_from_pitch_yaw_roll({1.5707963267948966, 0, 0}),
-                                         Eigen::Vector3d(0, 0, 0)))
-                     .ok);
+    EXPECT_FALSE(
+        PlaneMap(make_transform(rotation_from_pitch_yaw_roll({1.5707963267948966, 0, 0}), Eigen::Vector3d(0, 0, 0)))
+            .ok);
     Transform bad = Transform::Identity();
     bad.translation() = Eigen::Vector3d(0, 0, std::numeric_limits<double>::quiet_NaN());
     const PlaneMap pm(bad);
@@ -129,8 +130,8 @@ TEST(RenderKernel, PixelSamplesAreAnEvenGridInsideThePixel) {
     EXPECT_DOUBLE_EQ(four.offsets[3], 0.375);
     EXPECT_DOUBLE_EQ(four.offsets[2] - four.offsets[1], 0.25);
     EXPECT_DOUBLE_EQ(four.inv_count, 1.0 / 16.0);
-    EXPECT_EQ(PixelSamples(40, 16).n, 16);   // the renderer's cap
-    EXPECT_EQ(PixelSamples(0, 16).n, 1);     // at least the centre
+    EXPECT_EQ(PixelSamples(40, 16).n, 16);  // the renderer's cap
+    EXPECT_EQ(PixelSamples(0, 16).n, 1);    // at least the centre
     EXPECT_DOUBLE_EQ(PixelSamples(0, 16).offsets[0], 0.0);
     EXPECT_EQ(PixelSamples(99, 99).n, kMaxSamplesPerAxis);
 }

@@ -174,12 +174,14 @@ TEST(SyntheticRenderer, RingNotPresentIsWhiteCard) {
     EXPECT_FALSE(t.visible[2]);
     EXPECT_TRUE(t.visible[0]);
     EXPECT_FALSE(t.target_present);
-    const int u0 = static_cast<int>(std::lround(t.points_px[2].x())), v0 = static_cast<int>(std::lround(t.points_px[2].y()));
+    const int u0 = static_cast<int>(std::lround(t.points_px[2].x())),
+              v0 = static_cast<int>(std::lround(t.points_px[2].y()));
     int min_v = 255;
     for (int v = v0 - 14; v <= v0 + 14; ++v)
         for (int u = u0 - 14; u <= u0 + 14; ++u) min_v = std::min<int>(min_v, im.at(u, v));
     EXPECT_EQ(min_v, 250);
-    const Eigen::Vector2d dark = cam.project(s.T_camera_target * (TargetModel{}.points_mm[1] + Eigen::Vector3d(7.5, 0, 0)));
+    const Eigen::Vector2d dark =
+        cam.project(s.T_camera_target * (TargetModel{}.points_mm[1] + Eigen::Vector3d(7.5, 0, 0)));
     EXPECT_LT(px(im, dark), 25);
 }
 
@@ -296,7 +298,8 @@ TEST(SyntheticRenderer, BlurPreservesMeanAndCentre) {
     for (int i = 0; i < kTargetPoints; ++i) {
         const Eigen::Vector2d c = t.points_px[static_cast<std::size_t>(i)];
         const int u = static_cast<int>(std::lround(c.x())), v = static_cast<int>(std::lround(c.y()));
-        EXPECT_NEAR(window_mean(blurred, u - 16, v - 16, u + 16, v + 16), window_mean(sharp, u - 16, v - 16, u + 16, v + 16), 0.3);
+        EXPECT_NEAR(window_mean(blurred, u - 16, v - 16, u + 16, v + 16),
+                    window_mean(sharp, u - 16, v - 16, u + 16, v + 16), 0.3);
         EXPECT_LT((dark_centroid(blurred, c, 16, 250.0) - c).norm(), 0.01);
     }
     const Eigen::Vector2d flat = cam.project(s.T_camera_target * Eigen::Vector3d(-40.0, 0.0, 0.0));
@@ -575,7 +578,8 @@ TEST(SyntheticRenderer, TruthAgreesWithEvalSample) {
         const RenderTruth t = r.truth(s);
         for (int i = 0; i < kTargetPoints; ++i) {
             if (vis.size() == 5 && !vis[static_cast<std::size_t>(i)]) continue;
-            EXPECT_NEAR(t.points_px[static_cast<std::size_t>(i)].x(), pts[static_cast<std::size_t>(2 * i)], 1e-6) << line.substr(0, 30);
+            EXPECT_NEAR(t.points_px[static_cast<std::size_t>(i)].x(), pts[static_cast<std::size_t>(2 * i)], 1e-6)
+                << line.substr(0, 30);
             EXPECT_NEAR(t.points_px[static_cast<std::size_t>(i)].y(), pts[static_cast<std::size_t>(2 * i + 1)], 1e-6);
             if (minor.size() == 5) {
                 EXPECT_NEAR(t.ring_minor_px[static_cast<std::size_t>(i)], minor[static_cast<std::size_t>(i)], 0.01)
@@ -642,7 +646,8 @@ TEST(SyntheticRenderer, RingsLandWhereTheEvalSampleHasThem) {
                 const Image& im = k == 0 ? ours : theirs;
                 std::vector<double> vals;
                 for (const auto& [u, v] : mask) vals.push_back(im.at(u, v));
-                std::nth_element(vals.begin(), vals.begin() + static_cast<std::ptrdiff_t>(vals.size() * 3 / 4), vals.end());
+                std::nth_element(vals.begin(), vals.begin() + static_cast<std::ptrdiff_t>(vals.size() * 3 / 4),
+                                 vals.end());
                 const double white = vals[vals.size() * 3 / 4];
                 double sw = 0, su = 0, sv = 0;
                 for (const auto& [u, v] : mask) {

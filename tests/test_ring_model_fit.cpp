@@ -18,9 +18,9 @@ namespace {
 
 struct Scene {
     double cx = 32.0, cy = 32.0;
-    double outer_px = 4.5, hole_px = 2.25;   // radii; hole_px = 0 draws a dark disk
-    double hole_dx_px = 0.0;                 // the hole's offset (a decoy's)
-    double squash = 1.0;                     // y scale of the ellipse
+    double outer_px = 4.5, hole_px = 2.25;  // radii; hole_px = 0 draws a dark disk
+    double hole_dx_px = 0.0;                // the hole's offset (a decoy's)
+    double squash = 1.0;                    // y scale of the ellipse
     double blur_px = 1.3, noise = 3.0;
     double card = 190.0, ink = 120.0;
     unsigned seed = 1;
@@ -34,7 +34,8 @@ std::vector<std::uint8_t> render(const Scene& s, int size = 64) {
             double acc = 0.0;
             for (int a = 0; a < kSub; ++a)
                 for (int b = 0; b < kSub; ++b) {
-                    const double x = u - 0.5 + (a + 0.5) / kSub - s.cx, y = (v - 0.5 + (b + 0.5) / kSub - s.cy) * s.squash;
+                    const double x = u - 0.5 + (a + 0.5) / kSub - s.cx,
+                                 y = (v - 0.5 + (b + 0.5) / kSub - s.cy) * s.squash;
                     const bool in_ring = std::hypot(x, y) < s.outer_px;
                     const bool in_hole = std::hypot(x - s.hole_dx_px, y) < s.hole_px;
                     acc += in_ring && !in_hole ? s.ink : s.card;
@@ -56,7 +57,8 @@ std::vector<std::uint8_t> render(const Scene& s, int size = 64) {
                     wsum += w;
                 }
             const double value = acc / wsum + s.noise * gauss(rng);
-            image[static_cast<std::size_t>(v) * size + u] = static_cast<std::uint8_t>(std::clamp(std::floor(value + 0.5), 0.0, 255.0));
+            image[static_cast<std::size_t>(v) * size + u] =
+                static_cast<std::uint8_t>(std::clamp(std::floor(value + 0.5), 0.0, 255.0));
         }
     return image;
 }
@@ -108,7 +110,8 @@ TEST(RingModelFit, ADarkDiskOfTheSameSizeIsRefusedForWantOfAHole) {
         s.seed = seed;
         const auto pixels = render(s);
         RingModel ring;
-        EXPECT_FALSE(fitter.fit(ImageView{pixels.data(), 64, 64, 64}, guess_near(s, 0.3, -0.2), RingModelLimits{}, ring));
+        EXPECT_FALSE(
+            fitter.fit(ImageView{pixels.data(), 64, 64, 64}, guess_near(s, 0.3, -0.2), RingModelLimits{}, ring));
         EXPECT_STREQ(fitter.reason(), "ring model's hole is not seen") << "seed " << seed;
     }
 }
@@ -126,7 +129,8 @@ TEST(RingModelFit, AWasherWithAnOffCentreHoleIsRefused) {
         s.seed = seed;
         const auto pixels = render(s);
         RingModel ring;
-        refused += fitter.fit(ImageView{pixels.data(), 64, 64, 64}, guess_near(s, 0.0, 0.0), RingModelLimits{}, ring) ? 0 : 1;
+        refused +=
+            fitter.fit(ImageView{pixels.data(), 64, 64, 64}, guess_near(s, 0.0, 0.0), RingModelLimits{}, ring) ? 0 : 1;
     }
     EXPECT_EQ(refused, 5);
 }
@@ -146,9 +150,9 @@ TEST(RingModelFit, TheTemplateIsTheBlurredRingsCoverage) {
     ring_template(4.0, 0.5, 0.3, 8, tpl);
     ASSERT_EQ(tpl.size(), 17u * 17u);
     const auto at = [&](int x, int y) { return tpl[static_cast<std::size_t>(y + 8) * 17 + (x + 8)]; };
-    EXPECT_LT(at(0, 0), 0.05f);        // the hole
-    EXPECT_GT(at(3, 0), 0.95f);        // the band
-    EXPECT_LT(at(8, 0), 0.01f);        // the card
+    EXPECT_LT(at(0, 0), 0.05f);              // the hole
+    EXPECT_GT(at(3, 0), 0.95f);              // the band
+    EXPECT_LT(at(8, 0), 0.01f);              // the card
     EXPECT_NEAR(at(0, 3), at(3, 0), 1e-6f);  // round
 }
 
@@ -175,7 +179,8 @@ bool rough_pose(const teleaid::Config& config, const teleaid::RenderTruth& truth
         pts[k] = truth.points_px[k] + offset_px * Eigen::Vector2d(std::cos(a), std::sin(a));
     }
     teleaid::PlanarPose pose;
-    if (!teleaid::estimate_planar_pose(config.camera, config.target.points_mm, pts, teleaid::PoseParams{}, pose)) return false;
+    if (!teleaid::estimate_planar_pose(config.camera, config.target.points_mm, pts, teleaid::PoseParams{}, pose))
+        return false;
     T = pose.T_camera_target;
     return true;
 }
@@ -195,7 +200,8 @@ TEST(TargetRingsFit, FiveSmallDimRingsFittedTogetherFromARoughPose) {
         const SceneParams scene = sample_scene(renderer, envelope, 4242u + static_cast<std::uint64_t>(i));
         const RenderTruth truth = renderer.render(scene, image.mutable_view());
         Transform guess;
-        if (!truth.target_present || !rough_pose(config, truth, 0.7, 17u + static_cast<std::uint32_t>(i), guess)) continue;
+        if (!truth.target_present || !rough_pose(config, truth, 0.7, 17u + static_cast<std::uint32_t>(i), guess))
+            continue;
         ++tried;
         TargetRingsFit fit;
         if (!fitter.fit(image.view(), guess, scene.noise_sigma, TargetRingsLimits{}, fit)) continue;
@@ -226,7 +232,8 @@ TEST(TargetRingsFit, DarkDotsInTheTargetsLayoutAreRefusedForWantOfHoles) {
         const SceneParams scene = sample_scene(renderer, envelope, 777u + static_cast<std::uint64_t>(i));
         const RenderTruth truth = renderer.render(scene, image.mutable_view());
         Transform guess;
-        if (!truth.target_present || !rough_pose(config, truth, 0.3, 5u + static_cast<std::uint32_t>(i), guess)) continue;
+        if (!truth.target_present || !rough_pose(config, truth, 0.3, 5u + static_cast<std::uint32_t>(i), guess))
+            continue;
         ++tried;
         TargetRingsFit fit;
         EXPECT_FALSE(fitter.fit(image.view(), guess, scene.noise_sigma, TargetRingsLimits{}, fit))

@@ -50,10 +50,11 @@ TEST(SceneConfig, AbsentMeansNoSceneCameraAndPresentReadsItsOwnKeys) {
     ASSERT_TRUE(none.ok()) << none.message();
     EXPECT_FALSE(none->scene_source.enabled);
 
-    auto c = parse_config("[source]\nkind = \"synthetic\"\nfps = 50\ntrajectory = \"approach\"\n"
-                          "[scene_source]\nkind = \"y4m\"\npath = \"scene.y4m\"\nwidth = 320\nheight = 240\nfps = 25\n"
-                          "stall_ms = 300\nreopen_min_ms = 50\n",
-                          "s.toml");
+    auto c = parse_config(
+        "[source]\nkind = \"synthetic\"\nfps = 50\ntrajectory = \"approach\"\n"
+        "[scene_source]\nkind = \"y4m\"\npath = \"scene.y4m\"\nwidth = 320\nheight = 240\nfps = 25\n"
+        "stall_ms = 300\nreopen_min_ms = 50\n",
+        "s.toml");
     ASSERT_TRUE(c.ok()) << c.message();
     const SceneSourceParams& s = c->scene_source;
     EXPECT_TRUE(s.enabled);
@@ -73,15 +74,16 @@ TEST(SceneConfig, AbsentMeansNoSceneCameraAndPresentReadsItsOwnKeys) {
 }
 
 TEST(SceneConfig, EveryMalformedKeyNamesFileLineAndKey) {
-    auto c = parse_config("[scene_source]\n"
-                          "kind = \"webcam\"\n"      // 2
-                          "fps = \"fast\"\n"         // 3
-                          "width = 7\n"              // 4
-                          "pixel_format = \"RGB3\"\n"  // 5
-                          "prerender = 10\n"         // 6: the scene camera renders every frame
-                          "[source]\n"
-                          "fps = 30\n",
-                          "scene.toml");
+    auto c = parse_config(
+        "[scene_source]\n"
+        "kind = \"webcam\"\n"        // 2
+        "fps = \"fast\"\n"           // 3
+        "width = 7\n"                // 4
+        "pixel_format = \"RGB3\"\n"  // 5
+        "prerender = 10\n"           // 6: the scene camera renders every frame
+        "[source]\n"
+        "fps = 30\n",
+        "scene.toml");
     ASSERT_FALSE(c.ok());
     const std::string m = c.message();
     EXPECT_NE(m.find("scene.toml:2: key 'scene_source.kind'"), std::string::npos) << m;
@@ -97,11 +99,13 @@ TEST(SceneConfig, EveryMalformedKeyNamesFileLineAndKey) {
         << b.message();
     auto b2 = parse_config("[scene_source]\nbuffers = 2\n", "b2.toml");
     ASSERT_FALSE(b2.ok());
-    EXPECT_NE(b2.message().find("b2.toml:2: key 'scene_source.buffers': must be >= 3"), std::string::npos) << b2.message();
+    EXPECT_NE(b2.message().find("b2.toml:2: key 'scene_source.buffers': must be >= 3"), std::string::npos)
+        << b2.message();
     // A live camera needs the stall to come back from vanishing (files and the synthetic one do not).
     auto b3 = parse_config("[scene_source]\nkind = \"v4l2\"\nstall_ms = 0\n", "b3.toml");
     ASSERT_FALSE(b3.ok());
-    EXPECT_NE(b3.message().find("b3.toml:3: key 'scene_source.stall_ms': must be > 0 for a V4L2 scene camera"), std::string::npos)
+    EXPECT_NE(b3.message().find("b3.toml:3: key 'scene_source.stall_ms': must be > 0 for a V4L2 scene camera"),
+              std::string::npos)
         << b3.message();
     EXPECT_TRUE(parse_config("[scene_source]\nkind = \"y4m\"\npath = \"s.y4m\"\nstall_ms = 0\n", "b4.toml").ok());
 }
@@ -194,7 +198,8 @@ TEST(SceneColour, YuyvNv12AndI420AreDrawnInTheirColoursAtTwiceTheSize) {
     const auto nv12 = make_nv12();
     const auto yuyv = make_yuyv();
     const std::uint8_t* cb = i420.data() + kW * kH;
-    expect_bands_at_twice_the_size(YCbCrView::i420(i420.data(), cb, cb + (kW / 2) * (kH / 2), kW, kH, kW, kW / 2), "I420");
+    expect_bands_at_twice_the_size(YCbCrView::i420(i420.data(), cb, cb + (kW / 2) * (kH / 2), kW, kH, kW, kW / 2),
+                                   "I420");
     expect_bands_at_twice_the_size(YCbCrView::nv12(nv12.data(), nv12.data() + kPadded * kH, kW, kH, kPadded), "NV12");
     expect_bands_at_twice_the_size(YCbCrView::yuyv(yuyv.data(), kW, kH, 2 * kPadded), "YUYV");
 }
@@ -268,7 +273,8 @@ std::string write_colour_y4m(const TempDir& dir, int frames) {
     EXPECT_TRUE(w.ok()) << w.message();
     auto planes = make_i420();
     for (int k = 0; k < frames; ++k) {
-        for (int i = 0; i < kW * kH; ++i) planes[static_cast<std::size_t>(i)] = static_cast<std::uint8_t>(kBands[band_of(i % kW)].y - (k % 2));
+        for (int i = 0; i < kW * kH; ++i)
+            planes[static_cast<std::size_t>(i)] = static_cast<std::uint8_t>(kBands[band_of(i % kW)].y - (k % 2));
         EXPECT_TRUE((*w)->write_frame_planes(planes.data(), planes.size()).ok());
     }
     EXPECT_TRUE((*w)->close().ok());
@@ -323,7 +329,8 @@ public:
         ++starts;
         if (then_ == Then::kFailStart) return make_error("scripted: no such camera");
         std::lock_guard lock(mutex_);
-        if (!pool_.configure(4, 64, 48, 2 * Yuv420Image::chroma_size(64, 48))) return make_error("scripted: frames still held");
+        if (!pool_.configure(4, 64, 48, 2 * Yuv420Image::chroma_size(64, 48)))
+            return make_error("scripted: frames still held");
         running_ = true;
         return {};
     }
@@ -489,7 +496,8 @@ TEST(SceneCapture, ASceneCameraThatFailsNeverStopsTheWristPipelineAndIsLoggedOnc
     WristPipeline wp(&sink);
     scene.start();
     ASSERT_TRUE(wp.pipeline->start().ok());
-    ASSERT_TRUE(eventually([&] { return sink.signs_seen.load() > 0; })) << "the scene area never said the camera was lost";
+    ASSERT_TRUE(eventually([&] { return sink.signs_seen.load() > 0; }))
+        << "the scene area never said the camera was lost";
     const int at_loss = sink.wrist_frames.load();
     ASSERT_TRUE(eventually([&] { return sink.wrist_frames.load() > at_loss + 50; })) << "the wrist view stopped";
     wp.pipeline->stop();
@@ -670,7 +678,8 @@ TEST(SyntheticScene, SeesTheCardWhereItStandsAndTheToolWhereTheWristCameraIs) {
     ASSERT_TRUE(r.project(P1 + Eigen::Vector3d(ring_r, 0, 0), p1));
     EXPECT_LT(view.y[static_cast<int>(p1.y()) * view.y_stride + static_cast<int>(p1.x())], 60);
     ASSERT_TRUE(r.project(P1, p1));
-    const int card_x = static_cast<int>((centre.x() + p1.x()) / 2), card_y = static_cast<int>((centre.y() + p1.y()) / 2);
+    const int card_x = static_cast<int>((centre.x() + p1.x()) / 2),
+              card_y = static_cast<int>((centre.y() + p1.y()) / 2);
     EXPECT_GT(view.y[card_y * view.y_stride + card_x], 200);
     // In colour: the wall and table are not grey.
     EXPECT_NE(view.rgb_at(5, 5).b, view.rgb_at(5, 5).r);

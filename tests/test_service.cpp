@@ -2,11 +2,11 @@
 // pings that stop when the pipeline stalls, and a clean stop on SIGTERM that saves the state.
 #include <gtest/gtest.h>
 
+#include <poll.h>
 #include <signal.h>
 #include <sys/socket.h>
 #include <sys/un.h>
 #include <sys/wait.h>
-#include <poll.h>
 #include <unistd.h>
 
 #include <chrono>
@@ -42,8 +42,8 @@ protected:
                                << (dir_ / "fb.raw").string()
                                << "\"\nfile_width = 800\nfile_height = 600\n"
                                   "[goal]\nfile = \""
-                               << (dir_ / "goal.toml").string() << "\"\nstate_file = \"" << (dir_ / "state.toml").string()
-                               << "\"\n[service]\nstatus_interval_ms = 200\n";
+                               << (dir_ / "goal.toml").string() << "\"\nstate_file = \""
+                               << (dir_ / "state.toml").string() << "\"\n[service]\nstatus_interval_ms = 200\n";
         socket_path_ = (dir_ / "notify.sock").string();
         fd_ = socket(AF_UNIX, SOCK_DGRAM | SOCK_CLOEXEC, 0);
         ASSERT_GE(fd_, 0);
@@ -108,8 +108,8 @@ protected:
                                << (dir_ / "fb.raw").string()
                                << "\"\nfile_width = 800\nfile_height = 600\n"
                                   "[goal]\nfile = \""
-                               << (dir_ / "goal.toml").string() << "\"\nstate_file = \"" << state_file_
-                               << "\"\n" << extra << "[service]\nstatus_interval_ms = 200\nlog_level = \"debug\"\n"
+                               << (dir_ / "goal.toml").string() << "\"\nstate_file = \"" << state_file_ << "\"\n"
+                               << extra << "[service]\nstatus_interval_ms = 200\nlog_level = \"debug\"\n"
                                << service_keys;
     }
     // Waits until the log holds `text` (true) or `seconds` pass.
@@ -136,7 +136,7 @@ protected:
     std::filesystem::path dir_;
     std::string config_, socket_path_;
     std::vector<std::pair<std::string, std::string>> env_;  // more environment for the service
-    std::string state_file_;  // [goal] state_file of write_config()
+    std::string state_file_;                                // [goal] state_file of write_config()
     int fd_ = -1;
     pid_t pid_ = -1;
     Clock::time_point start_;
@@ -150,7 +150,9 @@ TEST_F(ServiceTest, NotifiesReadyStatusAndWatchdogThenStopsThePingsWhenStalledAn
     collect(2.0);
     EXPECT_GE(count("WATCHDOG=1", ready_s, now_s()), 3) << "pings while frames flow";
     bool status_with_fps = false;
-    for (const auto& m : messages_) status_with_fps = status_with_fps || (m.text.rfind("STATUS=", 0) == 0 && m.text.find("fps") != std::string::npos);
+    for (const auto& m : messages_)
+        status_with_fps =
+            status_with_fps || (m.text.rfind("STATUS=", 0) == 0 && m.text.find("fps") != std::string::npos);
     EXPECT_TRUE(status_with_fps);
 
     // A stalled pipeline: pings must stop (systemd would then restart the service).
@@ -191,9 +193,12 @@ TEST_F(ServiceTest, AReloadThatCannotStartKeepsTheRunningSessionAndTheNextReload
     ASSERT_TRUE(collect(60.0, "READY=1")) << "no READY=1; log:\n" << log();
 
     // Parses, but a Y4M source with no path cannot start: refused, the old session runs on.
-    const std::string good = [&] { std::ifstream in(config_); return std::string(std::istreambuf_iterator<char>(in), {}); }();
-    std::ofstream(config_) << "[source]\nkind = \"y4m\"\n[display]\nkind = \"file\"\nfile = \"" << (dir_ / "fb.raw").string()
-                           << "\"\nfile_width = 800\nfile_height = 600\n";
+    const std::string good = [&] {
+        std::ifstream in(config_);
+        return std::string(std::istreambuf_iterator<char>(in), {});
+    }();
+    std::ofstream(config_) << "[source]\nkind = \"y4m\"\n[display]\nkind = \"file\"\nfile = \""
+                           << (dir_ / "fb.raw").string() << "\"\nfile_width = 800\nfile_height = 600\n";
     ASSERT_EQ(kill(pid_, SIGHUP), 0);
     ASSERT_TRUE(wait_log("reload: refused", 10.0)) << log();
     EXPECT_NE(log().find("source.path"), std::string::npos) << log();
@@ -204,7 +209,8 @@ TEST_F(ServiceTest, AReloadThatCannotStartKeepsTheRunningSessionAndTheNextReload
 
     // A device that is not there passes the offline check but cannot start: the previous config runs again.
     std::ofstream(config_) << "[source]\nkind = \"synthetic\"\ntrajectory = \"still\"\nfps = 30\nprerender = 8\n"
-                              "[display]\nkind = \"fbdev\"\ndevice = \"" << (dir_ / "no-fb").string() << "\"\n";
+                              "[display]\nkind = \"fbdev\"\ndevice = \""
+                           << (dir_ / "no-fb").string() << "\"\n";
     ASSERT_EQ(kill(pid_, SIGHUP), 0);
     ASSERT_TRUE(wait_log("going back to the previous config", 20.0)) << log();
     ASSERT_TRUE(collect(30.0, "READY=1")) << "the previous config did not run again; log:\n" << log();
@@ -223,8 +229,8 @@ TEST_F(ServiceTest, AReloadThatCannotStartKeepsTheRunningSessionAndTheNextReload
 // (a config that can start is then used) and SIGTERM.
 TEST_F(ServiceTest, WhileRetryingTheStartSighupAndSigtermAreHandled) {
     std::ofstream(config_) << "[source]\nkind = \"synthetic\"\ntrajectory = \"still\"\nfps = 30\nprerender = 8\n"
-                              "[display]\nkind = \"fbdev\"\ndevice = \"" << (dir_ / "no-fb").string()
-                           << "\"\n[service]\nretry_initial_ms = 50\nretry_max_ms = 200\n";
+                              "[display]\nkind = \"fbdev\"\ndevice = \""
+                           << (dir_ / "no-fb").string() << "\"\n[service]\nretry_initial_ms = 50\nretry_max_ms = 200\n";
     spawn();
     ASSERT_TRUE(wait_log("cannot start", 30.0)) << log();
     write_config("");
@@ -233,8 +239,8 @@ TEST_F(ServiceTest, WhileRetryingTheStartSighupAndSigtermAreHandled) {
     EXPECT_EQ(terminate(), 0) << log();
 
     std::ofstream(config_) << "[source]\nkind = \"synthetic\"\ntrajectory = \"still\"\nfps = 30\nprerender = 8\n"
-                              "[display]\nkind = \"fbdev\"\ndevice = \"" << (dir_ / "no-fb").string()
-                           << "\"\n[service]\nretry_initial_ms = 50\nretry_max_ms = 200\n";
+                              "[display]\nkind = \"fbdev\"\ndevice = \""
+                           << (dir_ / "no-fb").string() << "\"\n[service]\nretry_initial_ms = 50\nretry_max_ms = 200\n";
     messages_.clear();
     std::filesystem::remove(dir_ / "run.log");  // the next wait_log() must read the new run's
     spawn();
@@ -283,7 +289,8 @@ TEST_F(ServiceTest, ABurstOfPressesLosesNoSave) {
     EXPECT_EQ(terminate(), 0) << log();
     const std::string text = log();
     int handled = 0;
-    for (std::size_t at = text.find("panel: crosshairs"); at != std::string::npos; at = text.find("panel: crosshairs", at + 1))
+    for (std::size_t at = text.find("panel: crosshairs"); at != std::string::npos;
+         at = text.find("panel: crosshairs", at + 1))
         ++handled;
     EXPECT_EQ(handled, 40) << text;
     EXPECT_EQ(text.find("queue full"), std::string::npos) << text;

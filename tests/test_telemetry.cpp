@@ -60,8 +60,22 @@ FrameReport tracking_report() {
     r.state = "track";
     r.found = true;
     r.degraded = true;
-    r.T_camera_target = {0.1, -0.2, 0.97467943448089633, 12.345678901234567, 1.0 / 3.0, 2.0 / 3.0, -1e-17, -33.5,
-                         -0.0, 7e-300, 0.5, 450.00000000000006, 0, 0, 0, 1};
+    r.T_camera_target = {0.1,
+                         -0.2,
+                         0.97467943448089633,
+                         12.345678901234567,
+                         1.0 / 3.0,
+                         2.0 / 3.0,
+                         -1e-17,
+                         -33.5,
+                         -0.0,
+                         7e-300,
+                         0.5,
+                         450.00000000000006,
+                         0,
+                         0,
+                         0,
+                         1};
     r.has_goal = true;
     r.goal = "bin \"A\"\\left";
     r.has_error = true;
@@ -185,7 +199,13 @@ TEST(TelemetryJsonWriter, StringsStayValidUtf8AndEscaped) {
     telemetry::JsonWriter w(buf);
     // Valid two- and three-byte sequences pass; a lone continuation byte, a truncated sequence
     // and an overlong '/' become U+FFFD.
-    w.begin_array().string("caf\xc3\xa9 \xe2\x86\x92 ok").string("a\x80z").string("\xe2\x86").string("\xc0\xaf").string("t\tn\n").end_array();
+    w.begin_array()
+        .string("caf\xc3\xa9 \xe2\x86\x92 ok")
+        .string("a\x80z")
+        .string("\xe2\x86")
+        .string("\xc0\xaf")
+        .string("t\tn\n")
+        .end_array();
     ASSERT_TRUE(w.ok());
     const JsonValue v = parsed(w.text());
     ASSERT_EQ(v.array.size(), 5u);
@@ -244,9 +264,10 @@ TEST(TelemetryConfig, SectionIsOffByDefaultAndReadsDestinations) {
     const Config d = default_config();
     EXPECT_FALSE(d.telemetry.enabled);
     EXPECT_TRUE(d.telemetry.destinations.empty());
-    auto c = parse_config("[telemetry]\nenabled = true\nmulticast_ttl = 4\ndestinations = [\n  \"127.0.0.1:5005\",\n"
-                          "  \"[::1]:5006\",\n]\n",
-                          "t.toml");
+    auto c = parse_config(
+        "[telemetry]\nenabled = true\nmulticast_ttl = 4\ndestinations = [\n  \"127.0.0.1:5005\",\n"
+        "  \"[::1]:5006\",\n]\n",
+        "t.toml");
     ASSERT_TRUE(c.ok()) << c.message();
     EXPECT_TRUE(c->telemetry.enabled);
     EXPECT_EQ(c->telemetry.multicast_ttl, 4);
@@ -266,7 +287,8 @@ TEST(TelemetryConfig, BadSectionsNameFileLineAndKey) {
         {"[telemetry]\ndestinations = [\"a:1\",\n \"2001:db8::1:5005\"]\n",
          "t.toml:3: key 'telemetry.destinations': element 2: \"2001:db8::1:5005\": an IPv6 address needs brackets"},
         {"[telemetry]\ndestinations = \"robot:5005\"\n", "t.toml:2: key 'telemetry.destinations': expected an array"},
-        {"[telemetry]\ndestinations = [5005]\n", "t.toml:2: key 'telemetry.destinations': element 1: expected a \"host:port\""},
+        {"[telemetry]\ndestinations = [5005]\n",
+         "t.toml:2: key 'telemetry.destinations': element 1: expected a \"host:port\""},
         {"[telemetry]\nenabled = true\n", "t.toml:2: key 'telemetry.destinations': enabled = true needs"},
         {"[telemetry]\nmulticast_ttl = 256\n", "t.toml:2: key 'telemetry.multicast_ttl': must be in 0..255"},
         {"[telemetry]\nport = 5005\n", "t.toml:2: unknown key 'telemetry.port'"},
@@ -322,7 +344,8 @@ public:
         }
         const int big = 4 << 20;
         (void)::setsockopt(fd_, SOL_SOCKET, SO_RCVBUF, &big, sizeof big);
-        if (::bind(fd_, reinterpret_cast<sockaddr*>(&a), len) != 0 || ::getsockname(fd_, reinterpret_cast<sockaddr*>(&a), &len) != 0) {
+        if (::bind(fd_, reinterpret_cast<sockaddr*>(&a), len) != 0 ||
+            ::getsockname(fd_, reinterpret_cast<sockaddr*>(&a), &len) != 0) {
             ::close(fd_);
             fd_ = -1;
             return;
@@ -475,13 +498,16 @@ protected:
     }
     std::string path(const std::string& name) const { return dir_ + "/" + name; }
     // Runs teleaid to its end; its exit status (-1 if it could not run).
-    int run(const std::vector<std::string>& args, Receiver* receiver = nullptr, std::vector<std::string>* got = nullptr) {
+    int run(const std::vector<std::string>& args, Receiver* receiver = nullptr,
+            std::vector<std::string>* got = nullptr) {
         const pid_t pid = spawn_teleaid(args, path("stdout"), path("stderr"));
         if (pid < 0) return -1;
         int status = 0;
         for (;;) {
-            if (receiver) receiver->receive(*got, 50);
-            else std::this_thread::sleep_for(std::chrono::milliseconds(20));
+            if (receiver)
+                receiver->receive(*got, 50);
+            else
+                std::this_thread::sleep_for(std::chrono::milliseconds(20));
             const pid_t w = ::waitpid(pid, &status, WNOHANG);
             if (w == pid) break;
         }
@@ -504,7 +530,8 @@ TEST_F(TelemetryCli, EveryFrameOfAReplayArrivesOnceInOrderWithTheLogsNumbers) {
                             "--telemetry", "127.0.0.1:" + std::to_string(receiver.port())},
                            &receiver, &got);
     ASSERT_EQ(status, 0) << err();
-    EXPECT_NE(err().find(std::to_string(kFrames) + " sent, 0 dropped (socket buffer full), 0 errors"), std::string::npos)
+    EXPECT_NE(err().find(std::to_string(kFrames) + " sent, 0 dropped (socket buffer full), 0 errors"),
+              std::string::npos)
         << err();
     const std::vector<std::string> log = lines_of(read_file(path("L.jsonl")));
     ASSERT_EQ(log.size(), static_cast<std::size_t>(kFrames));
@@ -574,7 +601,8 @@ TEST_F(TelemetryCli, BadDestinationsAreErrorsAtCheckConfigAndAtStart) {
         f << "[telemetry]\ndestinations = [\"127.0.0.1:0\"]\n";
     }
     EXPECT_EQ(run({"check-config", path("port0.toml")}), 1);
-    EXPECT_NE(err().find(":2: key 'telemetry.destinations': element 1: \"127.0.0.1:0\": port 0"), std::string::npos) << err();
+    EXPECT_NE(err().find(":2: key 'telemetry.destinations': element 1: \"127.0.0.1:0\": port 0"), std::string::npos)
+        << err();
 
     EXPECT_EQ(run({"replay", "--config", config_path(), "--source", "synthetic", "--frames", "2", "--log",
                    path("L.jsonl"), "--telemetry", "127.0.0.1"}),
@@ -627,7 +655,8 @@ TEST_F(TelemetryCli, TheUnitHasNoNetworkAndTheDropInOpensOnlyUdpToTheDestination
     const auto [status, output] = shell("systemd-analyze verify " + path("teleaid.service"));
     EXPECT_EQ(status, 0) << output;
     EXPECT_EQ(output, "") << "verify printed warnings";
-    const auto [sec_status, sec] = shell("systemd-analyze security --no-pager --offline=yes " + path("teleaid.service"));
+    const auto [sec_status, sec] =
+        shell("systemd-analyze security --no-pager --offline=yes " + path("teleaid.service"));
     const auto level = sec.find("Overall exposure level for teleaid.service: ");
     ASSERT_NE(level, std::string::npos) << sec;
     const double exposure = std::strtod(sec.c_str() + level + 44, nullptr);

@@ -50,21 +50,22 @@ TruthMean truth_mean(const std::vector<Transform>& truth_poses, const Transform&
         const PoseError e = compute_pose_error(truth_poses[i], goal, config.T_tool_camera, config.pose_error_mode);
         sum += e.T_tool_goaltool.translation();
         Eigen::Vector4d q = Eigen::Quaterniond(e.T_tool_goaltool.linear()).coeffs();
-        if (i == 0) q_first = q;
-        else if (q.dot(q_first) < 0) q = -q;
+        if (i == 0)
+            q_first = q;
+        else if (q.dot(q_first) < 0)
+            q = -q;
         q_sum += q;
     }
     const double n = static_cast<double>(truth_poses.size());
     TruthMean m;
     m.translation_cm = sum / n / 10.0;
     m.position_cm = m.translation_cm.norm();
-    m.orientation_deg = kRadToDeg * Eigen::AngleAxisd(Eigen::Quaterniond(Eigen::Vector4d(q_sum / n)).normalized()).angle();
+    m.orientation_deg =
+        kRadToDeg * Eigen::AngleAxisd(Eigen::Quaterniond(Eigen::Vector4d(q_sum / n)).normalized()).angle();
     return m;
 }
 
-std::vector<ScheduledTrial> two_trials() {
-    return {ScheduledTrial{1, 1, 6, true}, ScheduledTrial{1, 2, 4, false}};
-}
+std::vector<ScheduledTrial> two_trials() { return {ScheduledTrial{1, 1, 6, true}, ScheduledTrial{1, 2, 4, false}}; }
 
 // The vision stage on the synthetic approach, frame by frame, with the presses given up front
 // (as a replay's script gives them): the recorder applies each at its own time.
@@ -85,8 +86,10 @@ TEST(TrialRecorder, ScriptedSessionMeasuresTheFinalErrorAgainstTheSyntheticTruth
     vision.set_trial_recorder(&recorder);
     // Trial 1 (aid shown) from 0.5 s to 2.5 s, in the middle of the approach; a stray "done"
     // before any start; trial 2 (aid hidden) from 4.2 s to 5.5 s, holding near the goal.
-    for (const auto& [c, t] : {std::pair{Command::kTrialDone, ms(100)}, {Command::kTrialStart, ms(500)},
-                               {Command::kTrialDone, ms(2500)}, {Command::kTrialStart, ms(4200)},
+    for (const auto& [c, t] : {std::pair{Command::kTrialDone, ms(100)},
+                               {Command::kTrialStart, ms(500)},
+                               {Command::kTrialDone, ms(2500)},
+                               {Command::kTrialStart, ms(4200)},
                                {Command::kTrialDone, ms(5500)}})
         EXPECT_FALSE(vision.apply(CommandEvent{c, t}).has_value()) << "trial commands go to the recorder";
 
@@ -131,7 +134,8 @@ TEST(TrialRecorder, ScriptedSessionMeasuresTheFinalErrorAgainstTheSyntheticTruth
         SCOPED_TRACE(x.event.message);
         EXPECT_NEAR(r.result.time_s, x.time_s, 1e-9);
         EXPECT_EQ(r.frames_averaged, x.last - x.first + 1);
-        const TruthMean m = truth_mean({truth.begin() + x.first, truth.begin() + x.last + 1}, goal.T_camera_target, config);
+        const TruthMean m =
+            truth_mean({truth.begin() + x.first, truth.begin() + x.last + 1}, goal.T_camera_target, config);
         // The detector's accuracy on a moving, blurred target 0.5..0.9 m away (README "Measured":
         // p95 0.67 mm, 0.14°), against errors of up to 24 cm and 15° here.
         EXPECT_NEAR(r.result.position_error_cm, m.position_cm, 0.05);
@@ -188,7 +192,7 @@ TEST(TrialRecorder, ALatePressAveragesTheFramesBeforeItsTimeStamp) {
     };
     recorder.command({Command::kTrialStart, ms(0)});
     for (int k = 0; k <= 20; ++k) frame(k, k <= 15 ? 10.0 : 40.0);  // 10 mm up to 1.5 s, then 40 mm
-    recorder.command({Command::kTrialDone, ms(1500)});  // pressed at 1.5 s, arriving at 2.0 s
+    recorder.command({Command::kTrialDone, ms(1500)});              // pressed at 1.5 s, arriving at 2.0 s
     TrialEvent e;
     ASSERT_TRUE(recorder.poll(e));
     EXPECT_FALSE(recorder.poll(e)) << "not applied before a frame after it";
@@ -256,7 +260,8 @@ TEST(TrialMode, AidHiddenDrawsNoOverlay) {
             for (int x = 0; x < w; ++x) {
                 const bool in_video = x >= l.video.x && x < l.video.right() && y >= l.video.y && y < l.video.bottom();
                 const std::uint32_t want =
-                    in_video ? grey.lut(image.view().at((x - l.video.x) / l.scale, (y - l.video.y) / l.scale)) : grey.lut(0);
+                    in_video ? grey.lut(image.view().at((x - l.video.x) / l.scale, (y - l.video.y) / l.scale))
+                             : grey.lut(0);
                 differ += pixels[static_cast<std::size_t>(y) * w + x] != want;
             }
         return differ;
@@ -282,7 +287,8 @@ struct TrialCli : ::testing::Test {
     void TearDown() override { std::filesystem::remove_all(dir); }
     std::string path(const std::string& name) const { return dir + "/" + name; }
     int run(const std::string& args) const {
-        const std::string cmd = std::string(TELEAID_BINARY) + " " + args + " >" + path("out.txt") + " 2>" + path("err.txt");
+        const std::string cmd =
+            std::string(TELEAID_BINARY) + " " + args + " >" + path("out.txt") + " 2>" + path("err.txt");
         const int status = std::system(cmd.c_str());
         return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
     }
@@ -340,8 +346,7 @@ TEST_F(TrialCli, ReplayWithScriptedPressesWritesTheTrialRows) {
     auto rows = parse_trial_csv(csv, "trials.csv");
     ASSERT_TRUE(rows.ok()) << rows.message() << "\n" << csv;
     ASSERT_EQ(rows->size(), 2u) << csv;
-    EXPECT_EQ(csv.substr(0, csv.find('\n')),
-              std::string(kTrialCsvHeader) + "," + std::string(kTrialCsvExtraHeader));
+    EXPECT_EQ(csv.substr(0, csv.find('\n')), std::string(kTrialCsvHeader) + "," + std::string(kTrialCsvExtraHeader));
     const double times[] = {2.0, 1.3};
     const int firsts[] = {61, 151};
     for (int i = 0; i < 2; ++i) {
@@ -351,7 +356,8 @@ TEST_F(TrialCli, ReplayWithScriptedPressesWritesTheTrialRows) {
         EXPECT_EQ(r.aid, (*schedule)[static_cast<std::size_t>(i)].aid);
         EXPECT_EQ(r.start_location, 1);
         EXPECT_NEAR(r.time_s, times[i], 1e-9);
-        const TruthMean m = truth_mean({truth.begin() + firsts[i], truth.begin() + firsts[i] + 15}, Trajectory::goal_pose(), config);
+        const TruthMean m =
+            truth_mean({truth.begin() + firsts[i], truth.begin() + firsts[i] + 15}, Trajectory::goal_pose(), config);
         EXPECT_NEAR(r.position_error_cm, m.position_cm, 0.05);
         EXPECT_NEAR(r.orientation_error_deg, m.orientation_deg, 0.1);
     }

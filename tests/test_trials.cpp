@@ -28,8 +28,8 @@ std::vector<TrialResult> trials_of(int subject, bool aid, const std::vector<doub
                                    const std::vector<double>& pos, const std::vector<double>& ang) {
     std::vector<TrialResult> out;
     for (std::size_t i = 0; i < times.size(); ++i)
-        out.push_back(TrialResult{subject, static_cast<int>(i) + 1, static_cast<int>(i % 8) + 1, aid, times[i], pos[i],
-                                  ang[i]});
+        out.push_back(
+            TrialResult{subject, static_cast<int>(i) + 1, static_cast<int>(i % 8) + 1, aid, times[i], pos[i], ang[i]});
     return out;
 }
 
@@ -50,10 +50,10 @@ TEST(TrialStats, TQuantilesMatchTheTables) {
 
 // Table 6.5-1, subject 1: with the aid, task time x̄ 47.1 s, s 13.4 s, n 8 → 99% range 30.5…63.6.
 TEST(TrialStats, ReproducesThePapersRangesForSubjectOne) {
-    std::vector<TrialResult> r = trials_of(1, true, sample_with(47.1, 13.4, 8), sample_with(0.20, 0.08, 8),
-                                           sample_with(0.34, 0.24, 8));
-    const auto without = trials_of(1, false, sample_with(86.1, 31.4, 8), sample_with(0.68, 0.28, 8),
-                                   sample_with(1.80, 0.74, 8));
+    std::vector<TrialResult> r =
+        trials_of(1, true, sample_with(47.1, 13.4, 8), sample_with(0.20, 0.08, 8), sample_with(0.34, 0.24, 8));
+    const auto without =
+        trials_of(1, false, sample_with(86.1, 31.4, 8), sample_with(0.68, 0.28, 8), sample_with(1.80, 0.74, 8));
     r.insert(r.end(), without.begin(), without.end());
     const auto summary = summarise_trials(r);
     ASSERT_TRUE(summary.ok()) << summary.message();
@@ -84,7 +84,8 @@ TEST(TrialStats, ReproducesThePapersRangesForSubjectOne) {
 }
 
 TEST(TrialStats, OtherSampleSizesUseTheirOwnDegreesOfFreedom) {
-    std::vector<TrialResult> r = trials_of(3, true, sample_with(10, 2, 5), sample_with(1, 0.1, 5), sample_with(2, 0.5, 5));
+    std::vector<TrialResult> r =
+        trials_of(3, true, sample_with(10, 2, 5), sample_with(1, 0.1, 5), sample_with(2, 0.5, 5));
     const auto b = trials_of(3, false, sample_with(12, 3, 3), sample_with(1.5, 0.2, 3), sample_with(3, 1, 3));
     r.insert(r.end(), b.begin(), b.end());
     const auto summary = summarise_trials(r);
@@ -118,7 +119,8 @@ TEST(TrialStats, FewerThanTwoTrialsInAConditionIsAnError) {
 TEST(TrialCsv, RoundTripsAndAcceptsColumnsInAnyOrderWithExtras) {
     const TrialResult a{1, 1, 6, true, 47.25, 0.2, 0.34};
     const TrialResult b{1, 2, 4, false, 80.5, 0.75, 1.5};
-    const std::string text = std::string(kTrialCsvHeader) + ",note\n" + trial_csv_line(a) + ",x\n" + trial_csv_line(b) + "\n";
+    const std::string text =
+        std::string(kTrialCsvHeader) + ",note\n" + trial_csv_line(a) + ",x\n" + trial_csv_line(b) + "\n";
     const auto parsed = parse_trial_csv(text, "t.csv");
     ASSERT_TRUE(parsed.ok()) << parsed.message();
     ASSERT_EQ(parsed->size(), 2u);
@@ -128,7 +130,8 @@ TEST(TrialCsv, RoundTripsAndAcceptsColumnsInAnyOrderWithExtras) {
     EXPECT_EQ((*parsed)[1].time_s, 80.5);
     EXPECT_EQ((*parsed)[1].orientation_error_deg, 1.5);
     const auto reordered = parse_trial_csv(
-        "aid,time_s,subject,trial,start_location,orientation_error_deg,position_error_cm\r\nno,3.5,2,1,7,0.5,0.25\r\n", "r.csv");
+        "aid,time_s,subject,trial,start_location,orientation_error_deg,position_error_cm\r\nno,3.5,2,1,7,0.5,0.25\r\n",
+        "r.csv");
     ASSERT_TRUE(reordered.ok()) << reordered.message();
     EXPECT_EQ((*reordered)[0].subject, 2);
     EXPECT_EQ((*reordered)[0].position_error_cm, 0.25);
@@ -140,7 +143,8 @@ TEST(TrialCsv, BadInputNamesTheFileLineAndColumn) {
         std::string text, expect;
     };
     const std::vector<Case> cases = {
-        {"subject,trial,aid,time_s,position_error_cm,orientation_error_deg\n", "t.csv:1: header: no column 'start_location'"},
+        {"subject,trial,aid,time_s,position_error_cm,orientation_error_deg\n",
+         "t.csv:1: header: no column 'start_location'"},
         {h + "1,1,1,yes,10,0.1,0.2\n1,2,3,maybe,10,0.1,0.2\n", "t.csv:3: aid: not yes or no: 'maybe'"},
         {h + "1,1,1,yes,ten,0.1,0.2\n", "t.csv:2: time_s: not a number ≥ 0: 'ten'"},
         {h + "1,1,1,yes,10,0.1\n", "t.csv:2: orientation_error_deg: missing"},
@@ -193,10 +197,12 @@ TEST(TrialSchedule, TomlRoundTripAndErrorsNameTheLine) {
         EXPECT_EQ((*back)[i].start_location, schedule[i].start_location);
         EXPECT_EQ((*back)[i].aid, schedule[i].aid);
     }
-    const auto bad = read_trial_schedule("[[trial]]\nsubject = 1\ntrial = 1\nstart_location = 2\naid = \"yes\"\n", "s.toml");
+    const auto bad =
+        read_trial_schedule("[[trial]]\nsubject = 1\ntrial = 1\nstart_location = 2\naid = \"yes\"\n", "s.toml");
     ASSERT_FALSE(bad.ok());
     EXPECT_NE(bad.message().find("s.toml:5: aid"), std::string::npos) << bad.message();
-    const auto unknown = read_trial_schedule("[[trial]]\nsubject = 1\ntrial = 1\nstart_location = 2\nspeed = 3\n", "s.toml");
+    const auto unknown =
+        read_trial_schedule("[[trial]]\nsubject = 1\ntrial = 1\nstart_location = 2\nspeed = 3\n", "s.toml");
     ASSERT_FALSE(unknown.ok());
     EXPECT_NE(unknown.message().find("s.toml:5: trial: unknown key 'speed'"), std::string::npos) << unknown.message();
     const auto missing = read_trial_schedule("[[trial]]\nsubject = 1\naid = true\n", "s.toml");

@@ -13,9 +13,9 @@
 #include <set>
 #include <vector>
 
+#include <gtest/gtest.h>
 #include <Eigen/Geometry>
 #include <Eigen/LU>
-#include <gtest/gtest.h>
 
 #include "teleaid/geometry/camera_model.hpp"
 #include "teleaid/geometry/target_model.hpp"
@@ -194,8 +194,10 @@ TEST(AdaptiveThreshold, DarkDisksUnderStrongIlluminationGradient) {
         for (int x = 0; x < W; ++x) {
             bool in = false;
             for (const Disk& d : disks) in |= std::hypot(x - d.cx, y - d.cy) < d.r;
-            if (in) ink_max = std::max<int>(ink_max, img.at(x, y));
-            else card_min = std::min<int>(card_min, img.at(x, y));
+            if (in)
+                ink_max = std::max<int>(ink_max, img.at(x, y));
+            else
+                card_min = std::min<int>(card_min, img.at(x, y));
         }
     ASSERT_GT(ink_max, card_min);
 
@@ -331,12 +333,16 @@ void check_runs_rule(const std::vector<std::uint8_t>& row, const std::vector<std
             EXPECT_EQ(r.x0, runs[i - 1].x1);
             EXPECT_NE(r.dark, runs[i - 1].dark);
             const int x = r.x0;
-            if (r.dark) EXPECT_LT(row[x], lo[x]) << "x " << x;
-            else EXPECT_GE(row[x], hi[x]) << "x " << x;
+            if (r.dark)
+                EXPECT_LT(row[x], lo[x]) << "x " << x;
+            else
+                EXPECT_GE(row[x], hi[x]) << "x " << x;
         }
         for (int x = r.x0 + 1; x < r.x1; ++x) {
-            if (r.dark) EXPECT_LT(row[x], hi[x]) << "x " << x;
-            else EXPECT_GE(row[x], lo[x]) << "x " << x;
+            if (r.dark)
+                EXPECT_LT(row[x], hi[x]) << "x " << x;
+            else
+                EXPECT_GE(row[x], lo[x]) << "x " << x;
         }
     }
 }
@@ -691,7 +697,8 @@ TEST(ConnectedComponents, HonoursStrideAndCrops) {
     c1.label(crop, u.tiles());  // label() sizes itself when not configured
     c2.label(copy.view(), u.tiles());
     ASSERT_EQ(c1.components().size(), c2.components().size());
-    for (std::size_t i = 0; i < c1.components().size(); ++i) expect_same_moments(c1.components()[i], c2.components()[i]);
+    for (std::size_t i = 0; i < c1.components().size(); ++i)
+        expect_same_moments(c1.components()[i], c2.components()[i]);
     EXPECT_EQ(c1.width(), 70);
     EXPECT_EQ(c1.height(), 50);
 }
@@ -720,10 +727,23 @@ TEST(ConnectedComponents, TileThresholdsAreAppliedPerTile) {
 
 TEST(ConnectedComponents, MergeMomentsAddsPixelSets) {
     Component a, b;
-    a.area = 3; a.sx = 6; a.sy = 3; a.sxx = 14; a.sxy = 6; a.syy = 3;
-    a.x_min = 1; a.x_max = 3; a.y_min = a.y_max = 1;  // pixels (1,1) (2,1) (3,1)
-    b.area = 1; b.sx = 0; b.sy = 5; b.sxx = 0; b.sxy = 0; b.syy = 25;
-    b.x_min = b.x_max = 0; b.y_min = b.y_max = 5;  // pixel (0,5)
+    a.area = 3;
+    a.sx = 6;
+    a.sy = 3;
+    a.sxx = 14;
+    a.sxy = 6;
+    a.syy = 3;
+    a.x_min = 1;
+    a.x_max = 3;
+    a.y_min = a.y_max = 1;  // pixels (1,1) (2,1) (3,1)
+    b.area = 1;
+    b.sx = 0;
+    b.sy = 5;
+    b.sxx = 0;
+    b.sxy = 0;
+    b.syy = 25;
+    b.x_min = b.x_max = 0;
+    b.y_min = b.y_max = 5;  // pixel (0,5)
     const Component m = merge_moments(a, b);
     EXPECT_EQ(m.area, 4);
     EXPECT_EQ(m.sx, 6);
@@ -816,7 +836,8 @@ TEST(EllipseFit, NoisyPointsApproximately) {
     const double a = 25.0, b = 15.0, ang = 2.3;
     for (int trial = 0; trial < 20; ++trial) {
         EllipseFitter f(c + Eigen::Vector2d(1.5, -2.0), 20.0);
-        for (int i = 0; i < 64; ++i) f.add(ellipse_point(c, a, b, ang, 2.0 * kPi * i / 64.0) + Eigen::Vector2d(n(rng), n(rng)));
+        for (int i = 0; i < 64; ++i)
+            f.add(ellipse_point(c, a, b, ang, 2.0 * kPi * i / 64.0) + Eigen::Vector2d(n(rng), n(rng)));
         Conic local;
         ASSERT_TRUE(f.fit(local));
         const EllipseParams p = global_params(f, local);
@@ -873,7 +894,8 @@ TEST(EllipseParams, HandBuiltConics) {
         EXPECT_NEAR(p.semi_minor, 3.0, 1e-10);
         EXPECT_LT(angle_diff_mod_pi(p.angle, 30.0 * kDeg), 1e-10);
         // conic_distance ≈ signed distance for points just off the ellipse along the major axis.
-        const Eigen::Vector2d on = Eigen::Vector2d(10.0, 20.0) + 7.0 * Eigen::Vector2d(std::cos(30 * kDeg), std::sin(30 * kDeg));
+        const Eigen::Vector2d on =
+            Eigen::Vector2d(10.0, 20.0) + 7.0 * Eigen::Vector2d(std::cos(30 * kDeg), std::sin(30 * kDeg));
         const Eigen::Vector2d out = on + 0.01 * Eigen::Vector2d(std::cos(30 * kDeg), std::sin(30 * kDeg));
         EXPECT_NEAR(conic_distance(k, on), 0.0, 1e-12);
         EXPECT_NEAR(std::abs(conic_distance(k, out)), 0.01, 2e-4);
@@ -920,8 +942,9 @@ TEST(ConcentricCentre, RecoversProjectedCentreUnderStrongPerspective) {
     K << 580, 0, 319.5, 0, 580, 239.5, 0, 0, 1;
     // Circles of radius 10 and 5 mm about the plane's (20, −15) mm; a 60° 3D tilt at 120 mm.
     const double ox = 20.0, oy = -15.0;
-    const Eigen::Matrix3d R = Eigen::AngleAxisd(60.0 * kDeg, Eigen::Vector3d(1.0, 0.4, 0.0).normalized()).toRotationMatrix() *
-                              Eigen::AngleAxisd(0.3, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+    const Eigen::Matrix3d R =
+        Eigen::AngleAxisd(60.0 * kDeg, Eigen::Vector3d(1.0, 0.4, 0.0).normalized()).toRotationMatrix() *
+        Eigen::AngleAxisd(0.3, Eigen::Vector3d::UnitZ()).toRotationMatrix();
     const Eigen::Vector3d t(-30.0, 25.0, 120.0);
     const Eigen::Matrix3d H = plane_homography(K, R, t);
     const Eigen::Vector3d ch = H * Eigen::Vector3d(ox, oy, 1.0);
@@ -1034,11 +1057,20 @@ Transform random_view_pose(std::mt19937& rng, const CameraModel& cam, double dep
         bool ok = true;
         for (const auto& P : model) {
             const Eigen::Vector3d pc = T * P;
-            if (pc.z() < 50.0) { ok = false; break; }
+            if (pc.z() < 50.0) {
+                ok = false;
+                break;
+            }
             const Eigen::Vector2d n(pc.x() / pc.z(), pc.y() / pc.z());
-            if (n.norm() > 0.75) { ok = false; break; }  // stay within the lens's sane field
+            if (n.norm() > 0.75) {
+                ok = false;
+                break;
+            }  // stay within the lens's sane field
             const Eigen::Vector2d uv = cam.project(pc);
-            if (uv.x() < 5 || uv.y() < 5 || uv.x() > cam.width - 6 || uv.y() > cam.height - 6) { ok = false; break; }
+            if (uv.x() < 5 || uv.y() < 5 || uv.x() > cam.width - 6 || uv.y() > cam.height - 6) {
+                ok = false;
+                break;
+            }
         }
         if (ok) return T;
     }
@@ -1100,7 +1132,8 @@ TEST(PlanarPose, IppeOneSolutionMatchesTruthOnExactPoints) {
         Transform a, b;
         ASSERT_TRUE(ippe_solutions(model, xy, a, b));
         for (const Transform* s : {&a, &b}) {
-            EXPECT_LT((s->linear().transpose() * s->linear() - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff(), 1e-12);
+            EXPECT_LT((s->linear().transpose() * s->linear() - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff(),
+                      1e-12);
             EXPECT_NEAR(s->linear().determinant(), 1.0, 1e-12);
         }
         const double ea = rotation_error(a.linear(), T.linear());
@@ -1168,7 +1201,8 @@ TEST(PlanarPose, DegenerateInputFails) {
     // Image points on a line through the principal point (straight also after undistortion).
     const std::vector<Eigen::Vector2d> line = {{100, 239.5}, {500, 239.5}, {400, 239.5}, {200, 239.5}, {300, 239.5}};
     EXPECT_FALSE(estimate_planar_pose(cam, model, line, params, pose));
-    const std::vector<Eigen::Vector2d> diagonal = {{159.5, 119.5}, {479.5, 359.5}, {439.5, 329.5}, {199.5, 149.5}, {319.5, 239.5}};
+    const std::vector<Eigen::Vector2d> diagonal = {
+        {159.5, 119.5}, {479.5, 359.5}, {439.5, 329.5}, {199.5, 149.5}, {319.5, 239.5}};
     EXPECT_FALSE(estimate_planar_pose(cam, model, diagonal, params, pose));
     // The target seen exactly edge-on: the plane contains the camera centre, the image is a line.
     const Transform edge_on = make_transform(Eigen::AngleAxisd(kPi / 2, Eigen::Vector3d::UnitX()).toRotationMatrix(),

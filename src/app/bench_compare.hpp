@@ -11,8 +11,8 @@
 #pragma once
 
 #include <chrono>
-#include <cstdio>
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <random>
 #include <string>
@@ -44,8 +44,8 @@ namespace compare_detail {
 // it) as a square of `side_mm` centred at `centre` on the target's plane, by area sampling
 // (4×4 per pixel) through the camera model, then adds noise of `noise_sigma`.
 inline void draw_tag(MutableImageView out, const CameraModel& cam, const Transform& T_camera_target,
-                     const image_u8_t& tag, double side_mm, const Eigen::Vector2d& centre, double white,
-                     double black, double noise_sigma, std::uint64_t seed) {
+                     const image_u8_t& tag, double side_mm, const Eigen::Vector2d& centre, double white, double black,
+                     double noise_sigma, std::uint64_t seed) {
     const int cells = tag.width + 2;  // quiet zone
     const double cell_mm = side_mm / tag.width;
     const double half = 0.5 * cells * cell_mm;
@@ -53,7 +53,8 @@ inline void draw_tag(MutableImageView out, const CameraModel& cam, const Transfo
     double u0 = 1e9, v0 = 1e9, u1 = -1e9, v1 = -1e9;
     for (double sx : {-1.0, 1.0})
         for (double sy : {-1.0, 1.0}) {
-            const Eigen::Vector3d p = T_camera_target * Eigen::Vector3d(centre.x() + sx * half, centre.y() + sy * half, 0.0);
+            const Eigen::Vector3d p =
+                T_camera_target * Eigen::Vector3d(centre.x() + sx * half, centre.y() + sy * half, 0.0);
             if (p.z() <= 0.0) return;
             const Eigen::Vector2d uv = cam.project(p);
             u0 = std::min(u0, uv.x());
@@ -61,7 +62,8 @@ inline void draw_tag(MutableImageView out, const CameraModel& cam, const Transfo
             u1 = std::max(u1, uv.x());
             v1 = std::max(v1, uv.y());
         }
-    const int x0 = std::max(0, static_cast<int>(std::floor(u0)) - 3), y0 = std::max(0, static_cast<int>(std::floor(v0)) - 3);
+    const int x0 = std::max(0, static_cast<int>(std::floor(u0)) - 3),
+              y0 = std::max(0, static_cast<int>(std::floor(v0)) - 3);
     const int x1 = std::min(out.width - 1, static_cast<int>(std::ceil(u1)) + 3);
     const int y1 = std::min(out.height - 1, static_cast<int>(std::ceil(v1)) + 3);
     const Eigen::Matrix3d R = T_camera_target.linear();
@@ -147,8 +149,8 @@ inline std::vector<Image> render_card_and_tag(const Config& config, AprilTagLibr
     const double rect_h = std::abs(tm.points_mm[3].y() - tm.points_mm[0].y());
     const double side_mm = 0.8 * rect_h;
     const double cell_mm = side_mm / tag->width;
-    const Eigen::Vector2d centre(0.0, tm.points_mm[3].y() + tm.ring_outer_radius_mm() + 18.0 * rect_h / 63.0 +
-                                          0.5 * side_mm + cell_mm);
+    const Eigen::Vector2d centre(
+        0.0, tm.points_mm[3].y() + tm.ring_outer_radius_mm() + 18.0 * rect_h / 63.0 + 0.5 * side_mm + cell_mm);
     std::vector<Image> images;
     for (int k = 0; k < frames; ++k) {
         SceneParams scene;
@@ -187,7 +189,7 @@ inline DetectorTimes time_both_detectors(const Config& config, AprilTagLibrary& 
     for (int i = 0; i < 2; ++i) {
         tds[i] = lib.detector_create();
         lib.add_family_bits(tds[i], family, 2);  // apriltag_detector_add_family()'s default
-        tds[i]->nthreads = 1;  // teleaid's detector is single-threaded too
+        tds[i]->nthreads = 1;                    // teleaid's detector is single-threaded too
         tds[i]->quad_decimate = kDecimates[i];
     }
     DetectorTimes out;
@@ -263,7 +265,8 @@ inline std::string compare_json(const Config& config, int frames, const std::str
     if (std::string why = lib.open(); !why.empty()) {
         for (char& c : why)
             if (c == '"' || c == '\\' || static_cast<unsigned char>(c) < 0x20) c = ' ';
-        return "{\"available\": false, \"why\": \"" + why + "\", \"aruco\": \"not compared: libopencv-dev is not installed\"}";
+        return "{\"available\": false, \"why\": \"" + why +
+               "\", \"aruco\": \"not compared: libopencv-dev is not installed\"}";
     }
     apriltag_family_t* family = lib.family_create();
     const std::vector<Image> images = render_card_and_tag(config, lib, family, frames);

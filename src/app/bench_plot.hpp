@@ -41,8 +41,10 @@ constexpr Rgb kAxis{40, 40, 40}, kGrid{215, 215, 215}, kTarget{200, 0, 0};
 
 inline std::string duration_label(double us) {
     char buf[32];
-    if (us >= 1000.0) std::snprintf(buf, sizeof buf, "%gms", us / 1000.0);
-    else std::snprintf(buf, sizeof buf, "%gus", us);
+    if (us >= 1000.0)
+        std::snprintf(buf, sizeof buf, "%gms", us / 1000.0);
+    else
+        std::snprintf(buf, sizeof buf, "%gus", us);
     return buf;
 }
 
@@ -98,7 +100,8 @@ inline CdfAxes sort_cdf_values(const PlotInput& in, std::vector<std::vector<doub
         hi = 1000.0;
     }
     if (in.target_us > 0.0) hi = std::max(hi, in.target_us);
-    const double x_lo = std::floor(std::log10(std::max(lo, 0.1))), x_hi = std::max(x_lo + 1.0, std::ceil(std::log10(hi)));
+    const double x_lo = std::floor(std::log10(std::max(lo, 0.1))),
+                 x_hi = std::max(x_lo + 1.0, std::ceil(std::log10(hi)));
     const double y_hi = std::clamp(std::log10(static_cast<double>(n_max)), 1.0, 4.0);
     return {x_lo, x_hi, y_hi};
 }
@@ -233,8 +236,10 @@ inline void draw_time_line(RgbImage& img, const TimeAxes& ax, const PlotSeries& 
             continue;
         }
         const double x = ax.x(static_cast<double>(i)), y = ax.y(v);
-        if (std::isfinite(px)) draw_line(img, px, py, x, y, series.colour);
-        else put_pixel(img, static_cast<int>(x), static_cast<int>(y), series.colour);
+        if (std::isfinite(px))
+            draw_line(img, px, py, x, y, series.colour);
+        else
+            put_pixel(img, static_cast<int>(x), static_cast<int>(y), series.colour);
         if (v > ax.y_max) draw_cross(img, x, y + 4, 3, kTarget);
         px = x;
         py = y;

@@ -25,7 +25,7 @@ struct FrameRecord {
     std::uint32_t dropped_before = 0;  // frames the source lost just before this one
     std::uint8_t state = 0;            // TrackerState
     bool found = false;
-    float ring_radius_px = 0.0f;       // mean apparent outer radius of the CCCs measured (0: none)
+    float ring_radius_px = 0.0f;  // mean apparent outer radius of the CCCs measured (0: none)
 };
 
 inline double us_between(std::int64_t from_ns, std::int64_t to_ns) {
@@ -35,14 +35,18 @@ inline double us_between(std::int64_t from_ns, std::int64_t to_ns) {
 
 // The quantities the harness summarises, one column of the summary each.
 enum class Quantity {
-    e2e,         // capture timestamp → framebuffer shown
-    threshold, components, ccc, target, pose,  // the tracker's own stage times
-    vision,      // vision_start → vision_end (the tracker, the pose error, the AidFrame)
-    queue,       // dequeue → vision start: waiting in the ring for the vision thread
-    capture,     // capture timestamp → dequeue: the source (driver, pacer) to the pipeline
-    handoff,     // vision end → compose start: the ring to the display thread
-    compose,     // compose start → compose end: drawing the screen
-    present,     // compose end → shown: pan / flip / vsync
+    e2e,  // capture timestamp → framebuffer shown
+    threshold,
+    components,
+    ccc,
+    target,
+    pose,     // the tracker's own stage times
+    vision,   // vision_start → vision_end (the tracker, the pose error, the AidFrame)
+    queue,    // dequeue → vision start: waiting in the ring for the vision thread
+    capture,  // capture timestamp → dequeue: the source (driver, pacer) to the pipeline
+    handoff,  // vision end → compose start: the ring to the display thread
+    compose,  // compose start → compose end: drawing the screen
+    present,  // compose end → shown: pan / flip / vsync
 };
 inline constexpr Quantity kQuantities[] = {Quantity::e2e,     Quantity::threshold, Quantity::components,
                                            Quantity::ccc,     Quantity::target,    Quantity::pose,
@@ -128,8 +132,8 @@ inline std::string json_number(double v, int decimals = 1) {
 }
 
 inline std::string summary_json(const Summary& s) {
-    return "{\"p50\": " + json_number(s.p50) + ", \"p90\": " + json_number(s.p90) + ", \"p99\": " +
-           json_number(s.p99) + ", \"p999\": " + json_number(s.p999) + ", \"max\": " + json_number(s.max) +
+    return "{\"p50\": " + json_number(s.p50) + ", \"p90\": " + json_number(s.p90) + ", \"p99\": " + json_number(s.p99) +
+           ", \"p999\": " + json_number(s.p999) + ", \"max\": " + json_number(s.max) +
            ", \"mean\": " + json_number(s.mean) + ", \"n\": " + std::to_string(s.count) + "}";
 }
 

@@ -4,9 +4,9 @@
 // stage times in a sink on the display thread, and prints a JSON summary as the last line of
 // stdout; optionally a CSV of every frame, a PNG plot and a side-by-side run against AprilTag.
 #include <dirent.h>
+#include <pthread.h>
 #include <sched.h>
 #include <signal.h>
-#include <pthread.h>
 #include <sys/prctl.h>
 #include <sys/resource.h>
 #include <sys/types.h>
@@ -130,11 +130,11 @@ private:
 // What /proc says about each pipeline thread, sampled from a thread of the harness (the
 // pipeline's threads are gone when it finishes, so the last sample is kept).
 struct ThreadSample {
-    std::uint64_t cpu_ns = 0;             // schedstat: time on a CPU
+    std::uint64_t cpu_ns = 0;  // schedstat: time on a CPU
     std::uint64_t involuntary_switches = 0;
     std::uint64_t voluntary_switches = 0;
     int policy = SCHED_OTHER;
-    std::uint64_t shown_at_sample = 0;    // frames shown when sampled
+    std::uint64_t shown_at_sample = 0;  // frames shown when sampled
 };
 
 std::string read_small_file(const std::string& path) {
@@ -242,8 +242,9 @@ public:
         thread_.join();
     }
     std::string json() const {  // after stop()
-        return "{\"wakeups\": " + std::to_string(wakeups_) + ", \"max_late_us\": " +
-               bench::json_number(max_late_ns_ * 1e-3) + ", \"late_over_1ms\": " + std::to_string(over_1ms_) +
+        return "{\"wakeups\": " + std::to_string(wakeups_) +
+               ", \"max_late_us\": " + bench::json_number(max_late_ns_ * 1e-3) +
+               ", \"late_over_1ms\": " + std::to_string(over_1ms_) +
                ", \"late_over_10ms\": " + std::to_string(over_10ms_) + "}";
     }
 
@@ -296,8 +297,8 @@ MachineTicks machine_ticks() {
     std::FILE* f = std::fopen("/proc/stat", "r");
     if (!f) return t;
     unsigned long long v[10] = {};
-    if (std::fscanf(f, "cpu %llu %llu %llu %llu %llu %llu %llu %llu %llu %llu", &v[0], &v[1], &v[2], &v[3], &v[4], &v[5],
-                    &v[6], &v[7], &v[8], &v[9]) >= 8) {
+    if (std::fscanf(f, "cpu %llu %llu %llu %llu %llu %llu %llu %llu %llu %llu", &v[0], &v[1], &v[2], &v[3], &v[4],
+                    &v[5], &v[6], &v[7], &v[8], &v[9]) >= 8) {
         for (int i = 0; i < 8; ++i) t.total += v[i];  // guest time is already inside user
         t.busy = t.total - v[3] - v[4];
     }
@@ -356,10 +357,11 @@ const char* policy_name(int policy) {
 Result<void> write_csv(const std::string& path, const std::vector<FrameRecord>& records, int warmup) {
     std::FILE* f = std::fopen(path.c_str(), "w");
     if (!f) return make_error(path + ": cannot write: " + std::strerror(errno));
-    std::fputs("index,sequence,dropped_before,warmup,state,found,ring_radius_px,capture_ns,dequeue_ns,vision_start_ns,"
-               "vision_end_ns,compose_start_ns,compose_end_ns,shown_ns,e2e_us,capture_us,queue_us,vision_us,"
-               "threshold_us,components_us,ccc_us,target_us,pose_us,process_us,handoff_us,compose_us,present_us\n",
-               f);
+    std::fputs(
+        "index,sequence,dropped_before,warmup,state,found,ring_radius_px,capture_ns,dequeue_ns,vision_start_ns,"
+        "vision_end_ns,compose_start_ns,compose_end_ns,shown_ns,e2e_us,capture_us,queue_us,vision_us,"
+        "threshold_us,components_us,ccc_us,target_us,pose_us,process_us,handoff_us,compose_us,present_us\n",
+        f);
     for (std::size_t i = 0; i < records.size(); ++i) {
         const FrameRecord& r = records[i];
         const FrameTimestamps& t = r.times;
@@ -486,8 +488,10 @@ std::optional<std::string> apply_bench_args(const BenchArgs& a, Config& config, 
         const double limit_mm =
             std::min(0.8 * spacing, max_ring_outer_mm * (a.depth_mm > 0 ? kHomeDepthMm / a.depth_mm : 1.0));
         if (outer > limit_mm)
-            return std::string("--ring-size-px " + std::to_string(a.ring_px) + ": rings that large would touch or hang "
-                               "off the card (at most " + std::to_string(0.5 * limit_mm * config.camera.fx / kHomeDepthMm) +
+            return std::string("--ring-size-px " + std::to_string(a.ring_px) +
+                               ": rings that large would touch or hang "
+                               "off the card (at most " +
+                               std::to_string(0.5 * limit_mm * config.camera.fx / kHomeDepthMm) +
                                " px here; a larger --size gives larger rings)");
         config.target.ring_outer_diameter_mm = outer;
         config.target.ring_inner_diameter_mm = outer * ratio;
@@ -598,11 +602,12 @@ Result<BenchRun> run_bench(const BenchArgs& a, const Config& config) {
             sent_us.push_back(static_cast<double>(t->latencies_ns()[i]) * 1e-3);
         const Summary sent = bench::summarise(sent_us);
         run.telemetry = "{\"capture_to_sent_us\": " + bench::summary_json(sent) +
-                        ", \"datagrams\": " + std::to_string(t->datagrams()) + ", \"sent\": " +
-                        std::to_string(t->sender().sent()) + ", \"dropped\": " + std::to_string(t->sender().dropped()) +
+                        ", \"datagrams\": " + std::to_string(t->datagrams()) +
+                        ", \"sent\": " + std::to_string(t->sender().sent()) +
+                        ", \"dropped\": " + std::to_string(t->sender().dropped()) +
                         ", \"errors\": " + std::to_string(t->sender().errors()) + "}";
-        std::fprintf(stderr, "teleaid bench: telemetry capture->sent p50 %.0f us, p99 %.0f us; %s\n", sent.p50, sent.p99,
-                     t->summary().c_str());
+        std::fprintf(stderr, "teleaid bench: telemetry capture->sent p50 %.0f us, p99 %.0f us; %s\n", sent.p50,
+                     sent.p99, t->summary().c_str());
     }
     return run;
 }
@@ -660,8 +665,8 @@ void write_pictures(const BenchArgs& a, const BenchRun& run, const BenchTotals& 
     }
     if (a.plot_path.empty()) return;
     char title[256];
-    std::snprintf(title, sizeof title, "%s%s%dx%d %s %g fps: %zu shown, %llu dropped, e2e p99 %.2f ms",
-                  a.label.c_str(), a.label.empty() ? "" : " | ", W, H, a.mode.c_str(), a.fps, run.records.size(),
+    std::snprintf(title, sizeof title, "%s%s%dx%d %s %g fps: %zu shown, %llu dropped, e2e p99 %.2f ms", a.label.c_str(),
+                  a.label.empty() ? "" : " | ", W, H, a.mode.c_str(), a.fps, run.records.size(),
                   static_cast<unsigned long long>(t.dropped), t.summaries.at(Quantity::e2e).p99 * 1e-3);
     bench::PlotInput plot;
     plot.title = title;
@@ -669,11 +674,16 @@ void write_pictures(const BenchArgs& a, const BenchRun& run, const BenchTotals& 
     const struct {
         Quantity q;
         Rgb colour;
-    } cdf_series[] = {{Quantity::e2e, {0, 0, 0}},          {Quantity::vision, {30, 90, 220}},
-                      {Quantity::threshold, {120, 180, 255}}, {Quantity::components, {0, 170, 170}},
-                      {Quantity::ccc, {150, 100, 30}},      {Quantity::target, {170, 170, 0}},
-                      {Quantity::pose, {200, 0, 200}},      {Quantity::queue, {0, 150, 0}},
-                      {Quantity::capture, {140, 140, 140}}, {Quantity::compose, {240, 130, 0}},
+    } cdf_series[] = {{Quantity::e2e, {0, 0, 0}},
+                      {Quantity::vision, {30, 90, 220}},
+                      {Quantity::threshold, {120, 180, 255}},
+                      {Quantity::components, {0, 170, 170}},
+                      {Quantity::ccc, {150, 100, 30}},
+                      {Quantity::target, {170, 170, 0}},
+                      {Quantity::pose, {200, 0, 200}},
+                      {Quantity::queue, {0, 150, 0}},
+                      {Quantity::capture, {140, 140, 140}},
+                      {Quantity::compose, {240, 130, 0}},
                       {Quantity::present, {120, 0, 160}}};
     for (const auto& s : cdf_series) {
         const std::vector<double>& col = t.columns.at(s.q);
@@ -748,25 +758,25 @@ std::string summary_json(const BenchArgs& a, const Config& config, const BenchRu
     const double wall_s = static_cast<double>(run.wall_after - run.wall_before) * 1e-9;
     const double cpu_ns = static_cast<double>(run.cpu_after - run.cpu_before);
     char tail[1024];
-    std::snprintf(tail, sizeof tail,
-                  "\"cpu_us_per_frame\": %s, \"cpu_percent\": %s, \"minor_faults_per_frame\": %s, "
-                  "\"target_p99_us\": %s, \"p99_met\": %s, \"machine\": {\"cpu\": \"%s\", \"cpus\": %ld, "
-                  "\"kernel\": \"%s\", \"load_before\": [%.2f, %.2f, %.2f], \"load_after\": [%.2f, %.2f, %.2f], "
-                  "\"busy_percent\": %s}",
-                  bench::json_number(cpu_ns * 1e-3 / t.shown_n).c_str(),
-                  bench::json_number(cpu_ns * 1e-7 / std::max(wall_s, 1e-9)).c_str(),
-                  bench::json_number(static_cast<double>(run.ru_after.ru_minflt - run.ru_before.ru_minflt) / t.shown_n,
-                                     2)
-                      .c_str(),
-                  target_us > 0 ? bench::json_number(target_us, 0).c_str() : "null",
-                  target_us > 0 ? (e2e_p99 <= target_us ? "true" : "false") : "null", cpu_model().c_str(),
-                  sysconf(_SC_NPROCESSORS_ONLN), un.release, run.load_before[0], run.load_before[1],
-                  run.load_before[2], run.load_after[0], run.load_after[1], run.load_after[2],
-                  bench::json_number(run.ticks_after.total > run.ticks_before.total
-                                         ? 100.0 * static_cast<double>(run.ticks_after.busy - run.ticks_before.busy) /
-                                               static_cast<double>(run.ticks_after.total - run.ticks_before.total)
-                                         : NAN)
-                      .c_str());
+    std::snprintf(
+        tail, sizeof tail,
+        "\"cpu_us_per_frame\": %s, \"cpu_percent\": %s, \"minor_faults_per_frame\": %s, "
+        "\"target_p99_us\": %s, \"p99_met\": %s, \"machine\": {\"cpu\": \"%s\", \"cpus\": %ld, "
+        "\"kernel\": \"%s\", \"load_before\": [%.2f, %.2f, %.2f], \"load_after\": [%.2f, %.2f, %.2f], "
+        "\"busy_percent\": %s}",
+        bench::json_number(cpu_ns * 1e-3 / t.shown_n).c_str(),
+        bench::json_number(cpu_ns * 1e-7 / std::max(wall_s, 1e-9)).c_str(),
+        bench::json_number(static_cast<double>(run.ru_after.ru_minflt - run.ru_before.ru_minflt) / t.shown_n, 2)
+            .c_str(),
+        target_us > 0 ? bench::json_number(target_us, 0).c_str() : "null",
+        target_us > 0 ? (e2e_p99 <= target_us ? "true" : "false") : "null", cpu_model().c_str(),
+        sysconf(_SC_NPROCESSORS_ONLN), un.release, run.load_before[0], run.load_before[1], run.load_before[2],
+        run.load_after[0], run.load_after[1], run.load_after[2],
+        bench::json_number(run.ticks_after.total > run.ticks_before.total
+                               ? 100.0 * static_cast<double>(run.ticks_after.busy - run.ticks_before.busy) /
+                                     static_cast<double>(run.ticks_after.total - run.ticks_before.total)
+                               : NAN)
+            .c_str());
     std::string summary = head;
     summary += "\"e2e_us\": " + bench::summary_json(t.summaries.at(Quantity::e2e)) + ", \"stages\": " + stages +
                ", \"threads\": " + thread_json + ", \"machine_stalls\": " + run.machine_stalls + ", " + tail +
@@ -798,12 +808,14 @@ int cmd_bench(int argc, char** argv) {
     double target_us = a.target_arg;
     if (target_us < 0) {
         target_us = 0;
-        if (W * H <= 640 * 480) target_us = a.acquire() ? 4000 : 3000;
-        else if (W == 1920 && H == 1080) target_us = 8000;
+        if (W * H <= 640 * 480)
+            target_us = a.acquire() ? 4000 : 3000;
+        else if (W == 1920 && H == 1080)
+            target_us = 8000;
     }
 
-    std::fprintf(stderr, "teleaid bench: %dx%d %s, %s at %g fps, %d frames%s\n", W, H, a.mode.c_str(),
-                 a.source.c_str(), a.fps, static_cast<int>(a.frames),
+    std::fprintf(stderr, "teleaid bench: %dx%d %s, %s at %g fps, %d frames%s\n", W, H, a.mode.c_str(), a.source.c_str(),
+                 a.fps, static_cast<int>(a.frames),
                  a.synthetic() ? (" (rendering " + std::to_string(config.source.prerender) + " first)").c_str() : "");
     auto measured = run_bench(a, config);
     if (!measured) {
@@ -824,8 +836,8 @@ int cmd_bench(int argc, char** argv) {
     std::fprintf(stderr,
                  "teleaid bench: e2e p50 %.0f us, p99 %.0f us, max %.0f us; vision p99 %.0f us, compose p99 %.0f us; "
                  "%zu shown, %llu dropped\n",
-                 e2e.p50, e2e.p99, e2e.max, t.summaries.at(Quantity::vision).p99,
-                 t.summaries.at(Quantity::compose).p99, run.records.size(), static_cast<unsigned long long>(t.dropped));
+                 e2e.p50, e2e.p99, e2e.max, t.summaries.at(Quantity::vision).p99, t.summaries.at(Quantity::compose).p99,
+                 run.records.size(), static_cast<unsigned long long>(t.dropped));
     std::fflush(stderr);
     std::printf("%s\n", summary.c_str());
     std::fflush(stdout);

@@ -1,12 +1,12 @@
 // teleaid calibrate: camera calibration from views of the circle grid (paper §4.4), the grid's
 // printable target, synthetic views for testing, and camera-info YAML import/export.
+#include <sys/stat.h>
 #include <cerrno>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
 #include <string>
-#include <sys/stat.h>
 #include <vector>
 
 #include "commands.hpp"
@@ -56,7 +56,8 @@ bool ends_with(const std::string& s, const std::string& suffix) {
 }
 
 Result<void> make_dir(const std::string& dir) {
-    if (::mkdir(dir.c_str(), 0755) != 0 && errno != EEXIST) return make_error(dir + ": cannot create: " + std::strerror(errno));
+    if (::mkdir(dir.c_str(), 0755) != 0 && errno != EEXIST)
+        return make_error(dir + ": cannot create: " + std::strerror(errno));
     return {};
 }
 
@@ -85,9 +86,10 @@ int make_target(Options& opt) {
     if (auto r = write_target_pdf(*target, dir + "/target.pdf", layout); !r) return fail(r.message());
     double w, h, bar;
     print_page_size(*target, layout, w, h, bar);
-    std::printf("%s/target.toml, target.png (%.0f dpi), target.pdf: %d x %d circles at %g mm, page %.1f x %.1f mm.\n"
-                "Print at 100%% (no fit-to-page) on stiff card, check that the bar is %g mm, mount it flat.\n",
-                dir.c_str(), layout.dpi, target->cols, target->rows, target->pitch_mm, w, h, bar);
+    std::printf(
+        "%s/target.toml, target.png (%.0f dpi), target.pdf: %d x %d circles at %g mm, page %.1f x %.1f mm.\n"
+        "Print at 100%% (no fit-to-page) on stiff card, check that the bar is %g mm, mount it flat.\n",
+        dir.c_str(), layout.dpi, target->cols, target->rows, target->pitch_mm, w, h, bar);
     return 0;
 }
 
@@ -125,7 +127,10 @@ int simulate(Options& opt, int count) {
         scene.seed = static_cast<std::uint64_t>(*seed) * 1000 + static_cast<std::uint64_t>(k);
         const bool grid = k < count;
         scene.grid_present = grid;
-        scene.decoys = !grid ? 6 : (*decoys_every > 0 && k % static_cast<int>(*decoys_every) == static_cast<int>(*decoys_every) - 1) ? 4 : 0;
+        scene.decoys =
+            !grid                                                                                               ? 6
+            : (*decoys_every > 0 && k % static_cast<int>(*decoys_every) == static_cast<int>(*decoys_every) - 1) ? 4
+                                                                                                                : 0;
         const GridTruth truth = renderer.render(scene, image.mutable_view());
         char name[32];
         std::snprintf(name, sizeof name, "/view_%02d.pgm", k);
@@ -176,9 +181,12 @@ std::string report_json(const ImageCalibration& c) {
     cam.add("distortion", d + "]");
     o.add("camera", cam.str());
     json::Object sd;
-    for (int k = 0; k < kCalibParams; ++k) sd.add(kCalibParamNames[k], json::number(r.stddev[static_cast<std::size_t>(k)]));
+    for (int k = 0; k < kCalibParams; ++k)
+        sd.add(kCalibParamNames[k], json::number(r.stddev[static_cast<std::size_t>(k)]));
     o.add("stddev", sd.str());
-    o.add("rms_px", json::number(r.rms_px)).add("points", std::to_string(r.points)).add("outliers", std::to_string(r.outliers));
+    o.add("rms_px", json::number(r.rms_px))
+        .add("points", std::to_string(r.points))
+        .add("outliers", std::to_string(r.outliers));
     o.add_string("initialisation", r.initialisation);
     std::string views = "[";
     for (std::size_t i = 0; i < c.reports.size(); ++i) {
@@ -243,14 +251,22 @@ int calibrate(Options& opt) {
             std::printf("  %-32s skipped: %s\n", v.name.c_str(), v.reason.c_str());
         }
     }
-    std::printf("%d of %zu views used, %d points (%d outliers dropped), %d rounds, start: %s\n", found, result->reports.size(),
-                r.points, r.outliers, result->rounds, r.initialisation.c_str());
+    std::printf("%d of %zu views used, %d points (%d outliers dropped), %d rounds, start: %s\n", found,
+                result->reports.size(), r.points, r.outliers, result->rounds, r.initialisation.c_str());
     std::printf("RMS reprojection %.4f px\n", r.rms_px);
-    const double values[kCalibParams] = {r.camera.fx, r.camera.fy, r.camera.cx, r.camera.cy, r.camera.distortion[0],
-                                         r.camera.distortion[1], r.camera.distortion[2], r.camera.distortion[3], r.camera.distortion[4]};
+    const double values[kCalibParams] = {r.camera.fx,
+                                         r.camera.fy,
+                                         r.camera.cx,
+                                         r.camera.cy,
+                                         r.camera.distortion[0],
+                                         r.camera.distortion[1],
+                                         r.camera.distortion[2],
+                                         r.camera.distortion[3],
+                                         r.camera.distortion[4]};
     for (int k = 0; k < kCalibParams; ++k) {
         if (r.free[static_cast<std::size_t>(k)])
-            std::printf("  %-3s %12.6f ± %.6f\n", kCalibParamNames[k], values[k], r.stddev[static_cast<std::size_t>(k)]);
+            std::printf("  %-3s %12.6f ± %.6f\n", kCalibParamNames[k], values[k],
+                        r.stddev[static_cast<std::size_t>(k)]);
         else
             std::printf("  %-3s %12.6f (held)\n", kCalibParamNames[k], values[k]);
     }

@@ -19,7 +19,8 @@ const char* kCheckHelp =
     "Reads FILE as teleaid's config and checks it without opening any device: every key and value,\n"
     "the source (a recording's path and frame size), the framebuffer file, the button map, the\n"
     "goal file, goal directory and state file it names (parsed and matched against the config's\n"
-    "camera and target), and that every [telemetry] destination resolves. `teleaid run` refuses a reload (SIGHUP) that this refuses. Prints\n"
+    "camera and target), and that every [telemetry] destination resolves. `teleaid run` refuses a reload (SIGHUP) that "
+    "this refuses. Prints\n"
     "'FILE: ok' and exits 0, or prints each problem (FILE:LINE: key ...) and exits 1.\n";
 
 }  // namespace

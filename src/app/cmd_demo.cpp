@@ -56,9 +56,11 @@ public:
             ++found;
             found_visible += visible;
             if (truth) {
-                const double t = (aid.track.T_camera_target.translation() - truth->T_camera_target.translation()).norm();
-                const double r = rotation_angle_between(aid.track.T_camera_target.linear(), truth->T_camera_target.linear()) *
-                                 180.0 / std::numbers::pi;
+                const double t =
+                    (aid.track.T_camera_target.translation() - truth->T_camera_target.translation()).norm();
+                const double r =
+                    rotation_angle_between(aid.track.T_camera_target.linear(), truth->T_camera_target.linear()) *
+                    180.0 / std::numbers::pi;
                 if (t > 5.0 || r > 1.0) ++wrong;
                 if (translation_mm.size() < translation_mm.capacity()) {
                     translation_mm.push_back(t);
@@ -129,11 +131,15 @@ std::optional<int> configure_demo(const DemoArgs& args, Config& config) {
     config.source.trajectory = config.source.trajectory.empty() ? "tour" : config.source.trajectory;
     const std::string& layout_name = args.layout_name;
     if (!layout_name.empty()) {
-        if (layout_name == "paper") config.display.layout = DisplayParams::Layout::paper;
-        else if (layout_name == "wrist") config.display.layout = DisplayParams::Layout::wrist;
-        else if (layout_name == "centre") config.display.layout = DisplayParams::Layout::centre;
+        if (layout_name == "paper")
+            config.display.layout = DisplayParams::Layout::paper;
+        else if (layout_name == "wrist")
+            config.display.layout = DisplayParams::Layout::wrist;
+        else if (layout_name == "centre")
+            config.display.layout = DisplayParams::Layout::centre;
         else {
-            std::fprintf(stderr, "teleaid demo: --layout: \"%s\" is not one of centre, wrist, paper\n%s", layout_name.c_str(), kDemoHelp);
+            std::fprintf(stderr, "teleaid demo: --layout: \"%s\" is not one of centre, wrist, paper\n%s",
+                         layout_name.c_str(), kDemoHelp);
             return 2;
         }
     }
@@ -229,12 +235,14 @@ int cmd_demo(int argc, char** argv) {
     s.stop();
     const std::string summary = demo_summary(s.pipeline().stats(), truth, out);
     std::printf("%s\n", summary.c_str());
-    if (const TelemetrySink* t = s.telemetry()) std::fprintf(stderr, "teleaid demo: telemetry: %s\n", t->summary().c_str());
+    if (const TelemetrySink* t = s.telemetry())
+        std::fprintf(stderr, "teleaid demo: telemetry: %s\n", t->summary().c_str());
     if (std::FILE* f = std::fopen((out + "/summary.json").c_str(), "w")) {
         std::fprintf(f, "%s\n", summary.c_str());
         std::fclose(f);
     }
-    std::fprintf(stderr, "teleaid demo: pictures in %s/screen_*.png%s\n", out.c_str(), args.video ? ", video screen.y4m" : "");
+    std::fprintf(stderr, "teleaid demo: pictures in %s/screen_*.png%s\n", out.c_str(),
+                 args.video ? ", video screen.y4m" : "");
     return truth.wrong == 0 ? 0 : 3;
 }
 

@@ -40,12 +40,15 @@ std::string detection_json(const std::string& image, const Detection& d) {
         o.add("alternative_rms_px", json::number(d.pose.alternative_rms_px, 6));
         o.add_bool("distinct_minima", d.pose.distinct_minima);
         std::string conc = "[";
-        for (int i = 0; i < kTargetPoints; ++i) conc += std::string(i ? ", " : "") + (d.cccs[i].concentric ? "true" : "false");
+        for (int i = 0; i < kTargetPoints; ++i)
+            conc += std::string(i ? ", " : "") + (d.cccs[i].concentric ? "true" : "false");
         o.add("concentric_fit", conc + "]");
     } else {
         o.add_string("reason", d.reason);
     }
-    o.add_bool("symmetric", d.symmetric).add_bool("completed", d.completed).add("ccc_count", std::to_string(d.ccc_count));
+    o.add_bool("symmetric", d.symmetric)
+        .add_bool("completed", d.completed)
+        .add("ccc_count", std::to_string(d.ccc_count));
     return o.str();
 }
 
@@ -105,7 +108,8 @@ int cmd_detect(int argc, char** argv) {
             for (int k = 0; k < repeat; ++k) {
                 const auto t0 = std::chrono::steady_clock::now();
                 d = &detector.detect(image->view());
-                times.push_back(std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count());
+                times.push_back(
+                    std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count());
             }
             std::nth_element(times.begin(), times.begin() + times.size() / 2, times.end());
             line.pop_back();

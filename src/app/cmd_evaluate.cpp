@@ -16,13 +16,13 @@
 #include "config_option.hpp"
 #include "json.hpp"
 #include "options.hpp"
+#include "teleaid/capture/trajectory.hpp"
 #include "teleaid/config/config.hpp"
 #include "teleaid/image/draw.hpp"
 #include "teleaid/image/pgm.hpp"
 #include "teleaid/image/png_writer.hpp"
 #include "teleaid/image/rgb_image.hpp"
 #include "teleaid/sim/renderer.hpp"
-#include "teleaid/capture/trajectory.hpp"
 #include "teleaid/track/tracker.hpp"
 #include "teleaid/vision/detector.hpp"
 
@@ -70,11 +70,12 @@ struct Stats {
     }
     std::string json() {
         json::Object o;
-        o.add("median", json::number(pct(50), 5)).add("p95", json::number(pct(95), 5)).add("max", json::number(pct(100), 5));
+        o.add("median", json::number(pct(50), 5))
+            .add("p95", json::number(pct(95), 5))
+            .add("max", json::number(pct(100), 5));
         return o.str();
     }
 };
-
 
 // The config (`path`, or the embedded default); nullopt when it cannot be read, said on stderr.
 std::optional<Config> evaluate_config(const std::string& path) {
@@ -163,8 +164,8 @@ TrajectoryFrame score_trajectory_frame(const SyntheticRenderer& renderer, const 
     return f;
 }
 
-std::string trajectory_log_line(std::int64_t k, const TrackResult& r, const RenderTruth& truth, const TrajectoryFrame& f,
-                                int exposure_parts) {
+std::string trajectory_log_line(std::int64_t k, const TrackResult& r, const RenderTruth& truth,
+                                const TrajectoryFrame& f, int exposure_parts) {
     json::Object o;
     o.add("frame", std::to_string(k))
         .add("found", r.found ? "true" : "false")
@@ -181,7 +182,8 @@ std::string trajectory_log_line(std::int64_t k, const TrackResult& r, const Rend
         o.add("t_err_mm", json::number(f.t_err_mm, 4)).add("r_err_deg", json::number(f.r_err_deg, 4));
         double worst = 0.0;
         for (int i = 0; i < kTargetPoints; ++i)
-            if ((r.points_valid >> i & 1) && truth.visible[i]) worst = std::max(worst, (r.points_px[i] - truth.points_px[i]).norm());
+            if ((r.points_valid >> i & 1) && truth.visible[i])
+                worst = std::max(worst, (r.points_px[i] - truth.points_px[i]).norm());
         o.add("centre_err_px", json::number(worst, 4));
     }
     return o.str();
@@ -209,7 +211,8 @@ Result<void> write_frame_picture(const std::string& path, const Image& image, st
         }
     }
     char text[160];
-    std::snprintf(text, sizeof text, "frame %lld  %.0f px/frame  exposure %.2f frame  %s  t err %.2f mm  r err %.2f deg",
+    std::snprintf(text, sizeof text,
+                  "frame %lld  %.0f px/frame  exposure %.2f frame  %s  t err %.2f mm  r err %.2f deg",
                   static_cast<long long>(k), f.speed_px, exposure_frames, r.found ? "found" : "lost",
                   r.found ? f.t_err_mm : 0.0, r.found ? f.r_err_deg : 0.0);
     draw_text(pic, 8, 8, text, yellow, 2);
@@ -247,8 +250,8 @@ int evaluate_trajectory(Options& opt, const std::string& name) {
     for (std::int64_t k = 0; k < n; ++k) {
         const SceneParams mid = trajectory.scene(k, fps);
         const int np = trajectory.exposure_parts(k, fps, parts);
-        const RenderTruth truth =
-            renderer.render_exposure(mid, std::span<const SceneParams>(parts.data(), static_cast<std::size_t>(np)), image.mutable_view());
+        const RenderTruth truth = renderer.render_exposure(
+            mid, std::span<const SceneParams>(parts.data(), static_cast<std::size_t>(np)), image.mutable_view());
         // The capture timestamp is the exposure's middle, where the truth is.
         const TrackResult& r = tracker.process(image.view(), (k + 1) * period_ns);
         const TrajectoryFrame f = score_trajectory_frame(renderer, trajectory, k, fps, truth, r);
@@ -260,7 +263,8 @@ int evaluate_trajectory(Options& opt, const std::string& name) {
         visible += f.rings_visible == 5;
         if (log) log << trajectory_log_line(k, r, truth, f, np) << "\n";
         if (!args.picture_path.empty() && k == static_cast<std::int64_t>(args.picture_frame))
-            if (auto w = write_frame_picture(args.picture_path, image, k, truth, r, f, trajectory.exposure_frames(fps)); !w) {
+            if (auto w = write_frame_picture(args.picture_path, image, k, truth, r, f, trajectory.exposure_frames(fps));
+                !w) {
                 std::fprintf(stderr, "teleaid evaluate: %s\n", w.message().c_str());
                 return 1;
             }
@@ -310,9 +314,11 @@ std::optional<int> read_envelope_args(Options& opt, EnvelopeArgs& args) {
         std::fputs(kEvaluateHelp, stderr);
         return 2;
     }
-    auto noise_max = opt.number("--noise-max", defaults.noise_max), blur_max = opt.number("--blur-max", defaults.blur_max_px);
+    auto noise_max = opt.number("--noise-max", defaults.noise_max),
+         blur_max = opt.number("--blur-max", defaults.blur_max_px);
     auto contrast_min = opt.number("--contrast-min", defaults.contrast_min);
-    auto clutter_max = opt.number("--clutter-max", defaults.clutter_max), decoys_max = opt.number("--decoys-max", defaults.decoys_max);
+    auto clutter_max = opt.number("--clutter-max", defaults.clutter_max),
+         decoys_max = opt.number("--decoys-max", defaults.decoys_max);
     for (const auto* r : {&count, &negatives, &seed, &noise_max, &blur_max, &contrast_min, &clutter_max, &decoys_max})
         if (!*r) {
             std::fprintf(stderr, "teleaid evaluate: %s\n", r->message().c_str());
@@ -435,7 +441,9 @@ int cmd_evaluate(int argc, char** argv) {
         const Detection& d = detector.detect(image.view());
         const bool failed = positives.add(d, truth);
         const std::string name = "scene_" + std::to_string(i) + ".pgm";
-        if (log) log << "{\"truth\": " << truth_json(name, truth, scene) << ", \"result\": " << detection_json(name, d) << "}\n";
+        if (log)
+            log << "{\"truth\": " << truth_json(name, truth, scene) << ", \"result\": " << detection_json(name, d)
+                << "}\n";
         if (!args.failures_dir.empty() && failed && !save_failure(args.failures_dir + "/" + name, image)) return 1;
     }
     int false_found = 0;

@@ -70,7 +70,8 @@ int cmd_record(int argc, char** argv) {
     const auto wanted = static_cast<long long>(*frames);
     long long written = 0, lost = 0;
     int status = 0;
-    while (!g_stop && (wanted == 0 || written < wanted) && (*seconds == 0 || std::chrono::steady_clock::now() < deadline)) {
+    while (!g_stop && (wanted == 0 || written < wanted) &&
+           (*seconds == 0 || std::chrono::steady_clock::now() < deadline)) {
         CapturedFrame frame;
         const Result<GrabStatus> got = source.grab(frame, 100);
         if (!got.ok()) {

@@ -62,9 +62,11 @@ int cmd_render(int argc, char** argv) {
     const std::string config_path = opt.value("--config"), out = opt.value("--out");
     auto pose = opt.numbers("--pose");
     SceneParams scene;
-    auto noise = opt.number("--noise", 0.0), blur = opt.number("--blur", 0.0), contrast = opt.number("--contrast", scene.contrast);
+    auto noise = opt.number("--noise", 0.0), blur = opt.number("--blur", 0.0),
+         contrast = opt.number("--contrast", scene.contrast);
     auto white = opt.number("--white", scene.white_level), black = opt.number("--black", scene.black_level);
-    auto shading = opt.number("--shading", 0.0), clutter = opt.number("--clutter", 0), decoys = opt.number("--decoys", 0);
+    auto shading = opt.number("--shading", 0.0), clutter = opt.number("--clutter", 0),
+         decoys = opt.number("--decoys", 0);
     auto extra = opt.number("--extra-cccs", 0), seed = opt.number("--seed", 1);
     auto hide = opt.numbers("--hide");
     auto motion = opt.numbers("--motion");
@@ -128,7 +130,8 @@ int cmd_render(int argc, char** argv) {
         return 1;
     }
     std::string truth_path = out;
-    if (truth_path.size() > 4 && truth_path.substr(truth_path.size() - 4) == ".pgm") truth_path.resize(truth_path.size() - 4);
+    if (truth_path.size() > 4 && truth_path.substr(truth_path.size() - 4) == ".pgm")
+        truth_path.resize(truth_path.size() - 4);
     truth_path += ".json";
     std::ofstream f(truth_path);
     f << truth_json(out, truth, scene) << "\n";

@@ -15,9 +15,9 @@
 #include "input_thread.hpp"
 #include "live_session.hpp"
 #include "options.hpp"
+#include "teleaid/capture/frame_pool.hpp"
 #include "teleaid/capture/trajectory.hpp"
 #include "teleaid/config/config.hpp"
-#include "teleaid/capture/frame_pool.hpp"
 #include "teleaid/config/from_config.hpp"
 #include "teleaid/devices/make_command_source.hpp"
 #include "teleaid/image/y4m.hpp"
@@ -87,7 +87,8 @@ std::optional<int> read_replay_args(int argc, char** argv, ReplayArgs& args) {
     args.telemetry = opt.values("--telemetry");
     args.buttons_script = opt.value("--buttons");
     args.scene_y4m = opt.value("--scene");
-    auto every = opt.integer("--every", 30, 1, 1'000'000), frames = opt.integer("--frames", 300, 1, kMaxSyntheticFrames);
+    auto every = opt.integer("--every", 30, 1, 1'000'000),
+         frames = opt.integer("--frames", 300, 1, kMaxSyntheticFrames);
     if (!every || !frames) {
         std::fprintf(stderr, "teleaid replay: %s\n", (!every ? every : frames).message().c_str());
         return 2;
@@ -114,7 +115,8 @@ std::optional<int> set_replay_source(const ReplayArgs& args, Config& config) {
         src.frames = static_cast<int>(args.frames);
         src.live = false;  // a replay sees every frame
         src.prerender = args.fast ? 0 : src.frames;
-        const double prerender_gib = static_cast<double>(src.prerender) * config.camera.width * config.camera.height / (1u << 30);
+        const double prerender_gib =
+            static_cast<double>(src.prerender) * config.camera.width * config.camera.height / (1u << 30);
         if (prerender_gib > kMaxPrerenderGiB) {
             std::fprintf(stderr,
                          "teleaid replay: --frames %lld would prerender %.1f GiB of frames (at most %.0f): use --fast "
@@ -230,7 +232,8 @@ int report_replay(LiveSession& s, TrialSession* trial_session, bool saved_all) {
     std::fprintf(stderr, "teleaid replay: %llu frames, %llu shown, %llu source errors\n",
                  static_cast<unsigned long long>(st.captured), static_cast<unsigned long long>(st.shown),
                  static_cast<unsigned long long>(st.source_errors));
-    if (const TelemetrySink* t = s.telemetry()) std::fprintf(stderr, "teleaid replay: telemetry: %s\n", t->summary().c_str());
+    if (const TelemetrySink* t = s.telemetry())
+        std::fprintf(stderr, "teleaid replay: telemetry: %s\n", t->summary().c_str());
     // A damaged recording ends the replay: what came before it was shown and logged.
     if (s.pipeline().source_failed()) {
         std::fprintf(stderr, "teleaid replay: %s\n", s.pipeline().source_error().c_str());
@@ -282,7 +285,8 @@ int cmd_replay(int argc, char** argv) {
             housekeeper->on_snapshot([d] { d->request_snapshot(); });
         }
     }
-    auto trials = TrialSession::create(config, TrialRecorderParams::Clock::kRecording, period_ns_of(recording_fps(config.source)));
+    auto trials = TrialSession::create(config, TrialRecorderParams::Clock::kRecording,
+                                       period_ns_of(recording_fps(config.source)));
     if (!trials) {
         std::fprintf(stderr, "teleaid replay: %s\n", trials.message().c_str());
         return 1;

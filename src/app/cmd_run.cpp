@@ -182,7 +182,8 @@ public:
         // Frames flow to the screen, or the camera is away and capture is alive looking for it
         // (the display then says so): a pipeline stuck anywhere stops the pings.
         const bool flowing = st.last_shown_ns > 0 && now - st.last_shown_ns < watchdog_ns_ / 2;
-        const bool camera_away = now - st.last_captured_ns > watchdog_ns_ / 2 && now - st.capture_alive_ns < watchdog_ns_ / 4;
+        const bool camera_away =
+            now - st.last_captured_ns > watchdog_ns_ / 2 && now - st.capture_alive_ns < watchdog_ns_ / 4;
         if (ready_ && (flowing || camera_away)) notifier_.watchdog();
         if (now - last_status_ns_ >= static_cast<std::int64_t>(status_interval_ms) * 1'000'000) {
             if (last_status_ns_ > 0)
@@ -248,14 +249,16 @@ public:
             backoff_.reset();
             std::unique_ptr<LiveSession> session = std::move(created).value();
             if (DisplaySink* d = session->display()) {
-                const std::string snapshot_path = args_.snapshot.empty() ? snapshot_file(config_.service) : args_.snapshot;
+                const std::string snapshot_path =
+                    args_.snapshot.empty() ? snapshot_file(config_.service) : args_.snapshot;
                 spdlog::info("snapshots: {}", snapshot_path);
                 d->snapshot_path(snapshot_path);
                 housekeeper.on_snapshot([d] { d->request_snapshot(); });
             }
             auto input = make_command_source(config_.input);
             if (!input) spdlog::error("buttons: {} (running without the panel)", input.message());
-            auto buttons = std::make_unique<InputThread>(input.ok() ? std::move(input).value() : nullptr, session->pipeline());
+            auto buttons =
+                std::make_unique<InputThread>(input.ok() ? std::move(input).value() : nullptr, session->pipeline());
             spdlog::info("running: {} → {}", session->source().describe(),
                          session->framebuffer() ? session->framebuffer()->name() : std::string("no display"));
             serve(*session, housekeeper, trial_session.get());

@@ -12,9 +12,7 @@
 
 namespace teleaid::app {
 
-std::string trial_results_header() {
-    return std::string(kTrialCsvHeader) + "," + std::string(kTrialCsvExtraHeader);
-}
+std::string trial_results_header() { return std::string(kTrialCsvHeader) + "," + std::string(kTrialCsvExtraHeader); }
 
 Result<void> append_trial_line(const std::string& path, const std::string& line) {
     std::string text;

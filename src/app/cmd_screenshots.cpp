@@ -56,8 +56,7 @@ TrackResult track_from(const Detection& d, TrackerState state) {
     if (!d.found) return t;
     t.points_valid = 0x1F;
     t.points_px = d.points_px;
-    for (int i = 0; i < kTargetPoints; ++i)
-        t.ring_radius_px[i] = ring_radius_px(d.cccs[i]);
+    for (int i = 0; i < kTargetPoints; ++i) t.ring_radius_px[i] = ring_radius_px(d.cccs[i]);
     t.T_camera_target = d.pose.T_camera_target;
     t.reprojection_rms_px = d.pose.rms_px;
     t.ambiguity_ratio = d.pose.ambiguity_ratio();
@@ -118,8 +117,8 @@ std::optional<int> read_setup(int argc, char** argv, ScreenshotSetup& setup) {
     if (*width > 0) display.file_width = static_cast<int>(*width);
     if (*height > 0) display.file_height = static_cast<int>(*height);
     if (*scale > 0) display.video_scale = static_cast<int>(*scale);
-    if (display.file_width < 64 || display.file_height < 64 || display.file_width > 8192 || display.file_height > 8192 ||
-        display.video_scale < 1 || display.video_scale > 8) {
+    if (display.file_width < 64 || display.file_height < 64 || display.file_width > 8192 ||
+        display.file_height > 8192 || display.video_scale < 1 || display.video_scale > 8) {
         std::fputs("teleaid screenshots: screen 64..8192 px a side, scale 1..8\n", stderr);
         return 2;
     }
@@ -233,7 +232,8 @@ void shoot_wrist_layout(Screen& screen, const ScreenshotSetup& setup, ImageView 
     DisplayParams wrist_display = setup.display;
     wrist_display.layout = DisplayParams::Layout::wrist;
     Compositor wrist(wrist_display, setup.config.camera, setup.config.target);
-    screen.shoot(wrist, {"11-wrist.png", "layout \"wrist\": the camera view at the largest integer scale, every element"},
+    screen.shoot(wrist,
+                 {"11-wrist.png", "layout \"wrist\": the camera view at the largest integer scale, every element"},
                  video, aid);
     AidFrame hidden = aid;
     hidden.video_only = true;
@@ -257,13 +257,15 @@ void shoot_paper_layout(Screen& screen, const ScreenshotSetup& setup, const Tran
     SceneViewRenderer scene_camera(config.target, scene_view, Trajectory::home_pose());
     Yuv420Image colour(scene_view.width, scene_view.height);
     std::uint8_t* cb = colour.chroma();
-    scene_camera.render(T_camera_target, colour.luma().data, cb, cb + Yuv420Image::chroma_size(colour.width(), colour.height()));
+    scene_camera.render(T_camera_target, colour.luma().data, cb,
+                        cb + Yuv420Image::chroma_size(colour.width(), colour.height()));
     DisplayParams paper_display = setup.display;
     paper_display.layout = DisplayParams::Layout::paper;
     Compositor paper(paper_display, config.camera, config.target);
     paper.set_scene(colour.view());
     (void)paper.draw(video, aid, screen.view());
-    screen.save({"13-paper.png", "layout \"paper\" (Figure 6.2-2): the scene camera at 2x, the wrist view 1:1 upper right"});
+    screen.save(
+        {"13-paper.png", "layout \"paper\" (Figure 6.2-2): the scene camera at 2x, the wrist view 1:1 upper right"});
 }
 
 }  // namespace
@@ -288,7 +290,8 @@ int cmd_screenshots(int argc, char** argv) {
     renderer.render(scene, image.mutable_view());
     const Detection found = detector.detect(image.view());
     if (!found.found) {
-        std::fprintf(stderr, "teleaid screenshots: the detector did not find the synthetic target (%s)\n", found.reason);
+        std::fprintf(stderr, "teleaid screenshots: the detector did not find the synthetic target (%s)\n",
+                     found.reason);
         return 1;
     }
     const TrackResult track = track_from(found, TrackerState::kTrack);
@@ -304,7 +307,8 @@ int cmd_screenshots(int argc, char** argv) {
     screen.shoot(compositor, {"08-zero-error.png", "zero error: the T fills the reference, within tolerance"},
                  image.view(), aid_for(config, track, track.T_camera_target, now));
     // The goal behind the camera (Z < 0): the reference crosshair changes colour.
-    const Transform goal_behind = goal_after(config, pose(30.0, -20.0, -45.0, -3.0, 10.0, -12.0), track.T_camera_target);
+    const Transform goal_behind =
+        goal_after(config, pose(30.0, -20.0, -45.0, -3.0, 10.0, -12.0), track.T_camera_target);
     screen.shoot(compositor, {"09-goal-behind.png", "goal behind (Z < 0): crosshair colour flips; bars right and up"},
                  image.view(), aid_for(config, track, goal_behind, now));
 

@@ -45,8 +45,9 @@ std::string summary_json(const std::vector<TrialSummary>& rows) {
         out += "  {\"subject\": " + std::to_string(s.subject) + ", \"aid\": \"" + (s.aid ? "yes" : "no") +
                "\", \"measure\": \"" + measure_name(s.measure) + "\", \"n\": " + std::to_string(s.n) +
                ", \"mean\": " + json_number(s.mean) + ", \"s\": " + json_number(s.s) + ", \"t\": " + json_number(s.t) +
-               ", \"c\": " + json_number(s.c) + ", \"low\": " + json_number(s.low) + ", \"high\": " + json_number(s.high) +
-               ", \"significant\": " + (s.significant ? "true" : "false") + ", \"welch_p\": " + json_number(s.welch_p) + "}";
+               ", \"c\": " + json_number(s.c) + ", \"low\": " + json_number(s.low) +
+               ", \"high\": " + json_number(s.high) + ", \"significant\": " + (s.significant ? "true" : "false") +
+               ", \"welch_p\": " + json_number(s.welch_p) + "}";
         out += i + 1 < rows.size() ? ",\n" : "\n";
     }
     return out + "]\n";
@@ -110,8 +111,8 @@ Result<void> write_summary_png(const std::string& path, const std::vector<TrialS
             if (!pair[0] || !pair[1]) continue;
             const int x0 = kMargin + static_cast<int>(col) * kPanelW, y0 = kHeader + row * kPanelH;
             canvas.frame_rect({x0 + 4, y0 + 4, kPanelW - 8, kPanelH - 8}, 1, grey);
-            draw_text(canvas, font, x0 + 14, y0 + 12, "subject " + std::to_string(subjects[col]) + ": " + measure_title(m),
-                      text);
+            draw_text(canvas, font, x0 + 14, y0 + 12,
+                      "subject " + std::to_string(subjects[col]) + ": " + measure_title(m), text);
             // Plot area and axis: from 0 (every measure is a time or a magnitude) to the top range.
             const int px = x0 + 80, py = y0 + 40, pw = kPanelW - 120, ph = kPanelH - 120;
             const double top = std::max({pair[0]->high, pair[1]->high, 1e-9}) * 1.1;
@@ -123,8 +124,8 @@ Result<void> write_summary_png(const std::string& path, const std::vector<TrialS
                 canvas.line({double(px - 5), y}, {double(px + pw), y}, v == 0.0 ? black : grey);
                 char label[32];
                 std::snprintf(label, sizeof label, step < 0.1 ? "%.2f" : step < 1 ? "%.1f" : "%.0f", v);
-                draw_text(canvas, font, px - 10 - font.text_width(label), static_cast<int>(y) - font.height() / 2, label,
-                          text);
+                draw_text(canvas, font, px - 10 - font.text_width(label), static_cast<int>(y) - font.height() / 2,
+                          label, text);
             }
             for (int g = 0; g < 2; ++g) {
                 const TrialSummary& s = *pair[g];
@@ -161,8 +162,9 @@ int schedule(Options& opts) {
         }
     auto whole = [](double x, double lo, double hi) { return x == std::floor(x) && x >= lo && x <= hi; };
     if (!whole(*subjects, 1, 1000) || !whole(*locations, 1, 1000) || !whole(*seed, 0, 9.007199254740992e15)) {
-        std::fprintf(stderr, "teleaid trials schedule: --subjects and --locations are whole numbers 1..1000, "
-                             "--seed a whole number >= 0\n");
+        std::fprintf(stderr,
+                     "teleaid trials schedule: --subjects and --locations are whole numbers 1..1000, "
+                     "--seed a whole number >= 0\n");
         return 2;
     }
     if (const auto rest = opts.rest(); !rest.empty()) {
@@ -170,9 +172,8 @@ int schedule(Options& opts) {
         return 2;
     }
     const auto seed_value = static_cast<std::uint64_t>(*seed);
-    const std::string toml =
-        trial_schedule_toml(make_trial_schedule(static_cast<int>(*subjects), static_cast<int>(*locations), seed_value),
-                            seed_value);
+    const std::string toml = trial_schedule_toml(
+        make_trial_schedule(static_cast<int>(*subjects), static_cast<int>(*locations), seed_value), seed_value);
     if (out.empty()) {
         std::fputs(toml.c_str(), stdout);
         return 0;

@@ -8,7 +8,7 @@ namespace teleaid {
 struct Detection;
 struct RenderTruth;
 struct SceneParams;
-}
+}  // namespace teleaid
 
 namespace teleaid::app {
 

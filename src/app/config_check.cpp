@@ -116,7 +116,8 @@ void check_display(const Config& c, std::vector<std::string>& out) {
         return;
     }
     if (!FileFramebuffer::is_ours(fd, static_cast<std::size_t>(st.st_size)))
-        out.push_back("display.file: " + d.file + ": exists and is not a teleaid framebuffer file: it would not be overwritten");
+        out.push_back("display.file: " + d.file +
+                      ": exists and is not a teleaid framebuffer file: it would not be overwritten");
     ::close(fd);
 }
 
@@ -135,7 +136,8 @@ std::vector<std::string> check_scene_source(const Config& config) {
     if (!p.enabled) return out;
     check_source(p.source, "scene_source", p.width, p.height, true, out);
     if (config.display.layout != DisplayParams::Layout::paper)
-        out.push_back("scene_source: the scene camera is shown only with display.layout = \"paper\" (it is not started)");
+        out.push_back(
+            "scene_source: the scene camera is shown only with display.layout = \"paper\" (it is not started)");
     return out;
 }
 
@@ -157,7 +159,8 @@ std::vector<std::string> check_named_files(const Config& c) {
         if (Result<void> r = load_state_file(c.goal.state_file, state); !r.ok()) out.push_back(r.message());
     }
     // The schedule read for the subject and the results so far (nothing is written).
-    if (auto t = TrialSession::create(c, TrialRecorderParams::Clock::kCapture); !t.ok()) out.push_back("[trials]: " + t.message());
+    if (auto t = TrialSession::create(c, TrialRecorderParams::Clock::kCapture); !t.ok())
+        out.push_back("[trials]: " + t.message());
     return out;
 }
 

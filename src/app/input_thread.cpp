@@ -33,7 +33,8 @@ void InputThread::loop() {
             spdlog::debug("buttons: {}", to_string(e.command));
             // Nothing the operator asked for is dropped: a full queue is waited out (the
             // vision thread empties it every frame).
-            while (!pipeline_.post_command(e) && !stop_.load()) std::this_thread::sleep_for(std::chrono::milliseconds(2));
+            while (!pipeline_.post_command(e) && !stop_.load())
+                std::this_thread::sleep_for(std::chrono::milliseconds(2));
         }
         if (!w.ok()) {
             if (!reported) spdlog::error("buttons: {}", w.message());

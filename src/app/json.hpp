@@ -11,9 +11,9 @@
 
 namespace teleaid::json {
 
-std::string quote(std::string_view s);        // a JSON string literal, escaped
+std::string quote(std::string_view s);          // a JSON string literal, escaped
 std::string number(double v, int digits = 10);  // null for NaN/inf
-std::string matrix4(const Transform& T);       // 4×4 row-major nested array
+std::string matrix4(const Transform& T);        // 4×4 row-major nested array
 template <std::size_t N>
 std::string points(const std::array<Eigen::Vector2d, N>& pts, int digits = 10) {
     std::string s = "[";

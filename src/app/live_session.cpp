@@ -55,7 +55,8 @@ Result<std::unique_ptr<LiveSession>> LiveSession::create(const Config& config, c
             if (!scene) return scene.error();
             s->display_sink_->scene_from(std::move(scene).value());
         }
-        if (options.scene_y4m.empty() && config.scene_source.enabled && display.layout == DisplayParams::Layout::paper) {
+        if (options.scene_y4m.empty() && config.scene_source.enabled &&
+            display.layout == DisplayParams::Layout::paper) {
             if (auto scene = make_scene_source(config); scene.ok()) {
                 const SourceParams& sp = config.scene_source.source;
                 SceneCaptureOptions so;
@@ -65,7 +66,8 @@ Result<std::unique_ptr<LiveSession>> LiveSession::create(const Config& config, c
                 s->scene_camera_ = std::make_unique<SceneCapture>(std::move(scene).value(), so);
                 s->display_sink_->scene_camera(s->scene_camera_.get());
             } else {
-                spdlog::warn("scene camera: {} (the scene area says so; the wrist view and the aid go on)", scene.message());
+                spdlog::warn("scene camera: {} (the scene area says so; the wrist view and the aid go on)",
+                             scene.message());
             }
         }
         if (!options.record_y4m.empty()) {
@@ -112,7 +114,8 @@ Result<void> LiveSession::start() {
     for (FrameSink* extra : extra_sinks_) sinks_.push_back(extra);
     extra_sinks_.clear();
     if (!pipeline_)
-        pipeline_ = std::make_unique<Pipeline>(*source_, *vision_, sinks_, config_.pipeline, mode_, telemetry_sink_.get());
+        pipeline_ =
+            std::make_unique<Pipeline>(*source_, *vision_, sinks_, config_.pipeline, mode_, telemetry_sink_.get());
     if (Result<void> r = source_->start(); !r.ok()) return r;
     if (scene_camera_) scene_camera_->start();
     if (Result<void> r = pipeline_->start(); !r.ok()) {

@@ -20,12 +20,12 @@ namespace teleaid::app {
 
 struct LiveOptions {
     Pipeline::Mode mode = Pipeline::Mode::kLive;
-    bool display = true;         // compose into the config's framebuffer
-    std::string log_path;        // per-frame JSON Lines ("-" for stdout, "" for none)
-    std::string record_y4m;      // the composed screen as 4:2:0 video ("" for none)
-    std::string snapshot_dir;    // PNG of the screen every snapshot_every frames ("" for none)
+    bool display = true;       // compose into the config's framebuffer
+    std::string log_path;      // per-frame JSON Lines ("-" for stdout, "" for none)
+    std::string record_y4m;    // the composed screen as 4:2:0 video ("" for none)
+    std::string snapshot_dir;  // PNG of the screen every snapshot_every frames ("" for none)
     int snapshot_every = 0;
-    std::string scene_y4m;       // replay --scene: the scene camera's recording, frame for frame (layout paper)
+    std::string scene_y4m;  // replay --scene: the scene camera's recording, frame for frame (layout paper)
     std::vector<std::string> telemetry_destinations;  // --telemetry HOST:PORT, beside [telemetry]'s (and turning it on)
 };
 

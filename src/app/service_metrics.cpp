@@ -46,9 +46,9 @@ void MetricsFile::update(std::int64_t now_ns, ServiceCounters counters, const Fr
     const FrameMeter::Counts& since = have_interval ? last_counts_ : counters.frames;
     counters.latency_p50_s = latency_quantile_s(since, counters.frames, 0.5);
     counters.latency_p99_s = latency_quantile_s(since, counters.frames, 0.99);
-    counters.fps = have_interval ? static_cast<double>(counters.shown - last_shown_) * 1e9 /
-                                       static_cast<double>(now_ns - last_ns_)
-                                 : std::nan("");
+    counters.fps =
+        have_interval ? static_cast<double>(counters.shown - last_shown_) * 1e9 / static_cast<double>(now_ns - last_ns_)
+                      : std::nan("");
     if (Result<void> w = write_prometheus_file(path_, counters); !w.ok()) {
         if (!failing_) spdlog::error("metrics: {}", w.message());
         failing_ = true;

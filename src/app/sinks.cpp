@@ -54,7 +54,8 @@ telemetry::FrameReport frame_report(std::uint64_t index, const CapturedFrame& fr
     r.degraded = t.found && t.degraded;
     if (t.found) r.T_camera_target = row_major(t.T_camera_target);
     r.has_goal = aid.has_goal;
-    if (aid.has_goal) r.goal = std::string_view(aid.goal_name.data(), strnlen(aid.goal_name.data(), aid.goal_name.size()));
+    if (aid.has_goal)
+        r.goal = std::string_view(aid.goal_name.data(), strnlen(aid.goal_name.data(), aid.goal_name.size()));
     r.has_error = aid.has_error;
     if (aid.has_error) {
         const PoseError& e = aid.error;
@@ -82,9 +83,11 @@ YCbCrView SceneFile::frame(std::uint64_t index) {
         const Result<bool> got = reader_->read_frame(image_.luma(), image_.chroma());
         if (!got || !*got) {
             ended_ = true;
-            if (!got) std::fprintf(stderr, "teleaid: scene: %s (the last scene frame stays)\n", got.message().c_str());
-            else std::fprintf(stderr, "teleaid: scene: ended after %llu frames (the last one stays)\n",
-                              static_cast<unsigned long long>(next_));
+            if (!got)
+                std::fprintf(stderr, "teleaid: scene: %s (the last scene frame stays)\n", got.message().c_str());
+            else
+                std::fprintf(stderr, "teleaid: scene: ended after %llu frames (the last one stays)\n",
+                             static_cast<unsigned long long>(next_));
             break;
         }
         have_ = true;
@@ -137,8 +140,8 @@ Result<void> LogSink::consume(CapturedFrame& frame, const AidFrame& aid) {
     const TrackResult& r = aid.track;
     const telemetry::FrameReport report = frame_report(index_++, frame, aid);
     std::FILE* f = out_;
-    std::fprintf(f, "{\"frame\": %" PRIu64 ", \"sequence\": %" PRIu64 ", \"state\": \"%s\", \"found\": %s", report.frame,
-                 report.sequence, to_string(r.state), r.found ? "true" : "false");
+    std::fprintf(f, "{\"frame\": %" PRIu64 ", \"sequence\": %" PRIu64 ", \"state\": \"%s\", \"found\": %s",
+                 report.frame, report.sequence, to_string(r.state), r.found ? "true" : "false");
     if (r.found) {
         std::fputs(", \"points_px\": [", f);
         for (int i = 0; i < kTargetPoints; ++i)
@@ -150,8 +153,9 @@ Result<void> LogSink::consume(CapturedFrame& frame, const AidFrame& aid) {
     } else {
         std::fprintf(f, ", \"reason\": \"%s\"", r.reason);
     }
-    const double latency_us =
-        frame.times.vision_end_ns > 0 ? static_cast<double>(frame.times.vision_end_ns - frame.times.capture_ns) * 1e-3 : 0.0;
+    const double latency_us = frame.times.vision_end_ns > 0
+                                  ? static_cast<double>(frame.times.vision_end_ns - frame.times.capture_ns) * 1e-3
+                                  : 0.0;
     std::fprintf(f, ", \"process_us\": %.1f, \"latency_us\": %.1f", r.process_us, latency_us);
     std::fprintf(f,
                  ", \"stage_us\": {\"threshold\": %.1f, \"components\": %.1f, \"ccc\": %.1f, \"target\": %.1f, "
@@ -193,8 +197,8 @@ Result<void> TelemetrySink::consume(CapturedFrame& frame, const AidFrame& aid) {
 std::string TelemetrySink::summary() const {
     std::string s = std::to_string(seq_) + " datagrams";
     for (const telemetry::DestinationStats& d : sender_.stats())
-        s += ", " + d.address + " (" + d.resolved + "): " + std::to_string(d.sent) + " sent, " + std::to_string(d.dropped) +
-             " dropped (socket buffer full), " + std::to_string(d.errors) + " errors";
+        s += ", " + d.address + " (" + d.resolved + "): " + std::to_string(d.sent) + " sent, " +
+             std::to_string(d.dropped) + " dropped (socket buffer full), " + std::to_string(d.errors) + " errors";
     return s;
 }
 

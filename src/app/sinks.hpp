@@ -116,7 +116,7 @@ public:
     // datagrams, preallocated.
     void record_latencies(std::size_t capacity) { latencies_ns_.reserve(capacity); }
     const std::vector<std::int64_t>& latencies_ns() const { return latencies_ns_; }  // after the run
-    std::uint64_t datagrams() const { return seq_; }  // after the run
+    std::uint64_t datagrams() const { return seq_; }                                 // after the run
     const telemetry::UdpSender& sender() const { return sender_; }
     // "N datagrams: addr (resolved) S sent, D dropped (socket buffer full), E errors; ...", for
     // the commands' closing lines.

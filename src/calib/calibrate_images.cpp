@@ -14,13 +14,15 @@ CalibrationView calibration_view(const std::string& name, const GridDetection& d
 }
 
 Result<ImageCalibration> calibrate_images(const std::vector<ViewImage>& images, const GridTarget& target,
-                                          const CalibrationOptions& options, const GridDetectorParams& params, int rounds) {
+                                          const CalibrationOptions& options, const GridDetectorParams& params,
+                                          int rounds) {
     if (images.empty()) return make_error("no images");
     const int width = images.front().image.width(), height = images.front().image.height();
     for (const ViewImage& v : images)
         if (v.image.width() != width || v.image.height() != height)
             return make_error(v.name + ": " + std::to_string(v.image.width()) + "x" + std::to_string(v.image.height()) +
-                              " differs from the first image's " + std::to_string(width) + "x" + std::to_string(height));
+                              " differs from the first image's " + std::to_string(width) + "x" +
+                              std::to_string(height));
     GridDetector detector(target, width, height, params);
     CameraModel camera;  // first round: no lens model, the centres of the distorted image's conics
     camera.width = width;

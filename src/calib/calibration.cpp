@@ -101,7 +101,8 @@ double cost_of(const Problem& pb, const State& s, int* points = nullptr) {
         for (std::size_t i = 0; i < view.ids.size(); ++i) {
             if (!pb.inlier[v][i]) continue;
             Eigen::Vector2d uv;
-            if (!project(cam, s.R[v], s.t[v], pb.target.points_mm[static_cast<std::size_t>(view.ids[i])], uv, nullptr, nullptr))
+            if (!project(cam, s.R[v], s.t[v], pb.target.points_mm[static_cast<std::size_t>(view.ids[i])], uv, nullptr,
+                         nullptr))
                 return std::numeric_limits<double>::infinity();
             sum += (uv - view.points_px[i]).squaredNorm();
             ++n;
@@ -112,11 +113,11 @@ double cost_of(const Problem& pb, const State& s, int* points = nullptr) {
 }
 
 struct Normal {
-    Eigen::MatrixXd U;                                  // nf × nf
-    Eigen::VectorXd gu;                                 // nf
-    std::vector<Eigen::Matrix<double, 6, 6>> V;         // per view
-    std::vector<Eigen::Matrix<double, 6, 1>> gv;        // per view
-    std::vector<Eigen::MatrixXd> W;                     // nf × 6 per view
+    Eigen::MatrixXd U;                            // nf × nf
+    Eigen::VectorXd gu;                           // nf
+    std::vector<Eigen::Matrix<double, 6, 6>> V;   // per view
+    std::vector<Eigen::Matrix<double, 6, 1>> gv;  // per view
+    std::vector<Eigen::MatrixXd> W;               // nf × 6 per view
 };
 
 void build_normal(const Problem& pb, const State& s, const std::vector<int>& free, Normal& N) {
@@ -135,7 +136,8 @@ void build_normal(const Problem& pb, const State& s, const std::vector<int>& fre
         for (std::size_t i = 0; i < view.ids.size(); ++i) {
             if (!pb.inlier[v][i]) continue;
             Eigen::Vector2d uv;
-            if (!project(cam, s.R[v], s.t[v], pb.target.points_mm[static_cast<std::size_t>(view.ids[i])], uv, &Ji, &Jp)) continue;
+            if (!project(cam, s.R[v], s.t[v], pb.target.points_mm[static_cast<std::size_t>(view.ids[i])], uv, &Ji, &Jp))
+                continue;
             const Eigen::Vector2d r = uv - view.points_px[i];
             for (int f = 0; f < nf; ++f) Jf.col(f) = Ji.col(free[static_cast<std::size_t>(f)]);
             N.U.noalias() += Jf.transpose() * Jf;
@@ -182,7 +184,8 @@ int levenberg_marquardt(const Problem& pb, State& s, const std::vector<int>& fre
             if (!du.allFinite()) du = S.fullPivLu().solve(rhs);
         }
         State trial = s;
-        for (std::size_t f = 0; f < free.size(); ++f) trial.k[static_cast<std::size_t>(free[f])] += du(static_cast<Eigen::Index>(f));
+        for (std::size_t f = 0; f < free.size(); ++f)
+            trial.k[static_cast<std::size_t>(free[f])] += du(static_cast<Eigen::Index>(f));
         double step = du.squaredNorm();
         for (std::size_t v = 0; v < N.V.size(); ++v) {
             Eigen::Matrix<double, 6, 1> rhs = -N.gv[v];
@@ -301,7 +304,8 @@ void coverage_warnings(const Problem& pb, CalibrationResult& res, const Calibrat
         }
     if (tilted < 3)
         res.warnings.push_back("only " + std::to_string(tilted) +
-                               " views tilted by 20° or more: without tilt the focal length and the principal point are poorly determined");
+                               " views tilted by 20° or more: without tilt the focal length and the principal point "
+                               "are poorly determined");
     else if (!spread)
         res.warnings.push_back("every view is tilted about the same axis: tilt the grid in other directions too");
     // Corners: the outer fifth of the image at each corner.
@@ -321,16 +325,19 @@ void coverage_warnings(const Problem& pb, CalibrationResult& res, const Calibrat
                                    " corner of the image (its outer fifth): the distortion there is extrapolated");
     if (res.stddev[kFx] > 0.002 * res.camera.fx)
         res.warnings.push_back(fmt("fx is uncertain (σ %.2f px): add tilted views", res.stddev[kFx]));
-    if (res.stddev[kK1] > 0.01) res.warnings.push_back(fmt("k1 is uncertain (σ %.4f): add views near the image corners", res.stddev[kK1]));
+    if (res.stddev[kK1] > 0.01)
+        res.warnings.push_back(fmt("k1 is uncertain (σ %.4f): add views near the image corners", res.stddev[kK1]));
     if (res.rms_px > 0.3)
-        res.warnings.push_back(fmt("reprojection RMS %.3f px is high: check focus, the print's flatness, or the lens model", res.rms_px));
+        res.warnings.push_back(
+            fmt("reprojection RMS %.3f px is high: check focus, the print's flatness, or the lens model", res.rms_px));
     if (res.outliers > 0.02 * (res.points + res.outliers))
         res.warnings.push_back(std::to_string(res.outliers) + " points were dropped as outliers");
 }
 
 }  // namespace
 
-bool fit_homography(const std::vector<Eigen::Vector2d>& model, const std::vector<Eigen::Vector2d>& image, Eigen::Matrix3d& H) {
+bool fit_homography(const std::vector<Eigen::Vector2d>& model, const std::vector<Eigen::Vector2d>& image,
+                    Eigen::Matrix3d& H) {
     const std::size_t n = model.size();
     if (n < 4 || image.size() != n) return false;
     const auto normaliser = [](const std::vector<Eigen::Vector2d>& p) {
@@ -410,8 +417,8 @@ bool zhang_intrinsics(const std::vector<Eigen::Matrix3d>& Hs, int width, int hei
 namespace {
 
 // The views with enough circles; an error for a malformed one, or too few.
-Result<std::vector<CalibrationView>> usable_views(const std::vector<CalibrationView>& views_in, const GridTarget& target,
-                                                  const CalibrationOptions& opt) {
+Result<std::vector<CalibrationView>> usable_views(const std::vector<CalibrationView>& views_in,
+                                                  const GridTarget& target, const CalibrationOptions& opt) {
     std::vector<CalibrationView> views;
     for (const CalibrationView& v : views_in) {
         if (v.ids.size() != v.points_px.size()) return make_error(v.name + ": ids and points differ in number");
@@ -420,7 +427,8 @@ Result<std::vector<CalibrationView>> usable_views(const std::vector<CalibrationV
         if (static_cast<int>(v.ids.size()) >= opt.min_points_per_view) views.push_back(v);
     }
     if (views.size() < 3)
-        return make_error("only " + std::to_string(views.size()) + " views with " + std::to_string(opt.min_points_per_view) +
+        return make_error("only " + std::to_string(views.size()) + " views with " +
+                          std::to_string(opt.min_points_per_view) +
                           " or more circles: calibration needs at least 3 (10-25 recommended)");
     return views;
 }
@@ -428,12 +436,20 @@ Result<std::vector<CalibrationView>> usable_views(const std::vector<CalibrationV
 // The starting intrinsics: the given camera's, else Zhang's closed form from the views'
 // homographies (or, where it is degenerate, with the principal point at the centre).
 // Returns how they were found.
-Result<std::string> initial_intrinsics(const std::vector<CalibrationView>& views, const GridTarget& target, int width, int height,
-                                       const CalibrationOptions& opt, const CameraModel* initial, Intrinsics& k) {
+Result<std::string> initial_intrinsics(const std::vector<CalibrationView>& views, const GridTarget& target, int width,
+                                       int height, const CalibrationOptions& opt, const CameraModel* initial,
+                                       Intrinsics& k) {
     k.fill(0.0);
     if (initial) {
-        k = {initial->fx, initial->fy, initial->cx, initial->cy, initial->distortion[0], initial->distortion[1],
-             initial->distortion[2], initial->distortion[3], initial->distortion[4]};
+        k = {initial->fx,
+             initial->fy,
+             initial->cx,
+             initial->cy,
+             initial->distortion[0],
+             initial->distortion[1],
+             initial->distortion[2],
+             initial->distortion[3],
+             initial->distortion[4]};
         if (!opt.tangential) k[kP1] = k[kP2] = 0.0;
         if (!opt.k3) k[kK3] = 0.0;
         return std::string("given camera");
@@ -443,7 +459,8 @@ Result<std::string> initial_intrinsics(const std::vector<CalibrationView>& views
         std::vector<Eigen::Vector2d> model;
         for (int id : v.ids) model.push_back(target.points_mm[static_cast<std::size_t>(id)].head<2>());
         Eigen::Matrix3d H;
-        if (!fit_homography(model, v.points_px, H)) return make_error(v.name + ": its points do not determine a homography");
+        if (!fit_homography(model, v.points_px, H))
+            return make_error(v.name + ": its points do not determine a homography");
         Hs.push_back(H);
     }
     Eigen::Matrix3d K;
@@ -478,7 +495,8 @@ int fit_with_outliers(Problem& pb, State& s, const std::vector<int>& free, const
             for (std::size_t i = 0; i < views[v].ids.size(); ++i) {
                 if (!pb.inlier[v][i]) continue;
                 Eigen::Vector2d uv;
-                project(cam, s.R[v], s.t[v], target.points_mm[static_cast<std::size_t>(views[v].ids[i])], uv, nullptr, nullptr);
+                project(cam, s.R[v], s.t[v], target.points_mm[static_cast<std::size_t>(views[v].ids[i])], uv, nullptr,
+                        nullptr);
                 norms.push_back((uv - views[v].points_px[i]).norm());
             }
         const double limit = std::max(opt.outlier_min_px, opt.outlier_sigmas * median(norms) / 1.1774);
@@ -486,7 +504,9 @@ int fit_with_outliers(Problem& pb, State& s, const std::vector<int>& free, const
         for (std::size_t v = 0; v < views.size(); ++v)
             for (std::size_t i = 0; i < views[v].ids.size(); ++i) {
                 Eigen::Vector2d uv;
-                const bool ok = project(cam, s.R[v], s.t[v], target.points_mm[static_cast<std::size_t>(views[v].ids[i])], uv, nullptr, nullptr);
+                const bool ok =
+                    project(cam, s.R[v], s.t[v], target.points_mm[static_cast<std::size_t>(views[v].ids[i])], uv,
+                            nullptr, nullptr);
                 const std::uint8_t in = ok && (uv - views[v].points_px[i]).norm() <= limit ? 1 : 0;
                 changed += in != pb.inlier[v][i] ? 1 : 0;
                 pb.inlier[v][i] = in;
@@ -511,7 +531,8 @@ void report_views(const Problem& pb, const State& s, CalibrationResult& res) {
                 continue;
             }
             Eigen::Vector2d uv;
-            project(res.camera, s.R[v], s.t[v], pb.target.points_mm[static_cast<std::size_t>(views[v].ids[i])], uv, nullptr, nullptr);
+            project(res.camera, s.R[v], s.t[v], pb.target.points_mm[static_cast<std::size_t>(views[v].ids[i])], uv,
+                    nullptr, nullptr);
             sum += (uv - views[v].points_px[i]).squaredNorm();
             ++vr.points;
         }
@@ -523,7 +544,8 @@ void report_views(const Problem& pb, const State& s, CalibrationResult& res) {
 
 // The free intrinsics' standard deviations from the reduced normal equations (NaN where
 // there are no degrees of freedom left).
-void parameter_stddevs(const Problem& pb, const State& s, const std::vector<int>& free, int n, double ssr, CalibrationResult& res) {
+void parameter_stddevs(const Problem& pb, const State& s, const std::vector<int>& free, int n, double ssr,
+                       CalibrationResult& res) {
     res.stddev.fill(kNaN);
     const int dof = 2 * n - static_cast<int>(free.size()) - 6 * static_cast<int>(pb.views.size());
     if (dof <= 0) return;
@@ -533,13 +555,15 @@ void parameter_stddevs(const Problem& pb, const State& s, const std::vector<int>
     const Eigen::MatrixXd S = schur(N, 0.0, Vinv);
     const Eigen::MatrixXd cov = S.fullPivLu().inverse() * (ssr / dof);
     for (std::size_t f = 0; f < free.size(); ++f)
-        res.stddev[static_cast<std::size_t>(free[f])] = std::sqrt(std::max(0.0, cov(static_cast<Eigen::Index>(f), static_cast<Eigen::Index>(f))));
+        res.stddev[static_cast<std::size_t>(free[f])] =
+            std::sqrt(std::max(0.0, cov(static_cast<Eigen::Index>(f), static_cast<Eigen::Index>(f))));
 }
 
 }  // namespace
 
 Result<CalibrationResult> calibrate_camera(const std::vector<CalibrationView>& views_in, const GridTarget& target,
-                                           int width, int height, const CalibrationOptions& opt, const CameraModel* initial) {
+                                           int width, int height, const CalibrationOptions& opt,
+                                           const CameraModel* initial) {
     Result<std::vector<CalibrationView>> usable = usable_views(views_in, target, opt);
     if (!usable) return usable.error();
     const std::vector<CalibrationView> views = std::move(*usable);

@@ -63,8 +63,9 @@ std::string camera_toml(const CameraModel& c, const std::string& comment) {
       << "fy = " << toml_number(c.fy) << "\n"
       << "cx = " << toml_number(c.cx) << "\n"
       << "cy = " << toml_number(c.cy) << "\n"
-      << "distortion = [" << toml_number(c.distortion[0]) << ", " << toml_number(c.distortion[1]) << ", " << toml_number(c.distortion[2]) << ", "
-      << toml_number(c.distortion[3]) << ", " << toml_number(c.distortion[4]) << "]  # k1, k2, p1, p2, k3 (plumb_bob)\n";
+      << "distortion = [" << toml_number(c.distortion[0]) << ", " << toml_number(c.distortion[1]) << ", "
+      << toml_number(c.distortion[2]) << ", " << toml_number(c.distortion[3]) << ", " << toml_number(c.distortion[4])
+      << "]  # k1, k2, p1, p2, k3 (plumb_bob)\n";
     return o.str();
 }
 
@@ -73,20 +74,23 @@ std::string camera_yaml(const CameraModel& c, const std::string& name) {
     o << "image_width: " << c.width << "\n"
       << "image_height: " << c.height << "\n"
       << "camera_name: " << name << "\n"
-      << "camera_matrix:\n  rows: 3\n  cols: 3\n  data: [" << toml_number(c.fx) << ", 0, " << toml_number(c.cx) << ", 0, " << toml_number(c.fy)
-      << ", " << toml_number(c.cy) << ", 0, 0, 1]\n"
+      << "camera_matrix:\n  rows: 3\n  cols: 3\n  data: [" << toml_number(c.fx) << ", 0, " << toml_number(c.cx)
+      << ", 0, " << toml_number(c.fy) << ", " << toml_number(c.cy) << ", 0, 0, 1]\n"
       << "distortion_model: plumb_bob\n"
-      << "distortion_coefficients:\n  rows: 1\n  cols: 5\n  data: [" << toml_number(c.distortion[0]) << ", " << toml_number(c.distortion[1])
-      << ", " << toml_number(c.distortion[2]) << ", " << toml_number(c.distortion[3]) << ", " << toml_number(c.distortion[4]) << "]\n"
+      << "distortion_coefficients:\n  rows: 1\n  cols: 5\n  data: [" << toml_number(c.distortion[0]) << ", "
+      << toml_number(c.distortion[1]) << ", " << toml_number(c.distortion[2]) << ", " << toml_number(c.distortion[3])
+      << ", " << toml_number(c.distortion[4]) << "]\n"
       << "rectification_matrix:\n  rows: 3\n  cols: 3\n  data: [1, 0, 0, 0, 1, 0, 0, 0, 1]\n"
-      << "projection_matrix:\n  rows: 3\n  cols: 4\n  data: [" << toml_number(c.fx) << ", 0, " << toml_number(c.cx) << ", 0, 0, " << toml_number(c.fy)
-      << ", " << toml_number(c.cy) << ", 0, 0, 0, 1, 0]\n";
+      << "projection_matrix:\n  rows: 3\n  cols: 4\n  data: [" << toml_number(c.fx) << ", 0, " << toml_number(c.cx)
+      << ", 0, 0, " << toml_number(c.fy) << ", " << toml_number(c.cy) << ", 0, 0, 0, 1, 0]\n";
     return o.str();
 }
 
 namespace {
 
-Error at_line(const std::string& name, int line, const std::string& what) { return make_error(name + ":" + std::to_string(line) + ": " + what); }
+Error at_line(const std::string& name, int line, const std::string& what) {
+    return make_error(name + ":" + std::to_string(line) + ": " + what);
+}
 
 // The text as key/value lines, comments and the YAML header dropped; a value that opens '['
 // runs until the matching ']'.
@@ -138,10 +142,12 @@ Result<void> read_matrix(const std::vector<YamlLine>& lines, std::size_t i, cons
     for (std::size_t j = i + 1; j < lines.size() && lines[j].indent > 0; ++j) {
         const YamlLine& c = lines[j];
         if (c.key == "rows" || c.key == "cols") {
-            if (!positive_int(c, c.key == "rows" ? m.rows : m.cols)) return at_line(name, c.number, c.key + ": expected a positive integer");
+            if (!positive_int(c, c.key == "rows" ? m.rows : m.cols))
+                return at_line(name, c.number, c.key + ": expected a positive integer");
         } else if (c.key == "data") {
             const std::size_t a = c.value.find('['), b = c.value.rfind(']');
-            if (a == std::string::npos || b == std::string::npos || b < a) return at_line(name, c.number, "data: expected [numbers]");
+            if (a == std::string::npos || b == std::string::npos || b < a)
+                return at_line(name, c.number, "data: expected [numbers]");
             std::string list = c.value.substr(a + 1, b - a - 1);
             std::istringstream items(list);
             for (std::string item; std::getline(items, item, ',');) {
@@ -149,7 +155,8 @@ Result<void> read_matrix(const std::vector<YamlLine>& lines, std::size_t i, cons
                 if (item.empty()) continue;
                 char* end = nullptr;
                 const double v = std::strtod(item.c_str(), &end);
-                if (*end != '\0' || !std::isfinite(v)) return at_line(name, c.number, "data: not a number: '" + item + "'");
+                if (*end != '\0' || !std::isfinite(v))
+                    return at_line(name, c.number, "data: not a number: '" + item + "'");
                 m.data.push_back(v);
             }
         } else if (c.key != "dt") {
@@ -160,7 +167,8 @@ Result<void> read_matrix(const std::vector<YamlLine>& lines, std::size_t i, cons
 }
 
 // The camera from its matrices: a pinhole without skew, plumb_bob distortion (4 or 5 terms).
-Result<CameraModel> camera_from_matrices(const Matrix& K, const Matrix& D, const std::string& name, int width, int height) {
+Result<CameraModel> camera_from_matrices(const Matrix& K, const Matrix& D, const std::string& name, int width,
+                                         int height) {
     CameraModel cam;
     cam.width = width;
     cam.height = height;
@@ -170,17 +178,21 @@ Result<CameraModel> camera_from_matrices(const Matrix& K, const Matrix& D, const
     cam.cy = K.data[5];
     // The focal lengths first: the skew test is relative to fx.
     if (!(cam.fx > 0.0) || !(cam.fy > 0.0) || !std::isfinite(cam.fx) || !std::isfinite(cam.fy))
-        return at_line(name, K.line, "camera_matrix: focal lengths must be positive (fx = " + std::to_string(cam.fx) +
-                                         ", fy = " + std::to_string(cam.fy) + ")");
+        return at_line(name, K.line,
+                       "camera_matrix: focal lengths must be positive (fx = " + std::to_string(cam.fx) +
+                           ", fy = " + std::to_string(cam.fy) + ")");
     if (std::abs(K.data[1]) > 1e-9 * cam.fx) return at_line(name, K.line, "camera_matrix: skew is not supported");
     if (K.data[3] != 0.0 || K.data[6] != 0.0 || K.data[7] != 0.0 || K.data[8] != 1.0)
         return at_line(name, K.line, "camera_matrix: expected [fx, 0, cx, 0, fy, cy, 0, 0, 1]");
     cam.distortion = {};
     if (D.present) {
         if (D.data.size() < 4)
-            return at_line(name, D.line, "distortion_coefficients: expected 4 or 5 (plumb_bob), got " + std::to_string(D.data.size()));
+            return at_line(
+                name, D.line,
+                "distortion_coefficients: expected 4 or 5 (plumb_bob), got " + std::to_string(D.data.size()));
         for (std::size_t k = 5; k < D.data.size(); ++k)
-            if (D.data[k] != 0.0) return at_line(name, D.line, "distortion_coefficients: more than 5 non-zero: not the plumb_bob model");
+            if (D.data[k] != 0.0)
+                return at_line(name, D.line, "distortion_coefficients: more than 5 non-zero: not the plumb_bob model");
         for (std::size_t k = 0; k < std::min<std::size_t>(5, D.data.size()); ++k) cam.distortion[k] = D.data[k];
     }
     return cam;
@@ -200,10 +212,12 @@ Result<CameraModel> parse_camera_yaml(const std::string& text, const std::string
         const YamlLine& l = lines[i];
         if (l.indent > 0) continue;
         if (l.key == "image_width" || l.key == "image_height") {
-            if (!positive_int(l, l.key == "image_width" ? width : height)) return at_line(name, l.number, l.key + ": expected a positive integer");
+            if (!positive_int(l, l.key == "image_width" ? width : height))
+                return at_line(name, l.number, l.key + ": expected a positive integer");
         } else if (l.key == "distortion_model") {
             model = l.value;
-            if (model.size() >= 2 && (model.front() == '"' || model.front() == '\'')) model = model.substr(1, model.size() - 2);
+            if (model.size() >= 2 && (model.front() == '"' || model.front() == '\''))
+                model = model.substr(1, model.size() - 2);
         } else if (l.key == "camera_matrix" || l.key == "distortion_coefficients") {
             if (Result<void> r = read_matrix(lines, i, name, l.key == "camera_matrix" ? K : D); !r) return r.error();
         }
@@ -212,7 +226,8 @@ Result<CameraModel> parse_camera_yaml(const std::string& text, const std::string
     if (K.data.size() != 9 || (K.rows && K.rows != 3) || (K.cols && K.cols != 3))
         return at_line(name, K.line, "camera_matrix: expected 3 x 3 = 9 numbers, got " + std::to_string(K.data.size()));
     if (!model.empty() && model != "plumb_bob" && model != "radtan")
-        return make_error(name + ": distortion_model '" + model + "' is not plumb_bob (the only lens model teleaid has)");
+        return make_error(name + ": distortion_model '" + model +
+                          "' is not plumb_bob (the only lens model teleaid has)");
     width = width ? width : fallback_width;
     height = height ? height : fallback_height;
     if (width <= 0 || height <= 0) return make_error(name + ": no image_width / image_height");

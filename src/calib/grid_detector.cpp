@@ -4,8 +4,8 @@
 #include <cmath>
 #include <numbers>
 
-#include <Eigen/LU>
 #include <Eigen/Geometry>
+#include <Eigen/LU>
 #include <Eigen/SVD>
 
 namespace teleaid {
@@ -16,8 +16,8 @@ namespace {
 constexpr double kKindTolerance = 1.35;
 
 struct Node {
-    Eigen::Vector2d p;   // centre, ideal (undistorted) pixels: growth works here
-    Eigen::Vector2d px;  // centre, distorted image
+    Eigen::Vector2d p;       // centre, ideal (undistorted) pixels: growth works here
+    Eigen::Vector2d px;      // centre, distorted image
     Eigen::Matrix2d whiten;  // maps the outer ellipse onto the unit circle (about its centre)
     double radius = 0.0;
     int kind = -1;
@@ -38,7 +38,8 @@ struct LocalMap {
     }
 };
 
-bool fit_local_map(const std::vector<Eigen::Vector2d>& lattice, const std::vector<Eigen::Vector2d>& image, LocalMap& out) {
+bool fit_local_map(const std::vector<Eigen::Vector2d>& lattice, const std::vector<Eigen::Vector2d>& image,
+                   LocalMap& out) {
     const int n = static_cast<int>(lattice.size());
     if (n < 3) return false;
     // Condition both sides: centroids to the origin, unit mean spread.
@@ -135,10 +136,12 @@ public:
                     int around = 0;
                     for (int db = -1; db <= 1; ++db)
                         for (int da = -1; da <= 1; ++da) around += (da || db) && at(a + da, b + db) >= 0 ? 1 : 0;
-                    const bool edge_neighbour = at(a - 1, b) >= 0 || at(a + 1, b) >= 0 || at(a, b - 1) >= 0 || at(a, b + 1) >= 0;
+                    const bool edge_neighbour =
+                        at(a - 1, b) >= 0 || at(a + 1, b) >= 0 || at(a, b - 1) >= 0 || at(a, b + 1) >= 0;
                     if (edge_neighbour) frontier.push_back({around, {a, b}});
                 }
-            std::stable_sort(frontier.begin(), frontier.end(), [](const auto& x, const auto& y) { return x.first > y.first; });
+            std::stable_sort(frontier.begin(), frontier.end(),
+                             [](const auto& x, const auto& y) { return x.first > y.first; });
             bool any = false;
             for (const auto& f : frontier) any = try_cell(f.second.first, f.second.second) || any;
             if (!any) return;
@@ -225,7 +228,8 @@ bool seed_neighbours(const std::vector<Node>& nodes, int i, double expected, con
     for (int k = 0; k < 4; ++k) out[static_cast<std::size_t>(k)] = cand[static_cast<std::size_t>(k)].second;
     // Ascending atan2 in image coordinates (y down) turns +x towards +y: the lattice (a, b) is
     // then oriented like the target's (x, y) seen from the front.
-    return cross2(nodes[static_cast<std::size_t>(out[0])].p - s.p, nodes[static_cast<std::size_t>(out[1])].p - s.p) > 0.0;
+    return cross2(nodes[static_cast<std::size_t>(out[0])].p - s.p, nodes[static_cast<std::size_t>(out[1])].p - s.p) >
+           0.0;
 }
 
 // A CCC as a lattice node: its centre, the whitening of its outer ellipse, its size, and its
@@ -259,7 +263,8 @@ std::vector<int> seeds_from_the_middle(const std::vector<Node>& nodes) {
     std::vector<int> order(nodes.size());
     for (std::size_t i = 0; i < order.size(); ++i) order[i] = static_cast<int>(i);
     std::sort(order.begin(), order.end(), [&](int x, int y) {
-        return (nodes[static_cast<std::size_t>(x)].p - middle).squaredNorm() < (nodes[static_cast<std::size_t>(y)].p - middle).squaredNorm();
+        return (nodes[static_cast<std::size_t>(x)].p - middle).squaredNorm() <
+               (nodes[static_cast<std::size_t>(y)].p - middle).squaredNorm();
     });
     return order;
 }
@@ -281,7 +286,6 @@ bool has_a_known_block(const Lattice& lattice, const std::vector<Node>& nodes, i
 
 }  // namespace
 
-
 CccParams GridDetectorParams::default_ccc_params() {
     CccParams p;
     p.rays = 128;            // rings of 8–40 px radius: about one ray per perimeter pixel
@@ -299,7 +303,8 @@ GridDetector::GridDetector(const GridTarget& target, int width, int height, cons
     const double mid = std::sqrt(lo * hi);
     ccc_model_.ring_outer_diameter_mm = target_.ring_outer_diameter_mm;
     ccc_model_.ring_inner_diameter_mm = target_.ring_outer_diameter_mm / std::sqrt(mid);
-    params_.ccc.max_ratio_deviation = std::max(params_.ccc.max_ratio_deviation, std::max(1.4 * hi / mid - 1.0, 1.0 - lo / (1.4 * mid)));
+    params_.ccc.max_ratio_deviation =
+        std::max(params_.ccc.max_ratio_deviation, std::max(1.4 * hi / mid - 1.0, 1.0 - lo / (1.4 * mid)));
     threshold_.configure(width, height, params_.threshold);
     components_.configure(width, height);
     extractor_.configure(params_.ccc, params_.ccc.max_candidates);
@@ -313,7 +318,8 @@ GridDetection GridDetector::detect(ImageView image, const CameraModel& camera) {
     }
     const TileThresholds thresholds = threshold_.compute(image);
     components_.label(image, thresholds);
-    const auto cccs = extractor_.extract(image, components_, Eigen::Vector2i::Zero(), camera, ccc_model_, params_.components);
+    const auto cccs =
+        extractor_.extract(image, components_, Eigen::Vector2i::Zero(), camera, ccc_model_, params_.components);
     out.cccs_seen = static_cast<int>(cccs.size());
     if (out.cccs_seen < params_.min_points) {
         out.reason = "only " + std::to_string(out.cccs_seen) + " CCCs in view";
@@ -353,7 +359,8 @@ GridDetection GridDetector::detect(ImageView image, const CameraModel& camera) {
         // A whole q×q block of circles of known kind guarantees a unique numbering.
         const bool block = has_a_known_block(lattice, trial, q);
         if (!block) {
-            reason = "no whole " + std::to_string(q) + "x" + std::to_string(q) + " block of circles in view: the numbering could be ambiguous";
+            reason = "no whole " + std::to_string(q) + "x" + std::to_string(q) +
+                     " block of circles in view: the numbering could be ambiguous";
             continue;
         }
         std::vector<LatticeCell> cells;

@@ -77,12 +77,17 @@ public:
     double boundary_distance(double X, double Y) const {
         double best = std::numeric_limits<double>::infinity();
         if (grid_) {
-            const double ex = std::min(std::abs(X - x0_), std::abs(X - x1_)), ey = std::min(std::abs(Y - y0_), std::abs(Y - y1_));
+            const double ex = std::min(std::abs(X - x0_), std::abs(X - x1_)),
+                         ey = std::min(std::abs(Y - y0_), std::abs(Y - y1_));
             const bool in_x = X >= x0_ && X <= x1_, in_y = Y >= y0_ && Y <= y1_;
-            if (in_x && in_y) best = std::min(ex, ey);
-            else if (in_x) best = ey;
-            else if (in_y) best = ex;
-            else best = std::sqrt(ex * ex + ey * ey);
+            if (in_x && in_y)
+                best = std::min(ex, ey);
+            else if (in_x)
+                best = ey;
+            else if (in_y)
+                best = ex;
+            else
+                best = std::sqrt(ex * ex + ey * ey);
             int c, r;
             const bool near_rim = cell_of(X, Y, c, r);
             for (int rr = std::max(0, r - near_rim); rr <= std::min(t_.rows - 1, r + near_rim); ++rr)
@@ -90,7 +95,8 @@ public:
                     const std::size_t id = static_cast<std::size_t>(t_.id(rr, cc));
                     const Eigen::Vector3d& p = t_.points_mm[id];
                     const double d = std::sqrt((X - p.x()) * (X - p.x()) + (Y - p.y()) * (Y - p.y()));
-                    best = std::min({best, std::abs(d - 0.5 * t_.outer_diameters_mm[id]), std::abs(d - 0.5 * t_.inner_diameters_mm[id])});
+                    best = std::min({best, std::abs(d - 0.5 * t_.outer_diameters_mm[id]),
+                                     std::abs(d - 0.5 * t_.inner_diameters_mm[id])});
                 }
         }
         for (const Decoy& d : decoys) {
@@ -136,10 +142,13 @@ private:
     double x0_, y0_, x1_, y1_, gx0_, gy0_;
 };
 
-double card_margin(const GridScene& s, const GridTarget& t) { return s.card_margin_mm >= 0.0 ? s.card_margin_mm : t.pitch_mm; }
+double card_margin(const GridScene& s, const GridTarget& t) {
+    return s.card_margin_mm >= 0.0 ? s.card_margin_mm : t.pitch_mm;
+}
 
 // Decoys at the plane points of random pixels, clear of the card and of each other.
-void place_decoys(const GridScene& scene, const GridTarget& t, const PixelRays& rays, const PlaneMap& pm, Plane& plane) {
+void place_decoys(const GridScene& scene, const GridTarget& t, const PixelRays& rays, const PlaneMap& pm,
+                  Plane& plane) {
     Rng rng(derive_seed(scene.seed, 1));
     const double gap = 0.25 * t.pitch_mm;
     for (int n = 0; n < std::clamp(scene.decoys, 0, 32); ++n) {
@@ -156,7 +165,8 @@ void place_decoys(const GridScene& scene, const GridTarget& t, const PixelRays& 
             if (!random_pixel_plane_point(rng, rays, pm, X, Y)) continue;
             if (scene.grid_present && plane.card_distance(X, Y) < d.half * std::sqrt(2.0) + gap) continue;
             bool clear = true;
-            for (const Decoy& o : plane.decoys) clear = clear && norm2(X - o.x, Y - o.y) > (d.half + o.half) * std::sqrt(2.0) + gap;
+            for (const Decoy& o : plane.decoys)
+                clear = clear && norm2(X - o.x, Y - o.y) > (d.half + o.half) * std::sqrt(2.0) + gap;
             if (!clear) continue;
             d.x = X;
             d.y = Y;
@@ -172,7 +182,8 @@ GridRenderer::GridRenderer(const CameraModel& camera, const GridTarget& target)
     : camera_(camera), target_(target), rays_(camera) {
     const int W = camera_.width, H = camera_.height;
     if (W <= 0 || H <= 0) throw std::invalid_argument("GridRenderer: empty camera");
-    if (target_.kind_ratio_sq.empty()) throw std::invalid_argument("GridRenderer: target not finished (finish_grid_target)");
+    if (target_.kind_ratio_sq.empty())
+        throw std::invalid_argument("GridRenderer: target not finished (finish_grid_target)");
     radiance_.assign(static_cast<std::size_t>(W) * H, 0.0f);
     scratch_.assign(static_cast<std::size_t>(W) * H + defocus_line_floats(W, H, kMaxBlurRadius), 0.0f);
 }
@@ -289,12 +300,13 @@ std::vector<Transform> sample_calibration_poses(const CameraModel& camera, const
                                                 std::uint64_t seed) {
     (void)target;
     // Where the grid's centre goes, as fractions of the image: the middle, the corners, the edges.
-    static constexpr double kAnchors[9][2] = {{0.5, 0.5}, {0.2, 0.2}, {0.8, 0.8}, {0.8, 0.2}, {0.2, 0.8},
+    static constexpr double kAnchors[9][2] = {{0.5, 0.5},  {0.2, 0.2},  {0.8, 0.8},  {0.8, 0.2}, {0.2, 0.8},
                                               {0.5, 0.15}, {0.85, 0.5}, {0.5, 0.85}, {0.15, 0.5}};
     Rng rng(derive_seed(seed, 3));
     std::vector<Transform> out;
     for (int k = 0; k < count; ++k) {
-        const double fu = kAnchors[k % 9][0] + rng.uniform(-0.05, 0.05), fv = kAnchors[k % 9][1] + rng.uniform(-0.05, 0.05);
+        const double fu = kAnchors[k % 9][0] + rng.uniform(-0.05, 0.05),
+                     fv = kAnchors[k % 9][1] + rng.uniform(-0.05, 0.05);
         Eigen::Vector2d xy;
         if (!camera.normalized_from_pixel(Eigen::Vector2d(fu * (camera.width - 1), fv * (camera.height - 1)), xy))
             xy = Eigen::Vector2d::Zero();

@@ -21,7 +21,6 @@ constexpr double kSameKindTolerance = 0.02;
 // Kinds must differ by this factor in ratio² to be told apart in an image.
 constexpr double kMinKindSeparation = 1.5;
 
-
 // splitmix64: a small deterministic generator for the layout search.
 struct SplitMix {
     std::uint64_t x;
@@ -31,16 +30,28 @@ struct SplitMix {
 
 void rotate(int rotation, int a, int b, int& x, int& y) {
     switch (rotation & 3) {
-        case 0: x = a; y = b; break;
-        case 1: x = -b; y = a; break;
-        case 2: x = -a; y = -b; break;
-        default: x = b; y = -a; break;
+        case 0:
+            x = a;
+            y = b;
+            break;
+        case 1:
+            x = -b;
+            y = a;
+            break;
+        case 2:
+            x = -a;
+            y = -b;
+            break;
+        default:
+            x = b;
+            y = -a;
+            break;
     }
 }
 
 // Placements of a block given only kinds (no target struct needed by the search).
-int count_placements_raw(int rows, int cols, const std::vector<std::uint8_t>& kinds, const std::vector<LatticeCell>& cells,
-                         std::vector<Placement>* out, int stop_at) {
+int count_placements_raw(int rows, int cols, const std::vector<std::uint8_t>& kinds,
+                         const std::vector<LatticeCell>& cells, std::vector<Placement>* out, int stop_at) {
     if (out) out->clear();
     if (cells.empty()) return 0;
     int count = 0;
@@ -80,7 +91,8 @@ int unique_blocks(int rows, int cols, const std::vector<std::uint8_t>& kinds, in
         for (int c0 = 0; c0 + q <= cols; ++c0) {
             for (int i = 0; i < q * q; ++i) {
                 const int a = i % q, b = i / q;
-                cells[static_cast<std::size_t>(i)] = LatticeCell{a, b, kinds[static_cast<std::size_t>((r0 + b) * cols + c0 + a)]};
+                cells[static_cast<std::size_t>(i)] =
+                    LatticeCell{a, b, kinds[static_cast<std::size_t>((r0 + b) * cols + c0 + a)]};
             }
             if (count_placements_raw(rows, cols, kinds, cells, nullptr, 2) == 1) {
                 ++unique;
@@ -105,9 +117,12 @@ struct TomlReader {
         error = file + ":" + std::to_string(n ? line_of(*n) : fallback_line) + ": key '" + key + "': " + what;
     }
     bool number(const toml::node& n, const std::string& key, double& out) {
-        if (const auto* i = n.as_integer()) out = static_cast<double>(i->get());
-        else if (const auto* f = n.as_floating_point()) out = f->get();
-        else return fail(&n, 0, key, "expected a number"), false;
+        if (const auto* i = n.as_integer())
+            out = static_cast<double>(i->get());
+        else if (const auto* f = n.as_floating_point())
+            out = f->get();
+        else
+            return fail(&n, 0, key, "expected a number"), false;
         if (!std::isfinite(out)) return fail(&n, 0, key, "must be finite"), false;
         return true;
     }
@@ -143,7 +158,8 @@ void Placement::apply(int a, int b, int& out_col, int& out_row) const {
     out_row += row;
 }
 
-int count_placements(const GridTarget& target, const std::vector<LatticeCell>& cells, std::vector<Placement>* placements) {
+int count_placements(const GridTarget& target, const std::vector<LatticeCell>& cells,
+                     std::vector<Placement>* placements) {
     return count_placements_raw(target.rows, target.cols, target.kind, cells, placements, 1 << 30);
 }
 
@@ -221,7 +237,8 @@ Result<void> finish_grid_target(GridTarget& t) {
     if (t.rows < 2 || t.cols < 2) return make_error("the grid needs at least 2 rows and 2 columns");
     if (!(t.pitch_mm > 0.0)) return make_error("pitch_mm must be positive");
     if (t.points_mm.size() != n || t.outer_diameters_mm.size() != n || t.inner_diameters_mm.size() != n)
-        return make_error("points_mm and the per-circle diameter lists need rows × cols = " + std::to_string(n) + " entries");
+        return make_error("points_mm and the per-circle diameter lists need rows × cols = " + std::to_string(n) +
+                          " entries");
     t.kind_ratio_sq.clear();
     t.kind.assign(n, 0);
     std::vector<double> ratio(n);
@@ -230,7 +247,8 @@ Result<void> finish_grid_target(GridTarget& t) {
         const std::string which = "circle " + std::to_string(i) + " (row " + std::to_string(i / t.cols) + ", col " +
                                   std::to_string(i % t.cols) + ")";
         if (!(d > 0.0) || !(D > d)) return make_error(which + ": needs 0 < inner diameter < outer diameter");
-        if (D > 0.9 * t.pitch_mm) return make_error(which + ": outer diameter above 0.9 × pitch: neighbours would merge");
+        if (D > 0.9 * t.pitch_mm)
+            return make_error(which + ": outer diameter above 0.9 × pitch: neighbours would merge");
         const Eigen::Vector3d nominal = t.nominal_point(static_cast<int>(i) / t.cols, static_cast<int>(i) % t.cols);
         if ((t.points_mm[i] - nominal).norm() > 0.1 * t.pitch_mm)
             return make_error(which + ": centre is more than 0.1 pitch from the regular grid's");
@@ -239,11 +257,13 @@ Result<void> finish_grid_target(GridTarget& t) {
     std::vector<double> sorted = ratio;
     std::sort(sorted.begin(), sorted.end());
     for (double r : sorted)
-        if (t.kind_ratio_sq.empty() || r > t.kind_ratio_sq.back() * (1.0 + kSameKindTolerance)) t.kind_ratio_sq.push_back(r);
+        if (t.kind_ratio_sq.empty() || r > t.kind_ratio_sq.back() * (1.0 + kSameKindTolerance))
+            t.kind_ratio_sq.push_back(r);
     if (t.kind_ratio_sq.size() > 4) return make_error("more than four kinds of circle (distinct ring ratios)");
     for (std::size_t k = 1; k < t.kind_ratio_sq.size(); ++k)
         if (t.kind_ratio_sq[k] < kMinKindSeparation * t.kind_ratio_sq[k - 1])
-            return make_error("two ring ratios are too close to tell apart in an image: (outer/inner)² must differ by 1.5×");
+            return make_error(
+                "two ring ratios are too close to tell apart in an image: (outer/inner)² must differ by 1.5×");
     for (std::size_t i = 0; i < n; ++i) {
         std::size_t k = 0;
         while (k + 1 < t.kind_ratio_sq.size() && ratio[i] > t.kind_ratio_sq[k] * (1.0 + kSameKindTolerance)) ++k;
@@ -253,8 +273,9 @@ Result<void> finish_grid_target(GridTarget& t) {
     for (int q = 2; q <= std::min(t.rows, t.cols) && t.decode_block == 0; ++q)
         if (unique_blocks(t.rows, t.cols, t.kind, q, 1) == block_count(t.rows, t.cols, q)) t.decode_block = q;
     if (t.decode_block == 0)
-        return make_error("no block of the grid identifies its place: the markers (circles of another ring ratio) "
-                          "are missing or symmetric");
+        return make_error(
+            "no block of the grid identifies its place: the markers (circles of another ring ratio) "
+            "are missing or symmetric");
     return {};
 }
 
@@ -308,20 +329,23 @@ Result<GridTarget> parse_grid_target(const std::string& text, const std::string&
     if (!r.failed() && !target) return make_error(name + ": no [target] table");
     if (r.failed()) return make_error(r.error);
     r.only_keys(*grid, "grid", {"rows", "cols", "pitch_mm"});
-    r.only_keys(*target, "target", {"ring_outer_diameter_mm", "ring_inner_diameter_mm", "points_mm",
-                                    "ring_outer_diameters_mm", "ring_inner_diameters_mm"});
+    r.only_keys(*target, "target",
+                {"ring_outer_diameter_mm", "ring_inner_diameter_mm", "points_mm", "ring_outer_diameters_mm",
+                 "ring_inner_diameters_mm"});
     GridTarget t;
     const auto integer = [&](const char* key, int& out) {
         const toml::node* n = grid->get(key);
         if (!n) return r.fail(nullptr, grid->source().begin.line, std::string("grid.") + key, "missing");
         const auto* i = n->as_integer();
-        if (!i || i->get() < 2 || i->get() > 64) return r.fail(n, 0, std::string("grid.") + key, "expected an integer in 2..64");
+        if (!i || i->get() < 2 || i->get() > 64)
+            return r.fail(n, 0, std::string("grid.") + key, "expected an integer in 2..64");
         out = static_cast<int>(i->get());
     };
     integer("rows", t.rows);
     integer("cols", t.cols);
     if (const toml::node* n = grid->get("pitch_mm"); n && !r.failed()) {
-        if (r.number(*n, "grid.pitch_mm", t.pitch_mm) && !(t.pitch_mm > 0.0)) r.fail(n, 0, "grid.pitch_mm", "must be positive");
+        if (r.number(*n, "grid.pitch_mm", t.pitch_mm) && !(t.pitch_mm > 0.0))
+            r.fail(n, 0, "grid.pitch_mm", "must be positive");
     } else if (!r.failed()) {
         r.fail(nullptr, grid->source().begin.line, "grid.pitch_mm", "missing");
     }
@@ -347,8 +371,10 @@ Result<GridTarget> parse_grid_target(const std::string& text, const std::string&
             std::vector<double> xyz;
             const std::string key = "target.points_mm point " + std::to_string(i + 1);
             if (!r.numbers((*arr)[i], key, xyz)) break;
-            if (xyz.size() != 3) r.fail(&(*arr)[i], 0, key, "expected [x, y, z]");
-            else t.points_mm.emplace_back(xyz[0], xyz[1], xyz[2]);
+            if (xyz.size() != 3)
+                r.fail(&(*arr)[i], 0, key, "expected [x, y, z]");
+            else
+                t.points_mm.emplace_back(xyz[0], xyz[1], xyz[2]);
         }
     }
     for (int list = 0; list < 2 && !r.failed(); ++list) {

@@ -42,10 +42,14 @@ std::string pdf_num(double v) {
 void pdf_circle(std::ostringstream& o, double cx, double cy, double r) {
     const double k = 0.5522847498 * r;
     o << pdf_num(cx + r) << " " << pdf_num(cy) << " m\n"
-      << pdf_num(cx + r) << " " << pdf_num(cy + k) << " " << pdf_num(cx + k) << " " << pdf_num(cy + r) << " " << pdf_num(cx) << " " << pdf_num(cy + r) << " c\n"
-      << pdf_num(cx - k) << " " << pdf_num(cy + r) << " " << pdf_num(cx - r) << " " << pdf_num(cy + k) << " " << pdf_num(cx - r) << " " << pdf_num(cy) << " c\n"
-      << pdf_num(cx - r) << " " << pdf_num(cy - k) << " " << pdf_num(cx - k) << " " << pdf_num(cy - r) << " " << pdf_num(cx) << " " << pdf_num(cy - r) << " c\n"
-      << pdf_num(cx + k) << " " << pdf_num(cy - r) << " " << pdf_num(cx + r) << " " << pdf_num(cy - k) << " " << pdf_num(cx + r) << " " << pdf_num(cy) << " c\nf\n";
+      << pdf_num(cx + r) << " " << pdf_num(cy + k) << " " << pdf_num(cx + k) << " " << pdf_num(cy + r) << " "
+      << pdf_num(cx) << " " << pdf_num(cy + r) << " c\n"
+      << pdf_num(cx - k) << " " << pdf_num(cy + r) << " " << pdf_num(cx - r) << " " << pdf_num(cy + k) << " "
+      << pdf_num(cx - r) << " " << pdf_num(cy) << " c\n"
+      << pdf_num(cx - r) << " " << pdf_num(cy - k) << " " << pdf_num(cx - k) << " " << pdf_num(cy - r) << " "
+      << pdf_num(cx) << " " << pdf_num(cy - r) << " c\n"
+      << pdf_num(cx + k) << " " << pdf_num(cy - r) << " " << pdf_num(cx + r) << " " << pdf_num(cy - k) << " "
+      << pdf_num(cx + r) << " " << pdf_num(cy) << " c\nf\n";
 }
 
 }  // namespace
@@ -63,7 +67,8 @@ Result<void> write_target_png(const GridTarget& t, const std::string& path, cons
     print_page_size(t, l, wmm, hmm, bar_len);
     const double px_per_mm = l.dpi / kMmPerInch;
     const int W = static_cast<int>(std::ceil(wmm * px_per_mm)), H = static_cast<int>(std::ceil(hmm * px_per_mm));
-    if (static_cast<long long>(W) * H > 400LL * 1000 * 1000) return make_error(path + ": the page would be too many pixels");
+    if (static_cast<long long>(W) * H > 400LL * 1000 * 1000)
+        return make_error(path + ": the page would be too many pixels");
     const double m = margin_of(t, l);
     const Bar bar = bar_of(t, l);
     // Page mm of a circle centre: the grid's (0, 0) circle sits at (m, m).
@@ -72,13 +77,16 @@ Result<void> write_target_png(const GridTarget& t, const std::string& path, cons
     constexpr int kS = 4;  // 4×4 samples per pixel: anti-aliased edges
     const auto ink = [&](double x, double y) {
         if (x >= bar.x0 && x <= bar.x1 && y >= bar.y0 && y <= bar.y1) return true;
-        const int c = std::clamp(static_cast<int>(std::lround((x - ox - t.nominal_point(0, 0).x()) / t.pitch_mm)), 0, t.cols - 1);
-        const int r = std::clamp(static_cast<int>(std::lround((y - oy - t.nominal_point(0, 0).y()) / t.pitch_mm)), 0, t.rows - 1);
+        const int c =
+            std::clamp(static_cast<int>(std::lround((x - ox - t.nominal_point(0, 0).x()) / t.pitch_mm)), 0, t.cols - 1);
+        const int r =
+            std::clamp(static_cast<int>(std::lround((y - oy - t.nominal_point(0, 0).y()) / t.pitch_mm)), 0, t.rows - 1);
         for (int rr = std::max(0, r - 1); rr <= std::min(t.rows - 1, r + 1); ++rr)
             for (int cc = std::max(0, c - 1); cc <= std::min(t.cols - 1, c + 1); ++cc) {
                 const std::size_t id = static_cast<std::size_t>(t.id(rr, cc));
                 const double dx = x - (t.points_mm[id].x() + ox), dy = y - (t.points_mm[id].y() + oy);
-                const double d2 = dx * dx + dy * dy, ro = 0.5 * t.outer_diameters_mm[id], ri = 0.5 * t.inner_diameters_mm[id];
+                const double d2 = dx * dx + dy * dy, ro = 0.5 * t.outer_diameters_mm[id],
+                             ri = 0.5 * t.inner_diameters_mm[id];
                 if (d2 <= ro * ro && d2 >= ri * ri) return true;
             }
         return false;
@@ -89,14 +97,17 @@ Result<void> write_target_png(const GridTarget& t, const std::string& path, cons
             const double x = (i + 0.5) / px_per_mm, y = (j + 0.5) / px_per_mm;
             const double h = 0.5 / px_per_mm;
             const bool c0 = ink(x, y);
-            if (c0 == ink(x - h, y - h) && c0 == ink(x + h, y - h) && c0 == ink(x - h, y + h) && c0 == ink(x + h, y + h)) {
+            if (c0 == ink(x - h, y - h) && c0 == ink(x + h, y - h) && c0 == ink(x - h, y + h) &&
+                c0 == ink(x + h, y + h)) {
                 pixels[static_cast<std::size_t>(j) * W + i] = c0 ? 0 : 255;
                 continue;
             }
             int dark = 0;
             for (int sy = 0; sy < kS; ++sy)
-                for (int sx = 0; sx < kS; ++sx) dark += ink((i + (sx + 0.5) / kS) / px_per_mm, (j + (sy + 0.5) / kS) / px_per_mm) ? 1 : 0;
-            pixels[static_cast<std::size_t>(j) * W + i] = static_cast<std::uint8_t>(std::lround(255.0 * (1.0 - double(dark) / (kS * kS))));
+                for (int sx = 0; sx < kS; ++sx)
+                    dark += ink((i + (sx + 0.5) / kS) / px_per_mm, (j + (sy + 0.5) / kS) / px_per_mm) ? 1 : 0;
+            pixels[static_cast<std::size_t>(j) * W + i] =
+                static_cast<std::uint8_t>(std::lround(255.0 * (1.0 - double(dark) / (kS * kS))));
         }
     PngOptions png;
     png.compression_level = -1;  // a print: size over speed
@@ -122,11 +133,13 @@ Result<void> write_target_pdf(const GridTarget& t, const std::string& path, cons
         pdf_circle(c, X(p.x() + ox), Y(p.y() + oy), 0.5 * t.inner_diameters_mm[static_cast<std::size_t>(id)] * pt);
     }
     const Bar bar = bar_of(t, l);
-    c << "0 g\n" << pdf_num(X(bar.x0)) << " " << pdf_num(Y(bar.y1)) << " " << pdf_num((bar.x1 - bar.x0) * pt) << " "
+    c << "0 g\n"
+      << pdf_num(X(bar.x0)) << " " << pdf_num(Y(bar.y1)) << " " << pdf_num((bar.x1 - bar.x0) * pt) << " "
       << pdf_num((bar.y1 - bar.y0) * pt) << " re f\n";
     char caption[200];
-    std::snprintf(caption, sizeof caption, "teleaid calibration grid %d x %d, pitch %g mm. Print at 100%%: the bar is %g mm.",
-                  t.cols, t.rows, t.pitch_mm, bar_len);
+    std::snprintf(caption, sizeof caption,
+                  "teleaid calibration grid %d x %d, pitch %g mm. Print at 100%%: the bar is %g mm.", t.cols, t.rows,
+                  t.pitch_mm, bar_len);
     const double font = std::clamp(0.18 * m, 4.0, 9.0) * pt / 2.0;
     c << "BT /F1 " << pdf_num(font) << " Tf " << pdf_num(X(bar.x0)) << " " << pdf_num(Y(bar.y0) + 0.6 * font + 1.0 * pt)
       << " Td (" << caption << ") Tj ET\n";

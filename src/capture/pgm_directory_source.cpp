@@ -51,8 +51,8 @@ Result<void> PgmDirectorySource::start() {
         spdlog::warn("{}: skipped: {}", files_[first], image.message());
         ++skipped_;
     }
-    if (first == files_.size()) return make_error(options_.path + ": none of its " + std::to_string(files_.size()) +
-                                                  " .pgm files is readable");
+    if (first == files_.size())
+        return make_error(options_.path + ": none of its " + std::to_string(files_.size()) + " .pgm files is readable");
     if ((options_.expected_width > 0 && width_ != options_.expected_width) ||
         (options_.expected_height > 0 && height_ != options_.expected_height))
         return make_error(files_[first] + ": image is " + std::to_string(width_) + "x" + std::to_string(height_) +

@@ -62,7 +62,8 @@ Result<GrabStatus> ReopeningSource::grab(CapturedFrame& out, int timeout_ms) {
                 ++held_;
                 last_frame_ns_ = now;
                 if (resync_sequence_) {
-                    sequence_offset_ = static_cast<std::int64_t>(next_sequence_) - static_cast<std::int64_t>(out.sequence);
+                    sequence_offset_ =
+                        static_cast<std::int64_t>(next_sequence_) - static_cast<std::int64_t>(out.sequence);
                     resync_sequence_ = false;
                 }
                 out.sequence = static_cast<std::uint64_t>(static_cast<std::int64_t>(out.sequence) + sequence_offset_);

@@ -49,7 +49,8 @@ Result<GrabStatus> SyntheticSceneSource::grab(CapturedFrame& out, int timeout_ms
         capture_ns = clock_.due_ns(k);
     }
     // The tool where the wrist camera is at this frame's time.
-    const double t_s = paced ? static_cast<double>(capture_ns - clock_.start_ns()) * 1e-9 : static_cast<double>(k) / options_.fps;
+    const double t_s =
+        paced ? static_cast<double>(capture_ns - clock_.start_ns()) * 1e-9 : static_cast<double>(k) / options_.fps;
     const Transform T_wrist = trajectory_.pose_at(t_s * options_.trajectory_fps, options_.trajectory_fps);
     Image& luma = pool_.image(slot);
     std::uint8_t* cb = pool_.chroma(slot);
@@ -78,7 +79,8 @@ void SyntheticSceneSource::release(const CapturedFrame& frame) {
 std::string SyntheticSceneSource::describe() const {
     return std::string("synthetic scene camera, ") + trajectory_name(options_.trajectory) + ", " +
            std::to_string(options_.view.width) + "x" + std::to_string(options_.view.height) + " colour" +
-           (options_.paced ? " at " + std::to_string(static_cast<int>(options_.fps + 0.5)) + " fps" : std::string(" unpaced"));
+           (options_.paced ? " at " + std::to_string(static_cast<int>(options_.fps + 0.5)) + " fps"
+                           : std::string(" unpaced"));
 }
 
 }  // namespace teleaid

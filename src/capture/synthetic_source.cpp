@@ -17,8 +17,7 @@ FrameTruth frame_truth(const RenderTruth& t) {
 
 }  // namespace
 
-SyntheticSource::SyntheticSource(const CameraModel& camera, const TargetModel& target,
-                                 SyntheticSourceOptions options)
+SyntheticSource::SyntheticSource(const CameraModel& camera, const TargetModel& target, SyntheticSourceOptions options)
     : options_(options), renderer_(camera, target), trajectory_(options.trajectory, camera, target, options.scene) {
     options_.buffers = std::max(options_.buffers, 1);
     slots_.resize(static_cast<std::size_t>(options_.buffers));
@@ -46,12 +45,13 @@ Result<void> SyntheticSource::prerender(int count) {
 }
 
 Result<void> SyntheticSource::start() {
-    if (!(options_.fps > 0.0) && options_.paced)
-        return make_error("synthetic camera: paced needs fps > 0");
+    if (!(options_.fps > 0.0) && options_.paced) return make_error("synthetic camera: paced needs fps > 0");
     if (pool_.held_count() > 0) return frames_still_held("synthetic camera", pool_);
     // Pixels of their own only when rendering per grab.
-    if (prerendered_.empty()) pool_.configure(options_.buffers, width(), height());
-    else pool_.configure(options_.buffers, 0, 0);
+    if (prerendered_.empty())
+        pool_.configure(options_.buffers, width(), height());
+    else
+        pool_.configure(options_.buffers, 0, 0);
     pacer_.start(period_ns_of(options_.fps));
     clock_.start(period_ns_of(options_.fps));
     next_index_ = 0;
@@ -136,8 +136,10 @@ std::optional<FrameTruth> SyntheticSource::truth(const CapturedFrame& frame) con
 std::string SyntheticSource::describe() const {
     std::string s = std::string("synthetic camera, ") + trajectory_name(options_.trajectory) + ", " +
                     std::to_string(width()) + "x" + std::to_string(height());
-    if (options_.paced) s += " at " + std::to_string(static_cast<int>(options_.fps + 0.5)) + " fps";
-    else s += " unpaced";
+    if (options_.paced)
+        s += " at " + std::to_string(static_cast<int>(options_.fps + 0.5)) + " fps";
+    else
+        s += " unpaced";
     s += options_.live ? ", live" : ", replay (no drops)";
     if (!prerendered_.empty()) s += ", " + std::to_string(prerendered_.size()) + " frames prerendered";
     return s;

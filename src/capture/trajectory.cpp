@@ -37,9 +37,7 @@ constexpr std::int64_t kEdgeFrames = 150;
 constexpr std::int64_t kLongApproachFrames = 180;
 constexpr double kDimLight = 0.4;
 
-std::int64_t frames_of(double seconds, double fps) {
-    return std::max<std::int64_t>(1, std::llround(seconds * fps));
-}
+std::int64_t frames_of(double seconds, double fps) { return std::max<std::int64_t>(1, std::llround(seconds * fps)); }
 
 // The pieces of one pass; returns how many.
 int pass_pieces(TrajectoryKind kind, double fps, std::array<PieceSpan, 7>& out) {
@@ -127,9 +125,7 @@ Transform shifted_px(const Transform& base, const CameraModel& cam, double du, d
 }
 
 // A value that goes a → b on an S-curve between times t0 and t1 (constant outside).
-double ramp(double t, double t0, double t1, double a, double b) {
-    return a + (b - a) * s_curve((t - t0) / (t1 - t0));
-}
+double ramp(double t, double t0, double t1, double a, double b) { return a + (b - a) * s_curve((t - t0) / (t1 - t0)); }
 
 // The sweep's phase: angular rate rising linearly from w_min to w_max over the first half of the
 // piece and falling back over the second, with w_min chosen so that the pass ends where it began
@@ -161,9 +157,9 @@ struct SweepShape {
 }  // namespace
 
 std::optional<TrajectoryKind> trajectory_from_name(std::string_view name) {
-    for (const TrajectoryKind k : {TrajectoryKind::approach, TrajectoryKind::sweep, TrajectoryKind::exit,
-                                   TrajectoryKind::occluder, TrajectoryKind::tour, TrajectoryKind::still,
-                                   TrajectoryKind::fast, TrajectoryKind::hard})
+    for (const TrajectoryKind k :
+         {TrajectoryKind::approach, TrajectoryKind::sweep, TrajectoryKind::exit, TrajectoryKind::occluder,
+          TrajectoryKind::tour, TrajectoryKind::still, TrajectoryKind::fast, TrajectoryKind::hard})
         if (name == trajectory_name(k)) return k;
     return std::nullopt;
 }
@@ -225,9 +221,12 @@ Transform piece_pose(Piece piece, double f, double frames, double fps, const Cam
         case Piece::exit: {
             // Out to the right until the whole card is beyond the edge, a pause, back.
             double du = 0.0;
-            if (t < 1.0) du = ramp(t, 0.0, 1.0, 0.0, 560.0);
-            else if (t < 1.8) du = 560.0;
-            else du = ramp(t, 1.8, 2.8, 560.0, 0.0);
+            if (t < 1.0)
+                du = ramp(t, 0.0, 1.0, 0.0, 560.0);
+            else if (t < 1.8)
+                du = 560.0;
+            else
+                du = ramp(t, 1.8, 2.8, 560.0, 0.0);
             return shifted_px(home, cam, du, 0.0);
         }
         case Piece::fast: {
@@ -237,7 +236,9 @@ Transform piece_pose(Piece piece, double f, double frames, double fps, const Cam
             const double phi = shape.phase(f);
             const double g = 2.0 * std::numbers::pi * f / static_cast<double>(kFastFrames);
             Transform T = shifted_px(home, cam, shape.amp_u_px * std::sin(phi), shape.amp_v_px * std::sin(0.5 * phi));
-            T.linear() = T.linear() * rotation_from_pitch_yaw_roll({4.0 * kDeg * std::sin(g), 5.0 * kDeg * std::sin(2.0 * g), 3.0 * kDeg * std::sin(g)});
+            T.linear() =
+                T.linear() * rotation_from_pitch_yaw_roll(
+                                 {4.0 * kDeg * std::sin(g), 5.0 * kDeg * std::sin(2.0 * g), 3.0 * kDeg * std::sin(g)});
             return T;
         }
         case Piece::whips: {
@@ -265,7 +266,8 @@ Transform piece_pose(Piece piece, double f, double frames, double fps, const Cam
             // Partial exits: 300 px right (the right-hand rings leave the image), back, 300 px
             // left, back; about 12.6 px/frame at most.
             const double u = f / static_cast<double>(kEdgeFrames);
-            const double du = u < 0.5 ? 300.0 * std::sin(2.0 * std::numbers::pi * u) : -300.0 * std::sin(2.0 * std::numbers::pi * (u - 0.5));
+            const double du = u < 0.5 ? 300.0 * std::sin(2.0 * std::numbers::pi * u)
+                                      : -300.0 * std::sin(2.0 * std::numbers::pi * (u - 0.5));
             return shifted_px(home, cam, du, 0.0);
         }
         case Piece::long_approach: {
@@ -285,9 +287,7 @@ Transform piece_pose(Piece piece, double f, double frames, double fps, const Cam
 }
 
 // Light on the card as a fraction of full.
-double piece_light(Piece piece) {
-    return piece == Piece::edges || piece == Piece::long_approach ? kDimLight : 1.0;
-}
+double piece_light(Piece piece) { return piece == Piece::edges || piece == Piece::long_approach ? kDimLight : 1.0; }
 
 ImageOccluder piece_occluder(Piece piece, double f, double fps, const CameraModel& cam, const TargetModel& target) {
     ImageOccluder oc;
@@ -302,9 +302,12 @@ ImageOccluder piece_occluder(Piece piece, double f, double fps, const CameraMode
     oc.reflectance = 0.12;
     const double u5 = cam.project(Trajectory::home_pose() * target.points_mm[4]).x();
     const double u_in = -2.0 * oc.half_width_px, u_out = cam.width + 2.0 * oc.half_width_px;
-    if (t < 1.2) oc.u_px = ramp(t, 0.0, 1.2, u_in, u5);
-    else if (t < 2.0) oc.u_px = u5;
-    else oc.u_px = ramp(t, 2.0, 3.2, u5, u_out);
+    if (t < 1.2)
+        oc.u_px = ramp(t, 0.0, 1.2, u_in, u5);
+    else if (t < 2.0)
+        oc.u_px = u5;
+    else
+        oc.u_px = ramp(t, 2.0, 3.2, u5, u_out);
     return oc;
 }
 

@@ -91,15 +91,19 @@ Result<void> V4l2Source::open_device() {
         return device_error("cannot stat", err);
     }
     if (!S_ISCHR(st.st_mode)) {
-        const char* what = S_ISREG(st.st_mode) ? "a regular file" : S_ISDIR(st.st_mode) ? "a directory" : "not a device node";
+        const char* what = S_ISREG(st.st_mode)   ? "a regular file"
+                           : S_ISDIR(st.st_mode) ? "a directory"
+                                                 : "not a device node";
         return make_error("camera " + dev + ": is " + std::string(what) + ", not a V4L2 capture device");
     }
     const int fd = ::open(dev.c_str(), O_RDWR | O_NONBLOCK | O_CLOEXEC);
     if (fd < 0) {
         const int err = errno;
         if (err == EACCES || err == EPERM)
-            return make_error("camera " + dev + ": permission denied (add the user to the 'video' group, or check "
-                              "the udev rule): " + std::strerror(err));
+            return make_error("camera " + dev +
+                              ": permission denied (add the user to the 'video' group, or check "
+                              "the udev rule): " +
+                              std::strerror(err));
         if (err == EBUSY) return make_error("camera " + dev + ": busy (another program is using it)");
         return device_error("cannot open", err);
     }
@@ -110,8 +114,8 @@ Result<void> V4l2Source::open_device() {
     if (r < 0) {
         const int err = errno;
         ::close(fd);
-        if (err == ENOTTY || err == EINVAL) return make_error("camera " + dev + ": not a V4L2 device (VIDIOC_QUERYCAP: " +
-                                                              std::strerror(err) + ")");
+        if (err == ENOTTY || err == EINVAL)
+            return make_error("camera " + dev + ": not a V4L2 device (VIDIOC_QUERYCAP: " + std::strerror(err) + ")");
         return device_error("VIDIOC_QUERYCAP", err);
     }
     const std::uint32_t caps = (cap.capabilities & V4L2_CAP_DEVICE_CAPS) ? cap.device_caps : cap.capabilities;
@@ -178,8 +182,8 @@ Result<std::uint32_t> V4l2Source::choose_format() {
         const bool native_only = want != V4L2_PIX_FMT_YUV420;
         if (!want || !offered(want, native_only))
             return make_error("camera " + dev + " (" + card_ + "): pixel format " + options_.pixel_format + " is not " +
-                              (native_only ? "offered natively" : "available, even through libv4l2") +
-                              " (it offers " + offer_list() + "; try source.pixel_format = \"auto\")");
+                              (native_only ? "offered natively" : "available, even through libv4l2") + " (it offers " +
+                              offer_list() + "; try source.pixel_format = \"auto\")");
     }
     converted_ = !offered(want, true);
     return want;
@@ -198,7 +202,8 @@ Result<void> V4l2Source::set_format(std::uint32_t want) {
     if (fmt.fmt.pix.pixelformat != want)
         return make_error("camera " + dev + " (" + card_ + "): asked for " + fourcc_name(want) + ", the driver gives " +
                           fourcc_name(fmt.fmt.pix.pixelformat));
-    if (static_cast<int>(fmt.fmt.pix.width) != options_.width || static_cast<int>(fmt.fmt.pix.height) != options_.height)
+    if (static_cast<int>(fmt.fmt.pix.width) != options_.width ||
+        static_cast<int>(fmt.fmt.pix.height) != options_.height)
         return make_error("camera " + dev + " (" + card_ + "): delivers " + std::to_string(fmt.fmt.pix.width) + "x" +
                           std::to_string(fmt.fmt.pix.height) + ", not the " + std::to_string(options_.width) + "x" +
                           std::to_string(options_.height) + " of [camera] width/height");
@@ -211,7 +216,8 @@ Result<void> V4l2Source::set_format(std::uint32_t want) {
     bytes_per_line_ = static_cast<int>(fmt.fmt.pix.bytesperline);
     if (bytes_per_line_ == 0) bytes_per_line_ = min_bpl;
     if (bytes_per_line_ < min_bpl)
-        return make_error("camera " + dev + ": bytesperline " + std::to_string(bytes_per_line_) + " is less than a row");
+        return make_error("camera " + dev + ": bytesperline " + std::to_string(bytes_per_line_) +
+                          " is less than a row");
     return {};
 }
 
@@ -266,7 +272,8 @@ void V4l2Source::apply_controls() {
             std::int32_t read = 0;
             if (get(V4L2_CID_EXPOSURE_ABSOLUTE, read)) {
                 exposure_read_ms_ = 0.1 * read;
-                spdlog::info("camera {}: exposure {} ms (asked for {} ms)", dev, exposure_read_ms_, options_.exposure_ms);
+                spdlog::info("camera {}: exposure {} ms (asked for {} ms)", dev, exposure_read_ms_,
+                             options_.exposure_ms);
             }
         }
     }
@@ -417,10 +424,11 @@ Result<GrabStatus> V4l2Source::grab(CapturedFrame& out, int timeout_ms) {
     have_sequence_ = true;
     last_sequence_ = buf.sequence;
 
-    const std::size_t needed = static_cast<std::size_t>(bytes_per_line_) * static_cast<std::size_t>(options_.height - 1) +
-                               static_cast<std::size_t>(fourcc_ == V4L2_PIX_FMT_YUYV ? 2 * options_.width : options_.width);
-    const bool bad = (buf.flags & V4L2_BUF_FLAG_ERROR) != 0 || (buf.bytesused != 0 && buf.bytesused < needed) ||
-                     b.length < needed;
+    const std::size_t needed =
+        static_cast<std::size_t>(bytes_per_line_) * static_cast<std::size_t>(options_.height - 1) +
+        static_cast<std::size_t>(fourcc_ == V4L2_PIX_FMT_YUYV ? 2 * options_.width : options_.width);
+    const bool bad =
+        (buf.flags & V4L2_BUF_FLAG_ERROR) != 0 || (buf.bytesused != 0 && buf.bytesused < needed) || b.length < needed;
     if (bad) {
         // A corrupt frame is a lost frame: back to the driver, counted on the next good one.
         if (!warned_short_ && !(buf.flags & V4L2_BUF_FLAG_ERROR)) {

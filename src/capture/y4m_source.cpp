@@ -42,8 +42,7 @@ Result<void> Y4mSource::start() {
     std::FILE* f = std::fopen(options_.path.c_str(), "rb");
     if (!f) return make_error(options_.path + ": cannot open: " + std::strerror(errno));
     int c;
-    while ((c = std::getc(f)) != EOF && c != '\n') {
-    }
+    while ((c = std::getc(f)) != EOF && c != '\n') {}
     if (c != '\n') {
         std::fclose(f);
         return make_error(options_.path + ": truncated Y4M header");
@@ -130,7 +129,8 @@ Result<GrabStatus> Y4mSource::grab(CapturedFrame& out, int timeout_ms) {
     out.luma = image.view();
     if (keep_chroma_) {
         const std::uint8_t* cb = pool_.chroma(slot);
-        out.colour = YCbCrView::i420(image.data(), cb, cb + chroma_bytes_ / 2, width_, height_, width_, (width_ + 1) / 2);
+        out.colour =
+            YCbCrView::i420(image.data(), cb, cb + chroma_bytes_ / 2, width_, height_, width_, (width_ + 1) / 2);
     } else {
         out.colour = options_.colour ? YCbCrView::mono(image.data(), width_, height_, width_) : YCbCrView{};
     }

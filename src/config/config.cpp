@@ -98,9 +98,10 @@ void read_components(Reader& r, const Section& s, ComponentParams& p) {
 }
 
 void read_ccc(Reader& r, const Section& s, CccParams& p) {
-    r.only_keys(s, {"min_hole_area_px", "max_blob_area_px", "min_blob_bump", "centroid_tolerance_px", "centroid_tolerance_rel", "min_area_ratio",
-                    "max_area_ratio", "ellipse_fill_tolerance", "rays", "max_ratio_deviation", "max_degeneracy", "min_inner_fit_px",
-                    "max_candidates", "symmetry_candidates", "time_budget_ms"});
+    r.only_keys(
+        s, {"min_hole_area_px", "max_blob_area_px", "min_blob_bump", "centroid_tolerance_px", "centroid_tolerance_rel",
+            "min_area_ratio", "max_area_ratio", "ellipse_fill_tolerance", "rays", "max_ratio_deviation",
+            "max_degeneracy", "min_inner_fit_px", "max_candidates", "symmetry_candidates", "time_budget_ms"});
     r.integer(s, "min_hole_area_px", p.min_hole_area_px, 1, 1 << 26);
     r.integer(s, "max_blob_area_px", p.max_blob_area_px, 0, 1 << 26);
     r.number(s, "min_blob_bump", p.min_blob_bump, Range{0.0, 1.0, true});
@@ -113,7 +114,8 @@ void read_ccc(Reader& r, const Section& s, CccParams& p) {
     if (!r.failed() && p.rays > CccParams::kMaxProfileRays && s.get("rays"))
         r.warn_key(r.line_of(s, "rays"), s, "rays",
                    "above " + std::to_string(CccParams::kMaxProfileRays) +
-                       " the CCCs ACQUIRE finds keep no ray profile, so the first TRACK frame searches windows instead of refining from it");
+                       " the CCCs ACQUIRE finds keep no ray profile, so the first TRACK frame searches windows instead "
+                       "of refining from it");
     r.number(s, "max_ratio_deviation", p.max_ratio_deviation, kPositive);
     r.number(s, "max_degeneracy", p.max_degeneracy, kPositive);
     r.number(s, "min_inner_fit_px", p.min_inner_fit_px, kNonNegative);
@@ -175,10 +177,10 @@ Result<Config> parse_config(const std::string& toml_text, const std::string& nam
     }
 
     Reader r(name);
-    static constexpr std::string_view kSections[] = {"camera", "threshold", "components", "ccc",
-                                                      "target", "target_match", "pose", "pose_error",
-                                                      "source", "scene_source", "pipeline", "tracker", "display", "aid",
-                                                      "buttons", "goal", "service", "telemetry", "trials"};
+    static constexpr std::string_view kSections[] = {
+        "camera",     "threshold", "components",   "ccc",       "target",  "target_match", "pose",
+        "pose_error", "source",    "scene_source", "pipeline",  "tracker", "display",      "aid",
+        "buttons",    "goal",      "service",      "telemetry", "trials"};
     std::array<Section, std::size(kSections)> sections;
     for (std::size_t i = 0; i < sections.size(); ++i) sections[i].name = std::string(kSections[i]);
 
@@ -261,7 +263,5 @@ Config default_config() {
     }();
     return parsed;
 }
-
-
 
 }  // namespace teleaid

@@ -115,8 +115,8 @@ public:
     }
     // Accepted, but worth a line in the log (a deprecated key).
     void warn_key(int line, const Section& s, std::string_view key, std::string what) {
-        warnings_.push_back(file_ + ":" + std::to_string(line) + ": key '" + s.name + "." + std::string(key) + "': " +
-                            std::move(what));
+        warnings_.push_back(file_ + ":" + std::to_string(line) + ": key '" + s.name + "." + std::string(key) +
+                            "': " + std::move(what));
     }
     std::vector<std::string> take_warnings() { return std::move(warnings_); }
 
@@ -213,9 +213,9 @@ public:
             return false;
         }
         if (arr->size() != count) {
-            fail_key(line_of(n), s, key,
-                     context + "expected exactly " + std::to_string(count) + " numbers, got " +
-                         std::to_string(arr->size()));
+            fail_key(
+                line_of(n), s, key,
+                context + "expected exactly " + std::to_string(count) + " numbers, got " + std::to_string(arr->size()));
             return false;
         }
         double tmp[8] = {};

@@ -12,11 +12,13 @@ void read_binding(Reader& r, const Section& s, ButtonBinding& b) {
     if (const toml::node* n = s.get("line"); n && !r.failed()) {
         if (const auto* i = n->as_integer()) {
             if (i->get() < 0 || i->get() > 65535)
-                r.fail_key(Reader::line_of(*n), s, "line", "an offset must be in 0..65535, got " + std::to_string(i->get()));
+                r.fail_key(Reader::line_of(*n), s, "line",
+                           "an offset must be in 0..65535, got " + std::to_string(i->get()));
             b.line = std::to_string(i->get());
         } else if (const auto* str = n->as_string()) {
             b.line = str->get();
-            if (b.line.empty()) r.fail_key(Reader::line_of(*n), s, "line", "must not be empty (leave it out for a key only)");
+            if (b.line.empty())
+                r.fail_key(Reader::line_of(*n), s, "line", "must not be empty (leave it out for a key only)");
         } else {
             r.fail_key(Reader::line_of(*n), s, "line",
                        "expected a line offset (integer) or name (string), got " + std::string(type_name(n->type())));
@@ -39,9 +41,10 @@ void read_binding(Reader& r, const Section& s, ButtonBinding& b) {
     }
     for (const auto& [key, value] : {std::pair{"key", &b.key}, std::pair{"long_key", &b.long_key}}) {
         if (s.get(key) && !key_from_string(*value)) {
-            r.fail_key(r.line_of(s, key), s, key,
-                       "unknown key \"" + *value +
-                           "\" (one printable character, or space, enter, tab, backspace, escape, up, down, left, right)");
+            r.fail_key(
+                r.line_of(s, key), s, key,
+                "unknown key \"" + *value +
+                    "\" (one printable character, or space, enter, tab, backspace, escape, up, down, left, right)");
             return;
         }
     }
@@ -51,8 +54,8 @@ void read_binding(Reader& r, const Section& s, ButtonBinding& b) {
 
 void read_buttons_section(Reader& r, const Section& s, Config& cfg) {
     InputParams& p = cfg.input;
-    r.only_keys(s, {"kind", "chip", "active_low", "pull_up", "debounce_ms", "long_press_ms", "script", "script_realtime",
-                    "keyboard_device", "threshold_offset_step", "min_contrast_step", "button"});
+    r.only_keys(s, {"kind", "chip", "active_low", "pull_up", "debounce_ms", "long_press_ms", "script",
+                    "script_realtime", "keyboard_device", "threshold_offset_step", "min_contrast_step", "button"});
     int kind = static_cast<int>(p.kind);
     r.choice(s, "kind", kind, {"none", "gpio", "keyboard", "script"});
     p.kind = static_cast<InputParams::Kind>(kind);
@@ -75,8 +78,8 @@ void read_buttons_section(Reader& r, const Section& s, Config& cfg) {
     if (const toml::node* n = s.get("button"); n && !r.failed()) {
         const auto* arr = n->as_array();
         if (!arr || !arr->is_array_of_tables()) {
-            r.fail_key(Reader::line_of(*n), s, "button", "expected [[buttons.button]] tables, got " +
-                                                              std::string(type_name(n->type())));
+            r.fail_key(Reader::line_of(*n), s, "button",
+                       "expected [[buttons.button]] tables, got " + std::string(type_name(n->type())));
             return;
         }
         std::vector<ButtonBinding> bindings;

@@ -5,8 +5,9 @@ namespace teleaid::config_detail {
 
 void read_display_section(Reader& r, const Section& s, Config& cfg) {
     DisplayParams& p = cfg.display;
-    r.only_keys(s, {"kind", "layout", "wrist_corner", "device", "file", "file_width", "file_height", "file_format", "file_line_length",
-                    "double_buffer", "vsync", "video_x", "video_y", "video_scale", "font", "label_font"});
+    r.only_keys(
+        s, {"kind", "layout", "wrist_corner", "device", "file", "file_width", "file_height", "file_format",
+            "file_line_length", "double_buffer", "vsync", "video_x", "video_y", "video_scale", "font", "label_font"});
     int kind = static_cast<int>(p.kind);
     r.choice(s, "kind", kind, {"fbdev", "file"});
     p.kind = static_cast<DisplayParams::Kind>(kind);

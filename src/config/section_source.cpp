@@ -16,7 +16,8 @@ void read_source_keys(Reader& r, const Section& s, SourceParams& p) {
     r.boolean(s, "paced", p.paced);
 
     // Names as in trajectory.hpp (kept here as a list so a typo is refused at FILE:LINE).
-    static constexpr const char* kTrajectories[] = {"approach", "sweep", "exit", "occluder", "tour", "still", "fast", "hard"};
+    static constexpr const char* kTrajectories[] = {"approach", "sweep", "exit", "occluder",
+                                                    "tour",     "still", "fast", "hard"};
     int trajectory = -1;
     for (int i = 0; i < 8; ++i)
         if (p.trajectory == kTrajectories[i]) trajectory = i;
@@ -49,18 +50,19 @@ void read_source_keys(Reader& r, const Section& s, SourceParams& p) {
 }  // namespace
 
 void read_source_section(Reader& r, const Section& s, Config& cfg) {
-    r.only_keys(s, {"kind", "device", "path", "fps", "buffers", "paced", "trajectory", "pixel_format",
-                    "reopen_min_ms", "reopen_max_ms", "stall_ms", "live", "frames", "prerender", "exposure_ms", "gain",
-                    "noise_sigma", "seed"});
+    r.only_keys(
+        s, {"kind", "device", "path", "fps", "buffers", "paced", "trajectory", "pixel_format", "reopen_min_ms",
+            "reopen_max_ms", "stall_ms", "live", "frames", "prerender", "exposure_ms", "gain", "noise_sigma", "seed"});
     read_source_keys(r, s, cfg.source);
 }
 
 void read_scene_source_section(Reader& r, const Section& s, Config& cfg) {
     SceneSourceParams& p = cfg.scene_source;
     p.enabled = s.table != nullptr;
-    r.only_keys(s, {"kind", "device", "path", "fps", "buffers", "paced", "trajectory", "pixel_format",
-                    "reopen_min_ms", "reopen_max_ms", "stall_ms", "live", "frames", "exposure_ms", "gain",
-                    "noise_sigma", "seed", "width", "height", "behind_mm", "right_mm", "above_mm", "focal_px"});
+    r.only_keys(s, {"kind",       "device",       "path",          "fps",           "buffers",  "paced",
+                    "trajectory", "pixel_format", "reopen_min_ms", "reopen_max_ms", "stall_ms", "live",
+                    "frames",     "exposure_ms",  "gain",          "noise_sigma",   "seed",     "width",
+                    "height",     "behind_mm",    "right_mm",      "above_mm",      "focal_px"});
     // The synthetic scene camera renders every frame (no prerender key), with no sensor noise by
     // default, and shows the tool on [source]'s trajectory unless told otherwise.
     p.source.noise_sigma = 0.0;
@@ -68,14 +70,16 @@ void read_scene_source_section(Reader& r, const Section& s, Config& cfg) {
     read_source_keys(r, s, p.source);
     // The display thread holds one frame and the ring a few more: fewer than 3 would starve it.
     if (!r.failed() && p.source.buffers < 3)
-        r.fail_key(r.line_of(s, "buffers"), s, "buffers", "must be >= 3 for the scene camera (one shown, one arriving, one spare)");
+        r.fail_key(r.line_of(s, "buffers"), s, "buffers",
+                   "must be >= 3 for the scene camera (one shown, one arriving, one spare)");
     // A vanished camera is reopened only once every frame is back, and the display gives its
     // picture back when no new one has come for stall_ms: with 0 it would hold the last picture,
     // frozen and without the sign, for ever.
     if (!r.failed() && p.source.kind == SourceParams::Kind::v4l2 && p.source.stall_ms == 0)
-        r.fail_key(r.line_of(s, "stall_ms"), s, "stall_ms",
-                   "must be > 0 for a V4L2 scene camera: a camera that vanishes is reopened only after the display has given "
-                   "its picture back, which it does after stall_ms without a new one");
+        r.fail_key(
+            r.line_of(s, "stall_ms"), s, "stall_ms",
+            "must be > 0 for a V4L2 scene camera: a camera that vanishes is reopened only after the display has given "
+            "its picture back, which it does after stall_ms without a new one");
     r.integer(s, "width", p.width, 16, 8192);
     r.integer(s, "height", p.height, 16, 8192);
     r.number(s, "behind_mm", p.behind_mm, kAny);

@@ -29,11 +29,12 @@ void read_telemetry_section(Reader& r, const Section& s, Config& cfg) {
                 return;
             }
             if (auto endpoint = telemetry::parse_endpoint(str->get()); !endpoint) {
-                r.fail_key(Reader::line_of(e), s, "destinations", elem + "\"" + str->get() + "\": " + endpoint.message());
+                r.fail_key(Reader::line_of(e), s, "destinations",
+                           elem + "\"" + str->get() + "\": " + endpoint.message());
                 return;
             }
-            destinations.push_back({str->get(), r.file() + ":" + std::to_string(Reader::line_of(e)) +
-                                                    ": key 'telemetry.destinations'"});
+            destinations.push_back(
+                {str->get(), r.file() + ":" + std::to_string(Reader::line_of(e)) + ": key 'telemetry.destinations'"});
         }
         p.destinations = std::move(destinations);
     }

@@ -4,8 +4,8 @@ namespace teleaid::config_detail {
 
 void read_tracker_section(Reader& r, const Section& s, Config& cfg) {
     TrackerParams& p = cfg.tracker;
-    r.only_keys(s, {"window_scale", "min_window_px", "max_window_px", "alpha", "beta", "gamma", "rays", "profile_tracking",
-                    "symmetry_path", "max_trusted_streak_px"});
+    r.only_keys(s, {"window_scale", "min_window_px", "max_window_px", "alpha", "beta", "gamma", "rays",
+                    "profile_tracking", "symmetry_path", "max_trusted_streak_px"});
     r.number(s, "window_scale", p.window_scale, Range{1.0, 20.0});
     r.number(s, "min_window_px", p.min_window_px, Range{4.0, 1000.0});
     r.number(s, "max_window_px", p.max_window_px, Range{4.0, 4000.0});

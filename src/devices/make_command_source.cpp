@@ -12,8 +12,7 @@ Result<std::unique_ptr<CommandSource>> make_command_source(const InputParams& pa
     if (!map) return map.error();
     const DebounceParams debounce{params.debounce_ms, params.long_press_ms};
     switch (params.kind) {
-        case InputParams::Kind::none:
-            return std::unique_ptr<CommandSource>();
+        case InputParams::Kind::none: return std::unique_ptr<CommandSource>();
         case InputParams::Kind::gpio: {
             GpioOptions o;
             o.chip = params.chip;

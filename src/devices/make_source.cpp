@@ -33,8 +33,8 @@ std::unique_ptr<Source> make_v4l2_source(const SourceParams& p, int width, int h
 }
 
 // A recording: a file's error ends its stream, it is not reopened.
-Result<std::unique_ptr<Source>> make_file_source(const SourceParams& p, const std::string& section, int width, int height,
-                                                 double default_fps, bool colour) {
+Result<std::unique_ptr<Source>> make_file_source(const SourceParams& p, const std::string& section, int width,
+                                                 int height, double default_fps, bool colour) {
     const bool y4m = p.kind == SourceParams::Kind::y4m;
     if (p.path.empty())
         return make_error("[" + section + "] kind = \"" + (y4m ? "y4m" : "pgm_dir") + "\" needs " + section +
@@ -109,8 +109,7 @@ Result<std::unique_ptr<Source>> make_scene_source(const Config& config) {
             o.frames = p.frames;
             return std::unique_ptr<Source>(std::make_unique<SyntheticSceneSource>(config.camera, config.target, o));
         }
-        case SourceParams::Kind::v4l2:
-            return make_v4l2_source(p, scene.width, scene.height, /*prefer_colour=*/true);
+        case SourceParams::Kind::v4l2: return make_v4l2_source(p, scene.width, scene.height, /*prefer_colour=*/true);
         case SourceParams::Kind::y4m:
         case SourceParams::Kind::pgm_dir:
             return make_file_source(p, "scene_source", scene.width, scene.height, 30.0, /*colour=*/true);

@@ -67,8 +67,10 @@ void Canvas::fill_mask(int x, int y, const std::uint8_t* bits, int bytes_per_row
         for (int px = r.x; px < r.right(); ++px) {
             const int gx = px - x;
             if (!(row[gx >> 3] & (0x80 >> (gx & 7)))) continue;
-            if (bpp == 4) std::memcpy(out + 4 * px, &pixel, 4);
-            else store_pixel(out + static_cast<std::ptrdiff_t>(px) * bpp, bpp, pixel);
+            if (bpp == 4)
+                std::memcpy(out + 4 * px, &pixel, 4);
+            else
+                store_pixel(out + static_cast<std::ptrdiff_t>(px) * bpp, bpp, pixel);
         }
     }
     mark(r.x, r.y, r.right() - 1, r.bottom() - 1);
@@ -98,8 +100,10 @@ void Canvas::line(Point2 a, Point2 b, std::uint32_t pixel) {
             continue;
         }
         const double t = q[i] / p[i];
-        if (p[i] < 0.0) t0 = std::max(t0, t);
-        else t1 = std::min(t1, t);
+        if (p[i] < 0.0)
+            t0 = std::max(t0, t);
+        else
+            t1 = std::min(t1, t);
         if (t0 > t1) return;
     }
     int x0 = static_cast<int>(std::lround(a.x + t0 * dx)), y0 = static_cast<int>(std::lround(a.y + t0 * dy));

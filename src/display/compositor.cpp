@@ -18,8 +18,8 @@ namespace {
 
 constexpr double kRadToDeg = 180.0 / std::numbers::pi;
 constexpr std::int64_t kContrastShownNs = 3'000'000'000;  // contrast readout after a change
-constexpr int kLeftColumns = 41;  // translation and orientation text
-constexpr int kRateColumns = 13;  // the frame-rate readout, in label-font cells
+constexpr int kLeftColumns = 41;                          // translation and orientation text
+constexpr int kRateColumns = 13;                          // the frame-rate readout, in label-font cells
 
 std::uint64_t fnv1a(const char* s, Rgb c) {
     std::uint64_t h = 1469598103934665603ull;
@@ -35,7 +35,8 @@ double shown(double v, int decimals) {
 }
 
 bool contains(const Rect& outer, const Rect& inner) {
-    return inner.x >= outer.x && inner.y >= outer.y && inner.right() <= outer.right() && inner.bottom() <= outer.bottom();
+    return inner.x >= outer.x && inner.y >= outer.y && inner.right() <= outer.right() &&
+           inner.bottom() <= outer.bottom();
 }
 
 void grow(RowSpan& span, const Rect& r) {
@@ -69,7 +70,8 @@ OverlayLayout Compositor::layout_for(int screen_width, int screen_height, int vi
         // Figure 6.2-2: the scene full-screen at an integer scale, the wrist view 1:1 in a corner.
         const int scene_w = scene_width_ > 0 ? scene_width_ : video_width;
         const int scene_h = scene_height_ > 0 ? scene_height_ : video_height;
-        l.scene_scale = scene_w > 0 && scene_h > 0 ? std::max(1, std::min(l.aid_area.w / scene_w, l.aid_area.h / scene_h)) : 1;
+        l.scene_scale =
+            scene_w > 0 && scene_h > 0 ? std::max(1, std::min(l.aid_area.w / scene_w, l.aid_area.h / scene_h)) : 1;
         l.scene = Rect{(screen_width - scene_w * l.scene_scale) / 2,
                        std::max(0, (l.aid_area.h - scene_h * l.scene_scale) / 2), scene_w * l.scene_scale,
                        scene_h * l.scene_scale};
@@ -104,8 +106,10 @@ OverlayLayout Compositor::layout_for(int screen_width, int screen_height, int vi
         const double t_half_w = max_px + 0.5 * t.bar_length + t.gap + t.outline + 1.0;
         const double t_below = max_px + 0.5 * t.bar_thickness + t.gap + t.outline + 1.0;
         const double cross_reach = max_px + l.crosshair_arm_px + 4.0;
-        l.orientation_anchor = Point2{std::round(vis.x + margin + t_half_w) - 0.5, std::round(vis.bottom() - margin - t_below) - 0.5};
-        l.translation_centre = Point2{std::round(vis.right() - margin - cross_reach), std::round(vis.bottom() - margin - cross_reach)};
+        l.orientation_anchor =
+            Point2{std::round(vis.x + margin + t_half_w) - 0.5, std::round(vis.bottom() - margin - t_below) - 0.5};
+        l.translation_centre =
+            Point2{std::round(vis.right() - margin - cross_reach), std::round(vis.bottom() - margin - cross_reach)};
         l.reticles_beside_video = false;
         return l;
     }
@@ -135,9 +139,10 @@ void Compositor::relayout(int sw, int sh, int vw, int vh, const PixelFormat& for
     layout_key_[5] = scene_height_;
     invalidate();
     if (layout_.video.bottom() > layout_.aid_area.bottom() || layout_.video.right() > sw || layout_.video.x < 0)
-        spdlog::warn("display: the {}x{} camera view at scale {} does not fit the {}x{} screen above the text region; "
-                     "it is cut at the edges",
-                     vw, vh, layout_.scale, sw, sh);
+        spdlog::warn(
+            "display: the {}x{} camera view at scale {} does not fit the {}x{} screen above the text region; "
+            "it is cut at the edges",
+            vw, vh, layout_.scale, sw, sh);
 }
 
 Rect Compositor::field_rect(Field f) const {
@@ -170,38 +175,52 @@ void Compositor::format_fields(const AidFrame& aid) {
     // Without the aid the error is not shown in any form (its colour says "within tolerance" too).
     const bool pose = aid.has_error && !aid.video_only;
     const Rgb value_colour = pose && aid.within_tolerance ? aid_colour::kWithin : aid_colour::kText;
-    if (!aid.aid.translation_text || aid.video_only) set(kTranslation, aid_colour::kText, "%s", "");
+    if (!aid.aid.translation_text || aid.video_only)
+        set(kTranslation, aid_colour::kText, "%s", "");
     else if (pose) {
         const Eigen::Vector3d cm = aid.error.translation_mm / 10.0;
         set(kTranslation, value_colour, "X %+7.2f cm  Y %+7.2f cm  Z %+7.2f cm", shown(cm.x(), 2), shown(cm.y(), 2),
             shown(cm.z(), 2));
-    } else set(kTranslation, aid_colour::kTextDim, "%s", "X    --- cm  Y    --- cm  Z    --- cm");
-    if (!aid.aid.orientation_text || aid.video_only) set(kOrientation, aid_colour::kText, "%s", "");
+    } else
+        set(kTranslation, aid_colour::kTextDim, "%s", "X    --- cm  Y    --- cm  Z    --- cm");
+    if (!aid.aid.orientation_text || aid.video_only)
+        set(kOrientation, aid_colour::kText, "%s", "");
     else if (pose) {
         const PitchYawRoll& r = aid.error.rotation;
-        set(kOrientation, value_colour, "Pitch %+6.1f\u00b0  Yaw %+6.1f\u00b0  Roll %+6.1f\u00b0", shown(r.pitch * kRadToDeg, 1),
-            shown(r.yaw * kRadToDeg, 1), shown(r.roll * kRadToDeg, 1));
-    } else set(kOrientation, aid_colour::kTextDim, "%s", "Pitch   ---\u00b0  Yaw   ---\u00b0  Roll   ---\u00b0");
+        set(kOrientation, value_colour, "Pitch %+6.1f\u00b0  Yaw %+6.1f\u00b0  Roll %+6.1f\u00b0",
+            shown(r.pitch * kRadToDeg, 1), shown(r.yaw * kRadToDeg, 1), shown(r.roll * kRadToDeg, 1));
+    } else
+        set(kOrientation, aid_colour::kTextDim, "%s", "Pitch   ---\u00b0  Yaw   ---\u00b0  Roll   ---\u00b0");
 
     const TrackResult& t = aid.track;
-    const double lost_s = t.lost_since_ns > 0 && aid.now_ns > t.lost_since_ns ? 1e-9 * double(aid.now_ns - t.lost_since_ns) : 0.0;
-    if (!aid.camera_ok) set(kState, aid_colour::kAlarm, "%s", "NO CAMERA");
-    else if (t.state == TrackerState::kNotTracking) set(kState, aid_colour::kTextDim, "%s", "NOT TRACKING");
-    else if (t.found && t.degraded) set(kState, aid_colour::kWarn, "%s", "TRACKING on 4 of 5");
-    else if (t.found) set(kState, aid_colour::kWithin, "%s", "TRACKING");
-    else if (t.lost_since_ns > 0) set(kState, aid_colour::kAlarm, "LOST %.1f s, searching", lost_s);
-    else set(kState, aid_colour::kWarn, "%s", "ACQUIRING");
+    const double lost_s =
+        t.lost_since_ns > 0 && aid.now_ns > t.lost_since_ns ? 1e-9 * double(aid.now_ns - t.lost_since_ns) : 0.0;
+    if (!aid.camera_ok)
+        set(kState, aid_colour::kAlarm, "%s", "NO CAMERA");
+    else if (t.state == TrackerState::kNotTracking)
+        set(kState, aid_colour::kTextDim, "%s", "NOT TRACKING");
+    else if (t.found && t.degraded)
+        set(kState, aid_colour::kWarn, "%s", "TRACKING on 4 of 5");
+    else if (t.found)
+        set(kState, aid_colour::kWithin, "%s", "TRACKING");
+    else if (t.lost_since_ns > 0)
+        set(kState, aid_colour::kAlarm, "LOST %.1f s, searching", lost_s);
+    else
+        set(kState, aid_colour::kWarn, "%s", "ACQUIRING");
 
     if (aid.has_goal) {
         char name[sizeof aid.goal_name + 1] = {};
         std::memcpy(name, aid.goal_name.data(), aid.goal_name.size());
         set(kGoal, aid_colour::kText, "Goal: %s", name[0] ? name : "(unnamed)");
-    } else set(kGoal, aid_colour::kTextDim, "%s", "No goal set");
+    } else
+        set(kGoal, aid_colour::kTextDim, "%s", "No goal set");
 
     set(kRateTop, aid_colour::kTextDim, "%5.1f fps", aid.fps);
-    if (aid.dropped > 0) set(kRateBottom, aid_colour::kTextDim, "%5.1f ms %llud", aid.latency_ms,
-                             static_cast<unsigned long long>(aid.dropped));
-    else set(kRateBottom, aid_colour::kTextDim, "%5.1f ms", aid.latency_ms);
+    if (aid.dropped > 0)
+        set(kRateBottom, aid_colour::kTextDim, "%5.1f ms %llud", aid.latency_ms,
+            static_cast<unsigned long long>(aid.dropped));
+    else
+        set(kRateBottom, aid_colour::kTextDim, "%5.1f ms", aid.latency_ms);
 }
 
 void Compositor::draw_video(ImageView video, const PixelView& screen) const {
@@ -261,7 +280,8 @@ void Compositor::draw_signs(Canvas& canvas, const AidFrame& aid) {
         sign(aid_colour::kWithin, Rgb{0, 0, 0});
     }
     if (aid.now_ns - contrast_changed_ns_ < kContrastShownNs && contrast_changed_ns_ != 0) {
-        std::snprintf(text, sizeof text, "Threshold offset %+d   Min contrast %d", aid.threshold_offset, aid.min_contrast);
+        std::snprintf(text, sizeof text, "Threshold offset %+d   Min contrast %d", aid.threshold_offset,
+                      aid.min_contrast);
         sign(Rgb{40, 40, 40}, aid_colour::kText);
     }
 }
@@ -272,7 +292,8 @@ void Compositor::set_scene(const YCbCrView& scene, const char* sign) {
     if (scene.empty()) return;  // the last size stays: the layout does not jump when the camera drops out
     scene_width_ = scene.width;
     scene_height_ = scene.height;
-    if (scene_row_.size() < static_cast<std::size_t>(scene.width)) scene_row_.resize(static_cast<std::size_t>(scene.width));
+    if (scene_row_.size() < static_cast<std::size_t>(scene.width))
+        scene_row_.resize(static_cast<std::size_t>(scene.width));
 }
 
 // The scene's pixels (image/yuv.hpp's rgb_from_ycbcr), each a scene_scale × scene_scale block
@@ -422,8 +443,10 @@ RowSpan Compositor::draw(ImageView video, const AidFrame& aid, const PixelView& 
         canvas.reset_touched();
         if (t.empty() || contains(vis, t)) return;
         grow(changed, t);
-        if (rec.dirty_count < kMaxDirty) rec.dirty[rec.dirty_count++] = t;
-        else rec.dirty[kMaxDirty - 1] = bounding_union(rec.dirty[kMaxDirty - 1], t);
+        if (rec.dirty_count < kMaxDirty)
+            rec.dirty[rec.dirty_count++] = t;
+        else
+            rec.dirty[kMaxDirty - 1] = bounding_union(rec.dirty[kMaxDirty - 1], t);
     };
     canvas.reset_touched();
     const AidParams& p = aid.aid;

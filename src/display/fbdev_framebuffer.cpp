@@ -34,7 +34,8 @@ PixelFormat format_from_var(const fb_var_screeninfo& v) {
 
 }  // namespace
 
-Result<std::unique_ptr<FbdevFramebuffer>> FbdevFramebuffer::open(const std::string& device, const FbdevOptions& options) {
+Result<std::unique_ptr<FbdevFramebuffer>> FbdevFramebuffer::open(const std::string& device,
+                                                                 const FbdevOptions& options) {
     std::unique_ptr<FbdevFramebuffer> fb(new FbdevFramebuffer());
     fb->device_ = device;
     fb->options_ = options;
@@ -43,8 +44,10 @@ Result<std::unique_ptr<FbdevFramebuffer>> FbdevFramebuffer::open(const std::stri
 
     fb_var_screeninfo var{};
     fb_fix_screeninfo fix{};
-    if (::ioctl(fb->fd_, FBIOGET_VSCREENINFO, &var) != 0) return make_error(device_error(device, "FBIOGET_VSCREENINFO"));
-    if (::ioctl(fb->fd_, FBIOGET_FSCREENINFO, &fix) != 0) return make_error(device_error(device, "FBIOGET_FSCREENINFO"));
+    if (::ioctl(fb->fd_, FBIOGET_VSCREENINFO, &var) != 0)
+        return make_error(device_error(device, "FBIOGET_VSCREENINFO"));
+    if (::ioctl(fb->fd_, FBIOGET_FSCREENINFO, &fix) != 0)
+        return make_error(device_error(device, "FBIOGET_FSCREENINFO"));
     fb->original_var_ = var;
     if (fix.type != FB_TYPE_PACKED_PIXELS || (fix.visual != FB_VISUAL_TRUECOLOR && fix.visual != FB_VISUAL_DIRECTCOLOR))
         return make_error(device + ": not a packed-pixel true-colour framebuffer (type " + std::to_string(fix.type) +
@@ -58,16 +61,17 @@ Result<std::unique_ptr<FbdevFramebuffer>> FbdevFramebuffer::open(const std::stri
         want.xoffset = 0;
         want.yoffset = 0;
         want.activate = FB_ACTIVATE_NOW;
-        if (var.yres_virtual >= 2 * var.yres ||
-            ::ioctl(fb->fd_, FBIOPUT_VSCREENINFO, &want) == 0) {
+        if (var.yres_virtual >= 2 * var.yres || ::ioctl(fb->fd_, FBIOPUT_VSCREENINFO, &want) == 0) {
             fb->mode_changed_ = var.yres_virtual < 2 * var.yres;
         } else {
-            spdlog::info("display: {}: cannot set yres_virtual = {} ({}); drawing off screen and copying",
-                         device, 2 * var.yres, std::strerror(errno));
+            spdlog::info("display: {}: cannot set yres_virtual = {} ({}); drawing off screen and copying", device,
+                         2 * var.yres, std::strerror(errno));
         }
         // Drivers change what they like: read everything back.
-        if (::ioctl(fb->fd_, FBIOGET_VSCREENINFO, &var) != 0) return make_error(device_error(device, "FBIOGET_VSCREENINFO"));
-        if (::ioctl(fb->fd_, FBIOGET_FSCREENINFO, &fix) != 0) return make_error(device_error(device, "FBIOGET_FSCREENINFO"));
+        if (::ioctl(fb->fd_, FBIOGET_VSCREENINFO, &var) != 0)
+            return make_error(device_error(device, "FBIOGET_VSCREENINFO"));
+        if (::ioctl(fb->fd_, FBIOGET_FSCREENINFO, &fix) != 0)
+            return make_error(device_error(device, "FBIOGET_FSCREENINFO"));
         fb->double_buffered_ = var.yres_virtual >= 2 * var.yres &&
                                static_cast<std::size_t>(fix.line_length) * 2 * var.yres <= fix.smem_len;
     }
@@ -103,7 +107,8 @@ Result<std::unique_ptr<FbdevFramebuffer>> FbdevFramebuffer::open(const std::stri
         pan.xoffset = 0;
         pan.yoffset = 0;
         if (::ioctl(fb->fd_, FBIOPAN_DISPLAY, &pan) != 0) {
-            spdlog::info("display: {}: FBIOPAN_DISPLAY: {}; drawing off screen and copying", device, std::strerror(errno));
+            spdlog::info("display: {}: FBIOPAN_DISPLAY: {}; drawing off screen and copying", device,
+                         std::strerror(errno));
             fb->double_buffered_ = false;
         }
         fb->back_ = 1;
@@ -116,8 +121,8 @@ Result<std::unique_ptr<FbdevFramebuffer>> FbdevFramebuffer::open(const std::stri
         std::uint32_t crtc = 0;
         fb->vsync_supported_ = ::ioctl(fb->fd_, FBIO_WAITFORVSYNC, &crtc) == 0;
         if (!fb->vsync_supported_)
-            spdlog::info("display: {}: no FBIO_WAITFORVSYNC ({}); presenting without waiting for vertical blank", device,
-                         std::strerror(errno));
+            spdlog::info("display: {}: no FBIO_WAITFORVSYNC ({}); presenting without waiting for vertical blank",
+                         device, std::strerror(errno));
     }
     spdlog::info("display: {}: {}x{} {} ({} bpp, line {} bytes), {}", device, fb->width_, fb->height_,
                  pixel_format_name(fb->format_), 8 * fb->format_.bytes_per_pixel, fb->line_length_,
@@ -163,14 +168,16 @@ Result<void> FbdevFramebuffer::present(RowSpan changed) {
     present_start_ns_ = monotonic_ns();
     if (double_buffered_) {
         fb_var_screeninfo pan{};
-        if (::ioctl(fd_, FBIOGET_VSCREENINFO, &pan) != 0) return make_error(device_error(device_, "FBIOGET_VSCREENINFO"));
+        if (::ioctl(fd_, FBIOGET_VSCREENINFO, &pan) != 0)
+            return make_error(device_error(device_, "FBIOGET_VSCREENINFO"));
         pan.xoffset = 0;
         pan.yoffset = static_cast<std::uint32_t>(back_ * height_);
         if (::ioctl(fd_, FBIOPAN_DISPLAY, &pan) != 0) return make_error(device_error(device_, "FBIOPAN_DISPLAY"));
         // After the wait the old front half is off the screen and safe to draw into.
         if (vsync_supported_) {
             std::uint32_t crtc = 0;
-            if (::ioctl(fd_, FBIO_WAITFORVSYNC, &crtc) != 0) return make_error(device_error(device_, "FBIO_WAITFORVSYNC"));
+            if (::ioctl(fd_, FBIO_WAITFORVSYNC, &crtc) != 0)
+                return make_error(device_error(device_, "FBIO_WAITFORVSYNC"));
         }
         back_ = 1 - back_;
     } else {
@@ -178,7 +185,8 @@ Result<void> FbdevFramebuffer::present(RowSpan changed) {
         // never shows the video of a row without its overlay.
         if (vsync_supported_) {
             std::uint32_t crtc = 0;
-            if (::ioctl(fd_, FBIO_WAITFORVSYNC, &crtc) != 0) return make_error(device_error(device_, "FBIO_WAITFORVSYNC"));
+            if (::ioctl(fd_, FBIO_WAITFORVSYNC, &crtc) != 0)
+                return make_error(device_error(device_, "FBIO_WAITFORVSYNC"));
         }
         const int y0 = std::clamp(changed.begin, 0, height_), y1 = std::clamp(changed.end, 0, height_);
         if (y1 > y0)

@@ -151,9 +151,10 @@ Result<void> FileFramebuffer::present(RowSpan changed) {
             spdlog::warn("display: {} was cut to {} bytes by another process: written whole again", path_, st.st_size);
         }
         const auto trailer = make_trailer(width_, height_, line_length_, buffers_, format_);
-        written = pwrite_all(fd_, pixels_.data(), size_, 0) && pwrite_all(fd_, trailer.data(), kTrailerBytes, size_)
-                      ? Result<void>()
-                      : Result<void>(make_error(path_ + ": cannot write the framebuffer file: " + std::strerror(errno)));
+        written =
+            pwrite_all(fd_, pixels_.data(), size_, 0) && pwrite_all(fd_, trailer.data(), kTrailerBytes, size_)
+                ? Result<void>()
+                : Result<void>(make_error(path_ + ": cannot write the framebuffer file: " + std::strerror(errno)));
     } else {
         const int begin = std::max(0, changed.begin);
         const int end = std::min(height_, changed.end);

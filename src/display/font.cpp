@@ -66,10 +66,14 @@ char32_t next_code_point(std::string_view s, std::size_t& i) {
     if (b0 < 0x80) return b0;
     int extra = 0;
     char32_t cp = 0;
-    if ((b0 & 0xE0) == 0xC0) extra = 1, cp = b0 & 0x1F;
-    else if ((b0 & 0xF0) == 0xE0) extra = 2, cp = b0 & 0x0F;
-    else if ((b0 & 0xF8) == 0xF0) extra = 3, cp = b0 & 0x07;
-    else return 0xFFFD;
+    if ((b0 & 0xE0) == 0xC0)
+        extra = 1, cp = b0 & 0x1F;
+    else if ((b0 & 0xF0) == 0xE0)
+        extra = 2, cp = b0 & 0x0F;
+    else if ((b0 & 0xF8) == 0xF0)
+        extra = 3, cp = b0 & 0x07;
+    else
+        return 0xFFFD;
     for (int k = 0; k < extra; ++k) {
         if (i >= s.size() || (static_cast<unsigned char>(s[i]) & 0xC0) != 0x80) return 0xFFFD;
         cp = (cp << 6) | (static_cast<unsigned char>(s[i++]) & 0x3F);
@@ -128,8 +132,10 @@ Result<Font> Font::load_psf(const std::string& path) {
                 const unsigned v = d[p] | d[p + 1] << 8;
                 p += 2;
                 if (v == 0xFFFF) break;
-                if (v == 0xFFFE) in_sequence = true;
-                else if (!in_sequence && v < 256 && font.latin1_[v] == 0xFFFF) font.latin1_[v] = static_cast<std::uint16_t>(g);
+                if (v == 0xFFFE)
+                    in_sequence = true;
+                else if (!in_sequence && v < 256 && font.latin1_[v] == 0xFFFF)
+                    font.latin1_[v] = static_cast<std::uint16_t>(g);
             }
         }
     } else {
@@ -148,7 +154,8 @@ Result<Font> Font::load_psf(const std::string& path) {
                     continue;
                 }
                 const char32_t cp = next_code_point(s, p);
-                if (!in_sequence && cp < 256 && font.latin1_[cp] == 0xFFFF) font.latin1_[cp] = static_cast<std::uint16_t>(g);
+                if (!in_sequence && cp < 256 && font.latin1_[cp] == 0xFFFF)
+                    font.latin1_[cp] = static_cast<std::uint16_t>(g);
             }
         }
     }
@@ -232,9 +239,9 @@ int draw_text(Canvas& canvas, const Font& font, int x, int y, std::string_view u
             if (style.has_outline)
                 for (int gy = -1; gy <= h; ++gy)
                     for (int gx = -1; gx <= w; ++gx)
-                        if (!bit(gx, gy) && (bit(gx - 1, gy) || bit(gx + 1, gy) || bit(gx, gy - 1) || bit(gx, gy + 1) ||
-                                             bit(gx - 1, gy - 1) || bit(gx + 1, gy + 1) || bit(gx - 1, gy + 1) ||
-                                             bit(gx + 1, gy - 1)))
+                        if (!bit(gx, gy) &&
+                            (bit(gx - 1, gy) || bit(gx + 1, gy) || bit(gx, gy - 1) || bit(gx, gy + 1) ||
+                             bit(gx - 1, gy - 1) || bit(gx + 1, gy + 1) || bit(gx - 1, gy + 1) || bit(gx + 1, gy - 1)))
                             canvas.put(x + gx, y + gy, style.outline);
             canvas.fill_mask(x, y, g, bpr, w, h, style.foreground);
         }

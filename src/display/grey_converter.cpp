@@ -146,8 +146,10 @@ void GreyConverter::convert_scaled(const std::uint8_t* grey, std::uint8_t* out, 
     const int bpp = format_.bytes_per_pixel;
     for (int j = 0; j < n; ++j) {
         const std::uint32_t v = lut_[grey[u]];
-        if (bpp == 4) std::memcpy(out + 4 * j, &v, 4);
-        else store_pixel(out + static_cast<std::ptrdiff_t>(j) * bpp, bpp, v);
+        if (bpp == 4)
+            std::memcpy(out + 4 * j, &v, 4);
+        else
+            store_pixel(out + static_cast<std::ptrdiff_t>(j) * bpp, bpp, v);
         if (++phase == scale) {
             phase = 0;
             ++u;

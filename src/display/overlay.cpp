@@ -159,8 +159,8 @@ void draw_wireframe(Canvas& canvas, const OverlayLayout& layout, const CameraMod
     }
 }
 
-static void draw_caption(Canvas& canvas, const OverlayLayout& layout, const AidParams& aid, Point2 centre, const char* text,
-                  const Font& font) {
+static void draw_caption(Canvas& canvas, const OverlayLayout& layout, const AidParams& aid, Point2 centre,
+                         const char* text, const Font& font) {
     if (!layout.reticles_beside_video) return;
     TextStyle style;
     style.foreground = canvas.pack(aid_colour::kTextDim);
@@ -227,9 +227,12 @@ void draw_translation_reticle(Canvas& canvas, const OverlayLayout& layout, const
     const char* label = "";
     if (error) {
         const double z = error->translation_mm.z();
-        if (std::abs(z) <= aid.tolerance_mm) ref = aid_colour::kWithin, label = "Z ok";
-        else if (z > 0.0) ref = aid_colour::kDepthForward, label = "Z+ move in";
-        else ref = aid_colour::kDepthBack, label = "Z- back off";
+        if (std::abs(z) <= aid.tolerance_mm)
+            ref = aid_colour::kWithin, label = "Z ok";
+        else if (z > 0.0)
+            ref = aid_colour::kDepthForward, label = "Z+ move in";
+        else
+            ref = aid_colour::kDepthBack, label = "Z- back off";
     }
     // The fixed reference crosshair, its colour the sign of the depth error.
     const std::uint32_t rc = canvas.pack(ref);

@@ -16,8 +16,10 @@ struct NamedFormat {
     const char* name;
     PixelFormat (*make)();
 };
-constexpr NamedFormat kFormats[] = {{"rgb565", pixel_format_rgb565},     {"rgb888", pixel_format_rgb888},
-                                    {"bgr888", pixel_format_bgr888},     {"xrgb8888", pixel_format_xrgb8888},
+constexpr NamedFormat kFormats[] = {{"rgb565", pixel_format_rgb565},
+                                    {"rgb888", pixel_format_rgb888},
+                                    {"bgr888", pixel_format_bgr888},
+                                    {"xrgb8888", pixel_format_xrgb8888},
                                     {"xbgr8888", pixel_format_xbgr8888}};
 
 std::uint32_t field_bits(ColourField f, std::uint8_t v) {

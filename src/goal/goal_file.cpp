@@ -123,7 +123,8 @@ struct GoalReader {
         if (failed()) return nullptr;
         const toml::node* n = root.get(key);
         if (!n || !n->is_table()) {
-            fail(n ? line_of(*n) : 1, key, n ? "expected a table" : "missing: the goal must say its " + std::string(key));
+            fail(n ? line_of(*n) : 1, key,
+                 n ? "expected a table" : "missing: the goal must say its " + std::string(key));
             return nullptr;
         }
         return n->as_table();
@@ -240,13 +241,14 @@ Result<Goal> parse_goal(const std::string& text, const std::string& file) {
     try {
         root = toml::parse(text, file);
     } catch (const toml::parse_error& e) {
-        return make_error(file + ":" + std::to_string(e.source().begin.line) + ": not a valid goal file: " +
-                          std::string(e.description()));
+        return make_error(file + ":" + std::to_string(e.source().begin.line) +
+                          ": not a valid goal file: " + std::string(e.description()));
     }
     GoalReader r{file, std::nullopt};
     for (auto&& [key, node] : root) {
         const std::string k(key.str());
-        if (k != "teleaid_goal" && k != "name" && k != "time" && k != "T_camera_target" && k != "camera" && k != "target")
+        if (k != "teleaid_goal" && k != "name" && k != "time" && k != "T_camera_target" && k != "camera" &&
+            k != "target")
             r.fail(line_of(node), k, "unknown key in a goal file");
     }
     const toml::node* version = root.get("teleaid_goal");
@@ -292,8 +294,7 @@ Result<Goal> parse_goal_for(const std::string& text, const std::string& file, co
     toml::table root;
     try {
         root = toml::parse(text, file);
-    } catch (const toml::parse_error&) {
-    }
+    } catch (const toml::parse_error&) {}
     const auto at = [&](const char* section, const char* key) {
         const toml::node* n = root.at_path(std::string(section) + "." + key).node();
         return file + ":" + std::to_string(n ? line_of(*n) : 1) + ": ";
@@ -304,7 +305,8 @@ Result<Goal> parse_goal_for(const std::string& text, const std::string& file, co
                           " in the config: the goal was taken with another " + section + "; goal not used");
     };
     const CameraModel& c = g.camera;
-    if (c.width != camera.width) return differs("camera", "width", std::to_string(c.width), std::to_string(camera.width));
+    if (c.width != camera.width)
+        return differs("camera", "width", std::to_string(c.width), std::to_string(camera.width));
     if (c.height != camera.height)
         return differs("camera", "height", std::to_string(c.height), std::to_string(camera.height));
     const std::pair<const char*, std::pair<double, double>> fields[] = {

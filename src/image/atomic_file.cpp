@@ -36,7 +36,8 @@ Result<void> write_file_atomically(const std::string& path, std::string_view con
     const std::string dir = slash == std::string::npos ? "." : (slash == 0 ? "/" : path.substr(0, slash));
     const std::string base = slash == std::string::npos ? path : path.substr(slash + 1);
     if (base.empty()) return make_error(path + ": not a file name");
-    const std::string tmp = (slash == std::string::npos ? std::string() : path.substr(0, slash + 1)) + "." + base + ".tmp";
+    const std::string tmp =
+        (slash == std::string::npos ? std::string() : path.substr(0, slash + 1)) + "." + base + ".tmp";
 
     const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC | O_NOFOLLOW, 0644);
     if (fd < 0) return make_error(failure(tmp, "cannot create", errno));
@@ -78,8 +79,6 @@ Result<void> write_file_atomically(const std::string& path, std::string_view con
     return {};
 }
 
-Result<std::string> read_whole_file(const std::string& path) {
-    return read_input_file(path, 1u << 20, "file");
-}
+Result<std::string> read_whole_file(const std::string& path) { return read_input_file(path, 1u << 20, "file"); }
 
 }  // namespace teleaid

@@ -123,8 +123,7 @@ void fill_rect(RgbImage& image, long long x0, long long y0, long long x1, long l
 }
 
 // Liang–Barsky: clips the segment to [lo_x, hi_x] × [lo_y, hi_y]; false if nothing is left.
-bool clip_segment(double& x0, double& y0, double& x1, double& y1, double lo_x, double lo_y, double hi_x,
-                  double hi_y) {
+bool clip_segment(double& x0, double& y0, double& x1, double& y1, double lo_x, double lo_y, double hi_x, double hi_y) {
     const double dx = x1 - x0, dy = y1 - y0;
     double t0 = 0.0, t1 = 1.0;
     const double p[4] = {-dx, dx, -dy, dy};
@@ -165,8 +164,7 @@ void draw_line(RgbImage& image, double x0, double y0, double x1, double y1, Rgb 
     // line; clipping to the image grown by that margin keeps every visible pixel and bounds
     // the loop by the image size however far away the endpoints are.
     const double margin = thickness / 2 + 1;
-    if (!clip_segment(x0, y0, x1, y1, -margin, -margin, image.width - 1 + margin, image.height - 1 + margin))
-        return;
+    if (!clip_segment(x0, y0, x1, y1, -margin, -margin, image.width - 1 + margin, image.height - 1 + margin)) return;
     const int lo = -(thickness - 1) / 2, hi = thickness / 2;
     const double dx = x1 - x0, dy = y1 - y0;
     const int steps = static_cast<int>(std::ceil(std::max(std::abs(dx), std::abs(dy))));
@@ -190,8 +188,7 @@ void draw_cross(RgbImage& image, double x, double y, int half_size, Rgb colour) 
 }
 
 void draw_circle(RgbImage& image, double cx, double cy, double radius, Rgb colour) {
-    if (image.empty() || !std::isfinite(cx) || !std::isfinite(cy) || !std::isfinite(radius) || radius < 0.0)
-        return;
+    if (image.empty() || !std::isfinite(cx) || !std::isfinite(cy) || !std::isfinite(radius) || radius < 0.0) return;
     // Row by row: the pixels of a row whose centres lie in the annulus r ± 0.5 form one run
     // (where the row misses the inner disk) or two. Cost is bounded by the image, not r.
     const double ro = radius + 0.5, ri = radius - 0.5;

@@ -14,9 +14,7 @@ namespace teleaid {
 namespace {
 
 // Netpbm whitespace: blanks, TABs, CRs, LFs, VTs and FFs.
-bool is_pnm_space(char c) {
-    return c == ' ' || c == '\t' || c == '\r' || c == '\n' || c == '\v' || c == '\f';
-}
+bool is_pnm_space(char c) { return c == ' ' || c == '\t' || c == '\r' || c == '\n' || c == '\v' || c == '\f'; }
 
 // Header fields are separated by whitespace and '#' comments (to end of line).
 void skip_space_and_comments(std::string_view bytes, std::size_t& pos) {

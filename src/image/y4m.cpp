@@ -5,8 +5,8 @@
 #include <cstring>
 #include <string_view>
 
-#include "teleaid/image/pgm.hpp"  // kMaxImagePixels
 #include "teleaid/image/input_file.hpp"
+#include "teleaid/image/pgm.hpp"  // kMaxImagePixels
 
 namespace teleaid {
 namespace {
@@ -109,8 +109,7 @@ Result<Y4mHeader> parse_y4m_header(const std::string& line, const std::string& n
                 if (!parse_positive(val, w)) return make_error(name + ": bad Y4M width '" + std::string(tok) + "'");
                 break;
             case 'H':
-                if (!parse_positive(val, hgt))
-                    return make_error(name + ": bad Y4M height '" + std::string(tok) + "'");
+                if (!parse_positive(val, hgt)) return make_error(name + ": bad Y4M height '" + std::string(tok) + "'");
                 break;
             case 'F': {
                 long long num = 0, den = 0;
@@ -120,9 +119,7 @@ Result<Y4mHeader> parse_y4m_header(const std::string& line, const std::string& n
                 h.fps_den = static_cast<int>(den);
                 break;
             }
-            case 'C':
-                colorspace = std::string(val);
-                break;
+            case 'C': colorspace = std::string(val); break;
             default:
                 // I (interlacing), A (aspect), X (extensions) and anything unknown: not needed
                 // to find the luma plane.
@@ -180,24 +177,22 @@ Result<std::unique_ptr<Y4mReader>> Y4mReader::open(const std::string& path) {
 Result<bool> Y4mReader::read_frame(MutableImageView luma, std::uint8_t* chroma) {
     const std::string where = path_ + ": frame " + std::to_string(frames_read_);
     if (chroma && !is_420_or_mono())
-        return make_error(path_ + ": colour space '" + header_.colorspace + "': only 4:2:0 and mono are shown in colour");
+        return make_error(path_ + ": colour space '" + header_.colorspace +
+                          "': only 4:2:0 and mono are shown in colour");
     if (luma.data == nullptr || luma.width != header_.width || luma.height != header_.height ||
         luma.stride < luma.width)
-        return make_error(where + ": luma buffer " + std::to_string(luma.width) + "x" +
-                          std::to_string(luma.height) + " does not match the stream's " +
-                          std::to_string(header_.width) + "x" + std::to_string(header_.height));
+        return make_error(where + ": luma buffer " + std::to_string(luma.width) + "x" + std::to_string(luma.height) +
+                          " does not match the stream's " + std::to_string(header_.width) + "x" +
+                          std::to_string(header_.height));
 
     std::string line;
     switch (read_line(file_, line)) {
         case LineRead::eof_at_start:
             if (std::ferror(file_)) return make_error(where + ": read error");
             return false;
-        case LineRead::eof_inside:
-            return make_error(where + ": truncated FRAME header");
-        case LineRead::too_long:
-            return make_error(where + ": bad FRAME marker (line too long)");
-        case LineRead::ok:
-            break;
+        case LineRead::eof_inside: return make_error(where + ": truncated FRAME header");
+        case LineRead::too_long: return make_error(where + ": bad FRAME marker (line too long)");
+        case LineRead::ok: break;
     }
     if (line.compare(0, 5, "FRAME") != 0 || (line.size() > 5 && line[5] != ' '))
         return make_error(where + ": bad FRAME marker");
@@ -217,8 +212,10 @@ Result<bool> Y4mReader::read_frame(MutableImageView luma, std::uint8_t* chroma) 
     // Chroma is read rather than seeked over, so a frame cut short inside chroma is caught
     // and pipes work.
     if (chroma && got == w * static_cast<std::size_t>(header_.height)) {
-        if (header_.chroma_bytes == 0) std::memset(chroma, 128, chroma_420_bytes());
-        else got += std::fread(chroma, 1, header_.chroma_bytes, file_);
+        if (header_.chroma_bytes == 0)
+            std::memset(chroma, 128, chroma_420_bytes());
+        else
+            got += std::fread(chroma, 1, header_.chroma_bytes, file_);
     } else if (got == w * static_cast<std::size_t>(header_.height)) {
         std::size_t left = header_.chroma_bytes;
         while (left > 0) {
@@ -264,8 +261,7 @@ Y4mWriter::~Y4mWriter() {
 
 Result<std::unique_ptr<Y4mWriter>> Y4mWriter::create(const std::string& path, int width, int height, int fps_num,
                                                      int fps_den, Chroma chroma) {
-    if (width <= 0 || height <= 0 ||
-        static_cast<long long>(width) * static_cast<long long>(height) > kMaxImagePixels)
+    if (width <= 0 || height <= 0 || static_cast<long long>(width) * static_cast<long long>(height) > kMaxImagePixels)
         return make_error(path + ": bad Y4M frame size " + std::to_string(width) + "x" + std::to_string(height));
     // A reader's "unknown" rate (0) is written as 30:1: players need some F token.
     if (fps_num == 0) {
@@ -308,8 +304,7 @@ Result<void> Y4mWriter::write_frame(ImageView luma) {
     if (chroma_ != Chroma::kMono) return make_error(path_ + ": a 4:2:0 stream takes whole frames (write_frame_planes)");
     if (luma.data == nullptr || luma.width != width_ || luma.height != height_)
         return make_error(path_ + ": frame " + std::to_string(luma.width) + "x" + std::to_string(luma.height) +
-                          " does not match the stream's " + std::to_string(width_) + "x" +
-                          std::to_string(height_));
+                          " does not match the stream's " + std::to_string(width_) + "x" + std::to_string(height_));
     bool ok = std::fputs("FRAME\n", file_) >= 0;
     const auto w = static_cast<std::size_t>(width_);
     for (int y = 0; ok && y < height_; ++y) ok = std::fwrite(luma.row(y), 1, w, file_) == w;
@@ -324,7 +319,8 @@ Result<void> Y4mWriter::close() {
     const std::string err = flushed ? std::string() : errno_text();
     const bool closed = std::fclose(file_) == 0;
     file_ = nullptr;
-    if (!flushed || !closed) return make_error(path_ + ": write failed on close: " + (err.empty() ? errno_text() : err));
+    if (!flushed || !closed)
+        return make_error(path_ + ": write failed on close: " + (err.empty() ? errno_text() : err));
     return {};
 }
 

@@ -76,8 +76,7 @@ Result<ButtonMap> ButtonMap::from_bindings(const std::vector<ButtonBinding>& bin
         }
         if (r.long_key && !r.long_command)
             return make_error(where(b, i) + ": long_key '" + b.long_key + "' given without a long_command");
-        if (r.line.empty() && !r.key && !r.long_key)
-            return make_error(where(b, i) + ": needs a line or a key");
+        if (r.line.empty() && !r.key && !r.long_key) return make_error(where(b, i) + ": needs a line or a key");
         for (std::size_t j = 0; j < map.bindings_.size(); ++j) {
             const ResolvedBinding& o = map.bindings_[j];
             if (!r.line.empty() && o.line == r.line)
@@ -87,8 +86,7 @@ Result<ButtonMap> ButtonMap::from_bindings(const std::vector<ButtonBinding>& bin
                     return make_error(where(b, i) + ": key '" + key_to_string(*k) + "' is already bound by " +
                                       where(bindings[j], j));
         }
-        if (r.key && r.key == r.long_key)
-            return make_error(where(b, i) + ": key and long_key are the same");
+        if (r.key && r.key == r.long_key) return make_error(where(b, i) + ": key and long_key are the same");
         map.bindings_.push_back(std::move(r));
     }
     return map;

@@ -6,11 +6,26 @@ namespace teleaid {
 namespace {
 
 constexpr std::array<std::string_view, static_cast<std::size_t>(Command::kCount)> kNames = {
-    "toggle_crosshairs",   "toggle_wireframe",      "toggle_orientation_reticle", "toggle_orientation_text",
-    "toggle_translation_reticle", "toggle_translation_text", "toggle_tracking", "set_goal_to_current",
-    "save_goal",           "load_goal",             "set_goal_to_object",        "next_goal",
-    "clear_goal",          "contrast_up",           "contrast_down",             "min_contrast_up",
-    "min_contrast_down",   "snapshot",              "trial_start",               "trial_done",
+    "toggle_crosshairs",
+    "toggle_wireframe",
+    "toggle_orientation_reticle",
+    "toggle_orientation_text",
+    "toggle_translation_reticle",
+    "toggle_translation_text",
+    "toggle_tracking",
+    "set_goal_to_current",
+    "save_goal",
+    "load_goal",
+    "set_goal_to_object",
+    "next_goal",
+    "clear_goal",
+    "contrast_up",
+    "contrast_down",
+    "min_contrast_up",
+    "min_contrast_down",
+    "snapshot",
+    "trial_start",
+    "trial_done",
 };
 
 }  // namespace

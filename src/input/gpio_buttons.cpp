@@ -41,9 +41,7 @@ bool all_digits(const std::string& s) {
     return !s.empty() && std::all_of(s.begin(), s.end(), [](char c) { return c >= '0' && c <= '9'; });
 }
 
-std::int64_t to_ns(const timespec& ts) {
-    return static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
-}
+std::int64_t to_ns(const timespec& ts) { return static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec; }
 
 }  // namespace
 
@@ -109,8 +107,7 @@ Result<void> GpioButtons::request_line(Line& l) {
         line = ::gpiod_chip_get_line(chip_, static_cast<unsigned int>(offset));
     } else {
         line = ::gpiod_chip_find_line(chip_, l.name.c_str());
-        if (!line && (errno == 0 || errno == ENOENT))
-            return make_error(where + ": no line of that name on the chip");
+        if (!line && (errno == 0 || errno == ENOENT)) return make_error(where + ": no line of that name on the chip");
     }
     if (!line) return make_error(where + ": " + std::strerror(errno));
 
@@ -215,9 +212,10 @@ Result<WaitStatus> GpioButtons::wait(int timeout_ms, std::vector<CommandEvent>& 
                                         : now + static_cast<std::int64_t>(timeout_ms) * 1'000'000;
     if (const auto d = debouncer_.next_deadline_ns()) until = std::min(until, *d);
     if (retry_interval_ns_) until = std::min(until, next_retry_ns_);
-    const int poll_ms = until == std::numeric_limits<std::int64_t>::max()
-                            ? -1
-                            : static_cast<int>(std::clamp<std::int64_t>((until - now + 999'999) / 1'000'000, 0, 1 << 30));
+    const int poll_ms =
+        until == std::numeric_limits<std::int64_t>::max()
+            ? -1
+            : static_cast<int>(std::clamp<std::int64_t>((until - now + 999'999) / 1'000'000, 0, 1 << 30));
 
     pollfd fds[1 + 64];
     int nfds = 0;
@@ -244,12 +242,13 @@ Result<WaitStatus> GpioButtons::wait(int timeout_ms, std::vector<CommandEvent>& 
         const short revents = fds[fi++].revents;
         if (!revents) continue;
         gpiod_line_event events[kEventsPerRead];
-        const int n = (revents & (POLLIN | POLLPRI)) ? ::gpiod_line_event_read_multiple(l.handle, events, kEventsPerRead)
-                                                     : -1;
+        const int n =
+            (revents & (POLLIN | POLLPRI)) ? ::gpiod_line_event_read_multiple(l.handle, events, kEventsPerRead) : -1;
         if (n < 0) {
             const int err = (revents & (POLLERR | POLLHUP)) && !(revents & POLLIN) ? ENODEV : errno;
             if (err == EINTR || err == EAGAIN) continue;
-            l.problem = "GPIO " + options_.chip + " line '" + l.name + "': reading events failed: " + std::strerror(err);
+            l.problem =
+                "GPIO " + options_.chip + " line '" + l.name + "': reading events failed: " + std::strerror(err);
             failures += (failures.empty() ? "" : "; ") + l.problem;
             release_line(l);
             continue;
@@ -267,7 +266,8 @@ Result<WaitStatus> GpioButtons::wait(int timeout_ms, std::vector<CommandEvent>& 
     // Lines were read one after the other: merge their edges by time (insertion sort: stable,
     // allocation-free, a few edges).
     for (std::size_t i = 1; i < edges_.size(); ++i)
-        for (std::size_t j = i; j > 0 && edges_[j].time_ns < edges_[j - 1].time_ns; --j) std::swap(edges_[j], edges_[j - 1]);
+        for (std::size_t j = i; j > 0 && edges_[j].time_ns < edges_[j - 1].time_ns; --j)
+            std::swap(edges_[j], edges_[j - 1]);
     const std::size_t before = out.size();
     presses_.clear();
     for (const RawEdge& e : edges_) debouncer_.feed(e, presses_);

@@ -38,8 +38,7 @@ Result<void> KeyboardInput::start() {
     }
     eof_ = false;
     if (::isatty(fd_)) {
-        if (::tcgetattr(fd_, &saved_) != 0)
-            return make_error(describe() + ": tcgetattr: " + std::strerror(errno));
+        if (::tcgetattr(fd_, &saved_) != 0) return make_error(describe() + ": tcgetattr: " + std::strerror(errno));
         termios raw = saved_;
         // Keys one by one, not echoed; ISIG stays so Ctrl-C still stops the program.
         raw.c_lflag &= ~static_cast<tcflag_t>(ICANON | ECHO | ECHONL | IEXTEN);

@@ -25,8 +25,7 @@ bool parse_int(const std::string& s, long long& out) {
     return ec == std::errc() && p == end;
 }
 
-Result<std::vector<ScriptEvent>> parse_script(const std::string& text, const std::string& name,
-                                              const ButtonMap& map) {
+Result<std::vector<ScriptEvent>> parse_script(const std::string& text, const std::string& name, const ButtonMap& map) {
     std::vector<ScriptEvent> events;
     std::istringstream in(text);
     std::string raw;
@@ -54,7 +53,8 @@ Result<std::vector<ScriptEvent>> parse_script(const std::string& text, const std
         ScriptEvent e;
         e.time_ms = t;
         if (w.size() >= 2 && w[1] == "press") {
-            if (w.size() < 3 || w.size() > 4) return make_error(at + "expected '<time_ms> press <line> [<duration_ms>]'");
+            if (w.size() < 3 || w.size() > 4)
+                return make_error(at + "expected '<time_ms> press <line> [<duration_ms>]'");
             auto li = line_index(w[2]);
             if (!li) return li.error();
             long long duration = 100;
@@ -90,8 +90,9 @@ Result<std::vector<ScriptEvent>> parse_script(const std::string& text, const std
             e.active = w[2] == "1";
             events.push_back(e);
         } else {
-            return make_error(at + "expected '<time_ms> press <line> [<ms>]', '<time_ms> <line> 0|1', "
-                                   "'<time_ms> key <key>' or '<time_ms> command <name>'");
+            return make_error(at +
+                              "expected '<time_ms> press <line> [<ms>]', '<time_ms> <line> 0|1', "
+                              "'<time_ms> key <key>' or '<time_ms> command <name>'");
         }
     }
     // By time, keeping the file's order among equal times (index as the tie-break: std::sort
@@ -158,9 +159,7 @@ void ScriptedInput::emit_presses(std::vector<CommandEvent>& out) {
 void ScriptedInput::take(const ScriptEvent& e, std::vector<CommandEvent>& out) {
     const std::int64_t t = event_time_ns(e);
     switch (e.kind) {
-        case ScriptEvent::Kind::kEdge:
-            debouncer_.feed({e.line, e.active, t}, presses_);
-            break;
+        case ScriptEvent::Kind::kEdge: debouncer_.feed({e.line, e.active, t}, presses_); break;
         case ScriptEvent::Kind::kKey:
             debouncer_.advance(t, presses_);
             emit_presses(out);

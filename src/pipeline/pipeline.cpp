@@ -12,15 +12,15 @@
 namespace teleaid {
 namespace {
 
-constexpr int kGrabTimeoutMs = 5;  // how often capture gives returned buffers back when no frame comes
+constexpr int kGrabTimeoutMs = 5;                   // how often capture gives returned buffers back when no frame comes
 constexpr std::int64_t kIdleAfterNs = 250'000'000;  // no frame this long: the sinks are told (camera stalled)
 constexpr std::size_t kCommandSlots = 64;
 constexpr std::size_t kHousekeepingSlots = 16;
 
 }  // namespace
 
-Pipeline::Pipeline(Source& source, VisionStage& vision, std::span<FrameSink* const> sinks,
-                   const PipelineParams& params, Mode mode, VisionObserver* observer)
+Pipeline::Pipeline(Source& source, VisionStage& vision, std::span<FrameSink* const> sinks, const PipelineParams& params,
+                   Mode mode, VisionObserver* observer)
     : source_(source),
       vision_(vision),
       sinks_(sinks.begin(), sinks.end()),
@@ -197,7 +197,8 @@ void Pipeline::capture_loop() {
             case GrabStatus::kTimeout: continue;
             case GrabStatus::kStarved:
                 // Every buffer is out: wait for one to come back.
-                if (held_.load(std::memory_order_relaxed) > 0) capture_bell_.value.wait(bell, std::memory_order_acquire);
+                if (held_.load(std::memory_order_relaxed) > 0)
+                    capture_bell_.value.wait(bell, std::memory_order_acquire);
                 continue;
             case GrabStatus::kEnd: end_of_stream(); return;
             case GrabStatus::kFrame: break;
@@ -280,8 +281,8 @@ void Pipeline::vision_loop() {
         capture_bell_.ring();
         frame.times.vision_start_ns = monotonic_ns();
         // Testing: a slow or stalled vision step, in slices so that stop() still gets through.
-        for (int left = vision_delay_us_.load(std::memory_order_relaxed); left > 0 && !stop_.load(std::memory_order_acquire);
-             left -= 10'000)
+        for (int left = vision_delay_us_.load(std::memory_order_relaxed);
+             left > 0 && !stop_.load(std::memory_order_acquire); left -= 10'000)
             std::this_thread::sleep_for(std::chrono::microseconds(std::min(left, 10'000)));
         out.frame = frame;
         vision_.process(out.frame, out.aid);
@@ -356,7 +357,8 @@ void Pipeline::display_loop() {
         s.aid.camera_ok = true;
         for (FrameSink* sink : sinks_) {
             if (const Result<void> r = sink->consume(s.frame, s.aid); !r.ok()) {
-                if (sink_errors_.fetch_add(1, std::memory_order_relaxed) == 0) spdlog::error("display: {}", r.message());
+                if (sink_errors_.fetch_add(1, std::memory_order_relaxed) == 0)
+                    spdlog::error("display: {}", r.message());
             }
         }
         const std::int64_t shown = s.frame.times.shown_ns ? s.frame.times.shown_ns : monotonic_ns();

@@ -19,7 +19,9 @@ constexpr const char* kWaitingSign = "WAITING FOR SCENE CAMERA";
 // source knows its buffer count only once started, and a driver may give more than asked
 // (VIDEO_MAX_FRAME is 64).
 constexpr int kMaxSourceBuffers = 64;
-std::size_t ring_capacity(const Source& s) { return static_cast<std::size_t>(std::max(s.buffer_count(), kMaxSourceBuffers) + 2); }
+std::size_t ring_capacity(const Source& s) {
+    return static_cast<std::size_t>(std::max(s.buffer_count(), kMaxSourceBuffers) + 2);
+}
 
 }  // namespace
 
@@ -118,7 +120,8 @@ void SceneCapture::loop() {
             case GrabStatus::kEnd: ended_.store(true, std::memory_order_release); break;
             case GrabStatus::kFrame:
                 if (frame.colour.empty())
-                    frame.colour = YCbCrView::mono(frame.luma.data, frame.luma.width, frame.luma.height, frame.luma.stride);
+                    frame.colour =
+                        YCbCrView::mono(frame.luma.data, frame.luma.width, frame.luma.height, frame.luma.stride);
                 frames_.fetch_add(1, std::memory_order_relaxed);
                 // The ring holds every buffer, so this fails only if the source has more than it says.
                 if (!to_display_.try_push(frame)) source_->release(frame);
@@ -144,16 +147,19 @@ SceneShown SceneCapture::newest(std::int64_t now_ns) {
     const bool failed = failed_.load(std::memory_order_acquire);
     const bool ended = ended_.load(std::memory_order_acquire);
     const std::int64_t silent_ns = now_ns - last_new_ns_;
-    const bool stalled = !ended && options_.stall_ms > 0 && silent_ns > static_cast<std::int64_t>(options_.stall_ms) * 1'000'000;
+    const bool stalled =
+        !ended && options_.stall_ms > 0 && silent_ns > static_cast<std::int64_t>(options_.stall_ms) * 1'000'000;
     const bool lost = failed || stalled;
     if (lost != lost_) {
         if (!lost)
             spdlog::info("scene camera {}: back after {:.1f} s", name_, static_cast<double>(gap_ns) * 1e-9);
         else if (failed)
-            spdlog::warn("scene camera {}: {} (the scene area says so; the wrist view and the aid go on)", name_, failure_);
+            spdlog::warn("scene camera {}: {} (the scene area says so; the wrist view and the aid go on)", name_,
+                         failure_);
         else
-            spdlog::warn("scene camera {}: no picture for {} ms (the scene area says so; the wrist view and the aid go on)",
-                         name_, options_.stall_ms);
+            spdlog::warn(
+                "scene camera {}: no picture for {} ms (the scene area says so; the wrist view and the aid go on)",
+                name_, options_.stall_ms);
         lost_ = lost;
         lost_shown_.store(lost, std::memory_order_relaxed);
     }

@@ -39,8 +39,8 @@ Result<void> parse_state(const std::string& text, const std::string& file, Opera
     try {
         root = toml::parse(text, file);
     } catch (const toml::parse_error& e) {
-        return make_error(file + ":" + std::to_string(e.source().begin.line) + ": not a valid state file: " +
-                          std::string(e.description()));
+        return make_error(file + ":" + std::to_string(e.source().begin.line) +
+                          ": not a valid state file: " + std::string(e.description()));
     }
     OperatorState s = state;
     // Every key the file may hold: section, key, and where it goes (a flag or a bounded integer).
@@ -83,8 +83,8 @@ Result<void> parse_state(const std::string& text, const std::string& file, Opera
             } else {
                 const auto* i = v.as_integer();
                 if (!i || i->get() < key->lo || i->get() > key->hi)
-                    return err(v, full, "expected an integer in " + std::to_string(key->lo) + ".." +
-                                            std::to_string(key->hi));
+                    return err(v, full,
+                               "expected an integer in " + std::to_string(key->lo) + ".." + std::to_string(key->hi));
                 *key->integer = static_cast<int>(i->get());
             }
         }

@@ -23,7 +23,8 @@ std::string trial_name(const ScheduledTrial& t) {
 std::string recorded_trial_csv_line(const RecordedTrial& t) {
     char extra[200];
     std::snprintf(extra, sizeof extra, ",%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%d", t.translation_cm.x(), t.translation_cm.y(),
-                  t.translation_cm.z(), t.rotation_deg.pitch, t.rotation_deg.yaw, t.rotation_deg.roll, t.frames_averaged);
+                  t.translation_cm.z(), t.rotation_deg.pitch, t.rotation_deg.yaw, t.rotation_deg.roll,
+                  t.frames_averaged);
     return trial_csv_line(t.result) + extra;
 }
 
@@ -40,8 +41,9 @@ std::int64_t TrialRecorder::frame_time(const CapturedFrame& frame) const {
 
 void TrialRecorder::command(const CommandEvent& event) {
     // Kept in time order (stable: two presses at one time stamp keep their order).
-    const auto at = std::upper_bound(pending_.begin(), pending_.end(), event,
-                                     [](const CommandEvent& a, const CommandEvent& b) { return a.time_ns < b.time_ns; });
+    const auto at =
+        std::upper_bound(pending_.begin(), pending_.end(), event,
+                         [](const CommandEvent& a, const CommandEvent& b) { return a.time_ns < b.time_ns; });
     pending_.insert(at, event);
 }
 
@@ -82,7 +84,8 @@ void TrialRecorder::apply(const CommandEvent& event) {
     const std::size_t total = params_.schedule.size();
     if (event.command == Command::kTrialStart) {
         if (next_ >= total) {
-            emit(TrialEvent::Kind::kRefused, "trial_start: all " + std::to_string(total) + " scheduled trials are recorded");
+            emit(TrialEvent::Kind::kRefused,
+                 "trial_start: all " + std::to_string(total) + " scheduled trials are recorded");
             return;
         }
         const bool restart = running_;
@@ -112,8 +115,10 @@ void TrialRecorder::apply(const CommandEvent& event) {
         sum_mm += s.translation_mm;
         Eigen::Vector4d q = s.rotation.coeffs();
         // q and -q are one rotation: average them on one side.
-        if (frames == 0) first_q = q;
-        else if (q.dot(first_q) < 0.0) q = -q;
+        if (frames == 0)
+            first_q = q;
+        else if (q.dot(first_q) < 0.0)
+            q = -q;
         sum_q += q;
         ++frames;
     }

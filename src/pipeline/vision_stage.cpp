@@ -79,8 +79,9 @@ void VisionStage::process(CapturedFrame& frame, AidFrame& out) {
         out.error = compute_pose_error(r.T_camera_target, goal->T_camera_target, params_.T_tool_camera,
                                        params_.pose_error_mode);
         const Eigen::Vector3d& t = out.error.translation_mm;
-        const double worst_deg = kRadToDeg * std::max({std::abs(out.error.rotation.pitch), std::abs(out.error.rotation.yaw),
-                                                       std::abs(out.error.rotation.roll)});
+        const double worst_deg =
+            kRadToDeg * std::max({std::abs(out.error.rotation.pitch), std::abs(out.error.rotation.yaw),
+                                  std::abs(out.error.rotation.roll)});
         out.within_tolerance = t.cwiseAbs().maxCoeff() <= out.aid.tolerance_mm && worst_deg <= out.aid.tolerance_deg;
     }
     out.threshold_offset = state_.threshold_offset;

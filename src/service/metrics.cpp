@@ -118,7 +118,8 @@ std::string prometheus_text(const ServiceCounters& c) {
     t.sample("teleaid_frames_found_total", "", number(c.frames.found));
     t.family("teleaid_frames_degraded_total", "counter", "Frames shown with a pose from four of the five CCCs.");
     t.sample("teleaid_frames_degraded_total", "", number(c.frames.degraded));
-    t.family("teleaid_target_losses_total", "counter", "Times the target was lost: a frame tracking without a pose after one with.");
+    t.family("teleaid_target_losses_total", "counter",
+             "Times the target was lost: a frame tracking without a pose after one with.");
     t.sample("teleaid_target_losses_total", "", number(c.frames.losses));
     t.family("teleaid_camera_errors_total", "counter", "Grab errors of the camera (a vanished device, a stall).");
     t.sample("teleaid_camera_errors_total", "", number(c.source_errors));

@@ -202,9 +202,12 @@ void build_panel_shapes(const SceneParams& scene, const TargetModel& target, con
         const double angle = rng.uniform(0.0, kPi);
         const double refl = rng.uniform(0.03, 1.0);
         Shape s;
-        if (type == 0) s = make_box(0, 0, angle, rng.uniform(4.0, 35.0), rng.uniform(4.0, 35.0), refl);
-        else if (type == 1) s = make_box(0, 0, angle, rng.uniform(20.0, 100.0), rng.uniform(0.6, 2.5), refl);
-        else s = make_disk(0, 0, rng.uniform(1.5, 12.0), refl);
+        if (type == 0)
+            s = make_box(0, 0, angle, rng.uniform(4.0, 35.0), rng.uniform(4.0, 35.0), refl);
+        else if (type == 1)
+            s = make_box(0, 0, angle, rng.uniform(20.0, 100.0), rng.uniform(0.6, 2.5), refl);
+        else
+            s = make_disk(0, 0, rng.uniform(1.5, 12.0), refl);
         for (int tries = 0; tries < 40; ++tries) {
             double X, Y;
             if (!plane_point(X, Y)) break;
@@ -259,8 +262,10 @@ void build_panel_shapes(const SceneParams& scene, const TargetModel& target, con
             if (list.n + 2 > kMaxShapes) break;
             if (backing) list.push(make_box(X, Y, back_angle, half, half, back_refl));
             const double hx = X + off * std::cos(off_dir), hy = Y + off * std::sin(off_dir);
-            if (hr > 0.0) list.push(make_ring(X, Y, ro, hx, hy, hr, ink, genuine ? 1.0 : back_refl));
-            else list.push(make_disk(X, Y, ro, ink));
+            if (hr > 0.0)
+                list.push(make_ring(X, Y, ro, hx, hy, hr, ink, genuine ? 1.0 : back_refl));
+            else
+                list.push(make_disk(X, Y, ro, ink));
             groups[static_cast<std::size_t>(3 * ngroups)] = X;
             groups[static_cast<std::size_t>(3 * ngroups + 1)] = Y;
             groups[static_cast<std::size_t>(3 * ngroups + 2)] = bound;
@@ -414,7 +419,8 @@ struct TileScene {
         const auto at = [this](double PX, double PY) { return reflectance(PX, PY); };
         if (valid) {
             const std::size_t idx = 2 * (static_cast<std::size_t>(j) * rays.width + i);
-            return pixel_mean_near_centre(camera, samples, pm, i, j, rays.centres[idx], rays.centres[idx + 1], panel, at);
+            return pixel_mean_near_centre(camera, samples, pm, i, j, rays.centres[idx], rays.centres[idx + 1], panel,
+                                          at);
         }
         return pixel_mean_exact(camera, samples, pm, i, j, panel, at);
     }
@@ -513,8 +519,9 @@ SyntheticRenderer::SyntheticRenderer(const CameraModel& camera, const TargetMode
     radiance_.assign(static_cast<std::size_t>(W) * H, 0.0f);
     // The band's plane points (render_radiance), or the defocus's and motion blur's image, then
     // the defocus's line.
-    scratch_.assign(std::max(band_floats(W), static_cast<std::size_t>(W) * H) + defocus_line_floats(W, H, kMaxDefocusRadiusPx),
-                    0.0f);
+    scratch_.assign(
+        std::max(band_floats(W), static_cast<std::size_t>(W) * H) + defocus_line_floats(W, H, kMaxDefocusRadiusPx),
+        0.0f);
 }
 
 RenderTruth SyntheticRenderer::truth(const SceneParams& scene) const {
@@ -553,7 +560,8 @@ RenderTruth SyntheticRenderer::truth(const SceneParams& scene) const {
             double spacing = 0.0;
             for (int k = 0; k < kCirclePoints; ++k)
                 spacing = std::max(spacing, (poly[static_cast<std::size_t>((k + 1) % kCirclePoints)] -
-                                             poly[static_cast<std::size_t>(k)]).norm());
+                                             poly[static_cast<std::size_t>(k)])
+                                                .norm());
             const double reach = 1.0 + 0.5 * spacing;
             const Eigen::Vector2d& c = out.points_px[ui];
             if (scene.occluder.signed_distance_px(c.x(), c.y()) <= reach) visible = false;
@@ -639,8 +647,8 @@ void SyntheticRenderer::render_radiance(const SceneParams& scene) {
         for (int i0 = 0; i0 < W; i0 += kTile) {
             const int cols = std::min(kTile, W - i0);
             const int nrel = shapes_near_tile(shapes, centre_pts, W, i0, rows, cols, scene.supersample_all, rel.data());
-            const TileScene tile{camera_, rays_, pm, samples, shapes, rel.data(), nrel, scene.panel_level,
-                                 scene.supersample_all};
+            const TileScene tile{
+                camera_, rays_, pm, samples, shapes, rel.data(), nrel, scene.panel_level, scene.supersample_all};
             for (int r = 0; r < rows; ++r) {
                 const int j = j0 + r;
                 float* rad_row = radiance_.data() + static_cast<std::size_t>(j) * W;

@@ -64,13 +64,18 @@ void draw_appearance(Rng& rng, const SceneEnvelope& envelope, SceneParams& scene
 bool draw_envelope_extras(std::uint64_t seed, const SceneEnvelope& envelope, SceneParams& scene) {
     std::uint64_t z2 = seed ^ 0x5EC0DD5A3B1E55EDull;
     Rng extra(splitmix64(z2));
-    if (envelope.noise_min > 0.0) scene.noise_sigma = extra.uniform(envelope.noise_min, std::max(envelope.noise_min, envelope.noise_max));
-    if (envelope.blur_min_px > 0.0) scene.blur_sigma_px = extra.uniform(envelope.blur_min_px, std::max(envelope.blur_min_px, envelope.blur_max_px));
+    if (envelope.noise_min > 0.0)
+        scene.noise_sigma = extra.uniform(envelope.noise_min, std::max(envelope.noise_min, envelope.noise_max));
+    if (envelope.blur_min_px > 0.0)
+        scene.blur_sigma_px = extra.uniform(envelope.blur_min_px, std::max(envelope.blur_min_px, envelope.blur_max_px));
     if (envelope.contrast_max < 1.0)
         scene.contrast = extra.uniform(envelope.contrast_min, std::max(envelope.contrast_min, envelope.contrast_max));
-    if (envelope.clutter_min > 0) scene.clutter = extra.integer(envelope.clutter_min, std::max(envelope.clutter_min, envelope.clutter_max));
-    if (envelope.decoys_min > 0) scene.decoys = extra.integer(envelope.decoys_min, std::max(envelope.decoys_min, envelope.decoys_max));
-    if (envelope.white_min != 120.0 || envelope.white_max != 240.0) scene.white_level = extra.uniform(envelope.white_min, envelope.white_max);
+    if (envelope.clutter_min > 0)
+        scene.clutter = extra.integer(envelope.clutter_min, std::max(envelope.clutter_min, envelope.clutter_max));
+    if (envelope.decoys_min > 0)
+        scene.decoys = extra.integer(envelope.decoys_min, std::max(envelope.decoys_min, envelope.decoys_max));
+    if (envelope.white_min != 120.0 || envelope.white_max != 240.0)
+        scene.white_level = extra.uniform(envelope.white_min, envelope.white_max);
     if (envelope.vignetting_max > 0.0) scene.vignetting = extra.uniform(0.0, envelope.vignetting_max);
     const bool card_ramp = envelope.card_light_ratio_max > 1.0;
     if (card_ramp) {
@@ -113,9 +118,11 @@ void pose_head_on(const SyntheticRenderer& renderer, const SceneEnvelope& envelo
     const CameraModel& cam = renderer.camera();
     PitchYawRoll flat;
     flat.pitch = std::clamp(0.0, std::min(envelope.pitch_min_deg, envelope.pitch_max_deg),
-                            std::max(envelope.pitch_min_deg, envelope.pitch_max_deg)) * kDeg;
+                            std::max(envelope.pitch_min_deg, envelope.pitch_max_deg)) *
+                 kDeg;
     flat.yaw = std::clamp(0.0, std::min(envelope.yaw_min_deg, envelope.yaw_max_deg),
-                          std::max(envelope.yaw_min_deg, envelope.yaw_max_deg)) * kDeg;
+                          std::max(envelope.yaw_min_deg, envelope.yaw_max_deg)) *
+               kDeg;
     const Eigen::Matrix3d R_flat = rotation_from_pitch_yaw_roll(flat);
     Eigen::Vector2d xy(0.0, 0.0);
     cam.normalized_from_pixel(Eigen::Vector2d(0.5 * (cam.width - 1), 0.5 * (cam.height - 1)), xy);

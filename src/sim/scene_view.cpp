@@ -63,7 +63,8 @@ void fill_plane(std::uint8_t* plane, int w, int h, const std::vector<Eigen::Vect
         const auto [lo, hi] = std::minmax_element(xs.begin(), xs.end());
         const int x0 = std::max(0, static_cast<int>(std::ceil(*lo - 0.5)));
         const int x1 = std::min(w - 1, static_cast<int>(std::floor(*hi - 0.5)));
-        if (x1 >= x0) std::memset(plane + static_cast<std::ptrdiff_t>(y) * w + x0, value, static_cast<std::size_t>(x1 - x0 + 1));
+        if (x1 >= x0)
+            std::memset(plane + static_cast<std::ptrdiff_t>(y) * w + x0, value, static_cast<std::size_t>(x1 - x0 + 1));
     }
 }
 
@@ -80,7 +81,8 @@ SceneViewRenderer::SceneViewRenderer(const TargetModel& target, const SceneViewO
     const Eigen::Matrix3d R = T_target_home.linear();
     const Eigen::Vector3d towards_tool = (T_target_home.translation() - centre).normalized();
     const Eigen::Vector3d right = R.col(0), up = -R.col(1);
-    const Eigen::Vector3d eye = centre + options.behind_mm * towards_tool + options.right_mm * right + options.above_mm * up;
+    const Eigen::Vector3d eye =
+        centre + options.behind_mm * towards_tool + options.right_mm * right + options.above_mm * up;
     // Aimed between the card and the tool's home so both are in view.
     T_scene_target_ = look_at(eye, 0.5 * (centre + T_target_home.translation()), up);
 
@@ -106,12 +108,13 @@ SceneViewRenderer::SceneViewRenderer(const TargetModel& target, const SceneViewO
     // Each CCC: a black disc of the ring's outer diameter, a white one of its inner diameter.
     for (const auto& p : target.points_mm)
         for (const auto& [radius, colour] : {std::pair{target.ring_outer_diameter_mm / 2, Rgb{20, 20, 20}},
-                                            std::pair{target.ring_inner_diameter_mm / 2, Rgb{235, 235, 228}}}) {
+                                             std::pair{target.ring_inner_diameter_mm / 2, Rgb{235, 235, 228}}}) {
             std::vector<Eigen::Vector3d> disc;
             for (int k = 0; k < kDiscSides; ++k) {
                 const double a = 2.0 * std::numbers::pi * k / kDiscSides;
-                disc.push_back(T_scene_target_ * Eigen::Vector3d(p.x() + radius * std::cos(a), p.y() + radius * std::sin(a),
-                                                                   card_z * (radius > target.ring_inner_diameter_mm / 2 ? 2.0 : 3.0)));
+                disc.push_back(T_scene_target_ *
+                               Eigen::Vector3d(p.x() + radius * std::cos(a), p.y() + radius * std::sin(a),
+                                               card_z * (radius > target.ring_inner_diameter_mm / 2 ? 2.0 : 3.0)));
             }
             add_polygon(disc, colour, false);
         }
@@ -136,12 +139,14 @@ void SceneViewRenderer::add_polygon(const std::vector<Eigen::Vector3d>& pts, Rgb
     faces_.push_back(std::move(f));
 }
 
-void SceneViewRenderer::add_box(const Transform& T_scene_frame, const Eigen::Vector3d& c, const Eigen::Vector3d& h, Rgb colour) {
+void SceneViewRenderer::add_box(const Transform& T_scene_frame, const Eigen::Vector3d& c, const Eigen::Vector3d& h,
+                                Rgb colour) {
     Eigen::Vector3d v[8];
     for (int i = 0; i < 8; ++i)
         v[i] = T_scene_frame * Eigen::Vector3d(c.x() + ((i & 1) ? h.x() : -h.x()), c.y() + ((i & 2) ? h.y() : -h.y()),
                                                c.z() + ((i & 4) ? h.z() : -h.z()));
-    static constexpr int kFaces[6][4] = {{0, 2, 3, 1}, {4, 5, 7, 6}, {0, 1, 5, 4}, {2, 6, 7, 3}, {0, 4, 6, 2}, {1, 3, 7, 5}};
+    static constexpr int kFaces[6][4] = {{0, 2, 3, 1}, {4, 5, 7, 6}, {0, 1, 5, 4},
+                                         {2, 6, 7, 3}, {0, 4, 6, 2}, {1, 3, 7, 5}};
     const Eigen::Vector3d centre = T_scene_frame * c;
     for (const auto& q : kFaces) {
         const Eigen::Vector3d mid = (v[q[0]] + v[q[1]] + v[q[2]] + v[q[3]]) / 4.0;
@@ -154,7 +159,8 @@ void SceneViewRenderer::add_box(const Transform& T_scene_frame, const Eigen::Vec
 bool SceneViewRenderer::project(const Eigen::Vector3d& p_target_mm, Eigen::Vector2d& out_px) const {
     const Eigen::Vector3d p = T_scene_target_ * p_target_mm;
     if (p.z() < kNearMm) return false;
-    out_px = Eigen::Vector2d(options_.focal_px * p.x() / p.z() + principal_x(), options_.focal_px * p.y() / p.z() + principal_y());
+    out_px = Eigen::Vector2d(options_.focal_px * p.x() / p.z() + principal_x(),
+                             options_.focal_px * p.y() / p.z() + principal_y());
     return true;
 }
 
@@ -163,7 +169,8 @@ void SceneViewRenderer::fill(const Face& face, std::uint8_t* luma, std::uint8_t*
     px.clear();
     for (const auto& p : face.points) {
         if (p.z() < kNearMm) return;  // everything here stands well in front of the camera
-        px.emplace_back(options_.focal_px * p.x() / p.z() + principal_x(), options_.focal_px * p.y() / p.z() + principal_y());
+        px.emplace_back(options_.focal_px * p.x() / p.z() + principal_x(),
+                        options_.focal_px * p.y() / p.z() + principal_y());
     }
     const Ycc c = ycc_from_rgb(face.colour);
     const int w = options_.width, h = options_.height, cw = (w + 1) / 2, ch = (h + 1) / 2;
@@ -172,7 +179,8 @@ void SceneViewRenderer::fill(const Face& face, std::uint8_t* luma, std::uint8_t*
     fill_plane(cr, cw, ch, px, 0.5, c.cr, xs_);
 }
 
-void SceneViewRenderer::render(const Transform& T_wrist_camera_target, std::uint8_t* luma, std::uint8_t* cb, std::uint8_t* cr) {
+void SceneViewRenderer::render(const Transform& T_wrist_camera_target, std::uint8_t* luma, std::uint8_t* cb,
+                               std::uint8_t* cr) {
     const int w = options_.width, h = options_.height;
     const std::size_t chroma = Yuv420Image::chroma_size(w, h);
     // Background: a wall above the horizon row, the table below (both flat).
@@ -181,9 +189,11 @@ void SceneViewRenderer::render(const Transform& T_wrist_camera_target, std::uint
     std::memset(luma, wall.y, static_cast<std::size_t>(horizon) * w);
     std::memset(luma + static_cast<std::ptrdiff_t>(horizon) * w, table.y, static_cast<std::size_t>(h - horizon) * w);
     std::memset(cb, wall.cb, static_cast<std::size_t>(c_horizon) * cw);
-    std::memset(cb + static_cast<std::ptrdiff_t>(c_horizon) * cw, table.cb, chroma - static_cast<std::size_t>(c_horizon) * cw);
+    std::memset(cb + static_cast<std::ptrdiff_t>(c_horizon) * cw, table.cb,
+                chroma - static_cast<std::size_t>(c_horizon) * cw);
     std::memset(cr, wall.cr, static_cast<std::size_t>(c_horizon) * cw);
-    std::memset(cr + static_cast<std::ptrdiff_t>(c_horizon) * cw, table.cr, chroma - static_cast<std::size_t>(c_horizon) * cw);
+    std::memset(cr + static_cast<std::ptrdiff_t>(c_horizon) * cw, table.cr,
+                chroma - static_cast<std::size_t>(c_horizon) * cw);
 
     // The tool: the wrist camera's body (its lens looking along +z) and the arm behind it.
     faces_.clear();
@@ -191,7 +201,8 @@ void SceneViewRenderer::render(const Transform& T_wrist_camera_target, std::uint
     add_box(T_scene_wrist, Eigen::Vector3d(0, 0, -50), Eigen::Vector3d(35, 30, 50), Rgb{45, 45, 50});
     add_box(T_scene_wrist, Eigen::Vector3d(0, -20, -100), Eigen::Vector3d(10, 10, 20), Rgb{30, 30, 30});
     add_box(T_scene_wrist, Eigen::Vector3d(0, 55, -180), Eigen::Vector3d(45, 45, 150), Rgb{230, 120, 30});
-    add_box(T_scene_wrist, Eigen::Vector3d(0, 120, 20), Eigen::Vector3d(15, 12, 60), Rgb{180, 180, 190});  // gripper finger
+    add_box(T_scene_wrist, Eigen::Vector3d(0, 120, 20), Eigen::Vector3d(15, 12, 60),
+            Rgb{180, 180, 190});  // gripper finger
 
     // Back to front by mean depth; the card, its block and its discs as one piece at the card's
     // depth, in the order built (the tool never passes through the card).

@@ -15,7 +15,8 @@ Result<Endpoint> parse_endpoint(std::string_view text) {
         if (close == std::string_view::npos) return make_error("no ']' after the IPv6 address" + std::string(kForm));
         e.host = std::string(text.substr(1, close - 1));
         if (e.host.empty()) return make_error("no address inside [ ]" + std::string(kForm));
-        if (close + 1 >= text.size() || text[close + 1] != ':') return make_error("no ':port' after ']'" + std::string(kForm));
+        if (close + 1 >= text.size() || text[close + 1] != ':')
+            return make_error("no ':port' after ']'" + std::string(kForm));
         port = text.substr(close + 2);
     } else {
         const std::size_t colon = text.rfind(':');
@@ -23,8 +24,8 @@ Result<Endpoint> parse_endpoint(std::string_view text) {
         e.host = std::string(text.substr(0, colon));
         if (e.host.empty()) return make_error("no host" + std::string(kForm));
         if (e.host.find(':') != std::string::npos)
-            return make_error("an IPv6 address needs brackets: \"[" + e.host + "]:" + std::string(text.substr(colon + 1)) +
-                              "\"");
+            return make_error("an IPv6 address needs brackets: \"[" + e.host +
+                              "]:" + std::string(text.substr(colon + 1)) + "\"");
         port = text.substr(colon + 1);
     }
     if (port.empty()) return make_error("no port after ':'" + std::string(kForm));

@@ -39,8 +39,10 @@ void JsonWriter::separator() {
 JsonWriter& JsonWriter::begin_object() {
     separator();
     put('{');
-    if (depth_ < kMaxDepth) first_[++depth_] = true;
-    else overflow_ = true;
+    if (depth_ < kMaxDepth)
+        first_[++depth_] = true;
+    else
+        overflow_ = true;
     return *this;
 }
 
@@ -53,8 +55,10 @@ JsonWriter& JsonWriter::end_object() {
 JsonWriter& JsonWriter::begin_array() {
     separator();
     put('[');
-    if (depth_ < kMaxDepth) first_[++depth_] = true;
-    else overflow_ = true;
+    if (depth_ < kMaxDepth)
+        first_[++depth_] = true;
+    else
+        overflow_ = true;
     return *this;
 }
 
@@ -115,10 +119,14 @@ std::size_t utf8_sequence(std::string_view s, std::size_t i) {
     std::size_t n = 0;
     std::uint32_t cp = 0;
     if (c < 0x80) return 1;
-    if ((c & 0xE0) == 0xC0) n = 2, cp = c & 0x1Fu;
-    else if ((c & 0xF0) == 0xE0) n = 3, cp = c & 0x0Fu;
-    else if ((c & 0xF8) == 0xF0) n = 4, cp = c & 0x07u;
-    else return 0;
+    if ((c & 0xE0) == 0xC0)
+        n = 2, cp = c & 0x1Fu;
+    else if ((c & 0xF0) == 0xE0)
+        n = 3, cp = c & 0x0Fu;
+    else if ((c & 0xF8) == 0xF0)
+        n = 4, cp = c & 0x07u;
+    else
+        return 0;
     if (i + n > s.size()) return 0;
     for (std::size_t k = 1; k < n; ++k) {
         if ((b(i + k) & 0xC0) != 0x80) return 0;

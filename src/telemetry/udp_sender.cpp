@@ -63,7 +63,8 @@ Result<Resolved> resolve(const TelemetryDestination& d) {
     char host[NI_MAXHOST] = {}, serv[NI_MAXSERV] = {};
     if (::getnameinfo(reinterpret_cast<const sockaddr*>(&r.addr), r.len, host, sizeof host, serv, sizeof serv,
                       NI_NUMERICHOST | NI_NUMERICSERV) == 0)
-        r.numeric = r.addr.ss_family == AF_INET6 ? "[" + std::string(host) + "]:" + serv : std::string(host) + ":" + serv;
+        r.numeric =
+            r.addr.ss_family == AF_INET6 ? "[" + std::string(host) + "]:" + serv : std::string(host) + ":" + serv;
     if (r.addr.ss_family == AF_INET) {
         const auto* a = reinterpret_cast<const sockaddr_in*>(&r.addr);
         r.multicast = IN_MULTICAST(ntohl(a->sin_addr.s_addr));
@@ -133,8 +134,8 @@ Result<std::unique_ptr<UdpSender>> UdpSender::open(const TelemetryParams& params
             spdlog::warn("telemetry: {} ({}): not reachable now: {}; trying again with every frame", d.address,
                          ch->resolved, std::strerror(err));
         } else {
-            return make_error(describe(d) + ": cannot connect a UDP socket to " + ch->resolved + ": " + std::strerror(err) +
-                              sandbox_hint(err));
+            return make_error(describe(d) + ": cannot connect a UDP socket to " + ch->resolved + ": " +
+                              std::strerror(err) + sandbox_hint(err));
         }
         s->channels_.push_back(std::move(ch));
     }
@@ -179,9 +180,10 @@ std::size_t UdpSender::send(std::span<const char> datagram) noexcept {
             ch->dropped.fetch_add(1, std::memory_order_relaxed);
             if (!ch->drop_logged) {
                 ch->drop_logged = true;
-                spdlog::warn("telemetry: {} ({}): socket buffer full, datagram dropped (drops are counted, "
-                             "this is logged once)",
-                             ch->address, ch->resolved);
+                spdlog::warn(
+                    "telemetry: {} ({}): socket buffer full, datagram dropped (drops are counted, "
+                    "this is logged once)",
+                    ch->address, ch->resolved);
             }
         } else {
             ch->errors.fetch_add(1, std::memory_order_relaxed);

@@ -12,10 +12,7 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-double us_since(Clock::time_point t0) {
-    return std::chrono::duration<double, std::micro>(Clock::now() - t0).count();
-}
-
+double us_since(Clock::time_point t0) { return std::chrono::duration<double, std::micro>(Clock::now() - t0).count(); }
 
 // The frame interval assumed when timestamps are missing or implausible (a 60 fps camera).
 constexpr double kDefaultDt = 1.0 / 60.0;
@@ -36,7 +33,8 @@ Eigen::Matrix2d ellipse_form(const EllipseParams& e) {
     const double c = std::cos(e.angle), s = std::sin(e.angle);
     Eigen::Matrix2d R;
     R << c, -s, s, c;
-    const Eigen::Vector2d inv2(1.0 / std::max(0.5, e.semi_major * e.semi_major), 1.0 / std::max(0.5, e.semi_minor * e.semi_minor));
+    const Eigen::Vector2d inv2(1.0 / std::max(0.5, e.semi_major * e.semi_major),
+                               1.0 / std::max(0.5, e.semi_minor * e.semi_minor));
     return R * inv2.asDiagonal() * R.transpose();
 }
 
@@ -50,8 +48,9 @@ Eigen::Vector2d ring_centre_offset(const CameraModel& cam, const TargetModel& ta
         return Eigen::Vector2d::Zero();
     const Eigen::Vector3d Pc = T * P;
     const Eigen::Vector2d projected(cam.fx * Pc.x() / Pc.z() + cam.cx, cam.fy * Pc.y() / Pc.z() + cam.cy);
-    const Eigen::Vector2d offset = projected - (outer.area_px2 * outer.centre_ideal_px - inner.area_px2 * inner.centre_ideal_px) /
-                                                   (outer.area_px2 - inner.area_px2);
+    const Eigen::Vector2d offset =
+        projected - (outer.area_px2 * outer.centre_ideal_px - inner.area_px2 * inner.centre_ideal_px) /
+                        (outer.area_px2 - inner.area_px2);
     return offset.allFinite() && offset.norm() < 5.0 ? offset : Eigen::Vector2d::Zero();
 }
 
@@ -212,7 +211,8 @@ bool Tracker::track(ImageView image, std::int64_t capture_ns) {
     }
     const auto t1 = Clock::now();
     symmetric_points_ = false;
-    for (int i = 0; i < kTargetPoints; ++i) symmetric_points_ = symmetric_points_ || ((tp.mask >> i & 1) && tp.found[i].from_symmetry);
+    for (int i = 0; i < kTargetPoints; ++i)
+        symmetric_points_ = symmetric_points_ || ((tp.mask >> i & 1) && tp.found[i].from_symmetry);
     if (!solve_tracked(tp.measured, tp.points, tp.mask)) {
         result_.times.pose_us = us_since(t1);
         return false;
@@ -225,7 +225,8 @@ bool Tracker::track(ImageView image, std::int64_t capture_ns) {
     if (too_smeared(tp.found, tp.mask)) result_.found = false;  // the track goes on, the pose is not shown
     result_.degraded = tp.measured < kTargetPoints;
     result_.points_valid = tp.mask;
-    for (int i = 0; i < kTargetPoints; ++i) result_.points_px[i] = (tp.mask >> i & 1) ? tp.points[i] : filters_[i].position;
+    for (int i = 0; i < kTargetPoints; ++i)
+        result_.points_px[i] = (tp.mask >> i & 1) ? tp.points[i] : filters_[i].position;
     ++(result_.degraded ? counters_.degraded : counters_.tracked);
     return true;
 }
@@ -237,8 +238,8 @@ void Tracker::measure_points(ImageView image, double dt, TrackedPoints& tp) {
         PointFilter& f = filters_[i];
         tp.predicted[i] = f.measured ? Eigen::Vector2d(f.position + f.velocity * dt + 0.5 * f.acceleration * dt * dt)
                                      : cam.project(previous_pose_ * target.points_mm[i]);
-        const double radius = std::clamp(params_.window_scale * f.radius_px + prediction_uncertainty_px(f, dt), params_.min_window_px,
-                                         params_.max_window_px);
+        const double radius = std::clamp(params_.window_scale * f.radius_px + prediction_uncertainty_px(f, dt),
+                                         params_.min_window_px, params_.max_window_px);
         if (!(tp.predicted[i].allFinite())) continue;
         Ccc c;
         // The profile is trusted to the filter's recent prediction error, not the window's margin.
@@ -269,8 +270,8 @@ void Tracker::find_the_fifth(ImageView image, TrackedPoints& tp) {
     int missing = 0;
     while (tp.mask >> missing & 1) ++missing;
     const Eigen::Vector2d expected = cam.project(result_.T_camera_target * target.points_mm[missing]);
-    const double radius = std::clamp(params_.window_scale * filters_[missing].radius_px + kFifthSearchMarginPx, params_.min_window_px,
-                                     params_.max_window_px);
+    const double radius = std::clamp(params_.window_scale * filters_[missing].radius_px + kFifthSearchMarginPx,
+                                     params_.min_window_px, params_.max_window_px);
     Ccc c;
     if (!expected.allFinite() || !window_.search(image, expected, radius, WindowLevels{}, cam, target, c)) return;
     std::array<Eigen::Vector2d, kTargetPoints> all = tp.points;
@@ -399,8 +400,7 @@ bool Tracker::track_point(ImageView image, PointFilter& f, int index, const Eige
     return !smeared && measure_blurred(image, f, index, predicted, streak, blur_uncertainty, out);
 }
 
-bool Tracker::solve_tracked(int measured, const std::array<Eigen::Vector2d, kTargetPoints>& points,
-                            std::uint8_t mask) {
+bool Tracker::solve_tracked(int measured, const std::array<Eigen::Vector2d, kTargetPoints>& points, std::uint8_t mask) {
     const CameraModel& cam = detector_.camera();
     const TargetModel& target = detector_.target();
     const DetectorParams& dp = detector_.params();

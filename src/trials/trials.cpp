@@ -9,8 +9,8 @@
 #include <random>
 #include <sstream>
 
-#include <boost/math/distributions/students_t.hpp>
 #include <toml++/toml.h>
+#include <boost/math/distributions/students_t.hpp>
 
 namespace teleaid {
 namespace {
@@ -37,9 +37,11 @@ std::vector<std::string> split_csv(std::string_view line) {
     std::size_t start = 0;
     for (;;) {
         const std::size_t comma = line.find(',', start);
-        std::string_view cell = line.substr(start, comma == std::string_view::npos ? std::string_view::npos : comma - start);
+        std::string_view cell =
+            line.substr(start, comma == std::string_view::npos ? std::string_view::npos : comma - start);
         while (!cell.empty() && (cell.front() == ' ' || cell.front() == '\t')) cell.remove_prefix(1);
-        while (!cell.empty() && (cell.back() == ' ' || cell.back() == '\t' || cell.back() == '\r')) cell.remove_suffix(1);
+        while (!cell.empty() && (cell.back() == ' ' || cell.back() == '\t' || cell.back() == '\r'))
+            cell.remove_suffix(1);
         out.emplace_back(cell);
         if (comma == std::string_view::npos) break;
         start = comma + 1;
@@ -93,8 +95,8 @@ std::string trial_schedule_toml(const std::vector<ScheduledTrial>& schedule, std
           "# aid and once without, in a random order. Made by `teleaid trials schedule --seed "
        << seed << "`.\n";
     for (const ScheduledTrial& t : schedule)
-        os << "\n[[trial]]\nsubject = " << t.subject << "\ntrial = " << t.trial << "\nstart_location = " << t.start_location
-           << "\naid = " << (t.aid ? "true" : "false") << "\n";
+        os << "\n[[trial]]\nsubject = " << t.subject << "\ntrial = " << t.trial
+           << "\nstart_location = " << t.start_location << "\naid = " << (t.aid ? "true" : "false") << "\n";
     return os.str();
 }
 
@@ -116,18 +118,24 @@ Result<std::vector<ScheduledTrial>> read_trial_schedule(std::string_view toml_te
         for (auto [key, value] : *t) {
             const std::string k(key.str());
             if (k == "aid") {
-                if (!value.is_boolean()) return make_error(line_error(source_name, value.source().begin.line, "aid: not true or false"));
+                if (!value.is_boolean())
+                    return make_error(line_error(source_name, value.source().begin.line, "aid: not true or false"));
                 s.aid = *value.value<bool>();
                 continue;
             }
-            int* field = k == "subject" ? &s.subject : k == "trial" ? &s.trial : k == "start_location" ? &s.start_location : nullptr;
-            if (!field) return make_error(line_error(source_name, value.source().begin.line, "trial: unknown key '" + k + "'"));
+            int* field = k == "subject"          ? &s.subject
+                         : k == "trial"          ? &s.trial
+                         : k == "start_location" ? &s.start_location
+                                                 : nullptr;
+            if (!field)
+                return make_error(line_error(source_name, value.source().begin.line, "trial: unknown key '" + k + "'"));
             const auto v = value.value<std::int64_t>();
             if (!value.is_integer() || !v || *v < 1 || *v > 1'000'000)
                 return make_error(line_error(source_name, value.source().begin.line, k + ": not a whole number ≥ 1"));
             *field = static_cast<int>(*v);
         }
-        for (const auto& [name, v] : {std::pair{"subject", s.subject}, {"trial", s.trial}, {"start_location", s.start_location}})
+        for (const auto& [name, v] :
+             {std::pair{"subject", s.subject}, {"trial", s.trial}, {"start_location", s.start_location}})
             if (v == 0) return make_error(line_error(source_name, line, std::string("trial: ") + name + " missing"));
         out.push_back(s);
     }
@@ -142,15 +150,16 @@ std::string trial_csv_line(const TrialResult& r) {
 }
 
 Result<std::vector<TrialResult>> parse_trial_csv(std::string_view text, const std::string& source_name) {
-    static constexpr std::array<const char*, 7> kColumns = {"subject", "trial", "start_location", "aid",
-                                                            "time_s", "position_error_cm", "orientation_error_deg"};
+    static constexpr std::array<const char*, 7> kColumns = {
+        "subject", "trial", "start_location", "aid", "time_s", "position_error_cm", "orientation_error_deg"};
     std::vector<TrialResult> out;
     std::array<std::size_t, kColumns.size()> column{};
     std::size_t line_no = 0, start = 0;
     bool have_header = false;
     while (start < text.size()) {
         const std::size_t nl = text.find('\n', start);
-        const std::string_view line = text.substr(start, nl == std::string_view::npos ? std::string_view::npos : nl - start);
+        const std::string_view line =
+            text.substr(start, nl == std::string_view::npos ? std::string_view::npos : nl - start);
         start = nl == std::string_view::npos ? text.size() : nl + 1;
         ++line_no;
         if (line.empty() || line == "\r" || line.front() == '#') continue;
@@ -159,7 +168,8 @@ Result<std::vector<TrialResult>> parse_trial_csv(std::string_view text, const st
             for (std::size_t c = 0; c < kColumns.size(); ++c) {
                 const auto it = std::find(cells.begin(), cells.end(), kColumns[c]);
                 if (it == cells.end())
-                    return make_error(line_error(source_name, line_no, std::string("header: no column '") + kColumns[c] + "'"));
+                    return make_error(
+                        line_error(source_name, line_no, std::string("header: no column '") + kColumns[c] + "'"));
                 column[c] = static_cast<std::size_t>(it - cells.begin());
             }
             have_header = true;
@@ -174,19 +184,24 @@ Result<std::vector<TrialResult>> parse_trial_csv(std::string_view text, const st
             const std::string* v = cell(c);
             if (!v) return make_error(line_error(source_name, line_no, std::string(kColumns[c]) + ": missing"));
             if (!parse_int(*v, *ints[c]) || *ints[c] < 1)
-                return make_error(line_error(source_name, line_no, std::string(kColumns[c]) + ": not a whole number ≥ 1: '" + *v + "'"));
+                return make_error(line_error(source_name, line_no,
+                                             std::string(kColumns[c]) + ": not a whole number ≥ 1: '" + *v + "'"));
         }
         const std::string* aid = cell(3);
         if (!aid) return make_error(line_error(source_name, line_no, "aid: missing"));
-        if (*aid == "yes" || *aid == "true" || *aid == "1") r.aid = true;
-        else if (*aid == "no" || *aid == "false" || *aid == "0") r.aid = false;
-        else return make_error(line_error(source_name, line_no, "aid: not yes or no: '" + *aid + "'"));
+        if (*aid == "yes" || *aid == "true" || *aid == "1")
+            r.aid = true;
+        else if (*aid == "no" || *aid == "false" || *aid == "0")
+            r.aid = false;
+        else
+            return make_error(line_error(source_name, line_no, "aid: not yes or no: '" + *aid + "'"));
         double* reals[] = {&r.time_s, &r.position_error_cm, &r.orientation_error_deg};
         for (std::size_t c = 4; c < kColumns.size(); ++c) {
             const std::string* v = cell(c);
             if (!v) return make_error(line_error(source_name, line_no, std::string(kColumns[c]) + ": missing"));
             if (!parse_finite(*v, *reals[c - 4]) || *reals[c - 4] < 0.0)
-                return make_error(line_error(source_name, line_no, std::string(kColumns[c]) + ": not a number ≥ 0: '" + *v + "'"));
+                return make_error(
+                    line_error(source_name, line_no, std::string(kColumns[c]) + ": not a number ≥ 0: '" + *v + "'"));
         }
         out.push_back(r);
     }
@@ -225,9 +240,9 @@ Result<std::vector<TrialSummary>> summarise_trials(const std::vector<TrialResult
     for (const auto& [subject, groups] : by_subject) {
         for (int g = 0; g < 2; ++g)
             if (groups[static_cast<std::size_t>(g)].size() < 2)
-                return make_error("subject " + std::to_string(subject) + (g == 0 ? ", with the aid" : ", without the aid") +
-                                  ": " + std::to_string(groups[static_cast<std::size_t>(g)].size()) +
-                                  " trial(s); a range needs at least 2");
+                return make_error(
+                    "subject " + std::to_string(subject) + (g == 0 ? ", with the aid" : ", without the aid") + ": " +
+                    std::to_string(groups[static_cast<std::size_t>(g)].size()) + " trial(s); a range needs at least 2");
         for (const TrialMeasure m : kTrialMeasures) {
             TrialSummary pair[2];
             for (int g = 0; g < 2; ++g) {

@@ -42,10 +42,10 @@ float median_of(float* v, int n) {
 
 // The smeared ring's footprint: the ellipse {x ᵀ Q x ≤ 1} swept along the segment ±s/2.
 struct Footprint {
-    Eigen::Matrix2d Q;      // grown by the margin
+    Eigen::Matrix2d Q;  // grown by the margin
     Eigen::Vector2d u = Eigen::Vector2d::UnitX();
     double half_length = 0.0;
-    double qu_inv = 0.0;  // 1 / (uᵀ Q u)
+    double qu_inv = 0.0;          // 1 / (uᵀ Q u)
     Eigen::Vector2d half_extent;  // bounding half-sizes
 
     Footprint(const Eigen::Matrix2d& outer_form, const Eigen::Vector2d& streak, double margin) {
@@ -79,8 +79,8 @@ struct DarknessMoments {
 // The ring's size and streak from the darkness moments' covariance M: the streak is the
 // moments' excess over the sharp ring's along one direction (defocus adds the same to every
 // direction, so only the eigenvalue difference counts), oriented like the expected streak.
-void shape_from_moments(const Eigen::Matrix2d& M, double k2, const Eigen::Matrix2d& outer_cov, const Eigen::Vector2d& expected_streak,
-                        double& radius_px, Eigen::Vector2d& streak_px) {
+void shape_from_moments(const Eigen::Matrix2d& M, double k2, const Eigen::Matrix2d& outer_cov,
+                        const Eigen::Vector2d& expected_streak, double& radius_px, Eigen::Vector2d& streak_px) {
     Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> em(M);
     radius_px = 2.0 * std::sqrt(std::max(0.0, em.eigenvalues()(0)) / (1.0 + k2));
     const Eigen::Matrix2d excess = M - (1.0 + k2) * outer_cov;
@@ -143,7 +143,9 @@ public:
     int x(int i) const { return x_[static_cast<std::size_t>(i)]; }
     int y(int i) const { return y_[static_cast<std::size_t>(i)]; }
     std::uint8_t pixel(int i) const { return image_.row(y(i))[x(i)]; }
-    Eigen::Vector2d offset(int i, const Eigen::Vector2d& c) const { return Eigen::Vector2d(x(i) - c.x(), y(i) - c.y()); }
+    Eigen::Vector2d offset(int i, const Eigen::Vector2d& c) const {
+        return Eigen::Vector2d(x(i) - c.x(), y(i) - c.y());
+    }
     float* scratch() { return values_.data(); }
     ImageView image() const { return image_; }
 
@@ -206,7 +208,8 @@ const char* recentre_by_matched_filter(ImageView image, const BlurredRingGuess& 
     }
     auto box = [&](int ax, int ay, int bx, int by) {  // inclusive, window coordinates
         const std::uint32_t* I = integral.data();
-        return double(I[(by + 1) * w + bx + 1]) - double(I[ay * w + bx + 1]) - double(I[(by + 1) * w + ax]) + double(I[ay * w + ax]);
+        return double(I[(by + 1) * w + bx + 1]) - double(I[ay * w + bx + 1]) - double(I[(by + 1) * w + ax]) +
+               double(I[ay * w + ax]);
     };
     const double a_in = double(2 * hx + 1) * (2 * hy + 1), a_out = double(2 * gx + 1) * (2 * gy + 1);
     double best = -1e300;
@@ -231,8 +234,9 @@ const char* recentre_by_matched_filter(ImageView image, const BlurredRingGuess& 
 // radius and the streak. Darkness counts above a floor of a fifth of the deepest: the
 // background's error and the noise over the mask's many pixels then cannot inflate the
 // moments. Returns a reason, or nullptr.
-const char* recentre_by_darkness(RingMask& mask, const BlurredRingGuess& guess, double k2, const Eigen::Matrix2d& outer_cov,
-                                 Eigen::Vector2d& c, Eigen::Vector2d& streak, double& background, BlurredRing& out) {
+const char* recentre_by_darkness(RingMask& mask, const BlurredRingGuess& guess, double k2,
+                                 const Eigen::Matrix2d& outer_cov, Eigen::Vector2d& c, Eigen::Vector2d& streak,
+                                 double& background, BlurredRing& out) {
     for (int it = 0; it < 4; ++it) {
         const double margin = 2.0 + 0.1 * streak.norm() + (it == 0 ? 1.5 : 0.0);
         const Footprint fp(guess.outer_form, streak, margin);
@@ -260,8 +264,8 @@ const char* recentre_by_darkness(RingMask& mask, const BlurredRingGuess& guess, 
 // What the point-symmetry fit leaves: the residual r(p) = I(p) − I(2c − p) per mask pixel
 // (NaN where 2c − p leaves the image) in the mask's scratch, and its statistics.
 struct SymmetryFit {
-    int n = 0;           // mask pixels
-    int used = 0;        // with a partner inside the image
+    int n = 0;     // mask pixels
+    int used = 0;  // with a partner inside the image
     int iterations = 0;
     double sigma_r = 1.5, rms = 0.0, outliers = 0.0;
     const float* residual = nullptr;
@@ -351,8 +355,8 @@ const char* fit_point_symmetry(RingMask& mask, const Footprint& fp, Eigen::Vecto
 // The symmetry judged without robust weights over the ring's own footprint (half a pixel
 // beyond its smeared outer edge): an off-centre hole is asymmetric there and cannot hide
 // among down-weighted pairs; a card edge smeared in from outside mostly stays outside it.
-double tight_symmetry_rms(const RingMask& mask, const SymmetryFit& fit, const BlurredRingGuess& guess, const Eigen::Vector2d& streak,
-                          const Eigen::Vector2d& c) {
+double tight_symmetry_rms(const RingMask& mask, const SymmetryFit& fit, const BlurredRingGuess& guess,
+                          const Eigen::Vector2d& streak, const Eigen::Vector2d& c) {
     const Footprint tight(guess.outer_form, streak, 0.5);
     double sum = 0.0;
     int m = 0;
@@ -367,8 +371,8 @@ double tight_symmetry_rms(const RingMask& mask, const SymmetryFit& fit, const Bl
 
 // The darkness at the centre against the band's at ±(R+r)/2 across the streak (a dot is
 // darkest at its centre, a ring in its band).
-double hole_ratio_of(const RingMask& mask, int n, const BlurredRingGuess& guess, const Eigen::Vector2d& c, double background,
-                     const Eigen::Vector2d& streak_px) {
+double hole_ratio_of(const RingMask& mask, int n, const BlurredRingGuess& guess, const Eigen::Vector2d& c,
+                     double background, const Eigen::Vector2d& streak_px) {
     ImageView image = mask.image();
     const Eigen::Vector2d across =
         streak_px.norm() > 1.0 ? Eigen::Vector2d(-streak_px.y(), streak_px.x()).normalized() : Eigen::Vector2d::UnitX();
@@ -378,7 +382,8 @@ double hole_ratio_of(const RingMask& mask, int n, const BlurredRingGuess& guess,
         if (k == 1 && streak_px.norm() > 1.0) break;  // along a streak the band is smeared over the hole
         const double rho = 1.0 / std::sqrt(dir.dot(guess.outer_form * dir));
         const double at = 0.5 * (1.0 + guess.inner_over_outer) * rho;
-        for (int s = -1; s <= 1; s += 2) band += background - sample(image, c.x() + s * at * dir.x(), c.y() + s * at * dir.y());
+        for (int s = -1; s <= 1; s += 2)
+            band += background - sample(image, c.x() + s * at * dir.x(), c.y() + s * at * dir.y());
         centre_dark += 2.0 * (background - sample(image, c.x(), c.y()));
     }
     double ratio = band > 0.0 ? centre_dark / band : INFINITY;
@@ -433,9 +438,11 @@ bool BlurredRingMeter::measure(ImageView image, const BlurredRingGuess& guess, c
     if (guess.uncertainty_px > 1.5)
         if (const char* why = recentre_by_matched_filter(image, guess, streak, integral_, c)) return refuse(why);
     double background = 0.0;
-    if (const char* why = recentre_by_darkness(mask, guess, k2, outer_cov, c, streak, background, out)) return refuse(why);
+    if (const char* why = recentre_by_darkness(mask, guess, k2, outer_cov, c, streak, background, out))
+        return refuse(why);
     SymmetryFit sym;
-    if (const char* why = fit_point_symmetry(mask, Footprint(guess.outer_form, streak, 1.5 + 0.1 * streak.norm()), c, sym))
+    if (const char* why =
+            fit_point_symmetry(mask, Footprint(guess.outer_form, streak, 1.5 + 0.1 * streak.norm()), c, sym))
         return refuse(why);
     if (!c.allFinite() || (c - guess.centre_px).norm() > guess.uncertainty_px + 0.5 * guess.streak_px.norm() + 3.0)
         return refuse("symmetry centre far from the prediction");
@@ -449,7 +456,8 @@ bool BlurredRingMeter::measure(ImageView image, const BlurredRingGuess& guess, c
         });
         if (m.mass > 0.0) {
             const Eigen::Vector2d m1 = m.first / m.mass;
-            shape_from_moments(m.second / m.mass - m1 * m1.transpose(), k2, outer_cov, guess.streak_px, out.radius_px, out.streak_px);
+            shape_from_moments(m.second / m.mass - m1 * m1.transpose(), k2, outer_cov, guess.streak_px, out.radius_px,
+                               out.streak_px);
         }
     }
     out.outlier_fraction = sym.outliers;
@@ -476,7 +484,8 @@ bool BlurredRingMeter::measure(ImageView image, const BlurredRingGuess& guess, c
     if (!(out.asymmetry <= limits.max_asymmetry)) return refuse("ring window not point-symmetric");
     if (!(out.outlier_fraction <= limits.max_outlier_fraction)) return refuse("ring window not point-symmetric");
     if (!(out.hole_ratio <= limits.max_hole_ratio)) return refuse("no hole (a dot, not a ring)");
-    if (!(out.mass_ratio >= limits.min_mass_ratio && out.mass_ratio <= limits.max_mass_ratio + 0.1 * out.streak_px.norm()))
+    if (!(out.mass_ratio >= limits.min_mass_ratio &&
+          out.mass_ratio <= limits.max_mass_ratio + 0.1 * out.streak_px.norm()))
         return refuse("ring darkness does not match its size");
     return true;
 }

@@ -82,7 +82,8 @@ bool robust_fit(const std::vector<Eigen::Vector2d>& pts, int n, const Eigen::Vec
     EllipseFitter fitter(origin, scale);
     for (int i = 0; i < n; ++i) fitter.add(pts[i]);
     if (!fitter.fit(conic)) return false;
-    for (int i = 0; i < n; ++i) scratch[i] = static_cast<float>(std::abs(conic_distance(conic, fitter.to_local(pts[i]))) * scale);
+    for (int i = 0; i < n; ++i)
+        scratch[i] = static_cast<float>(std::abs(conic_distance(conic, fitter.to_local(pts[i]))) * scale);
     float* tmp = scratch + n;
     std::copy(scratch, scratch + n, tmp);
     const double med = median_of(tmp, n);
@@ -147,7 +148,6 @@ void sample_ray(ImageView image, const Eigen::Vector2d& c0, const Eigen::Vector2
     }
 }
 
-
 // One ray's two sample windows, about its predicted inner and outer boundaries.
 struct RayWindows {
     double r_in0, r_out0, r_in_pred, r_out_pred;
@@ -169,8 +169,9 @@ struct BoundaryPoints {
 // Pass 1 of a refinement: both boundary windows of every ray sampled into `prof` (the
 // extractor's profile scratch), and the grey levels the boundaries are found at. False where
 // fewer than half the rays have a prediction.
-bool sample_ray_windows(ImageView image, const Eigen::Vector2d& c0, const double* inner_pred, const double* outer_pred, int rays,
-                        double step_px, const Eigen::Vector2d* dirs, float* prof, RayWindows* win, RingLevels& levels) {
+bool sample_ray_windows(ImageView image, const Eigen::Vector2d& c0, const double* inner_pred, const double* outer_pred,
+                        int rays, double step_px, const Eigen::Vector2d* dirs, float* prof, RayWindows* win,
+                        RingLevels& levels) {
     float* dark_v = prof + rays * 2 * kMaxWindowSamples;
     float* bin_v = dark_v + rays;
     float* bout_v = bin_v + rays;
@@ -219,10 +220,12 @@ bool sample_ray_windows(ImageView image, const Eigen::Vector2d& c0, const double
 
 // Pass 2: on each ray, the mid-level crossing nearest each predicted boundary; into the profile
 // (distances along the rays) and, undistorted, into inner_points / outer_points.
-BoundaryPoints find_boundaries(const Eigen::Vector2d& c0, int rays, double step_px, const Eigen::Vector2d* dirs, const float* prof,
-                               const RayWindows* win, const RingLevels& levels, const LocalUndistorter& undistort, RingProfile& profile,
+BoundaryPoints find_boundaries(const Eigen::Vector2d& c0, int rays, double step_px, const Eigen::Vector2d* dirs,
+                               const float* prof, const RayWindows* win, const RingLevels& levels,
+                               const LocalUndistorter& undistort, RingProfile& profile,
                                std::vector<Eigen::Vector2d>& inner_points, std::vector<Eigen::Vector2d>& outer_points) {
-    const float level_in = 0.5f * (levels.dark + levels.bright_in), level_out = 0.5f * (levels.dark + levels.bright_out);
+    const float level_in = 0.5f * (levels.dark + levels.bright_in),
+                level_out = 0.5f * (levels.dark + levels.bright_out);
     BoundaryPoints points;
     for (int k = 0; k < rays; ++k) {
         const RayWindows& w = win[k];
@@ -276,7 +279,8 @@ void CccExtractor::configure(const CccParams& params, int max_candidates_hint) {
     directions_.resize(static_cast<std::size_t>(n));
     inner_pred_.resize(static_cast<std::size_t>(n));
     outer_pred_.resize(static_cast<std::size_t>(n));
-    for (int k = 0; k < n; ++k) directions_[k] = Eigen::Vector2d(std::cos(2.0 * kPi * k / n), std::sin(2.0 * kPi * k / n));
+    for (int k = 0; k < n; ++k)
+        directions_[k] = Eigen::Vector2d(std::cos(2.0 * kPi * k / n), std::sin(2.0 * kPi * k / n));
 }
 
 std::span<const Ccc> CccExtractor::extract(ImageView image, const ConnectedComponents& cc, Eigen::Vector2i origin,
@@ -313,10 +317,12 @@ std::span<const Ccc> CccExtractor::extract(ImageView image, const ConnectedCompo
             continue;
         }
         const Component& hole = comps[hole_index];
-        if (hole.x_min <= ring.x_min || hole.x_max >= ring.x_max || hole.y_min <= ring.y_min || hole.y_max >= ring.y_max)
+        if (hole.x_min <= ring.x_min || hole.x_max >= ring.x_max || hole.y_min <= ring.y_min ||
+            hole.y_max >= ring.y_max)
             continue;
         // The paper's rule: the centroids coincide.
-        const double tol = params_.centroid_tolerance_px + params_.centroid_tolerance_rel * std::sqrt(double(ring.area));
+        const double tol =
+            params_.centroid_tolerance_px + params_.centroid_tolerance_rel * std::sqrt(double(ring.area));
         if ((hole.centroid() - c).norm() > tol) {
             ++stats_.rejected_centroid;
             continue;
@@ -326,7 +332,8 @@ std::span<const Ccc> CccExtractor::extract(ImageView image, const ConnectedCompo
             // Too small a hole for a ring this size: blur closing it, or not a CCC at all. Small
             // ones go the blob way (they must show a bright bump at the centre).
             if (ratio > params_.max_area_ratio && ring.area <= params_.max_blob_area_px) {
-                const double fill = double(filled_area_of(ring, hole)) / std::max(1.0, ellipse_area_from_cov(merge_moments(ring, hole)));
+                const double fill = double(filled_area_of(ring, hole)) /
+                                    std::max(1.0, ellipse_area_from_cov(merge_moments(ring, hole)));
                 if (std::abs(fill - 1.0) <= params_.ellipse_fill_tolerance) {
                     candidates_.emplace_back(i, UINT32_MAX);
                     continue;
@@ -388,8 +395,8 @@ bool CccExtractor::refine(ImageView image, const Component& ring, const Componen
     return false;
 }
 
-bool CccExtractor::refine_impl(ImageView image, const Component& ring, const Component& hole,
-                               const CameraModel& camera, const TargetModel& target, Ccc& out, int*& reject) {
+bool CccExtractor::refine_impl(ImageView image, const Component& ring, const Component& hole, const CameraModel& camera,
+                               const TargetModel& target, Ccc& out, int*& reject) {
     const bool has_hole = hole.area > 0;
     const Component filled = has_hole ? merge_moments(ring, hole) : ring;
     const Eigen::Vector2d m_o = filled.centroid();
@@ -491,14 +498,17 @@ bool CccExtractor::refine_rays(ImageView image, const Eigen::Vector2d& c0, const
     const double step_px = std::clamp(params_.ray_step_px, 0.1, 1.0);
     RayWindows win[CccParams::kMaxRays];
     RingLevels levels;
-    if (!sample_ray_windows(image, c0, inner_pred, outer_pred, rays, step_px, directions_.data(), profile_.data(), win, levels)) return reject = &stats_.rejected_levels, false;
+    if (!sample_ray_windows(image, c0, inner_pred, outer_pred, rays, step_px, directions_.data(), profile_.data(), win,
+                            levels))
+        return reject = &stats_.rejected_levels, false;
     // A blurred small hole peaks at its centre, which the inner windows may not reach.
     if (!has_hole) levels.bright_in = std::max(levels.bright_in, sample_bilinear(image, c0.x(), c0.y()));
     const float dark = levels.dark, bright_in = levels.bright_in, bright_out = levels.bright_out;
     if (bright_out - dark < 4.0f || bright_in - dark < 2.0f) return reject = &stats_.rejected_levels, false;
     // A ring without a binary hole must still show its hole as a bright bump (a filled dot
     // does not).
-    if (!has_hole && bright_in - dark < params_.min_blob_bump * (bright_out - dark)) return reject = &stats_.rejected_levels, false;
+    if (!has_hole && bright_in - dark < params_.min_blob_bump * (bright_out - dark))
+        return reject = &stats_.rejected_levels, false;
     out.dark_level = dark;
     out.bright_level = bright_out;
 
@@ -510,8 +520,8 @@ bool CccExtractor::refine_rays(ImageView image, const Eigen::Vector2d& c0, const
     profile.dark_level = dark;
     profile.bright_inner_level = bright_in;
     profile.bright_outer_level = bright_out;
-    const BoundaryPoints points =
-        find_boundaries(c0, rays, step_px, directions_.data(), profile_.data(), win, levels, undistort, profile, inner_points_, outer_points_);
+    const BoundaryPoints points = find_boundaries(c0, rays, step_px, directions_.data(), profile_.data(), win, levels,
+                                                  undistort, profile, inner_points_, outer_points_);
     if (points.n_out < std::max(8, rays / 2)) return reject = &stats_.rejected_edges, false;
     Eigen::Vector2d origin;
     if (!undistort.ideal(c0, origin)) return reject = &stats_.rejected_edges, false;
@@ -522,11 +532,12 @@ bool CccExtractor::refine_rays(ImageView image, const Eigen::Vector2d& c0, const
     return std::isfinite(out.centre_px.x()) && std::isfinite(out.centre_px.y());
 }
 
-bool CccExtractor::fit_boundaries(int n_in, int n_out, double mean_r_in, double scale, int rays, const Eigen::Vector2d& origin,
-                                  const TargetModel& target, Ccc& out, int*& reject) {
+bool CccExtractor::fit_boundaries(int n_in, int n_out, double mean_r_in, double scale, int rays,
+                                  const Eigen::Vector2d& origin, const TargetModel& target, Ccc& out, int*& reject) {
     float* scratch = profile_.data();  // profiles are no longer needed
     Conic outer_conic, inner_conic;
-    if (!robust_fit(outer_points_, n_out, origin, scale, outer_conic, scratch)) return reject = &stats_.rejected_fit, false;
+    if (!robust_fit(outer_points_, n_out, origin, scale, outer_conic, scratch))
+        return reject = &stats_.rejected_fit, false;
     if (!ellipse_in_pixels(outer_conic, origin, scale, out.outer)) return reject = &stats_.rejected_fit, false;
 
     const double model_ratio_sq = target.ring_ratio_sq();
@@ -546,8 +557,8 @@ bool CccExtractor::fit_boundaries(int n_in, int n_out, double mean_r_in, double 
                     return reject = &stats_.rejected_centre, false;
                 out.centre_ideal_px = centre;
                 out.concentric = true;
-            } else if (out.inner.semi_minor >= params_.min_inner_fit_px && out.inner.semi_major < out.outer.semi_major &&
-                       out.inner.semi_minor < out.outer.semi_minor) {
+            } else if (out.inner.semi_minor >= params_.min_inner_fit_px &&
+                       out.inner.semi_major < out.outer.semi_major && out.inner.semi_minor < out.outer.semi_minor) {
                 // A hole large enough to measure that is not concentric with the model's ratio.
                 return reject = &stats_.rejected_concentric, false;
             }
@@ -556,7 +567,8 @@ bool CccExtractor::fit_boundaries(int n_in, int n_out, double mean_r_in, double 
     }
     if (!out.concentric) {
         // Too small a hole to fit: the outer ellipse's centre, checked against the hole.
-        if ((out.outer.centre - origin).norm() > 0.35 * out.outer.semi_minor + 0.75) return reject = &stats_.rejected_centre, false;
+        if ((out.outer.centre - origin).norm() > 0.35 * out.outer.semi_minor + 0.75)
+            return reject = &stats_.rejected_centre, false;
         out.centre_ideal_px = out.outer.centre;
     }
     return true;

@@ -37,8 +37,8 @@ double homography_area_scale(const Eigen::Matrix3d& H, const Eigen::Vector2d& p)
 // collinear, P5 between them at t5 of the way. `ccc_of` gives each model point's CCC; the
 // prediction is in the ideal image and `radius` grows by the search's margin. False where the
 // four do not fit.
-bool predict_on_the_line(std::span<const Ccc> cccs, const std::array<int, kTargetPoints>& ccc_of, int missing, double rmax, double t5,
-                         const TargetParams& tp, Eigen::Vector2d& predicted, double& radius) {
+bool predict_on_the_line(std::span<const Ccc> cccs, const std::array<int, kTargetPoints>& ccc_of, int missing,
+                         double rmax, double t5, const TargetParams& tp, Eigen::Vector2d& predicted, double& radius) {
     auto at = [&](int m) -> const Eigen::Vector2d& { return cccs[ccc_of[m]].centre_ideal_px; };
     const Eigen::Vector2d dir = at(1) - at(0);
     const double len = dir.norm();
@@ -47,7 +47,8 @@ bool predict_on_the_line(std::span<const Ccc> cccs, const std::array<int, kTarge
     const double s5 = (at(4) - at(0)).dot(u);
     if (std::abs(cross2(u, at(4) - at(0))) > tp.p5_tolerance_rel * rmax + 1.0) return false;
     if (std::abs(s5 / len - t5) > 0.35) return false;
-    const double r0 = ring_radius_px(cccs[ccc_of[0]]), r1 = ring_radius_px(cccs[ccc_of[1]]), r4 = ring_radius_px(cccs[ccc_of[4]]);
+    const double r0 = ring_radius_px(cccs[ccc_of[0]]), r1 = ring_radius_px(cccs[ccc_of[1]]),
+                 r4 = ring_radius_px(cccs[ccc_of[4]]);
     // Along the line the size changes monotonically: P5's between its ends'.
     if (r4 < 0.75 * std::min(r0, r1) || r4 > 1.33 * std::max(r0, r1)) return false;
     const int corner = missing == 2 ? 3 : 2;  // the remaining lower corner
@@ -56,7 +57,8 @@ bool predict_on_the_line(std::span<const Ccc> cccs, const std::array<int, kTarge
     // the missing corner lies on the line from the other lower corner towards it, near the
     // parallelogram's fourth corner.
     const double cc = (s5 - len * t5) / (t5 * (len - s5));
-    const Eigen::Vector2d guess = missing == 2 ? Eigen::Vector2d(at(1) + at(3) - at(0)) : Eigen::Vector2d(at(0) + at(2) - at(1));
+    const Eigen::Vector2d guess =
+        missing == 2 ? Eigen::Vector2d(at(1) + at(3) - at(0)) : Eigen::Vector2d(at(0) + at(2) - at(1));
     Eigen::Vector2d line_dir = u;
     if (std::abs(cc) > 1e-9) {
         const Eigen::Vector2d vp = at(0) + (len * (cc + 1.0) / cc) * u;
@@ -71,8 +73,8 @@ bool predict_on_the_line(std::span<const Ccc> cccs, const std::array<int, kTarge
 // model indices in boundary order), in the ideal image. False where the four are not convex
 // and clockwise, or their sizes are not what the homography makes them.
 bool predict_by_homography(const TargetModel& target, const TargetParams& tp, std::span<const Ccc> cccs,
-                           const std::array<int, kTargetPoints>& ccc_of, const std::array<int, 4>& model_of, int missing,
-                           Eigen::Vector2d& predicted) {
+                           const std::array<int, kTargetPoints>& ccc_of, const std::array<int, 4>& model_of,
+                           int missing, Eigen::Vector2d& predicted) {
     const auto& P = target.points_mm;
     std::array<Eigen::Vector2d, 4> src, dst;
     for (int k = 0; k < 4; ++k) {
@@ -113,8 +115,8 @@ bool guess_from_component(const Component& c, double k, BlurredRingGuess& guess,
 
 // Measures the guess; a fragment of a smeared ring (the threshold cuts it into strips) or a
 // blob at the wrong scale is measured again at the size the moments gave (radius follows).
-bool measure_at_its_size(BlurredRingMeter& meter, ImageView image, const BlurredRingLimits& limits, BlurredRingGuess& guess,
-                         double& radius, BlurredRing& ring) {
+bool measure_at_its_size(BlurredRingMeter& meter, ImageView image, const BlurredRingLimits& limits,
+                         BlurredRingGuess& guess, double& radius, BlurredRing& ring) {
     guess.outer_form = Eigen::Matrix2d::Identity() / (radius * radius);
     bool measured = meter.measure(image, guess, limits, ring);
     for (int pass = 0; pass < 2 && ring.radius_px > 0.0 && std::abs(ring.radius_px / radius - 1.0) > 0.2; ++pass) {
@@ -131,7 +133,8 @@ bool measure_at_its_size(BlurredRingMeter& meter, ImageView image, const Blurred
 // A CCC from a ring measured by its symmetry (circular, of the measured radius or else
 // fallback_radius); the caller sets its streak and component. False where its centre cannot
 // be undistorted.
-bool ccc_from_blurred_ring(const CameraModel& camera, const BlurredRing& ring, double fallback_radius, double k, Ccc& ccc) {
+bool ccc_from_blurred_ring(const CameraModel& camera, const BlurredRing& ring, double fallback_radius, double k,
+                           Ccc& ccc) {
     ccc.centre_px = ring.centre_px;
     ccc.centroid_px = ring.centre_px;
     Eigen::Vector2d xy;
@@ -218,7 +221,8 @@ const Detection& Detector::detect(ImageView image) {
     const auto t1 = Clock::now();
     components_.label(image, thresholds);
     const auto t2 = Clock::now();
-    last_cccs_ = cccs_.extract(image, components_, Eigen::Vector2i::Zero(), camera_, target_, params_.components, deadline_);
+    last_cccs_ =
+        cccs_.extract(image, components_, Eigen::Vector2i::Zero(), camera_, target_, params_.components, deadline_);
     const auto t3 = Clock::now();
     out.ccc_count = static_cast<int>(last_cccs_.size());
     out.times.threshold_us = us_since(t0, t1);
@@ -266,7 +270,8 @@ bool Detector::complete_from_four(ImageView image, std::span<const Ccc> cccs, De
                     if (rmax > 4.0 * rmin) continue;
                     // Clockwise around their centroid.
                     std::sort(sub.begin(), sub.end(), [&](int i, int j) {
-                        const Eigen::Vector2d u = cccs[i].centre_ideal_px - centroid, v = cccs[j].centre_ideal_px - centroid;
+                        const Eigen::Vector2d u = cccs[i].centre_ideal_px - centroid,
+                                              v = cccs[j].centre_ideal_px - centroid;
                         return std::atan2(u.y(), u.x()) < std::atan2(v.y(), v.x());
                     });
                     for (int missing = 0; missing < kTargetPoints; ++missing) {
@@ -279,13 +284,17 @@ bool Detector::complete_from_four(ImageView image, std::span<const Ccc> cccs, De
                             Eigen::Vector2d predicted;
                             double radius = 3.0 * rmax;
                             const bool fits = missing == 2 || missing == 3
-                                                  ? predict_on_the_line(cccs, ccc_of, missing, rmax, t5, params_.target, predicted, radius)
-                                                  : predict_by_homography(target_, params_.target, cccs, ccc_of, model_of, missing, predicted);
+                                                  ? predict_on_the_line(cccs, ccc_of, missing, rmax, t5, params_.target,
+                                                                        predicted, radius)
+                                                  : predict_by_homography(target_, params_.target, cccs, ccc_of,
+                                                                          model_of, missing, predicted);
                             if (!fits) continue;
                             // Back to the distorted image, where the window is searched.
                             const Eigen::Vector2d pixel = camera_.pixel_from_normalized(Eigen::Vector2d(
                                 (predicted.x() - camera_.cx) / camera_.fx, (predicted.y() - camera_.cy) / camera_.fy));
-                            if (!(pixel.x() >= 0 && pixel.y() >= 0 && pixel.x() < image.width && pixel.y() < image.height)) continue;
+                            if (!(pixel.x() >= 0 && pixel.y() >= 0 && pixel.x() < image.width &&
+                                  pixel.y() < image.height))
+                                continue;
                             WindowLevels levels;
                             for (int i : sub) {
                                 levels.dark_level += cccs[i].dark_level / 4.0;
@@ -334,7 +343,8 @@ void Detector::blob_candidates(ImageView image) {
     };
     const double sigma = std::max(1.0, threshold_.last_noise_sigma());
     for (const double R : kRadii) {
-        const int h1 = std::max(1, static_cast<int>(std::lround(0.75 * R))), h2 = static_cast<int>(std::lround(2.0 * R));
+        const int h1 = std::max(1, static_cast<int>(std::lround(0.75 * R))),
+                  h2 = static_cast<int>(std::lround(2.0 * R));
         const int h0 = std::max(0, static_cast<int>(std::lround(0.3 * R)));
         const double a0 = double(2 * h0 + 1) * (2 * h0 + 1);
         const double a1 = double(2 * h1 + 1) * (2 * h1 + 1), a2 = double(2 * h2 + 1) * (2 * h2 + 1);
@@ -364,11 +374,13 @@ void Detector::blob_candidates(ImageView image) {
                 const double hole = box(x - h0, y - h0, x + h0, y + h0);
                 const double band = box(x - h1, y - h1, x + h1, y + h1) - hole;
                 const double hole_contrast = hole / a0 - band / (a1 - a0);
-                blobs_.push_back({r / (sigma / std::sqrt(a1)), Eigen::Vector2d(x, y), R, hole_contrast / (sigma / std::sqrt(a1))});
+                blobs_.push_back(
+                    {r / (sigma / std::sqrt(a1)), Eigen::Vector2d(x, y), R, hole_contrast / (sigma / std::sqrt(a1))});
             }
     }
     ring_blobs_.assign(blobs_.begin(), blobs_.end());  // ranked later, if the frame gets that far
-    std::sort(blobs_.begin(), blobs_.end(), [](const BlobCandidate& a, const BlobCandidate& b) { return a.score > b.score; });
+    std::sort(blobs_.begin(), blobs_.end(),
+              [](const BlobCandidate& a, const BlobCandidate& b) { return a.score > b.score; });
     keep_strongest_per_place(blobs_);
 }
 
@@ -380,10 +392,12 @@ void Detector::rank_ring_blobs(ImageView image) {
     // one), and scored by that correlation.
     // By response alone: under 1.5–2 px of blur a 6 px ring's hole box is darker than its band,
     // so the hole score would rank the true rings last.
-    std::sort(ring_blobs_.begin(), ring_blobs_.end(), [](const BlobCandidate& a, const BlobCandidate& b) { return a.score > b.score; });
+    std::sort(ring_blobs_.begin(), ring_blobs_.end(),
+              [](const BlobCandidate& a, const BlobCandidate& b) { return a.score > b.score; });
     if (ring_blobs_.size() > kMaxRankedBlobs) ring_blobs_.resize(kMaxRankedBlobs);
     for (BlobCandidate& b : ring_blobs_) {
-        const std::size_t t = static_cast<std::size_t>(std::find(kRadii.begin(), kRadii.end(), b.radius_px) - kRadii.begin());
+        const std::size_t t =
+            static_cast<std::size_t>(std::find(kRadii.begin(), kRadii.end(), b.radius_px) - kRadii.begin());
         const std::vector<float>& tpl = ring_templates_[t];
         const int half = template_half_[t], n = 2 * half + 1;
         const int bx = static_cast<int>(b.centre_px.x()), by = static_cast<int>(b.centre_px.y());
@@ -416,7 +430,8 @@ void Detector::rank_ring_blobs(ImageView image) {
         b.score = best;
         b.centre_px = best_at;
     }
-    std::sort(ring_blobs_.begin(), ring_blobs_.end(), [](const BlobCandidate& a, const BlobCandidate& b) { return a.score > b.score; });
+    std::sort(ring_blobs_.begin(), ring_blobs_.end(),
+              [](const BlobCandidate& a, const BlobCandidate& b) { return a.score > b.score; });
     while (!ring_blobs_.empty() && ring_blobs_.back().score < kMinRingCorrelation) ring_blobs_.pop_back();
     keep_strongest_per_place(ring_blobs_);
 }
@@ -433,7 +448,8 @@ void Detector::keep_strongest_per_place(std::vector<BlobCandidate>& blobs) {
     blobs.resize(kept);
 }
 
-bool Detector::fit_small_target(ImageView image, std::size_t n_blobs, int max_layouts, const Deadline& deadline, Detection& out) {
+bool Detector::fit_small_target(ImageView image, std::size_t n_blobs, int max_layouts, const Deadline& deadline,
+                                Detection& out) {
     const double k = target_.ring_inner_over_outer();
     blob_cccs_.clear();
     for (std::size_t q = 0; q < n_blobs; ++q) {
@@ -461,7 +477,8 @@ bool Detector::fit_small_target(ImageView image, std::size_t n_blobs, int max_la
     const double noise = threshold_.last_noise_sigma();
     for (int m = 0; m < n_layouts && !deadline.passed() && !deadline_.passed(); ++m) {
         std::array<Eigen::Vector2d, kTargetPoints> rough;
-        for (int i = 0; i < kTargetPoints; ++i) rough[i] = blob_cccs_[static_cast<std::size_t>(layouts[m].ccc[i])].centre_px;
+        for (int i = 0; i < kTargetPoints; ++i)
+            rough[i] = blob_cccs_[static_cast<std::size_t>(layouts[m].ccc[i])].centre_px;
         PlanarPose guess;
         if (!estimate_planar_pose(camera_, target_.points_mm, rough, params_.pose, guess)) continue;
         if (guess.rms_px > 1.5 || !faces_the_camera(guess.T_camera_target)) continue;
@@ -470,16 +487,22 @@ bool Detector::fit_small_target(ImageView image, std::size_t n_blobs, int max_la
         // orientation is not known and nothing is reported.
         TargetRingsFit fit, other;
         const bool ok = rings_fit_.fit(image, guess.T_camera_target, noise, TargetRingsLimits{}, fit);
-        const bool other_ok = guess.distinct_minima && rings_fit_.fit(image, guess.alternative, noise, TargetRingsLimits{}, other);
+        const bool other_ok =
+            guess.distinct_minima && rings_fit_.fit(image, guess.alternative, noise, TargetRingsLimits{}, other);
         if (!ok && !other_ok) continue;
         if (ok && other_ok) {
-            const double angle_deg = rotation_angle_between(fit.T_camera_target.linear(), other.T_camera_target.linear()) * 180.0 / std::numbers::pi;
-            if (angle_deg > kSamePoseDeg && std::abs(fit.cost - other.cost) < kPoseEvidenceSigma2 * noise * noise) continue;
+            const double angle_deg =
+                rotation_angle_between(fit.T_camera_target.linear(), other.T_camera_target.linear()) * 180.0 /
+                std::numbers::pi;
+            if (angle_deg > kSamePoseDeg && std::abs(fit.cost - other.cost) < kPoseEvidenceSigma2 * noise * noise)
+                continue;
             if (other.cost < fit.cost) fit = other;
         } else if (other_ok) {
-            if (other.cost > fit.cost + kPoseEvidenceSigma2 * noise * noise && fit.cost > 0.0) continue;  // the better one failed a check
+            if (other.cost > fit.cost + kPoseEvidenceSigma2 * noise * noise && fit.cost > 0.0)
+                continue;  // the better one failed a check
             fit = other;
-        } else if (guess.distinct_minima && other.cost > 0.0 && other.cost < fit.cost + kPoseEvidenceSigma2 * noise * noise) {
+        } else if (guess.distinct_minima && other.cost > 0.0 &&
+                   other.cost < fit.cost + kPoseEvidenceSigma2 * noise * noise) {
             continue;  // the other pose fits as well, though a check refused it
         }
         // A far, small target's orientation may be too uncertain to show: 3σ within 5°.
@@ -559,7 +582,8 @@ bool Detector::detect_symmetric(ImageView image, Detection& out) {
         }
         BlurredRing ring;
         if (!measure_at_its_size(symmetry_, image, limits, guess, radius, ring)) {
-            if (n_retries < static_cast<int>(retries.size())) retries[static_cast<std::size_t>(n_retries++)] = {guess, radius, index};
+            if (n_retries < static_cast<int>(retries.size()))
+                retries[static_cast<std::size_t>(n_retries++)] = {guess, radius, index};
             continue;
         }
         Ccc ccc;
@@ -572,14 +596,16 @@ bool Detector::detect_symmetric(ImageView image, Detection& out) {
         // Done as soon as five of them make the target (the largest components come first, and
         // the target's rings are usually among them); a long list is solved once, at the end.
         const std::size_t n = symmetric_cccs_.size();
-        if (n >= static_cast<std::size_t>(kTargetPoints) && n <= kEarlySolveCccs && solve(symmetric_cccs_, out, last_cccs_)) {
+        if (n >= static_cast<std::size_t>(kTargetPoints) && n <= kEarlySolveCccs &&
+            solve(symmetric_cccs_, out, last_cccs_)) {
             last_cccs_ = {symmetric_cccs_.data(), symmetric_cccs_.size()};
             out.symmetric = true;
             return true;
         }
     }
     if (symmetric_cccs_.size() >= 2 && symmetric_cccs_.size() < static_cast<std::size_t>(kTargetPoints) + 4)
-        retry_with_common_streak(image, limits, std::span<SymmetryRetry>(retries.data(), static_cast<std::size_t>(n_retries)));
+        retry_with_common_streak(image, limits,
+                                 std::span<SymmetryRetry>(retries.data(), static_cast<std::size_t>(n_retries)));
     // The threshold path's CCCs (still in last_cccs_) are evidence too: a sharp ring on the card.
     if (symmetric_cccs_.size() >= static_cast<std::size_t>(kTargetPoints) && solve(symmetric_cccs_, out, last_cccs_)) {
         last_cccs_ = {symmetric_cccs_.data(), symmetric_cccs_.size()};
@@ -608,7 +634,8 @@ void Detector::order_smeared_components(ImageView image) {
     std::sort(symmetric_order_.begin(), symmetric_order_.end());
 }
 
-void Detector::retry_with_common_streak(ImageView image, const BlurredRingLimits& limits, std::span<SymmetryRetry> retries) {
+void Detector::retry_with_common_streak(ImageView image, const BlurredRingLimits& limits,
+                                        std::span<SymmetryRetry> retries) {
     // The target's rings share one streak: candidates refused on their own streak estimate
     // (a smeared card corner lengthens it) are measured again with the others' median.
     const double k = target_.ring_inner_over_outer();
@@ -618,7 +645,9 @@ void Detector::retry_with_common_streak(ImageView image, const BlurredRingLimits
         r.guess.streak_px = common;
         BlurredRing ring;
         if (!symmetry_.measure(image, r.guess, limits, ring)) continue;
-        if (any_within(symmetric_cccs_, ring.centre_px, 0.5 * r.radius) || symmetric_cccs_.size() >= symmetric_cccs_.capacity()) continue;
+        if (any_within(symmetric_cccs_, ring.centre_px, 0.5 * r.radius) ||
+            symmetric_cccs_.size() >= symmetric_cccs_.capacity())
+            continue;
         Ccc ccc;
         if (!ccc_from_blurred_ring(camera_, ring, r.radius, k, ccc)) continue;
         ccc.streak_px = common;
@@ -627,7 +656,8 @@ void Detector::retry_with_common_streak(ImageView image, const BlurredRingLimits
     }
 }
 
-bool Detector::card_is_clear(std::span<const Ccc> cccs, std::span<const Ccc> five, const Transform& T_camera_target) const {
+bool Detector::card_is_clear(std::span<const Ccc> cccs, std::span<const Ccc> five,
+                             const Transform& T_camera_target) const {
     // The rings' rectangle on the target plane, grown by one ring diameter.
     Eigen::Vector2d lo, hi;
     target_.centres_rectangle_mm(target_.ring_outer_diameter_mm, lo, hi);
@@ -644,8 +674,8 @@ bool Detector::card_is_clear(std::span<const Ccc> cccs, std::span<const Ccc> fiv
         if (radius < 0.5 * mean_radius || radius > 2.0 * mean_radius) continue;
         bool one_of_five = false;  // the same ring, measured by the other path
         for (const Ccc& f : five)  // a smear's fragments lie along its streak
-            one_of_five = one_of_five || (c.centre_px - f.centre_px).norm() <
-                                             ring_radius_px(f) + 0.5 * f.streak_px.norm();
+            one_of_five =
+                one_of_five || (c.centre_px - f.centre_px).norm() < ring_radius_px(f) + 0.5 * f.streak_px.norm();
         if (one_of_five) continue;
         Eigen::Vector2d xy;
         if (!camera_.normalized_from_pixel(c.centre_px, xy)) continue;

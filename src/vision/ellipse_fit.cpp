@@ -18,8 +18,8 @@ constexpr double kPi = 3.14159265358979323846;
 int characteristic_roots(const Eigen::Matrix3d& M, double real[3]) {
     // λ³ − a λ² + b λ − c = 0
     const double a = M.trace();
-    const double b = M(0, 0) * M(1, 1) - M(0, 1) * M(1, 0) + M(0, 0) * M(2, 2) - M(0, 2) * M(2, 0) +
-                     M(1, 1) * M(2, 2) - M(1, 2) * M(2, 1);
+    const double b = M(0, 0) * M(1, 1) - M(0, 1) * M(1, 0) + M(0, 0) * M(2, 2) - M(0, 2) * M(2, 0) + M(1, 1) * M(2, 2) -
+                     M(1, 2) * M(2, 1);
     const double c = M.determinant();
     // λ = t + a/3: t³ + p t + q = 0
     const double p = b - a * a / 3.0;
@@ -158,7 +158,8 @@ bool concentric_centre(const Conic& inner, const Conic& outer, ConcentricCentre&
     if (real_roots == 3) {
         double best = -1.0;
         for (int i = 0; i < 3; ++i) {
-            const double nearest = std::min(std::abs(roots[i] - roots[(i + 1) % 3]), std::abs(roots[i] - roots[(i + 2) % 3]));
+            const double nearest =
+                std::min(std::abs(roots[i] - roots[(i + 1) % 3]), std::abs(roots[i] - roots[(i + 2) % 3]));
             if (nearest > best) {
                 best = nearest;
                 apart = roots[i];
@@ -172,7 +173,9 @@ bool concentric_centre(const Conic& inner, const Conic& outer, ConcentricCentre&
     out.centre = Eigen::Vector2d(v(0) / v(2), v(1) / v(2));
     // The pair from M deflated by v (B = Q₂ᵀ M Q₂ with [v Q₂] orthonormal): a near-double root
     // read off the cubic is only good to √ε, off B's entries to ε.
-    const int least = std::abs(v(0)) <= std::abs(v(1)) && std::abs(v(0)) <= std::abs(v(2)) ? 0 : std::abs(v(1)) <= std::abs(v(2)) ? 1 : 2;
+    const int least = std::abs(v(0)) <= std::abs(v(1)) && std::abs(v(0)) <= std::abs(v(2)) ? 0
+                      : std::abs(v(1)) <= std::abs(v(2))                                   ? 1
+                                                                                           : 2;
     const Eigen::Vector3d q1 = v.cross(Eigen::Vector3d::Unit(least)).normalized();
     const Eigen::Vector3d q2 = v.cross(q1);
     const double b00 = q1.dot(M * q1), b01 = q1.dot(M * q2), b10 = q2.dot(M * q1), b11 = q2.dot(M * q2);

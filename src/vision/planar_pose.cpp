@@ -35,7 +35,8 @@ Eigen::Matrix3d rotate_onto_z(const Eigen::Vector3d& a_in) {
     }
     const double d = 1.0 / (1.0 + c);
     const double ax = a.x(), ay = a.y();
-    R << 1.0 - ax * ax * d, -ax * ay * d, -ax, -ax * ay * d, 1.0 - ay * ay * d, -ay, ax, ay, 1.0 - (ax * ax + ay * ay) * d;
+    R << 1.0 - ax * ax * d, -ax * ay * d, -ax, -ax * ay * d, 1.0 - ay * ay * d, -ay, ax, ay,
+        1.0 - (ax * ax + ay * ay) * d;
     return R;
 }
 
@@ -183,7 +184,8 @@ double refine_pose(const CameraModel& camera, std::span<const Eigen::Vector3d> m
             Eigen::Matrix<double, 6, 1> d = Eigen::Matrix<double, 6, 1>::Zero();
             d(k) = h;
             Eigen::Matrix<double, 2 * kMaxPosePoints, 1> ra = r, rb = r;
-            if (!std::isfinite(residuals(apply(T, d), ra)) || !std::isfinite(residuals(apply(T, -d), rb))) return INFINITY;
+            if (!std::isfinite(residuals(apply(T, d), ra)) || !std::isfinite(residuals(apply(T, -d), rb)))
+                return INFINITY;
             Jm.col(k) = (ra - rb) / (2.0 * h);
         }
         const Eigen::Matrix<double, 6, 6> JtJ = Jm.transpose() * Jm;
@@ -234,8 +236,10 @@ bool estimate_planar_pose(const CameraModel& camera, std::span<const Eigen::Vect
     const double seed_rms_a = reprojection_rms(camera, model, points_px, a);
     const double seed_rms_b = reprojection_rms(camera, model, points_px, b);
     int it_a = 0, it_b = 0;
-    const double rms_a = std::isfinite(seed_rms_a) ? refine_pose(camera, model, points_px, a, params.max_iterations, &it_a) : INFINITY;
-    const double rms_b = std::isfinite(seed_rms_b) ? refine_pose(camera, model, points_px, b, params.max_iterations, &it_b) : INFINITY;
+    const double rms_a =
+        std::isfinite(seed_rms_a) ? refine_pose(camera, model, points_px, a, params.max_iterations, &it_a) : INFINITY;
+    const double rms_b =
+        std::isfinite(seed_rms_b) ? refine_pose(camera, model, points_px, b, params.max_iterations, &it_b) : INFINITY;
     if (!std::isfinite(rms_a) && !std::isfinite(rms_b)) return false;
     const bool a_wins = rms_a <= rms_b;
     out.T_camera_target = a_wins ? a : b;

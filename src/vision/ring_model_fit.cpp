@@ -45,7 +45,8 @@ public:
                 for (int q = 0; q < kNodes && A > 0.0; ++q) {
                     const double th = 0.5 * std::numbers::pi * node[q];
                     const double y = A * std::sin(th), half_chord = A * std::cos(th);
-                    const double across = 0.5 * std::erfc(-(half_chord - v) * kInvSqrt2) - 0.5 * std::erfc(-(-half_chord - v) * kInvSqrt2);
+                    const double across = 0.5 * std::erfc(-(half_chord - v) * kInvSqrt2) -
+                                          0.5 * std::erfc(-(-half_chord - v) * kInvSqrt2);
                     sum += weight[q] * kInvSqrt2Pi * std::exp(-0.5 * y * y) * across * half_chord;
                 }
                 table_[static_cast<std::size_t>(ia) * kNv + iv] = 0.5 * std::numbers::pi * sum;
@@ -102,8 +103,8 @@ const BlurredDiskTable& blurred_disk() {
 
 struct Pixel {
     double model = 0.0;
-    double P = 0.0;                 // the ring's coverage: outer disk − hole
-    double dP[7]{};                 // ∂P/∂(cx, cy, qa, qb, qc, k, σ)
+    double P = 0.0;  // the ring's coverage: outer disk − hole
+    double dP[7]{};  // ∂P/∂(cx, cy, qa, qb, qc, k, σ)
 };
 
 // The model at one pixel, with ∂P when `with_jacobian`. The ellipse is treated, along each
@@ -174,8 +175,8 @@ struct LmResult {
 };
 
 // Levenberg–Marquardt from `t` over the window's pixels (Huber cost), k held where !k_free.
-LmResult minimise(const std::vector<float>& xs, const std::vector<float>& ys, const std::vector<float>& values, Vector& t,
-                  bool k_free, double r0, double huber_c, int max_iterations) {
+LmResult minimise(const std::vector<float>& xs, const std::vector<float>& ys, const std::vector<float>& values,
+                  Vector& t, bool k_free, double r0, double huber_c, int max_iterations) {
     const int N = static_cast<int>(values.size());
     auto cost_at = [&](const Vector& th) {
         double c = 0.0;
@@ -229,8 +230,8 @@ LmResult minimise(const std::vector<float>& xs, const std::vector<float>& ys, co
             // A trust region: the model is far from linear beyond a pixel or a quarter of the size.
             const double q_change = std::max({std::abs(step[kQa]) / t[kQa], std::abs(step[kQc]) / t[kQc],
                                               std::abs(step[kQb]) / std::sqrt(t[kQa] * t[kQc])});
-            if (step[kCx] * step[kCx] + step[kCy] * step[kCy] > 1.0 || q_change > 0.25 || std::abs(step[kSigma]) > 0.5 * t[kSigma] + 0.2 ||
-                std::abs(step[kK]) > 0.15) {
+            if (step[kCx] * step[kCx] + step[kCy] * step[kCy] > 1.0 || q_change > 0.25 ||
+                std::abs(step[kSigma]) > 0.5 * t[kSigma] + 0.2 || std::abs(step[kK]) > 0.15) {
                 lambda *= 4.0;
                 continue;
             }
@@ -239,8 +240,10 @@ LmResult minimise(const std::vector<float>& xs, const std::vector<float>& ys, co
             const double next_cost = cost_at(next);
             if (next_cost < res.cost) {
                 // Converged at a thousandth of the noise in cost, or a hundredth of a pixel.
-                const double centre_move2 = (next[kCx] - t[kCx]) * (next[kCx] - t[kCx]) + (next[kCy] - t[kCy]) * (next[kCy] - t[kCy]);
-                res.converged = res.cost - next_cost < 1e-3 * res.cost / N || (centre_move2 < 1e-4 && res.cost - next_cost < 1e-4 * res.cost);
+                const double centre_move2 =
+                    (next[kCx] - t[kCx]) * (next[kCx] - t[kCx]) + (next[kCy] - t[kCy]) * (next[kCy] - t[kCy]);
+                res.converged = res.cost - next_cost < 1e-3 * res.cost / N ||
+                                (centre_move2 < 1e-4 && res.cost - next_cost < 1e-4 * res.cost);
                 t = next;
                 res.cost = next_cost;
                 lambda = std::max(1e-7, lambda / 3.0);
@@ -282,8 +285,9 @@ namespace {
 
 // The window's pixels (a disk of window_radius about centre_px) into xs, ys (relative to it)
 // and values; the mean grey level of its border and of the ring's band (guess radius r0).
-void gather_window(ImageView image, const Eigen::Vector2d& centre_px, double window_radius, double r0, std::vector<float>& x_,
-                   std::vector<float>& y_, std::vector<float>& value_, double& background, double& band) {
+void gather_window(ImageView image, const Eigen::Vector2d& centre_px, double window_radius, double r0,
+                   std::vector<float>& x_, std::vector<float>& y_, std::vector<float>& value_, double& background,
+                   double& band) {
     const int half = static_cast<int>(std::ceil(window_radius));
     const int cu = static_cast<int>(std::lround(centre_px.x())), cv = static_cast<int>(std::lround(centre_px.y()));
     x_.clear();
@@ -315,7 +319,8 @@ void gather_window(ImageView image, const Eigen::Vector2d& centre_px, double win
 
 // Drops the pixels beyond the ring's blurred reach that the model t misses by more than the
 // noise allows (the card's edge, clutter); true where enough went that the fit should run again.
-bool drop_rim_outliers(const Vector& t, double noise, std::vector<float>& x_, std::vector<float>& y_, std::vector<float>& value_) {
+bool drop_rim_outliers(const Vector& t, double noise, std::vector<float>& x_, std::vector<float>& y_,
+                       std::vector<float>& value_) {
     Pixel px;
     std::size_t kept = 0;
     const double reach = 1.0 + 2.0 * t[kSigma] * std::sqrt(std::max(t[kQa], t[kQc]));
@@ -342,7 +347,8 @@ bool RingModelFitter::fit(ImageView image, const RingModelGuess& guess, const Ri
     out = RingModel{};
     reason_ = "";
     const double r0 = std::max(1.5, guess.radius_px);
-    const int cu = static_cast<int>(std::lround(guess.centre_px.x())), cv = static_cast<int>(std::lround(guess.centre_px.y()));
+    const int cu = static_cast<int>(std::lround(guess.centre_px.x())),
+              cv = static_cast<int>(std::lround(guess.centre_px.y()));
     // The ring, its blur and a little card around it: a disk, since the card's own edge may
     // pass a ring diameter away (the target's margins are narrow).
     double window_radius = 1.35 * r0 + 2.5;
@@ -370,7 +376,8 @@ bool RingModelFitter::fit(ImageView image, const RingModelGuess& guess, const Ri
     LmResult ring = minimise(x_, y_, value_, t, /*k_free=*/false, r0, huber_c, kMaxIterations);
     // The card's own edge or clutter at the window's rim, blurred in: pixels outside the ring
     // that the model misses by more than the noise allows leave, and the fit runs again.
-    if (drop_rim_outliers(t, noise, x_, y_, value_)) ring = minimise(x_, y_, value_, t, /*k_free=*/false, r0, huber_c, kMaxRefineIterations);
+    if (drop_rim_outliers(t, noise, x_, y_, value_))
+        ring = minimise(x_, y_, value_, t, /*k_free=*/false, r0, huber_c, kMaxRefineIterations);
     out.iterations = ring.iterations;
     const int N = static_cast<int>(value_.size());
     out.pixels = N;
@@ -457,13 +464,12 @@ bool RingModelFitter::fit(ImageView image, const RingModelGuess& guess, const Ri
     return true;
 }
 
-
 // ---- TargetRingsFitter ----
 
 namespace {
 
-constexpr int kPoseParams = 6;               // rotation vector (applied on the left), translation mm
-constexpr int kRingParams = 4;               // B, D, gx, gy
+constexpr int kPoseParams = 6;  // rotation vector (applied on the left), translation mm
+constexpr int kRingParams = 4;  // B, D, gx, gy
 // Last, each ring's own centre offset from where the pose puts it (the check, not the model).
 constexpr int kOffsetBase = kPoseParams + 1 + kRingParams * kTargetPoints;
 constexpr int kJointParams = kOffsetBase + 2 * kTargetPoints;
@@ -482,8 +488,8 @@ constexpr int offset_index(int ring) { return kOffsetBase + 2 * ring; }
 
 struct RingGeometry {
     Eigen::Vector2d centre = Eigen::Vector2d::Zero();  // distorted image, px
-    Eigen::Matrix2d Q = Eigen::Matrix2d::Identity();    // outer form: xᵀQx = 1 on the outer edge
-    Eigen::Matrix2d J = Eigen::Matrix2d::Identity();    // px per mm of the target plane about the centre
+    Eigen::Matrix2d Q = Eigen::Matrix2d::Identity();   // outer form: xᵀQx = 1 on the outer edge
+    Eigen::Matrix2d J = Eigen::Matrix2d::Identity();   // px per mm of the target plane about the centre
 };
 using RingGeometries = std::array<RingGeometry, kTargetPoints>;
 using PerRing = std::array<double, kTargetPoints>;
@@ -499,13 +505,18 @@ Transform apply_pose_step(const Transform& T, const double* d) {
 
 // The ring's image under T: its centre through the lens, its shape from the local affine
 // map of the target plane (exact enough for rings a few pixels across).
-bool ring_geometry(const CameraModel& camera, const Transform& T, const Eigen::Vector3d& P, double radius_mm, RingGeometry& out) {
+bool ring_geometry(const CameraModel& camera, const Transform& T, const Eigen::Vector3d& P, double radius_mm,
+                   RingGeometry& out) {
     const double h = 0.25 * radius_mm;
     const Eigen::Vector3d pc = T * P;
     if (!(pc.z() > 1.0)) return false;
     out.centre = camera.project(pc);
-    const Eigen::Vector2d du = (camera.project(T * (P + Eigen::Vector3d(h, 0, 0))) - camera.project(T * (P - Eigen::Vector3d(h, 0, 0)))) / (2 * h);
-    const Eigen::Vector2d dv = (camera.project(T * (P + Eigen::Vector3d(0, h, 0))) - camera.project(T * (P - Eigen::Vector3d(0, h, 0)))) / (2 * h);
+    const Eigen::Vector2d du =
+        (camera.project(T * (P + Eigen::Vector3d(h, 0, 0))) - camera.project(T * (P - Eigen::Vector3d(h, 0, 0)))) /
+        (2 * h);
+    const Eigen::Vector2d dv =
+        (camera.project(T * (P + Eigen::Vector3d(0, h, 0))) - camera.project(T * (P - Eigen::Vector3d(0, h, 0)))) /
+        (2 * h);
     Eigen::Matrix2d& J = out.J;
     J.col(0) = du;
     J.col(1) = dv;
@@ -530,8 +541,9 @@ EllipseParams outer_ellipse(const RingGeometry& g) {
 // card's edge may pass just beyond a ring (its margin is not known, only that the ring is on
 // the card): pixels whose plane point lies outside the rings' rectangle, grown by a ring
 // radius, are not the ring's and not its background. Returns a reason, or nullptr.
-const char* gather_ring_windows(ImageView image, const TargetModel& target, const RingGeometries& g0, RingWindowPixels& pixels,
-                                std::array<Eigen::Vector2i, kTargetPoints>& window_centre, JointVector& theta) {
+const char* gather_ring_windows(ImageView image, const TargetModel& target, const RingGeometries& g0,
+                                RingWindowPixels& pixels, std::array<Eigen::Vector2i, kTargetPoints>& window_centre,
+                                JointVector& theta) {
     Eigen::Vector2d rect_lo, rect_hi;
     target.centres_rectangle_mm(target.ring_outer_radius_mm(), rect_lo, rect_hi);
     pixels.x.clear();
@@ -543,7 +555,8 @@ const char* gather_ring_windows(ImageView image, const TargetModel& target, cons
         const double r_major = 1.0 / std::sqrt(std::max(1e-12, es.eigenvalues()(0)));
         const double window_radius = std::min(20.0, 1.2 * r_major + 3.5);
         const int half = static_cast<int>(std::ceil(window_radius));
-        const int cu = static_cast<int>(std::lround(g0[i].centre.x())), cv = static_cast<int>(std::lround(g0[i].centre.y()));
+        const int cu = static_cast<int>(std::lround(g0[i].centre.x())),
+                  cv = static_cast<int>(std::lround(g0[i].centre.y()));
         if (cu - half < 0 || cv - half < 0 || cu + half >= image.width || cv + half >= image.height)
             return "target rings: a ring's window leaves the image";
         window_centre[i] = Eigen::Vector2i(cu, cv);
@@ -557,7 +570,9 @@ const char* gather_ring_windows(ImageView image, const TargetModel& target, cons
                 const double r = std::hypot(x, y);
                 if (r > window_radius) continue;
                 const Eigen::Vector2d plane = target.points_mm[i].head<2>() + J_plane * Eigen::Vector2d(x, y);
-                if (plane.x() < rect_lo.x() || plane.y() < rect_lo.y() || plane.x() > rect_hi.x() || plane.y() > rect_hi.y()) continue;
+                if (plane.x() < rect_lo.x() || plane.y() < rect_lo.y() || plane.x() > rect_hi.x() ||
+                    plane.y() > rect_hi.y())
+                    continue;
                 pixels.x.push_back(static_cast<float>(u - cu));
                 pixels.y.push_back(static_cast<float>(v - cv));
                 pixels.value.push_back(row[u]);
@@ -599,10 +614,16 @@ const char* light_disagreement(const JointVector& th, const TargetRingsLimits& l
 class JointRingsModel {
 public:
     JointRingsModel(const CameraModel& camera, const TargetModel& target, const Transform& T_guess,
-                    const std::array<Eigen::Vector2i, kTargetPoints>& window_centre, const RingWindowPixels& pixels, double huber_c,
-                    double max_blur_px)
-        : camera_(camera), target_(target), T_guess_(T_guess), window_centre_(window_centre), pixels_(pixels), huber_c_(huber_c),
-          max_blur_px_(max_blur_px), n_(static_cast<int>(pixels.value.size())) {}
+                    const std::array<Eigen::Vector2i, kTargetPoints>& window_centre, const RingWindowPixels& pixels,
+                    double huber_c, double max_blur_px)
+        : camera_(camera),
+          target_(target),
+          T_guess_(T_guess),
+          window_centre_(window_centre),
+          pixels_(pixels),
+          huber_c_(huber_c),
+          max_blur_px_(max_blur_px),
+          n_(static_cast<int>(pixels.value.size())) {}
 
     int pixel_count() const { return n_; }
     Transform pose(const JointVector& th) const { return apply_pose_step(T_guess_, th.data()); }
@@ -650,7 +671,8 @@ public:
     }
 
     // Minimises the cost from θ; the pose and the offsets are held unless freed. Returns the cost.
-    double minimise(JointVector& th, double kk, int max_iterations, bool pose_free, bool offsets_free, int& iterations) {
+    double minimise(JointVector& th, double kk, int max_iterations, bool pose_free, bool offsets_free,
+                    int& iterations) {
         double cost_now = cost(th, kk, nullptr);
         double lambda = 1e-3;
         bool converged = false;
@@ -701,7 +723,8 @@ private:
     }
 
     // ∂(cx, cy, qa, qb, qc)/∂pose per ring, by central differences.
-    bool pose_derivatives(const JointVector& th, std::array<Eigen::Matrix<double, 5, kPoseParams>, kTargetPoints>& F) const {
+    bool pose_derivatives(const JointVector& th,
+                          std::array<Eigen::Matrix<double, 5, kPoseParams>, kTargetPoints>& F) const {
         for (int m = 0; m < kPoseParams; ++m) {
             const double eps = m < 3 ? 1e-5 : 1e-3;
             JointVector a = th, b = th;
@@ -771,8 +794,8 @@ private:
 
     // One accepted Levenberg–Marquardt step from θ, raising λ until the cost falls within the
     // trust region; false when none is found.
-    bool damped_step(JointVector& th, const RingGeometries& g, double kk, const JointMatrix& H, const JointVector& grad, double& cost_now,
-                     double& lambda, bool& converged) const {
+    bool damped_step(JointVector& th, const RingGeometries& g, double kk, const JointMatrix& H, const JointVector& grad,
+                     double& cost_now, double& lambda, bool& converged) const {
         while (lambda < 1e8) {
             JointMatrix A = H;
             A.diagonal() += lambda * (H.diagonal().array() + 1e-9).matrix();
@@ -840,11 +863,12 @@ void report_rings(const JointVector& theta, const RingGeometries& g, const RingG
 
 // The CCC's signature is its holes: the same five fitted again as dark disks, from the fitted
 // pose. Fills hole_snr (each ring's share) and hole_snr_total; returns a reason, or nullptr.
-const char* weigh_holes(JointRingsModel& model, const JointVector& theta, double cost, const PerRing& ring_cost, double noise,
-                        const TargetRingsLimits& limits, TargetRingsFit& out) {
+const char* weigh_holes(JointRingsModel& model, const JointVector& theta, double cost, const PerRing& ring_cost,
+                        double noise, const TargetRingsLimits& limits, TargetRingsFit& out) {
     JointVector disk = theta;
     int disk_iterations = 0;
-    const double dcost = model.minimise(disk, 0.0, kMaxJointIterations / 2, /*pose_free=*/true, /*offsets_free=*/false, disk_iterations);
+    const double dcost =
+        model.minimise(disk, 0.0, kMaxJointIterations / 2, /*pose_free=*/true, /*offsets_free=*/false, disk_iterations);
     PerRing disk_cost{};
     model.cost(disk, 0.0, &disk_cost);
     out.hole_snr_total = std::sqrt(std::max(0.0, dcost - cost)) / noise;
@@ -863,8 +887,8 @@ const char* weigh_holes(JointRingsModel& model, const JointVector& theta, double
 // must stay where the pose puts it. A ring near, but not at, the layout's place (a stray CCC
 // beside an incomplete target) passes the joint fit and fails here. Also sets the pose's own
 // orientation uncertainty. Returns a reason, or nullptr.
-const char* check_ring_offsets(JointRingsModel& model, const JointVector& theta, double kk, double s2, const TargetRingsLimits& limits,
-                               TargetRingsFit& out) {
+const char* check_ring_offsets(JointRingsModel& model, const JointVector& theta, double kk, double s2,
+                               const TargetRingsLimits& limits, TargetRingsFit& out) {
     JointVector free = theta;
     int free_iterations = 0;
     model.minimise(free, kk, kRingOffsetIterations, /*pose_free=*/false, /*offsets_free=*/true, free_iterations);
@@ -884,14 +908,16 @@ const char* check_ring_offsets(JointRingsModel& model, const JointVector& theta,
         out.ring_offset_px[i] = offset.norm();
         const double chi2 = c.allFinite() && c.determinant() > 0.0 ? offset.dot(c.ldlt().solve(offset)) : 1e9;
         out.ring_offset_chi2[i] = chi2;
-        if (offset.norm() > limits.max_ring_offset_px || chi2 > limits.max_ring_offset_chi2) return "target rings: a ring lies off the pose's place";
+        if (offset.norm() > limits.max_ring_offset_px || chi2 > limits.max_ring_offset_chi2)
+            return "target rings: a ring lies off the pose's place";
     }
     return nullptr;
 }
 
 }  // namespace
 
-TargetRingsFitter::TargetRingsFitter(const CameraModel& camera, const TargetModel& target) : camera_(camera), target_(target) {
+TargetRingsFitter::TargetRingsFitter(const CameraModel& camera, const TargetModel& target)
+    : camera_(camera), target_(target) {
     constexpr std::size_t kMaxPixels = kTargetPoints * 41 * 41;
     pixels_.x.reserve(kMaxPixels);
     pixels_.y.reserve(kMaxPixels);
@@ -900,8 +926,8 @@ TargetRingsFitter::TargetRingsFitter(const CameraModel& camera, const TargetMode
     (void)blurred_disk();
 }
 
-bool TargetRingsFitter::fit(ImageView image, const Transform& T_guess, double noise_sigma, const TargetRingsLimits& limits,
-                            TargetRingsFit& out) {
+bool TargetRingsFitter::fit(ImageView image, const Transform& T_guess, double noise_sigma,
+                            const TargetRingsLimits& limits, TargetRingsFit& out) {
     out = TargetRingsFit{};
     reason_ = "";
     auto refuse = [&](const char* reason) {
@@ -940,8 +966,10 @@ bool TargetRingsFitter::fit(ImageView image, const Transform& T_guess, double no
     out.rms_residual = std::sqrt(sse / std::max(1, inliers));
     report_rings(theta, g, g0, out);
 
-    if (out.centre_shift_px > limits.max_centre_shift_px) return refuse("target rings: the fit moved far from the guess");
-    if (out.rms_residual > limits.max_residual_over_noise * noise) return refuse("target rings: the model does not fit the pixels");
+    if (out.centre_shift_px > limits.max_centre_shift_px)
+        return refuse("target rings: the fit moved far from the guess");
+    if (out.rms_residual > limits.max_residual_over_noise * noise)
+        return refuse("target rings: the model does not fit the pixels");
     if (out.blur_sigma_px > limits.max_blur_px) return refuse("target rings: blurred past their holes");
     if (const char* why = light_disagreement(theta, limits)) return refuse(why);
     if (const char* why = weigh_holes(model, theta, cost, ring_cost, noise, limits, out)) return refuse(why);

@@ -45,7 +45,8 @@ int find_target_matches(std::span<const Ccc> cccs, const TargetModel& model, con
     const auto& P = model.points_mm;
     const std::array<Eigen::Vector2d, 4> corners_model{P[0].head<2>(), P[1].head<2>(), P[2].head<2>(), P[3].head<2>()};
     // Where P5 sits between P1 and P2 in the model (0.5 for the default target).
-    const double p5_t_model = (P[4] - P[0]).head<2>().dot((P[1] - P[0]).head<2>()) / (P[1] - P[0]).head<2>().squaredNorm();
+    const double p5_t_model =
+        (P[4] - P[0]).head<2>().dot((P[1] - P[0]).head<2>()) / (P[1] - P[0]).head<2>().squaredNorm();
     const double ring_area_mm2 = model.ring_outer_area_mm2();
     int count = 0;
     auto centre = [&](int i) -> const Eigen::Vector2d& { return cccs[i].centre_ideal_px; };

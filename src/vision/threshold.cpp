@@ -228,8 +228,8 @@ TileThresholds AdaptiveThreshold::compute(ImageView image) {
     if (tx > max_tiles_x_ || ty > max_tiles_y_) configure(image.width, image.height, params_);
 
     noise_sigma_ = estimate_noise_sigma(image);
-    effective_min_contrast_ = std::max(params_.min_contrast,
-                                       static_cast<int>(std::lround(params_.noise_factor * noise_sigma_)));
+    effective_min_contrast_ =
+        std::max(params_.min_contrast, static_cast<int>(std::lround(params_.noise_factor * noise_sigma_)));
 
     // Level 0 extrema.
     for (int by = 0; by < ty; ++by) {

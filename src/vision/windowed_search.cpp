@@ -28,17 +28,20 @@ bool WindowedSearch::search(ImageView image, const Eigen::Vector2d& expected_px,
     UniformThreshold threshold;
     if (levels.dark_level < levels.bright_level) {
         const double mid = 0.5 * (levels.dark_level + levels.bright_level) + params_.threshold.threshold_offset;
-        const double delta = params_.threshold.hysteresis_max_fraction * 0.5 * (levels.bright_level - levels.dark_level);
+        const double delta =
+            params_.threshold.hysteresis_max_fraction * 0.5 * (levels.bright_level - levels.dark_level);
         threshold.low = static_cast<std::uint8_t>(std::clamp(std::lround(mid - delta), 1L, 255L));
         threshold.high = static_cast<std::uint8_t>(std::clamp(std::lround(mid + delta), 1L, 255L));
     } else {
         Histogram h;
         compute_histogram(window, h);
         const int t = otsu_threshold(h);
-        threshold.low = threshold.high = static_cast<std::uint8_t>(std::clamp(t + params_.threshold.threshold_offset, 1, 255));
+        threshold.low = threshold.high =
+            static_cast<std::uint8_t>(std::clamp(t + params_.threshold.threshold_offset, 1, 255));
     }
     components_.label(window, threshold.tiles());
-    const auto cccs = extractor_.extract(image, components_, Eigen::Vector2i(x0, y0), camera, target, params_.components);
+    const auto cccs =
+        extractor_.extract(image, components_, Eigen::Vector2i(x0, y0), camera, target, params_.components);
     double best = radius_px;
     bool found = false;
     for (const Ccc& c : cccs) {

@@ -21,10 +21,18 @@ void* operator new[](std::size_t n) { return counted_alloc(n); }
 // comes from them and goes back through the plain delete below (free), and
 // ASan reports the mix of its own new with our free as a mismatch.
 void* operator new(std::size_t n, const std::nothrow_t&) noexcept {
-    try { return counted_alloc(n); } catch (const std::bad_alloc&) { return nullptr; }
+    try {
+        return counted_alloc(n);
+    } catch (const std::bad_alloc&) {
+        return nullptr;
+    }
 }
 void* operator new[](std::size_t n, const std::nothrow_t&) noexcept {
-    try { return counted_alloc(n); } catch (const std::bad_alloc&) { return nullptr; }
+    try {
+        return counted_alloc(n);
+    } catch (const std::bad_alloc&) {
+        return nullptr;
+    }
 }
 void operator delete(void* p, const std::nothrow_t&) noexcept { std::free(p); }
 void operator delete[](void* p, const std::nothrow_t&) noexcept { std::free(p); }

@@ -120,10 +120,14 @@ private:
         for (int k = 0; k < 4; ++k) {
             const char h = s_[i_++];
             out <<= 4;
-            if (h >= '0' && h <= '9') out |= static_cast<unsigned>(h - '0');
-            else if (h >= 'a' && h <= 'f') out |= static_cast<unsigned>(h - 'a' + 10);
-            else if (h >= 'A' && h <= 'F') out |= static_cast<unsigned>(h - 'A' + 10);
-            else return fail("bad \\u escape");
+            if (h >= '0' && h <= '9')
+                out |= static_cast<unsigned>(h - '0');
+            else if (h >= 'a' && h <= 'f')
+                out |= static_cast<unsigned>(h - 'a' + 10);
+            else if (h >= 'A' && h <= 'F')
+                out |= static_cast<unsigned>(h - 'A' + 10);
+            else
+                return fail("bad \\u escape");
         }
         return true;
     }

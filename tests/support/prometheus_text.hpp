@@ -8,10 +8,10 @@
 namespace teleaid::test {
 
 struct PrometheusText {
-    std::map<std::string, double> samples;      // "name" or "name{labels}" → value
-    std::map<std::string, std::string> types;   // family → counter, gauge, histogram, …
-    std::string error;                          // "" when the whole text parsed; else "line N: why"
-    double at(const std::string& key) const;    // NaN when absent
+    std::map<std::string, double> samples;     // "name" or "name{labels}" → value
+    std::map<std::string, std::string> types;  // family → counter, gauge, histogram, …
+    std::string error;                         // "" when the whole text parsed; else "line N: why"
+    double at(const std::string& key) const;   // NaN when absent
 };
 
 // Every line is "# HELP family text", "# TYPE family type" (before the family's first sample,

@@ -23,8 +23,8 @@ struct ViewImage {
 struct ViewReport {
     std::string name;
     bool found = false;
-    std::string reason;  // why not, when not found
-    int points = 0;      // numbered circles
+    std::string reason;   // why not, when not found
+    int points = 0;       // numbered circles
     int points_used = 0;  // of them, with a two-boundary centre (the ones calibrated on)
     int cccs = 0;         // CCCs seen
 };

@@ -48,8 +48,8 @@ struct GridDetectorParams {
 };
 
 struct GridPoint {
-    int id = -1;                                             // row · cols + col
-    Eigen::Vector2d centre_px = Eigen::Vector2d::Zero();     // projected centre, distorted image
+    int id = -1;                                          // row · cols + col
+    Eigen::Vector2d centre_px = Eigen::Vector2d::Zero();  // projected centre, distorted image
     bool concentric = false;  // centre from both boundaries (else: outer ellipse; not for calibration)
     int kind = -1;            // measured kind (−1: not measured)
     double radius_px = 0.0;   // apparent outer radius
@@ -57,7 +57,7 @@ struct GridPoint {
 
 struct GridDetection {
     bool found = false;
-    std::string reason;            // why not found
+    std::string reason;             // why not found
     std::vector<GridPoint> points;  // when found: in id order
     int cccs_seen = 0;              // CCCs in the whole image
     int lattice_cells = 0;          // CCCs the growth put on the lattice

@@ -19,13 +19,13 @@ namespace teleaid {
 
 struct GridScene {
     Transform T_camera_target = Transform::Identity();
-    double white_level = 210.0;  // grey level of the white card under full light
-    double black_level = 12.0;   // what the sensor adds
-    double contrast = 0.92;      // ring reflectance = 1 − contrast
-    double shading = 0.0;        // reflectance × (1 + shading · a ramp −1..1 across the image)
-    double shading_dir = 0.0;    // radians
-    double noise_sigma = 2.0;    // grey levels, Gaussian, after blur
-    double blur_sigma_px = 0.8;  // defocus, Gaussian σ
+    double white_level = 210.0;    // grey level of the white card under full light
+    double black_level = 12.0;     // what the sensor adds
+    double contrast = 0.92;        // ring reflectance = 1 − contrast
+    double shading = 0.0;          // reflectance × (1 + shading · a ramp −1..1 across the image)
+    double shading_dir = 0.0;      // radians
+    double noise_sigma = 2.0;      // grey levels, Gaussian, after blur
+    double blur_sigma_px = 0.8;    // defocus, Gaussian σ
     double card_margin_mm = -1.0;  // white card beyond the outer circle centres; < 0: one pitch
     double panel_level = 0.45;     // reflectance of the panel around the card
     // Rings of the grid's kinds and size on white squares on the panel around the card: CCCs

@@ -70,7 +70,8 @@ struct Placement {
     // Target (col, row) of an observed lattice cell.
     void apply(int a, int b, int& out_col, int& out_row) const;
 };
-int count_placements(const GridTarget& target, const std::vector<LatticeCell>& cells, std::vector<Placement>* placements);
+int count_placements(const GridTarget& target, const std::vector<LatticeCell>& cells,
+                     std::vector<Placement>* placements);
 
 // target.toml: the [target] table in the pose target's keys (points_mm lists every circle,
 // ring_outer_diameters_mm / ring_inner_diameters_mm every circle's rings) and a [grid] table

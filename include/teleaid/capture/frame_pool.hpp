@@ -22,8 +22,7 @@ inline void sleep_until_ns(std::int64_t deadline_ns) {
     timespec ts{};
     ts.tv_sec = static_cast<time_t>(deadline_ns / 1'000'000'000);
     ts.tv_nsec = static_cast<long>(deadline_ns % 1'000'000'000);
-    while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
-    }
+    while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {}
 }
 
 inline std::int64_t ms_to_ns(int ms) { return static_cast<std::int64_t>(ms) * 1'000'000; }
@@ -132,9 +131,7 @@ private:
     std::int64_t next_due_ns_ = 0;
 };
 
-inline std::int64_t period_ns_of(double fps) {
-    return fps > 0.0 ? static_cast<std::int64_t>(1e9 / fps + 0.5) : 0;
-}
+inline std::int64_t period_ns_of(double fps) { return fps > 0.0 ? static_cast<std::int64_t>(1e9 / fps + 0.5) : 0; }
 
 // The clock of a live synthetic camera: frame k is due at start + k periods whether or not
 // anyone grabs, and a grab takes the newest frame that is due (the frames passed over are

@@ -66,9 +66,9 @@ private:
     std::int64_t lost_at_ns_ = 0;
     std::int64_t last_frame_ns_ = 0;
     std::string last_failure_;
-    std::uint64_t next_sequence_ = 0;    // the next sequence handed out
-    std::int64_t sequence_offset_ = 0;   // added to the inner source's sequence
-    bool resync_sequence_ = false;       // the first frame after a reopen sets the offset
+    std::uint64_t next_sequence_ = 0;   // the next sequence handed out
+    std::int64_t sequence_offset_ = 0;  // added to the inner source's sequence
+    bool resync_sequence_ = false;      // the first frame after a reopen sets the offset
     std::atomic<int> reconnects_{0};
     std::atomic<bool> connected_{false};
 };

@@ -31,16 +31,16 @@ struct SourceParams {
     // synthetic: a live camera (drops frames nobody takes in time) or a replay that waits for
     // the pipeline and so yields every frame.
     bool live = true;
-    int frames = 0;           // synthetic: frames before kEnd (0: endless)
-    int prerender = 0;        // synthetic: frames rendered before the clock starts, then looped (0: render per grab)
+    int frames = 0;     // synthetic: frames before kEnd (0: endless)
+    int prerender = 0;  // synthetic: frames rendered before the clock starts, then looped (0: render per grab)
     // The exposure time, ms. synthetic: motion blur is the image motion during it; < 0: half the
     // frame interval (what a camera on auto exposure indoors runs at). v4l2: >= 0 sets the
     // camera to manual exposure of this time (V4L2_CID_EXPOSURE_ABSOLUTE) and tells the tracker;
     // < 0 leaves the camera's own (auto) exposure, which the tracker then estimates.
     double exposure_ms = -1.0;
-    double gain = -1.0;       // v4l2: >= 0 sets V4L2_CID_GAIN (the driver's units); < 0: leave it
-    double noise_sigma = 1.5; // synthetic: sensor noise, grey levels
-    std::uint64_t seed = 1;   // synthetic: noise seed
+    double gain = -1.0;        // v4l2: >= 0 sets V4L2_CID_GAIN (the driver's units); < 0: leave it
+    double noise_sigma = 1.5;  // synthetic: sensor noise, grey levels
+    std::uint64_t seed = 1;    // synthetic: noise seed
 };
 
 // [scene_source]: the paper's second camera (§6.2), a fixed colour camera looking at the task,

@@ -20,7 +20,7 @@ struct SyntheticSceneSourceOptions {
     double fps = 30.0;             // the scene camera's rate
     double trajectory_fps = 60.0;  // the wrist camera's rate, which the trajectory is defined at
     int buffers = 4;
-    bool paced = true;   // false: frames as fast as they are taken
+    bool paced = true;        // false: frames as fast as they are taken
     std::int64_t frames = 0;  // kEnd after this many (0: endless)
 };
 
@@ -28,7 +28,8 @@ struct SyntheticSceneSourceOptions {
 // be read from any thread until it is released.
 class SyntheticSceneSource final : public Source {
 public:
-    SyntheticSceneSource(const CameraModel& wrist_camera, const TargetModel& target, SyntheticSceneSourceOptions options);
+    SyntheticSceneSource(const CameraModel& wrist_camera, const TargetModel& target,
+                         SyntheticSceneSourceOptions options);
     ~SyntheticSceneSource() override;
 
     Result<void> start() override;

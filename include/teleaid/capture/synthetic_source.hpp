@@ -26,12 +26,12 @@ namespace teleaid {
 
 struct SyntheticSourceOptions {
     TrajectoryKind trajectory = TrajectoryKind::tour;
-    TrajectoryOptions scene;     // exposure (motion blur), noise, seed
-    double fps = 60.0;           // frame rate of the clock and of the trajectory
-    int buffers = 4;             // frames held at once at most
-    bool paced = true;           // false: frames as fast as they are taken (never dropped)
-    bool live = true;            // false: never drop, wait for the pipeline (a replay)
-    std::int64_t frames = 0;     // kEnd after this many frames (0: endless)
+    TrajectoryOptions scene;  // exposure (motion blur), noise, seed
+    double fps = 60.0;        // frame rate of the clock and of the trajectory
+    int buffers = 4;          // frames held at once at most
+    bool paced = true;        // false: frames as fast as they are taken (never dropped)
+    bool live = true;         // false: never drop, wait for the pipeline (a replay)
+    std::int64_t frames = 0;  // kEnd after this many frames (0: endless)
 };
 
 // Threading: every method from one thread (the capture thread), except truth(), which may be

@@ -43,10 +43,10 @@ struct TrajectoryOptions {
     // the frame interval (a camera on auto exposure indoors runs at about half).
     double exposure_ms = 2.0;
     double exposure_fraction = 0.5;
-    double noise_sigma = 1.5;   // grey levels
-    double blur_sigma_px = 0.5; // defocus
-    std::uint64_t seed = 1;     // noise: frame k uses a seed derived from (seed, k)
-    int supersample = 8;        // renderer samples per pixel edge
+    double noise_sigma = 1.5;    // grey levels
+    double blur_sigma_px = 0.5;  // defocus
+    std::uint64_t seed = 1;      // noise: frame k uses a seed derived from (seed, k)
+    int supersample = 8;         // renderer samples per pixel edge
 };
 
 class Trajectory {

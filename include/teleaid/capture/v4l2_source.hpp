@@ -21,10 +21,10 @@ namespace teleaid {
 
 struct V4l2SourceOptions {
     std::string device = "/dev/video0";
-    int width = 640;   // refused unless the camera delivers exactly this size
+    int width = 640;  // refused unless the camera delivers exactly this size
     int height = 480;
-    int fps = 60;      // requested with VIDIOC_S_PARM (0: leave as is); a refusal is a warning
-    int buffers = 4;   // driver buffers requested (the driver may give more or fewer, >= 2)
+    int fps = 60;     // requested with VIDIOC_S_PARM (0: leave as is); a refusal is a warning
+    int buffers = 4;  // driver buffers requested (the driver may give more or fewer, >= 2)
     // "auto", "GREY", "YUYV", "NV12" (native only) or "YU12" (libv4l2 converts if needed).
     std::string pixel_format = "auto";
     bool prefer_colour = false;  // "auto" tries NV12 and YUYV before GREY (the scene camera)

@@ -9,17 +9,17 @@
 #include <string>
 #include <vector>
 
-#include "teleaid/capture/source.hpp"
 #include "teleaid/capture/frame_pool.hpp"
+#include "teleaid/capture/source.hpp"
 
 namespace teleaid {
 
 struct FileSourceOptions {
     std::string path;
-    int buffers = 4;           // frames in the pool (at most this many held at once)
-    bool paced = true;         // at the file's frame rate (or fps), else as fast as taken
-    double fps = 60.0;         // pacing rate when the file does not say (Y4M) or always (PGM)
-    int expected_width = 0;    // start() refuses a file of another size (0: any)
+    int buffers = 4;         // frames in the pool (at most this many held at once)
+    bool paced = true;       // at the file's frame rate (or fps), else as fast as taken
+    double fps = 60.0;       // pacing rate when the file does not say (Y4M) or always (PGM)
+    int expected_width = 0;  // start() refuses a file of another size (0: any)
     int expected_height = 0;
     // Y4M: keep a 4:2:0 file's chroma in each frame's `colour` (the scene camera); a mono file's
     // frames are grey, and other chroma layouts are refused by start().

@@ -23,7 +23,7 @@
 namespace teleaid {
 
 struct Config {
-    std::string source_path;  // the file it was read from ("<embedded>" for the default)
+    std::string source_path;            // the file it was read from ("<embedded>" for the default)
     std::vector<std::string> warnings;  // "FILE:LINE: key 'a.b': ..." for deprecated keys, to log
     CameraModel camera;
     TargetModel target;

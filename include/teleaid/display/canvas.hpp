@@ -60,7 +60,7 @@ public:
     void frame_rect(Rect r, int width, std::uint32_t pixel);
 
 private:
-    void mark(int x0, int y0, int x1, int y1);  // inclusive pixel box, already clipped
+    void mark(int x0, int y0, int x1, int y1);              // inclusive pixel box, already clipped
     void span(int y, int x0, int x1, std::uint32_t pixel);  // inclusive, already clipped
 
     PixelView view_;

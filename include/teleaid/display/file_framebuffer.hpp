@@ -45,7 +45,7 @@ public:
 
     PixelView buffer(int index);
     int line_length() const { return line_length_; }
-    std::size_t size_bytes() const { return size_; }           // the pictures
+    std::size_t size_bytes() const { return size_; }  // the pictures
     std::size_t file_bytes() const { return size_ + kTrailerBytes; }
     // Flushes the file to its storage (fdatasync).
     Result<void> sync();

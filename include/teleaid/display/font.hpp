@@ -23,8 +23,8 @@ public:
     // load_psf(path), or builtin(fallback_scale) with a warning logged naming the file.
     static Font load_or_builtin(const std::string& path, int fallback_scale);
 
-    int width() const { return width_; }    // cell width in pixels (every glyph is one cell)
-    int height() const { return height_; }  // cell height: the line height
+    int width() const { return width_; }                   // cell width in pixels (every glyph is one cell)
+    int height() const { return height_; }                 // cell height: the line height
     const std::string& source() const { return source_; }  // the file, or "built-in 5x7"
     bool is_builtin() const { return builtin_; }
 
@@ -52,7 +52,7 @@ struct TextStyle {
     std::uint32_t foreground = 0;
     bool has_background = false;  // fill each cell's background
     std::uint32_t background = 0;
-    bool has_outline = false;      // a one-pixel dark outline around each glyph stroke (text over video)
+    bool has_outline = false;  // a one-pixel dark outline around each glyph stroke (text over video)
     std::uint32_t outline = 0;
 };
 

@@ -55,16 +55,16 @@ struct TShape {
 // Where things are on the screen (computed by the compositor from the screen, the video size
 // and DisplayParams).
 struct OverlayLayout {
-    Rect screen;            // 0, 0, width, height
-    Rect video;             // the camera view (may reach past the screen; drawing is clipped)
-    int scale = 1;          // camera pixels → screen pixels
-    Rect aid_area;          // everything above the text region: where the overlay may draw
-    Rect text;              // the text region at the bottom
-    Point2 orientation_anchor;  // centre of the reference T's crossbar
-    Point2 translation_centre;  // centre of the reference crosshair
-    int crosshair_arm_px = 24;  // reference crosshair half size
+    Rect screen;                         // 0, 0, width, height
+    Rect video;                          // the camera view (may reach past the screen; drawing is clipped)
+    int scale = 1;                       // camera pixels → screen pixels
+    Rect aid_area;                       // everything above the text region: where the overlay may draw
+    Rect text;                           // the text region at the bottom
+    Point2 orientation_anchor;           // centre of the reference T's crossbar
+    Point2 translation_centre;           // centre of the reference crosshair
+    int crosshair_arm_px = 24;           // reference crosshair half size
     bool reticles_beside_video = false;  // in the margins (captioned), not over the picture
-    Rect scene;             // layout paper: the scene camera's view (empty otherwise)
+    Rect scene;                          // layout paper: the scene camera's view (empty otherwise)
     int scene_scale = 1;
     TShape t_shape;
 };

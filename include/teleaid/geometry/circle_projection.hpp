@@ -11,7 +11,7 @@ namespace teleaid {
 
 struct ProjectedCircle {
     Eigen::Vector2d centre_ideal_px = Eigen::Vector2d::Zero();  // the ellipse's centre, undistorted image
-    double area_px2 = 0.0;                                     // its area
+    double area_px2 = 0.0;                                      // its area
 };
 
 // The circle of radius `radius_mm` about `centre_mm` (target frame, z = 0) under T_camera_target,

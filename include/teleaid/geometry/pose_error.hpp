@@ -14,8 +14,8 @@ enum class PoseErrorMode {
 };
 
 struct PoseError {
-    Transform T_tool_goaltool;      // the motion to make, in the current tool frame
-    PitchYawRoll rotation;          // R = Rz(roll) Ry(yaw) Rx(pitch) of T_tool_goaltool
+    Transform T_tool_goaltool;       // the motion to make, in the current tool frame
+    PitchYawRoll rotation;           // R = Rz(roll) Ry(yaw) Rx(pitch) of T_tool_goaltool
     Eigen::Vector3d translation_mm;  // T_tool_goaltool's translation
 };
 

@@ -23,9 +23,8 @@ struct TargetModel {
     double ring_outer_area_mm2() const { return std::numbers::pi * std::pow(ring_outer_radius_mm(), 2.0); }
     // Model order P1..P5: P1–P4 the rectangle's corners, P5 on the P1–P2 side.
     std::array<Eigen::Vector3d, kTargetPoints> points_mm{
-        Eigen::Vector3d(-82.5, -31.5, 0.0), Eigen::Vector3d(82.5, -31.5, 0.0),
-        Eigen::Vector3d(82.5, 31.5, 0.0), Eigen::Vector3d(-82.5, 31.5, 0.0),
-        Eigen::Vector3d(0.0, -31.5, 0.0)};
+        Eigen::Vector3d(-82.5, -31.5, 0.0), Eigen::Vector3d(82.5, -31.5, 0.0), Eigen::Vector3d(82.5, 31.5, 0.0),
+        Eigen::Vector3d(-82.5, 31.5, 0.0), Eigen::Vector3d(0.0, -31.5, 0.0)};
     // The rectangle of the CCC centres on the target plane (mm), grown by `margin_mm` each way.
     void centres_rectangle_mm(double margin_mm, Eigen::Vector2d& lo, Eigen::Vector2d& hi) const {
         lo = hi = points_mm[0].head<2>();

@@ -44,7 +44,7 @@ Result<Goal> parse_goal(const std::string& text, const std::string& file);
 // naming the first field that differs with both values
 // ("FILE:LINE: camera.fx = 600 in the goal, 580 in the config: ...").
 Result<Goal> parse_goal_for(const std::string& text, const std::string& file, const CameraModel& camera,
-                                const TargetModel& target);
+                            const TargetModel& target);
 
 // Reads, parses and checks against the current camera and target.
 Result<Goal> read_goal_file(const std::string& path, const CameraModel& camera, const TargetModel& target);

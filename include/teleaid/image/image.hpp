@@ -42,7 +42,8 @@ class Image {
 public:
     Image() = default;
     Image(int width, int height, std::uint8_t fill = 0)
-        : width_(width), height_(height),
+        : width_(width),
+          height_(height),
           pixels_(static_cast<std::size_t>(width) * static_cast<std::size_t>(height), fill) {}
 
     int width() const { return width_; }

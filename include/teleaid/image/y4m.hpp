@@ -46,7 +46,8 @@ public:
     Result<bool> read_frame(MutableImageView luma, std::uint8_t* chroma);
     bool is_420_or_mono() const;
     std::size_t chroma_420_bytes() const {
-        return 2 * static_cast<std::size_t>((header_.width + 1) / 2) * static_cast<std::size_t>((header_.height + 1) / 2);
+        return 2 * static_cast<std::size_t>((header_.width + 1) / 2) *
+               static_cast<std::size_t>((header_.height + 1) / 2);
     }
     int frames_read() const { return frames_read_; }
     // Seeks back to the first frame.
@@ -67,8 +68,8 @@ private:
 class Y4mWriter {
 public:
     enum class Chroma { kMono, k420jpeg };
-    static Result<std::unique_ptr<Y4mWriter>> create(const std::string& path, int width, int height,
-                                                     int fps_num, int fps_den, Chroma chroma = Chroma::kMono);
+    static Result<std::unique_ptr<Y4mWriter>> create(const std::string& path, int width, int height, int fps_num,
+                                                     int fps_den, Chroma chroma = Chroma::kMono);
     ~Y4mWriter();
     Y4mWriter(const Y4mWriter&) = delete;
     Y4mWriter& operator=(const Y4mWriter&) = delete;

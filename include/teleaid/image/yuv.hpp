@@ -23,10 +23,10 @@ struct YCbCrView {
     const std::uint8_t* cr = nullptr;
     int width = 0;
     int height = 0;
-    int y_stride = 0;  // bytes from one row to the next
-    int c_stride = 0;  // of the chroma rows
-    int y_step = 1;    // bytes from one luma sample to the next in a row
-    int c_step = 1;    // bytes from one chroma sample to the next in a row
+    int y_stride = 0;     // bytes from one row to the next
+    int c_stride = 0;     // of the chroma rows
+    int y_step = 1;       // bytes from one luma sample to the next in a row
+    int c_step = 1;       // bytes from one chroma sample to the next in a row
     int c_row_shift = 1;  // chroma row of luma row r: r >> c_row_shift (1: 4:2:0, 0: 4:2:2)
     bool empty() const { return y == nullptr || width <= 0 || height <= 0; }
     bool grey() const { return cb == nullptr || cr == nullptr; }
@@ -61,8 +61,10 @@ inline Rgb rgb_from_ycbcr(int y, int cb, int cr) {
 
 inline Rgb YCbCrView::rgb_at(int x, int row) const {
     const int luma = y[static_cast<std::ptrdiff_t>(row) * y_stride + static_cast<std::ptrdiff_t>(x) * y_step];
-    if (grey()) return Rgb{static_cast<std::uint8_t>(luma), static_cast<std::uint8_t>(luma), static_cast<std::uint8_t>(luma)};
-    const std::ptrdiff_t c = static_cast<std::ptrdiff_t>(row >> c_row_shift) * c_stride + static_cast<std::ptrdiff_t>(x / 2) * c_step;
+    if (grey())
+        return Rgb{static_cast<std::uint8_t>(luma), static_cast<std::uint8_t>(luma), static_cast<std::uint8_t>(luma)};
+    const std::ptrdiff_t c =
+        static_cast<std::ptrdiff_t>(row >> c_row_shift) * c_stride + static_cast<std::ptrdiff_t>(x / 2) * c_step;
     return rgb_from_ycbcr(luma, cb[c], cr[c]);
 }
 
@@ -80,7 +82,8 @@ public:
     std::uint8_t* chroma() { return planes_.data() + static_cast<std::size_t>(width_) * height_; }
     YCbCrView view() const {
         const std::uint8_t* c = planes_.data() + static_cast<std::size_t>(width_) * height_;
-        return YCbCrView::i420(planes_.data(), c, c + chroma_size(width_, height_), width_, height_, width_, (width_ + 1) / 2);
+        return YCbCrView::i420(planes_.data(), c, c + chroma_size(width_, height_), width_, height_, width_,
+                               (width_ + 1) / 2);
     }
     static std::size_t chroma_size(int w, int h) {
         return static_cast<std::size_t>((w + 1) / 2) * static_cast<std::size_t>((h + 1) / 2);

@@ -15,20 +15,20 @@ enum class Command : std::uint8_t {
     kToggleOrientationText,
     kToggleTranslationReticle,
     kToggleTranslationText,
-    kToggleTracking,      // NOT_TRACKING ↔ ACQUIRE
-    kSetGoalToCurrent,    // the current pose becomes the goal
-    kSaveGoal,            // write the goal to the goal file (atomically)
-    kLoadGoal,            // read the goal file again
-    kSetGoalToObject,     // the goal is the object's own frame (T_camera_target = identity)
-    kNextGoal,            // cycle through the stored goals
+    kToggleTracking,    // NOT_TRACKING ↔ ACQUIRE
+    kSetGoalToCurrent,  // the current pose becomes the goal
+    kSaveGoal,          // write the goal to the goal file (atomically)
+    kLoadGoal,          // read the goal file again
+    kSetGoalToObject,   // the goal is the object's own frame (T_camera_target = identity)
+    kNextGoal,          // cycle through the stored goals
     kClearGoal,
-    kContrastUp,          // the paper's two operator contrast controls (§4.6): threshold offset
+    kContrastUp,  // the paper's two operator contrast controls (§4.6): threshold offset
     kContrastDown,
-    kMinContrastUp,       // and the minimum edge contrast
+    kMinContrastUp,  // and the minimum edge contrast
     kMinContrastDown,
-    kSnapshot,            // a PNG of the composed screen
-    kTrialStart,          // trial mode (paper §6.3): the start signal of the next scheduled trial
-    kTrialDone,           // the subject's "done": the trial's time and final error are recorded
+    kSnapshot,    // a PNG of the composed screen
+    kTrialStart,  // trial mode (paper §6.3): the start signal of the next scheduled trial
+    kTrialDone,   // the subject's "done": the trial's time and final error are recorded
     kCount
 };
 

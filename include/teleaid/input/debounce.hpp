@@ -27,7 +27,7 @@ struct DebounceParams {
 
 struct RawEdge {
     int line = 0;
-    bool active = false;     // the line's level after the edge, active-low already applied
+    bool active = false;       // the line's level after the edge, active-low already applied
     std::int64_t time_ns = 0;  // CLOCK_MONOTONIC (the kernel's event timestamp for GPIO)
 };
 

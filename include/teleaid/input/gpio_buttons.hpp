@@ -24,7 +24,7 @@ namespace teleaid {
 struct GpioOptions {
     std::string chip = "gpiochip0";  // name, label, number or /dev path (gpiod_chip_open_lookup)
     bool active_low = true;
-    bool pull_up = true;             // falls back to no bias where the kernel or chip has none
+    bool pull_up = true;  // falls back to no bias where the kernel or chip has none
     DebounceParams debounce;
     std::string consumer = "teleaid";  // shown by gpioinfo next to the lines held
 };
@@ -48,10 +48,10 @@ public:
 private:
     struct Line {
         int binding = -1;
-        std::string name;          // as in the config
+        std::string name;              // as in the config
         gpiod_line* handle = nullptr;  // requested when non-null
         int fd = -1;
-        std::string problem;       // why it is not requested ("" when it is)
+        std::string problem;  // why it is not requested ("" when it is)
     };
     Result<void> open_chip();
     Result<void> request_line(Line& l);

@@ -19,16 +19,16 @@ struct ButtonBinding {
 struct InputParams {
     enum class Kind { none, gpio, keyboard, script };
     Kind kind = Kind::none;
-    std::string chip = "gpiochip0";   // name, label, number or /dev path
-    bool active_low = true;           // buttons pull the line to ground when pressed
-    bool pull_up = true;              // ask the kernel for the internal pull-up where it has one
+    std::string chip = "gpiochip0";  // name, label, number or /dev path
+    bool active_low = true;          // buttons pull the line to ground when pressed
+    bool pull_up = true;             // ask the kernel for the internal pull-up where it has one
     int debounce_ms = 20;
     int long_press_ms = 800;
-    std::string script;               // timed events for Kind::script (see scripted_input.hpp)
-    bool script_realtime = true;      // wait for each event's time (false: as fast as read)
-    std::string keyboard_device;      // tty for Kind::keyboard ("" for the standard input)
-    int threshold_offset_step = 2;    // grey levels per contrast_up/contrast_down
-    int min_contrast_step = 4;        // grey levels per min_contrast_up/min_contrast_down
+    std::string script;             // timed events for Kind::script (see scripted_input.hpp)
+    bool script_realtime = true;    // wait for each event's time (false: as fast as read)
+    std::string keyboard_device;    // tty for Kind::keyboard ("" for the standard input)
+    int threshold_offset_step = 2;  // grey levels per contrast_up/contrast_down
+    int min_contrast_step = 4;      // grey levels per min_contrast_up/min_contrast_down
     std::vector<ButtonBinding> bindings;
 };
 

@@ -31,9 +31,9 @@ struct ScriptEvent {
     enum class Kind { kEdge, kKey, kCommand };
     Kind kind = Kind::kEdge;
     std::int64_t time_ms = 0;
-    int line = 0;         // kEdge: the binding index
-    bool active = false;  // kEdge
-    int key = 0;          // kKey
+    int line = 0;                       // kEdge: the binding index
+    bool active = false;                // kEdge
+    int key = 0;                        // kKey
     Command command = Command::kCount;  // kCommand
 };
 

@@ -56,7 +56,7 @@ struct CommandOutcome {
     bool refused = false;        // no effect (no pose to take a goal from, no goal to save)
     bool state_to_save = false;  // the persisted settings changed: write the state file
     Io io = Io::kNone;
-    std::string message;         // one line for the log and the screen ("crosshairs off", …)
+    std::string message;  // one line for the log and the screen ("crosshairs off", …)
 };
 
 class CommandHandler {

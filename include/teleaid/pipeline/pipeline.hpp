@@ -40,22 +40,22 @@
 namespace teleaid {
 
 struct PipelineStats {
-    std::uint64_t captured = 0;          // frames grabbed from the source
-    std::uint64_t processed = 0;         // frames through vision
-    std::uint64_t shown = 0;             // frames through the sinks
-    std::uint64_t dropped_source = 0;    // lost before capture (sequence gaps: camera or driver)
-    std::uint64_t dropped_vision = 0;    // skipped because vision was busy with an older frame
-    std::uint64_t dropped_display = 0;   // processed but not shown, a newer one was ready
-    std::uint64_t source_errors = 0;     // grab errors (a vanished camera)
+    std::uint64_t captured = 0;         // frames grabbed from the source
+    std::uint64_t processed = 0;        // frames through vision
+    std::uint64_t shown = 0;            // frames through the sinks
+    std::uint64_t dropped_source = 0;   // lost before capture (sequence gaps: camera or driver)
+    std::uint64_t dropped_vision = 0;   // skipped because vision was busy with an older frame
+    std::uint64_t dropped_display = 0;  // processed but not shown, a newer one was ready
+    std::uint64_t source_errors = 0;    // grab errors (a vanished camera)
     std::uint64_t sink_errors = 0;
-    std::int64_t last_shown_ns = 0;      // CLOCK_MONOTONIC of the last frame through the sinks
-    std::int64_t last_captured_ns = 0;   // of the last frame grabbed
-    std::int64_t capture_alive_ns = 0;   // the capture thread's last turn (it runs every few ms)
+    std::int64_t last_shown_ns = 0;                   // CLOCK_MONOTONIC of the last frame through the sinks
+    std::int64_t last_captured_ns = 0;                // of the last frame grabbed
+    std::int64_t capture_alive_ns = 0;                // the capture thread's last turn (it runs every few ms)
     TrackerState state = TrackerState::kNotTracking;  // of the last frame shown
-    bool found = false;                  // a pose on the last frame shown
+    bool found = false;                               // a pose on the last frame shown
     bool degraded = false;
-    bool finished = false;               // the source ended and every frame has been shown
-    bool source_failed = false;          // … because of a source error (source_error() says which)
+    bool finished = false;       // the source ended and every frame has been shown
+    bool source_failed = false;  // … because of a source error (source_error() says which)
 };
 
 class Pipeline {
@@ -128,9 +128,9 @@ private:
     SpscRing<CommandEvent> commands_;
     SpscRing<HousekeepingRequest> housekeeping_;
     SpscRing<std::optional<Goal>> goals_;
-    Doorbell vision_bell_;    // a frame for vision, or stop
-    Doorbell display_bell_;   // a frame for display, or stop
-    Doorbell capture_bell_;   // a frame returned or a slot freed
+    Doorbell vision_bell_;   // a frame for vision, or stop
+    Doorbell display_bell_;  // a frame for display, or stop
+    Doorbell capture_bell_;  // a frame returned or a slot freed
     Doorbell finished_bell_;
 
     std::atomic<bool> stop_{false};

@@ -24,8 +24,7 @@ template <typename T>
 class SpscRing {
 public:
     // Holds up to `capacity` elements (one extra slot is kept free to tell full from empty).
-    explicit SpscRing(std::size_t capacity)
-        : slots_(capacity + 1), storage_(std::allocator<Slot>().allocate(slots_)) {
+    explicit SpscRing(std::size_t capacity) : slots_(capacity + 1), storage_(std::allocator<Slot>().allocate(slots_)) {
         assert(capacity >= 1);
     }
     ~SpscRing() {

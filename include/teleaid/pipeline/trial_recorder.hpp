@@ -32,7 +32,7 @@ struct TrialRecorderParams {
     std::size_t next = 0;                  // index of the first trial still to run (resuming)
     double average_s = 0.5;
     Clock clock = Clock::kCapture;
-    std::int64_t frame_period_ns = 0;      // kRecording
+    std::int64_t frame_period_ns = 0;  // kRecording
 };
 
 // One finished trial: the CSV's seven columns and the components behind them.

@@ -28,8 +28,8 @@ namespace teleaid {
 struct HousekeepingRequest {
     enum class Kind : std::uint8_t { kSaveGoal, kLoadGoal, kNextGoal, kSaveState, kSnapshot, kLog };
     Kind kind = Kind::kSaveState;
-    OperatorState state;   // the operator's settings and goal after the command
-    std::string message;   // what the command did, for the log
+    OperatorState state;  // the operator's settings and goal after the command
+    std::string message;  // what the command did, for the log
 };
 
 // What a command's outcome leaves for the housekeeping thread (VisionStage::apply): its file

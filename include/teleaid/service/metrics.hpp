@@ -19,15 +19,14 @@ namespace teleaid {
 class FrameMeter {
 public:
     // Upper bounds of the latency buckets, seconds (a last bucket, +Inf, takes the rest).
-    static constexpr std::array<double, 16> kBucketUpperS = {0.0005, 0.001, 0.002, 0.003, 0.005, 0.0075,
-                                                             0.01,   0.015, 0.02,  0.03,  0.05,  0.075,
-                                                             0.1,    0.25,  0.5,   1.0};
+    static constexpr std::array<double, 16> kBucketUpperS = {0.0005, 0.001, 0.002, 0.003, 0.005, 0.0075, 0.01, 0.015,
+                                                             0.02,   0.03,  0.05,  0.075, 0.1,   0.25,   0.5,  1.0};
     static constexpr std::size_t kBuckets = kBucketUpperS.size() + 1;
 
     struct Counts {
-        std::uint64_t found = 0;     // frames with a pose
-        std::uint64_t degraded = 0;  // … on four CCCs
-        std::uint64_t losses = 0;    // a frame tracking without a pose right after one with
+        std::uint64_t found = 0;                                // frames with a pose
+        std::uint64_t degraded = 0;                             // … on four CCCs
+        std::uint64_t losses = 0;                               // a frame tracking without a pose right after one with
         std::array<std::uint64_t, kBuckets> latency_buckets{};  // per bucket, not cumulative
         std::uint64_t latency_count = 0;
         std::uint64_t latency_sum_ns = 0;
@@ -58,10 +57,10 @@ struct ServiceCounters {
     // Over the last interval (since the previous write): NaN on the first write, and the
     // quantiles NaN where no frame was shown in it.
     double latency_p50_s = 0.0, latency_p99_s = 0.0;
-    double fps = 0.0;                  // frames shown per second
+    double fps = 0.0;  // frames shown per second
     TrackerState state = TrackerState::kNotTracking;
-    bool found = false;                // a pose on the last frame shown
-    bool running = false;              // a pipeline runs (false while a start is retried)
+    bool found = false;    // a pose on the last frame shown
+    bool running = false;  // a pipeline runs (false while a start is retried)
 };
 
 // A sample's value as the file writes it: the shortest text that reads back as `v`, NaN, +Inf.

@@ -109,10 +109,10 @@ inline double footprint_radius(const PixelCornersOnPlane& p, double X, double Y,
                                         (p.x10 - X) * (p.x10 - X) + (p.y10 - Y) * (p.y10 - Y)),
                                std::max((p.x01 - X) * (p.x01 - X) + (p.y01 - Y) * (p.y01 - Y),
                                         (p.x11 - X) * (p.x11 - X) + (p.y11 - Y) * (p.y11 - Y)));
-    const double curvature = norm((p.x10 - p.x00) - (p.x11 - p.x01), (p.y10 - p.y00) - (p.y11 - p.y01)) +
-                             norm((p.x01 - p.x00) - (p.x11 - p.x10), (p.y01 - p.y00) - (p.y11 - p.y10)) +
-                             4.0 * norm(0.25 * (p.x00 + p.x10 + p.x01 + p.x11) - X,
-                                        0.25 * (p.y00 + p.y10 + p.y01 + p.y11) - Y);
+    const double curvature =
+        norm((p.x10 - p.x00) - (p.x11 - p.x01), (p.y10 - p.y00) - (p.y11 - p.y01)) +
+        norm((p.x01 - p.x00) - (p.x11 - p.x10), (p.y01 - p.y00) - (p.y11 - p.y10)) +
+        4.0 * norm(0.25 * (p.x00 + p.x10 + p.x01 + p.x11) - X, 0.25 * (p.y00 + p.y10 + p.y01 + p.y11) - Y);
     return 1.25 * std::sqrt(d2) + 2.0 * curvature + rounding_margin * (1.0 + std::abs(X) + std::abs(Y));
 }
 
@@ -252,8 +252,7 @@ inline constexpr int kMaxDefocusRadiusPx = 64;
 // σ 0.05), border clamp, in place on `image` (width × height floats). Taps below 1e-9 of the
 // centre's are dropped (at σ ≈ 0.1 they are denormal floats: slow, and below a grey level's
 // rounding). `tmp` holds width × height floats, `line` width + 2 · max_radius_px.
-void defocus_gaussian(float* image, int width, int height, double sigma_px, int max_radius_px, float* tmp,
-                      float* line);
+void defocus_gaussian(float* image, int width, int height, double sigma_px, int max_radius_px, float* tmp, float* line);
 // The floats defocus_gaussian's `line` needs for an image of width × height (either axis).
 inline std::size_t defocus_line_floats(int width, int height, int max_radius_px) {
     return static_cast<std::size_t>(std::max(width, height)) + 2 * static_cast<std::size_t>(max_radius_px) + 2;

@@ -48,18 +48,18 @@ struct SceneParams {
     double shading_half_extent_px = 0.0;
     // Lens vignetting: light × (1 − vignetting · r² / r_corner²), r from the image centre.
     double vignetting = 0.0;
-    double noise_sigma = 0.0;     // grey levels, Gaussian, added after blur
-    double blur_sigma_px = 0.0;   // defocus, Gaussian σ in pixels
+    double noise_sigma = 0.0;               // grey levels, Gaussian, added after blur
+    double blur_sigma_px = 0.0;             // defocus, Gaussian σ in pixels
     double motion_blur_px[2] = {0.0, 0.0};  // linear motion blur over the exposure (du, dv px)
-    int clutter = 0;  // random shapes (rectangles, dots, bars) on the panel around the card
-    int decoys = 0;   // non-concentric rings and rings of the wrong ratio on the panel
-    int extra_cccs = 0;  // genuine CCCs of the model's size on the panel, off the target's pattern
+    int clutter = 0;                        // random shapes (rectangles, dots, bars) on the panel around the card
+    int decoys = 0;                         // non-concentric rings and rings of the wrong ratio on the panel
+    int extra_cccs = 0;                     // genuine CCCs of the model's size on the panel, off the target's pattern
     std::array<bool, kTargetPoints> ring_present{true, true, true, true, true};  // false: covered
-    ImageOccluder occluder;  // none by default
+    ImageOccluder occluder;                                                      // none by default
     double card_margin_mm = 18.0;  // white card beyond the CCC centres' rectangle
     double panel_level = 0.55;     // panel reflectance around the card
     std::uint64_t seed = 1;
-    int supersample = 8;  // N×N samples per pixel near edges
+    int supersample = 8;           // N×N samples per pixel near edges
     bool supersample_all = false;  // testing: supersample every pixel, not only those near edges
 };
 
@@ -70,7 +70,7 @@ struct RenderTruth {
     // the occluder).
     std::array<bool, kTargetPoints> visible{};
     std::array<double, kTargetPoints> ring_minor_px{};  // apparent minor axis of the outer edge
-    bool target_present = true;  // all five rings present and visible
+    bool target_present = true;                         // all five rings present and visible
 };
 
 // Owns the lookup tables (per-pixel rays) and scratch buffers for one camera; configure once,

@@ -41,7 +41,7 @@ public:
     }
     double uniform() { return static_cast<double>(next() >> 11) * 0x1.0p-53; }  // [0, 1)
     double uniform(double a, double b) { return a + (b - a) * uniform(); }
-    int below(int n) { return static_cast<int>(uniform() * n); }  // [0, n)
+    int below(int n) { return static_cast<int>(uniform() * n); }                              // [0, n)
     int integer(int lo, int hi) { return lo + static_cast<int>(uniform() * (hi - lo + 1)); }  // [lo, hi]
     // Standard normal, Marsaglia's polar method (pairs).
     double gaussian() {

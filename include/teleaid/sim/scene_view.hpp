@@ -37,7 +37,8 @@ struct SceneViewOptions {
 class SceneViewRenderer {
 public:
     // `T_home_camera_target`: the wrist camera's home pose (the directions above are its own).
-    SceneViewRenderer(const TargetModel& target, const SceneViewOptions& options, const Transform& T_home_camera_target);
+    SceneViewRenderer(const TargetModel& target, const SceneViewOptions& options,
+                      const Transform& T_home_camera_target);
 
     // One picture: `luma` width × height (stride = width), `cb`, `cr` ceil(w/2) × ceil(h/2)
     // (stride ceil(w/2)); the tool where the wrist camera is (T_camera_target: the wrist
@@ -57,7 +58,8 @@ private:
         double depth = 0.0;  // mean z, for the back-to-front order
     };
     // A box (centre and half sizes in `frame`'s coordinates), its faces turned towards the camera.
-    void add_box(const Transform& T_scene_frame, const Eigen::Vector3d& centre, const Eigen::Vector3d& half, Rgb colour);
+    void add_box(const Transform& T_scene_frame, const Eigen::Vector3d& centre, const Eigen::Vector3d& half,
+                 Rgb colour);
     void add_polygon(const std::vector<Eigen::Vector3d>& points_scene, Rgb colour, bool shade);
     void fill(const Face& face, std::uint8_t* luma, std::uint8_t* cb, std::uint8_t* cr);
 
@@ -66,8 +68,8 @@ private:
     Transform T_scene_target_;
     std::vector<Face> static_faces_;  // the card and its block: the same every frame
     std::vector<Face> faces_;
-    std::vector<double> xs_;          // scanline crossings, reused
-    std::vector<Eigen::Vector2d> px_; // a face's corners in the picture, reused
+    std::vector<double> xs_;           // scanline crossings, reused
+    std::vector<Eigen::Vector2d> px_;  // a face's corners in the picture, reused
 };
 
 }  // namespace teleaid

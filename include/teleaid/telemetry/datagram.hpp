@@ -23,16 +23,16 @@ struct ErrorReport {
 
 // One processed frame as the per-frame log and the datagram both carry it.
 struct FrameReport {
-    std::uint64_t frame = 0;        // index of the frame in this run (the log's "frame")
-    std::uint64_t sequence = 0;     // the source's frame counter
-    std::int64_t capture_ns = 0;    // CLOCK_MONOTONIC
-    std::string_view state;         // "not_tracking", "acquire", "track"
+    std::uint64_t frame = 0;      // index of the frame in this run (the log's "frame")
+    std::uint64_t sequence = 0;   // the source's frame counter
+    std::int64_t capture_ns = 0;  // CLOCK_MONOTONIC
+    std::string_view state;       // "not_tracking", "acquire", "track"
     bool found = false;
     bool degraded = false;
     std::array<double, 16> T_camera_target{};  // row-major, mm; only when found
     bool has_goal = false;
-    std::string_view goal;          // its name
-    bool has_error = false;         // found and a goal
+    std::string_view goal;   // its name
+    bool has_error = false;  // found and a goal
     ErrorReport error;
     bool within_tolerance = false;
 };

@@ -12,9 +12,9 @@ struct TelemetryDestination {
 };
 
 struct TelemetryParams {
-    bool enabled = false;                          // off by default: no socket is opened
+    bool enabled = false;                            // off by default: no socket is opened
     std::vector<TelemetryDestination> destinations;  // one datagram per frame to each
-    int multicast_ttl = 1;                         // IP TTL / IPv6 hop limit of multicast datagrams (1: this link)
+    int multicast_ttl = 1;                           // IP TTL / IPv6 hop limit of multicast datagrams (1: this link)
 };
 
 }  // namespace teleaid

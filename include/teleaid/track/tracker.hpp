@@ -59,10 +59,10 @@ public:
 
     // Counters since construction.
     struct Counters {
-        std::uint64_t acquires = 0;        // full-image searches
-        std::uint64_t tracked = 0;         // frames tracked with all five CCCs
-        std::uint64_t degraded = 0;        // frames tracked with four
-        std::uint64_t losses = 0;          // TRACK → ACQUIRE transitions
+        std::uint64_t acquires = 0;             // full-image searches
+        std::uint64_t tracked = 0;              // frames tracked with all five CCCs
+        std::uint64_t degraded = 0;             // frames tracked with four
+        std::uint64_t losses = 0;               // TRACK → ACQUIRE transitions
         std::uint64_t points_from_profile = 0;  // CCCs refined from their last ray profile
         std::uint64_t points_from_window = 0;   // CCCs searched for in their window
         std::uint64_t points_from_blur = 0;     // CCCs measured by point symmetry (smeared, blurred)
@@ -73,17 +73,17 @@ public:
 
 private:
     struct PointFilter {
-        Eigen::Vector2d position = Eigen::Vector2d::Zero();  // px
-        Eigen::Vector2d velocity = Eigen::Vector2d::Zero();  // px per second
+        Eigen::Vector2d position = Eigen::Vector2d::Zero();      // px
+        Eigen::Vector2d velocity = Eigen::Vector2d::Zero();      // px per second
         Eigen::Vector2d acceleration = Eigen::Vector2d::Zero();  // px per second²
-        double residual_px = 0.0;      // recent |measurement − prediction|
-        double radius_px = 0.0;        // apparent outer radius
+        double residual_px = 0.0;                                // recent |measurement − prediction|
+        double radius_px = 0.0;                                  // apparent outer radius
         double dark_level = 0.0, bright_level = 0.0;
-        bool measured = false;         // seen on the last frame
-        RingProfile profile;           // where its edges were when last measured (rays = 0: none)
+        bool measured = false;  // seen on the last frame
+        RingProfile profile;    // where its edges were when last measured (rays = 0: none)
         Eigen::Vector2d profile_centre_px = Eigen::Vector2d::Zero();  // its centre then
-        Eigen::Matrix2d outer_form = Eigen::Matrix2d::Identity();  // sharp outer boundary, x ᵀ Q x = 1
-        Ccc last;                      // the last measurement (its ellipses give the size)
+        Eigen::Matrix2d outer_form = Eigen::Matrix2d::Identity();     // sharp outer boundary, x ᵀ Q x = 1
+        Ccc last;                                             // the last measurement (its ellipses give the size)
         Eigen::Vector2d streak_px = Eigen::Vector2d::Zero();  // last measured motion over the exposure
     };
     // A smeared or blurred CCC by point symmetry (vision/blurred_ccc.hpp), near `predicted`.

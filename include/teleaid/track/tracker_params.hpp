@@ -5,13 +5,13 @@ namespace teleaid {
 
 struct TrackerParams {
     // The window searched where refining from the profile fails.
-    double window_scale = 2.5;         // window half-size = scale × ring radius + prediction uncertainty (px)
-    double min_window_px = 24.0;       // smallest window half-size
-    double max_window_px = 160.0;      // largest window half-size
-    double alpha = 0.85;               // α–β–γ filter gains of each CCC's image position
+    double window_scale = 2.5;     // window half-size = scale × ring radius + prediction uncertainty (px)
+    double min_window_px = 24.0;   // smallest window half-size
+    double max_window_px = 160.0;  // largest window half-size
+    double alpha = 0.85;           // α–β–γ filter gains of each CCC's image position
     double beta = 0.5;
-    double gamma = 0.25;               // acceleration gain (α–β–γ); 0: constant velocity
-    int rays = 16;                     // rays per CCC in TRACK (ACQUIRE uses [ccc] rays)
+    double gamma = 0.25;  // acceleration gain (α–β–γ); 0: constant velocity
+    int rays = 16;        // rays per CCC in TRACK (ACQUIRE uses [ccc] rays)
     // TRACK first refines each CCC from its last ray profile, moved by the prediction, with no
     // window search (CccExtractor::track); false: always search the window.
     bool profile_tracking = true;

@@ -31,16 +31,16 @@ struct BlurredRingGuess {
 struct BlurredRing {
     Eigen::Vector2d centre_px = Eigen::Vector2d::Zero();  // the symmetry centre (mid-exposure)
     Eigen::Vector2d streak_px = Eigen::Vector2d::Zero();  // from the darkness moments
-    double background = 0.0;   // grey level around the ring
-    double darkness = 0.0;     // ring's darkest mean depth below the background (grey levels)
-    double asymmetry = 0.0;    // RMS of I(p) − I(2c − p) over the inlier pairs / the ring's depth
+    double background = 0.0;                              // grey level around the ring
+    double darkness = 0.0;          // ring's darkest mean depth below the background (grey levels)
+    double asymmetry = 0.0;         // RMS of I(p) − I(2c − p) over the inlier pairs / the ring's depth
     double outlier_fraction = 0.0;  // pairs given no weight (something smeared into one side)
-    double hole_ratio = 0.0;   // darkness at the centre / at ±(R+r)/2 across the streak
-    double mass_ratio = 0.0;   // darkness mass / (depth × ring area)
+    double hole_ratio = 0.0;        // darkness at the centre / at ±(R+r)/2 across the streak
+    double mass_ratio = 0.0;        // darkness mass / (depth × ring area)
     // Outer radius from the darkness moments across the streak (defocus makes it larger).
     double radius_px = 0.0;
     int iterations = 0;
-    int pixels = 0;            // in the mask
+    int pixels = 0;  // in the mask
 };
 
 // Limits of the checks.

@@ -31,7 +31,7 @@ namespace teleaid {
 struct RingProfile {
     static constexpr int kMaxRays = CccParams::kMaxProfileRays;
     Eigen::Vector2d origin_px = Eigen::Vector2d::Zero();
-    int rays = 0;  // 0: no profile (more rays than kMaxRays, or not refined)
+    int rays = 0;                                        // 0: no profile (more rays than kMaxRays, or not refined)
     std::array<float, kMaxRays> inner_px{}, outer_px{};  // distance along ray k; < 0: not found
     float dark_level = 0.0f, bright_inner_level = 0.0f, bright_outer_level = 0.0f;
 };
@@ -41,8 +41,8 @@ struct Ccc {
     // The same point in ideal (undistorted pinhole) pixel coordinates: fx·x + cx, fy·y + cy.
     Eigen::Vector2d centre_ideal_px = Eigen::Vector2d::Zero();
     Eigen::Vector2d centroid_px = Eigen::Vector2d::Zero();  // area centroid of ring + hole
-    EllipseParams outer;  // fitted outer boundary, ideal pixel coordinates
-    EllipseParams inner;  // fitted inner boundary (when `concentric`)
+    EllipseParams outer;                                    // fitted outer boundary, ideal pixel coordinates
+    EllipseParams inner;                                    // fitted inner boundary (when `concentric`)
     double ratio_sq = 0.0;  // measured (outer / inner diameter)²; 0 when not concentric-fitted
     double dark_level = 0.0, bright_level = 0.0;
     // True when the centre comes from both boundaries; false: from the outer ellipse alone (a

@@ -27,22 +27,22 @@ namespace teleaid {
 
 struct Detection {
     bool found = false;
-    const char* reason = "";  // why not found (a static string), empty when found
+    const char* reason = "";                                 // why not found (a static string), empty when found
     std::array<Eigen::Vector2d, kTargetPoints> points_px{};  // model order, distorted image
     std::array<Ccc, kTargetPoints> cccs{};                   // the five CCCs, model order
     PlanarPose pose;                                         // T_camera_target and its quality
     int ccc_count = 0;                                       // CCCs seen in the whole image
-    bool completed = false;  // the fifth CCC was found by a window search from the other four
-    bool symmetric = false;  // from rings measured by point symmetry (smeared or blurred)
+    bool completed = false;    // the fifth CCC was found by a window search from the other four
+    bool symmetric = false;    // from rings measured by point symmetry (smeared or blurred)
     bool out_of_time = false;  // not found because the frame's time budget ran out
     StageTimes times;
 };
 
 class Detector {
 public:
-    static constexpr int kMaxWindowPx = 320;            // largest window searched for one CCC
+    static constexpr int kMaxWindowPx = 320;               // largest window searched for one CCC
     static constexpr std::size_t kMaxCompletionCccs = 12;  // above this, no four-point completion
-    static constexpr std::size_t kEarlySolveCccs = 10;     // the symmetry path solves after each new CCC up to this many
+    static constexpr std::size_t kEarlySolveCccs = 10;  // the symmetry path solves after each new CCC up to this many
     static constexpr int kMaxCompletionSearches = 16;   // window searches per frame at most
 
     Detector(const CameraModel& camera, const TargetModel& target, const DetectorParams& params);
@@ -52,7 +52,10 @@ public:
     const Detection& detect(ImageView image);
 
     // Operator contrast controls and other live changes.
-    void set_threshold_params(const ThresholdParams& p) { threshold_.set_params(p); params_.threshold = p; }
+    void set_threshold_params(const ThresholdParams& p) {
+        threshold_.set_params(p);
+        params_.threshold = p;
+    }
     const DetectorParams& params() const { return params_; }
     const CameraModel& camera() const { return camera_; }
     const TargetModel& target() const { return target_; }
@@ -79,7 +82,8 @@ private:
     // The first `n_blobs` of ring_blobs_ (up to `max_layouts` of their layouts), too small to be measured one by one: five in the
     // target's layout (loosely, at the blobs' rough centres) give a pose, and the five rings
     // fitted together from it (TargetRingsFitter) must show their holes; true on a detection.
-    bool fit_small_target(ImageView image, std::size_t n_blobs, int max_layouts, const Deadline& deadline, Detection& out);
+    bool fit_small_target(ImageView image, std::size_t n_blobs, int max_layouts, const Deadline& deadline,
+                          Detection& out);
     // Ranks the blobs by their correlation with a blurred ring of their scale (ring_blobs_).
     void rank_ring_blobs(ImageView image);
     // symmetric_order_: the dark components of a ring's size that may be smeared rings, largest first.
@@ -134,7 +138,7 @@ private:
     std::array<int, 3> template_half_{};
     std::array<double, 3> template_mean_{}, template_var_{};
     std::vector<std::uint32_t> integral_;  // (width + 1) × (height + 1)
-    Deadline deadline_;  // this frame's (CccParams::time_budget_ms)
+    Deadline deadline_;                    // this frame's (CccParams::time_budget_ms)
     Detection result_;
 };
 

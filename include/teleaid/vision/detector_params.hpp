@@ -78,7 +78,9 @@ struct CccParams {
 
 // The rays a CCC refinement casts: [ccc] rays within the accepted range.
 inline int ccc_ray_count(const CccParams& p) {
-    return p.rays < CccParams::kMinRays ? CccParams::kMinRays : p.rays > CccParams::kMaxRays ? CccParams::kMaxRays : p.rays;
+    return p.rays < CccParams::kMinRays   ? CccParams::kMinRays
+           : p.rays > CccParams::kMaxRays ? CccParams::kMaxRays
+                                          : p.rays;
 }
 
 struct TargetParams {

@@ -30,8 +30,7 @@ struct PlanarPose {
 };
 
 // Homography (normalised DLT) mapping model (X, Y) to image (x, y); false if degenerate.
-bool homography_dlt(std::span<const Eigen::Vector2d> model, std::span<const Eigen::Vector2d> image,
-                    Eigen::Matrix3d& H);
+bool homography_dlt(std::span<const Eigen::Vector2d> model, std::span<const Eigen::Vector2d> image, Eigen::Matrix3d& H);
 
 // The two IPPE rotations and translations for model points on z = 0 (any origin) seen at
 // normalised undistorted image points.

@@ -39,12 +39,12 @@ struct RingModelGuess {
 
 struct RingModel {
     Eigen::Vector2d centre_px = Eigen::Vector2d::Zero();  // the ellipses' common centre, distorted image
-    EllipseParams outer;                                   // sharp outer boundary (distorted image)
-    double blur_sigma_px = 0.0;                            // defocus and pixel together
-    double background = 0.0, darkness = 0.0;               // grey levels
-    double rms_residual = 0.0;                             // grey levels, inliers
-    double darkness_snr = 0.0;                             // the ring's template energy over the noise
-    double centre_sigma_px = 0.0;                          // from the fit's covariance, larger axis
+    EllipseParams outer;                                  // sharp outer boundary (distorted image)
+    double blur_sigma_px = 0.0;                           // defocus and pixel together
+    double background = 0.0, darkness = 0.0;              // grey levels
+    double rms_residual = 0.0;                            // grey levels, inliers
+    double darkness_snr = 0.0;                            // the ring's template energy over the noise
+    double centre_sigma_px = 0.0;                         // from the fit's covariance, larger axis
     double hole_snr = 0.0;  // √(SSE of a dark disk − SSE of the ring) / noise: the hole's evidence
     int iterations = 0;
     int pixels = 0;
@@ -52,7 +52,7 @@ struct RingModel {
 
 struct RingModelLimits {
     double min_hole_snr = 2.5;
-    double min_darkness = 6.0;          // grey levels
+    double min_darkness = 6.0;  // grey levels
     double min_darkness_snr = 12.0;
     double max_residual_over_noise = 1.6;
     double max_centre_sigma_px = 0.35;
@@ -101,10 +101,10 @@ struct TargetRingsFit {
     std::array<double, kTargetPoints> hole_snr{};  // each ring's share of the hole evidence
     double hole_snr_total = 0.0;                   // √(Σ ΔSSE) / noise over the five
     double blur_sigma_px = 0.0;
-    double rms_residual = 0.0;  // grey levels, inliers
-    double cost = 0.0;          // the fit's Huber cost (grey levels²), set once the pose is fitted
+    double rms_residual = 0.0;        // grey levels, inliers
+    double cost = 0.0;                // the fit's Huber cost (grey levels²), set once the pose is fitted
     double rotation_sigma_deg = 0.0;  // the pose's orientation uncertainty (largest axis, 1σ)
-    double centre_shift_px = 0.0;  // largest move of a centre from the guess pose's
+    double centre_shift_px = 0.0;     // largest move of a centre from the guess pose's
     // Each ring's own centre (let go of the pose) from the pose's: px, and χ² (2 dof) against
     // its uncertainty.
     std::array<double, kTargetPoints> ring_offset_px{}, ring_offset_chi2{};
@@ -133,8 +133,8 @@ struct RingWindowPixels {
 class TargetRingsFitter {
 public:
     TargetRingsFitter(const CameraModel& camera, const TargetModel& target);
-    bool fit(ImageView image, const Transform& T_camera_target_guess, double noise_sigma, const TargetRingsLimits& limits,
-             TargetRingsFit& out);
+    bool fit(ImageView image, const Transform& T_camera_target_guess, double noise_sigma,
+             const TargetRingsLimits& limits, TargetRingsFit& out);
     const char* reason() const { return reason_; }
 
 private:

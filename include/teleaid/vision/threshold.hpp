@@ -71,8 +71,8 @@ private:
     static constexpr int kLevels = 4;
     ThresholdParams params_;
     int max_tiles_x_ = 0, max_tiles_y_ = 0;
-    std::array<std::vector<std::uint8_t>, kLevels> min_, max_;  // per level, raw tile extrema
-    std::vector<std::uint8_t> dmin_, dmax_;                    // 3×3-dilated, one level
+    std::array<std::vector<std::uint8_t>, kLevels> min_, max_;    // per level, raw tile extrema
+    std::vector<std::uint8_t> dmin_, dmax_;                       // 3×3-dilated, one level
     std::array<std::vector<std::uint8_t>, kLevels> level_mid_;    // per level: 0 = no contrast
     std::array<std::vector<std::uint8_t>, kLevels> level_range_;  // dilated max − min
     std::array<std::vector<std::uint8_t>, kLevels> edge_;         // 1: a level-0 edge lies inside
@@ -90,8 +90,8 @@ namespace detail {
 // the tests compare it with.
 void tile_extrema(ImageView image, int y0, int rows, int t, int tx, std::uint8_t* row_min, std::uint8_t* row_max,
                   std::uint8_t* out_min, std::uint8_t* out_max);
-void tile_extrema_scalar(ImageView image, int y0, int rows, int t, int tx, std::uint8_t* row_min,
-                         std::uint8_t* row_max, std::uint8_t* out_min, std::uint8_t* out_max);
+void tile_extrema_scalar(ImageView image, int y0, int rows, int t, int tx, std::uint8_t* row_min, std::uint8_t* row_max,
+                         std::uint8_t* out_min, std::uint8_t* out_max);
 
 }  // namespace detail
 

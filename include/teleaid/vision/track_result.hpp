@@ -23,11 +23,11 @@ const char* to_string(TrackerState s);  // "not_tracking", "acquire", "track" (d
 
 struct TrackResult {
     TrackerState state = TrackerState::kNotTracking;  // the state this frame was processed in
-    bool found = false;       // a pose for this frame
-    bool degraded = false;    // the pose rests on four of five CCCs (the fifth is being searched)
+    bool found = false;                               // a pose for this frame
+    bool degraded = false;          // the pose rests on four of five CCCs (the fifth is being searched)
     std::uint8_t points_valid = 0;  // bit i set: points_px[i] was measured in this frame
     std::array<Eigen::Vector2d, kTargetPoints> points_px{};  // model order, distorted image
-    std::array<double, kTargetPoints> ring_radius_px{};     // apparent outer radius of each CCC
+    std::array<double, kTargetPoints> ring_radius_px{};      // apparent outer radius of each CCC
     Transform T_camera_target = Transform::Identity();
     double reprojection_rms_px = 0.0;
     // The planar pose's other minimum's reprojection RMS over the chosen pose's (as
@@ -36,11 +36,11 @@ struct TrackResult {
     // second minimum computed: it carries the ratio of the pose it descends from, the last one
     // solved from scratch (ACQUIRE, or TRACK where the warm start lost its basin). 0 until found.
     double ambiguity_ratio = 0.0;
-    const char* reason = "";        // why not found (a static string)
-    std::int64_t lost_since_ns = 0; // when the target was last lost (0: never found or tracking)
+    const char* reason = "";         // why not found (a static string)
+    std::int64_t lost_since_ns = 0;  // when the target was last lost (0: never found or tracking)
     std::int64_t frames_since_found = 0;
-    StageTimes times;               // vision stages of this frame
-    double process_us = 0.0;        // whole vision step
+    StageTimes times;         // vision stages of this frame
+    double process_us = 0.0;  // whole vision step
 };
 
 }  // namespace teleaid
