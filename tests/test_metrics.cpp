@@ -130,6 +130,26 @@ TEST(PrometheusFile, IsValidTextFormatWithEveryCounterAndAnAtomicReadableFile) {
     std::filesystem::remove_all(dir);
 }
 
+// The scene camera's families are there only where one ran, with its totals and its sign.
+TEST(PrometheusFile, TheSceneCamerasFamiliesAreWrittenOnlyWhereOneRan) {
+    ServiceCounters c;
+    c.running = true;
+    const test::PrometheusText without = test::parse_prometheus_text(prometheus_text(c));
+    ASSERT_EQ(without.error, "");
+    EXPECT_EQ(without.types.count("teleaid_scene_frames_total"), 0u);
+    EXPECT_EQ(without.types.count("teleaid_scene_camera_lost"), 0u);
+    c.scene_camera = true;
+    c.scene_frames = 41;
+    c.scene_reopens = 2;
+    c.scene_lost = true;
+    const test::PrometheusText with = test::parse_prometheus_text(prometheus_text(c));
+    ASSERT_EQ(with.error, "") << prometheus_text(c);
+    EXPECT_EQ(with.at("teleaid_scene_frames_total"), 41.0);
+    EXPECT_EQ(with.at("teleaid_scene_camera_reopens_total"), 2.0);
+    EXPECT_EQ(with.at("teleaid_scene_camera_lost"), 1.0);
+    EXPECT_EQ(with.types.at("teleaid_scene_camera_lost"), "gauge");
+}
+
 // The reader the file is checked with must itself refuse what node-exporter refuses.
 TEST(PrometheusTextReader, RefusesMalformedText) {
     const std::string ok = "# HELP a_total A.\n# TYPE a_total counter\na_total{x=\"1\",y=\"two\"} 3\n";

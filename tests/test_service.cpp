@@ -102,12 +102,13 @@ protected:
         return std::string(std::istreambuf_iterator<char>(in), {});
     }
     // The config of SetUp() with `extra` appended (more sections) and `service_keys` in [service].
-    void write_config(const std::string& extra, const std::string& service_keys = "") {
+    void write_config(const std::string& extra, const std::string& service_keys = "",
+                      const std::string& display_keys = "") {
         std::ofstream(config_) << "[source]\nkind = \"synthetic\"\ntrajectory = \"still\"\nfps = 30\nprerender = 8\n"
                                   "[display]\nkind = \"file\"\nfile = \""
                                << (dir_ / "fb.raw").string()
                                << "\"\nfile_width = 800\nfile_height = 600\n"
-                                  "[goal]\nfile = \""
+                               << display_keys << "[goal]\nfile = \""
                                << (dir_ / "goal.toml").string() << "\"\nstate_file = \"" << state_file_ << "\"\n"
                                << extra << "[service]\nstatus_interval_ms = 200\nlog_level = \"debug\"\n"
                                << service_keys;
@@ -363,6 +364,36 @@ TEST_F(ServiceTest, WritesAPrometheusTextFileAndSnapshotsIntoTheStateDirectory) 
     EXPECT_GE(last.at(shown), later.at(shown));
     EXPECT_EQ(last.at("teleaid_latency_seconds_count"), last.at(shown));
     EXPECT_FALSE(std::filesystem::exists(dir_ / ".teleaid.prom.tmp")) << "no temporary left beside it";
+}
+
+// The scene camera's counters (issue 12): its pictures, its reopens and its sign, beside the
+// wrist camera's, in the same file.
+TEST_F(ServiceTest, TheMetricsFileCountsTheSceneCamerasPictures) {
+    const std::string metrics = (dir_ / "teleaid.prom").string();
+    write_config("[scene_source]\nkind = \"synthetic\"\nfps = 30\nwidth = 320\nheight = 240\n",
+                 "metrics_file = \"" + metrics + "\"\nmetrics_interval_ms = 200\n", "layout = \"paper\"\n");
+    spawn();
+    ASSERT_TRUE(collect(60.0, "READY=1")) << "no READY=1; log:\n" << log();
+    teleaid::test::PrometheusText first, later;
+    const double end = now_s() + 30.0;
+    while (now_s() < end && later.samples.empty()) {
+        collect(0.25);
+        std::ifstream in(metrics);
+        const std::string text((std::istreambuf_iterator<char>(in)), {});
+        if (text.empty()) continue;
+        const teleaid::test::PrometheusText p = teleaid::test::parse_prometheus_text(text);
+        ASSERT_EQ(p.error, "") << text;
+        ASSERT_FALSE(std::isnan(p.at("teleaid_scene_frames_total"))) << "no scene family:\n" << text;
+        if (first.samples.empty())
+            first = p;
+        else if (p.at("teleaid_scene_frames_total") > first.at("teleaid_scene_frames_total"))
+            later = p;
+    }
+    ASSERT_FALSE(later.samples.empty()) << "the scene camera's pictures were not counted; log:\n" << log();
+    EXPECT_EQ(later.at("teleaid_scene_camera_lost"), 0.0);
+    EXPECT_EQ(later.at("teleaid_scene_camera_reopens_total"), 0.0);
+    EXPECT_EQ(later.types.at("teleaid_scene_frames_total"), "counter");
+    EXPECT_EQ(terminate(), 0) << log();
 }
 
 }  // namespace

@@ -352,7 +352,7 @@ private:
             }
             const std::int64_t now = monotonic_ns();
             ServiceCounters counters = ended_;
-            add_session(counters, st, session.source());
+            add_session(counters, st, session.source(), session.scene_camera());
             counters.running = true;
             metrics_.update(now, counters, meter_);
             pulse.beat(st, now, config_.service.status_interval_ms);
@@ -374,7 +374,7 @@ private:
         // housekeeper: after a reload `config_` is already the new one.
         saved_all = housekeeper.save_final(session.vision().state()) && saved_all;
         const PipelineStats st = session.pipeline().stats();
-        add_session(ended_, st, session.source());
+        add_session(ended_, st, session.source(), session.scene_camera());
         if (stop_) metrics_.update(monotonic_ns(), ended_, meter_, true);
         spdlog::info("stopped: {} frames shown, {} dropped, {} camera errors", st.shown,
                      st.dropped_source + st.dropped_vision + st.dropped_display, st.source_errors);

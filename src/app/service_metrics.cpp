@@ -16,7 +16,16 @@ Result<void> MetricsSink::consume(CapturedFrame& frame, const AidFrame& aid) {
     return {};
 }
 
-void add_session(ServiceCounters& into, const PipelineStats& st, const Source& source) {
+namespace {
+
+std::uint64_t reopens_of(const Source& source) {
+    const auto* reopening = dynamic_cast<const ReopeningSource*>(&source);
+    return reopening ? static_cast<std::uint64_t>(reopening->reconnects()) : 0;
+}
+
+}  // namespace
+
+void add_session(ServiceCounters& into, const PipelineStats& st, const Source& source, const SceneCapture* scene) {
     into.captured += st.captured;
     into.processed += st.processed;
     into.shown += st.shown;
@@ -25,10 +34,15 @@ void add_session(ServiceCounters& into, const PipelineStats& st, const Source& s
     into.dropped_display += st.dropped_display;
     into.source_errors += st.source_errors;
     into.sink_errors += st.sink_errors;
-    if (const auto* reopening = dynamic_cast<const ReopeningSource*>(&source))
-        into.camera_reopens += static_cast<std::uint64_t>(reopening->reconnects());
+    into.camera_reopens += reopens_of(source);
     into.state = st.state;
     into.found = st.found;
+    if (scene) {
+        into.scene_camera = true;
+        into.scene_frames += scene->frames();
+        into.scene_reopens += reopens_of(scene->source());
+        into.scene_lost = scene->lost();
+    }
 }
 
 void MetricsFile::configure(const ServiceParams& params) {

@@ -8,6 +8,7 @@
 #include "teleaid/capture/source.hpp"
 #include "teleaid/pipeline/frame_sink.hpp"
 #include "teleaid/pipeline/pipeline.hpp"
+#include "teleaid/pipeline/scene_capture.hpp"
 #include "teleaid/service/metrics.hpp"
 #include "teleaid/service/service_params.hpp"
 
@@ -23,9 +24,10 @@ private:
     FrameMeter& meter_;
 };
 
-// The frame counters of one pipeline's stats and its source (a ReopeningSource's reopens) added
-// to `into`; the tracker state and `found` taken from them.
-void add_session(ServiceCounters& into, const PipelineStats& stats, const Source& source);
+// The frame counters of one pipeline's stats and its source (a ReopeningSource's reopens), and
+// of its scene camera where it has one, added to `into`; the tracker state, `found` and the
+// scene's sign taken from them.
+void add_session(ServiceCounters& into, const PipelineStats& stats, const Source& source, const SceneCapture* scene);
 
 class MetricsFile {
 public:

@@ -129,6 +129,14 @@ std::string prometheus_text(const ServiceCounters& c) {
     t.sample("teleaid_display_errors_total", "", number(c.sink_errors));
     t.family("teleaid_reloads_total", "counter", "Configs taken by a reload (SIGHUP).");
     t.sample("teleaid_reloads_total", "", number(c.reloads));
+    if (c.scene_camera) {
+        t.family("teleaid_scene_frames_total", "counter", "Pictures grabbed from the scene camera.");
+        t.sample("teleaid_scene_frames_total", "", number(c.scene_frames));
+        t.family("teleaid_scene_camera_reopens_total", "counter", "Times a vanished scene camera was opened again.");
+        t.sample("teleaid_scene_camera_reopens_total", "", number(c.scene_reopens));
+        t.family("teleaid_scene_camera_lost", "gauge", "1 while the scene's area shows the camera lost.");
+        t.sample("teleaid_scene_camera_lost", "", c.scene_lost ? "1" : "0");
+    }
     t.family("teleaid_tracker_state", "gauge", "The tracker's state on the last frame shown (1 for the current one).");
     for (TrackerState s : {TrackerState::kNotTracking, TrackerState::kAcquire, TrackerState::kTrack})
         t.sample("teleaid_tracker_state", std::string("state=\"") + to_string(s) + "\"", c.state == s ? "1" : "0");

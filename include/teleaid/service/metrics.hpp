@@ -61,6 +61,11 @@ struct ServiceCounters {
     TrackerState state = TrackerState::kNotTracking;
     bool found = false;    // a pose on the last frame shown
     bool running = false;  // a pipeline runs (false while a start is retried)
+    // The scene camera ([scene_source] with layout "paper"): its families are written only when
+    // one ran. Frames and reopens are totals; `scene_lost` is its sign's state now.
+    bool scene_camera = false;
+    std::uint64_t scene_frames = 0, scene_reopens = 0;
+    bool scene_lost = false;
 };
 
 // A sample's value as the file writes it: the shortest text that reads back as `v`, NaN, +Inf.
