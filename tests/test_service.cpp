@@ -106,10 +106,9 @@ protected:
                       const std::string& display_keys = "") {
         std::ofstream(config_) << "[source]\nkind = \"synthetic\"\ntrajectory = \"still\"\nfps = 30\nprerender = 8\n"
                                   "[display]\nkind = \"file\"\nfile = \""
-                               << (dir_ / "fb.raw").string()
-                               << "\"\nfile_width = 800\nfile_height = 600\n"
-                               << display_keys << "[goal]\nfile = \""
-                               << (dir_ / "goal.toml").string() << "\"\nstate_file = \"" << state_file_ << "\"\n"
+                               << (dir_ / "fb.raw").string() << "\"\nfile_width = 800\nfile_height = 600\n"
+                               << display_keys << "[goal]\nfile = \"" << (dir_ / "goal.toml").string()
+                               << "\"\nstate_file = \"" << state_file_ << "\"\n"
                                << extra << "[service]\nstatus_interval_ms = 200\nlog_level = \"debug\"\n"
                                << service_keys;
     }
