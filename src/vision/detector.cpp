@@ -472,8 +472,16 @@ bool Detector::fit_small_target(ImageView image, std::size_t n_blobs, int max_la
     TargetParams loose = params_.target;
     loose.p5_tolerance_rel = std::max(loose.p5_tolerance_rel, 0.7);
     loose.max_size_mismatch = std::max(loose.max_size_mismatch, 0.4);
-    std::array<TargetMatch, 16> layouts{};
-    const int n_layouts = std::min(max_layouts, find_target_matches(blob_cccs_, target_, loose, layouts, deadline));
+    // The layouts that fit best, then ranked with the five blobs' ring correlation too: among
+    // many blobs, clutter forms layouts as well as the target does, but of poorer rings.
+    std::array<TargetMatch, kSmallLayoutsRanked> layouts{};
+    const int n_found = find_affine_target_matches(blob_cccs_, target_, loose, layouts, deadline);
+    for (int m = 0; m < n_found; ++m)
+        for (int i = 0; i < kTargetPoints; ++i)
+            layouts[m].score += 1.0 - ring_blobs_[static_cast<std::size_t>(layouts[m].ccc[i])].score;
+    std::sort(layouts.begin(), layouts.begin() + n_found,
+              [](const TargetMatch& a, const TargetMatch& b) { return a.score < b.score; });
+    const int n_layouts = std::min(max_layouts, n_found);
     const double noise = threshold_.last_noise_sigma();
     for (int m = 0; m < n_layouts && !deadline.passed() && !deadline_.passed(); ++m) {
         std::array<Eigen::Vector2d, kTargetPoints> rough;

@@ -36,90 +36,158 @@ void insert_sorted(std::span<TargetMatch> out, int& count, const TargetMatch& m)
     count = std::min(count + 1, static_cast<int>(out.size()));
 }
 
+// What every layout search shares: the model's corners, the checks of a quadrilateral with its
+// P5 against the corners' homography and the rings' sizes, and the sorted list it fills.
+class LayoutChecker {
+public:
+    LayoutChecker(std::span<const Ccc> cccs, const TargetModel& model, const TargetParams& params,
+                  std::span<TargetMatch> out)
+        : cccs_(cccs),
+          P_(model.points_mm),
+          params_(params),
+          out_(out),
+          corners_model_{P_[0].head<2>(), P_[1].head<2>(), P_[2].head<2>(), P_[3].head<2>()},
+          // Where P5 sits between P1 and P2 in the model (0.5 for the default target).
+          p5_t_model_((P_[4] - P_[0]).head<2>().dot((P_[1] - P_[0]).head<2>()) /
+                      (P_[1] - P_[0]).head<2>().squaredNorm()),
+          ring_area_mm2_(model.ring_outer_area_mm2()) {}
+
+    const Eigen::Vector2d& centre(int i) const { return cccs_[static_cast<std::size_t>(i)].centre_ideal_px; }
+    double radius(int i) const { return ring_radius_px(cccs_[static_cast<std::size_t>(i)]); }
+    int count() const { return count_; }
+
+    // P1 = a, P2 = b far enough apart for two rings between (165 mm apart, 20 mm wide).
+    bool side_ok(int a, int b) const { return (centre(b) - centre(a)).norm() >= 2.0 * (radius(a) + radius(b)); }
+    // P5 = m on the P1–P2 side, near where the model puts it.
+    bool p5_on_side(int a, int b, int m) const {
+        const Eigen::Vector2d ab = centre(b) - centre(a);
+        const double len = ab.norm();
+        const Eigen::Vector2d dir = ab / len;
+        const Eigen::Vector2d am = centre(m) - centre(a);
+        if (std::abs(am.dot(dir) / len - p5_t_model_) > 0.35) return false;
+        return std::abs(cross2(dir, am)) <= params_.p5_tolerance_rel * radius(m) + 1.0;
+    }
+    // P3 = c below the P1–P2 side (the printed face towards the camera).
+    bool below_side(int a, int b, int c) const { return cross2(centre(b) - centre(a), centre(c) - centre(a)) > 0.0; }
+
+    // The whole quadrilateral a b c d with its P5 m; a match is kept in the sorted list.
+    void consider(int a, int b, int c, int d, int m) {
+        const std::array<Eigen::Vector2d, 4> q{centre(a), centre(b), centre(c), centre(d)};
+        // Convex and clockwise in the image (y down): every turn the same sign.
+        for (int k = 0; k < 4; ++k)
+            if (cross2(q[(k + 1) % 4] - q[k], q[(k + 2) % 4] - q[(k + 1) % 4]) <= 0.0) return;
+        Eigen::Matrix3d H;
+        if (!homography_4pt(corners_model_, q, H)) return;
+        const Eigen::Vector2d p5 = apply_homography(H, P_[4].head<2>());
+        const double p5_err = (p5 - centre(m)).norm() / std::max(1.0, radius(m));
+        if (p5_err > params_.p5_tolerance_rel) return;
+        // Every ring's measured area against the homography's prediction.
+        const std::array<int, kTargetPoints> idx{a, b, c, d, m};
+        // Rings measured by point symmetry carry their blur in their size: all five alike, so
+        // they must agree with each other (about their mean), not with the model's absolute
+        // size (within twice the tolerance).
+        std::array<double, kTargetPoints> scale{};
+        bool all_symmetric = true;
+        for (int k = 0; k < kTargetPoints; ++k) {
+            const Ccc& r = cccs_[static_cast<std::size_t>(idx[k])];
+            const double predicted = ring_area_mm2_ * area_scale(H, P_[k].head<2>());
+            scale[k] = std::sqrt(ring_area_px2(r) / predicted);
+            all_symmetric = all_symmetric && r.from_symmetry;
+        }
+        double mean_scale = 1.0;
+        if (all_symmetric) {
+            mean_scale = 0.0;
+            for (double v : scale) mean_scale += v / kTargetPoints;
+            if (std::abs(mean_scale - 1.0) > 2.0 * params_.max_size_mismatch) return;
+        }
+        double size_err = 0.0;
+        for (int k = 0; k < kTargetPoints; ++k) {
+            const double e = std::abs(scale[k] / mean_scale - 1.0);
+            if (e > params_.max_size_mismatch) return;
+            size_err = std::max(size_err, e);
+        }
+        TargetMatch match;
+        match.ccc = idx;
+        match.score = p5_err / params_.p5_tolerance_rel + size_err / params_.max_size_mismatch;
+        insert_sorted(out_, count_, match);
+    }
+
+private:
+    std::span<const Ccc> cccs_;
+    const std::array<Eigen::Vector3d, kTargetPoints>& P_;
+    const TargetParams& params_;
+    std::span<TargetMatch> out_;
+    std::array<Eigen::Vector2d, 4> corners_model_;
+    double p5_t_model_;
+    double ring_area_mm2_;
+    int count_ = 0;
+};
+
 }  // namespace
 
 int find_target_matches(std::span<const Ccc> cccs, const TargetModel& model, const TargetParams& params,
                         std::span<TargetMatch> out, const Deadline& deadline) {
     const int n = static_cast<int>(cccs.size());
     if (n < kTargetPoints || out.empty()) return 0;
-    const auto& P = model.points_mm;
-    const std::array<Eigen::Vector2d, 4> corners_model{P[0].head<2>(), P[1].head<2>(), P[2].head<2>(), P[3].head<2>()};
-    // Where P5 sits between P1 and P2 in the model (0.5 for the default target).
-    const double p5_t_model =
-        (P[4] - P[0]).head<2>().dot((P[1] - P[0]).head<2>()) / (P[1] - P[0]).head<2>().squaredNorm();
-    const double ring_area_mm2 = model.ring_outer_area_mm2();
-    int count = 0;
-    auto centre = [&](int i) -> const Eigen::Vector2d& { return cccs[i].centre_ideal_px; };
-    auto radius = [&](int i) { return ring_radius_px(cccs[i]); };
-
-    for (int a = 0; a < n; ++a) {
+    LayoutChecker check(cccs, model, params, out);
+    for (int a = 0; a < n; ++a)
         for (int b = 0; b < n; ++b) {
-            if (b == a) continue;
-            const Eigen::Vector2d ab = centre(b) - centre(a);
-            const double len = ab.norm();
-            if (len < 2.0 * (radius(a) + radius(b))) continue;  // rings 165 mm apart, 20 mm wide
-            const Eigen::Vector2d dir = ab / len;
+            if (b == a || !check.side_ok(a, b)) continue;
             for (int m = 0; m < n; ++m) {
-                if (m == a || m == b) continue;
-                const Eigen::Vector2d am = centre(m) - centre(a);
-                const double t = am.dot(dir) / len;
-                if (std::abs(t - p5_t_model) > 0.35) continue;
-                if (std::abs(cross2(dir, am)) > params.p5_tolerance_rel * radius(m) + 1.0) continue;
+                if (m == a || m == b || !check.p5_on_side(a, b, m)) continue;
                 for (int c = 0; c < n; ++c) {
                     if (c == a || c == b || c == m) continue;
-                    if (deadline.passed_every(64)) return count;
-                    if (cross2(ab, centre(c) - centre(a)) <= 0.0) continue;  // P3 below the P1–P2 side
-                    for (int d = 0; d < n; ++d) {
+                    if (deadline.passed_every(64)) return check.count();
+                    if (!check.below_side(a, b, c)) continue;
+                    for (int d = 0; d < n; ++d)
+                        if (d != a && d != b && d != m && d != c) check.consider(a, b, c, d, m);
+                }
+            }
+        }
+    return check.count();
+}
+
+int find_affine_target_matches(std::span<const Ccc> cccs, const TargetModel& model, const TargetParams& params,
+                               std::span<TargetMatch> out, const Deadline& deadline) {
+    const int n = static_cast<int>(cccs.size());
+    if (n < kTargetPoints || out.empty()) return 0;
+    if (n > kMaxAffineLayoutCccs) return find_target_matches(cccs, model, params, out, deadline);
+    LayoutChecker check(cccs, model, params, out);
+    const double side_over_radius = (model.points_mm[1] - model.points_mm[0]).norm() / model.ring_outer_radius_mm();
+    // The CCCs by x, for the lookup of P4 where the parallelogram puts it.
+    std::array<int, kMaxAffineLayoutCccs> by_x{};
+    for (int i = 0; i < n; ++i) by_x[static_cast<std::size_t>(i)] = i;
+    const auto first = by_x.begin(), last = by_x.begin() + n;
+    std::sort(first, last, [&](int i, int j) { return check.centre(i).x() < check.centre(j).x(); });
+    for (int a = 0; a < n; ++a)
+        for (int b = 0; b < n; ++b) {
+            if (b == a || !check.side_ok(a, b)) continue;
+            const double len = (check.centre(b) - check.centre(a)).norm();
+            // The side is never longer than the model's side over ring radius, unforeshortened
+            // (a ring's major axis is not foreshortened either), allowing for perspective and
+            // the rough size of a candidate.
+            if (len > kAffineMaxSideGrowth * side_over_radius * std::max(check.radius(a), check.radius(b))) continue;
+            // A far target's perspective moves P4 off the parallelogram by a fraction of a side
+            // at most; the homography checks the rest.
+            const double tolerance = kAffineCornerTolerance * len + 2.0;
+            for (int m = 0; m < n; ++m) {
+                if (m == a || m == b || !check.p5_on_side(a, b, m)) continue;
+                for (int c = 0; c < n; ++c) {
+                    if (c == a || c == b || c == m) continue;
+                    if (deadline.passed_every(64)) return check.count();
+                    if (!check.below_side(a, b, c)) continue;
+                    const Eigen::Vector2d p4 = check.centre(a) + check.centre(c) - check.centre(b);
+                    auto it = std::lower_bound(first, last, p4.x() - tolerance,
+                                               [&](int i, double x) { return check.centre(i).x() < x; });
+                    for (; it != last && check.centre(*it).x() <= p4.x() + tolerance; ++it) {
+                        const int d = *it;
                         if (d == a || d == b || d == m || d == c) continue;
-                        const std::array<Eigen::Vector2d, 4> q{centre(a), centre(b), centre(c), centre(d)};
-                        // Convex and clockwise in the image (y down): every turn the same sign.
-                        bool convex = true;
-                        for (int k = 0; k < 4 && convex; ++k)
-                            convex = cross2(q[(k + 1) % 4] - q[k], q[(k + 2) % 4] - q[(k + 1) % 4]) > 0.0;
-                        if (!convex) continue;
-                        Eigen::Matrix3d H;
-                        if (!homography_4pt(corners_model, q, H)) continue;
-                        const Eigen::Vector2d p5 = apply_homography(H, P[4].head<2>());
-                        const double p5_err = (p5 - centre(m)).norm() / std::max(1.0, radius(m));
-                        if (p5_err > params.p5_tolerance_rel) continue;
-                        // Every ring's measured area against the homography's prediction.
-                        const std::array<int, kTargetPoints> idx{a, b, c, d, m};
-                        double size_err = 0.0;
-                        bool sizes_ok = true;
-                        // Rings measured by point symmetry carry their blur in their size: all
-                        // five alike, so they must agree with each other (about their mean),
-                        // not with the model's absolute size (within twice the tolerance).
-                        std::array<double, kTargetPoints> scale{};
-                        bool all_symmetric = true;
-                        for (int k = 0; k < kTargetPoints; ++k) {
-                            const Ccc& r = cccs[idx[k]];
-                            const double predicted = ring_area_mm2 * area_scale(H, P[k].head<2>());
-                            const double measured = ring_area_px2(r);
-                            scale[k] = std::sqrt(measured / predicted);
-                            all_symmetric = all_symmetric && r.from_symmetry;
-                        }
-                        double mean_scale = 1.0;
-                        if (all_symmetric) {
-                            mean_scale = 0.0;
-                            for (double v : scale) mean_scale += v / kTargetPoints;
-                            if (std::abs(mean_scale - 1.0) > 2.0 * params.max_size_mismatch) continue;
-                        }
-                        for (int k = 0; k < kTargetPoints && sizes_ok; ++k) {
-                            const double e = std::abs(scale[k] / mean_scale - 1.0);
-                            sizes_ok = e <= params.max_size_mismatch;
-                            size_err = std::max(size_err, e);
-                        }
-                        if (!sizes_ok) continue;
-                        TargetMatch match;
-                        match.ccc = idx;
-                        match.score = p5_err / params.p5_tolerance_rel + size_err / params.max_size_mismatch;
-                        insert_sorted(out, count, match);
+                        if ((check.centre(d) - p4).norm() <= tolerance) check.consider(a, b, c, d, m);
                     }
                 }
             }
         }
-    }
-    return count;
+    return check.count();
 }
 
 }  // namespace teleaid

@@ -126,7 +126,8 @@ private:
     // blurred ring's image at each for ranking the blobs.
     static constexpr std::array<double, 3> kRadii{3.0, 4.2, 6.0};
     static constexpr std::size_t kMaxRankedBlobs = 512;
-    static constexpr std::size_t kMaxLayoutBlobs = 24;
+    static constexpr std::size_t kMaxLayoutBlobs = 36;  // the best-correlated blobs searched for the layout
+    static constexpr std::size_t kSmallLayoutsRanked = 64;
     static constexpr double kSmallTargetShare = 0.3;  // of the frame's budget, for the small target first
     // A small target's two poses are told apart where their fits differ by this many σ² of
     // cost; poses closer than kSamePoseDeg are one.

@@ -27,4 +27,17 @@ struct TargetMatch {
 int find_target_matches(std::span<const Ccc> cccs, const TargetModel& model, const TargetParams& params,
                         std::span<TargetMatch> out, const Deadline& deadline = {});
 
+// The same matches for a target whose image is nearly affine (small and far: the small-target
+// path), found in about n³ log n instead of n⁵: P4 is looked for only within
+// kAffineCornerTolerance of a side (+2 px) of where the parallelogram P1 P2 P3 puts it, and a
+// side too long for its rings' size is passed over. More
+// than kMaxAffineLayoutCccs CCCs: find_target_matches.
+inline constexpr int kMaxAffineLayoutCccs = 256;
+inline constexpr double kAffineCornerTolerance = 0.25;
+// A P1–P2 side at most this many times the model's side over ring radius (perspective, and a
+// candidate's size known only roughly).
+inline constexpr double kAffineMaxSideGrowth = 2.0;
+int find_affine_target_matches(std::span<const Ccc> cccs, const TargetModel& model, const TargetParams& params,
+                               std::span<TargetMatch> out, const Deadline& deadline = {});
+
 }  // namespace teleaid
