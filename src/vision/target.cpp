@@ -25,6 +25,9 @@ double area_scale(const Eigen::Matrix3d& H, const Eigen::Vector2d& p) {
     return std::abs(J.determinant());
 }
 
+// How far along the P1–P2 side P5 may be from the model's place, as a fraction of the side.
+constexpr double kP5AlongTolerance = 0.35;
+
 void insert_sorted(std::span<TargetMatch> out, int& count, const TargetMatch& m) {
     int pos = count < static_cast<int>(out.size()) ? count : static_cast<int>(out.size()) - 1;
     if (count == static_cast<int>(out.size()) && m.score >= out[pos].score) return;
@@ -55,6 +58,7 @@ public:
     const Eigen::Vector2d& centre(int i) const { return cccs_[static_cast<std::size_t>(i)].centre_ideal_px; }
     double radius(int i) const { return ring_radius_px(cccs_[static_cast<std::size_t>(i)]); }
     int count() const { return count_; }
+    double p5_along() const { return p5_t_model_; }
 
     // P1 = a, P2 = b far enough apart for two rings between (165 mm apart, 20 mm wide).
     bool side_ok(int a, int b) const { return (centre(b) - centre(a)).norm() >= 2.0 * (radius(a) + radius(b)); }
@@ -64,7 +68,7 @@ public:
         const double len = ab.norm();
         const Eigen::Vector2d dir = ab / len;
         const Eigen::Vector2d am = centre(m) - centre(a);
-        if (std::abs(am.dot(dir) / len - p5_t_model_) > 0.35) return false;
+        if (std::abs(am.dot(dir) / len - p5_t_model_) > kP5AlongTolerance) return false;
         return std::abs(cross2(dir, am)) <= params_.p5_tolerance_rel * radius(m) + 1.0;
     }
     // P3 = c below the P1–P2 side (the printed face towards the camera).
@@ -159,6 +163,14 @@ int find_affine_target_matches(std::span<const Ccc> cccs, const TargetModel& mod
     for (int i = 0; i < n; ++i) by_x[static_cast<std::size_t>(i)] = i;
     const auto first = by_x.begin(), last = by_x.begin() + n;
     std::sort(first, last, [&](int i, int j) { return check.centre(i).x() < check.centre(j).x(); });
+    // Calls `f` on every CCC whose centre's x is in [lo, hi].
+    auto each_in_x = [&](double lo, double hi, auto&& f) {
+        auto it = std::lower_bound(first, last, lo, [&](int i, double x) { return check.centre(i).x() < x; });
+        for (; it != last && check.centre(*it).x() <= hi; ++it) f(*it);
+    };
+    double max_radius = 0.0;
+    for (int i = 0; i < n; ++i) max_radius = std::max(max_radius, check.radius(i));
+    const double p5_off_side = params.p5_tolerance_rel * max_radius + 1.0;  // p5_on_side's widest
     for (int a = 0; a < n; ++a)
         for (int b = 0; b < n; ++b) {
             if (b == a || !check.side_ok(a, b)) continue;
@@ -170,22 +182,25 @@ int find_affine_target_matches(std::span<const Ccc> cccs, const TargetModel& mod
             // A far target's perspective moves P4 off the parallelogram by a fraction of a side
             // at most; the homography checks the rest.
             const double tolerance = kAffineCornerTolerance * len + 2.0;
-            for (int m = 0; m < n; ++m) {
-                if (m == a || m == b || !check.p5_on_side(a, b, m)) continue;
-                for (int c = 0; c < n; ++c) {
+            // P5 on the side, between the x of its nearest and farthest allowed places.
+            const double x_a = check.centre(a).x(), dx = check.centre(b).x() - x_a;
+            const double x_near = x_a + (check.p5_along() - kP5AlongTolerance) * dx,
+                         x_far = x_a + (check.p5_along() + kP5AlongTolerance) * dx;
+            bool expired = false;
+            each_in_x(std::min(x_near, x_far) - p5_off_side, std::max(x_near, x_far) + p5_off_side, [&](int m) {
+                if (expired || m == a || m == b || !check.p5_on_side(a, b, m)) return;
+                for (int c = 0; c < n && !expired; ++c) {
                     if (c == a || c == b || c == m) continue;
-                    if (deadline.passed_every(64)) return check.count();
-                    if (!check.below_side(a, b, c)) continue;
+                    if (deadline.passed_every(64)) expired = true;
+                    if (expired || !check.below_side(a, b, c)) continue;
                     const Eigen::Vector2d p4 = check.centre(a) + check.centre(c) - check.centre(b);
-                    auto it = std::lower_bound(first, last, p4.x() - tolerance,
-                                               [&](int i, double x) { return check.centre(i).x() < x; });
-                    for (; it != last && check.centre(*it).x() <= p4.x() + tolerance; ++it) {
-                        const int d = *it;
-                        if (d == a || d == b || d == m || d == c) continue;
+                    each_in_x(p4.x() - tolerance, p4.x() + tolerance, [&](int d) {
+                        if (d == a || d == b || d == m || d == c) return;
                         if ((check.centre(d) - p4).norm() <= tolerance) check.consider(a, b, c, d, m);
-                    }
+                    });
                 }
-            }
+            });
+            if (expired) return check.count();
         }
     return check.count();
 }
