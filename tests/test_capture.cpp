@@ -18,6 +18,7 @@
 #include <string>
 #include <vector>
 
+#include "teleaid/capture/frame_pool.hpp"
 #include "teleaid/capture/pgm_directory_source.hpp"
 #include "teleaid/capture/reopening_source.hpp"
 #include "teleaid/capture/synthetic_source.hpp"
@@ -78,6 +79,33 @@ bool frame_matches(const CapturedFrame& f, int k) {
 }
 
 // ---- Y4M ----
+
+// The live synthetic cameras' clock: the newest frame due wins, the ones passed over are
+// counted; unpaced, nothing is waited for and nothing passed over (no division by its period).
+TEST(LiveClockTest, TakesTheNewestFrameDueAndCountsThoseItPassesOver) {
+    LiveClock unpaced;
+    unpaced.start(0);
+    std::int64_t k = 7;
+    std::uint32_t dropped = 0;
+    EXPECT_TRUE(unpaced.wait_newest(0, k, dropped));
+    EXPECT_EQ(k, 7);
+    EXPECT_EQ(dropped, 0u);
+
+    LiveClock paced;
+    paced.start(5'000'000);  // 5 ms
+    k = 0;
+    EXPECT_TRUE(paced.wait_newest(1000, k, dropped)) << "frame 0 is due at the start";
+    EXPECT_EQ(dropped, 0u);
+    ::usleep(30'000);  // six periods
+    k = 1;
+    ASSERT_TRUE(paced.wait_newest(1000, k, dropped));
+    EXPECT_GE(k, 6);
+    EXPECT_EQ(dropped, static_cast<std::uint32_t>(k - 1));
+    // A frame not due within the timeout: false, `k` as it was.
+    std::int64_t far = k + 1000;
+    EXPECT_FALSE(paced.wait_newest(1, far, dropped));
+    EXPECT_EQ(far, k + 1000);
+}
 
 TEST(Y4mSourceTest, YieldsEveryFrameWithItsLumaAndSequenceThenEnd) {
     TempDir dir;

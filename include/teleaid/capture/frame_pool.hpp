@@ -147,8 +147,10 @@ public:
     std::int64_t start_ns() const { return start_ns_; }
     std::int64_t due_ns(std::int64_t k) const { return start_ns_ + k * period_ns_; }
     // Waits up to `timeout_ms` for frame `k` to be due (false on a timeout); then moves `k` on
-    // to the newest frame due, counting the frames passed over in `dropped`.
+    // to the newest frame due, counting the frames passed over in `dropped`. Unpaced (period 0):
+    // frame `k` is due at once and none is passed over.
     bool wait_newest(int timeout_ms, std::int64_t& k, std::uint32_t& dropped) const {
+        if (period_ns_ <= 0) return true;
         if (!sleep_until_due_ns(due_ns(k), timeout_ms)) return false;
         const std::int64_t newest = (monotonic_ns() - start_ns_) / period_ns_;
         if (newest > k) {
