@@ -93,7 +93,9 @@ set(CPACK_DEBIAN_PACKAGE_PRIORITY optional)
 # systemd for the unit, systemd-sysusers and udevadm; init-system-helpers for
 # deb-systemd-helper and deb-systemd-invoke.
 set(CPACK_DEBIAN_PACKAGE_SHLIBDEPS ON)
-set(CPACK_DEBIAN_PACKAGE_DEPENDS "systemd, init-system-helpers (>= 1.54~)")
+# procps: the unit's ExecReload is /bin/kill, which a minimal root does not have (the systemd
+# test in tests/vm/ found `systemctl reload` failing with 203/EXEC there).
+set(CPACK_DEBIAN_PACKAGE_DEPENDS "systemd, init-system-helpers (>= 1.54~), procps")
 set(CPACK_DEBIAN_PACKAGE_RECOMMENDS "console-setup-linux")
 set(CPACK_DEBIAN_PACKAGE_CONTROL_EXTRA
     "${TELEAID_PKG_DIR}/conffiles;${TELEAID_PKG_DIR}/preinst;${TELEAID_PKG_DIR}/postinst;${TELEAID_PKG_DIR}/prerm;${TELEAID_PKG_DIR}/postrm")

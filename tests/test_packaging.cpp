@@ -387,6 +387,8 @@ TEST(DebianPackage, InstallsEveryFileWhereItBelongsWithConffiles) {
     EXPECT_TRUE(contains(postrm.output, "deb-systemd-helper purge 'teleaid.service'")) << postrm.output;
     EXPECT_TRUE(contains(postrm.output, "rm -rf /var/lib/teleaid")) << postrm.output;
     EXPECT_TRUE(std::regex_search(info.output, std::regex("Depends:.*init-system-helpers"))) << info.output;
+    // The unit's ExecReload=/bin/kill comes from procps.
+    EXPECT_TRUE(std::regex_search(info.output, std::regex("Depends:.*procps"))) << info.output;
     // Debian's own checker: no error and no warning (the overrides carry their reasons).
     if (have("lintian")) {
         const RunResult lint = run("lintian --fail-on error,warning " + quote(deb));
