@@ -113,21 +113,27 @@ systemctl reset-failed teleaid.service 2>/dev/null || true
 # ---- configure: the admin's edit of the conffile ---------------------------------------------------
 # The synthetic camera and a file-backed screen under /run/teleaid (RuntimeDirectory=: writable
 # under ProtectSystem=strict), no button panel; no real-time threads or CPU pinning, which an
-# emulated CPU cannot honour; the metrics file (frames shown) written every second. A marker line proves later that an upgrade kept the edit.
+# emulated CPU cannot honour; the metrics file (frames shown) written every second. A 320x240
+# picture on a 640x480 screen: under TCG each frame costs about 12 times what it does on the host,
+# and at 640x480 a reload's pipeline restart (no WATCHDOG=1 meanwhile) took ~2.1 s, at the edge of
+# WatchdogSec=2s (the reload step prints the gap). A marker line proves later that an upgrade
+# kept the edit.
 conf=/etc/teleaid/teleaid.toml
 sed -i \
+  -e '/^\[camera\]/,/^\[/ { s/^width = 640/width = 320/; s/^height = 480/height = 240/ }' \
+  -e '/^\[camera\]/,/^\[/ { s/^fx = 580.0/fx = 290.0/; s/^fy = 580.0/fy = 290.0/; s/^cx = 319.5/cx = 159.5/; s/^cy = 239.5/cy = 119.5/ }' \
   -e '/^\[source\]/,/^\[/ s/^kind = "v4l2"/kind = "synthetic"\nfps = 15\ntrajectory = "still"/' \
   -e '/^\[source\]/,/^\[/ { /^fps = 60$/d }' \
-  -e '/^\[display\]/,/^\[/ s|^kind = "fbdev"|kind = "file"\nfile = "/run/teleaid/screen.raw"\nfile_width = 800\nfile_height = 600|' \
+  -e '/^\[display\]/,/^\[/ s|^kind = "fbdev"|kind = "file"\nfile = "/run/teleaid/screen.raw"\nfile_width = 640\nfile_height = 480|' \
   -e '/^\[buttons\]/,/^\[/ s/^kind = "gpio"/kind = "none"/' \
   -e 's/^realtime_priority = 50/realtime_priority = 0/' \
   -e 's/^metrics_interval_ms = 5000/metrics_interval_ms = 1000/' \
   -e 's/^\(capture_cpu\|vision_cpu\|display_cpu\) = [0-9]*/\1 = -1/' \
   "$conf"
-echo "# edited by the systemd test: synthetic camera, file screen" >>"$conf"
+echo "# edited by the systemd test: synthetic 320x240 camera, file screen" >>"$conf"
 conf_sum=$(md5sum "$conf" | cut -d' ' -f1)
 if check=$(teleaid check-config "$conf" 2>&1) && grep -q '^kind = "synthetic"' "$conf"; then
-  step configure PASS "$conf edited (synthetic camera, file screen, no panel); check-config: $(echo "$check" | tail -1)"
+  step configure PASS "$conf edited (synthetic 320x240 camera, 640x480 file screen, no panel); check-config: $(echo "$check" | tail -1)"
 else
   step configure FAIL "the edited config is refused: $(echo "$check" | tr '\n' ' ')"
 fi
@@ -168,10 +174,14 @@ if systemctl reload teleaid.service; then
   sleep 3
   f1=$(frames_shown)
   line=$(journal_since "$c" | grep -m1 "reload: " || true)
+  # The pipeline's restart gap, reload read to the first frame shown again (no WATCHDOG=1 in it).
+  gap=$(journalctl --no-pager -q -o short-monotonic --after-cursor="$c" -u teleaid.service |
+    awk -F'[][]' '/reload: .* read/ { t = $2 } t && /ready: frames reach the screen/ { printf "%.2f", $2 - t; exit }')
+  dog=$(journal_since "$c" | grep -m1 "Watchdog timeout" || true)
   if is_active && [ "$(prop MainPID)" = "$pid" ] && [ -n "$line" ] && [ -n "$f1" ] && [ "$f1" -gt "${f0:-0}" ]; then
-    step reload PASS "systemctl reload: still active, same MainPID $pid, journal: '$line', frames shown $f0 -> $f1"
+    step reload PASS "systemctl reload: still active, same MainPID $pid, journal: '$line', pipeline back in ${gap:-?} s (WatchdogSec 2 s), frames shown $f0 -> $f1"
   else
-    step reload FAIL "after reload: $(prop ActiveState), MainPID $(prop MainPID) (was $pid), journal: '${line:-no reload line}', frames '$f0' -> '$f1'"
+    step reload FAIL "after reload: $(prop ActiveState), MainPID $(prop MainPID) (was $pid), journal: '${line:-no reload line}' ${dog:+($dog: the restart took longer than WatchdogSec)}, gap ${gap:-?} s, frames '$f0' -> '$f1'"
   fi
 else
   # Why the reload job failed, as systemd logged it (ExecReload= is a separate process).
