@@ -90,6 +90,8 @@ deps=$(dpkg-deb -f "$deb" Depends | tr ',' '\n' | sed 's/|.*//; s/(.*)//; s/[[:s
 # debootstrap installs real packages only: a virtual one (libspdlog1.10-fmt9, provided by
 # libspdlog1.10) becomes its provider, as this machine's apt knows it.
 real_deps=()
+# apt-cache needs the package lists (a fresh machine may have none yet).
+if ! apt-cache policy systemd 2>/dev/null | grep -q 'Candidate: [0-9]'; then apt-get update -q >/dev/null 2>&1 || true; fi
 for p in $deps; do
   cand=$(apt-cache policy "$p" 2>/dev/null | sed -n 's/^ *Candidate: //p')
   if [ -n "$cand" ] && [ "$cand" != "(none)" ]; then
