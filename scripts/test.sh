@@ -27,9 +27,11 @@ FUZZ_SECONDS="${FUZZ_SECONDS:-20}" ./scripts/fuzz.sh
 
 # The device paths on a real kernel (tests/vm): qemu runs the optimised build, whose timings the
 # VM test's waits were measured with (under emulation an ASan binary is several times slower).
+# Then vm_systemd: that build's .deb (cpack, which also needs the man page and changelog) under
+# systemd as PID 1 on a debootstrapped bookworm root.
 release=build/vm-release
 cmake -S . -B "$release" -G Ninja -DCMAKE_BUILD_TYPE=Release -DTELEAID_BUILD_TESTS=ON -DTELEAID_BUILD_BENCH=OFF
-cmake --build "$release" --parallel "$jobs" --target teleaid
+cmake --build "$release" --parallel "$jobs" --target teleaid teleaid_package_docs
 ctest --test-dir "$release" --output-on-failure --timeout 900 --label-regex vm --no-tests=error
 
 tsan=build/tsan

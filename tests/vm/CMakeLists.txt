@@ -9,3 +9,14 @@ set_tests_properties(vm_service PROPERTIES
   # Boots a VM and builds a kernel module: alone, so the rest of the suite does not slow it down.
   RUN_SERIAL TRUE
   LABELS vm)
+
+# The .deb under a real systemd as PID 1 (issue 13): a debootstrapped bookworm root booted on the
+# same kernel; cpack makes the package in this build directory (needs the teleaid and
+# teleaid_package_docs targets built). Root and the Debian archive; skips (77) without them.
+add_test(NAME vm_systemd
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/run-systemd-test.sh ${CMAKE_BINARY_DIR} ${CMAKE_CURRENT_BINARY_DIR})
+set_tests_properties(vm_systemd PROPERTIES
+  TIMEOUT 900
+  SKIP_RETURN_CODE 77
+  RUN_SERIAL TRUE
+  LABELS vm)
