@@ -222,6 +222,15 @@ TEST_F(ServiceTest, AReloadThatCannotStartKeepsTheRunningSessionAndTheNextReload
     ASSERT_TRUE(collect(10.0, "RELOADING=1")) << log();
     EXPECT_EQ(static_cast<std::size_t>(count("RELOADING=1", 0, now_s())), reloading_before + 1);
     ASSERT_TRUE(collect(30.0, "READY=1")) << "no READY=1 after the good reload; log:\n" << log();
+    // The restart is watched in two halves: a ping as it begins and one once the old session
+    // has stopped, so a slow camera open does not share one interval with the stop.
+    double reloading_s = 0.0, ready_s = 0.0;
+    for (const auto& m : messages_) {
+        if (m.text == "RELOADING=1") reloading_s = m.t_s;
+        if (m.text == "READY=1") ready_s = m.t_s;
+    }
+    ASSERT_GT(ready_s, reloading_s);
+    EXPECT_GE(count("WATCHDOG=1", reloading_s, ready_s), 2) << log();
     EXPECT_EQ(terminate(), 0) << log();
 }
 

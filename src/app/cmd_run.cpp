@@ -266,6 +266,7 @@ public:
             // The panel first (nothing new comes in), then the pipeline.
             buttons.reset();
             finish(*session, housekeeper, trial_session.get());
+            if (!stop_) notifier_.watchdog();  // a reload: stopped cleanly, the next session starts
         }
         return exit_status_;
     }
@@ -322,6 +323,9 @@ private:
                     if (auto fresh = reread(config_path_, args_.telemetry)) {
                         spdlog::info("reload: {} read, restarting the pipeline", config_path_);
                         notifier_.reloading();
+                        // Frames flowed up to now; the restart's stop and its start (a camera
+                        // opening) then each get a whole watchdog interval, not one for both.
+                        notifier_.watchdog();
                         previous_ = std::move(config_);
                         adopt(std::move(*fresh));
                         ++ended_.reloads;
