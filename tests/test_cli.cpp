@@ -721,6 +721,7 @@ TEST_F(Cli, RecordWritesTheCamerasFramesThatReplayReadsBack) {
     const ProcResult rec = run_teleaid({"record", "--out", path("cam.y4m"), "--frames", "6"});
     ASSERT_EQ(rec.status, 0) << rec;
     EXPECT_NE(rec.err.find("6 frames of 640x480"), std::string::npos) << rec;
+    EXPECT_NE(rec.err.find("teleaid record: from synthetic"), std::string::npos) << "which camera it records" << rec;
     const std::string y4m = read_file(path("cam.y4m"));
     ASSERT_EQ(y4m.compare(0, 20, "YUV4MPEG2 W640 H480 "), 0) << y4m.substr(0, 40);
     const std::size_t header = y4m.find('\n') + 1;

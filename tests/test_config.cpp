@@ -7,6 +7,7 @@
 
 #include <gtest/gtest.h>
 
+#include "teleaid/capture/source_params.hpp"
 #include "teleaid/config/config.hpp"
 #include "teleaid/geometry/transform.hpp"
 
@@ -133,6 +134,27 @@ TEST(Config, MissingKeysKeepStructDefaultsAndPresentOnesOverride) {
     EXPECT_EQ(c->camera.height, CameraModel{}.height);
     EXPECT_EQ(c->detector.ccc.rays, 32);
     EXPECT_EQ(c->detector.ccc.max_candidates, CccParams{}.max_candidates);
+}
+
+// [source] libv4l2 (issue 13: a CSI camera under libcamerify needs capture without libv4l2).
+TEST(Config, Libv4l2IsAutoYesOrNoAndAutoStepsAsideForLibcamerify) {
+    auto c = parse_config("[source]\nkind = \"v4l2\"\nlibv4l2 = \"no\"\n", "s.toml");
+    ASSERT_TRUE(c.ok()) << c.message();
+    EXPECT_EQ(c->source.libv4l2, "no");
+    auto d = parse_config("", "d.toml");
+    ASSERT_TRUE(d.ok());
+    EXPECT_EQ(d->source.libv4l2, "auto");
+    auto bad = parse_config("[source]\nkind = \"v4l2\"\nlibv4l2 = \"maybe\"\n", "b.toml");
+    ASSERT_FALSE(bad.ok());
+    EXPECT_NE(bad.message().find("b.toml:3: key 'source.libv4l2'"), std::string::npos) << bad.message();
+
+    EXPECT_TRUE(resolve_libv4l2("yes", "/usr/lib/aarch64-linux-gnu/v4l2-compat.so"));
+    EXPECT_FALSE(resolve_libv4l2("no", nullptr));
+    EXPECT_TRUE(resolve_libv4l2("auto", nullptr));
+    EXPECT_TRUE(resolve_libv4l2("auto", "/usr/lib/x86_64-linux-gnu/libfaketime.so.1"));
+    // libcamerify's LD_PRELOAD (the layer's path, possibly after others).
+    EXPECT_FALSE(resolve_libv4l2("auto", "/usr/lib/aarch64-linux-gnu/v4l2-compat.so"));
+    EXPECT_FALSE(resolve_libv4l2("auto", "libother.so /usr/lib/aarch64-linux-gnu/libcamera/v4l2-compat.so"));
 }
 
 TEST(Config, UnknownKeyNamesFileLineAndKey) {

@@ -57,6 +57,7 @@ int cmd_record(int argc, char** argv) {
         std::fprintf(stderr, "teleaid record: %s\n", r.message().c_str());
         return 1;
     }
+    std::fprintf(stderr, "teleaid record: from %s\n", source.describe().c_str());
     const int fps = config.source.fps > 0 ? config.source.fps : 30;
     auto writer = Y4mWriter::create(out, source.width(), source.height(), fps, 1);
     if (!writer.ok()) {

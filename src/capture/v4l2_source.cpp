@@ -2,7 +2,9 @@
 // checked with a plain VIDIOC_QUERYCAP first, so that a missing device, a regular file or a
 // non-V4L2 node gets our message rather than libv4l2's; then v4l2_fd_open() hands it to
 // libv4l2, and every later call goes through v4l2_ioctl/v4l2_mmap so its format conversion
-// works when it is needed.
+// works when it is needed. Without libv4l2 (use_libv4l2 false: libcamerify's layer sees only
+// the program's own open/ioctl/mmap, and libv4l2 makes its calls with syscall(2)) the same
+// steps go straight to the kernel, native formats only.
 #include "teleaid/capture/v4l2_source.hpp"
 
 #include <fcntl.h>
@@ -39,10 +41,10 @@ std::uint32_t fourcc_of(const std::string& name) {
     return v4l2_fourcc(name[0], name[1], name[2], name[3]);
 }
 
-// ioctl through libv4l2, retried on EINTR.
-int xioctl(int fd, unsigned long request, void* arg) {
+// ioctl through libv4l2, or straight to the kernel (`direct`), retried on EINTR.
+int xioctl(bool direct, int fd, unsigned long request, void* arg) {
     int r;
-    do r = v4l2_ioctl(fd, request, arg);
+    do r = direct ? ::ioctl(fd, request, arg) : v4l2_ioctl(fd, request, arg);
     while (r < 0 && errno == EINTR);
     return r;
 }
@@ -130,6 +132,11 @@ Result<void> V4l2Source::open_device() {
         ::close(fd);
         return make_error("camera " + dev + " (" + card_ + "): does not support streaming I/O");
     }
+    direct_ = !options_.use_libv4l2;
+    if (direct_) {
+        fd_ = fd;
+        return {};
+    }
     fd_ = v4l2_fd_open(fd, 0);
     if (fd_ < 0) {
         const int err = errno;
@@ -149,7 +156,7 @@ Result<std::uint32_t> V4l2Source::choose_format() {
         v4l2_fmtdesc d{};
         d.index = i;
         d.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
-        if (xioctl(fd_, VIDIOC_ENUM_FMT, &d) < 0) break;
+        if (xioctl(direct_, fd_, VIDIOC_ENUM_FMT, &d) < 0) break;
         offers.push_back({d.pixelformat, (d.flags & V4L2_FMT_FLAG_EMULATED) != 0});
     }
     auto offered = [&](std::uint32_t f, bool native_only) {
@@ -176,7 +183,9 @@ Result<std::uint32_t> V4l2Source::choose_format() {
         if (!want && offered(V4L2_PIX_FMT_YUV420, false)) want = V4L2_PIX_FMT_YUV420;
         if (!want)
             return make_error("camera " + dev + " (" + card_ + "): no pixel format teleaid can read (it offers " +
-                              offer_list() + "; libv4l2 converts none of them to YU12)");
+                              offer_list() +
+                              (direct_ ? "; captured without libv4l2, nothing is converted)"
+                                       : "; libv4l2 converts none of them to YU12)"));
     } else {
         want = fourcc_of(options_.pixel_format);
         const bool native_only = want != V4L2_PIX_FMT_YUV420;
@@ -198,7 +207,7 @@ Result<void> V4l2Source::set_format(std::uint32_t want) {
     fmt.fmt.pix.height = static_cast<std::uint32_t>(options_.height);
     fmt.fmt.pix.pixelformat = want;
     fmt.fmt.pix.field = V4L2_FIELD_NONE;
-    if (xioctl(fd_, VIDIOC_S_FMT, &fmt) < 0) return device_error("VIDIOC_S_FMT " + fourcc_name(want), errno);
+    if (xioctl(direct_, fd_, VIDIOC_S_FMT, &fmt) < 0) return device_error("VIDIOC_S_FMT " + fourcc_name(want), errno);
     if (fmt.fmt.pix.pixelformat != want)
         return make_error("camera " + dev + " (" + card_ + "): asked for " + fourcc_name(want) + ", the driver gives " +
                           fourcc_name(fmt.fmt.pix.pixelformat));
@@ -229,7 +238,7 @@ void V4l2Source::request_frame_rate() {
         parm.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
         parm.parm.capture.timeperframe.numerator = 1;
         parm.parm.capture.timeperframe.denominator = static_cast<std::uint32_t>(options_.fps);
-        if (xioctl(fd_, VIDIOC_S_PARM, &parm) < 0) {
+        if (xioctl(direct_, fd_, VIDIOC_S_PARM, &parm) < 0) {
             spdlog::warn("camera {}: cannot set {} fps (VIDIOC_S_PARM: {}); using the driver's rate", dev, options_.fps,
                          std::strerror(errno));
         } else {
@@ -251,7 +260,7 @@ void V4l2Source::apply_controls() {
         v4l2_control c{};
         c.id = id;
         c.value = value;
-        if (xioctl(fd_, VIDIOC_S_CTRL, &c) < 0) {
+        if (xioctl(direct_, fd_, VIDIOC_S_CTRL, &c) < 0) {
             spdlog::warn("camera {}: cannot set {} to {} (VIDIOC_S_CTRL: {})", dev, name, value, std::strerror(errno));
             return false;
         }
@@ -260,7 +269,7 @@ void V4l2Source::apply_controls() {
     auto get = [&](std::uint32_t id, std::int32_t& value) {
         v4l2_control c{};
         c.id = id;
-        if (xioctl(fd_, VIDIOC_G_CTRL, &c) < 0) return false;
+        if (xioctl(direct_, fd_, VIDIOC_G_CTRL, &c) < 0) return false;
         value = c.value;
         return true;
     };
@@ -314,7 +323,7 @@ Result<void> V4l2Source::map_buffers() {
     req.count = static_cast<std::uint32_t>(options_.buffers);
     req.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
     req.memory = V4L2_MEMORY_MMAP;
-    if (xioctl(fd_, VIDIOC_REQBUFS, &req) < 0) return device_error("VIDIOC_REQBUFS (mmap buffers)", errno);
+    if (xioctl(direct_, fd_, VIDIOC_REQBUFS, &req) < 0) return device_error("VIDIOC_REQBUFS (mmap buffers)", errno);
     if (req.count < 2)
         return make_error("camera " + dev + ": the driver gives " + std::to_string(req.count) +
                           " mmap buffers, at least 2 are needed");
@@ -324,8 +333,9 @@ Result<void> V4l2Source::map_buffers() {
         buf.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
         buf.memory = V4L2_MEMORY_MMAP;
         buf.index = i;
-        if (xioctl(fd_, VIDIOC_QUERYBUF, &buf) < 0) return device_error("VIDIOC_QUERYBUF", errno);
-        void* p = v4l2_mmap(nullptr, buf.length, PROT_READ | PROT_WRITE, MAP_SHARED, fd_, buf.m.offset);
+        if (xioctl(direct_, fd_, VIDIOC_QUERYBUF, &buf) < 0) return device_error("VIDIOC_QUERYBUF", errno);
+        void* p = direct_ ? ::mmap(nullptr, buf.length, PROT_READ | PROT_WRITE, MAP_SHARED, fd_, buf.m.offset)
+                          : v4l2_mmap(nullptr, buf.length, PROT_READ | PROT_WRITE, MAP_SHARED, fd_, buf.m.offset);
         if (p == MAP_FAILED) return device_error("mmap of buffer " + std::to_string(i), errno);
         Buffer& b = buffers_[i];
         b.start = p;
@@ -337,7 +347,7 @@ Result<void> V4l2Source::map_buffers() {
         buf.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
         buf.memory = V4L2_MEMORY_MMAP;
         buf.index = i;
-        if (xioctl(fd_, VIDIOC_QBUF, &buf) < 0) return device_error("VIDIOC_QBUF", errno);
+        if (xioctl(direct_, fd_, VIDIOC_QBUF, &buf) < 0) return device_error("VIDIOC_QBUF", errno);
     }
     return {};
 }
@@ -345,7 +355,7 @@ Result<void> V4l2Source::map_buffers() {
 Result<void> V4l2Source::start_streaming() {
     const std::string& dev = options_.device;
     v4l2_buf_type type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
-    if (xioctl(fd_, VIDIOC_STREAMON, &type) < 0) return device_error("VIDIOC_STREAMON", errno);
+    if (xioctl(direct_, fd_, VIDIOC_STREAMON, &type) < 0) return device_error("VIDIOC_STREAMON", errno);
     streaming_ = true;
     held_count_ = 0;
     have_sequence_ = false;
@@ -361,23 +371,26 @@ void V4l2Source::close_device() {
     if (streaming_) {
         v4l2_buf_type type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
         // After the camera vanished this fails with ENODEV: nothing left to stop.
-        if (xioctl(fd_, VIDIOC_STREAMOFF, &type) < 0 && errno != ENODEV)
+        if (xioctl(direct_, fd_, VIDIOC_STREAMOFF, &type) < 0 && errno != ENODEV)
             spdlog::warn("camera {}: VIDIOC_STREAMOFF: {}", options_.device, std::strerror(errno));
         streaming_ = false;
     }
     for (Buffer& b : buffers_)
-        if (b.start && v4l2_munmap(b.start, b.length) < 0)
+        if (b.start && (direct_ ? ::munmap(b.start, b.length) : v4l2_munmap(b.start, b.length)) < 0)
             spdlog::warn("camera {}: munmap: {}", options_.device, std::strerror(errno));
     if (!buffers_.empty()) {
         v4l2_requestbuffers req{};
         req.count = 0;
         req.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
         req.memory = V4L2_MEMORY_MMAP;
-        xioctl(fd_, VIDIOC_REQBUFS, &req);  // frees the driver's buffers; fails harmlessly once vanished
+        xioctl(direct_, fd_, VIDIOC_REQBUFS, &req);  // frees the driver's buffers; fails harmlessly once vanished
     }
     buffers_.clear();
     held_count_ = 0;
-    v4l2_close(fd_);
+    if (direct_)
+        ::close(fd_);
+    else
+        v4l2_close(fd_);
     fd_ = -1;
 }
 
@@ -407,7 +420,7 @@ Result<GrabStatus> V4l2Source::grab(CapturedFrame& out, int timeout_ms) {
     v4l2_buffer buf{};
     buf.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
     buf.memory = V4L2_MEMORY_MMAP;
-    if (xioctl(fd_, VIDIOC_DQBUF, &buf) < 0) {
+    if (xioctl(direct_, fd_, VIDIOC_DQBUF, &buf) < 0) {
         const int err = errno;
         if (err == EAGAIN) return GrabStatus::kTimeout;
         return make_error("camera " + options_.device + " vanished: VIDIOC_DQBUF: " + std::strerror(err));
@@ -436,7 +449,7 @@ Result<GrabStatus> V4l2Source::grab(CapturedFrame& out, int timeout_ms) {
             warned_short_ = true;
         }
         pending_drops_ = dropped + 1;
-        if (xioctl(fd_, VIDIOC_QBUF, &buf) < 0)
+        if (xioctl(direct_, fd_, VIDIOC_QBUF, &buf) < 0)
             return make_error("camera " + options_.device + " vanished: VIDIOC_QBUF: " + std::strerror(errno));
         return GrabStatus::kTimeout;
     }
@@ -495,7 +508,7 @@ void V4l2Source::release(const CapturedFrame& frame) {
     buf.memory = V4L2_MEMORY_MMAP;
     buf.index = static_cast<std::uint32_t>(frame.buffer_index);
     // A vanished camera refuses this with ENODEV; the next grab() reports it.
-    if (xioctl(fd_, VIDIOC_QBUF, &buf) < 0 && errno != ENODEV)
+    if (xioctl(direct_, fd_, VIDIOC_QBUF, &buf) < 0 && errno != ENODEV)
         spdlog::warn("camera {}: cannot queue buffer {} back: {}", options_.device, frame.buffer_index,
                      std::strerror(errno));
 }
@@ -505,6 +518,7 @@ std::string V4l2Source::describe() const {
     if (!card_.empty()) s += " (" + card_ + ")";
     s += " " + std::to_string(options_.width) + "x" + std::to_string(options_.height);
     if (!format_name_.empty()) s += " " + format_name_ + (converted_ ? " via libv4l2" : "");
+    if (direct_) s += " (without libv4l2)";
     if (options_.fps > 0) s += " at " + std::to_string(options_.fps) + " fps";
     return s;
 }

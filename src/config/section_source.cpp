@@ -4,6 +4,18 @@ namespace teleaid::config_detail {
 
 namespace {
 
+// A key whose value is one of `names`, kept as the name (a typo is refused at FILE:LINE).
+void name_choice(Reader& r, const Section& s, std::string_view key, std::string& value,
+                 std::initializer_list<std::string_view> names) {
+    int index = -1, i = 0;
+    for (const std::string_view n : names) {
+        if (value == n) index = i;
+        ++i;
+    }
+    r.choice(s, key, index, names);
+    if (index >= 0) value = std::string(*(names.begin() + index));
+}
+
 // The keys [source] and [scene_source] share (the caller checks for unknown ones).
 void read_source_keys(Reader& r, const Section& s, SourceParams& p) {
     int kind = static_cast<int>(p.kind);
@@ -16,20 +28,10 @@ void read_source_keys(Reader& r, const Section& s, SourceParams& p) {
     r.boolean(s, "paced", p.paced);
 
     // Names as in trajectory.hpp (kept here as a list so a typo is refused at FILE:LINE).
-    static constexpr const char* kTrajectories[] = {"approach", "sweep", "exit", "occluder",
-                                                    "tour",     "still", "fast", "hard"};
-    int trajectory = -1;
-    for (int i = 0; i < 8; ++i)
-        if (p.trajectory == kTrajectories[i]) trajectory = i;
-    r.choice(s, "trajectory", trajectory, {"approach", "sweep", "exit", "occluder", "tour", "still", "fast", "hard"});
-    if (trajectory >= 0) p.trajectory = kTrajectories[trajectory];
-
-    static constexpr const char* kFormats[] = {"auto", "GREY", "YUYV", "NV12", "YU12"};
-    int format = -1;
-    for (int i = 0; i < 5; ++i)
-        if (p.pixel_format == kFormats[i]) format = i;
-    r.choice(s, "pixel_format", format, {"auto", "GREY", "YUYV", "NV12", "YU12"});
-    if (format >= 0) p.pixel_format = kFormats[format];
+    name_choice(r, s, "trajectory", p.trajectory,
+                {"approach", "sweep", "exit", "occluder", "tour", "still", "fast", "hard"});
+    name_choice(r, s, "pixel_format", p.pixel_format, {"auto", "GREY", "YUYV", "NV12", "YU12"});
+    name_choice(r, s, "libv4l2", p.libv4l2, {"auto", "yes", "no"});
 
     r.integer(s, "reopen_min_ms", p.reopen_min_ms, 1, 600000);
     r.integer(s, "reopen_max_ms", p.reopen_max_ms, 1, 600000);
@@ -50,19 +52,19 @@ void read_source_keys(Reader& r, const Section& s, SourceParams& p) {
 }  // namespace
 
 void read_source_section(Reader& r, const Section& s, Config& cfg) {
-    r.only_keys(
-        s, {"kind", "device", "path", "fps", "buffers", "paced", "trajectory", "pixel_format", "reopen_min_ms",
-            "reopen_max_ms", "stall_ms", "live", "frames", "prerender", "exposure_ms", "gain", "noise_sigma", "seed"});
+    r.only_keys(s, {"kind", "device", "path", "fps", "buffers", "paced", "trajectory", "pixel_format", "libv4l2",
+                    "reopen_min_ms", "reopen_max_ms", "stall_ms", "live", "frames", "prerender", "exposure_ms", "gain",
+                    "noise_sigma", "seed"});
     read_source_keys(r, s, cfg.source);
 }
 
 void read_scene_source_section(Reader& r, const Section& s, Config& cfg) {
     SceneSourceParams& p = cfg.scene_source;
     p.enabled = s.table != nullptr;
-    r.only_keys(s, {"kind",       "device",       "path",          "fps",           "buffers",  "paced",
-                    "trajectory", "pixel_format", "reopen_min_ms", "reopen_max_ms", "stall_ms", "live",
-                    "frames",     "exposure_ms",  "gain",          "noise_sigma",   "seed",     "width",
-                    "height",     "behind_mm",    "right_mm",      "above_mm",      "focal_px"});
+    r.only_keys(s, {"kind",       "device",       "path",        "fps",           "buffers",       "paced",
+                    "trajectory", "pixel_format", "libv4l2",     "reopen_min_ms", "reopen_max_ms", "stall_ms",
+                    "live",       "frames",       "exposure_ms", "gain",          "noise_sigma",   "seed",
+                    "width",      "height",       "behind_mm",   "right_mm",      "above_mm",      "focal_px"});
     // The synthetic scene camera renders every frame (no prerender key), with no sensor noise by
     // default, and shows the tool on [source]'s trajectory unless told otherwise.
     p.source.noise_sigma = 0.0;

@@ -2,6 +2,10 @@
 // the other sources are in teleaid_core.
 #include "teleaid/devices/make_source.hpp"
 
+#include <cstdlib>
+
+#include <spdlog/spdlog.h>
+
 #include "teleaid/capture/pgm_directory_source.hpp"
 #include "teleaid/capture/reopening_source.hpp"
 #include "teleaid/capture/synthetic_scene_source.hpp"
@@ -25,6 +29,10 @@ std::unique_ptr<Source> make_v4l2_source(const SourceParams& p, int width, int h
     o.prefer_colour = prefer_colour;
     o.exposure_ms = p.exposure_ms;
     o.gain = p.gain;
+    o.use_libv4l2 = resolve_libv4l2(p.libv4l2, std::getenv("LD_PRELOAD"));
+    if (!o.use_libv4l2 && p.libv4l2 == "auto")
+        spdlog::info("camera {}: libcamera's V4L2 layer is preloaded (libcamerify): capturing without libv4l2",
+                     p.device);
     ReopenOptions r;
     r.backoff_min_ms = p.reopen_min_ms;
     r.backoff_max_ms = p.reopen_max_ms;

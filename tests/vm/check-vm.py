@@ -352,7 +352,7 @@ def main():
             steps[parts[0]] = (parts[1], parts[2] if len(parts) > 2 else "")
     required = ["modules", "devices", "loop_bytes", "fb_readback", "gpio_tools"]
     if args.have_run:
-        required += ["service_start", "service_replug", "service_stop"]
+        required += ["direct_capture", "service_start", "service_replug", "service_stop"]
     for name, (status, detail) in steps.items():
         if status == "INFO" and name in ("service_pose", "service_buttons"):
             continue  # judged below from what the VM recorded

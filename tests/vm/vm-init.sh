@@ -142,6 +142,24 @@ if [ -n "$CAP" ] && setup_vivid >/tmp/setup.log 2>&1; then
   ls /out/loop/cap*.pgm >/dev/null 2>&1 &&
     /usr/bin/teleaid detect --config /vm/detect.toml /out/loop/cap*.pgm >/out/loop/detect.jsonl 2>/out/loop/detect.err
   log "detect: $(wc -l </out/loop/detect.jsonl 2>/dev/null) lines"
+  # The capture path without libv4l2 ([source] libv4l2 = "no": libcamerify's V4L2 layer sees
+  # only the program's own calls): teleaid records the same device, and the last frame it wrote
+  # is byte-identical to the frame sent.
+  if [ -x /usr/bin/teleaid ]; then
+    printf '[source]\nkind = "v4l2"\ndevice = "%s"\npixel_format = "GREY"\nlibv4l2 = "no"\n' "$CAP" >/tmp/direct.toml
+    start_output /vm/frames/p0.raw
+    usleep 800000
+    /usr/bin/teleaid record --config /tmp/direct.toml --out /tmp/direct.y4m --frames 6 >/tmp/direct.log 2>&1
+    rc=$?
+    stop_output
+    cp /tmp/direct.log /out/direct.log 2>/dev/null
+    tail -c $FRAME_BYTES /tmp/direct.y4m >/tmp/direct-last.raw 2>/dev/null
+    if [ $rc -eq 0 ] && grep -q "without libv4l2" /tmp/direct.log && cmp -s /tmp/direct-last.raw /vm/frames/p0.raw; then
+      step direct_capture PASS "teleaid record without libv4l2: $(grep -o 'from .*' /tmp/direct.log | head -1); last frame byte-identical to the frame sent"
+    else
+      step direct_capture FAIL "teleaid record without libv4l2: exit $rc, $(tail -2 /tmp/direct.log | tr '\n' ' ')"
+    fi
+  fi
 else
   step loop_bytes FAIL "vivid setup failed: $(tail -3 /tmp/setup.log 2>/dev/null)"
 fi

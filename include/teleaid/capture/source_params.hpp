@@ -4,6 +4,7 @@
 
 #include <cstdint>
 #include <string>
+#include <string_view>
 
 namespace teleaid {
 
@@ -21,6 +22,11 @@ struct SourceParams {
     // conversion), or one of "GREY", "YUYV", "NV12" (native only) or "YU12" (converted by
     // libv4l2 from whatever the camera gives, e.g. MJPG).
     std::string pixel_format = "auto";
+    // v4l2: "yes" captures through libv4l2 (its conversions); "no" calls the kernel directly
+    // (native GREY, NV12, YUYV and YU12 only), which is what a CSI camera under libcamerify
+    // needs: libcamera's V4L2 layer sees the program's own calls, not libv4l2's syscall(2)s.
+    // "auto": "no" when LD_PRELOAD names v4l2-compat (libcamerify), else "yes".
+    std::string libv4l2 = "auto";
     // The one backoff (capture/backoff.hpp): a vanished camera is reopened, and `teleaid run`
     // retries a camera or screen missing at start, after reopen_min_ms, doubling up to reopen_max_ms.
     int reopen_min_ms = 100;
@@ -59,5 +65,13 @@ struct SceneSourceParams {
     double above_mm = 250.0;
     double focal_px = 560.0;
 };
+
+// [source] libv4l2 resolved: "yes" true, "no" false; "auto" false exactly when `ld_preload`
+// (the process's LD_PRELOAD, may be null) names libcamera's v4l2-compat layer (libcamerify).
+inline bool resolve_libv4l2(const std::string& setting, const char* ld_preload) {
+    if (setting == "yes") return true;
+    if (setting == "no") return false;
+    return !(ld_preload && std::string_view(ld_preload).find("v4l2-compat") != std::string_view::npos);
+}
 
 }  // namespace teleaid

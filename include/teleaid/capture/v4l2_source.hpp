@@ -28,6 +28,10 @@ struct V4l2SourceOptions {
     // "auto", "GREY", "YUYV", "NV12" (native only) or "YU12" (libv4l2 converts if needed).
     std::string pixel_format = "auto";
     bool prefer_colour = false;  // "auto" tries NV12 and YUYV before GREY (the scene camera)
+    // false: open, ioctl and mmap straight to the kernel, no libv4l2 (so no conversion: YU12
+    // only where the camera offers it). For libcamera's V4L2 layer (libcamerify), which sees
+    // only the program's own calls.
+    bool use_libv4l2 = true;
     // >= 0: manual exposure of this time, ms (V4L2_CID_EXPOSURE_AUTO = manual, then
     // V4L2_CID_EXPOSURE_ABSOLUTE in its 100 µs units), read back; a camera without the
     // controls is a warning. < 0: the camera's own exposure, left alone.
@@ -65,6 +69,8 @@ public:
     bool live() const override { return true; }
     std::string describe() const override;
 
+    // Whether the device is driven through libv4l2 (use_libv4l2), once started.
+    bool through_libv4l2() const { return !direct_; }
     // The pixel format in use (a fourcc, e.g. "GREY"), and whether libv4l2 converts to it.
     const std::string& pixel_format() const { return format_name_; }
     bool converted() const { return converted_; }
@@ -94,6 +100,7 @@ private:
 
     V4l2SourceOptions options_;
     int fd_ = -1;
+    bool direct_ = false;  // the kernel's calls, not libv4l2's (options_.use_libv4l2 false)
     bool streaming_ = false;
     std::vector<Buffer> buffers_;
     int held_count_ = 0;
