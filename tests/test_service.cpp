@@ -97,6 +97,15 @@ protected:
             if (m.t_s >= from_s && m.t_s < to_s && m.text.rfind(prefix, 0) == 0) ++n;
         return n;
     }
+    // The metrics file as it is now, parsed; no samples while it is missing or empty.
+    static teleaid::test::PrometheusText read_metrics(const std::string& path) {
+        std::ifstream in(path);
+        const std::string text((std::istreambuf_iterator<char>(in)), {});
+        if (text.empty()) return {};
+        teleaid::test::PrometheusText p = teleaid::test::parse_prometheus_text(text);
+        if (!p.error.empty()) p.error += " in:\n" + text;
+        return p;
+    }
     std::string log() const {
         std::ifstream in(dir_ / "run.log");
         return std::string(std::istreambuf_iterator<char>(in), {});
@@ -329,15 +338,13 @@ TEST_F(ServiceTest, WritesAPrometheusTextFileAndSnapshotsIntoTheStateDirectory) 
     const double end = now_s() + 30.0;
     while (now_s() < end && later.samples.empty()) {
         collect(0.25);
-        std::ifstream in(metrics);
-        const std::string text((std::istreambuf_iterator<char>(in)), {});
-        if (text.empty()) continue;
-        const teleaid::test::PrometheusText p = teleaid::test::parse_prometheus_text(text);
-        ASSERT_EQ(p.error, "") << text;
+        const teleaid::test::PrometheusText p = read_metrics(metrics);
+        ASSERT_EQ(p.error, "");
+        if (p.samples.empty()) continue;
         const double fps = p.at("teleaid_fps");
         // The first write has no interval yet (NaN); after it, no frames means no quantile.
         if (!std::isnan(fps)) {
-            EXPECT_EQ(fps == 0.0, std::isnan(p.at("teleaid_latency_window_seconds{quantile=\"0.5\"}"))) << text;
+            EXPECT_EQ(fps == 0.0, std::isnan(p.at("teleaid_latency_window_seconds{quantile=\"0.5\"}")));
         }
         if (first.samples.empty())
             first = p;
@@ -364,10 +371,9 @@ TEST_F(ServiceTest, WritesAPrometheusTextFileAndSnapshotsIntoTheStateDirectory) 
     EXPECT_NE(log().find("snapshots: " + snapshot.string()), std::string::npos) << log();
     EXPECT_EQ(terminate(), 0) << log();
     // The last write on the way out: the pipeline stopped, every frame counted.
-    std::ifstream in(metrics);
-    const std::string text((std::istreambuf_iterator<char>(in)), {});
-    const teleaid::test::PrometheusText last = teleaid::test::parse_prometheus_text(text);
-    ASSERT_EQ(last.error, "") << text;
+    const teleaid::test::PrometheusText last = read_metrics(metrics);
+    ASSERT_EQ(last.error, "");
+    ASSERT_FALSE(last.samples.empty()) << "no metrics file after the stop";
     EXPECT_EQ(last.at("teleaid_up"), 0.0);
     EXPECT_GE(last.at(shown), later.at(shown));
     EXPECT_EQ(last.at("teleaid_latency_seconds_count"), last.at(shown));
@@ -386,12 +392,10 @@ TEST_F(ServiceTest, TheMetricsFileCountsTheSceneCamerasPictures) {
     const double end = now_s() + 30.0;
     while (now_s() < end && later.samples.empty()) {
         collect(0.25);
-        std::ifstream in(metrics);
-        const std::string text((std::istreambuf_iterator<char>(in)), {});
-        if (text.empty()) continue;
-        const teleaid::test::PrometheusText p = teleaid::test::parse_prometheus_text(text);
-        ASSERT_EQ(p.error, "") << text;
-        ASSERT_FALSE(std::isnan(p.at("teleaid_scene_frames_total"))) << "no scene family:\n" << text;
+        const teleaid::test::PrometheusText p = read_metrics(metrics);
+        ASSERT_EQ(p.error, "");
+        if (p.samples.empty()) continue;
+        ASSERT_FALSE(std::isnan(p.at("teleaid_scene_frames_total"))) << "no scene family";
         if (first.samples.empty())
             first = p;
         else if (p.at("teleaid_scene_frames_total") > first.at("teleaid_scene_frames_total"))
