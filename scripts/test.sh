@@ -28,11 +28,12 @@ FUZZ_SECONDS="${FUZZ_SECONDS:-20}" ./scripts/fuzz.sh
 # The device paths on a real kernel (tests/vm): qemu runs the optimised build, whose timings the
 # VM test's waits were measured with (under emulation an ASan binary is several times slower).
 # Then vm_systemd: that build's .deb (cpack, which also needs the man page and changelog) under
-# systemd as PID 1 on a debootstrapped bookworm root.
+# systemd as PID 1 on a debootstrapped bookworm root. Verbose: each VM step and its timings are
+# in the output whether it passes or not.
 release=build/vm-release
 cmake -S . -B "$release" -G Ninja -DCMAKE_BUILD_TYPE=Release -DTELEAID_BUILD_TESTS=ON -DTELEAID_BUILD_BENCH=OFF
 cmake --build "$release" --parallel "$jobs" --target teleaid teleaid_package_docs
-ctest --test-dir "$release" --output-on-failure --timeout 900 --label-regex vm --no-tests=error
+ctest --test-dir "$release" --verbose --timeout 900 --label-regex vm --no-tests=error
 
 tsan=build/tsan
 cmake -S . -B "$tsan" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DTELEAID_TSAN=ON -DTELEAID_BUILD_BENCH=OFF
