@@ -71,6 +71,55 @@ TEST_F(BlurTest, SmearedRingCentreIsFoundToATenthOfAPixel) {
     }
 }
 
+TEST_F(BlurTest, CardEdgesAreTheTangentsBesideEachRing) {
+    const SceneParams s = smeared(0.0, 0.0);
+    const RenderTruth t = renderer.truth(s);
+    Eigen::Vector2d lo, hi;
+    config.target.centres_rectangle_mm(config.target.card_margin_mm, lo, hi);
+    for (int i = 0; i < kTargetPoints; ++i) {
+        const Eigen::Vector3d& P = config.target.points_mm[i];
+        const Eigen::Vector2d moved = t.points_px[i] + Eigen::Vector2d(3.0, -2.0);
+        std::array<CardEdge, 4> edges{};
+        ASSERT_EQ(card_edges_px(config.camera, config.target, t.T_camera_target, i, moved, edges), 4);
+        // The card's edge points beside the ring lie on the lines (moved with the ring), and
+        // the ring is inside all four.
+        const std::array<Eigen::Vector3d, 4> beside{Eigen::Vector3d(P.x(), lo.y(), 0), Eigen::Vector3d(P.x(), hi.y(), 0),
+                                                    Eigen::Vector3d(lo.x(), P.y(), 0), Eigen::Vector3d(hi.x(), P.y(), 0)};
+        for (int e = 0; e < 4; ++e) {
+            const Eigen::Vector2d on =
+                config.camera.project(t.T_camera_target * beside[e]) + Eigen::Vector2d(3.0, -2.0);
+            EXPECT_NEAR(edges[e].normal.dot(on) - edges[e].offset_px, 0.0, 0.05) << i << " " << e;
+            EXPECT_GT(edges[e].normal.dot(moved) - edges[e].offset_px, 10.0) << i << " " << e;
+        }
+    }
+}
+
+TEST_F(BlurTest, SmearedRingsBesideTheCardEdgeAreMeasuredOffIt) {
+    // A 22 px streak (44 px/frame at half exposure) across the card's short and long edges:
+    // the smeared edge reaches into the corner rings' smear on one side only. Kept out (with
+    // its mirror image), every centre is found to 0.2 px; measured across it, a corner ring is
+    // off by half a pixel or more, or refused.
+    for (const Eigen::Vector2d streak : {Eigen::Vector2d(22.0, 0.0), Eigen::Vector2d(0.0, 22.0)}) {
+        const SceneParams s = smeared(streak.x(), streak.y());
+        const RenderTruth t = renderer.render(s, image.mutable_view());
+        BlurredRingMeter meter;
+        double worst_across_px = 0.0;
+        for (int i = 0; i < kTargetPoints; ++i) {
+            BlurredRingGuess g = guess_for(t, i, s, Eigen::Vector2d(1.5, -1.0));
+            BlurredRing across;
+            worst_across_px = std::max(worst_across_px, meter.measure(image.view(), g, BlurredRingLimits{}, across)
+                                                            ? (across.centre_px - t.points_px[i]).norm()
+                                                            : INFINITY);
+            g.card_edge_count = card_edges_px(config.camera, config.target, t.T_camera_target, i, g.centre_px, g.card_edges);
+            BlurredRing off;
+            ASSERT_TRUE(meter.measure(image.view(), g, BlurredRingLimits{}, off)) << i << ": " << meter.reason();
+            EXPECT_LT((off.centre_px - t.points_px[i]).norm(), 0.2) << i;
+            if (i < 4) EXPECT_GT(off.pixels_left_out, 0) << i;  // the corners' edges are in reach
+        }
+        EXPECT_GT(worst_across_px, 0.5) << streak.transpose();
+    }
+}
+
 TEST_F(BlurTest, RingWithOffCentreHoleIsRefused) {
     // A ring whose hole is 2.8 px off its centre (a decoy), drawn and smeared by hand.
     Image img(160, 120);
@@ -156,7 +205,7 @@ TEST_F(BlurTest, TrackerFollowsTheFastSequenceAtHalfExposure) {
     int correct = 0, wrong = 0, frames = 0;
     double peak_streak = 0.0;
     // The sequence's speed rises through 30-45 px/frame over frames 110..138 (15-22 px
-    // streaks); above 45 px/frame a few poses are still off by 2-6 mm (issue 11, left open).
+    // streaks).
     for (std::int64_t k = 100; k < 139; ++k) {
         const SceneParams mid = traj.scene(k, 30.0);
         peak_streak = std::max(peak_streak, std::hypot(mid.motion_blur_px[0], mid.motion_blur_px[1]));
@@ -177,6 +226,35 @@ TEST_F(BlurTest, TrackerFollowsTheFastSequenceAtHalfExposure) {
     EXPECT_EQ(wrong, 0);
     EXPECT_GE(correct, frames * 80 / 100);
     EXPECT_GT(tracker.counters().points_from_blur, 0u);
+}
+
+TEST_F(BlurTest, TrackerLooksWhereTheTargetWasWhenAWhipTurns) {
+    // Frames 126..180 of the fast sequence: sweeps that turn within a frame or two at up to
+    // 50 px/frame. The filter's prediction then overshoots by the motion, and the points are
+    // found where they were instead; each such frame's pose is right or not shown.
+    TrajectoryOptions o;
+    o.exposure_ms = -1.0;
+    o.noise_sigma = 2.0;
+    const Trajectory traj(TrajectoryKind::fast, config.camera, config.target, o);
+    Tracker tracker(config.camera, config.target, config.detector, config.tracker);
+    std::array<SceneParams, Trajectory::kMaxExposureParts> parts{};
+    int restarted_correct = 0, wrong = 0;
+    for (std::int64_t k = 118; k < 181; ++k) {
+        const SceneParams mid = traj.scene(k, 30.0);
+        const int n = traj.exposure_parts(k, 30.0, parts);
+        const RenderTruth t =
+            renderer.render_exposure(mid, std::span<const SceneParams>(parts.data(), n), image.mutable_view());
+        const std::uint64_t restarts = tracker.counters().restarts;
+        const TrackResult& r = tracker.process(image.view(), (k + 1) * kFrameNs);
+        if (!r.found) continue;
+        const double te = (r.T_camera_target.translation() - t.T_camera_target.translation()).norm();
+        const double re = rotation_angle_between(r.T_camera_target.linear(), t.T_camera_target.linear()) / kDeg;
+        const bool correct = te <= 4.5 && re <= 1.0;
+        wrong += correct ? 0 : 1;
+        if (correct && tracker.counters().restarts > restarts) ++restarted_correct;
+    }
+    EXPECT_EQ(wrong, 0);
+    EXPECT_GE(restarted_correct, 2);
 }
 
 // The product's own calibration grid holds the target's five-point layout many times over (three

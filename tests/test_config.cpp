@@ -48,6 +48,7 @@ TEST(Config, DefaultIsThePapersTargetAndStructDefaults) {
     const TargetModel t;
     EXPECT_DOUBLE_EQ(c.target.ring_outer_diameter_mm, t.ring_outer_diameter_mm);
     EXPECT_DOUBLE_EQ(c.target.ring_inner_diameter_mm, t.ring_inner_diameter_mm);
+    EXPECT_DOUBLE_EQ(c.target.card_margin_mm, t.card_margin_mm);
     for (int i = 0; i < kTargetPoints; ++i) EXPECT_EQ(c.target.points_mm[i], t.points_mm[i]) << "P" << i + 1;
 
     // The file documents the struct defaults: each value must equal its struct's default.
@@ -206,6 +207,17 @@ TEST(Config, RingDiametersMustNest) {
     EXPECT_NE(error_of("[target]\nring_inner_diameter_mm = 25\n"), "<parsed ok>");  // against the default outer
     EXPECT_TRUE(contains(error_of("[target]\nring_outer_diameter_mm = -1\n"), "must be > 0"));
     EXPECT_TRUE(contains(error_of("[target]\nring_inner_diameter_mm = 0\n"), "must be > 0"));
+}
+
+TEST(Config, TheCardMustHoldTheRings) {
+    const std::string small = error_of("[target]\nring_outer_diameter_mm = 20\ncard_margin_mm = 9\n");
+    EXPECT_TRUE(contains(small, "teleaid.toml:3: key 'target.card_margin_mm'")) << small;
+    EXPECT_TRUE(contains(small, "at least the outer radius (10)")) << small;
+    EXPECT_EQ(error_of("[target]\ncard_margin_mm = 10\n"), "<parsed ok>");
+    // Not given: at least the rings' radius, whatever their size.
+    auto big = parse_config("[target]\nring_outer_diameter_mm = 50\nring_inner_diameter_mm = 20\n", "t.toml");
+    ASSERT_TRUE(big.ok()) << big.message();
+    EXPECT_DOUBLE_EQ(big.value().target.card_margin_mm, 25.0);
 }
 
 TEST(Config, PointsMustBeFiveTriples) {

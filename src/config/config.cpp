@@ -51,9 +51,10 @@ void read_camera(Reader& r, const Section& s, CameraModel& cam) {
 }
 
 void read_target(Reader& r, const Section& s, TargetModel& target) {
-    r.only_keys(s, {"ring_outer_diameter_mm", "ring_inner_diameter_mm", "points_mm"});
+    r.only_keys(s, {"ring_outer_diameter_mm", "ring_inner_diameter_mm", "card_margin_mm", "points_mm"});
     r.number(s, "ring_outer_diameter_mm", target.ring_outer_diameter_mm, kPositive);
     r.number(s, "ring_inner_diameter_mm", target.ring_inner_diameter_mm, kPositive);
+    r.number(s, "card_margin_mm", target.card_margin_mm, kPositive);
     if (const toml::node* n = s.get("points_mm"); n && !r.failed()) {
         const auto* arr = n->as_array();
         if (!arr) {
@@ -79,6 +80,12 @@ void read_target(Reader& r, const Section& s, TargetModel& target) {
                    s, "ring_inner_diameter_mm",
                    "must be smaller than ring_outer_diameter_mm (" + format_number(target.ring_outer_diameter_mm) +
                        "), got " + format_number(target.ring_inner_diameter_mm));
+    else if (!s.get("card_margin_mm"))
+        target.card_margin_mm = std::max(target.card_margin_mm, target.ring_outer_radius_mm());  // larger rings
+    else if (target.card_margin_mm < target.ring_outer_radius_mm())
+        r.fail_key(r.line_of(s, "card_margin_mm"), s, "card_margin_mm",
+                   "the card must hold the rings: at least the outer radius (" +
+                       format_number(target.ring_outer_radius_mm()) + "), got " + format_number(target.card_margin_mm));
 }
 
 void read_threshold(Reader& r, const Section& s, ThresholdParams& p) {

@@ -25,6 +25,14 @@ constexpr double kMinSizeRatio = 0.6, kMaxSizeRatio = 1.67;
 constexpr double kResidualMemory = 0.7;
 // A point not seen this frame follows the pose, trusted to this many pixels at least.
 constexpr double kUnseenResidualPx = 4.0;
+// Measured across the card's edges (ACQUIRE: no pose to place them), a streak longer than this
+// (px) pulls the corner rings' centres by half a pixel and the rotation past 1 degree.
+constexpr double kMaxStreakAcrossCardEdgesPx = 20.0;
+// Below this motion per frame (px) the filter's prediction is as good as where the point was.
+constexpr double kHeldMinMotionPx = 6.0;
+// The exposure assumed for the symmetry meter's mask where the camera does not give it (a
+// fraction of the frame interval; auto exposure indoors runs near half).
+constexpr double kUnknownExposureFraction = 0.5;
 // The window's margin for the fifth ring, where the pose of the four puts it.
 constexpr double kFifthSearchMarginPx = 4.0;
 
@@ -159,15 +167,18 @@ bool Tracker::acquire(ImageView image, std::int64_t capture_ns) {
     result_.T_camera_target = d.pose.T_camera_target;
     result_.reprojection_rms_px = d.pose.rms_px;
     result_.ambiguity_ratio = d.pose.ambiguity_ratio();
-    if (too_smeared(d.cccs, 0x1f)) result_.found = false;  // tracking starts, the pose is not shown
+    // ACQUIRE knows no pose, so not where the card's edges are.
+    if (too_smeared(d.cccs, 0x1f, false)) result_.found = false;  // tracking starts, the pose is not shown
     return true;
 }
 
-bool Tracker::too_smeared(const std::array<Ccc, kTargetPoints>& cccs, unsigned mask) {
+bool Tracker::too_smeared(const std::array<Ccc, kTargetPoints>& cccs, unsigned mask, bool off_card_edges) {
     double streak_px = 0.0;
     for (int i = 0; i < kTargetPoints; ++i)
         if ((mask >> i & 1) && cccs[i].from_symmetry) streak_px = std::max(streak_px, cccs[i].streak_px.norm());
-    if (streak_px <= params_.max_trusted_streak_px) return false;
+    const double limit_px =
+        off_card_edges ? params_.max_trusted_streak_px : std::min(params_.max_trusted_streak_px, kMaxStreakAcrossCardEdgesPx);
+    if (streak_px <= limit_px) return false;
     result_.reason = "moving too fast to measure (the rings are smeared too long)";
     ++counters_.too_fast;
     return true;
@@ -198,7 +209,17 @@ bool Tracker::track(ImageView image, std::int64_t capture_ns) {
     double dt = previous_ns_ > 0 ? static_cast<double>(capture_ns - previous_ns_) * 1e-9 : kDefaultDt;
     if (!(dt > 0.0 && dt < 0.5)) dt = kDefaultDt;
     TrackedPoints tp;
-    measure_points(image, dt, tp);
+    measure_points(image, dt, Hypothesis::kFilter, tp);
+    // A whip reverses within a frame or two, and the filter's prediction then overshoots by
+    // the whole motion: before the frame is searched whole (which smeared frames cost ten
+    // times a TRACK step), the points are looked for where they were, under the same checks.
+    const bool restart = tp.measured < kTargetPoints - 1 && moving(dt);
+    if (restart) {
+        TrackedPoints held;
+        measure_points(image, dt, Hypothesis::kHeld, held);
+        if (held.measured > tp.measured) tp = held;
+        if (tp.measured >= kTargetPoints - 1) ++counters_.restarts;
+    }
     if (two_points_merged(tp)) {
         result_.reason = "two tracked CCCs merged";
         result_.times.ccc_us = us_since(t0);
@@ -219,10 +240,10 @@ bool Tracker::track(ImageView image, std::int64_t capture_ns) {
     }
     if (tp.measured == kTargetPoints - 1) find_the_fifth(image, tp);
     result_.times.pose_us = us_since(t1);
-    update_filters(tp, dt);
+    update_filters(tp, dt, restart);
     previous_pose_ = result_.T_camera_target;
     result_.found = true;
-    if (too_smeared(tp.found, tp.mask)) result_.found = false;  // the track goes on, the pose is not shown
+    if (too_smeared(tp.found, tp.mask, true)) result_.found = false;  // the track goes on, the pose is not shown
     result_.degraded = tp.measured < kTargetPoints;
     result_.points_valid = tp.mask;
     for (int i = 0; i < kTargetPoints; ++i)
@@ -231,20 +252,32 @@ bool Tracker::track(ImageView image, std::int64_t capture_ns) {
     return true;
 }
 
-void Tracker::measure_points(ImageView image, double dt, TrackedPoints& tp) {
+bool Tracker::moving(double dt) const {
+    for (const PointFilter& f : filters_)
+        if (f.measured && (f.velocity * dt).norm() > kHeldMinMotionPx) return true;
+    return false;
+}
+
+void Tracker::measure_points(ImageView image, double dt, Hypothesis hypothesis, TrackedPoints& tp) {
     const CameraModel& cam = detector_.camera();
     const TargetModel& target = detector_.target();
     for (int i = 0; i < kTargetPoints; ++i) {
         PointFilter& f = filters_[i];
-        tp.predicted[i] = f.measured ? Eigen::Vector2d(f.position + f.velocity * dt + 0.5 * f.acceleration * dt * dt)
-                                     : cam.project(previous_pose_ * target.points_mm[i]);
+        const bool held = hypothesis == Hypothesis::kHeld;
+        if (!f.measured)
+            tp.predicted[i] = cam.project(previous_pose_ * target.points_mm[i]);
+        else if (held)
+            tp.predicted[i] = f.position;
+        else
+            tp.predicted[i] = f.position + f.velocity * dt + 0.5 * f.acceleration * dt * dt;
         const double radius = std::clamp(params_.window_scale * f.radius_px + prediction_uncertainty_px(f, dt),
                                          params_.min_window_px, params_.max_window_px);
         if (!(tp.predicted[i].allFinite())) continue;
         Ccc c;
         // The profile is trusted to the filter's recent prediction error, not the window's margin.
         const double profile_uncertainty = 1.5 * f.residual_px + 1.0;
-        if (!track_point(image, f, i, tp.predicted[i], profile_uncertainty, radius, dt, c)) continue;
+        if (!track_point(image, f, i, tp.predicted[i], held ? 0.0 : profile_uncertainty, radius, dt, held, c))
+            continue;
         // A ring of a very different size is another CCC, not this one.
         const double r = ring_radius_px(c);
         if (f.radius_px > 0.0 && (r < kMinSizeRatio * f.radius_px || r > kMaxSizeRatio * f.radius_px)) continue;
@@ -289,7 +322,7 @@ void Tracker::find_the_fifth(ImageView image, TrackedPoints& tp) {
     }
 }
 
-void Tracker::update_filters(const TrackedPoints& tp, double dt) {
+void Tracker::update_filters(const TrackedPoints& tp, double dt, bool restart) {
     const CameraModel& cam = detector_.camera();
     const TargetModel& target = detector_.target();
     // α–β–γ update of every measured point; the others follow the pose.
@@ -298,10 +331,19 @@ void Tracker::update_filters(const TrackedPoints& tp, double dt) {
         if (tp.mask >> i & 1) {
             const Ccc& found = tp.found[i];
             const Eigen::Vector2d innovation = tp.points[i] - tp.predicted[i];
-            f.position = tp.predicted[i] + params_.alpha * innovation;
-            f.velocity += (params_.beta / dt) * innovation + f.acceleration * dt;
-            f.acceleration += (2.0 * params_.gamma / (dt * dt)) * innovation;
-            f.residual_px = kResidualMemory * f.residual_px + (1.0 - kResidualMemory) * innovation.norm();
+            if (restart) {
+                // The motion turned: the filter starts again from the last two positions, as
+                // after an ACQUIRE that follows a found frame.
+                f.velocity = f.measured ? Eigen::Vector2d((tp.points[i] - f.position) / dt) : Eigen::Vector2d::Zero();
+                f.acceleration.setZero();
+                f.position = tp.points[i];
+                f.residual_px = std::max(f.residual_px, 0.25 * (f.velocity * dt).norm());
+            } else {
+                f.position = tp.predicted[i] + params_.alpha * innovation;
+                f.velocity += (params_.beta / dt) * innovation + f.acceleration * dt;
+                f.acceleration += (2.0 * params_.gamma / (dt * dt)) * innovation;
+                f.residual_px = kResidualMemory * f.residual_px + (1.0 - kResidualMemory) * innovation.norm();
+            }
             f.radius_px = ring_radius_px(found);
             f.dark_level = found.dark_level;
             f.bright_level = found.bright_level;
@@ -326,7 +368,8 @@ void Tracker::update_filters(const TrackedPoints& tp, double dt) {
 }
 
 bool Tracker::measure_blurred(ImageView image, PointFilter& f, int index, const Eigen::Vector2d& predicted,
-                              const Eigen::Vector2d& streak_px, double uncertainty_px, Ccc& out) {
+                              const Eigen::Vector2d& streak_px, const Eigen::Vector2d& motion_px,
+                              double uncertainty_px, Ccc& out) {
     if (!params_.symmetry_path) return false;
     const auto t0 = Clock::now();
     const CameraModel& cam = detector_.camera();
@@ -337,6 +380,7 @@ bool Tracker::measure_blurred(ImageView image, PointFilter& f, int index, const 
     guess.inner_over_outer = target.ring_inner_over_outer();
     guess.streak_px = streak_px;
     guess.uncertainty_px = uncertainty_px;
+    guess.card_edge_count = card_edges_px(cam, target, previous_pose_, index, predicted, guess.card_edges);
     BlurredRing ring;
     const bool ok = blur_meter_.measure(image, guess, BlurredRingLimits{}, ring);
     counters_.blur_path_us += us_since(t0);
@@ -364,29 +408,37 @@ bool Tracker::measure_blurred(ImageView image, PointFilter& f, int index, const 
     // Where the camera does not say, its exposure follows from the streaks: their length along
     // the motion over the motion in one frame interval (an exponential mean, fast motion only,
     // where the length is well measured).
-    const double motion_px = streak_px.norm() / std::max(1e-6, exposure_fraction_);
-    if (exposure_ms_ < 0.0 && motion_px > 12.0) {
-        const double along = std::abs(ring.streak_px.dot(streak_px.normalized()));
-        exposure_fraction_ = std::clamp(0.8 * exposure_fraction_ + 0.2 * (along / motion_px), 0.05, 1.0);
+    const double motion = motion_px.norm();
+    // (Not where the card's edges cut the mask: the streak measured is then short.)
+    if (exposure_ms_ < 0.0 && motion > 12.0 && ring.pixels_left_out == 0) {
+        const double along = std::abs(ring.streak_px.dot(motion_px / motion));
+        exposure_fraction_ = std::clamp(0.8 * exposure_fraction_ + 0.2 * (along / motion), 0.05, 1.0);
     }
     ++counters_.points_from_blur;
     return true;
 }
 
 bool Tracker::track_point(ImageView image, PointFilter& f, int index, const Eigen::Vector2d& predicted,
-                          double uncertainty_px, double radius_px, double dt, Ccc& out) {
+                          double uncertainty_px, double radius_px, double dt, bool held, Ccc& out) {
     const CameraModel& cam = detector_.camera();
     const TargetModel& target = detector_.target();
     // The motion over the exposure the filter expects.
     if (exposure_ms_ >= 0.0 && dt > 0.0) exposure_fraction_ = std::clamp(1e-3 * exposure_ms_ / dt, 0.0, 1.0);
-    const Eigen::Vector2d streak = f.velocity * (dt * exposure_fraction_);
+    // Held where it was, the motion is unknown: the meter then follows the streak it measures.
+    const Eigen::Vector2d motion = held ? Eigen::Vector2d::Zero() : Eigen::Vector2d(f.velocity * dt);
+    const Eigen::Vector2d streak = motion * exposure_fraction_;
+    // Where the camera does not say, the meter's mask is drawn for at least half the frame's
+    // motion: a mask shorter than the streak cuts its ends off, the streak measured comes out
+    // short, and an estimate fed by it only shrinks (to a twentieth, on the fast sequence).
+    const Eigen::Vector2d mask_streak =
+        exposure_ms_ >= 0.0 ? streak : Eigen::Vector2d(motion * std::max(exposure_fraction_, kUnknownExposureFraction));
     const double blur_uncertainty = prediction_uncertainty_px(f, dt);
     // The exposure is a guess (half the frame; a camera with a shorter one pays for the
     // symmetry path where the fast paths would do): smeared rings must not reach the fast
     // paths, whose edges a smear biases.
     const bool smeared = std::max(streak.norm(), f.streak_px.norm()) > kBlurPathStreakPx;
-    if (smeared && measure_blurred(image, f, index, predicted, streak, blur_uncertainty, out)) return true;
-    if (params_.profile_tracking && f.measured && f.profile.rays > 0 &&
+    if (smeared && measure_blurred(image, f, index, predicted, mask_streak, motion, blur_uncertainty, out)) return true;
+    if (params_.profile_tracking && !held && f.measured && f.profile.rays > 0 &&
         profile_tracker_.track(image, f.profile, predicted - f.profile_centre_px, uncertainty_px, cam, target, out) &&
         (out.centre_px - predicted).norm() <= radius_px) {
         ++counters_.points_from_profile;
@@ -397,7 +449,7 @@ bool Tracker::track_point(ImageView image, PointFilter& f, int index, const Eige
     if (window_.search(image, predicted, radius_px, levels, cam, target, out) ||
         window_.search(image, predicted, radius_px, WindowLevels{}, cam, target, out))
         return true;
-    return !smeared && measure_blurred(image, f, index, predicted, streak, blur_uncertainty, out);
+    return !smeared && measure_blurred(image, f, index, predicted, mask_streak, motion, blur_uncertainty, out);
 }
 
 bool Tracker::solve_tracked(int measured, const std::array<Eigen::Vector2d, kTargetPoints>& points, std::uint8_t mask) {

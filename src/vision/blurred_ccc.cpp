@@ -96,6 +96,22 @@ public:
     RingMask(ImageView image, std::vector<int>& mask_x, std::vector<int>& mask_y, std::vector<float>& values)
         : image_(image), x_(mask_x), y_(mask_y), values_(values) {}
 
+    // The card edges, for the expected streak: a pixel closer to an edge than the smear of
+    // what lies beyond reaches, or mirroring one about the centre, is left out of every mask.
+    // The edges are held at their distance from the centre, which the prediction's error does
+    // not change, so the slab kept moves with the centre as the fit moves it.
+    void keep_off_card_edges(const BlurredRingGuess& guess) {
+        edges_ = guess.card_edge_count;
+        for (int e = 0; e < edges_; ++e) {
+            const CardEdge& edge = guess.card_edges[static_cast<std::size_t>(e)];
+            const double distance = edge.normal.dot(guess.centre_px) - edge.offset_px;
+            const double smear = 0.5 * std::abs(guess.streak_px.dot(edge.normal)) + 0.1 * guess.streak_px.norm();
+            normal_[e] = edge.normal;
+            half_width_[e] = std::max(kMinSlabHalfWidthPx, distance - smear - kCardEdgeMarginPx);
+        }
+    }
+    int left_out() const { return left_out_; }
+
     // Collects the footprint's pixels about centre; returns their count, -1 if it leaves the
     // image, 0 if it is too large.
     int collect(const Footprint& fp, const Eigen::Vector2d& centre) {
@@ -106,9 +122,14 @@ public:
         if (x0 < 1 || y0 < 1 || x1 >= image_.width - 2 || y1 >= image_.height - 2) return -1;
         const int max_pixels = static_cast<int>(x_.size());
         int n = 0;
+        left_out_ = 0;
         for (int y = y0; y <= y1; ++y)
             for (int x = x0; x <= x1; ++x)
                 if (fp.inside(Eigen::Vector2d(x - centre.x(), y - centre.y()))) {
+                    if (near_card_edge(Eigen::Vector2d(x - centre.x(), y - centre.y()))) {
+                        ++left_out_;
+                        continue;
+                    }
                     if (n >= max_pixels) return 0;
                     x_[static_cast<std::size_t>(n)] = x;
                     y_[static_cast<std::size_t>(n)] = y;
@@ -172,10 +193,25 @@ public:
     }
 
 private:
+    // Beyond the blur (and the half pixel a mask lags its centre by in the symmetry fit).
+    static constexpr double kCardEdgeMarginPx = 3.0;
+    // A slab no thinner than this is kept (the smear then covers the ring: other checks fail).
+    static constexpr double kMinSlabHalfWidthPx = 2.0;
+    // q about the centre: outside the slab |n · q| <= half width of some edge.
+    bool near_card_edge(const Eigen::Vector2d& q) const {
+        for (int e = 0; e < edges_; ++e)
+            if (std::abs(normal_[e].dot(q)) > half_width_[e]) return true;
+        return false;
+    }
+
     ImageView image_;
     std::vector<int>& x_;
     std::vector<int>& y_;
     std::vector<float>& values_;
+    std::array<Eigen::Vector2d, 4> normal_{};
+    std::array<double, 4> half_width_{};
+    int edges_ = 0;
+    int left_out_ = 0;
 };
 
 const char* mask_failure(int n) { return n < 0 ? "ring window leaves the image" : "ring window too large"; }
@@ -412,6 +448,34 @@ double hole_ratio_of(const RingMask& mask, int n, const BlurredRingGuess& guess,
 
 }  // namespace
 
+// The card's edges in the image under pose T, each as its tangent line where it passes ring
+// i (the lens bends long lines), moved as the ring is predicted to have moved.
+int card_edges_px(const CameraModel& cam, const TargetModel& target, const Transform& T, int i,
+                  const Eigen::Vector2d& predicted, std::array<CardEdge, 4>& edges) {
+    Eigen::Vector2d lo, hi;
+    target.centres_rectangle_mm(target.card_margin_mm, lo, hi);
+    const Eigen::Vector3d& P = target.points_mm[static_cast<std::size_t>(i)];
+    const Eigen::Vector2d shift = predicted - cam.project(T * P);
+    constexpr double kAlongMm = 5.0;
+    // Each edge: a point on it beside the ring and its direction, in the target plane.
+    const std::array<std::pair<Eigen::Vector3d, Eigen::Vector3d>, 4> on_edge{{
+        {Eigen::Vector3d(P.x(), lo.y(), 0.0), Eigen::Vector3d::UnitX()},
+        {Eigen::Vector3d(P.x(), hi.y(), 0.0), Eigen::Vector3d::UnitX()},
+        {Eigen::Vector3d(lo.x(), P.y(), 0.0), Eigen::Vector3d::UnitY()},
+        {Eigen::Vector3d(hi.x(), P.y(), 0.0), Eigen::Vector3d::UnitY()},
+    }};
+    for (std::size_t k = 0; k < on_edge.size(); ++k) {
+        const Eigen::Vector2d a = cam.project(T * (on_edge[k].first - kAlongMm * on_edge[k].second)) + shift;
+        const Eigen::Vector2d b = cam.project(T * (on_edge[k].first + kAlongMm * on_edge[k].second)) + shift;
+        Eigen::Vector2d n(a.y() - b.y(), b.x() - a.x());
+        if (!a.allFinite() || !b.allFinite() || !(n.norm() > 1e-6)) return 0;
+        n.normalize();
+        if (n.dot(predicted - a) < 0.0) n = -n;
+        edges[k] = CardEdge{n, n.dot(a)};
+    }
+    return 4;
+}
+
 BlurredRingMeter::BlurredRingMeter(int max_pixels) {
     mask_x_.resize(static_cast<std::size_t>(max_pixels));
     mask_y_.resize(static_cast<std::size_t>(max_pixels));
@@ -434,6 +498,7 @@ bool BlurredRingMeter::measure(ImageView image, const BlurredRingGuess& guess, c
     const Eigen::Matrix2d outer_cov = 0.25 * guess.outer_form.inverse();
     const double ring_area = std::numbers::pi / std::sqrt(guess.outer_form.determinant()) * (1.0 - k2);
     RingMask mask(image, mask_x_, mask_y_, values_);
+    mask.keep_off_card_edges(guess);
 
     if (guess.uncertainty_px > 1.5)
         if (const char* why = recentre_by_matched_filter(image, guess, streak, integral_, c)) return refuse(why);
@@ -460,6 +525,8 @@ bool BlurredRingMeter::measure(ImageView image, const BlurredRingGuess& guess, c
                                out.streak_px);
         }
     }
+    // Cut by the card's edges, the moments lose the streak's ends: the expected streak stands.
+    if (mask.left_out() > 0 && guess.streak_px.norm() > 1.0) out.streak_px = guess.streak_px;
     out.outlier_fraction = sym.outliers;
     const double tight_rms = tight_symmetry_rms(mask, sym, guess, streak, c);
 
@@ -476,10 +543,14 @@ bool BlurredRingMeter::measure(ImageView image, const BlurredRingGuess& guess, c
     out.background = background;
     out.darkness = depth;
     out.asymmetry = depth > 0.0 ? std::max(sym.rms, tight_rms) / depth : INFINITY;
-    out.mass_ratio = depth > 0.0 ? mass / (depth * ring_area) : 0.0;
+    // Near a card edge part of the ring is left out: its area counts as much less.
+    const double kept = static_cast<double>(n) / std::max(1, n + mask.left_out());
+    out.mass_ratio = depth > 0.0 ? mass / (depth * ring_area * kept) : 0.0;
     out.iterations = sym.iterations;
     out.pixels = n;
+    out.pixels_left_out = mask.left_out();
     out.hole_ratio = hole_ratio_of(mask, n, guess, c, background, out.streak_px);
+    if (!(kept >= limits.min_kept_fraction)) return refuse("ring smeared into the card's edges");
     if (!(depth >= limits.min_darkness)) return refuse("ring too faint");
     if (!(out.asymmetry <= limits.max_asymmetry)) return refuse("ring window not point-symmetric");
     if (!(out.outlier_fraction <= limits.max_outlier_fraction)) return refuse("ring window not point-symmetric");

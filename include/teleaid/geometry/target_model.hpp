@@ -14,6 +14,9 @@ inline constexpr int kTargetPoints = 5;
 struct TargetModel {
     double ring_outer_diameter_mm = 20.0;
     double ring_inner_diameter_mm = 10.0;
+    // The white card reaches this far beyond the CCC centres' rectangle (mm; at least the
+    // outer radius). TRACK keeps a smeared ring's measurement off the card's edges.
+    double card_margin_mm = 18.0;
     double ring_outer_radius_mm() const { return 0.5 * ring_outer_diameter_mm; }
     double ring_inner_radius_mm() const { return 0.5 * ring_inner_diameter_mm; }
     // Inner over outer diameter, and (outer / inner)²: the ratio a CCC is recognised by.

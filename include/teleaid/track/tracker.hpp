@@ -68,6 +68,7 @@ public:
         std::uint64_t points_from_blur = 0;     // CCCs measured by point symmetry (smeared, blurred)
         double blur_path_us = 0.0;              // time spent in that path, all frames
         std::uint64_t too_fast = 0;             // TRACK frames whose pose was not shown (max_trusted_streak_px)
+        std::uint64_t restarts = 0;             // TRACK frames kept by looking where the points were (the motion turned)
     };
     const Counters& counters() const { return counters_; }
 
@@ -87,15 +88,20 @@ private:
         Eigen::Vector2d streak_px = Eigen::Vector2d::Zero();  // last measured motion over the exposure
     };
     // A smeared or blurred CCC by point symmetry (vision/blurred_ccc.hpp), near `predicted`.
+    // streak_px: the streak the meter's mask is drawn for; motion_px: the filter's motion in one
+    // frame interval (zero: unknown).
     bool measure_blurred(ImageView image, PointFilter& f, int index, const Eigen::Vector2d& predicted,
-                         const Eigen::Vector2d& streak_px, double uncertainty_px, Ccc& out);
+                         const Eigen::Vector2d& streak_px, const Eigen::Vector2d& motion_px, double uncertainty_px,
+                         Ccc& out);
     // One CCC of TRACK: from its profile, else by searching its window.
+    // held: predicted is where the point was, its motion unknown (no profile, no expected streak).
     bool track_point(ImageView image, PointFilter& f, int index, const Eigen::Vector2d& predicted,
-                     double uncertainty_px, double radius_px, double dt, Ccc& out);
+                     double uncertainty_px, double radius_px, double dt, bool held, Ccc& out);
 
     bool acquire(ImageView image, std::int64_t capture_ns);
     // The pose rests on rings smeared past max_trusted_streak_px (counted, reason set).
-    bool too_smeared(const std::array<Ccc, kTargetPoints>& cccs, unsigned mask);
+    // off_card_edges: measured with the card's edges kept out (TRACK), else the shorter limit.
+    bool too_smeared(const std::array<Ccc, kTargetPoints>& cccs, unsigned mask, bool off_card_edges);
     bool track(ImageView image, std::int64_t capture_ns);
     // What one TRACK frame measured of the five.
     struct TrackedPoints {
@@ -105,13 +111,18 @@ private:
         std::uint8_t mask = 0;
         int measured = 0;
     };
-    // Each point where its filter predicts it: measured from its profile, by symmetry or in its window.
-    void measure_points(ImageView image, double dt, TrackedPoints& tp);
+    // Where each point is looked for: where its filter predicts it, or where it was.
+    enum class Hypothesis { kFilter, kHeld };
+    // Each point at its hypothesis: measured from its profile, by symmetry or in its window.
+    void measure_points(ImageView image, double dt, Hypothesis hypothesis, TrackedPoints& tp);
+    // Some point moved far enough last frame that its prediction and where it was differ.
+    bool moving(double dt) const;
     // Two windows caught the same ring.
     bool two_points_merged(const TrackedPoints& tp) const;
     // Degraded (four measured): the fifth where the four's pose puts it, with the window's own threshold.
     void find_the_fifth(ImageView image, TrackedPoints& tp);
-    void update_filters(const TrackedPoints& tp, double dt);
+    // restart: the points were found where they were, not where predicted; the filters start again.
+    void update_filters(const TrackedPoints& tp, double dt, bool restart);
     // How far from its prediction a point may be: its motion's half and twice its recent error.
     static double prediction_uncertainty_px(const PointFilter& f, double dt) {
         return 0.5 * (f.velocity * dt).norm() + 2.0 * f.residual_px + 2.0;

@@ -18,11 +18,12 @@ struct TrackerParams {
     // TRACK measures a CCC smeared by motion (or blurred past its threshold) by point symmetry
     // (vision/blurred_ccc.hpp) where the paths above fail or the streak is long; false: never.
     bool symmetry_path = true;
-    // A pose resting on rings smeared longer than this (px, measured) is not reported: tracking
-    // goes on, but past a 20 px streak (40 px/frame at half-frame exposure) the rotation error
-    // reaches the 1° that tells a right pose from a wrong one (README, "Under a real camera's
-    // exposure"). A wrong pose is worse than none.
-    double max_trusted_streak_px = 20.0;
+    // A pose resting on rings smeared longer than this (px) is not reported: tracking goes on.
+    // With the card's edges kept out of the symmetry measurement the rotation error stays
+    // under 0.7° up to 60 px/frame at half-frame exposure (30 px streaks); past 40 px no
+    // sequence measured it (README, "Under a real camera's exposure"). A wrong pose is worse
+    // than none.
+    double max_trusted_streak_px = 40.0;
 };
 
 }  // namespace teleaid

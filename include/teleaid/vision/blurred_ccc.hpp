@@ -10,14 +10,32 @@
 // dot: across the streak the centre is lighter than the band), and the mass against the ring's.
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <vector>
 
 #include <Eigen/Core>
 
+#include "teleaid/geometry/camera_model.hpp"
+#include "teleaid/geometry/target_model.hpp"
+#include "teleaid/geometry/transform.hpp"
 #include "teleaid/image/image.hpp"
 
 namespace teleaid {
+
+// A straight edge of the card in the image: normal · p = offset_px, the unit normal pointing
+// into the card (towards the ring).
+struct CardEdge {
+    Eigen::Vector2d normal = Eigen::Vector2d::UnitX();
+    double offset_px = 0.0;
+};
+
+// The card's four edges (target.card_margin_mm beyond the centres) in the image under pose
+// T, each as its tangent line where it passes ring i (the lens bends long lines), moved by
+// `predicted` − ring i's projection (the card moves with its rings). Returns 4, or 0 when the
+// pose does not project.
+int card_edges_px(const CameraModel& cam, const TargetModel& target, const Transform& T, int i,
+                  const Eigen::Vector2d& predicted, std::array<CardEdge, 4>& edges);
 
 struct BlurredRingGuess {
     Eigen::Vector2d centre_px = Eigen::Vector2d::Zero();  // distorted image
@@ -26,6 +44,12 @@ struct BlurredRingGuess {
     double inner_over_outer = 0.5;                        // the model's diameter ratio
     Eigen::Vector2d streak_px = Eigen::Vector2d::Zero();  // expected motion over the exposure
     double uncertainty_px = 4.0;                          // of the centre (and the streak's ends)
+    // The card's edges where known (TRACK, from the last pose). What lies beyond the card is
+    // smeared |streak · normal| / 2 into it, on one side of the ring only, and pulls the
+    // symmetry centre off (by a pixel at a 25 px streak past the corner rings' edges): pixels
+    // that close to an edge are left out, and so are their mirror images about the centre.
+    std::array<CardEdge, 4> card_edges{};
+    int card_edge_count = 0;
 };
 
 struct BlurredRing {
@@ -40,7 +64,8 @@ struct BlurredRing {
     // Outer radius from the darkness moments across the streak (defocus makes it larger).
     double radius_px = 0.0;
     int iterations = 0;
-    int pixels = 0;  // in the mask
+    int pixels = 0;            // in the mask
+    int pixels_left_out = 0;   // of the footprint, near a card edge or mirroring one (card_edges)
 };
 
 // Limits of the checks.
@@ -50,6 +75,9 @@ struct BlurredRingLimits {
     double max_hole_ratio = 0.92;
     double min_mass_ratio = 0.45, max_mass_ratio = 1.8;
     double min_darkness = 6.0;  // grey levels
+    // Of the footprint's pixels, at least this fraction clear of the card's edges: a thin
+    // slab left between them leaves the centre along the streak to a few pairs.
+    double min_kept_fraction = 0.15;
 };
 
 // Owns scratch for windows up to max_pixels; measure() allocates nothing. Not thread-safe.
