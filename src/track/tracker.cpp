@@ -243,7 +243,8 @@ bool Tracker::track(ImageView image, std::int64_t capture_ns) {
     update_filters(tp, dt, restart);
     previous_pose_ = result_.T_camera_target;
     result_.found = true;
-    if (too_smeared(tp.found, tp.mask, true)) result_.found = false;  // the track goes on, the pose is not shown
+    // Held where they were, the rings were measured for no streak, so across the card's edges.
+    if (too_smeared(tp.found, tp.mask, !restart)) result_.found = false;  // the track goes on, the pose is not shown
     result_.degraded = tp.measured < kTargetPoints;
     result_.points_valid = tp.mask;
     for (int i = 0; i < kTargetPoints; ++i)
