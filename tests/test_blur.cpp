@@ -83,8 +83,9 @@ TEST_F(BlurTest, CardEdgesAreTheTangentsBesideEachRing) {
         ASSERT_EQ(card_edges_px(config.camera, config.target, t.T_camera_target, i, moved, edges), 4);
         // The card's edge points beside the ring lie on the lines (moved with the ring), and
         // the ring is inside all four.
-        const std::array<Eigen::Vector3d, 4> beside{Eigen::Vector3d(P.x(), lo.y(), 0), Eigen::Vector3d(P.x(), hi.y(), 0),
-                                                    Eigen::Vector3d(lo.x(), P.y(), 0), Eigen::Vector3d(hi.x(), P.y(), 0)};
+        const std::array<Eigen::Vector3d, 4> beside{
+            Eigen::Vector3d(P.x(), lo.y(), 0), Eigen::Vector3d(P.x(), hi.y(), 0), Eigen::Vector3d(lo.x(), P.y(), 0),
+            Eigen::Vector3d(hi.x(), P.y(), 0)};
         for (int e = 0; e < 4; ++e) {
             const Eigen::Vector2d on =
                 config.camera.project(t.T_camera_target * beside[e]) + Eigen::Vector2d(3.0, -2.0);
@@ -110,7 +111,8 @@ TEST_F(BlurTest, SmearedRingsBesideTheCardEdgeAreMeasuredOffIt) {
             worst_across_px = std::max(worst_across_px, meter.measure(image.view(), g, BlurredRingLimits{}, across)
                                                             ? (across.centre_px - t.points_px[i]).norm()
                                                             : INFINITY);
-            g.card_edge_count = card_edges_px(config.camera, config.target, t.T_camera_target, i, g.centre_px, g.card_edges);
+            g.card_edge_count =
+                card_edges_px(config.camera, config.target, t.T_camera_target, i, g.centre_px, g.card_edges);
             BlurredRing off;
             ASSERT_TRUE(meter.measure(image.view(), g, BlurredRingLimits{}, off)) << i << ": " << meter.reason();
             EXPECT_LT((off.centre_px - t.points_px[i]).norm(), 0.2) << i;

@@ -176,8 +176,8 @@ bool Tracker::too_smeared(const std::array<Ccc, kTargetPoints>& cccs, unsigned m
     double streak_px = 0.0;
     for (int i = 0; i < kTargetPoints; ++i)
         if ((mask >> i & 1) && cccs[i].from_symmetry) streak_px = std::max(streak_px, cccs[i].streak_px.norm());
-    const double limit_px =
-        off_card_edges ? params_.max_trusted_streak_px : std::min(params_.max_trusted_streak_px, kMaxStreakAcrossCardEdgesPx);
+    const double limit_px = off_card_edges ? params_.max_trusted_streak_px
+                                           : std::min(params_.max_trusted_streak_px, kMaxStreakAcrossCardEdgesPx);
     if (streak_px <= limit_px) return false;
     result_.reason = "moving too fast to measure (the rings are smeared too long)";
     ++counters_.too_fast;
@@ -277,8 +277,7 @@ void Tracker::measure_points(ImageView image, double dt, Hypothesis hypothesis, 
         Ccc c;
         // The profile is trusted to the filter's recent prediction error, not the window's margin.
         const double profile_uncertainty = 1.5 * f.residual_px + 1.0;
-        if (!track_point(image, f, i, tp.predicted[i], held ? 0.0 : profile_uncertainty, radius, dt, held, c))
-            continue;
+        if (!track_point(image, f, i, tp.predicted[i], held ? 0.0 : profile_uncertainty, radius, dt, held, c)) continue;
         // A ring of a very different size is another CCC, not this one.
         const double r = ring_radius_px(c);
         if (f.radius_px > 0.0 && (r < kMinSizeRatio * f.radius_px || r > kMaxSizeRatio * f.radius_px)) continue;
@@ -369,8 +368,8 @@ void Tracker::update_filters(const TrackedPoints& tp, double dt, bool restart) {
 }
 
 bool Tracker::measure_blurred(ImageView image, PointFilter& f, int index, const Eigen::Vector2d& predicted,
-                              const Eigen::Vector2d& streak_px, const Eigen::Vector2d& motion_px,
-                              double uncertainty_px, Ccc& out) {
+                              const Eigen::Vector2d& streak_px, const Eigen::Vector2d& motion_px, double uncertainty_px,
+                              Ccc& out) {
     if (!params_.symmetry_path) return false;
     const auto t0 = Clock::now();
     const CameraModel& cam = detector_.camera();

@@ -448,8 +448,6 @@ double hole_ratio_of(const RingMask& mask, int n, const BlurredRingGuess& guess,
 
 }  // namespace
 
-// The card's edges in the image under pose T, each as its tangent line where it passes ring
-// i (the lens bends long lines), moved as the ring is predicted to have moved.
 int card_edges_px(const CameraModel& cam, const TargetModel& target, const Transform& T, int i,
                   const Eigen::Vector2d& predicted, std::array<CardEdge, 4>& edges) {
     Eigen::Vector2d lo, hi;

@@ -68,7 +68,7 @@ public:
         std::uint64_t points_from_blur = 0;     // CCCs measured by point symmetry (smeared, blurred)
         double blur_path_us = 0.0;              // time spent in that path, all frames
         std::uint64_t too_fast = 0;             // TRACK frames whose pose was not shown (max_trusted_streak_px)
-        std::uint64_t restarts = 0;             // TRACK frames kept by looking where the points were (the motion turned)
+        std::uint64_t restarts = 0;             // TRACK frames kept by looking where the rings were
     };
     const Counters& counters() const { return counters_; }
 

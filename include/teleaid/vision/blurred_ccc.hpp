@@ -46,8 +46,9 @@ struct BlurredRingGuess {
     double uncertainty_px = 4.0;                          // of the centre (and the streak's ends)
     // The card's edges where known (TRACK, from the last pose). What lies beyond the card is
     // smeared |streak · normal| / 2 into it, on one side of the ring only, and pulls the
-    // symmetry centre off (by a pixel at a 25 px streak past the corner rings' edges): pixels
-    // that close to an edge are left out, and so are their mirror images about the centre.
+    // symmetry centre off (half a pixel at a 20 px streak past the corner rings' edges; at
+    // 25 px the fit fails): pixels that close to an edge are left out, and so are their mirror
+    // images about the centre.
     std::array<CardEdge, 4> card_edges{};
     int card_edge_count = 0;
 };
@@ -64,8 +65,8 @@ struct BlurredRing {
     // Outer radius from the darkness moments across the streak (defocus makes it larger).
     double radius_px = 0.0;
     int iterations = 0;
-    int pixels = 0;            // in the mask
-    int pixels_left_out = 0;   // of the footprint, near a card edge or mirroring one (card_edges)
+    int pixels = 0;           // in the mask
+    int pixels_left_out = 0;  // of the footprint, near a card edge or mirroring one (card_edges)
 };
 
 // Limits of the checks.
