@@ -100,7 +100,7 @@ TEST_F(BlurTest, SmearedRingsBesideTheCardEdgeAreMeasuredOffIt) {
     // the smeared edge reaches into the corner rings' smear on one side only. Kept out (with
     // its mirror image), every centre is found to 0.2 px; measured across it, a corner ring is
     // off by half a pixel or more, or refused.
-    for (const Eigen::Vector2d streak : {Eigen::Vector2d(22.0, 0.0), Eigen::Vector2d(0.0, 22.0)}) {
+    for (const Eigen::Vector2d& streak : {Eigen::Vector2d(22.0, 0.0), Eigen::Vector2d(0.0, 22.0)}) {
         const SceneParams s = smeared(streak.x(), streak.y());
         const RenderTruth t = renderer.render(s, image.mutable_view());
         BlurredRingMeter meter;
@@ -116,7 +116,9 @@ TEST_F(BlurTest, SmearedRingsBesideTheCardEdgeAreMeasuredOffIt) {
             BlurredRing off;
             ASSERT_TRUE(meter.measure(image.view(), g, BlurredRingLimits{}, off)) << i << ": " << meter.reason();
             EXPECT_LT((off.centre_px - t.points_px[i]).norm(), 0.2) << i;
-            if (i < 4) EXPECT_GT(off.pixels_left_out, 0) << i;  // the corners' edges are in reach
+            if (i < 4) {
+                EXPECT_GT(off.pixels_left_out, 0) << i;  // the corners' edges are in reach
+            }
         }
         EXPECT_GT(worst_across_px, 0.5) << streak.transpose();
     }
