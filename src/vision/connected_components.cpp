@@ -43,6 +43,12 @@ void ConnectedComponents::configure(int max_width, int max_height) {
     high_row_.resize(static_cast<std::size_t>(max_width));
 }
 
+void ConnectedComponents::configure_at_least(int width, int height) {
+    if (static_cast<std::size_t>(width) <= low_row_.size() && static_cast<std::size_t>(height) + 1 <= row_start_.size())
+        return;
+    configure(width, height);
+}
+
 std::uint32_t ConnectedComponents::find(std::uint32_t i) {
     while (uf_[i].parent != i) {
         uf_[i].parent = uf_[uf_[i].parent].parent;  // path halving

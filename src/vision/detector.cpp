@@ -1,6 +1,7 @@
 #include "teleaid/vision/detector.hpp"
 
 #include "teleaid/geometry/transform.hpp"
+#include "teleaid/vision/card_outline.hpp"
 #include "teleaid/vision/ring_model_fit.hpp"
 
 #include <algorithm>
@@ -200,6 +201,7 @@ Detector::Detector(const CameraModel& camera, const TargetModel& target, const D
     integral_.assign(static_cast<std::size_t>(camera.width + 1) * static_cast<std::size_t>(camera.height + 1), 0u);
     threshold_.configure(camera.width, camera.height, params.threshold);
     components_.configure(camera.width, camera.height);
+    card_scratch_.components.configure(camera.width / 2, camera.height / 2);
     cccs_.configure(params.ccc);
     window_.configure(kMaxWindowPx, params);
 }
@@ -385,7 +387,6 @@ void Detector::blob_candidates(ImageView image) {
 }
 
 void Detector::rank_ring_blobs(ImageView image) {
-    const int W = image.width, H = image.height;
     // The ring-shaped ones, for the ring model: the box filter finds dark things; a ring's shape
     // ranks them. The strongest by response and hole together are each moved to where a
     // blurred ring of its scale correlates best (normalised, so a faint ring ranks with a dark
@@ -398,42 +399,47 @@ void Detector::rank_ring_blobs(ImageView image) {
     for (BlobCandidate& b : ring_blobs_) {
         const std::size_t t =
             static_cast<std::size_t>(std::find(kRadii.begin(), kRadii.end(), b.radius_px) - kRadii.begin());
-        const std::vector<float>& tpl = ring_templates_[t];
-        const int half = template_half_[t], n = 2 * half + 1;
-        const int bx = static_cast<int>(b.centre_px.x()), by = static_cast<int>(b.centre_px.y());
-        double best = -1.0;
-        Eigen::Vector2d best_at = b.centre_px;
-        for (int dy = -2; dy <= 2; ++dy)
-            for (int dx = -2; dx <= 2; ++dx) {
-                const int x0 = bx + dx - half, y0 = by + dy - half;
-                if (x0 < 0 || y0 < 0 || x0 + n > W || y0 + n > H) continue;
-                double sw = 0.0, sww = 0.0, swt = 0.0;
-                for (int j = 0; j < n; ++j) {
-                    const std::uint8_t* row = image.row(y0 + j) + x0;
-                    const float* trow = tpl.data() + static_cast<std::size_t>(j) * n;
-                    for (int i = 0; i < n; ++i) {
-                        const double w = row[i];
-                        sw += w;
-                        sww += w * w;
-                        swt += w * trow[i];
-                    }
-                }
-                const double var_w = sww - sw * sw / (double(n) * n);
-                if (var_w <= 0.0) continue;
-                // The template is dark where P is 1: correlate with −P.
-                const double ncc = -(swt - sw * template_mean_[t]) / std::sqrt(var_w * template_var_[t]);
-                if (ncc > best) {
-                    best = ncc;
-                    best_at = Eigen::Vector2d(bx + dx, by + dy);
-                }
-            }
-        b.score = best;
-        b.centre_px = best_at;
+        b.score = best_ring_correlation(image, t, b.centre_px, 2, b.centre_px);
     }
     std::sort(ring_blobs_.begin(), ring_blobs_.end(),
               [](const BlobCandidate& a, const BlobCandidate& b) { return a.score > b.score; });
     while (!ring_blobs_.empty() && ring_blobs_.back().score < kMinRingCorrelation) ring_blobs_.pop_back();
     keep_strongest_per_place(ring_blobs_);
+}
+
+double Detector::best_ring_correlation(ImageView image, std::size_t t, Eigen::Vector2d centre_px, int reach,
+                                       Eigen::Vector2d& best_at) const {
+    const int W = image.width, H = image.height;
+    const std::vector<float>& tpl = ring_templates_[t];
+    const int half = template_half_[t], n = 2 * half + 1;
+    const int bx = static_cast<int>(centre_px.x()), by = static_cast<int>(centre_px.y());
+    double best = -1.0;
+    best_at = centre_px;
+    for (int dy = -reach; dy <= reach; ++dy)
+        for (int dx = -reach; dx <= reach; ++dx) {
+            const int x0 = bx + dx - half, y0 = by + dy - half;
+            if (x0 < 0 || y0 < 0 || x0 + n > W || y0 + n > H) continue;
+            double sw = 0.0, sww = 0.0, swt = 0.0;
+            for (int j = 0; j < n; ++j) {
+                const std::uint8_t* row = image.row(y0 + j) + x0;
+                const float* trow = tpl.data() + static_cast<std::size_t>(j) * n;
+                for (int i = 0; i < n; ++i) {
+                    const double w = row[i];
+                    sw += w;
+                    sww += w * w;
+                    swt += w * trow[i];
+                }
+            }
+            const double var_w = sww - sw * sw / (double(n) * n);
+            if (var_w <= 0.0) continue;
+            // The template is dark where P is 1: correlate with −P.
+            const double ncc = -(swt - sw * template_mean_[t]) / std::sqrt(var_w * template_var_[t]);
+            if (ncc > best) {
+                best = ncc;
+                best_at = Eigen::Vector2d(bx + dx, by + dy);
+            }
+        }
+    return best;
 }
 
 void Detector::keep_strongest_per_place(std::vector<BlobCandidate>& blobs) {
@@ -482,7 +488,6 @@ bool Detector::fit_small_target(ImageView image, std::size_t n_blobs, int max_la
     std::sort(layouts.begin(), layouts.begin() + n_found,
               [](const TargetMatch& a, const TargetMatch& b) { return a.score < b.score; });
     const int n_layouts = std::min(max_layouts, n_found);
-    const double noise = threshold_.last_noise_sigma();
     for (int m = 0; m < n_layouts && !deadline.passed() && !deadline_.passed(); ++m) {
         std::array<Eigen::Vector2d, kTargetPoints> rough;
         for (int i = 0; i < kTargetPoints; ++i)
@@ -490,54 +495,114 @@ bool Detector::fit_small_target(ImageView image, std::size_t n_blobs, int max_la
         PlanarPose guess;
         if (!estimate_planar_pose(camera_, target_.points_mm, rough, params_.pose, guess)) continue;
         if (guess.rms_px > 1.5 || !faces_the_camera(guess.T_camera_target)) continue;
-        // Rings a few pixels across barely show the card's tilt: the layout's two poses (IPPE's
-        // minima) may both fit. Both are fitted; where they explain the pixels alike, the
-        // orientation is not known and nothing is reported.
-        TargetRingsFit fit, other;
-        const bool ok = rings_fit_.fit(image, guess.T_camera_target, noise, TargetRingsLimits{}, fit);
-        const bool other_ok =
-            guess.distinct_minima && rings_fit_.fit(image, guess.alternative, noise, TargetRingsLimits{}, other);
-        if (!ok && !other_ok) continue;
-        if (ok && other_ok) {
-            const double angle_deg =
-                rotation_angle_between(fit.T_camera_target.linear(), other.T_camera_target.linear()) * 180.0 /
-                std::numbers::pi;
-            if (angle_deg > kSamePoseDeg && std::abs(fit.cost - other.cost) < kPoseEvidenceSigma2 * noise * noise)
-                continue;
-            if (other.cost < fit.cost) fit = other;
-        } else if (other_ok) {
-            if (other.cost > fit.cost + kPoseEvidenceSigma2 * noise * noise && fit.cost > 0.0)
-                continue;  // the better one failed a check
-            fit = other;
-        } else if (guess.distinct_minima && other.cost > 0.0 &&
-                   other.cost < fit.cost + kPoseEvidenceSigma2 * noise * noise) {
-            continue;  // the other pose fits as well, though a check refused it
-        }
-        // A far, small target's orientation may be too uncertain to show: 3σ within 5°.
-        if (fit.rotation_sigma_deg > kMaxSmallRotationSigmaDeg) continue;
-        std::array<Ccc, kTargetPoints> five;
-        for (int i = 0; i < kTargetPoints; ++i) {
-            Ccc& c = five[i];
-            c.centre_px = c.centroid_px = fit.centre_px[i];
-            Eigen::Vector2d xy;
-            if (!camera_.normalized_from_pixel(fit.centre_px[i], xy)) return false;
-            c.centre_ideal_px = Eigen::Vector2d(camera_.fx * xy.x() + camera_.cx, camera_.fy * xy.y() + camera_.cy);
-            c.outer = fit.outer[i];  // a ring this small has the same shape in ideal coordinates
-            c.outer.centre = c.centre_ideal_px;
-            c.inner = c.outer;
-            c.inner.semi_major *= k;
-            c.inner.semi_minor *= k;
-            c.dark_level = fit.background[i] - fit.darkness[i];
-            c.bright_level = fit.background[i];
-            c.from_symmetry = true;  // measured without a threshold; no streak
-            c.profile.rays = 0;
-            c.ring_component = c.hole_component = UINT32_MAX;
-        }
-        // The same checks as every other path: layout, pose fit, the card clear of other rings.
-        if (solve(five, out, symmetric_cccs_)) {
-            last_cccs_ = {out.cccs.data(), out.cccs.size()};
-            out.symmetric = true;
-            return true;
+        if (fit_small_from(image, guess, out)) return true;
+    }
+    return false;
+}
+
+bool Detector::fit_small_from(ImageView image, const PlanarPose& guess, Detection& out) {
+    const double k = target_.ring_inner_over_outer();
+    const double noise = threshold_.last_noise_sigma();
+    // Rings a few pixels across barely show the card's tilt: the layout's two poses (IPPE's
+    // minima) may both fit. Both are fitted; where they explain the pixels alike, the
+    // orientation is not known and nothing is reported.
+    TargetRingsFit fit, other;
+    const bool ok = rings_fit_.fit(image, guess.T_camera_target, noise, TargetRingsLimits{}, fit);
+    const bool other_ok =
+        guess.distinct_minima && rings_fit_.fit(image, guess.alternative, noise, TargetRingsLimits{}, other);
+    if (!ok && !other_ok) return false;
+    if (ok && other_ok) {
+        const double angle_deg = rotation_angle_between(fit.T_camera_target.linear(), other.T_camera_target.linear()) *
+                                 180.0 / std::numbers::pi;
+        if (angle_deg > kSamePoseDeg && std::abs(fit.cost - other.cost) < kPoseEvidenceSigma2 * noise * noise)
+            return false;
+        if (other.cost < fit.cost) fit = other;
+    } else if (other_ok) {
+        if (other.cost > fit.cost + kPoseEvidenceSigma2 * noise * noise && fit.cost > 0.0)
+            return false;  // the better one failed a check
+        fit = other;
+    } else if (guess.distinct_minima && other.cost > 0.0 &&
+               other.cost < fit.cost + kPoseEvidenceSigma2 * noise * noise) {
+        return false;  // the other pose fits as well, though a check refused it
+    }
+    // A far, small target's orientation may be too uncertain to show: 3σ within 5°.
+    if (fit.rotation_sigma_deg > kMaxSmallRotationSigmaDeg) return false;
+    std::array<Ccc, kTargetPoints> five;
+    for (int i = 0; i < kTargetPoints; ++i) {
+        Ccc& c = five[i];
+        c.centre_px = c.centroid_px = fit.centre_px[i];
+        Eigen::Vector2d xy;
+        if (!camera_.normalized_from_pixel(fit.centre_px[i], xy)) return false;
+        c.centre_ideal_px = Eigen::Vector2d(camera_.fx * xy.x() + camera_.cx, camera_.fy * xy.y() + camera_.cy);
+        c.outer = fit.outer[i];  // a ring this small has the same shape in ideal coordinates
+        c.outer.centre = c.centre_ideal_px;
+        c.inner = c.outer;
+        c.inner.semi_major *= k;
+        c.inner.semi_minor *= k;
+        c.dark_level = fit.background[i] - fit.darkness[i];
+        c.bright_level = fit.background[i];
+        c.from_symmetry = true;  // measured without a threshold; no streak
+        c.profile.rays = 0;
+        c.ring_component = c.hole_component = UINT32_MAX;
+    }
+    // The same checks as every other path: layout, pose fit, the card clear of other rings.
+    if (!solve(five, out, symmetric_cccs_)) return false;
+    last_cccs_ = {out.cccs.data(), out.cccs.size()};
+    out.symmetric = true;
+    return true;
+}
+
+bool Detector::fit_small_on_cards(ImageView image, const Deadline& deadline, Detection& out) {
+    const int n_cards =
+        find_card_quads(image, camera_, threshold_.last_noise_sigma(), CardOutlineLimits{}, card_scratch_, cards_);
+    Eigen::Vector2d lo, hi;
+    target_.centres_rectangle_mm(target_.card_margin_mm, lo, hi);
+    // P1 P2 P3 P4's order (clockwise in the image): the long sides first and third.
+    const std::array<Eigen::Vector3d, 4> card_mm{
+        Eigen::Vector3d(lo.x(), lo.y(), 0.0), Eigen::Vector3d(hi.x(), lo.y(), 0.0),
+        Eigen::Vector3d(hi.x(), hi.y(), 0.0), Eigen::Vector3d(lo.x(), hi.y(), 0.0)};
+    for (int q = 0; q < n_cards && !deadline.passed() && !deadline_.passed(); ++q) {
+        const std::array<Eigen::Vector2d, 4>& c = cards_[static_cast<std::size_t>(q)].corners_px;
+        const double first = (c[0] - c[1]).norm() + (c[2] - c[3]).norm();
+        const double second = (c[1] - c[2]).norm() + (c[3] - c[0]).norm();
+        // The card's long sides look longer unless it is steeply tilted about them: those
+        // assignments first, the others only where the sides look alike.
+        const int start = first >= second ? 0 : 1;
+        const int n_shifts =
+            std::max(first, second) < CardOutlineLimits{}.sides_alike * std::min(first, second) ? 4 : 2;
+        for (int t = 0; t < n_shifts && !deadline_.passed(); ++t) {
+            const int shift = (start + (t % 2) * 2 + t / 2) % 4;
+            std::array<Eigen::Vector2d, 4> corners;
+            for (int i = 0; i < 4; ++i)
+                corners[static_cast<std::size_t>(i)] = c[static_cast<std::size_t>((i + shift) % 4)];
+            PlanarPose guess;
+            if (!estimate_planar_pose(camera_, card_mm, corners, params_.pose, guess)) continue;
+            if (guess.rms_px > 3.0 || !faces_the_camera(guess.T_camera_target)) continue;
+            // The corners only start it: the card's whole outline gives the pose (and both of
+            // IPPE's minima, each refined).
+            const CardQuad& quad = cards_[static_cast<std::size_t>(q)];
+            if (!fit_card_pose(camera_, card_mm, quad, shift, guess.T_camera_target)) continue;
+            if (guess.distinct_minima && !fit_card_pose(camera_, card_mm, quad, shift, guess.alternative))
+                guess.distinct_minima = false;
+            if (!faces_the_camera(guess.T_camera_target)) continue;
+            // Each ring is then looked for where the card puts it (a pixel or two off: the
+            // card's few edge pixels leave its scale a few % unsure), and the five found start
+            // the joint fit; the card's own pose, if they do not.
+            std::array<Eigen::Vector2d, kTargetPoints> found;
+            for (int i = 0; i < kTargetPoints; ++i) {
+                const Eigen::Vector3d X = guess.T_camera_target * target_.points_mm[static_cast<std::size_t>(i)];
+                const Eigen::Vector2d at = camera_.project(X);
+                const double radius_px = camera_.fx * target_.ring_outer_radius_mm() / X.z();
+                std::size_t t = 0;
+                for (std::size_t r = 1; r < kRadii.size(); ++r)
+                    if (std::abs(kRadii[r] - radius_px) < std::abs(kRadii[t] - radius_px)) t = r;
+                best_ring_correlation(image, t, at, kCardRingReachPx, found[static_cast<std::size_t>(i)]);
+            }
+            PlanarPose rings;
+            if (estimate_planar_pose(camera_, target_.points_mm, found, params_.pose, rings) && rings.rms_px < 1.5 &&
+                faces_the_camera(rings.T_camera_target) && fit_small_from(image, rings, out))
+                return true;
+            if (fit_small_from(image, guess, out)) return true;
         }
     }
     return false;
@@ -556,6 +621,7 @@ bool Detector::detect_symmetric(ImageView image, Detection& out) {
     if (!deadline_.passed()) {
         rank_ring_blobs(image);
         const Deadline share(params_.ccc.time_budget_ms > 0.0 ? kSmallTargetShare * params_.ccc.time_budget_ms : 0.0);
+        if (fit_small_on_cards(image, share, out)) return true;
         if (fit_small_target(image, std::min(ring_blobs_.size(), kMaxLayoutBlobs), 16, share, out)) return true;
         small_done = !share.expired();
     }

@@ -609,6 +609,12 @@ const char* light_disagreement(const JointVector& th, const TargetRingsLimits& l
     return nullptr;
 }
 
+// A pixel at the sensor's top level says only that the light there was at least that much: where
+// the model is brighter, it fits (a light ramp saturates one end of the card; its ring is then
+// measured against the background the rest of its window shows, and its contrast agrees).
+constexpr float kSaturatedGrey = 255.0f;
+inline bool censored(double model, float value) { return value >= kSaturatedGrey && model >= value; }
+
 // The five ring models over the gathered pixels as one function of θ (the pose moving the
 // guess, σ, each ring's light and centre offset), and Levenberg–Marquardt on it.
 class JointRingsModel {
@@ -646,6 +652,7 @@ public:
         Pixel px;
         for (int n = 0; n < n_; ++n) {
             evaluate(t[pixels_.ring[n]], pixels_.x[n], pixels_.y[n], false, px);
+            if (censored(px.model, pixels_.value[n])) continue;
             const double l = huber_loss(px.model - pixels_.value[n], huber_c_);
             c += l;
             if (per_ring) (*per_ring)[pixels_.ring[n]] += l;
@@ -661,6 +668,7 @@ public:
         Pixel px;
         for (int n = 0; n < n_; ++n) {
             evaluate(t[pixels_.ring[n]], pixels_.x[n], pixels_.y[n], false, px);
+            if (censored(px.model, pixels_.value[n])) continue;
             const double r = px.model - pixels_.value[n];
             if (std::abs(r) <= huber_c_) {
                 sse += r * r;
@@ -756,6 +764,7 @@ private:
             const int i = pixels_.ring[n];
             const Vector& ti = t[i];
             evaluate(ti, pixels_.x[n], pixels_.y[n], true, px);
+            if (censored(px.model, pixels_.value[n])) continue;
             const double r = px.model - pixels_.value[n];
             const double w = huber_weight(r, huber_c_);
             double dgeom[5];

@@ -47,6 +47,8 @@ Component merge_moments(const Component& a, const Component& b);
 class ConnectedComponents {
 public:
     void configure(int max_width, int max_height);
+    // configure() unless already configured for an image this large.
+    void configure_at_least(int width, int height);
     // Labels `image` (coordinates are the view's own).
     void label(ImageView image, const TileThresholds& thresholds);
 

@@ -13,6 +13,7 @@
 #include "teleaid/geometry/transform.hpp"
 #include "teleaid/image/image.hpp"
 #include "teleaid/vision/blurred_ccc.hpp"
+#include "teleaid/vision/card_outline.hpp"
 #include "teleaid/vision/ccc.hpp"
 #include "teleaid/vision/connected_components.hpp"
 #include "teleaid/vision/detector_params.hpp"
@@ -84,8 +85,17 @@ private:
     // fitted together from it (TargetRingsFitter) must show their holes; true on a detection.
     bool fit_small_target(ImageView image, std::size_t n_blobs, int max_layouts, const Deadline& deadline,
                           Detection& out);
+    // The joint fit of the five rings (TargetRingsFitter) from a pose guess and both of its
+    // planar minima, then solve()'s checks; true on a detection.
+    bool fit_small_from(ImageView image, const PlanarPose& guess, Detection& out);
+    // The same from the white card's outline (find_card_quads): a far target's card is a bright
+    // quadrilateral where its rings are too faint to rank among the blobs.
+    bool fit_small_on_cards(ImageView image, const Deadline& deadline, Detection& out);
     // Ranks the blobs by their correlation with a blurred ring of their scale (ring_blobs_).
     void rank_ring_blobs(ImageView image);
+    // The best normalised correlation with ring template t within `reach` px of centre_px, and where.
+    double best_ring_correlation(ImageView image, std::size_t t, Eigen::Vector2d centre_px, int reach,
+                                 Eigen::Vector2d& best_at) const;
     // symmetric_order_: the dark components of a ring's size that may be smeared rings, largest first.
     void order_smeared_components(ImageView image);
     // A candidate the symmetry measurement refused on its own streak estimate.
@@ -122,6 +132,8 @@ private:
     static void keep_strongest_per_place(std::vector<BlobCandidate>& blobs);
     std::vector<BlobCandidate> blobs_;       // by box-filter response, for the symmetry measurement
     std::vector<BlobCandidate> ring_blobs_;  // by correlation with a blurred ring, for the ring model
+    CardOutlineScratch card_scratch_;
+    std::array<CardQuad, 4> cards_{};  // the largest card-shaped bright components
     // Ring scales (outer radius px) below what the threshold's components find reliably, and a
     // blurred ring's image at each for ranking the blobs.
     static constexpr std::array<double, 3> kRadii{3.0, 4.2, 6.0};
@@ -135,6 +147,7 @@ private:
     static constexpr double kSamePoseDeg = 2.0;
     static constexpr double kMaxSmallRotationSigmaDeg = 1.6;  // the best-ranked, for the small target's layout search
     static constexpr double kMinRingCorrelation = 0.3;
+    static constexpr int kCardRingReachPx = 3;  // a ring is looked for this far from where its card puts it
     std::array<std::vector<float>, 3> ring_templates_;
     std::array<int, 3> template_half_{};
     std::array<double, 3> template_mean_{}, template_var_{};

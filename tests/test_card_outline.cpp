@@ -1,0 +1,148 @@
+// The white card's outline (vision/card_outline.hpp) as the small-target path's pose guess: a far
+// target's card, found in the synthetic camera's "small" envelope, gives the rings' places to
+// within a pixel or so; the detector then finds targets whose rings rank nowhere among the blobs,
+// and a card without all five rings stays a card.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <vector>
+
+#include "teleaid/config/config.hpp"
+#include "teleaid/sim/renderer.hpp"
+#include "teleaid/vision/card_outline.hpp"
+#include "teleaid/vision/detector.hpp"
+#include "teleaid/vision/planar_pose.hpp"
+
+namespace teleaid {
+namespace {
+
+std::array<Eigen::Vector3d, 4> card_corners_mm(const TargetModel& target) {
+    Eigen::Vector2d lo, hi;
+    target.centres_rectangle_mm(target.card_margin_mm, lo, hi);
+    return {Eigen::Vector3d(lo.x(), lo.y(), 0.0), Eigen::Vector3d(hi.x(), lo.y(), 0.0),
+            Eigen::Vector3d(hi.x(), hi.y(), 0.0), Eigen::Vector3d(lo.x(), hi.y(), 0.0)};
+}
+
+// The quad's corner order against the model's: the cyclic shift that puts its corners nearest
+// the truth's, and the worst corner's distance then.
+double best_shift(const CardQuad& q, const std::array<Eigen::Vector2d, 4>& truth, int& shift) {
+    double best = 1e9;
+    for (int s = 0; s < 4; ++s) {
+        double worst = 0.0;
+        for (std::size_t i = 0; i < 4; ++i)
+            worst = std::max(worst, (q.corners_px[(i + static_cast<std::size_t>(s)) % 4] - truth[i]).norm());
+        if (worst < best) {
+            best = worst;
+            shift = s;
+        }
+    }
+    return best;
+}
+
+}  // namespace
+
+TEST(CardOutline, TheLargestQuadInAnOctagonTakesEveryOtherCorner) {
+    std::vector<Eigen::Vector2d> octagon;
+    for (int i = 0; i < 8; ++i) {
+        const double a = -i * 3.141592653589793 / 4.0;  // clockwise in the image
+        octagon.emplace_back(10.0 * std::cos(a), 10.0 * std::sin(a));
+    }
+    std::array<int, 4> at{};
+    ASSERT_TRUE(largest_inscribed_quad(octagon, at));
+    // The inscribed square (area 200) and not, say, a kite of adjacent corners.
+    const double area = 0.5 * std::abs((octagon[at[2]] - octagon[at[0]]).x() * (octagon[at[3]] - octagon[at[1]]).y() -
+                                       (octagon[at[2]] - octagon[at[0]]).y() * (octagon[at[3]] - octagon[at[1]]).x());
+    EXPECT_NEAR(area, 200.0, 1e-9);
+    for (int i = 0; i < 3; ++i) EXPECT_EQ(at[i + 1] - at[i], 2);
+    EXPECT_FALSE(largest_inscribed_quad(std::span(octagon).first(3), at));
+}
+
+TEST(CardOutline, AFarCardsOutlinePutsItsRingsWithinAPixelOrTwo) {
+    const Config config = default_config();
+    SceneEnvelope envelope;
+    ASSERT_TRUE(envelope_from_name("small", config.camera, envelope));
+    SyntheticRenderer renderer(config.camera, config.target);
+    Image image(config.camera.width, config.camera.height);
+    CardOutlineScratch scratch;
+    const auto card_mm = card_corners_mm(config.target);
+    int scenes = 0, found = 0, placed = 0;
+    std::vector<double> ring_err;
+    for (int i = 0; i < 16; ++i) {
+        const SceneParams scene = sample_scene(renderer, envelope, 9100u + static_cast<std::uint64_t>(i));
+        const RenderTruth truth = renderer.render(scene, image.mutable_view());
+        if (!truth.target_present) continue;
+        ++scenes;
+        std::array<Eigen::Vector2d, 4> corners_truth;
+        for (std::size_t k = 0; k < 4; ++k)
+            corners_truth[k] = config.camera.project(scene.T_camera_target * card_mm[k]);
+        std::array<CardQuad, 4> quads;
+        const int n =
+            find_card_quads(image.view(), config.camera, scene.noise_sigma, CardOutlineLimits{}, scratch, quads);
+        for (int q = 0; q < n; ++q) {
+            int shift = 0;
+            if (best_shift(quads[static_cast<std::size_t>(q)], corners_truth, shift) > 4.0) continue;
+            ++found;
+            std::array<Eigen::Vector2d, 4> corners;
+            for (std::size_t k = 0; k < 4; ++k)
+                corners[k] = quads[static_cast<std::size_t>(q)].corners_px[(k + static_cast<std::size_t>(shift)) % 4];
+            PlanarPose pose;
+            ASSERT_TRUE(estimate_planar_pose(config.camera, card_mm, corners, PoseParams{}, pose));
+            Transform T = pose.T_camera_target;
+            if (!fit_card_pose(config.camera, card_mm, quads[static_cast<std::size_t>(q)], shift, T)) continue;
+            double worst = 0.0;
+            for (int k = 0; k < kTargetPoints; ++k)
+                worst = std::max(worst,
+                                 (config.camera.project(T * config.target.points_mm[k]) - truth.points_px[k]).norm());
+            ring_err.push_back(worst);
+            placed += worst < 1.5;
+            break;
+        }
+    }
+    ASSERT_GE(scenes, 14);
+    // Measured: 13 of 16 cards found, the rings' worst placement under 1.5 px on 10 of them. The
+    // rest are cards beside a background as light as they are, or saturated at one end.
+    EXPECT_GE(found, scenes / 3) << "cards found " << found << " of " << scenes;
+    EXPECT_GE(placed, found / 2) << "rings placed within 1.5 px " << placed << " of " << found;
+    ASSERT_FALSE(ring_err.empty());
+    std::nth_element(ring_err.begin(), ring_err.begin() + ring_err.size() / 2, ring_err.end());
+    EXPECT_LT(ring_err[ring_err.size() / 2], 1.0);
+}
+
+TEST(CardOutline, TheDetectorFindsFarTargetsByTheirCardsAndNoCardWithoutItsFiveRings) {
+    const Config config = default_config();
+    SceneEnvelope envelope;
+    ASSERT_TRUE(envelope_from_name("small", config.camera, envelope));
+    SyntheticRenderer renderer(config.camera, config.target);
+    Image image(config.camera.width, config.camera.height);
+    DetectorParams params = config.detector;
+    params.ccc.time_budget_ms = 0.0;  // exact: the whole search, whatever the machine's load
+    Detector detector(config.camera, config.target, params);
+    int scenes = 0, correct = 0, wrong = 0, found_on_four = 0;
+    for (int i = 0; i < 12; ++i) {
+        SceneParams scene = sample_scene(renderer, envelope, 5300u + static_cast<std::uint64_t>(i));
+        RenderTruth truth = renderer.render(scene, image.mutable_view());
+        if (!truth.target_present) continue;
+        ++scenes;
+        const Detection& d = detector.detect(image.view());
+        if (d.found) {
+            double worst = 0.0;
+            for (int k = 0; k < kTargetPoints; ++k)
+                worst = std::max(worst, (d.points_px[k] - truth.points_px[k]).norm());
+            (worst < 1.5 ? correct : wrong) += 1;
+        }
+        // The same card with one ring covered: its outline still gives the pose, and the joint
+        // fit must refuse the blank place.
+        scene.ring_present[static_cast<std::size_t>(i % kTargetPoints)] = false;
+        renderer.render(scene, image.mutable_view());
+        found_on_four += detector.detect(image.view()).found;
+    }
+    ASSERT_GE(scenes, 10);
+    EXPECT_EQ(wrong, 0);
+    EXPECT_EQ(found_on_four, 0);
+    // Measured: 7 of 12 (the blobs' path alone: 4).
+    EXPECT_GE(correct, scenes / 3) << "correct " << correct << " of " << scenes;
+}
+
+}  // namespace teleaid
