@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
@@ -241,12 +242,20 @@ Transform stepped(const Transform& T, const Eigen::Matrix<double, 6, 1>& d) {
 
 bool fit_card_pose(const CameraModel& camera, std::span<const Eigen::Vector3d, 4> card_mm, const CardQuad& quad,
                    int shift, Transform& T) {
-    std::vector<double> r, rp, rm;
+    std::vector<double> r, rp, rm, trial;
     card_residuals(camera, card_mm, quad, shift, T, r);
     const std::size_t n = r.size();
     if (n < 16) return false;
+    auto sum_sq = [](const std::vector<double>& v) {
+        double ss = 0.0;
+        for (const double x : v) ss += x * x;
+        return ss;
+    };
+    double cost = sum_sq(r), lambda = 1e-3;
     Eigen::MatrixXd J(static_cast<Eigen::Index>(n), 6);
-    for (int iteration = 0; iteration < 12; ++iteration) {
+    // Levenberg–Marquardt: a side cut short by the light's ramp leaves the corners' guess far
+    // off along the card, where plain Gauss–Newton overshoots.
+    for (int iteration = 0; iteration < 40; ++iteration) {
         const double h_t = 1e-4 * std::max(1.0, T.translation().norm());
         for (int k = 0; k < 6; ++k) {
             Eigen::Matrix<double, 6, 1> d = Eigen::Matrix<double, 6, 1>::Zero();
@@ -259,18 +268,36 @@ bool fit_card_pose(const CameraModel& camera, std::span<const Eigen::Vector3d, 4
             for (std::size_t i = 0; i < n; ++i) J(static_cast<Eigen::Index>(i), k) = (rp[i] - rm[i]) / (2.0 * h);
         }
         const Eigen::Map<const Eigen::VectorXd> res(r.data(), static_cast<Eigen::Index>(n));
-        Eigen::Matrix<double, 6, 6> A = J.transpose() * J;
-        A.diagonal() *= 1.0 + 1e-6;
-        const Eigen::Matrix<double, 6, 1> step = A.ldlt().solve(-J.transpose() * res);
-        if (!step.allFinite()) return false;
-        T = stepped(T, step);
-        card_residuals(camera, card_mm, quad, shift, T, r);
-        if (r.size() != n || T.translation().z() <= 0.0) return false;
-        if (step.head<3>().norm() < 1e-7 && step.tail<3>().norm() < 1e-4 * h_t / 1e-4) break;
+        const Eigen::Matrix<double, 6, 6> A = J.transpose() * J;
+        const Eigen::Matrix<double, 6, 1> g = J.transpose() * res;
+        bool accepted = false;
+        for (int tries = 0; tries < 8 && !accepted; ++tries) {
+            Eigen::Matrix<double, 6, 6> damped = A;
+            damped.diagonal() *= 1.0 + lambda;
+            const Eigen::Matrix<double, 6, 1> step = damped.ldlt().solve(-g);
+            if (!step.allFinite()) return false;
+            const Transform candidate = stepped(T, step);
+            if (candidate.translation().z() <= 0.0) {
+                lambda *= 10.0;
+                continue;
+            }
+            card_residuals(camera, card_mm, quad, shift, candidate, trial);
+            const double c = trial.size() == n ? sum_sq(trial) : std::numeric_limits<double>::infinity();
+            if (c < cost) {
+                accepted = true;
+                const bool small = cost - c < 1e-9 * cost;
+                T = candidate;
+                r.swap(trial);
+                cost = c;
+                lambda = std::max(1e-7, lambda * 0.1);
+                if (small) iteration = 40;
+            } else {
+                lambda *= 10.0;
+            }
+        }
+        if (!accepted) break;
     }
-    double ss = 0.0;
-    for (const double v : r) ss += v * v;
-    return std::sqrt(ss / double(n)) < 1.0;
+    return std::sqrt(cost / double(n)) < 1.0;
 }
 
 bool largest_inscribed_quad(std::span<const Eigen::Vector2d> hull, std::array<int, 4>& corners) {
