@@ -127,7 +127,7 @@ TEST(CardOutline, TheDetectorFindsFarTargetsByTheirCardsAndNoCardWithoutItsFiveR
     DetectorParams params = config.detector;
     params.ccc.time_budget_ms = 0.0;  // exact: the whole search, whatever the machine's load
     Detector detector(config.camera, config.target, params);
-    int scenes = 0, correct = 0, wrong = 0, found_on_four = 0;
+    int scenes = 0, correct = 0, wrong = 0, found_on_four = 0, found_when_near = 0, found_when_far = 0;
     for (int i = 0; i < 12; ++i) {
         SceneParams scene = sample_scene(renderer, envelope, 5300u + static_cast<std::uint64_t>(i));
         RenderTruth truth = renderer.render(scene, image.mutable_view());
@@ -139,6 +139,15 @@ TEST(CardOutline, TheDetectorFindsFarTargetsByTheirCardsAndNoCardWithoutItsFiveR
             for (int k = 0; k < kTargetPoints; ++k)
                 worst = std::max(worst, (d.points_px[k] - truth.points_px[k]).norm());
             (worst < 1.5 ? correct : wrong) += 1;
+            // Told the rings were 20 px a moment ago (the tracker, just after losing a near
+            // target), the detector does not look for a far one.
+            DetectHint near;
+            near.recent_ring_radius_px = 20.0;
+            found_when_near += detector.detect(image.view(), near).found;
+            // And told they were this small, it does.
+            DetectHint far;
+            far.recent_ring_radius_px = 5.0;
+            found_when_far += detector.detect(image.view(), far).found;
         }
         // The same card with one ring covered: its outline still gives the pose, and the joint
         // fit must refuse the blank place.
@@ -149,6 +158,8 @@ TEST(CardOutline, TheDetectorFindsFarTargetsByTheirCardsAndNoCardWithoutItsFiveR
     ASSERT_GE(scenes, 10);
     EXPECT_EQ(wrong, 0);
     EXPECT_EQ(found_on_four, 0);
+    EXPECT_EQ(found_when_near, 0);
+    EXPECT_EQ(found_when_far, correct + wrong);
     // Measured: 7 of 12 (the blobs' path alone: 4).
     EXPECT_GE(correct, scenes / 3) << "correct " << correct << " of " << scenes;
 }

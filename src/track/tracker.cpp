@@ -124,6 +124,7 @@ const TrackResult& Tracker::process(ImageView image, std::int64_t capture_ns) {
             state_ = TrackerState::kTrack;
             lost_since_ns_ = 0;
             frames_since_found_ = 0;
+            last_ring_radius_px_ = *std::max_element(result_.ring_radius_px.begin(), result_.ring_radius_px.end());
         } else {
             mark_lost(capture_ns);
             ++frames_since_found_;
@@ -138,7 +139,9 @@ const TrackResult& Tracker::process(ImageView image, std::int64_t capture_ns) {
 
 bool Tracker::acquire(ImageView image, std::int64_t capture_ns) {
     ++counters_.acquires;
-    const Detection& d = detector_.detect(image);
+    DetectHint hint;
+    if (frames_since_found_ < kRecentFrames) hint.recent_ring_radius_px = last_ring_radius_px_;
+    const Detection& d = detector_.detect(image, hint);
     result_.times = d.times;
     if (!d.found) {
         result_.reason = d.reason;

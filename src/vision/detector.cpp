@@ -206,7 +206,8 @@ Detector::Detector(const CameraModel& camera, const TargetModel& target, const D
     window_.configure(kMaxWindowPx, params);
 }
 
-const Detection& Detector::detect(ImageView image) {
+const Detection& Detector::detect(ImageView image, const DetectHint& hint) {
+    hint_ = hint;
     Detection& out = result_;
     out.found = false;
     out.reason = "";
@@ -617,8 +618,9 @@ bool Detector::detect_symmetric(ImageView image, Detection& out) {
     symmetric_cccs_.clear();
     // First, in a share of the budget, a target too small and dim for the measurement below
     // (issue 11): its five rings fitted together. A share, because smeared rings need the rest.
-    bool small_done = false;
-    if (!deadline_.passed()) {
+    const bool small_possible = !(hint_.recent_ring_radius_px > kRecentlyLargerThanSmall * kRadii.back());
+    bool small_done = !small_possible;
+    if (small_possible && !deadline_.passed()) {
         rank_ring_blobs(image);
         const Deadline share(params_.ccc.time_budget_ms > 0.0 ? kSmallTargetShare * params_.ccc.time_budget_ms : 0.0);
         if (fit_small_on_cards(image, share, out)) return true;

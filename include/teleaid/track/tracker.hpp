@@ -148,6 +148,10 @@ private:
     std::int64_t previous_ns_ = 0;
     std::int64_t lost_since_ns_ = 0;
     std::int64_t frames_since_found_ = 0;
+    // The largest ring radius of the last frame found (px): for a few frames after a loss,
+    // ACQUIRE tells the detector the target is not a far, small one (DetectHint).
+    double last_ring_radius_px_ = 0.0;
+    static constexpr std::int64_t kRecentFrames = 5;
     bool enabled_ = true;
     TrackerState state_ = TrackerState::kAcquire;
     TrackResult result_;

@@ -39,6 +39,13 @@ struct Detection {
     StageTimes times;
 };
 
+// What the caller knows of the target from the frames before (the tracker, just after losing it).
+struct DetectHint {
+    // The rings were about this large (outer radius, px) a moment ago: a target can not shrink
+    // to the small-target path's few pixels within a few frames, so that search is skipped.
+    double recent_ring_radius_px = 0.0;  // 0: not known
+};
+
 class Detector {
 public:
     static constexpr int kMaxWindowPx = 320;               // largest window searched for one CCC
@@ -50,7 +57,7 @@ public:
 
     // Full-image search (the ACQUIRE state). The image must have the camera's size. The result
     // is owned by the detector and valid until the next call.
-    const Detection& detect(ImageView image);
+    const Detection& detect(ImageView image, const DetectHint& hint = {});
 
     // Operator contrast controls and other live changes.
     void set_threshold_params(const ThresholdParams& p) {
@@ -133,6 +140,10 @@ private:
     std::vector<BlobCandidate> blobs_;       // by box-filter response, for the symmetry measurement
     std::vector<BlobCandidate> ring_blobs_;  // by correlation with a blurred ring, for the ring model
     CardOutlineScratch card_scratch_;
+    DetectHint hint_;  // this detect()'s
+    // The small-target path's rings are at most kRadii.back() px; one seen at more than this
+    // many times that a few frames ago is not among them.
+    static constexpr double kRecentlyLargerThanSmall = 1.5;
     std::array<CardQuad, 4> cards_{};  // the largest card-shaped bright components
     // Ring scales (outer radius px) below what the threshold's components find reliably, and a
     // blurred ring's image at each for ranking the blobs.
