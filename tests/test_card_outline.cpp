@@ -160,7 +160,7 @@ TEST(CardOutline, TheDetectorFindsFarTargetsByTheirCardsAndNoCardWithoutItsFiveR
     EXPECT_EQ(found_on_four, 0);
     EXPECT_EQ(found_when_near, 0);
     EXPECT_EQ(found_when_far, correct + wrong);
-    // Measured: 7 of 12 (the blobs' path alone: 4).
+    // Measured: 7 of 12.
     EXPECT_GE(correct, scenes / 3) << "correct " << correct << " of " << scenes;
 }
 

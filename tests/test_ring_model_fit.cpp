@@ -241,3 +241,40 @@ TEST(TargetRingsFit, DarkDotsInTheTargetsLayoutAreRefusedForWantOfHoles) {
     }
     EXPECT_GE(tried, 6);
 }
+
+TEST(TargetRingsFit, ARingInTheClippedEndOfTheCardIsMeasuredAgainstTheLightItWasUnder) {
+    using namespace teleaid;
+    const Config config = default_config();
+    SyntheticRenderer renderer(config.camera, config.target);
+    TargetRingsFitter fitter(config.camera, config.target);
+    Image image(config.camera.width, config.camera.height);
+    // A far card (rings 10 px across) under a light ramp that drives its bright end past the
+    // sensor's 255: that end's rings sit in clipped pixels.
+    SceneParams scene;
+    scene.T_camera_target = Transform::Identity();
+    scene.T_camera_target.translation() = Eigen::Vector3d(0.0, 0.0, 1160.0);
+    scene.white_level = 300.0;
+    scene.contrast = 0.5;
+    scene.shading = 0.35;
+    scene.shading_dir = 0.0;  // along x: P2 and P3 (+x) brightest
+    scene.blur_sigma_px = 1.3;
+    scene.noise_sigma = 3.0;
+    scene.seed = 11;
+    const RenderTruth truth = renderer.render(scene, image.mutable_view());
+    ASSERT_TRUE(truth.target_present);
+    const Eigen::Vector2i p2 = truth.points_px[1].cast<int>();
+    int clipped = 0;
+    for (int dy = -8; dy <= 8; ++dy)
+        for (int dx = -8; dx <= 8; ++dx) clipped += image.view().at(p2.x() + dx, p2.y() + dy) == 255;
+    ASSERT_GT(clipped, 100) << "the scene must clip around P2";
+    Transform guess;
+    ASSERT_TRUE(rough_pose(config, truth, 0.5, 3u, guess));
+    TargetRingsFit fit;
+    ASSERT_TRUE(fitter.fit(image.view(), guess, scene.noise_sigma, TargetRingsLimits{}, fit)) << fitter.reason();
+    for (int k = 0; k < kTargetPoints; ++k) EXPECT_LT((fit.centre_px[k] - truth.points_px[k]).norm(), 0.3) << k;
+    // A clipped pixel only says "at least 255": the background fitted there is the light's,
+    // above 255, and the ring's contrast agrees with the unclipped rings'.
+    EXPECT_GT(fit.background[1], 262.0);
+    const double c_clipped = fit.darkness[1] / fit.background[1], c_dim = fit.darkness[0] / fit.background[0];
+    EXPECT_NEAR(c_clipped / c_dim, 1.0, 0.25);
+}
