@@ -52,6 +52,29 @@ struct Line {
     double offset = 0.0;     // normal · x = offset on the line
 };
 
+// The total-least-squares line through the points within `keep` of `around` that `use` takes,
+// its normal on around's side; false with fewer than four.
+template <class Use>
+bool fit_line_near(std::span<const Eigen::Vector2d> points, const Line& around, double keep, Use use, Line& out) {
+    Eigen::Vector2d mean = Eigen::Vector2d::Zero();
+    Eigen::Matrix2d scatter = Eigen::Matrix2d::Zero();
+    int count = 0;
+    for (const Eigen::Vector2d& p : points) {
+        if (!use(p) || std::abs(around.normal.dot(p) - around.offset) > keep) continue;
+        mean += p;
+        scatter += p * p.transpose();
+        ++count;
+    }
+    if (count < 4) return false;
+    mean /= count;
+    scatter = scatter / count - mean * mean.transpose();
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> eig(scatter);
+    Eigen::Vector2d normal = eig.eigenvectors().col(0);
+    if (normal.dot(around.normal) < 0.0) normal = -normal;
+    out = {normal, normal.dot(mean)};
+    return true;
+}
+
 // The total-least-squares line through the boundary pixels along side a→b (within `band` of it,
 // away from its corners), moved out to where the threshold crossed between pixel centres.
 bool fit_side(std::span<const Eigen::Vector2d> boundary, const Eigen::Vector2d& a, const Eigen::Vector2d& b,
@@ -61,26 +84,12 @@ bool fit_side(std::span<const Eigen::Vector2d> boundary, const Eigen::Vector2d& 
     if (n.dot(inside - a) > 0.0) n = -n;
     const double length = (b - a).norm();
     Line line{n, n.dot(a)};
-    for (const double keep : {band, 0.8}) {
-        Eigen::Vector2d mean = Eigen::Vector2d::Zero();
-        Eigen::Matrix2d scatter = Eigen::Matrix2d::Zero();
-        int count = 0;
-        for (const Eigen::Vector2d& p : boundary) {
-            const double along = d.dot(p - a);
-            if (along < 0.15 * length || along > 0.85 * length) continue;  // the corners' rounding
-            if (std::abs(line.normal.dot(p) - line.offset) > keep) continue;
-            mean += p;
-            scatter += p * p.transpose();
-            ++count;
-        }
-        if (count < 4) return false;
-        mean /= count;
-        scatter = scatter / count - mean * mean.transpose();
-        Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> eig(scatter);
-        Eigen::Vector2d normal = eig.eigenvectors().col(0);
-        if (normal.dot(n) < 0.0) normal = -normal;
-        line = {normal, normal.dot(mean)};
-    }
+    const auto middle = [&](const Eigen::Vector2d& p) {  // away from the corners' rounding
+        const double along = d.dot(p - a);
+        return along >= 0.15 * length && along <= 0.85 * length;
+    };
+    for (const double keep : {band, 0.8})
+        if (!fit_line_near(boundary, line, keep, middle, line)) return false;
     // The outermost bright pixels' centres lie, on average, half a pixel's extent along the
     // normal inside the crossing.
     line.offset += 0.5 * std::max(std::abs(line.normal.x()), std::abs(line.normal.y()));
@@ -159,24 +168,10 @@ bool refine_side(ImageView image, const CameraModel* camera, double min_step, bo
     }
     if (crossings.size() < 4) return false;
     Line fitted = line;
-    for (const double keep : {1e9, 1.5, 0.7}) {
-        Eigen::Vector2d mean = Eigen::Vector2d::Zero();
-        Eigen::Matrix2d scatter = Eigen::Matrix2d::Zero();
-        int count = 0;
-        for (const Eigen::Vector2d& p : crossings) {
-            if (std::abs(fitted.normal.dot(p) - fitted.offset) > keep) continue;
-            mean += p;
-            scatter += p * p.transpose();
-            ++count;
-        }
-        if (count < 4) return false;
-        mean /= count;
-        scatter = scatter / count - mean * mean.transpose();
-        Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> eig(scatter);
-        Eigen::Vector2d normal = eig.eigenvectors().col(0);
-        if (normal.dot(line.normal) < 0.0) normal = -normal;
-        fitted = {normal, normal.dot(mean)};
-    }
+    for (const double keep : {1e9, 1.5, 0.7})
+        if (!fit_line_near(
+                crossings, fitted, keep, [](const Eigen::Vector2d&) { return true; }, fitted))
+            return false;
     line = fitted;
     crossings.erase(
         std::remove_if(crossings.begin(), crossings.end(),
