@@ -579,12 +579,9 @@ bool Detector::fit_small_on_cards(ImageView image, const Deadline& deadline, Det
             PlanarPose guess;
             if (!estimate_planar_pose(camera_, card_mm, corners, params_.pose, guess)) continue;
             if (guess.rms_px > 3.0 || !faces_the_camera(guess.T_camera_target)) continue;
-            // The corners only start it: the card's whole outline gives the pose (and both of
-            // IPPE's minima, each refined).
+            // The corners only start it: the card's whole outline gives the pose.
             const CardQuad& quad = cards_[static_cast<std::size_t>(q)];
             if (!fit_card_pose(camera_, card_mm, quad, shift, guess.T_camera_target)) continue;
-            if (guess.distinct_minima && !fit_card_pose(camera_, card_mm, quad, shift, guess.alternative))
-                guess.distinct_minima = false;
             if (!faces_the_camera(guess.T_camera_target)) continue;
             // Each ring is then looked for where the card puts it (a pixel or two off: the
             // card's few edge pixels leave its scale a few % unsure), and the five found start
@@ -594,16 +591,25 @@ bool Detector::fit_small_on_cards(ImageView image, const Deadline& deadline, Det
                 const Eigen::Vector3d X = guess.T_camera_target * target_.points_mm[static_cast<std::size_t>(i)];
                 const Eigen::Vector2d at = camera_.project(X);
                 const double radius_px = camera_.fx * target_.ring_outer_radius_mm() / X.z();
-                std::size_t t = 0;
+                std::size_t scale = 0;  // the nearest template's
                 for (std::size_t r = 1; r < kRadii.size(); ++r)
-                    if (std::abs(kRadii[r] - radius_px) < std::abs(kRadii[t] - radius_px)) t = r;
-                best_ring_correlation(image, t, at, kCardRingReachPx, found[static_cast<std::size_t>(i)]);
+                    if (std::abs(kRadii[r] - radius_px) < std::abs(kRadii[scale] - radius_px)) scale = r;
+                best_ring_correlation(image, scale, at, kCardRingReachPx, found[static_cast<std::size_t>(i)]);
             }
             PlanarPose rings;
             if (estimate_planar_pose(camera_, target_.points_mm, found, params_.pose, rings) && rings.rms_px < 1.5 &&
                 faces_the_camera(rings.T_camera_target) && fit_small_from(image, rings, out))
                 return true;
-            if (fit_small_from(image, guess, out)) return true;
+            // Else the rings where the card's pose puts them, as a layout: its two planar poses
+            // (a far card's tilt is as ambiguous as its rings') are both fitted, as the blobs' are.
+            std::array<Eigen::Vector2d, kTargetPoints> placed;
+            for (int i = 0; i < kTargetPoints; ++i)
+                placed[static_cast<std::size_t>(i)] =
+                    camera_.project(guess.T_camera_target * target_.points_mm[static_cast<std::size_t>(i)]);
+            PlanarPose layout;
+            if (estimate_planar_pose(camera_, target_.points_mm, placed, params_.pose, layout) &&
+                faces_the_camera(layout.T_camera_target) && fit_small_from(image, layout, out))
+                return true;
         }
     }
     return false;
