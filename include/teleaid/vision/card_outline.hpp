@@ -1,6 +1,6 @@
 // The target's white card as a quadrilateral: a far target's rings are a few pixels across and
 // barely darker than the card once blurred (issue 11), but the card itself, 10× their size, is
-// bright against what lies around it. Its four corners give a pose guess for the five rings'
+// bright against what lies around it. Its outline gives a pose guess for the five rings'
 // joint fit (TargetRingsFitter), which alone decides: a white shape without the rings is refused
 // there. The rings' threshold will not do for the card: it leaves a tile without contrast
 // bright, and a flat background beside the card joins it. Here such a tile takes the threshold
@@ -37,8 +37,8 @@ struct CardOutlineLimits {
     // this many grey levels and this many times the pixels' noise σ.
     double min_contrast = 20.0;
     double min_contrast_noise = 3.0;
-    double min_area_px = 250.0;    // smaller cards' rings are under 5 px: nothing to fit
-    double max_area_px = 20000.0;  // larger cards' rings are found by the threshold path
+    double min_area_px = 250.0;    // a smaller card's rings are under 3 px: nothing to fit
+    double max_area_px = 20000.0;  // a larger card's rings (20 px and more) are thresholded
     double min_side_px = 8.0;
     // The component fills its quadrilateral (the rings' dark bands are holes in it, a few % of
     // the card) and the quadrilateral its convex hull (a card's shape, not a blob's).
@@ -74,7 +74,7 @@ int find_card_quads(ImageView image, const CameraModel& camera, double noise_sig
                     CardOutlineScratch& scratch, std::span<CardQuad> out);
 
 // The pose of a card whose corners `card_mm` (on the target plane, in P1 P2 P3 P4's order) are
-// quad's corners (shift + i) % 4: refined from `T` by Gauss–Newton on the crossings' distances
+// quad's corners (shift + i) % 4: refined from `T` by Levenberg–Marquardt on the crossings' distances
 // to the projected sides, so the long sides' many points hold the short sides' few (a
 // rectangle of known shape). False when it does not converge or the target turns away.
 bool fit_card_pose(const CameraModel& camera, std::span<const Eigen::Vector3d, 4> card_mm, const CardQuad& quad,
