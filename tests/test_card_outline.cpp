@@ -66,6 +66,7 @@ TEST(CardOutline, AFarCardsOutlinePutsItsRingsWithinAPixelOrTwo) {
     SyntheticRenderer renderer(config.camera, config.target);
     Image image(config.camera.width, config.camera.height);
     CardOutlineScratch scratch;
+    CardPoseScratch pose_scratch;
     const auto card_mm = card_corners_mm(config.target);
     int scenes = 0, found = 0, placed = 0;
     std::vector<double> ring_err;
@@ -94,7 +95,7 @@ TEST(CardOutline, AFarCardsOutlinePutsItsRingsWithinAPixelOrTwo) {
                 PlanarPose pose;
                 if (!estimate_planar_pose(config.camera, card_mm, corners, PoseParams{}, pose)) continue;
                 Transform T = pose.T_camera_target;
-                if (!fit_card_pose(config.camera, card_mm, quad, shift, T)) continue;
+                if (!fit_card_pose(config.camera, card_mm, quad, shift, pose_scratch, T)) continue;
                 double worst = 0.0;
                 for (int k = 0; k < kTargetPoints; ++k)
                     worst = std::max(

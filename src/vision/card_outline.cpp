@@ -236,8 +236,8 @@ Transform stepped(const Transform& T, const Eigen::Matrix<double, 6, 1>& d) {
 }  // namespace
 
 bool fit_card_pose(const CameraModel& camera, std::span<const Eigen::Vector3d, 4> card_mm, const CardQuad& quad,
-                   int shift, Transform& T) {
-    std::vector<double> r, rp, rm, trial;
+                   int shift, CardPoseScratch& scratch, Transform& T) {
+    std::vector<double>&r = scratch.r, &rp = scratch.rp, &rm = scratch.rm, &trial = scratch.trial;
     card_residuals(camera, card_mm, quad, shift, T, r);
     const std::size_t n = r.size();
     if (n < 16) return false;
@@ -247,7 +247,8 @@ bool fit_card_pose(const CameraModel& camera, std::span<const Eigen::Vector3d, 4
         return ss;
     };
     double cost = sum_sq(r), lambda = 1e-3;
-    Eigen::MatrixXd J(static_cast<Eigen::Index>(n), 6);
+    Eigen::MatrixXd& J = scratch.J;
+    J.resize(static_cast<Eigen::Index>(n), 6);
     // Levenberg–Marquardt: a side cut short by the light's ramp leaves the corners' guess far
     // off along the card, where plain Gauss–Newton overshoots.
     for (int iteration = 0; iteration < 40; ++iteration) {

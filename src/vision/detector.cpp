@@ -581,7 +581,7 @@ bool Detector::fit_small_on_cards(ImageView image, const Deadline& deadline, Det
             if (guess.rms_px > 3.0 || !faces_the_camera(guess.T_camera_target)) continue;
             // The corners only start it: the card's whole outline gives the pose.
             const CardQuad& quad = cards_[static_cast<std::size_t>(q)];
-            if (!fit_card_pose(camera_, card_mm, quad, shift, guess.T_camera_target)) continue;
+            if (!fit_card_pose(camera_, card_mm, quad, shift, card_pose_scratch_, guess.T_camera_target)) continue;
             if (!faces_the_camera(guess.T_camera_target)) continue;
             // Each ring is then looked for where the card puts it (a pixel or two off: the
             // card's few edge pixels leave its scale a few % unsure), and the five found start

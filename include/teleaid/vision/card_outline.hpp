@@ -14,6 +14,7 @@
 #include <vector>
 
 #include <Eigen/Core>
+#include <Eigen/Dense>
 
 #include "teleaid/geometry/camera_model.hpp"
 #include "teleaid/geometry/transform.hpp"
@@ -77,8 +78,13 @@ int find_card_quads(ImageView image, const CameraModel& camera, double noise_sig
 // quad's corners (shift + i) % 4: refined from `T` by Levenberg–Marquardt on the crossings' distances
 // to the projected sides, so the long sides' many points hold the short sides' few (a
 // rectangle of known shape). False when it does not converge or the target turns away.
+// Its residuals and Jacobian, kept across calls (no allocation once they have grown).
+struct CardPoseScratch {
+    std::vector<double> r, rp, rm, trial;
+    Eigen::MatrixXd J;
+};
 bool fit_card_pose(const CameraModel& camera, std::span<const Eigen::Vector3d, 4> card_mm, const CardQuad& quad,
-                   int shift, Transform& T);
+                   int shift, CardPoseScratch& scratch, Transform& T);
 
 // The largest-area quadrilateral whose corners are among `hull`'s vertices (convex, in order):
 // indices into hull, in hull order. False when the hull has fewer than four vertices.

@@ -140,6 +140,7 @@ private:
     std::vector<BlobCandidate> blobs_;       // by box-filter response, for the symmetry measurement
     std::vector<BlobCandidate> ring_blobs_;  // by correlation with a blurred ring, for the ring model
     CardOutlineScratch card_scratch_;
+    CardPoseScratch card_pose_scratch_;
     DetectHint hint_;  // this detect()'s
     // The small-target path's rings are at most kRadii.back() px; one seen at more than this
     // many times that a few frames ago is not among them.
