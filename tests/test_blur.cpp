@@ -261,6 +261,39 @@ TEST_F(BlurTest, TrackerLooksWhereTheTargetWasWhenAWhipTurns) {
     EXPECT_GE(restarted_correct, 2);
 }
 
+TEST_F(BlurTest, TrackerLooksWhereTheFoundRingsSayTheOthersAreWhenAWhipSlows) {
+    // Frames 120..170 of the fast sequence, 40-53 px/frame at the sweeps' tops. As a sweep
+    // slows, the filter's acceleration overshoots and its streak is too long for the corner
+    // rings beside the card's edges; the fifth ring, off the edges, is found and says by how
+    // much. Each such frame's pose is right, and none is wrong.
+    TrajectoryOptions o;
+    o.exposure_ms = -1.0;
+    o.noise_sigma = 2.0;
+    const Trajectory traj(TrajectoryKind::fast, config.camera, config.target, o);
+    Tracker tracker(config.camera, config.target, config.detector, config.tracker);
+    std::array<SceneParams, Trajectory::kMaxExposureParts> parts{};
+    int shifted_correct = 0, wrong = 0, correct = 0, whole = 0;
+    for (std::int64_t k = 110; k < 171; ++k) {
+        const SceneParams mid = traj.scene(k, 30.0);
+        const int n = traj.exposure_parts(k, 30.0, parts);
+        const RenderTruth t =
+            renderer.render_exposure(mid, std::span<const SceneParams>(parts.data(), n), image.mutable_view());
+        const std::uint64_t shifted = tracker.counters().shifted;
+        const TrackResult& r = tracker.process(image.view(), (k + 1) * kFrameNs);
+        if (k < 120) continue;  // settle
+        ++whole;
+        if (!r.found) continue;
+        const double te = (r.T_camera_target.translation() - t.T_camera_target.translation()).norm();
+        const double re = rotation_angle_between(r.T_camera_target.linear(), t.T_camera_target.linear()) / kDeg;
+        const bool right = te <= 4.5 && re <= 1.0;
+        (right ? correct : wrong) += 1;
+        if (right && tracker.counters().shifted > shifted) ++shifted_correct;
+    }
+    EXPECT_EQ(wrong, 0);
+    EXPECT_GE(shifted_correct, 2);
+    EXPECT_GE(correct, whole * 85 / 100);
+}
+
 // The product's own calibration grid holds the target's five-point layout many times over (three
 // rings in a row and two below the ends). Point symmetry measures its rings as well as the
 // target's, so only the blank card of the real target tells them apart: no view of the grid,

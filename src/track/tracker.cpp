@@ -33,6 +33,8 @@ constexpr double kHeldMinMotionPx = 6.0;
 // The exposure assumed for the symmetry meter's mask where the camera does not give it (a
 // fraction of the frame interval; auto exposure indoors runs near half).
 constexpr double kUnknownExposureFraction = 0.5;
+// The filter's predictions are moved to where the points found say the target is, past this (px).
+constexpr double kMinShiftPx = 3.0;
 // The window's margin for the fifth ring, where the pose of the four puts it.
 constexpr double kFifthSearchMarginPx = 4.0;
 
@@ -83,7 +85,10 @@ void Tracker::set_enabled(bool on) {
 void Tracker::reset() {
     if (enabled_) state_ = TrackerState::kAcquire;
     // Forgotten: the next acquisition takes no motion from where the target was.
-    for (PointFilter& f : filters_) f.measured = false;
+    for (PointFilter& f : filters_) {
+        f.measured = false;
+        f.velocity.setZero();
+    }
 }
 
 void Tracker::set_threshold_params(const ThresholdParams& p) { detector_.set_threshold_params(p); }
@@ -213,6 +218,20 @@ bool Tracker::track(ImageView image, std::int64_t capture_ns) {
     if (!(dt > 0.0 && dt < 0.5)) dt = kDefaultDt;
     TrackedPoints tp;
     measure_points(image, dt, Hypothesis::kFilter, tp);
+    // A whip slowing down: the filter's acceleration overshoots, the streak expected is too long
+    // and the corner rings' masks too thin beside the card's edges. The points that were found
+    // (the fifth, off the edges, often is) say by how much; the others are looked for again there.
+    if (tp.measured > 0 && tp.measured < kTargetPoints - 1) {
+        Eigen::Vector2d shift = Eigen::Vector2d::Zero();
+        for (int i = 0; i < kTargetPoints; ++i)
+            if (tp.mask >> i & 1) shift += (tp.points[i] - tp.predicted[i]) / tp.measured;
+        if (shift.norm() > kMinShiftPx) {
+            TrackedPoints shifted;
+            measure_points(image, dt, Hypothesis::kFilter, shifted, shift);
+            if (shifted.measured > tp.measured) tp = shifted;
+            if (tp.measured >= kTargetPoints - 1) ++counters_.shifted;
+        }
+    }
     // A whip reverses within a frame or two, and the filter's prediction then overshoots by
     // the whole motion: before the frame is searched whole (which smeared frames cost ten
     // times a TRACK step), the points are looked for where they were, under the same checks.
@@ -262,25 +281,25 @@ bool Tracker::moving(double dt) const {
     return false;
 }
 
-void Tracker::measure_points(ImageView image, double dt, Hypothesis hypothesis, TrackedPoints& tp) {
-    const CameraModel& cam = detector_.camera();
-    const TargetModel& target = detector_.target();
+void Tracker::measure_points(ImageView image, double dt, Hypothesis hypothesis, TrackedPoints& tp,
+                             const Eigen::Vector2d& shift_px) {
     for (int i = 0; i < kTargetPoints; ++i) {
         PointFilter& f = filters_[i];
         const bool held = hypothesis == Hypothesis::kHeld;
-        if (!f.measured)
-            tp.predicted[i] = cam.project(previous_pose_ * target.points_mm[i]);
-        else if (held)
+        const Eigen::Vector2d motion = held ? Eigen::Vector2d::Zero() : Eigen::Vector2d(f.velocity * dt + shift_px);
+        if (held)
             tp.predicted[i] = f.position;
         else
             tp.predicted[i] = f.position + f.velocity * dt + 0.5 * f.acceleration * dt * dt;
+        const Eigen::Vector2d search_at = tp.predicted[i] + shift_px;
         const double radius = std::clamp(params_.window_scale * f.radius_px + prediction_uncertainty_px(f, dt),
                                          params_.min_window_px, params_.max_window_px);
-        if (!(tp.predicted[i].allFinite())) continue;
+        if (!(search_at.allFinite())) continue;
         Ccc c;
         // The profile is trusted to the filter's recent prediction error, not the window's margin.
         const double profile_uncertainty = 1.5 * f.residual_px + 1.0;
-        if (!track_point(image, f, i, tp.predicted[i], held ? 0.0 : profile_uncertainty, radius, dt, held, c)) continue;
+        if (!track_point(image, f, i, search_at, motion, held ? 0.0 : profile_uncertainty, radius, dt, held, c))
+            continue;
         // A ring of a very different size is another CCC, not this one.
         const double r = ring_radius_px(c);
         if (f.radius_px > 0.0 && (r < kMinSizeRatio * f.radius_px || r > kMaxSizeRatio * f.radius_px)) continue;
@@ -359,8 +378,11 @@ void Tracker::update_filters(const TrackedPoints& tp, double dt, bool restart) {
                 f.streak_px.setZero();
             }
         } else {
+            const Eigen::Vector2d was = f.position;
             f.position = cam.project(result_.T_camera_target * target.points_mm[i]);
-            f.velocity.setZero();
+            // It moves as the pose did (a ring lost at a whip's top speed is looked for ahead).
+            f.velocity =
+                restart || !f.position.allFinite() ? Eigen::Vector2d::Zero() : Eigen::Vector2d((f.position - was) / dt);
             f.acceleration.setZero();
             f.residual_px = std::max(f.residual_px, kUnseenResidualPx);
             f.measured = false;
@@ -422,13 +444,13 @@ bool Tracker::measure_blurred(ImageView image, PointFilter& f, int index, const 
 }
 
 bool Tracker::track_point(ImageView image, PointFilter& f, int index, const Eigen::Vector2d& predicted,
-                          double uncertainty_px, double radius_px, double dt, bool held, Ccc& out) {
+                          const Eigen::Vector2d& motion, double uncertainty_px, double radius_px, double dt, bool held,
+                          Ccc& out) {
     const CameraModel& cam = detector_.camera();
     const TargetModel& target = detector_.target();
     // The motion over the exposure the filter expects.
     if (exposure_ms_ >= 0.0 && dt > 0.0) exposure_fraction_ = std::clamp(1e-3 * exposure_ms_ / dt, 0.0, 1.0);
-    // Held where it was, the motion is unknown: the meter then follows the streak it measures.
-    const Eigen::Vector2d motion = held ? Eigen::Vector2d::Zero() : Eigen::Vector2d(f.velocity * dt);
+    // Held where it was, the motion is unknown (zero): the meter then follows the streak it measures.
     const Eigen::Vector2d streak = motion * exposure_fraction_;
     // Where the camera does not say, the meter's mask is drawn for at least half the frame's
     // motion: a mask shorter than the streak cuts its ends off, the streak measured comes out

@@ -69,6 +69,7 @@ public:
         double blur_path_us = 0.0;              // time spent in that path, all frames
         std::uint64_t too_fast = 0;             // TRACK frames whose pose was not shown (max_trusted_streak_px)
         std::uint64_t restarts = 0;             // TRACK frames kept by looking where the rings were
+        std::uint64_t shifted = 0;              // ... where the rings found said the others were
     };
     const Counters& counters() const { return counters_; }
 
@@ -93,10 +94,12 @@ private:
     bool measure_blurred(ImageView image, PointFilter& f, int index, const Eigen::Vector2d& predicted,
                          const Eigen::Vector2d& streak_px, const Eigen::Vector2d& motion_px, double uncertainty_px,
                          Ccc& out);
-    // One CCC of TRACK: from its profile, else by searching its window.
+    // One CCC of TRACK: from its profile, else by searching its window. motion_px: its expected
+    // motion in one frame interval (the streak follows from it).
     // held: predicted is where the point was, its motion unknown (no profile, no expected streak).
     bool track_point(ImageView image, PointFilter& f, int index, const Eigen::Vector2d& predicted,
-                     double uncertainty_px, double radius_px, double dt, bool held, Ccc& out);
+                     const Eigen::Vector2d& motion_px, double uncertainty_px, double radius_px, double dt, bool held,
+                     Ccc& out);
 
     bool acquire(ImageView image, std::int64_t capture_ns);
     // The pose rests on rings smeared past max_trusted_streak_px (counted, reason set).
@@ -114,7 +117,10 @@ private:
     // Where each point is looked for: where its filter predicts it, or where it was.
     enum class Hypothesis { kFilter, kHeld };
     // Each point at its hypothesis: measured from its profile, by symmetry or in its window.
-    void measure_points(ImageView image, double dt, Hypothesis hypothesis, TrackedPoints& tp);
+    // shift_px moves every filter prediction (and its motion) by what the points found at the
+    // predictions say the target moved less or more; tp.predicted stays the filter's.
+    void measure_points(ImageView image, double dt, Hypothesis hypothesis, TrackedPoints& tp,
+                        const Eigen::Vector2d& shift_px = Eigen::Vector2d::Zero());
     // Some point moved far enough last frame that its prediction and where it was differ.
     bool moving(double dt) const;
     // Two windows caught the same ring.
