@@ -232,53 +232,27 @@ TEST_F(BlurTest, TrackerFollowsTheFastSequenceAtHalfExposure) {
     EXPECT_GT(tracker.counters().points_from_blur, 0u);
 }
 
-TEST_F(BlurTest, TrackerLooksWhereTheTargetWasWhenAWhipTurns) {
-    // Frames 126..180 of the fast sequence: sweeps that turn within a frame or two at up to
-    // 50 px/frame. The filter's prediction then overshoots by the motion, and the points are
-    // found where they were instead; each such frame's pose is right or not shown.
+TEST_F(BlurTest, TrackerLooksElsewhereThanThePredictionWhenAWhipTurns) {
+    // Frames 120..170 of the fast sequence, 40-53 px/frame at the sweeps' tops, which turn
+    // within a frame or two. As a sweep slows, the filter's acceleration overshoots and its
+    // streak is too long for the corner rings beside the card's edges: the rings found (the
+    // fifth, off the edges, often is) say where the others are. Where none is found, the
+    // points are looked for where they were (a whip that turns at once; the longer exposures
+    // need it). Each such frame's pose is right, none is wrong, and the track is kept.
     TrajectoryOptions o;
     o.exposure_ms = -1.0;
     o.noise_sigma = 2.0;
     const Trajectory traj(TrajectoryKind::fast, config.camera, config.target, o);
     Tracker tracker(config.camera, config.target, config.detector, config.tracker);
     std::array<SceneParams, Trajectory::kMaxExposureParts> parts{};
-    int restarted_correct = 0, wrong = 0;
-    for (std::int64_t k = 118; k < 181; ++k) {
-        const SceneParams mid = traj.scene(k, 30.0);
-        const int n = traj.exposure_parts(k, 30.0, parts);
-        const RenderTruth t =
-            renderer.render_exposure(mid, std::span<const SceneParams>(parts.data(), n), image.mutable_view());
-        const std::uint64_t restarts = tracker.counters().restarts;
-        const TrackResult& r = tracker.process(image.view(), (k + 1) * kFrameNs);
-        if (!r.found) continue;
-        const double te = (r.T_camera_target.translation() - t.T_camera_target.translation()).norm();
-        const double re = rotation_angle_between(r.T_camera_target.linear(), t.T_camera_target.linear()) / kDeg;
-        const bool correct = te <= 4.5 && re <= 1.0;
-        wrong += correct ? 0 : 1;
-        if (correct && tracker.counters().restarts > restarts) ++restarted_correct;
-    }
-    EXPECT_EQ(wrong, 0);
-    EXPECT_GE(restarted_correct, 2);
-}
-
-TEST_F(BlurTest, TrackerLooksWhereTheFoundRingsSayTheOthersAreWhenAWhipSlows) {
-    // Frames 120..170 of the fast sequence, 40-53 px/frame at the sweeps' tops. As a sweep
-    // slows, the filter's acceleration overshoots and its streak is too long for the corner
-    // rings beside the card's edges; the fifth ring, off the edges, is found and says by how
-    // much. Each such frame's pose is right, and none is wrong.
-    TrajectoryOptions o;
-    o.exposure_ms = -1.0;
-    o.noise_sigma = 2.0;
-    const Trajectory traj(TrajectoryKind::fast, config.camera, config.target, o);
-    Tracker tracker(config.camera, config.target, config.detector, config.tracker);
-    std::array<SceneParams, Trajectory::kMaxExposureParts> parts{};
-    int shifted_correct = 0, wrong = 0, correct = 0, whole = 0;
+    int moved_correct = 0, wrong = 0, correct = 0, whole = 0;
+    const auto looked_elsewhere = [&] { return tracker.counters().shifted + tracker.counters().restarts; };
     for (std::int64_t k = 110; k < 171; ++k) {
         const SceneParams mid = traj.scene(k, 30.0);
         const int n = traj.exposure_parts(k, 30.0, parts);
         const RenderTruth t =
             renderer.render_exposure(mid, std::span<const SceneParams>(parts.data(), n), image.mutable_view());
-        const std::uint64_t shifted = tracker.counters().shifted;
+        const std::uint64_t before = looked_elsewhere();
         const TrackResult& r = tracker.process(image.view(), (k + 1) * kFrameNs);
         if (k < 120) continue;  // settle
         ++whole;
@@ -287,11 +261,11 @@ TEST_F(BlurTest, TrackerLooksWhereTheFoundRingsSayTheOthersAreWhenAWhipSlows) {
         const double re = rotation_angle_between(r.T_camera_target.linear(), t.T_camera_target.linear()) / kDeg;
         const bool right = te <= 4.5 && re <= 1.0;
         (right ? correct : wrong) += 1;
-        if (right && tracker.counters().shifted > shifted) ++shifted_correct;
+        if (right && r.state == TrackerState::kTrack && looked_elsewhere() > before) ++moved_correct;
     }
     EXPECT_EQ(wrong, 0);
-    EXPECT_GE(shifted_correct, 2);
-    EXPECT_GE(correct, whole * 85 / 100);
+    EXPECT_GE(moved_correct, 3);
+    EXPECT_GE(correct, whole * 95 / 100);
 }
 
 // The product's own calibration grid holds the target's five-point layout many times over (three

@@ -922,7 +922,34 @@ TEST_F(Cli, EvaluateSmallRunMeetsTargets) {
     EXPECT_EQ(number_member(s, "detected") + number_member(s, "missed") + number_member(s, "wrong"), 20) << s;
 }
 
-// `teleaid demo` is not tested: src/app/cmd_demo.cpp is still a stub ("demo: not yet", exit 2).
+// ---------------------------------------------------------------- demo
+
+// The README's first command: the live pipeline on the synthetic camera into a file-backed
+// framebuffer, the operator's screen saved as pictures, every frame scored against the truth.
+TEST_F(Cli, DemoShowsTheTrackedTargetOnTheScreenItSaves) {
+    const ProcResult r =
+        run_teleaid({"demo", "--frames", "90", "--every", "30", "--out-dir", path("demo")}, std::chrono::seconds(120));
+    ASSERT_EQ(r.status, 0) << r;
+    // Which frames are shown depends on the machine's speed (late frames are dropped).
+    int pictures = 0;
+    for (const auto& entry : std::filesystem::directory_iterator(path("demo"))) {
+        const std::string name = entry.path().filename().string();
+        if (name.rfind("screen_", 0) != 0 || entry.path().extension() != ".png") continue;
+        const std::string picture = read_file(entry.path().string());
+        EXPECT_GT(picture.size(), 10000u) << name;  // a screen, not an empty image
+        EXPECT_EQ(picture.substr(0, 8), std::string("\x89PNG\r\n\x1a\n", 8)) << name;
+        ++pictures;
+    }
+    EXPECT_GE(pictures, 2);
+    const std::string summary = lines_of(read_file(path("demo/summary.json"))).at(0);
+    ASSERT_TRUE(is_json_object(summary)) << summary;
+    EXPECT_EQ(number_member(summary, "frames"), 90) << summary;
+    EXPECT_EQ(raw_member(summary, "wrong_poses"), "0") << summary;
+    EXPECT_GT(number_member(summary, "visible_frames"), 30) << summary;
+    EXPECT_GE(number_member(summary, "found_when_visible"), 0.95 * number_member(summary, "visible_frames")) << summary;
+    EXPECT_EQ(lines_of(read_file(path("demo/replay.jsonl"))).size(),
+              static_cast<std::size_t>(number_member(summary, "shown")));
+}
 
 // ---------------------------------------------------------------- faults and bad input (issue 16)
 

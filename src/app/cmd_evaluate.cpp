@@ -48,11 +48,14 @@ const char* kEvaluateHelp =
     "\n"
     "       teleaid evaluate --trajectory NAME [--config FILE] [--fps F] [--frames N]\n"
     "                        [--exposure-fraction X | --exposure-ms MS] [--log OUT.jsonl]\n"
-    "                        [--save-frames DIR] [--without-symmetry]\n"
+    "                        [--save-frames DIR] [--without-symmetry] [--defocus PX] [--noise S]\n"
+    "                        [--tell-exposure]\n"
     "                        [--picture OUT.png --picture-frame K]\n"
     "Runs the tracker (ACQUIRE/TRACK) over N frames (default: one pass) of the synthetic camera's\n"
     "trajectory at F fps (default 30) with the exposure a fraction of the frame interval (default\n"
-    "0.5), each exposure rendered as its motion happens. The log has one line per frame with the\n"
+    "0.5), each exposure rendered as its motion happens, with defocus σ PX (default 0.6) and noise\n"
+    "σ S grey levels (default 2); --tell-exposure gives the tracker the exposure time, as a V4L2\n"
+    "camera in manual exposure does (by default it estimates the streak). The log has one line per frame with the\n"
     "truth, the image speed (px/frame) and ring size; scripts/score_replay.py scores it per speed\n"
     "band and ring size. --picture draws frame K (2x) with the true centres (green circles) and\n"
     "the measured ones (red crosses).\n";
@@ -95,7 +98,8 @@ double rotation_error_deg(const Transform& measured, const Transform& truth) {
 struct TrajectoryArgs {
     std::string config_path, log_path, frames_dir, picture_path;
     double fps = 30.0, frames = 0.0, picture_frame = 0.0, fraction = 0.5, exposure_ms = -1.0;
-    bool without_symmetry = false;
+    double defocus_px = 0.6, noise_sigma = 2.0;
+    bool without_symmetry = false, tell_exposure = false;
     TrajectoryKind kind = TrajectoryKind::tour;
 };
 
@@ -108,13 +112,19 @@ std::optional<int> read_trajectory_args(Options& opt, const std::string& name, T
     auto fps = opt.number("--fps", 30.0), frames = opt.number("--frames", 0.0);
     auto picture_frame = opt.number("--picture-frame", 0.0);
     args.without_symmetry = opt.flag("--without-symmetry");
+    args.tell_exposure = opt.flag("--tell-exposure");
     auto fraction = opt.number("--exposure-fraction", 0.5), exposure_ms = opt.number("--exposure-ms", -1.0);
-    for (const auto* r : {&fps, &frames, &fraction, &exposure_ms, &picture_frame})
+    auto defocus = opt.number("--defocus", 0.6), noise = opt.number("--noise", 2.0);
+    for (const auto* r : {&fps, &frames, &fraction, &exposure_ms, &picture_frame, &defocus, &noise})
         if (!*r) {
             std::fprintf(stderr, "teleaid evaluate: %s\n", r->message().c_str());
             return 2;
         }
     const auto kind = trajectory_from_name(name);
+    if (!(*defocus >= 0.0 && *defocus <= 5.0) || !(*noise >= 0.0 && *noise <= 20.0)) {
+        std::fputs("teleaid evaluate: --defocus is 0..5 px and --noise 0..20 grey levels\n", stderr);
+        return 2;
+    }
     if (!kind || !opt.rest().empty() || !(*fps > 0.0)) {
         std::fputs(kEvaluateHelp, stderr);
         return 2;
@@ -124,6 +134,8 @@ std::optional<int> read_trajectory_args(Options& opt, const std::string& name, T
     args.picture_frame = *picture_frame;
     args.fraction = *fraction;
     args.exposure_ms = *exposure_ms;
+    args.defocus_px = *defocus;
+    args.noise_sigma = *noise;
     args.kind = *kind;
     return std::nullopt;
 }
@@ -234,12 +246,14 @@ int evaluate_trajectory(Options& opt, const std::string& name) {
     TrajectoryOptions topt;
     topt.exposure_ms = args.exposure_ms;
     topt.exposure_fraction = args.fraction;
-    topt.noise_sigma = 2.0;
-    topt.blur_sigma_px = 0.6;
+    topt.noise_sigma = args.noise_sigma;
+    topt.blur_sigma_px = args.defocus_px;
     const double fps = args.fps;
     const Trajectory trajectory(args.kind, config.camera, config.target, topt);
     SyntheticRenderer renderer(config.camera, config.target);
     Tracker tracker(config.camera, config.target, config.detector, config.tracker);
+    if (args.tell_exposure)
+        tracker.set_exposure_ms(args.exposure_ms >= 0.0 ? args.exposure_ms : args.fraction * 1e3 / fps);
     Image image(config.camera.width, config.camera.height);
     std::array<SceneParams, Trajectory::kMaxExposureParts> parts{};
     std::ofstream log;

@@ -194,7 +194,7 @@ public:
 
 private:
     // Beyond the blur (and the half pixel a mask lags its centre by in the symmetry fit).
-    static constexpr double kCardEdgeMarginPx = 3.0;
+    static constexpr double kCardEdgeMarginPx = 2.0;
     // A slab no thinner than this is kept (the smear then covers the ring: other checks fail).
     static constexpr double kMinSlabHalfWidthPx = 2.0;
     // q about the centre: outside the slab |n · q| <= half width of some edge.
