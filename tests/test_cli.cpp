@@ -922,6 +922,23 @@ TEST_F(Cli, EvaluateSmallRunMeetsTargets) {
     EXPECT_EQ(number_member(s, "detected") + number_member(s, "missed") + number_member(s, "wrong"), 20) << s;
 }
 
+// The trajectory's camera as the measuring engineer sets it: defocus, noise, the exposure told.
+TEST_F(Cli, EvaluateATrajectoryUnderAWorseCamera) {
+    ProcResult r = run_teleaid({"evaluate", "--trajectory", "fast", "--frames", "20", "--defocus", "1.5", "--noise",
+                                "4", "--tell-exposure", "--log", path("fast.jsonl")});
+    ASSERT_EQ(r.status, 0) << r;
+    const std::string s = lines_of(r.out).back();
+    ASSERT_TRUE(is_json_object(s)) << s;
+    EXPECT_EQ(number_member(s, "frames"), 20) << s;
+    EXPECT_GE(number_member(s, "correct_on_visible"), 18) << s;
+    EXPECT_EQ(raw_member(s, "wrong"), "0") << s;
+    EXPECT_EQ(lines_of(read_file(path("fast.jsonl"))).size(), 20u);
+    r = run_teleaid({"evaluate", "--trajectory", "fast", "--defocus", "9"});
+    EXPECT_EQ(r.status, 2) << r;
+    EXPECT_TRUE(contains(r.err, "--defocus is 0..5 px")) << r;
+    EXPECT_FALSE(contains(r.out, "{")) << r;
+}
+
 // ---------------------------------------------------------------- demo
 
 // The README's first command: the live pipeline on the synthetic camera into a file-backed

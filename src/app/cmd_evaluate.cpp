@@ -55,9 +55,9 @@ const char* kEvaluateHelp =
     "trajectory at F fps (default 30) with the exposure a fraction of the frame interval (default\n"
     "0.5), each exposure rendered as its motion happens, with defocus σ PX (default 0.6) and noise\n"
     "σ S grey levels (default 2); --tell-exposure gives the tracker the exposure time, as a V4L2\n"
-    "camera in manual exposure does (by default it estimates the streak). The log has one line per frame with the\n"
-    "truth, the image speed (px/frame) and ring size; scripts/score_replay.py scores it per speed\n"
-    "band and ring size. --picture draws frame K (2x) with the true centres (green circles) and\n"
+    "camera in manual exposure does (by default it estimates the streak). The log has one line\n"
+    "per frame with the truth, the image speed (px/frame) and ring size; scripts/score_replay.py\n"
+    "scores it per speed band and ring size. --picture draws frame K (2x) with the true centres (green circles) and\n"
     "the measured ones (red crosses).\n";
 
 struct Stats {
