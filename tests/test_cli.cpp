@@ -960,7 +960,11 @@ TEST_F(Cli, DemoShowsTheTrackedTargetOnTheScreenItSaves) {
     EXPECT_GE(pictures, 2);
     const std::string summary = lines_of(read_file(path("demo/summary.json"))).at(0);
     ASSERT_TRUE(is_json_object(summary)) << summary;
-    EXPECT_EQ(number_member(summary, "frames"), 90) << summary;
+    // The source's 90 frames are shown or dropped (late, behind a newer one); a frame or two
+    // may be in flight when the run ends.
+    const double accounted = number_member(summary, "shown") + number_member(summary, "dropped");
+    EXPECT_LE(accounted, 90) << summary;
+    EXPECT_GE(accounted, 85) << summary;
     EXPECT_EQ(raw_member(summary, "wrong_poses"), "0") << summary;
     EXPECT_GT(number_member(summary, "visible_frames"), 30) << summary;
     EXPECT_GE(number_member(summary, "found_when_visible"), 0.95 * number_member(summary, "visible_frames")) << summary;
