@@ -237,7 +237,10 @@ Transform stepped(const Transform& T, const Eigen::Matrix<double, 6, 1>& d) {
 
 bool fit_card_pose(const CameraModel& camera, std::span<const Eigen::Vector3d, 4> card_mm, const CardQuad& quad,
                    int shift, CardPoseScratch& scratch, Transform& T) {
-    std::vector<double>&r = scratch.r, &rp = scratch.rp, &rm = scratch.rm, &trial = scratch.trial;
+    std::vector<double>& r = scratch.r;
+    std::vector<double>& rp = scratch.rp;
+    std::vector<double>& rm = scratch.rm;
+    std::vector<double>& trial = scratch.trial;
     card_residuals(camera, card_mm, quad, shift, T, r);
     const std::size_t n = r.size();
     if (n < 16) return false;

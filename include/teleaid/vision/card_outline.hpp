@@ -14,7 +14,6 @@
 #include <vector>
 
 #include <Eigen/Core>
-#include <Eigen/Dense>
 
 #include "teleaid/geometry/camera_model.hpp"
 #include "teleaid/geometry/transform.hpp"
