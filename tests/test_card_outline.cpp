@@ -119,6 +119,46 @@ TEST(CardOutline, AFarCardsOutlinePutsItsRingsWithinAPixelOrTwo) {
     EXPECT_LT(ring_err[3], 1.0);  // the best four within a pixel: a guess the joint fit starts from
 }
 
+// Under the small envelope's 2–3× light ramp the card's dim end is ragged in the threshold's
+// outline, and a side drawn from it may miss the boundary pixels it is fitted to; the grey
+// image still shows the edge, and each side is measured there from the outline's corners.
+TEST(CardOutline, ACardsDimEndIsMeasuredWhereTheThresholdLeavesItRagged) {
+    const Config config = default_config();
+    SceneEnvelope envelope;
+    ASSERT_TRUE(envelope_from_name("small", config.camera, envelope));
+    SyntheticRenderer renderer(config.camera, config.target);
+    Image image(config.camera.width, config.camera.height);
+    CardOutlineScratch scratch;
+    const auto card_mm = card_corners_mm(config.target);
+    int scenes = 0, found = 0, all_sides = 0;
+    for (int i = 0; i < 48; ++i) {
+        const SceneParams scene = sample_scene(renderer, envelope, 7700u + static_cast<std::uint64_t>(i));
+        const RenderTruth truth = renderer.render(scene, image.mutable_view());
+        if (!truth.target_present) continue;
+        ++scenes;
+        std::array<Eigen::Vector2d, 4> corners_truth;
+        for (std::size_t k = 0; k < 4; ++k)
+            corners_truth[k] = config.camera.project(scene.T_camera_target * card_mm[k]);
+        std::array<CardQuad, 4> quads;
+        const int n =
+            find_card_quads(image.view(), config.camera, scene.noise_sigma, CardOutlineLimits{}, scratch, quads);
+        for (int q = 0; q < n; ++q) {
+            const CardQuad& quad = quads[static_cast<std::size_t>(q)];
+            int shift = 0;
+            if (best_shift(quad, corners_truth, shift) > 4.0) continue;
+            ++found;
+            all_sides += std::all_of(quad.edge_ideal_px.begin(), quad.edge_ideal_px.end(),
+                                     [](const auto& crossings) { return crossings.size() >= 4; });
+            break;
+        }
+    }
+    ASSERT_GE(scenes, 40);
+    // Measured: 22 of 48 cards with every corner within 4 px, 20 of them with all four sides
+    // measured. With a side refused where the outline's boundary pixels missed it: 17 and 15.
+    EXPECT_GE(found, 20) << "cards within 4 px " << found << " of " << scenes;
+    EXPECT_GE(all_sides, 18) << "cards with all four sides measured " << all_sides;
+}
+
 TEST(CardOutline, TheDetectorFindsFarTargetsByTheirCardsAndNoCardWithoutItsFiveRings) {
     const Config config = default_config();
     SceneEnvelope envelope;

@@ -76,8 +76,10 @@ bool fit_line_near(std::span<const Eigen::Vector2d> points, const Line& around, 
 }
 
 // The total-least-squares line through the boundary pixels along side a→b (within `band` of it,
-// away from its corners), moved out to where the threshold crossed between pixel centres.
-bool fit_side(std::span<const Eigen::Vector2d> boundary, const Eigen::Vector2d& a, const Eigen::Vector2d& b,
+// away from its corners), moved out to where the threshold crossed between pixel centres. Where
+// too few are near it (a ragged stretch at the card's dim end), the line through a and b, for
+// refine_side to correct from the grey image.
+void fit_side(std::span<const Eigen::Vector2d> boundary, const Eigen::Vector2d& a, const Eigen::Vector2d& b,
               const Eigen::Vector2d& inside, double band, Line& out) {
     const Eigen::Vector2d d = (b - a).normalized();
     Eigen::Vector2d n(d.y(), -d.x());
@@ -88,13 +90,13 @@ bool fit_side(std::span<const Eigen::Vector2d> boundary, const Eigen::Vector2d& 
         const double along = d.dot(p - a);
         return along >= 0.15 * length && along <= 0.85 * length;
     };
+    out = line;
     for (const double keep : {band, 0.8})
-        if (!fit_line_near(boundary, line, keep, middle, line)) return false;
+        if (!fit_line_near(boundary, line, keep, middle, line)) return;
     // The outermost bright pixels' centres lie, on average, half a pixel's extent along the
     // normal inside the crossing.
     line.offset += 0.5 * std::max(std::abs(line.normal.x()), std::abs(line.normal.y()));
     out = line;
-    return true;
 }
 
 constexpr double kSaturatedGrey = 250.0;  // a median this high is clipped at 255
@@ -119,8 +121,12 @@ double bilinear(ImageView image, double x, double y) {
 // are too alike to tell, and only what is free on either is used.
 bool refine_side(ImageView image, const CameraModel* camera, double min_step, bool long_side, bool alike, Line& line,
                  const Eigen::Vector2d& a, const Eigen::Vector2d& b, std::vector<Eigen::Vector2d>& crossings) {
-    constexpr double kReach = 4.0, kStep = 0.5;
-    constexpr int kSamples = static_cast<int>(2 * kReach / kStep) + 1;
+    // The first pass starts from the threshold's outline, which a light ramp leaves ragged
+    // at the card's dim end: it looks farther.
+    constexpr double kFirstReach = 6.0, kReach = 4.0, kStep = 0.5;
+    constexpr int kMaxSamples = static_cast<int>(2 * kFirstReach / kStep) + 1;
+    const double reach = camera ? kReach : kFirstReach;
+    const int samples = static_cast<int>(2 * reach / kStep) + 1;
     const Eigen::Vector2d n = line.normal, d(-n.y(), n.x());
     const Eigen::Vector2d a_on = a - (n.dot(a) - line.offset) * n;
     const double length = d.dot(b - a);
@@ -131,20 +137,20 @@ bool refine_side(ImageView image, const CameraModel* camera, double min_step, bo
         const bool free_long = (f > 0.15 && f < 0.44) || (f > 0.56 && f < 0.85), free_short = f > 0.3 && f < 0.7;
         if (!(alike ? free_long && free_short : long_side ? free_long : free_short)) continue;
         const Eigen::Vector2d p = a_on + sign * s * d;
-        const Eigen::Vector2d lo = p - kReach * n, hi = p + kReach * n;
+        const Eigen::Vector2d lo = p - reach * n, hi = p + reach * n;
         if (std::min(lo.x(), hi.x()) < 0.0 || std::min(lo.y(), hi.y()) < 0.0 ||
             std::max(lo.x(), hi.x()) > image.width - 2.0 || std::max(lo.y(), hi.y()) > image.height - 2.0)
             continue;
-        std::array<double, kSamples> v{};
-        for (int i = 0; i < kSamples; ++i) {
-            const Eigen::Vector2d q = p + (-kReach + kStep * i) * n;
+        std::array<double, kMaxSamples> v{};
+        for (int i = 0; i < samples; ++i) {
+            const Eigen::Vector2d q = p + (-reach + kStep * i) * n;
             v[static_cast<std::size_t>(i)] = bilinear(image, q.x(), q.y());
         }
         // The levels a few pixels in and out (medians: a corner ring's band may reach in).
         std::array<double, 6> in{}, out{};
         for (int i = 0; i < 6; ++i) {
             in[static_cast<std::size_t>(i)] = v[static_cast<std::size_t>(i)];
-            out[static_cast<std::size_t>(i)] = v[static_cast<std::size_t>(kSamples - 1 - i)];
+            out[static_cast<std::size_t>(i)] = v[static_cast<std::size_t>(samples - 1 - i)];
         }
         std::nth_element(in.begin(), in.begin() + 3, in.end());
         std::nth_element(out.begin(), out.begin() + 3, out.end());
@@ -153,10 +159,10 @@ bool refine_side(ImageView image, const CameraModel* camera, double min_step, bo
         if (inner - outer < min_step || inner >= kSaturatedGrey) continue;
         const double mid = 0.5 * (inner + outer);
         // The last crossing of the middle going out: noise may cross it more than once.
-        for (int i = kSamples - 1; i > 0; --i) {
+        for (int i = samples - 1; i > 0; --i) {
             const double u = v[static_cast<std::size_t>(i - 1)], w = v[static_cast<std::size_t>(i)];
             if (u >= mid && w < mid) {
-                const double t = -kReach + kStep * (i - 1 + (u - mid) / (u - w));
+                const double t = -reach + kStep * (i - 1 + (u - mid) / (u - w));
                 Eigen::Vector2d xy;
                 if (!camera)
                     crossings.push_back(p + t * n);
@@ -484,13 +490,12 @@ int find_card_quads(ImageView image, const CameraModel& camera, double noise_sig
         bool ok = true;
         int refined = 0;
         for (std::size_t i = 0; i < 4 && ok; ++i) {
-            ok = fit_side(scratch.boundary, rough[i], rough[(i + 1) % 4], inside, limits.side_band_px, sides[i]);
+            fit_side(scratch.boundary, rough[i], rough[(i + 1) % 4], inside, limits.side_band_px, sides[i]);
             // Half-image pixel centres (x, y) are the full image's (2x + 0.5, 2y + 0.5).
             sides[i].offset = 2.0 * sides[i].offset + 0.5 * (sides[i].normal.x() + sides[i].normal.y());
             const bool long_side = (i % 2 == 0) == (first >= second);
             Line edge = sides[i];
-            if (ok &&
-                refine_side(image, nullptr, min_step, long_side, alike, edge, corner_px[i], corner_px[(i + 1) % 4],
+            if (refine_side(image, nullptr, min_step, long_side, alike, edge, corner_px[i], corner_px[(i + 1) % 4],
                             q.edge_ideal_px[i]) &&
                 refine_side(image, &camera, min_step, long_side, alike, edge, corner_px[i], corner_px[(i + 1) % 4],
                             q.edge_ideal_px[i])) {
