@@ -278,3 +278,50 @@ TEST(TargetRingsFit, ARingInTheClippedEndOfTheCardIsMeasuredAgainstTheLightItWas
     const double c_clipped = fit.darkness[1] / fit.background[1], c_dim = fit.darkness[0] / fit.background[0];
     EXPECT_NEAR(c_clipped / c_dim, 1.0, 0.25);
 }
+
+// The small envelope's 2–3× light ramp clips one end of the card: a small ring there may have
+// most of its window at 255, its background free upwards, and its D/B then says nothing. The
+// five are judged by the contrasts of the rings that are measured, the clipped one only by how
+// dark its band is.
+TEST(TargetRingsFit, ASmallRingWhoseWindowIsClippedIsNotJudgedByItsContrast) {
+    using namespace teleaid;
+    const Config config = default_config();
+    SceneEnvelope envelope;
+    ASSERT_TRUE(envelope_from_name("small", config.camera, envelope));
+    SyntheticRenderer renderer(config.camera, config.target);
+    TargetRingsFitter fitter(config.camera, config.target);
+    Image image(config.camera.width, config.camera.height);
+    int clipped_scenes = 0, fitted = 0;
+    for (int i = 0; i < 60; ++i) {
+        const SceneParams scene = sample_scene(renderer, envelope, 6600u + static_cast<std::uint64_t>(i));
+        const RenderTruth truth = renderer.render(scene, image.mutable_view());
+        if (!truth.target_present) continue;
+        // A ring with a third of its window (its radius and 3.5 px) at the top level.
+        bool clipped = false;
+        for (int k = 0; k < kTargetPoints && !clipped; ++k) {
+            const double r = 0.5 * truth.ring_minor_px[k] + 3.5;
+            int at_top = 0, n = 0;
+            for (int v = static_cast<int>(truth.points_px[k].y() - r); v <= truth.points_px[k].y() + r; ++v)
+                for (int u = static_cast<int>(truth.points_px[k].x() - r); u <= truth.points_px[k].x() + r; ++u) {
+                    if (u < 0 || v < 0 || u >= image.width() || v >= image.height() ||
+                        (Eigen::Vector2d(u, v) - truth.points_px[k]).norm() > r)
+                        continue;
+                    at_top += image.view().at(u, v) == 255;
+                    ++n;
+                }
+            clipped = at_top * 3 > n;
+        }
+        Transform guess;
+        if (!clipped || !rough_pose(config, truth, 0.5, 9u + static_cast<std::uint32_t>(i), guess)) continue;
+        ++clipped_scenes;
+        TargetRingsFit fit;
+        if (!fitter.fit(image.view(), guess, scene.noise_sigma, TargetRingsLimits{}, fit)) continue;
+        ++fitted;
+        for (int k = 0; k < kTargetPoints; ++k)
+            EXPECT_LT((fit.centre_px[k] - truth.points_px[k]).norm(), 1.0) << "scene " << i << " ring " << k;
+    }
+    // Measured: 9 of the 15 such scenes fitted; 6 while the clipped ring's D/B was held to the
+    // others'.
+    ASSERT_GE(clipped_scenes, 10);
+    EXPECT_GE(fitted, 8) << "fitted " << fitted << " of " << clipped_scenes;
+}

@@ -536,6 +536,11 @@ EllipseParams outer_ellipse(const RingGeometry& g) {
     return e;
 }
 
+constexpr float kSaturatedGrey = 255.0f;
+// A ring whose window is clipped this much has a background known only from below (see
+// light_disagreement).
+constexpr double kMaxClippedForContrast = 0.3;
+
 // Gathers each ring's window (a disk a little larger than the ring) into `pixels`, and a first
 // light for each ring into θ: B from the window's border, D from the band against it. The
 // card's edge may pass just beyond a ring (its margin is not known, only that the ring is on
@@ -562,7 +567,7 @@ const char* gather_ring_windows(ImageView image, const TargetModel& target, cons
         window_centre[i] = Eigen::Vector2i(cu, cv);
         const Eigen::Matrix2d J_plane = g0[i].J.inverse();  // mm per px about the ring
         double border_sum = 0.0, band_sum = 0.0;
-        int border_n = 0, band_n = 0;
+        int border_n = 0, band_n = 0, clipped_n = 0, window_n = 0;
         for (int v = cv - half; v <= cv + half; ++v) {
             const std::uint8_t* row = image.row(v);
             for (int u = cu - half; u <= cu + half; ++u) {
@@ -577,6 +582,8 @@ const char* gather_ring_windows(ImageView image, const TargetModel& target, cons
                 pixels.y.push_back(static_cast<float>(v - cv));
                 pixels.value.push_back(row[u]);
                 pixels.ring.push_back(static_cast<std::uint8_t>(i));
+                ++window_n;
+                clipped_n += row[u] >= kSaturatedGrey;
                 if (r > window_radius - 1.5) {
                     border_sum += row[u];
                     ++border_n;
@@ -586,6 +593,7 @@ const char* gather_ring_windows(ImageView image, const TargetModel& target, cons
                 }
             }
         }
+        pixels.clipped[i] = double(clipped_n) / std::max(1, window_n);
         const double B = border_sum / std::max(1, border_n);
         theta[light_index(i)] = B;
         theta[light_index(i) + 1] = std::max(3.0, B - band_sum / std::max(1, band_n));
@@ -596,23 +604,43 @@ const char* gather_ring_windows(ImageView image, const TargetModel& target, cons
 // One print under one light: each ring dark enough, and its contrast D/B the same whatever
 // the light's ramp (it scales B and D alike); a blob of clutter taken for a ring has its own.
 // Returns a reason, or nullptr.
-const char* light_disagreement(const JointVector& th, const TargetRingsLimits& limits) {
-    double contrast_lo = 1e9, contrast_hi = 0.0;
+const char* light_disagreement(const JointVector& th, const RingWindowPixels& pixels, const TargetRingsLimits& limits) {
+    // The contrasts' range over the rings, with or without those whose windows are clipped.
+    const auto contrasts = [&](bool with_clipped, double& lo, double& hi) {
+        lo = 1e9;
+        hi = 0.0;
+        int n = 0;
+        for (int i = 0; i < kTargetPoints; ++i) {
+            if (!with_clipped && pixels.clipped[i] > kMaxClippedForContrast) continue;
+            const double contrast = th[light_index(i) + 1] / std::max(1.0, th[light_index(i)]);
+            lo = std::min(lo, contrast);
+            hi = std::max(hi, contrast);
+            ++n;
+        }
+        return n;
+    };
+    for (int i = 0; i < kTargetPoints; ++i)
+        if (th[light_index(i) + 1] < limits.min_darkness) return "target rings: a ring too faint";
+    double lo = 0.0, hi = 0.0;
+    contrasts(true, lo, hi);
+    if (hi <= limits.max_contrast_ratio * lo) return nullptr;
+    // A ring whose window is mostly at the top level may have its background free upwards, and
+    // its D/B then says nothing: the others must agree, and its contrast, at least
+    // 1 − (B − D)/255 with B ≥ 255, must be able to.
+    if (contrasts(false, lo, hi) < 3 || hi > limits.max_contrast_ratio * lo)
+        return "target rings: the rings' contrasts differ";
     for (int i = 0; i < kTargetPoints; ++i) {
-        const double B = th[light_index(i)], D = th[light_index(i) + 1];
-        if (D < limits.min_darkness) return "target rings: a ring too faint";
-        const double contrast = D / std::max(1.0, B);
-        contrast_lo = std::min(contrast_lo, contrast);
-        contrast_hi = std::max(contrast_hi, contrast);
+        if (pixels.clipped[i] <= kMaxClippedForContrast) continue;
+        const double dark = th[light_index(i)] - th[light_index(i) + 1];
+        if (1.0 - dark / kSaturatedGrey > limits.max_contrast_ratio * lo)
+            return "target rings: the rings' contrasts differ";
     }
-    if (contrast_hi > limits.max_contrast_ratio * contrast_lo) return "target rings: the rings' contrasts differ";
     return nullptr;
 }
 
 // A pixel at the sensor's top level says only that the light there was at least that much: where
 // the model is brighter, it fits (a light ramp saturates one end of the card; its ring is then
 // measured against the background the rest of its window shows, and its contrast agrees).
-constexpr float kSaturatedGrey = 255.0f;
 inline bool censored(double model, float value) { return value >= kSaturatedGrey && model >= value; }
 
 // The five ring models over the gathered pixels as one function of θ (the pose moving the
@@ -959,7 +987,7 @@ bool TargetRingsFitter::fit(ImageView image, const Transform& T_guess, double no
     // then the pose with it.
     int iterations = 0, light_iterations = 0;
     model.minimise(theta, k, kLightIterations, /*pose_free=*/false, /*offsets_free=*/false, light_iterations);
-    if (const char* why = light_disagreement(theta, limits)) return refuse(why);
+    if (const char* why = light_disagreement(theta, pixels_, limits)) return refuse(why);
     model.minimise(theta, k, kMaxJointIterations, /*pose_free=*/true, /*offsets_free=*/false, iterations);
     out.iterations = iterations;
     PerRing ring_cost{};
@@ -980,7 +1008,7 @@ bool TargetRingsFitter::fit(ImageView image, const Transform& T_guess, double no
     if (out.rms_residual > limits.max_residual_over_noise * noise)
         return refuse("target rings: the model does not fit the pixels");
     if (out.blur_sigma_px > limits.max_blur_px) return refuse("target rings: blurred past their holes");
-    if (const char* why = light_disagreement(theta, limits)) return refuse(why);
+    if (const char* why = light_disagreement(theta, pixels_, limits)) return refuse(why);
     if (const char* why = weigh_holes(model, theta, cost, ring_cost, noise, limits, out)) return refuse(why);
     const double dof = std::max(1, model.pixel_count() - kJointParams);
     const double s2 = std::max(noise * noise, sse / dof);

@@ -127,6 +127,9 @@ struct TargetRingsLimits {
 struct RingWindowPixels {
     std::vector<float> x, y, value;
     std::vector<std::uint8_t> ring;  // which ring a pixel belongs to
+    // Each ring's share of its window's pixels at the sensor's top level (a light ramp clips one
+    // end of the card): its background is then only a lower bound.
+    std::array<double, kTargetPoints> clipped{};
 };
 
 // Owns scratch for the five windows; fit() allocates nothing. Not thread-safe.
