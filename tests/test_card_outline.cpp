@@ -25,6 +25,14 @@ std::array<Eigen::Vector3d, 4> card_corners_mm(const TargetModel& target) {
             Eigen::Vector3d(hi.x(), hi.y(), 0.0), Eigen::Vector3d(lo.x(), hi.y(), 0.0)};
 }
 
+// Where the card's corners are in the image (the truth the quads are measured against).
+std::array<Eigen::Vector2d, 4> card_corners_px(const Config& config, const Transform& T_camera_target) {
+    const auto card_mm = card_corners_mm(config.target);
+    std::array<Eigen::Vector2d, 4> out;
+    for (std::size_t k = 0; k < 4; ++k) out[k] = config.camera.project(T_camera_target * card_mm[k]);
+    return out;
+}
+
 // The quad's corner order against the model's: the cyclic shift that puts its corners nearest
 // the truth's, and the worst corner's distance then.
 double best_shift(const CardQuad& q, const std::array<Eigen::Vector2d, 4>& truth, int& shift) {
@@ -75,9 +83,7 @@ TEST(CardOutline, AFarCardsOutlinePutsItsRingsWithinAPixelOrTwo) {
         const RenderTruth truth = renderer.render(scene, image.mutable_view());
         if (!truth.target_present) continue;
         ++scenes;
-        std::array<Eigen::Vector2d, 4> corners_truth;
-        for (std::size_t k = 0; k < 4; ++k)
-            corners_truth[k] = config.camera.project(scene.T_camera_target * card_mm[k]);
+        const auto corners_truth = card_corners_px(config, scene.T_camera_target);
         std::array<CardQuad, 4> quads;
         const int n =
             find_card_quads(image.view(), config.camera, scene.noise_sigma, CardOutlineLimits{}, scratch, quads);
@@ -129,16 +135,13 @@ TEST(CardOutline, ACardsDimEndIsMeasuredWhereTheThresholdLeavesItRagged) {
     SyntheticRenderer renderer(config.camera, config.target);
     Image image(config.camera.width, config.camera.height);
     CardOutlineScratch scratch;
-    const auto card_mm = card_corners_mm(config.target);
     int scenes = 0, found = 0, all_sides = 0;
     for (int i = 0; i < 48; ++i) {
         const SceneParams scene = sample_scene(renderer, envelope, 7700u + static_cast<std::uint64_t>(i));
         const RenderTruth truth = renderer.render(scene, image.mutable_view());
         if (!truth.target_present) continue;
         ++scenes;
-        std::array<Eigen::Vector2d, 4> corners_truth;
-        for (std::size_t k = 0; k < 4; ++k)
-            corners_truth[k] = config.camera.project(scene.T_camera_target * card_mm[k]);
+        const auto corners_truth = card_corners_px(config, scene.T_camera_target);
         std::array<CardQuad, 4> quads;
         const int n =
             find_card_quads(image.view(), config.camera, scene.noise_sigma, CardOutlineLimits{}, scratch, quads);

@@ -161,14 +161,18 @@ TEST(RingModelFit, TheTemplateIsTheBlurredRingsCoverage) {
 
 namespace {
 
-// A small, dim, blurred target from the synthetic camera's "small" envelope, and a rough pose
-// from its centres moved by up to `offset_px` (what the blob detector gives).
-struct SmallScene {
-    teleaid::Image image{640, 480};
-    teleaid::RenderTruth truth;
-    teleaid::SceneParams scene;
+// The synthetic camera's "small" envelope (small, dim, blurred targets), its renderer and a
+// fitter, for the tests that sample it.
+struct SmallEnvelope {
+    teleaid::Config config = teleaid::default_config();
+    teleaid::SceneEnvelope envelope;
+    teleaid::SyntheticRenderer renderer{config.camera, config.target};
+    teleaid::TargetRingsFitter fitter{config.camera, config.target};
+    teleaid::Image image{config.camera.width, config.camera.height};
+    bool ok = teleaid::envelope_from_name("small", config.camera, envelope);
 };
 
+// A rough pose from the truth's centres moved by up to `offset_px` (what the blob detector gives).
 bool rough_pose(const teleaid::Config& config, const teleaid::RenderTruth& truth, double offset_px, std::uint32_t seed,
                 teleaid::Transform& T) {
     std::mt19937 rng(seed);
@@ -189,12 +193,13 @@ bool rough_pose(const teleaid::Config& config, const teleaid::RenderTruth& truth
 
 TEST(TargetRingsFit, FiveSmallDimRingsFittedTogetherFromARoughPose) {
     using namespace teleaid;
-    const Config config = default_config();
-    SceneEnvelope envelope;
-    ASSERT_TRUE(envelope_from_name("small", config.camera, envelope));
-    SyntheticRenderer renderer(config.camera, config.target);
-    TargetRingsFitter fitter(config.camera, config.target);
-    Image image(config.camera.width, config.camera.height);
+    SmallEnvelope small;
+    ASSERT_TRUE(small.ok);
+    const Config& config = small.config;
+    const SceneEnvelope& envelope = small.envelope;
+    SyntheticRenderer& renderer = small.renderer;
+    TargetRingsFitter& fitter = small.fitter;
+    Image& image = small.image;
     int fitted = 0, tried = 0;
     for (int i = 0; i < 12; ++i) {
         const SceneParams scene = sample_scene(renderer, envelope, 4242u + static_cast<std::uint64_t>(i));
@@ -285,16 +290,13 @@ TEST(TargetRingsFit, ARingInTheClippedEndOfTheCardIsMeasuredAgainstTheLightItWas
 // dark its band is.
 TEST(TargetRingsFit, ASmallRingWhoseWindowIsClippedIsNotJudgedByItsContrast) {
     using namespace teleaid;
-    const Config config = default_config();
-    SceneEnvelope envelope;
-    ASSERT_TRUE(envelope_from_name("small", config.camera, envelope));
-    SyntheticRenderer renderer(config.camera, config.target);
-    TargetRingsFitter fitter(config.camera, config.target);
-    Image image(config.camera.width, config.camera.height);
+    SmallEnvelope small;
+    ASSERT_TRUE(small.ok);
+    const Image& image = small.image;
     int clipped_scenes = 0, fitted = 0;
     for (int i = 0; i < 60; ++i) {
-        const SceneParams scene = sample_scene(renderer, envelope, 6600u + static_cast<std::uint64_t>(i));
-        const RenderTruth truth = renderer.render(scene, image.mutable_view());
+        const SceneParams scene = sample_scene(small.renderer, small.envelope, 6600u + static_cast<std::uint64_t>(i));
+        const RenderTruth truth = small.renderer.render(scene, small.image.mutable_view());
         if (!truth.target_present) continue;
         // A ring with a third of its window (its radius and 3.5 px) at the top level.
         bool clipped = false;
@@ -312,10 +314,10 @@ TEST(TargetRingsFit, ASmallRingWhoseWindowIsClippedIsNotJudgedByItsContrast) {
             clipped = at_top * 3 > n;
         }
         Transform guess;
-        if (!clipped || !rough_pose(config, truth, 0.5, 9u + static_cast<std::uint32_t>(i), guess)) continue;
+        if (!clipped || !rough_pose(small.config, truth, 0.5, 9u + static_cast<std::uint32_t>(i), guess)) continue;
         ++clipped_scenes;
         TargetRingsFit fit;
-        if (!fitter.fit(image.view(), guess, scene.noise_sigma, TargetRingsLimits{}, fit)) continue;
+        if (!small.fitter.fit(image.view(), guess, scene.noise_sigma, TargetRingsLimits{}, fit)) continue;
         ++fitted;
         for (int k = 0; k < kTargetPoints; ++k)
             EXPECT_LT((fit.centre_px[k] - truth.points_px[k]).norm(), 1.0) << "scene " << i << " ring " << k;
