@@ -132,8 +132,9 @@ bool refine_side(ImageView image, const CameraModel* camera, double min_step, bo
     const double length = d.dot(b - a);
     const double sign = length < 0.0 ? -1.0 : 1.0;
     crossings.clear();
-    for (double s = 0.0; s <= std::abs(length); s += 1.0) {
-        const double f = s / std::abs(length);
+    const int steps = static_cast<int>(std::floor(std::abs(length)));
+    for (int step = 0; step <= steps; ++step) {
+        const double s = step, f = s / std::abs(length);
         const bool free_long = (f > 0.15 && f < 0.44) || (f > 0.56 && f < 0.85), free_short = f > 0.3 && f < 0.7;
         if (!(alike ? free_long && free_short : long_side ? free_long : free_short)) continue;
         const Eigen::Vector2d p = a_on + sign * s * d;
