@@ -922,6 +922,23 @@ TEST_F(Cli, EvaluateSmallRunMeetsTargets) {
     EXPECT_EQ(number_member(s, "detected") + number_member(s, "missed") + number_member(s, "wrong"), 20) << s;
 }
 
+// The engineer keeps the scenes that failed to look at: the folder is made if missing, and one that
+// cannot be made is said before any scene is rendered.
+TEST_F(Cli, EvaluateSavesTheFailedScenesIntoAFolderItMakes) {
+    // Seed 7's first small scene is missed (rings 6 px across, σ 1.7 px of blur, contrast 0.42).
+    const std::string dir = path("failures/small");
+    ProcResult r = run_teleaid({"evaluate", "--envelope", "small", "--count", "1", "--negatives", "0", "--seed", "7",
+                                "--no-time-budget", "--save-failures", dir});
+    ASSERT_EQ(r.status, 0) << r;
+    ASSERT_EQ(number_member(lines_of(r.out).back(), "missed"), 1) << r;
+    EXPECT_EQ(read_file(dir + "/scene_0.pgm").rfind("P5", 0), 0u);
+    write_file(path("plain"), "not a folder\n");
+    r = run_teleaid({"evaluate", "--count", "1", "--negatives", "0", "--save-failures", path("plain/sub")});
+    EXPECT_EQ(r.status, 1) << r;
+    EXPECT_TRUE(contains(r.err, "--save-failures: " + path("plain/sub") + ": cannot create")) << r;
+    EXPECT_FALSE(contains(r.out, "{")) << r;
+}
+
 // The trajectory's camera as the measuring engineer sets it: defocus, noise, the exposure told.
 TEST_F(Cli, EvaluateATrajectoryUnderAWorseCamera) {
     ProcResult r = run_teleaid({"evaluate", "--trajectory", "fast", "--frames", "20", "--defocus", "1.5", "--noise",

@@ -5,10 +5,12 @@
 #include <array>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <numbers>
 #include <optional>
 #include <string>
+#include <system_error>
 #include <utility>
 #include <vector>
 
@@ -43,8 +45,9 @@ const char* kEvaluateHelp =
     "found:false. small: rings 6-12 px across, defocus 1.2-2 px, contrast 0.25-0.45, noise\n"
     "sigma 3-6, a 2-3x light ramp across the card, vignetting, 12-24 clutter shapes, 4-8 decoys.\n"
     "--no-time-budget searches each scene to the end, as teleaid detect does, instead of within\n"
-    "the config's [ccc] time_budget_ms. Prints one JSON summary line. Deterministic for a given\n"
-    "seed.\n"
+    "the config's [ccc] time_budget_ms. --save-failures keeps each missed or wrong scene's image\n"
+    "(DIR/scene_N.pgm, negative_N.pgm; DIR made if missing; the --log has its truth by name).\n"
+    "Prints one JSON summary line. Deterministic for a given seed.\n"
     "\n"
     "       teleaid evaluate --trajectory NAME [--config FILE] [--fps F] [--frames N]\n"
     "                        [--exposure-fraction X | --exposure-ms MS] [--log OUT.jsonl]\n"
@@ -341,6 +344,13 @@ std::optional<int> read_envelope_args(Options& opt, EnvelopeArgs& args) {
     if (!opt.rest().empty()) {
         std::fputs(kEvaluateHelp, stderr);
         return 2;
+    }
+    // Made before the first scene, so that a bad path ends the run at once, not at its first failure.
+    if (std::error_code ec; !args.failures_dir.empty() && !std::filesystem::is_directory(args.failures_dir) &&
+                            !std::filesystem::create_directories(args.failures_dir, ec)) {
+        std::fprintf(stderr, "teleaid evaluate: --save-failures: %s: cannot create: %s\n", args.failures_dir.c_str(),
+                     ec ? ec.message().c_str() : "not a directory");
+        return 1;
     }
     args.count = static_cast<int>(*count);
     args.negatives = static_cast<int>(*negatives);
