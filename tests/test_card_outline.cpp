@@ -33,6 +33,32 @@ std::array<Eigen::Vector2d, 4> card_corners_px(const Config& config, const Trans
     return out;
 }
 
+// The small envelope's scenes, each rendered with its card's true corners and the quads found.
+struct SmallCardScenes {
+    Config config = default_config();
+    SceneEnvelope envelope;
+    SyntheticRenderer renderer{config.camera, config.target};
+    Image image{config.camera.width, config.camera.height};
+    CardOutlineScratch scratch;
+    bool ok = envelope_from_name("small", config.camera, envelope);
+    // The last scene rendered.
+    SceneParams scene;
+    RenderTruth truth;
+    std::array<Eigen::Vector2d, 4> corners_truth{};
+    std::array<CardQuad, 4> quads;
+    int n_quads = 0;
+
+    // Renders the envelope's scene of `seed` and finds its quads; false where it holds no target.
+    bool render(std::uint64_t seed) {
+        scene = sample_scene(renderer, envelope, seed);
+        truth = renderer.render(scene, image.mutable_view());
+        if (!truth.target_present) return false;
+        corners_truth = card_corners_px(config, scene.T_camera_target);
+        n_quads = find_card_quads(image.view(), config.camera, scene.noise_sigma, CardOutlineLimits{}, scratch, quads);
+        return true;
+    }
+};
+
 // The quad's corner order against the model's: the cyclic shift that puts its corners nearest
 // the truth's, and the worst corner's distance then.
 double best_shift(const CardQuad& q, const std::array<Eigen::Vector2d, 4>& truth, int& shift) {
@@ -68,32 +94,23 @@ TEST(CardOutline, TheLargestQuadInAnOctagonTakesEveryOtherCorner) {
 }
 
 TEST(CardOutline, AFarCardsOutlinePutsItsRingsWithinAPixelOrTwo) {
-    const Config config = default_config();
-    SceneEnvelope envelope;
-    ASSERT_TRUE(envelope_from_name("small", config.camera, envelope));
-    SyntheticRenderer renderer(config.camera, config.target);
-    Image image(config.camera.width, config.camera.height);
-    CardOutlineScratch scratch;
+    SmallCardScenes s;
+    ASSERT_TRUE(s.ok);
+    const Config& config = s.config;
     CardPoseScratch pose_scratch;
     const auto card_mm = card_corners_mm(config.target);
     int scenes = 0, found = 0, placed = 0;
     std::vector<double> ring_err;
     for (int i = 0; i < 16; ++i) {
-        const SceneParams scene = sample_scene(renderer, envelope, 9100u + static_cast<std::uint64_t>(i));
-        const RenderTruth truth = renderer.render(scene, image.mutable_view());
-        if (!truth.target_present) continue;
+        if (!s.render(9100u + static_cast<std::uint64_t>(i))) continue;
         ++scenes;
-        const auto corners_truth = card_corners_px(config, scene.T_camera_target);
-        std::array<CardQuad, 4> quads;
-        const int n =
-            find_card_quads(image.view(), config.camera, scene.noise_sigma, CardOutlineLimits{}, scratch, quads);
         // The quad near the target, its corners in each of the four orders (the detector tries
         // them all; the rings' fit decides), the best placement of the rings.
         double best = 1e9;
-        for (int q = 0; q < n; ++q) {
-            const CardQuad& quad = quads[static_cast<std::size_t>(q)];
+        for (int q = 0; q < s.n_quads; ++q) {
+            const CardQuad& quad = s.quads[static_cast<std::size_t>(q)];
             int nearest = 0;
-            if (best_shift(quad, corners_truth, nearest) > 40.0) continue;
+            if (best_shift(quad, s.corners_truth, nearest) > 40.0) continue;
             for (int shift = 0; shift < 4; ++shift) {
                 std::array<Eigen::Vector2d, 4> corners;
                 for (std::size_t k = 0; k < 4; ++k)
@@ -105,7 +122,7 @@ TEST(CardOutline, AFarCardsOutlinePutsItsRingsWithinAPixelOrTwo) {
                 double worst = 0.0;
                 for (int k = 0; k < kTargetPoints; ++k)
                     worst = std::max(
-                        worst, (config.camera.project(T * config.target.points_mm[k]) - truth.points_px[k]).norm());
+                        worst, (config.camera.project(T * config.target.points_mm[k]) - s.truth.points_px[k]).norm());
                 best = std::min(best, worst);
             }
         }
@@ -129,26 +146,16 @@ TEST(CardOutline, AFarCardsOutlinePutsItsRingsWithinAPixelOrTwo) {
 // outline, and a side drawn from it may miss the boundary pixels it is fitted to; the grey
 // image still shows the edge, and each side is measured there from the outline's corners.
 TEST(CardOutline, ACardsDimEndIsMeasuredWhereTheThresholdLeavesItRagged) {
-    const Config config = default_config();
-    SceneEnvelope envelope;
-    ASSERT_TRUE(envelope_from_name("small", config.camera, envelope));
-    SyntheticRenderer renderer(config.camera, config.target);
-    Image image(config.camera.width, config.camera.height);
-    CardOutlineScratch scratch;
+    SmallCardScenes s;
+    ASSERT_TRUE(s.ok);
     int scenes = 0, found = 0, all_sides = 0;
     for (int i = 0; i < 48; ++i) {
-        const SceneParams scene = sample_scene(renderer, envelope, 7700u + static_cast<std::uint64_t>(i));
-        const RenderTruth truth = renderer.render(scene, image.mutable_view());
-        if (!truth.target_present) continue;
+        if (!s.render(7700u + static_cast<std::uint64_t>(i))) continue;
         ++scenes;
-        const auto corners_truth = card_corners_px(config, scene.T_camera_target);
-        std::array<CardQuad, 4> quads;
-        const int n =
-            find_card_quads(image.view(), config.camera, scene.noise_sigma, CardOutlineLimits{}, scratch, quads);
-        for (int q = 0; q < n; ++q) {
-            const CardQuad& quad = quads[static_cast<std::size_t>(q)];
+        for (int q = 0; q < s.n_quads; ++q) {
+            const CardQuad& quad = s.quads[static_cast<std::size_t>(q)];
             int shift = 0;
-            if (best_shift(quad, corners_truth, shift) > 4.0) continue;
+            if (best_shift(quad, s.corners_truth, shift) > 4.0) continue;
             ++found;
             all_sides += std::all_of(quad.edge_ideal_px.begin(), quad.edge_ideal_px.end(),
                                      [](const auto& crossings) { return crossings.size() >= 4; });
